@@ -1,0 +1,40 @@
+# Every target sets itself up: a fresh clone needs only Python 3.11, make and this file.
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PACKAGES := ros2_ws/src/fivebfive_planner ros2_ws/src/fivebfive_sim_bridge
+# Every process that may start an rclpy context stays on loopback in a private domain.
+LOOPBACK := scripts/with-loopback
+
+.PHONY: setup demo test bench lock clean
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+	$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || \
+		{ echo "need Python 3.11 (set PYTHON=...)"; exit 1; }
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip==26.3
+	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet --no-deps $(foreach p,$(PACKAGES),-e $(p))
+	touch $@
+
+demo: setup
+	$(LOOPBACK) $(PY) -m fivebfive_planner.demo
+
+test: setup
+	$(LOOPBACK) $(PY) -m pytest
+
+bench: setup
+	$(LOOPBACK) $(PY) bench/run_bench.py
+
+# Re-pin requirements.txt from requirements.in in a scratch venv.
+lock:
+	rm -rf .lock-venv && $(PYTHON) -m venv .lock-venv
+	.lock-venv/bin/pip install --quiet -r requirements.in
+	{ head -n 2 requirements.txt; .lock-venv/bin/pip freeze --all | grep -viE '^(pip|setuptools|wheel)=='; } > requirements.txt.new
+	mv requirements.txt.new requirements.txt && rm -rf .lock-venv
+
+clean:
+	rm -rf $(VENV) build install log demo_output bench_output .pytest_cache

@@ -1,0 +1,27 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'fivebfive_planner'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('fivebfive_planner/data/*.yaml')),
+    ],
+    package_data={package_name: ['data/*.yaml']},
+    install_requires=['setuptools', 'numpy', 'scipy'],
+    zip_safe=True,
+    maintainer='fivebfive maintainers',
+    maintainer_email='maintainers@fivebfive.invalid',
+    description='5-B-5 joint trajectory planner (quintic - NURBS - quintic)',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+        ],
+    },
+)

@@ -1,0 +1,1 @@
+"""Headless PyBullet simulation bridge for the KUKA youBot arm."""
