@@ -1,0 +1,49 @@
+"""Input checks shared by the core's public factories: one rule, one ``ValueError``, values named."""
+import numpy as np
+
+
+def finite_array(name, value, ndim=None):
+    """``value`` as a float array, rejecting NaN/inf and (when given) the wrong number of axes."""
+    array = np.asarray(value, dtype=float)
+    if ndim is not None and array.ndim != ndim:
+        raise ValueError(f"{name} must have {ndim} dimension(s), got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+        raise ValueError(f"{name} must be finite, got {array[index]} at index {index}")
+    return array
+
+
+def strictly_increasing(name, values):
+    """Raise unless the 1-D ``values`` strictly increase; report the first offending pair."""
+    steps = np.diff(values)
+    if np.any(steps <= 0):
+        i = int(np.argmax(steps <= 0))
+        raise ValueError(
+            f"{name} must be strictly increasing, got {name}[{i}]={values[i]!r} "
+            f"and {name}[{i + 1}]={values[i + 1]!r}")
+
+
+def waypoints(times, positions, min_points=2):
+    """Validate a planner's ``(times, positions)``; ``times`` may be None (assigned later).
+
+    Returns
+    -------
+    times : ndarray, shape (n,) or None
+    positions : ndarray, shape (n, dof)
+    """
+    positions = finite_array('positions', positions)
+    if positions.ndim != 2:
+        raise ValueError(f"positions must have shape (n, dof), got shape {positions.shape}")
+    n = positions.shape[0]
+    if n < min_points:
+        raise ValueError(f"need at least {min_points} waypoints, got n={n}")
+    if positions.shape[1] < 1:
+        raise ValueError(f"positions must have at least one joint, got shape {positions.shape}")
+    if times is None:
+        return None, positions
+    times = finite_array('times', times, ndim=1)
+    if times.shape[0] != n:
+        raise ValueError(
+            f"times {times.shape} and positions {positions.shape} disagree on the number of waypoints")
+    strictly_increasing('times', times)
+    return times, positions

@@ -1,0 +1,313 @@
+"""The one trajectory type every planner returns: immutable, piecewise (rational) polynomial in time."""
+from types import MappingProxyType
+from typing import NamedTuple
+
+import numpy as np
+from scipy.interpolate import PPoly
+
+from ._checks import finite_array
+
+MAX_DERIVATIVE = 3
+
+
+class Samples(NamedTuple):
+    """A trajectory sampled on a time grid: ``times`` shape (m,), the rest shape (m, dof)."""
+
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+def rational_derivatives(values, nu):
+    """Derivatives 0..nu of ``A / w`` from those of ``A`` and ``w`` (Piegl & Tiller, eq. 4.8).
+
+    Parameters
+    ----------
+    values : list of ndarray
+        ``values[k]`` has shape (..., dim + 1): the k-th derivative of the homogeneous point, the
+        weighted coordinates ``A`` first and the weight ``w`` last, for k = 0..nu.
+    nu : int
+
+    Returns
+    -------
+    list of ndarray, each shape (..., dim)
+        The k-th derivative of the rational function, k = 0..nu.
+
+    Notes
+    -----
+    ``C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w`` (algorithm A4.2).
+    """
+    binomials = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
+    weight = values[0][..., -1:]
+    result = []
+    for k in range(nu + 1):
+        numerator = values[k][..., :-1].copy()
+        for i in range(1, k + 1):
+            numerator -= binomials[k][i] * values[i][..., -1:] * result[k - i]
+        result.append(numerator / weight)
+    return result
+
+
+class Trajectory:
+    """An immutable joint trajectory ``q(t)`` on ``[start_time, end_time]``.
+
+    Every planner of the core returns one. It is piecewise polynomial, or piecewise rational (a NURBS
+    piece) in which case each piece is ``A(t) / w(t)`` with polynomial ``A`` and ``w``.
+
+    Use the factories :meth:`from_ppoly`, :meth:`from_spline` and :meth:`concatenate`; the constructor
+    takes an already checked :class:`scipy.interpolate.PPoly`.
+
+    Parameters
+    ----------
+    ppoly : scipy.interpolate.PPoly
+        Coefficients shape (k, m, dof), or (k, m, dof + 1) when ``rational`` (weight last).
+    rational : bool
+    info : mapping, optional
+        Planner-specific read-only details (method name, NURBS weights, junction states, ...).
+
+    Notes
+    -----
+    Outside ``[start_time, end_time]`` the trajectory holds its end state: the position at the nearer
+    end, with every derivative zero (as ruckig does; a robot at rest before and after the motion).
+    """
+
+    def __init__(self, ppoly, rational=False, info=None):
+        self._ppoly = ppoly
+        self._rational = bool(rational)
+        self._dof = ppoly.c.shape[2] - (1 if rational else 0)
+        self._info = MappingProxyType(dict(info or {}))
+        self._breakpoints = ppoly.x.copy()
+        self._breakpoints.setflags(write=False)
+
+    # -- factories -------------------------------------------------------------------------------
+    @classmethod
+    def from_ppoly(cls, ppoly, denominator=None, info=None):
+        """Wrap a polynomial ``PPoly`` (values shape (dof,)), optionally over a scalar denominator.
+
+        Parameters
+        ----------
+        ppoly : scipy.interpolate.PPoly
+            Coefficients shape (k, m, dof): the trajectory, or the weighted numerator ``A``.
+        denominator : scipy.interpolate.PPoly, optional
+            Coefficients shape (k2, m) on the same breakpoints: the weight ``w`` (must stay > 0).
+        info : mapping, optional
+        """
+        coefficients = finite_array('ppoly coefficients', ppoly.c)
+        if coefficients.ndim == 2:
+            coefficients = coefficients[:, :, None]
+        if coefficients.ndim != 3:
+            raise ValueError(f"ppoly coefficients must have shape (k, m, dof), got {coefficients.shape}")
+        x = finite_array('ppoly breakpoints', ppoly.x, ndim=1)
+        if denominator is None:
+            return cls(PPoly.construct_fast(coefficients, x), info=info)
+        weight = finite_array('denominator coefficients', denominator.c)
+        if weight.ndim != 2 or weight.shape[1] != coefficients.shape[1]:
+            raise ValueError(
+                f"denominator coefficients must have shape (k, {coefficients.shape[1]}), got {weight.shape}")
+        if not np.array_equal(np.asarray(denominator.x), x):
+            raise ValueError("denominator and numerator must share their breakpoints")
+        order = max(coefficients.shape[0], weight.shape[0])
+        stacked = np.concatenate(
+            [_pad_order(coefficients, order), _pad_order(weight[:, :, None], order)], axis=2)
+        return cls(PPoly.construct_fast(stacked, x), rational=True, info=info)
+
+    @classmethod
+    def from_spline(cls, spline, info=None):
+        """Wrap a ``scipy.interpolate.BSpline`` whose values have shape (dof,)."""
+        return cls.from_ppoly(PPoly.from_spline(spline, extrapolate=False), info=info)
+
+    @classmethod
+    def concatenate(cls, pieces, info=None):
+        """Join trajectories that meet end to start into one (no continuity is implied or checked).
+
+        Parameters
+        ----------
+        pieces : sequence of Trajectory
+            ``pieces[i].end_time == pieces[i + 1].start_time``; same ``dof``.
+        info : mapping, optional
+        """
+        pieces = list(pieces)
+        if not pieces:
+            raise ValueError("pieces must hold at least one trajectory, got none")
+        for i, (left, right) in enumerate(zip(pieces, pieces[1:])):
+            if left.dof != right.dof:
+                raise ValueError(f"pieces[{i}] has dof {left.dof} but pieces[{i + 1}] has {right.dof}")
+            if not np.isclose(left.end_time, right.start_time, rtol=0, atol=1e-12 * max(1, abs(left.end_time))):
+                raise ValueError(
+                    f"pieces[{i}] ends at {left.end_time} but pieces[{i + 1}] starts at {right.start_time}")
+        rational = any(p._rational for p in pieces)
+        order = max(p._ppoly.c.shape[0] for p in pieces)
+        blocks = [_pad_order(p._homogeneous() if rational else p._ppoly.c, order) for p in pieces]
+        x = np.concatenate([pieces[0]._ppoly.x[:1]] + [p._ppoly.x[1:] for p in pieces])
+        return cls(PPoly.construct_fast(np.concatenate(blocks, axis=1), x), rational=rational, info=info)
+
+    def with_info(self, **info):
+        """The same trajectory with ``info`` entries added or replaced."""
+        return Trajectory(self._ppoly, self._rational, {**self._info, **info})
+
+    def shifted(self, offset):
+        """The same motion ``offset`` seconds later: ``q_new(t) = q(t - offset)``."""
+        ppoly = PPoly.construct_fast(self._ppoly.c, self._ppoly.x + float(offset))
+        return Trajectory(ppoly, self._rational, self._info)
+
+    # -- properties ------------------------------------------------------------------------------
+    @property
+    def start_time(self):
+        """float: first time of the motion (s)."""
+        return float(self._breakpoints[0])
+
+    @property
+    def end_time(self):
+        """float: last time of the motion (s)."""
+        return float(self._breakpoints[-1])
+
+    @property
+    def duration(self):
+        """float: ``end_time - start_time`` (s)."""
+        return self.end_time - self.start_time
+
+    @property
+    def dof(self):
+        """int: number of joints."""
+        return self._dof
+
+    @property
+    def breakpoints(self):
+        """ndarray, shape (m + 1,): segment and knot times (s), read-only."""
+        return self._breakpoints
+
+    @property
+    def is_rational(self):
+        """bool: True when some piece has a non-constant denominator (a NURBS piece)."""
+        return self._rational
+
+    @property
+    def info(self):
+        """Mapping: planner-specific details, read-only."""
+        return self._info
+
+    # -- evaluation ------------------------------------------------------------------------------
+    def __call__(self, t, nu=0):
+        """Evaluate the ``nu``-th time derivative.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (...)
+            Times (s). Outside the time range the end state is held (derivatives zero).
+        nu : int, 0..3
+            0 position (rad), 1 velocity (rad/s), 2 acceleration (rad/s^2), 3 jerk (rad/s^3).
+
+        Returns
+        -------
+        ndarray, shape t.shape + (dof,)
+        """
+        if nu not in range(MAX_DERIVATIVE + 1):
+            raise ValueError(f"nu must be one of 0..{MAX_DERIVATIVE}, got {nu!r}")
+        t = np.asarray(t, dtype=float)
+        flat = t.reshape(-1)
+        clipped = np.clip(flat, self.start_time, self.end_time)
+        values = self._derivatives(clipped, nu)[nu]
+        if nu > 0:
+            values[(flat < self.start_time) | (flat > self.end_time)] = 0.0
+        return values.reshape(t.shape + (self._dof,))
+
+    def sample(self, period):
+        """Sample positions, velocities and accelerations every ``period`` seconds.
+
+        Parameters
+        ----------
+        period : float
+            Sample spacing (s), > 0.
+
+        Returns
+        -------
+        Samples
+            ``times`` from ``start_time`` in steps of ``period``; the last sample is exactly at
+            ``end_time`` (a shorter last step rather than a missed end).
+        """
+        period = float(period)
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f"period must be a positive number of seconds, got {period!r}")
+        times = self.sample_times(period)
+        derivatives = self._derivatives(times, 2)
+        return Samples(times, *derivatives)
+
+    def sample_times(self, period):
+        """The time grid of :meth:`sample`: shape (m,), last entry exactly ``end_time``."""
+        steps = int(np.floor(self.duration / period * (1 + 1e-12)))
+        times = self.start_time + period * np.arange(steps + 1)
+        if self.end_time - times[-1] > 1e-9 * period:
+            times = np.append(times, self.end_time)
+        times[-1] = self.end_time
+        return times
+
+    def one_sided(self, t, nu, side):
+        """Left or right limit of the ``nu``-th derivative at times ``t`` (for jumps at breakpoints).
+
+        Parameters
+        ----------
+        t : array_like, shape (m,)
+            Times within the range (s).
+        nu : int, 0..3
+        side : {'left', 'right'}
+
+        Returns
+        -------
+        ndarray, shape (m, dof)
+        """
+        if side not in ('left', 'right'):
+            raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        x = self._ppoly.x
+        last = len(x) - 2
+        if side == 'right':
+            interval = np.clip(np.searchsorted(x, t, side='right') - 1, 0, last)
+        else:
+            interval = np.clip(np.searchsorted(x, t, side='left') - 1, 0, last)
+        local = t - x[interval]
+        coefficients = self._ppoly.c[:, interval, :]          # (k, m, cols)
+        order = coefficients.shape[0]
+        values = []
+        for k in range(nu + 1):
+            # k-th derivative of sum_i c_i (t - x)^(order-1-i) by Horner on the differentiated terms.
+            acc = np.zeros(coefficients.shape[1:])
+            for i in range(order - k):
+                power = order - 1 - i
+                factor = np.prod(np.arange(power - k + 1, power + 1)) if k else 1.0
+                acc = acc * local[:, None] + factor * coefficients[i]
+            values.append(acc)
+        if self._rational:
+            return rational_derivatives(values, nu)[nu]
+        return values[nu]
+
+    # -- internals -------------------------------------------------------------------------------
+    def _derivatives(self, t, nu):
+        """Derivatives 0..nu at times within the range: list of arrays shape (len(t), dof)."""
+        values = [self._ppoly(t, k) for k in range(nu + 1)]
+        if self._rational:
+            return rational_derivatives(values, nu)
+        return values
+
+    def _homogeneous(self):
+        """Coefficients with a weight column appended (ones for a polynomial trajectory)."""
+        if self._rational:
+            return self._ppoly.c
+        weight = np.zeros(self._ppoly.c.shape[:2] + (1,))
+        weight[-1] = 1.0
+        return np.concatenate([self._ppoly.c, weight], axis=2)
+
+    def __repr__(self):
+        kind = 'rational' if self._rational else 'polynomial'
+        method = self._info.get('method', '?')
+        return (f"Trajectory(method={method!r}, dof={self._dof}, start_time={self.start_time:g}, "
+                f"duration={self.duration:g}, pieces={len(self._breakpoints) - 1}, {kind})")
+
+
+def _pad_order(coefficients, order):
+    """Raise the polynomial order of PPoly coefficients (leading zeros)."""
+    missing = order - coefficients.shape[0]
+    if missing == 0:
+        return coefficients
+    pad = np.zeros((missing,) + coefficients.shape[1:])
+    return np.concatenate([pad, coefficients], axis=0)
