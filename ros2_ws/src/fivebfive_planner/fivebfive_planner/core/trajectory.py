@@ -1,4 +1,5 @@
 """The one trajectory type every planner returns: immutable, piecewise (rational) polynomial in time."""
+from math import factorial
 from types import MappingProxyType
 from typing import NamedTuple
 
@@ -99,23 +100,47 @@ class Trajectory:
         if coefficients.ndim != 3:
             raise ValueError(f"ppoly coefficients must have shape (k, m, dof), got {coefficients.shape}")
         x = finite_array('ppoly breakpoints', ppoly.x, ndim=1)
-        if denominator is None:
+        if np.any(np.diff(x) < 0) or x[-1] <= x[0]:
+            raise ValueError(f"ppoly breakpoints must be non-decreasing over a positive span, got {x}")
+        weight = None
+        if denominator is not None:
+            weight = finite_array('denominator coefficients', denominator.c)
+            if weight.ndim != 2 or weight.shape[1] != coefficients.shape[1]:
+                raise ValueError(
+                    f"denominator coefficients must have shape (k, {coefficients.shape[1]}), got {weight.shape}")
+            if not np.array_equal(np.asarray(denominator.x), x):
+                raise ValueError("denominator and numerator must share their breakpoints")
+        return cls.assemble(coefficients, x, weight, info)
+
+    @classmethod
+    def assemble(cls, coefficients, x, weight=None, info=None):
+        """Build from PPoly-layout arrays without checks (the planners' fast path).
+
+        Parameters
+        ----------
+        coefficients : ndarray, shape (k, m, dof)
+            Highest power first, local to each interval (PPoly's layout).
+        x : ndarray, shape (m + 1,)
+            Non-decreasing breakpoints (s); zero-length intervals are dropped.
+        weight : ndarray, shape (k2, m), optional
+            Denominator coefficients for a rational trajectory.
+        info : mapping, optional
+        """
+        # Repeated knots give zero-length intervals: they carry no motion, only confuse breakpoints.
+        keep = np.diff(x) > 0
+        x = np.append(x[:-1][keep], x[-1])
+        coefficients = coefficients[:, keep]
+        if weight is None:
             return cls(PPoly.construct_fast(coefficients, x), info=info)
-        weight = finite_array('denominator coefficients', denominator.c)
-        if weight.ndim != 2 or weight.shape[1] != coefficients.shape[1]:
-            raise ValueError(
-                f"denominator coefficients must have shape (k, {coefficients.shape[1]}), got {weight.shape}")
-        if not np.array_equal(np.asarray(denominator.x), x):
-            raise ValueError("denominator and numerator must share their breakpoints")
         order = max(coefficients.shape[0], weight.shape[0])
         stacked = np.concatenate(
-            [_pad_order(coefficients, order), _pad_order(weight[:, :, None], order)], axis=2)
+            [_pad_order(coefficients, order), _pad_order(weight[:, keep, None], order)], axis=2)
         return cls(PPoly.construct_fast(stacked, x), rational=True, info=info)
 
     @classmethod
     def from_spline(cls, spline, info=None):
         """Wrap a ``scipy.interpolate.BSpline`` whose values have shape (dof,)."""
-        return cls.from_ppoly(PPoly.from_spline(spline, extrapolate=False), info=info)
+        return cls.from_ppoly(spline_to_ppoly(spline), info=info)
 
     @classmethod
     def concatenate(cls, pieces, info=None):
@@ -302,6 +327,33 @@ class Trajectory:
         method = self._info.get('method', '?')
         return (f"Trajectory(method={method!r}, dof={self._dof}, start_time={self.start_time:g}, "
                 f"duration={self.duration:g}, pieces={len(self._breakpoints) - 1}, {kind})")
+
+
+def spline_to_ppoly(spline):
+    """The power-basis form of a ``scipy.interpolate.BSpline`` with values of any shape.
+
+    Parameters
+    ----------
+    spline : scipy.interpolate.BSpline
+        Degree k, coefficients shape (n, ...).
+
+    Returns
+    -------
+    scipy.interpolate.PPoly
+        Breakpoints: the distinct knots of the base interval; coefficients shape (k + 1, m, ...).
+
+    Notes
+    -----
+    Taylor expansion at each interval's left end: the coefficient of ``(t - x_i)^j`` is
+    ``s^(j)(x_i) / j!``, the right-hand derivative (``BSpline`` evaluates a knot in the interval to its
+    right). Unlike ``PPoly.from_spline`` it accepts vector-valued splines.
+    """
+    k = spline.k
+    base = spline.t[k:len(spline.t) - k]
+    x = np.unique(base)
+    left = x[:-1]
+    coefficients = np.stack([spline(left, nu=j) / factorial(j) for j in range(k, -1, -1)])
+    return PPoly.construct_fast(coefficients, x)
 
 
 def _pad_order(coefficients, order):

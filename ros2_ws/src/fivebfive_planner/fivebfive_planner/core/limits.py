@@ -1,0 +1,165 @@
+"""Kinematic limits and the uniform time scaling that makes any planned trajectory respect them."""
+from dataclasses import dataclass
+from typing import NamedTuple, Optional
+
+import numpy as np
+
+from ._checks import finite_array
+from .errors import PlanningError
+from .metrics import peak_abs
+
+# The derivative order of each limit, and the power by which a uniform time scaling s divides it.
+_ORDERS = (('max_velocity', 1), ('max_acceleration', 2), ('max_jerk', 3))
+# Peak |v|, |a|, |j| of the rest-to-rest quintic over distance D in time T: 15/8 D/T, 10/sqrt(3) D/T^2,
+# 60 D/T^3. They give each interval a duration before the exact scaling (Notes of assign_times).
+_REST_TO_REST_PEAKS = (15 / 8, 10 / np.sqrt(3), 60.0)
+_MIN_INTERVAL = 1e-3
+_SCALING_ATTEMPTS = 4
+
+
+class LimitUsage(NamedTuple):
+    """Peak over limit, per joint (0 where a joint is unlimited); > 1 means the limit is broken."""
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Per-joint kinematic limits; None means unlimited.
+
+    Parameters
+    ----------
+    max_velocity : float or array_like, shape (dof,), optional
+        rad/s, > 0.
+    max_acceleration : float or array_like, shape (dof,), optional
+        rad/s^2, > 0.
+    max_jerk : float or array_like, shape (dof,), optional
+        rad/s^3, > 0.
+    """
+
+    max_velocity: Optional[np.ndarray] = None
+    max_acceleration: Optional[np.ndarray] = None
+    max_jerk: Optional[np.ndarray] = None
+
+    def __post_init__(self):
+        for name, _ in _ORDERS:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            array = np.atleast_1d(finite_array(f"limits.{name}", value))
+            if array.ndim != 1:
+                raise ValueError(f"limits.{name} must be a scalar or shape (dof,), got shape {array.shape}")
+            if np.any(array <= 0):
+                raise ValueError(f"limits.{name} must be > 0, got {array.tolist()}")
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+
+    def for_dof(self, dof):
+        """The limits as ``[(order, array shape (dof,)), ...]`` for the set ones; checks their size."""
+        result = []
+        for name, order in _ORDERS:
+            value = getattr(self, name)
+            if value is None:
+                continue
+            if value.shape[0] not in (1, dof):
+                raise ValueError(f"limits.{name} has {value.shape[0]} entries but the waypoints have {dof} joints")
+            result.append((order, np.broadcast_to(value, (dof,))))
+        return result
+
+    def usage(self, trajectory):
+        """Peak over limit per joint and derivative.
+
+        Returns
+        -------
+        LimitUsage
+            Each field shape (dof,); 0 where unlimited.
+        """
+        usage = {1: np.zeros(trajectory.dof), 2: np.zeros(trajectory.dof), 3: np.zeros(trajectory.dof)}
+        for order, limit in self.for_dof(trajectory.dof):
+            usage[order] = peak_abs(trajectory, order) / limit
+        return LimitUsage(usage[1], usage[2], usage[3])
+
+    def scale_factor(self, trajectory):
+        """The uniform time scaling s that brings the largest peak exactly onto its limit.
+
+        ``s = max(v / v_max, sqrt(a / a_max), cbrt(j / j_max))`` over joints: stretching time by s
+        divides velocity by s, acceleration by s^2 and jerk by s^3. 0 when nothing is limited or the
+        trajectory does not move.
+        """
+        usage = self.usage(trajectory)
+        return float(max(np.max(usage.velocity), np.sqrt(np.max(usage.acceleration)),
+                         np.cbrt(np.max(usage.jerk))))
+
+    def assign_times(self, positions):
+        """Waypoint times from the limits, before exact scaling.
+
+        Parameters
+        ----------
+        positions : ndarray, shape (n, dof)
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            Starting at 0 s.
+
+        Notes
+        -----
+        Each interval gets the time a rest-to-rest quintic over the largest joint step would need to
+        stay within every limit (at least 1 ms, so repeated waypoints keep strictly increasing times).
+        The planner then scales the whole trajectory so its tightest limit is met exactly.
+        """
+        limits = self.for_dof(positions.shape[1])
+        if not limits:
+            raise ValueError("times=None needs at least one limit to assign times from, got Limits() with none")
+        steps = np.abs(np.diff(positions, axis=0))                        # (n - 1, dof)
+        intervals = np.full(steps.shape[0], _MIN_INTERVAL)
+        for order, limit in limits:
+            needed = (_REST_TO_REST_PEAKS[order - 1] * steps / limit) ** (1.0 / order)
+            intervals = np.maximum(intervals, needed.max(axis=1))
+        return np.concatenate([[0.0], np.cumsum(intervals)])
+
+
+def plan_within_limits(build, times, positions, limits):
+    """Run a planner's ``build(times)`` so the result honours ``limits``.
+
+    Parameters
+    ----------
+    build : callable
+        ``build(times) -> Trajectory`` for validated ``positions``; its result must stretch uniformly
+        when ``times`` do (true of every planner here: each is affine-invariant in time).
+    times : ndarray, shape (n,) or None
+        Given times are only ever slowed down; None means assign them from the limits and then scale
+        them so the tightest limit is met exactly (faster or slower).
+    positions : ndarray, shape (n, dof)
+    limits : Limits or None
+
+    Returns
+    -------
+    Trajectory
+        With ``info['time_scale']``: the factor applied to the input (or assigned) times.
+    """
+    if limits is None:
+        if times is None:
+            raise ValueError("times=None needs limits to assign times from, got limits=None")
+        return build(times).with_info(time_scale=1.0)
+    if not isinstance(limits, Limits):
+        raise ValueError(f"limits must be a Limits instance or None, got {type(limits).__name__}")
+    assigned = times is None
+    if assigned:
+        times = limits.assign_times(positions)
+    limits.for_dof(positions.shape[1])
+    trajectory = build(times)
+    total_scale = 1.0
+    for _ in range(_SCALING_ATTEMPTS):
+        scale = limits.scale_factor(trajectory)
+        if scale == 0.0 or (scale <= 1.0 and not (assigned and total_scale == 1.0)):
+            return trajectory.with_info(time_scale=total_scale)
+        # A hair more than exact, so rounding never leaves a peak a few ulps over its limit.
+        scale *= 1.0 + 1e-9
+        total_scale *= scale
+        trajectory = build(times[0] + (times - times[0]) * total_scale)
+    raise PlanningError(
+        f"time scaling did not converge: after {_SCALING_ATTEMPTS} attempts the peaks are still "
+        f"{limits.scale_factor(trajectory):.6g} times the limits")

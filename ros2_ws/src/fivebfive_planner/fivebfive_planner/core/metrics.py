@@ -1,0 +1,148 @@
+"""What a trajectory costs the robot: peaks, boundary states, jerk energy, jumps and waypoint error."""
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ._checks import waypoints as check_waypoints
+
+# Samples per piece for peak search: dense enough to bracket every local extremum of a quintic.
+_SAMPLES_PER_PIECE = 24
+_GOLDEN_ITERATIONS = 48
+# Gauss-Legendre nodes per piece: exact for the jerk^2 of quintics, ~1e-12 relative for NURBS pieces.
+_QUADRATURE_NODES = 8
+
+
+def dense_times(trajectory):
+    """A time grid with ``_SAMPLES_PER_PIECE`` samples in every piece and every breakpoint, shape (m,)."""
+    x = trajectory.breakpoints
+    fractions = np.linspace(0.0, 1.0, _SAMPLES_PER_PIECE, endpoint=False)
+    grid = x[:-1, None] + np.diff(x)[:, None] * fractions[None, :]
+    return np.append(grid.reshape(-1), x[-1])
+
+
+def peak_abs(trajectory, nu):
+    """The largest ``|q^(nu)(t)|`` per joint over the trajectory, shape (dof,).
+
+    Dense samples bracket each joint's largest value; a golden-section search inside the bracket
+    then finds the true maximum (a sampled peak underestimates it). One-sided limits at breakpoints
+    count too, since acceleration and jerk may jump there.
+    """
+    times = dense_times(trajectory)
+    values = np.abs(trajectory(times, nu))                       # (m, dof)
+    peaks = values.max(axis=0)
+    interior = trajectory.breakpoints[1:-1]
+    if interior.size:
+        left = np.abs(trajectory.one_sided(interior, nu, 'left')).max(axis=0)
+        peaks = np.maximum(peaks, left)
+    best = values.argmax(axis=0)
+    lo = times[np.maximum(best - 1, 0)]
+    hi = times[np.minimum(best + 1, len(times) - 1)]
+    joints = np.arange(trajectory.dof)
+
+    def value(t):
+        return np.abs(trajectory(t, nu)[joints, joints])   # joint j at its own time t[j]
+
+    ratio = (np.sqrt(5.0) - 1) / 2
+    inner_lo, inner_hi = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+    f_lo, f_hi = value(inner_lo), value(inner_hi)
+    for _ in range(_GOLDEN_ITERATIONS):
+        rightward = f_lo < f_hi                  # the maximum lies in [inner_lo, hi]
+        lo = np.where(rightward, inner_lo, lo)
+        hi = np.where(rightward, hi, inner_hi)
+        probe = np.where(rightward, lo + ratio * (hi - lo), hi - ratio * (hi - lo))
+        f_probe = value(probe)
+        inner_lo, inner_hi, f_lo, f_hi = (
+            np.where(rightward, inner_hi, probe), np.where(rightward, probe, inner_lo),
+            np.where(rightward, f_hi, f_probe), np.where(rightward, f_probe, f_lo))
+    return np.maximum(peaks, np.maximum(f_lo, f_hi))
+
+
+def jerk_squared_integral(trajectory):
+    """``∫ ||q'''(t)||^2 dt`` over the trajectory (rad^2/s^5), by Gauss-Legendre quadrature per piece."""
+    nodes, weights = np.polynomial.legendre.leggauss(_QUADRATURE_NODES)
+    x = trajectory.breakpoints
+    half = np.diff(x)[:, None] / 2
+    times = (x[:-1, None] + half * (nodes[None, :] + 1)).reshape(-1)
+    jerk_squared = np.sum(trajectory(times, 3) ** 2, axis=1).reshape(half.shape[0], -1)
+    return float(np.sum(half * weights[None, :] * jerk_squared))
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """Figures of one trajectory. Arrays are per joint; units rad, s.
+
+    Attributes
+    ----------
+    boundary_velocity, boundary_acceleration : ndarray, shape (2, dof)
+        ``|v|`` and ``|a|`` at the start (row 0) and the end (row 1).
+    peak_velocity, peak_acceleration, peak_jerk : ndarray, shape (dof,)
+        Largest ``|v|``, ``|a|``, ``|j|`` over the motion.
+    jerk_squared_integral : float
+        ``∫ ||q'''||^2 dt`` (rad^2/s^5): the smoothness cost min-jerk minimises.
+    max_acceleration_jump, max_jerk_jump : float
+        Largest difference of left and right limits at a breakpoint, over joints (rad/s^2, rad/s^3).
+    waypoint_error : float or None
+        Largest ``|q(t_i) - q_i|`` (rad) over the waypoints given to :func:`metrics`, else None.
+    duration : float
+        Length of the motion (s).
+    """
+
+    boundary_velocity: np.ndarray
+    boundary_acceleration: np.ndarray
+    peak_velocity: np.ndarray
+    peak_acceleration: np.ndarray
+    peak_jerk: np.ndarray
+    jerk_squared_integral: float
+    max_acceleration_jump: float
+    max_jerk_jump: float
+    waypoint_error: Optional[float]
+    duration: float
+
+    def as_dict(self):
+        """Plain Python types (lists and floats), ready for JSON."""
+        return {name: (value.tolist() if isinstance(value, np.ndarray) else value)
+                for name, value in self.__dict__.items()}
+
+
+def metrics(trajectory, waypoints=None):
+    """Measure a trajectory.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+    waypoints : tuple (times, positions), optional
+        ``times`` shape (n,) (s) and ``positions`` shape (n, dof) (rad) the trajectory should pass.
+
+    Returns
+    -------
+    Metrics
+    """
+    ends = np.array([trajectory.start_time, trajectory.end_time])
+    interior = trajectory.breakpoints[1:-1]
+
+    def largest_jump(nu):
+        if interior.size == 0:
+            return 0.0
+        jump = trajectory.one_sided(interior, nu, 'right') - trajectory.one_sided(interior, nu, 'left')
+        return float(np.max(np.abs(jump)))
+
+    waypoint_error = None
+    if waypoints is not None:
+        times, positions = check_waypoints(*waypoints)
+        if positions.shape[1] != trajectory.dof:
+            raise ValueError(
+                f"waypoint positions have {positions.shape[1]} joints but the trajectory has {trajectory.dof}")
+        waypoint_error = float(np.max(np.abs(trajectory(times) - positions)))
+    return Metrics(
+        boundary_velocity=np.abs(trajectory(ends, 1)),
+        boundary_acceleration=np.abs(trajectory(ends, 2)),
+        peak_velocity=peak_abs(trajectory, 1),
+        peak_acceleration=peak_abs(trajectory, 2),
+        peak_jerk=peak_abs(trajectory, 3),
+        jerk_squared_integral=jerk_squared_integral(trajectory),
+        max_acceleration_jump=largest_jump(2),
+        max_jerk_jump=largest_jump(3),
+        waypoint_error=waypoint_error,
+        duration=trajectory.duration,
+    )

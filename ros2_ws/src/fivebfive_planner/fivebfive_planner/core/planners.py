@@ -1,0 +1,282 @@
+"""5-B-5 and the methods it is measured against: 3-5-3, the cubic B-spline and the min-jerk bound.
+
+Every planner takes waypoint ``times`` (s, shape (n,), or None to assign them from ``limits``) and
+``positions`` (rad, shape (n, dof)), and returns a :class:`Trajectory` that passes through every waypoint
+at its time. All are affine-invariant in time, so :func:`plan_within_limits` can slow them uniformly.
+"""
+import numpy as np
+from scipy.interpolate import PPoly, make_interp_spline
+
+from ._checks import finite_array, waypoints as check_waypoints
+from .errors import PlanningError
+from .limits import plan_within_limits
+from .nurbs import make_interp_nurbs
+from .quintic import quintic_coefficients, quintic_segment
+from .trajectory import Trajectory, spline_to_ppoly
+
+NURBS_DEGREES = (3, 5)
+
+
+def bessel_state(times, positions):
+    """Velocity and acceleration at the middle of three waypoints, from the parabola through them.
+
+    Parameters
+    ----------
+    times : ndarray, shape (3,)
+    positions : ndarray, shape (3, dof)
+
+    Returns
+    -------
+    velocity, acceleration : ndarray, shape (dof,)
+        The Bessel tangent ``(h1 d0 + h0 d1) / (h0 + h1)`` and ``2 (d1 - d0) / (h0 + h1)``, with
+        ``h`` the interval lengths and ``d`` the chord slopes.
+    """
+    h0, h1 = np.diff(times)
+    d0, d1 = np.diff(positions, axis=0) / np.array([[h0], [h1]])
+    return (h1 * d0 + h0 * d1) / (h0 + h1), 2 * (d1 - d0) / (h0 + h1)
+
+
+def nurbs_weight_count(n, degree):
+    """Number of NURBS control points (and weights) 5-B-5 uses for ``n`` waypoints: ``n - 3 + degree``."""
+    return n - 3 + degree
+
+
+def plan_5b5(times, positions, *, degree=3, weights=None, limits=None):
+    """Plan the 5-B-5 trajectory: quintic, NURBS through the inner waypoints, quintic.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,), or None
+        Strictly increasing waypoint times (s). None: assigned from ``limits``.
+    positions : array_like, shape (n, dof)
+        Waypoints (rad), n >= 2.
+    degree : {3, 5}
+        Degree of the NURBS middle segment.
+    weights : array_like, shape (n - 3 + degree,), optional
+        NURBS weights (> 0), one per control point, shared by all joints (the curve is one NURBS in
+        joint space, as in the paper). Default: all ones. Only for n >= 4.
+    limits : Limits, optional
+        When given, the result never exceeds them (see :func:`plan_within_limits`).
+
+    Returns
+    -------
+    Trajectory
+        ``info`` holds ``method='5b5'``, ``degree``, ``weights``, ``segment_times`` (t0, t1, t_{n-2},
+        t_{n-1}), ``junction_velocities`` and ``junction_accelerations`` (shape (2, dof), at t1 and
+        t_{n-2}) and ``nurbs`` (the middle :class:`NurbsCurve`, None for n < 4).
+
+    Notes
+    -----
+    For n >= 4 (the paper's steps 1-5 of section 3.2):
+
+    1. The NURBS (time is its parameter) interpolates waypoints 1..n-2. Its end derivatives are
+       those of the parabola through the waypoint and its two neighbours: the Bessel tangent, and for
+       degree 5 also the parabola's acceleration (a quintic NURBS needs both, see
+       :func:`make_interp_nurbs`).
+    2. The first quintic goes from rest at waypoint 0 to the NURBS's position, velocity and
+       acceleration at t1; the last from the NURBS's state at t_{n-2} to rest at waypoint n-1.
+
+    The result is C2 everywhere, at rest (zero velocity and acceleration) at both ends.
+
+    n = 3: the NURBS shrinks to the single inner waypoint, so two quintics meet there with the Bessel
+    velocity and parabola acceleration. n = 2: one rest-to-rest quintic.
+    """
+    times, positions = check_waypoints(times, positions)
+    if degree not in NURBS_DEGREES:
+        raise ValueError(f"degree must be one of {NURBS_DEGREES}, got {degree!r}")
+    n = positions.shape[0]
+    if weights is not None:
+        if n < 4:
+            raise ValueError(f"weights need n >= 4 waypoints (a NURBS middle segment), got n={n}")
+        weights = finite_array('weights', weights, ndim=1)
+        expected = nurbs_weight_count(n, degree)
+        if weights.shape[0] != expected:
+            raise ValueError(
+                f"weights must have n - 3 + degree = {expected} entries for n={n}, degree={degree}, "
+                f"got {weights.shape[0]}")
+        if np.any(weights <= 0):
+            raise ValueError(f"weights must be > 0, got {weights.tolist()}")
+    return plan_within_limits(_guarded(lambda t: build_5b5(t, positions, degree, weights), '5b5'),
+                              times, positions, limits)
+
+
+def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
+    """5-B-5 on validated input, optionally with chosen junction states (no checks: internal).
+
+    Parameters
+    ----------
+    times : ndarray, shape (n,)
+    positions : ndarray, shape (n, dof)
+    degree : {3, 5}
+    weights : ndarray, shape (n - 3 + degree,) or None
+    junction_states : tuple of ndarray, optional
+        ``(velocities, accelerations)``, each shape (2, dof): the states at t1 and t_{n-2}, given to
+        the NURBS as end derivatives (accelerations only for degree 5). Default: Bessel rule.
+
+    Returns
+    -------
+    Trajectory
+    """
+    n = positions.shape[0]
+    info = {'method': '5b5', 'degree': degree, 'segment_times': np.unique(times[[0, 1, -2, -1]])}
+    if n == 2:
+        zeros = np.zeros_like(positions[0])
+        rest = quintic_segment(positions[0], zeros, zeros, positions[1], zeros, zeros, times[1] - times[0])
+        return rest.shifted(times[0]).with_info(**info, weights=None, nurbs=None,
+                                                 junction_velocities=None, junction_accelerations=None)
+    if junction_states is None:
+        first = bessel_state(times[:3], positions[:3])
+        last = bessel_state(times[-3:], positions[-3:])
+        junction_states = (np.stack([first[0], last[0]]), np.stack([first[1], last[1]]))
+    velocities, accelerations = junction_states
+    if n == 3:
+        nurbs = None
+    else:
+        orders = 1 if degree == 3 else 2
+        end_derivatives = np.stack([velocities, accelerations], axis=1)[:, :orders]   # (2, r, dof)
+        nurbs = make_interp_nurbs(times[1:-1], positions[1:-1], degree=degree, weights=weights,
+                                  end_derivatives=end_derivatives)
+        ends = times[[1, -2]]
+        velocities, accelerations = nurbs(ends, 1), nurbs(ends, 2)
+    zeros = np.zeros_like(positions[0])
+    first = Trajectory(PPoly.construct_fast(
+        quintic_coefficients(positions[0], zeros, zeros, positions[1], velocities[0], accelerations[0],
+                             times[1] - times[0]), times[:2]))
+    last = Trajectory(PPoly.construct_fast(
+        quintic_coefficients(positions[-2], velocities[1], accelerations[1], positions[-1], zeros, zeros,
+                             times[-1] - times[-2]), times[-2:]))
+    middle = [] if nurbs is None else [nurbs.to_trajectory()]
+    info.update(weights=None if nurbs is None else nurbs.weights, nurbs=nurbs,
+                junction_velocities=velocities, junction_accelerations=accelerations)
+    return Trajectory.concatenate([first, *middle, last], info=info)
+
+
+def plan_353(times, positions, *, limits=None):
+    """Plan the classic 3-5-3 trajectory, generalised to any n >= 4.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,), or None
+        Strictly increasing waypoint times (s); None: assigned from ``limits``.
+    positions : array_like, shape (n, dof)
+        Waypoints (rad), n >= 4.
+    limits : Limits, optional
+
+    Returns
+    -------
+    Trajectory
+        ``info['method'] == '353'``.
+
+    Notes
+    -----
+    A cubic from rest at waypoint 0 to waypoint 1, a cubic from waypoint n-2 to rest at waypoint n-1,
+    and quintics in between. For n = 4 this is the textbook 3-5-3 (14 conditions: positions, rest at
+    both ends, C2 at the two junctions). Each end cubic is fixed by its three rest conditions and its
+    far waypoint; its velocity and acceleration at the junction are then imposed on the quintic part.
+    For n > 4 the quintic pieces are joined with C4 continuity (the quintic spline with those end
+    states), which is the count that makes the system square.
+    """
+    times, positions = check_waypoints(times, positions, min_points=4)
+    return plan_within_limits(_guarded(lambda t: _build_353(t, positions), '353'), times, positions, limits)
+
+
+def _build_353(times, positions):
+    h_first, h_last = times[1] - times[0], times[-1] - times[-2]
+    rise_first = positions[1] - positions[0]
+    fall_last = positions[-2] - positions[-1]
+    zeros = np.zeros_like(positions[0])
+    # q0 + D (t/T)^3 and q_end + D' (1 - t/T)^3, in the power basis PPoly uses.
+    first = np.stack([rise_first / h_first**3, zeros, zeros, positions[0]])[:, None, :]
+    last = np.stack([-fall_last / h_last**3, 3 * fall_last / h_last**2, -3 * fall_last / h_last,
+                     positions[-2]])[:, None, :]
+    start_state = [(1, 3 * rise_first / h_first), (2, 6 * rise_first / h_first**2)]
+    end_state = [(1, -3 * fall_last / h_last), (2, 6 * fall_last / h_last**2)]
+    middle = make_interp_spline(times[1:-1], positions[1:-1], k=5, bc_type=(start_state, end_state))
+    pieces = [Trajectory(PPoly.construct_fast(first, times[:2])), _spline_trajectory(middle),
+              Trajectory(PPoly.construct_fast(last, times[-2:]))]
+    return Trajectory.concatenate(pieces, info={'method': '353'})
+
+
+def plan_bspline(times, positions, *, limits=None):
+    """Plan the paper's B-spline baseline: the natural cubic spline through all waypoints.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,), or None
+    positions : array_like, shape (n, dof), n >= 2
+    limits : Limits, optional
+
+    Returns
+    -------
+    Trajectory
+        ``info['method'] == 'bspline'``.
+
+    Notes
+    -----
+    Natural ends (zero acceleration) leave the end velocities non-zero: the start-stop defect the
+    paper shows in its Fig. 6. Kept on purpose: it is the baseline.
+    """
+    times, positions = check_waypoints(times, positions)
+
+    def build(t):
+        if positions.shape[0] == 2:   # a natural cubic through two points is the straight line
+            spline = make_interp_spline(t, positions, k=1)
+        else:
+            spline = make_interp_spline(t, positions, k=3, bc_type='natural')
+        return _spline_trajectory(spline, {'method': 'bspline'})
+
+    return plan_within_limits(_guarded(build, 'bspline'), times, positions, limits)
+
+
+def plan_minjerk(times, positions, *, limits=None):
+    """Plan the minimum-jerk interpolant: the lower bound for every rest-to-rest method.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,), or None
+    positions : array_like, shape (n, dof), n >= 2
+    limits : Limits, optional
+
+    Returns
+    -------
+    Trajectory
+        ``info['method'] == 'minjerk'``.
+
+    Notes
+    -----
+    Among all C2 functions through the waypoints at their times with zero velocity and acceleration at
+    both ends, ``∫ ||q'''||^2 dt`` is least for the quintic spline with knots at the waypoints and C4
+    continuity there (its Euler-Lagrange equation is q^(6) = 0 on each interval; the natural interior
+    conditions give C4). That is scipy's ``make_interp_spline(k=5)`` with first and second derivatives
+    zero at both ends.
+    """
+    times, positions = check_waypoints(times, positions)
+    rest = [(1, np.zeros(positions.shape[1])), (2, np.zeros(positions.shape[1]))]
+
+    def build(t):
+        spline = make_interp_spline(t, positions, k=5, bc_type=(rest, rest))
+        return _spline_trajectory(spline, {'method': 'minjerk'})
+
+    return plan_within_limits(_guarded(build, 'minjerk'), times, positions, limits)
+
+
+def _spline_trajectory(spline, info=None):
+    """A scipy ``BSpline`` as a Trajectory, without re-checking what scipy computed."""
+    ppoly = spline_to_ppoly(spline)
+    return Trajectory.assemble(ppoly.c, ppoly.x, info=info)
+
+
+def _guarded(build, method):
+    """``build`` that reports a failed solve or a non-finite result as PlanningError, never returns it."""
+
+    def guarded_build(times):
+        try:
+            trajectory = build(times)
+        except np.linalg.LinAlgError as error:
+            raise PlanningError(f"{method}: the interpolation system is singular ({error})") from error
+        for nu in range(3):
+            if not np.all(np.isfinite(trajectory(trajectory.breakpoints, nu))):
+                raise PlanningError(f"{method}: the solve produced a non-finite trajectory (ill-conditioned times)")
+        return trajectory
+
+    return guarded_build
