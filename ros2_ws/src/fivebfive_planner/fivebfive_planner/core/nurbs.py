@@ -1,0 +1,562 @@
+"""NURBS curves: exact rational derivatives, the paper's weight factor, banded global interpolation.
+
+A NURBS curve of degree ``p`` with knots ``t``, control points ``P_i`` and weights ``w_i`` is
+
+    C(u) = A(u) / w(u),   A(u) = sum_i N_{i,p}(u) w_i P_i,   w(u) = sum_i N_{i,p}(u) w_i,
+
+the perspective image of the polynomial B-spline ``(A, w)`` in homogeneous coordinates (the paper's
+eq. 1-4). Evaluation uses that B-spline (``scipy.interpolate.BSpline``, compiled) and Piegl & Tiller's
+algorithm A4.2 for the derivatives of the quotient.
+
+References
+----------
+.. [1] The 5-B-5 paper, ``shared/seed``: eq. 1-4 (NURBS), eq. 5-7 and Fig. 1 (weight factor),
+       eq. 8-9 (interpolation through the data points).
+.. [2] L. Piegl, W. Tiller, *The NURBS Book*, 2nd ed., Springer 1997: A2.2/A2.3 (basis functions and
+       their derivatives), A4.2 (rational derivatives), section 4.5 (modification of weights),
+       section 9.2 and eq. 9.8 (global interpolation, knot averaging).
+"""
+from math import comb, factorial
+
+import numpy as np
+from scipy.interpolate import BSpline, PPoly
+from scipy.linalg import LinAlgError, solve_banded
+
+from ._checks import finite_array, strictly_increasing
+from .errors import PlanningError
+from .trajectory import MAX_DERIVATIVE, Trajectory, rational_derivatives
+
+__all__ = ['NurbsCurve', 'make_interp_nurbs']
+
+
+class NurbsCurve:
+    """An immutable NURBS curve ``C(u)`` in ``dim`` dimensions.
+
+    Parameters
+    ----------
+    degree : int
+        Polynomial degree ``p`` >= 1.
+    knots : array_like, shape (n + p + 1,)
+        Non-decreasing, finite. The curve is defined on ``domain = (knots[p], knots[n])``.
+    control_points : array_like, shape (n, dim)
+        Finite, ``n >= p + 1``.
+    weights : array_like, shape (n,)
+        Finite and > 0.
+
+    Notes
+    -----
+    All arrays are copied and read-only. The knots need not be clamped, but interpolation
+    (:func:`make_interp_nurbs`) produces clamped curves, which start at ``P_0`` and end at ``P_{n-1}``.
+    """
+
+    __slots__ = ('_degree', '_knots', '_control_points', '_weights', '_homogeneous')
+
+    def __init__(self, degree, knots, control_points, weights):
+        degree = _checked_degree(degree)
+        knots = finite_array('knots', knots, ndim=1)
+        steps = np.diff(knots)
+        if np.any(steps < 0):
+            i = int(np.argmax(steps < 0))
+            raise ValueError(
+                f"knots must be non-decreasing, got knots[{i}]={knots[i]!r} > knots[{i + 1}]={knots[i + 1]!r}")
+        control_points = finite_array('control_points', control_points, ndim=2)
+        n, dim = control_points.shape
+        if dim < 1:
+            raise ValueError(f"control_points must have at least one coordinate, got shape {control_points.shape}")
+        if n < degree + 1:
+            raise ValueError(f"degree {degree} needs at least {degree + 1} control points, got n={n}")
+        if knots.shape[0] != n + degree + 1:
+            raise ValueError(
+                f"knots must have n + degree + 1 = {n + degree + 1} entries for n={n} control points, "
+                f"got {knots.shape[0]}")
+        if not knots[degree] < knots[n]:
+            raise ValueError(
+                f"knots must give a non-empty domain, got knots[{degree}]={knots[degree]!r} "
+                f"== knots[{n}]={knots[n]!r}")
+        weights = finite_array('weights', weights, ndim=1)
+        if weights.shape != (n,):
+            raise ValueError(f"weights must have shape ({n},) like the control points, got {weights.shape}")
+        _check_positive_weights(weights)
+        self._set(degree, knots.copy(), control_points.copy(), weights.copy())
+
+    @classmethod
+    def _construct_fast(cls, degree, knots, control_points, weights):
+        """A curve from already validated arrays it may own (no checks, no copies)."""
+        curve = object.__new__(cls)
+        curve._set(degree, knots, control_points, weights)
+        return curve
+
+    def _set(self, degree, knots, control_points, weights):
+        for array in (knots, control_points, weights):
+            array.setflags(write=False)
+        self._degree = degree
+        self._knots = knots
+        self._control_points = control_points
+        self._weights = weights
+        homogeneous = np.column_stack([control_points * weights[:, None], weights])
+        self._homogeneous = BSpline.construct_fast(knots, homogeneous, degree, extrapolate=False)
+
+    # -- properties ------------------------------------------------------------------------------
+    @property
+    def degree(self):
+        """int: polynomial degree ``p``."""
+        return self._degree
+
+    @property
+    def knots(self):
+        """ndarray, shape (n + p + 1,): the knot vector, read-only."""
+        return self._knots
+
+    @property
+    def control_points(self):
+        """ndarray, shape (n, dim): the control points ``P_i``, read-only."""
+        return self._control_points
+
+    @property
+    def weights(self):
+        """ndarray, shape (n,): the weights ``w_i`` > 0, read-only."""
+        return self._weights
+
+    @property
+    def dim(self):
+        """int: number of coordinates of a curve point."""
+        return self._control_points.shape[1]
+
+    @property
+    def domain(self):
+        """tuple of float: ``(knots[p], knots[n])``, the parameter range of the curve."""
+        return float(self._knots[self._degree]), float(self._knots[-self._degree - 1])
+
+    # -- evaluation ------------------------------------------------------------------------------
+    def __call__(self, u, nu=0):
+        """The ``nu``-th derivative ``d^nu C / du^nu``.
+
+        Parameters
+        ----------
+        u : float or array_like, shape (...)
+            Parameters within :attr:`domain` (no extrapolation).
+        nu : int, 0..3
+
+        Returns
+        -------
+        ndarray, shape u.shape + (dim,)
+            (dim,) for a scalar ``u``, (len(u), dim) for a 1-D array.
+
+        Notes
+        -----
+        With ``A^(k)`` and ``w^(k)`` the derivatives of the homogeneous B-spline (P&T A4.2, eq. 4.8):
+        ``C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w``.
+        """
+        if nu not in range(MAX_DERIVATIVE + 1):
+            raise ValueError(f"nu must be one of 0..{MAX_DERIVATIVE}, got {nu!r}")
+        u = np.asarray(u, dtype=float)
+        flat = u.reshape(-1)
+        self._check_in_domain(flat, scalar=u.ndim == 0)
+        values = [self._homogeneous(flat, k) for k in range(nu + 1)]
+        return rational_derivatives(values, nu)[nu].reshape(u.shape + (self.dim,))
+
+    def to_trajectory(self, info=None):
+        """The curve as a rational :class:`Trajectory` whose time is the parameter ``u`` (s).
+
+        Parameters
+        ----------
+        info : mapping, optional
+            Passed to the trajectory.
+
+        Returns
+        -------
+        Trajectory
+            On ``domain``; breakpoints are the distinct knots within it (repeated knots give no
+            zero-length pieces). ``trajectory(u, nu) == curve(u, nu)`` on the domain.
+        """
+        p = self._degree
+        inside = self._knots[p:len(self._knots) - p]
+        nonempty = np.flatnonzero(np.diff(inside) > 0)
+        left = inside[nonempty]
+        breakpoints = np.append(left, inside[-1])
+        # Power-basis coefficients of each piece: its Taylor expansion at the left end, as
+        # PPoly.from_spline computes them (which handles one column only).
+        coefficients = np.stack(
+            [self._homogeneous(left, k) / factorial(k) for k in range(p, -1, -1)])
+        numerator = PPoly.construct_fast(coefficients[:, :, :-1], breakpoints)
+        denominator = PPoly.construct_fast(coefficients[:, :, -1], breakpoints)
+        return Trajectory.from_ppoly(numerator, denominator, info=info)
+
+    # -- the weight factor -----------------------------------------------------------------------
+    def with_weight(self, j, weight):
+        """The same curve with weight ``w_j`` replaced by ``weight``.
+
+        Parameters
+        ----------
+        j : int
+            Control point index, 0 <= j < n.
+        weight : float
+            New weight, finite and > 0.
+
+        Returns
+        -------
+        NurbsCurve
+        """
+        j = self._checked_index(j)
+        weight = float(weight)
+        if not (np.isfinite(weight) and weight > 0):
+            raise ValueError(f"weight must be finite and > 0, got {weight!r}")
+        weights = self._weights.copy()
+        weights[j] = weight
+        return NurbsCurve._construct_fast(self._degree, self._knots, self._control_points, weights)
+
+    def weight_for_displacement(self, u, j, distance):
+        """The weight ``w_j`` that moves the point ``C(u)`` by ``distance`` along the line to ``P_j``.
+
+        Parameters
+        ----------
+        u : float
+            Parameter within :attr:`domain` and inside the support of ``N_j``.
+        j : int
+            Control point index, 0 <= j < n.
+        distance : float
+            How far ``C(u)`` moves, in the units of the control points: > 0 toward ``P_j``,
+            < 0 away from it (toward ``R = C(u; w_j = 0)``).
+
+        Returns
+        -------
+        float
+            The new weight, > 0.
+
+        Raises
+        ------
+        ValueError
+            ``N_j(u) = 0`` (changing ``w_j`` cannot move ``C(u)``); ``C(u)`` coincides with ``P_j``;
+            pulling by at least ``|P_j C(u)|`` (the point would pass ``P_j``); pushing by at least
+            ``|R C(u)|`` (the weight would have to be <= 0).
+
+        Notes
+        -----
+        ``C(u; w_j)`` moves on the line through ``R`` and ``P_j``: ``C = (1 - t) R + t P_j`` with
+        ``t = R_j(u) = N_j w_j / sum_i N_i w_i`` (paper eq. 5). The cross ratio (eq. 6) fixes the new
+        weight; written with ``a = |P_j C(u)|`` and ``d = |distance|`` the paper's eq. 7 is
+
+            pull:  w_new = w_j [1 + d / (t (a - d))]
+            push:  w_new = w_j [1 - d / (t (a + d))]
+
+        (from ``w_new / w_j = (a / b) / (a' / b')`` with ``b = |R C(u)| = t a / (1 - t)`` and
+        ``a' = a -+ d``, ``b' = b +- d``). P&T section 4.5.2 gives the same rule.
+        """
+        j = self._checked_index(j)
+        distance = float(distance)
+        if not np.isfinite(distance):
+            raise ValueError(f"distance must be finite, got {distance!r}")
+        u = np.asarray(u, dtype=float)
+        if u.ndim != 0:
+            raise ValueError(f"u must be a scalar parameter, got shape {u.shape}")
+        self._check_in_domain(u.reshape(1), scalar=True)
+        basis_j, weight_sum = self._basis_function_and_weight(float(u), j)
+        if basis_j == 0:
+            raise ValueError(
+                f"u={float(u)!r} is outside the support [{self._knots[j]}, {self._knots[j + self._degree + 1]}] "
+                f"of control point j={j}: N_j(u)=0, so w_j cannot move C(u)")
+        ratio = basis_j * self._weights[j] / weight_sum
+        point = self(float(u))
+        offset = float(np.linalg.norm(self._control_points[j] - point))
+        scale = max(1.0, float(np.max(np.abs(self._control_points))))
+        if offset <= 1e-14 * scale:
+            raise ValueError(
+                f"C(u={float(u)!r}) coincides with control point j={j}, so w_j cannot move it along a line")
+        old = float(self._weights[j])
+        if distance >= 0:
+            if distance >= offset:
+                raise ValueError(
+                    f"distance={distance!r} pulls C(u) to or past P_{j}, which is only {offset!r} away")
+            new = old * (1 + distance / (ratio * (offset - distance)))
+        else:
+            new = old * (1 - (-distance) / (ratio * (offset - distance)))
+            if not new > 0:
+                limit = offset * ratio / (1 - ratio)
+                raise ValueError(
+                    f"distance={distance!r} pushes C(u) to or past R = C(u; w_{j}=0), which is only "
+                    f"{limit!r} away: the weight would be {new!r} <= 0")
+        if not np.isfinite(new):
+            raise ValueError(f"distance={distance!r} needs a weight w_{j} that is not finite")
+        return new
+
+    def pulled_toward(self, u, j, distance):
+        """``with_weight(j, weight_for_displacement(u, j, distance))``: C(u) moved by ``distance``."""
+        return self.with_weight(j, self.weight_for_displacement(u, j, distance))
+
+    # -- internals -------------------------------------------------------------------------------
+    def _check_in_domain(self, flat, scalar):
+        start, end = self.domain
+        outside = ~((flat >= start) & (flat <= end))   # NaN is outside too
+        if np.any(outside):
+            i = int(np.argmax(outside))
+            where = 'u' if scalar else f'u[{i}]'
+            raise ValueError(f"u must lie in the domain [{start!r}, {end!r}], got {where}={flat[i]!r}")
+
+    def _checked_index(self, j):
+        n = len(self._weights)
+        if isinstance(j, bool) or not isinstance(j, (int, np.integer)) or not 0 <= j < n:
+            raise ValueError(f"j must be a control point index in 0..{n - 1}, got {j!r}")
+        return int(j)
+
+    def _basis_function_and_weight(self, u, j):
+        """``N_j(u)`` and ``w(u) = sum_i N_i(u) w_i`` at one parameter."""
+        span = _spans(self._knots, self._degree, np.array([u]))
+        basis = _basis_derivatives(self._knots, self._degree, np.array([u]), span, 0)[0, 0]
+        first = int(span[0]) - self._degree
+        weight_sum = float(basis @ self._weights[first:first + self._degree + 1])
+        local = j - first
+        return (float(basis[local]) if 0 <= local <= self._degree else 0.0), weight_sum
+
+    def __repr__(self):
+        start, end = self.domain
+        return (f"NurbsCurve(degree={self._degree}, n={len(self._weights)}, dim={self.dim}, "
+                f"domain=[{start:g}, {end:g}])")
+
+
+def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
+    """The NURBS curve through ``points`` at parameters ``u`` for given weights (global interpolation).
+
+    Parameters
+    ----------
+    u : array_like, shape (m,)
+        Strictly increasing, finite parameters (for a trajectory: times in s), m >= 2.
+    points : array_like, shape (m, dim)
+        The data points ``Q_k``; the curve satisfies ``C(u_k) = Q_k``.
+    degree : int, optional
+        Degree ``p`` >= 1 (default 3).
+    weights : array_like, shape (n,), optional
+        Weights of the ``n = m + 2 r`` control points, > 0; default all ones (a plain B-spline).
+    end_derivatives : array_like, shape (2, r, dim), optional
+        ``end_derivatives[0, k - 1]`` is ``d^k C / du^k`` at ``u[0]``, ``end_derivatives[1, k - 1]`` at
+        ``u[-1]``, for the orders k = 1..r with 1 <= r <= p - 1. Default: none (r = 0).
+
+    Returns
+    -------
+    NurbsCurve
+        Clamped, degree ``p``, ``n = m + 2 r`` control points, domain ``[u[0], u[-1]]``.
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, non-finite values, ``u`` not strictly increasing, bad degree, weights <= 0, too
+        few points (``n < p + 1``), ``r`` outside 1..p-1.
+    PlanningError
+        The collocation system is singular or its solution is not finite.
+
+    Notes
+    -----
+    **Equations** (the paper's eq. 8-9, for any degree and any weights). ``C(u_k) = Q_k`` is
+    ``sum_i N_i(u_k) w_i P_i = w(u_k) Q_k`` and an end derivative of order k is
+    ``A^(k) = sum_{i=0..k} binom(k, i) w^(i) C^(k-i)`` (from A4.2), e.g.
+    ``sum_i N_i'(u_0) w_i P_i = w(u_0) D_1 + w'(u_0) Q_0``: every row is linear in the control points
+    and touches at most p + 1 neighbouring ones. Rows are ordered as in
+    ``scipy.interpolate.make_interp_spline`` -- first point, start derivatives of order 1..r, interior
+    points, end derivatives of order r..1, last point -- which keeps the matrix banded; it is solved
+    with ``scipy.linalg.solve_banded`` (LAPACK gbsv, partial pivoting). Cost O(m p^2 dim).
+
+    **Knot vector.** Clamped: ``p + 1`` copies of ``u[0]`` and of ``u[-1]``, with ``n - p - 1`` interior
+    knots:
+
+    - odd p with r = (p - 1) / 2 (cubic with first derivatives, quintic with first and second):
+      the interior data parameters ``u[1], ..., u[m - 2]`` -- the classical complete spline, the knots
+      ``make_interp_spline(u, points, p, bc_type=...)`` uses for that case;
+    - otherwise knot averaging (P&T eq. 9.8) on the parameters padded with r copies of each end
+      parameter, ``v = (u_0 [r times], u_0..u_{m-1}, u_{m-1} [r times])``:
+      ``knot_{j+p} = (v_j + ... + v_{j+p-1}) / p`` for j = 1..n-p-1 (Schoenberg-Whitney holds, so the
+      system is non-singular).
+    """
+    degree = _checked_degree(degree)
+    u = finite_array('u', u, ndim=1)
+    points = finite_array('points', points, ndim=2)
+    m, dim = points.shape
+    if u.shape[0] != m:
+        raise ValueError(f"u {u.shape} and points {points.shape} disagree on the number of points")
+    if m < 2:
+        raise ValueError(f"need at least 2 points, got m={m}")
+    if dim < 1:
+        raise ValueError(f"points must have at least one coordinate, got shape {points.shape}")
+    strictly_increasing('u', u)
+    if end_derivatives is None:
+        orders = 0
+    else:
+        end_derivatives = finite_array('end_derivatives', end_derivatives, ndim=3)
+        if end_derivatives.shape[0] != 2 or end_derivatives.shape[2] != dim:
+            raise ValueError(
+                f"end_derivatives must have shape (2, r, {dim}) for points of dim {dim}, "
+                f"got {end_derivatives.shape}")
+        orders = end_derivatives.shape[1]
+        if not 1 <= orders <= degree - 1:
+            raise ValueError(
+                f"end_derivatives must prescribe r = 1..degree-1 = 1..{degree - 1} orders for degree "
+                f"{degree}, got r={orders}")
+    n = m + 2 * orders
+    if n < degree + 1:
+        raise ValueError(
+            f"degree {degree} needs at least {degree + 1} control points, but m={m} points with r={orders} "
+            f"end derivatives give n={n}")
+    if weights is None:
+        weights = np.ones(n)
+    else:
+        weights = finite_array('weights', weights, ndim=1)
+        if weights.shape != (n,):
+            raise ValueError(
+                f"weights must have shape ({n},): one per control point, n = m + 2r = {m} + 2*{orders}, "
+                f"got {weights.shape}")
+        _check_positive_weights(weights)
+        weights = weights.copy()
+
+    knots = _interpolation_knots(u, degree, orders)
+    spans = _spans(knots, degree, u)
+    # Row k: coefficients of P_{first[k]}..P_{first[k]+p} and right-hand side.
+    weighted = _basis_derivatives(knots, degree, u, spans, 0)[:, 0] * _local(weights, spans, degree)
+    point_rows = weighted
+    point_rhs = points * weighted.sum(axis=1)[:, None]
+    point_first = spans - degree
+    if orders == 0:
+        coefficients, rhs, first = point_rows, point_rhs, point_first
+    else:
+        ends = np.array([0, m - 1])
+        end_spans = spans[ends]
+        # (2, r + 1, p + 1): derivatives 0..r of the weighted basis at u[0] and u[-1].
+        end_basis = (_basis_derivatives(knots, degree, u[ends], end_spans, orders)
+                     * _local(weights, end_spans, degree)[:, None, :])
+        weight_derivatives = end_basis.sum(axis=2)                       # w^(i) at both ends, (2, r + 1)
+        states = np.concatenate([points[ends][:, None, :], end_derivatives], axis=1)   # C^(0..r), (2, r+1, dim)
+        derivative_rhs = np.empty((2, orders, dim))
+        for k in range(1, orders + 1):
+            derivative_rhs[:, k - 1] = sum(
+                comb(k, i) * weight_derivatives[:, i, None] * states[:, k - i] for i in range(k + 1))
+        start_rows, end_rows = end_basis[0, 1:], end_basis[1, :0:-1]    # end rows: order r first
+        coefficients = np.concatenate([point_rows[:1], start_rows, point_rows[1:-1], end_rows, point_rows[-1:]])
+        rhs = np.concatenate([point_rhs[:1], derivative_rhs[0], point_rhs[1:-1],
+                              derivative_rhs[1, ::-1], point_rhs[-1:]])
+        first = np.concatenate([point_first[:1], np.full(orders, point_first[0]), point_first[1:-1],
+                                np.full(orders, point_first[-1]), point_first[-1:]])
+    control_points = _solve_banded_rows(coefficients, first, rhs)
+    return NurbsCurve._construct_fast(degree, knots, control_points, weights)
+
+
+# -- helpers -------------------------------------------------------------------------------------
+def _checked_degree(degree):
+    if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or degree < 1:
+        raise ValueError(f"degree must be an integer >= 1, got {degree!r}")
+    return int(degree)
+
+
+def _check_positive_weights(weights):
+    if np.any(weights <= 0):
+        i = int(np.argmax(weights <= 0))
+        raise ValueError(f"weights must be > 0, got weights[{i}]={weights[i]!r}")
+
+
+def _interpolation_knots(u, degree, orders):
+    """The clamped knot vector of :func:`make_interp_nurbs` (rule in its Notes)."""
+    if degree % 2 == 1 and orders == (degree - 1) // 2:
+        interior = u[1:-1]
+    else:
+        n = len(u) + 2 * orders
+        padded = np.concatenate([np.full(orders, u[0]), u, np.full(orders, u[-1])])
+        # Windows of p consecutive parameters; a sliding mean, not cumsum differences, keeps full
+        # precision for long parameter lists.
+        windows = np.lib.stride_tricks.sliding_window_view(padded, degree)[1:n - degree]
+        interior = windows.sum(axis=1) / degree
+    return np.concatenate([np.full(degree + 1, u[0]), interior, np.full(degree + 1, u[-1])])
+
+
+def _spans(knots, degree, u):
+    """Index s of the non-empty knot interval [t_s, t_{s+1}) holding each u (the last one at the end)."""
+    n = len(knots) - degree - 1
+    last = np.searchsorted(knots, knots[n], side='left') - 1
+    return np.minimum(np.searchsorted(knots, u, side='right') - 1, last)
+
+
+def _local(values, spans, degree):
+    """``values[s - p .. s]`` for each span s: shape (len(spans), p + 1)."""
+    return values[spans[:, None] - degree + np.arange(degree + 1)]
+
+
+def _basis_derivatives(knots, degree, u, spans, nu):
+    """Derivatives 0..nu of the p + 1 basis functions ``N_{s-p..s, p}`` that are non-zero at each u.
+
+    Parameters
+    ----------
+    knots : ndarray, shape (n + p + 1,)
+    degree : int
+    u : ndarray, shape (m,)
+    spans : ndarray of int, shape (m,)
+        From :func:`_spans`.
+    nu : int
+
+    Returns
+    -------
+    ndarray, shape (m, nu + 1, p + 1)
+        ``[k, a, b]``: the a-th derivative of ``N_{s_k - p + b}`` at ``u_k``.
+
+    Notes
+    -----
+    Cox-de Boor (P&T A2.2) vectorised over the points: stage q holds the degree-q functions. The
+    a-th derivative of the degree-p functions follows from the degree-(p-a) ones by applying a times
+    ``D N_{i,q+1} = (q+1) [N_{i,q} / (t_{i+q+1} - t_i) - N_{i+1,q} / (t_{i+q+2} - t_{i+1})]`` (P&T
+    eq. 2.9, the recursion A2.3 evaluates). The interval [t_s, t_{s+1}) is not empty, so no
+    denominator vanishes.
+    """
+    p = degree
+    m = len(u)
+    window = knots[spans[:, None] + np.arange(-p + 1, p + 1)]       # t_{s-p+1} .. t_{s+p}
+    column = u[:, None]
+    stages = [np.ones((m, 1))]
+    inverse_lengths = []
+    for q in range(p):
+        left = window[:, p - 1 - q:p]                                # t_{s-q} .. t_s
+        right = window[:, p:p + q + 1]                               # t_{s+1} .. t_{s+q+1}
+        inverse = 1.0 / (right - left)
+        scaled = stages[q] * inverse
+        raised = np.empty((m, q + 2))
+        raised[:, 1:] = (column - left) * scaled
+        raised[:, 0] = 0.0
+        raised[:, :-1] += (right - column) * scaled
+        stages.append(raised)
+        inverse_lengths.append(inverse)
+    result = np.zeros((m, nu + 1, p + 1))
+    result[:, 0] = stages[p]
+    for order in range(1, min(nu, p) + 1):
+        derivative = stages[p - order]
+        for q in range(p - order, p):
+            scaled = derivative * inverse_lengths[q]
+            derivative = np.empty((m, q + 2))
+            derivative[:, 1:] = scaled
+            derivative[:, 0] = 0.0
+            derivative[:, :-1] -= scaled
+            derivative *= q + 1
+        result[:, order] = derivative
+    return result
+
+
+def _solve_banded_rows(coefficients, first, rhs):
+    """Solve the square system whose row k is ``coefficients[k]`` at columns ``first[k] + 0..p``.
+
+    Parameters
+    ----------
+    coefficients : ndarray, shape (n, p + 1)
+    first : ndarray of int, shape (n,)
+    rhs : ndarray, shape (n, dim)
+
+    Returns
+    -------
+    ndarray, shape (n, dim)
+    """
+    n, width = coefficients.shape
+    rows = np.arange(n)
+    lower = int(np.max(rows - first))
+    upper = int(np.max(first + width - 1 - rows))
+    columns = first[:, None] + np.arange(width)
+    banded = np.zeros((lower + upper + 1, n))
+    banded[upper + rows[:, None] - columns, columns] = coefficients
+    try:
+        solution = solve_banded((lower, upper), banded, rhs, overwrite_ab=True, overwrite_b=True,
+                                check_finite=False)
+    except LinAlgError as error:
+        raise PlanningError(f"the interpolation system could not be solved: {error}") from error
+    if not np.all(np.isfinite(solution)):
+        raise PlanningError("the interpolation system gave non-finite control points")
+    return solution
