@@ -22,6 +22,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
+            'planner_node = fivebfive_planner.planner_node:main',
         ],
     },
 )

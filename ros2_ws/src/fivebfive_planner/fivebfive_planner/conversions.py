@@ -1,0 +1,278 @@
+"""Messages <-> numpy for the planner node: the only module that reads or writes message fields.
+
+Incoming ``JointTrajectory`` waypoints are validated here, once, with errors that name the field, the
+point index and the value (``points[3].positions[1] = nan``); the core then receives plain arrays.
+Outgoing trajectories are built either as CDR bytes (:func:`to_joint_trajectory_cdr`, fast) or as a
+message object (:func:`to_joint_trajectory_msg`, for callers that need one).
+"""
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from .cdr import encode_joint_trajectory, split_seconds
+
+_POINT_ARRAYS = ('positions', 'velocities', 'accelerations', 'effort')
+
+
+@dataclass(frozen=True)
+class Waypoints:
+    """A validated waypoint request, in the configured joint order.
+
+    Attributes
+    ----------
+    times : ndarray, shape (n,), or None
+        ``time_from_start`` of each waypoint (s), strictly increasing; None when all were zero
+        (the planner assigns times from the limits).
+    positions : ndarray, shape (n, dof)
+        rad, columns in the configured ``joint_names`` order.
+    stamp : tuple of int
+        ``header.stamp`` as ``(sec, nanosec)``; ``(0, 0)`` means "start on receipt".
+    frame_id : str
+    ignored_fields : tuple of str
+        Point fields that were given (correctly sized) but that the planner does not use, e.g.
+        ``('velocities',)``.
+    """
+
+    times: Optional[np.ndarray]
+    positions: np.ndarray
+    stamp: tuple
+    frame_id: str
+    ignored_fields: tuple
+
+
+def seconds(stamp):
+    """A ``builtin_interfaces`` Time or Duration (or ``(sec, nanosec)``) in seconds, as float."""
+    sec, nanosec = (stamp.sec, stamp.nanosec) if hasattr(stamp, 'sec') else stamp
+    return sec + nanosec * 1e-9
+
+
+def _check_joint_names(names, expected):
+    if not names:
+        raise ValueError("joint_names is empty; expected the joints "
+                         f"{list(expected)} in any order")
+    first_index = {}
+    for i, name in enumerate(names):
+        if name in first_index:
+            raise ValueError(f"joint_names[{i}] = {name!r} duplicates joint_names[{first_index[name]}]")
+        first_index[name] = i
+    missing = [name for name in expected if name not in first_index]
+    unexpected = [name for name in names if name not in expected]
+    if missing or unexpected:
+        raise ValueError(f"joint_names {list(names)} are not the configured joints {list(expected)}: "
+                         f"missing {missing}, unexpected {unexpected}")
+    return [first_index[name] for name in expected]
+
+
+def _stacked(points, field, dof, allow_empty):
+    """One point field of every point as an array: shape (n, dof), or None when empty in all points.
+
+    Raises ``ValueError`` naming the first point whose size is wrong or whose values are not finite.
+    """
+    sizes = np.fromiter((len(getattr(point, field)) for point in points), dtype=np.int64,
+                        count=len(points))
+    allowed = (0, dof) if allow_empty else (dof,)
+    wrong = np.flatnonzero(~np.isin(sizes, allowed))
+    if wrong.size:
+        k = int(wrong[0])
+        expected = f"0 or {dof}" if allow_empty else f"{dof}"
+        raise ValueError(f"points[{k}].{field} has {sizes[k]} values, expected {expected} "
+                         f"(one per joint)")
+    if not sizes.any():
+        return None
+    given = np.flatnonzero(sizes)
+    values = np.frombuffer(b''.join([getattr(points[k], field).tobytes() for k in given]),
+                           dtype=np.float64).reshape(len(given), dof)
+    bad = np.argwhere(~np.isfinite(values))
+    if bad.size:
+        row, column = bad[0]
+        raise ValueError(f"points[{given[row]}].{field}[{column}] = {values[row, column]}")
+    if given.size == len(points):
+        return values
+    full = np.zeros((len(points), dof))
+    full[given] = values
+    return full
+
+
+def _times(points):
+    """``time_from_start`` of every point (s), or None when all are zero; checks the timing rules."""
+    sec = np.fromiter((point.time_from_start.sec for point in points), dtype=np.int64, count=len(points))
+    nanosec = np.fromiter((point.time_from_start.nanosec for point in points), dtype=np.int64,
+                          count=len(points))
+    times = sec + nanosec * 1e-9
+    negative = np.flatnonzero(times < 0)
+    if negative.size:
+        k = int(negative[0])
+        raise ValueError(f"points[{k}].time_from_start = {times[k]:.9g} s is negative")
+    zero = times == 0
+    if zero.all():
+        return None
+    late_zeros = np.flatnonzero(zero[1:]) + 1
+    if late_zeros.size:
+        k, timed = int(late_zeros[0]), int(np.argmax(~zero))
+        raise ValueError(
+            f"points[{k}].time_from_start = 0 s but points[{timed}].time_from_start = {times[timed]:.9g} s: "
+            "time_from_start must be zero in every point (times assigned from the limits) or in none "
+            "but the first")
+    steps = np.diff(times)
+    stalled = np.flatnonzero(steps <= 0)
+    if stalled.size:
+        k = int(stalled[0]) + 1
+        raise ValueError(f"points[{k}].time_from_start = {times[k]:.9g} s is not after "
+                         f"points[{k - 1}].time_from_start = {times[k - 1]:.9g} s (must strictly increase)")
+    return times
+
+
+def waypoints_from_msg(msg, joint_names, position_lower, position_upper, max_waypoints):
+    """Validate a ``trajectory_msgs/JointTrajectory`` of waypoints and convert it to arrays.
+
+    Parameters
+    ----------
+    msg : trajectory_msgs.msg.JointTrajectory
+    joint_names : sequence of str, length dof
+        The configured joints; ``msg.joint_names`` must be exactly these, in any order.
+    position_lower, position_upper : ndarray, shape (dof,)
+        Joint ranges (rad) in ``joint_names`` order; every waypoint must lie inside.
+    max_waypoints : int
+        Largest accepted number of points.
+
+    Returns
+    -------
+    Waypoints
+
+    Raises
+    ------
+    ValueError
+        One rule per message: names the field, the point index and the offending value.
+    """
+    dof = len(joint_names)
+    order = _check_joint_names(list(msg.joint_names), list(joint_names))
+    points = msg.points
+    if not points:
+        raise ValueError("points is empty; need at least one waypoint")
+    if len(points) > max_waypoints:
+        raise ValueError(f"points has {len(points)} waypoints, more than max_waypoints = {max_waypoints}")
+    stacked = {field: _stacked(points, field, dof, allow_empty=field != 'positions')
+               for field in _POINT_ARRAYS}
+    times = _times(points)
+    positions = stacked['positions'][:, order]
+    outside = (positions < position_lower) | (positions > position_upper)
+    if outside.any():
+        k, j = (int(i) for i in np.argwhere(outside)[0])
+        raise ValueError(
+            f"points[{k}].positions[{order[j]}] = {positions[k, j]:.9g} rad is outside the range "
+            f"[{position_lower[j]:.9g}, {position_upper[j]:.9g}] rad of joint {joint_names[j]!r}")
+    ignored = tuple(field for field in ('velocities', 'accelerations', 'effort')
+                    if stacked[field] is not None)
+    return Waypoints(times, positions, (msg.header.stamp.sec, msg.header.stamp.nanosec),
+                     msg.header.frame_id, ignored)
+
+
+def joint_positions_from_msg(msg, joint_names):
+    """The configured joints' positions from a ``sensor_msgs/JointState`` (other joints are ignored).
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.JointState
+    joint_names : sequence of str, length dof
+
+    Returns
+    -------
+    ndarray, shape (dof,)
+        rad, in ``joint_names`` order.
+
+    Raises
+    ------
+    ValueError
+        When ``name`` and ``position`` differ in size, a configured joint is missing, or a position
+        is not finite.
+    """
+    names = list(msg.name)
+    if len(msg.position) != len(names):
+        raise ValueError(f"joint_states has {len(names)} names but {len(msg.position)} positions")
+    index = {name: i for i, name in enumerate(names)}
+    missing = [name for name in joint_names if name not in index]
+    if missing:
+        raise ValueError(f"joint_states has no position for {missing}")
+    columns = [index[name] for name in joint_names]
+    positions = np.asarray(msg.position, dtype=float)[columns]
+    bad = np.flatnonzero(~np.isfinite(positions))
+    if bad.size:
+        raise ValueError(f"joint_states position[{columns[bad[0]]}] = {positions[bad[0]]} "
+                         f"({joint_names[bad[0]]!r})")
+    return positions
+
+
+def to_joint_trajectory_cdr(stamp, frame_id, joint_names, samples):
+    """The planned trajectory as serialized ``JointTrajectory`` bytes, for ``Publisher.publish``.
+
+    Parameters
+    ----------
+    stamp : tuple of int
+        ``header.stamp`` as ``(sec, nanosec)``.
+    frame_id : str
+    joint_names : sequence of str, length dof
+    samples : fivebfive_planner.core.Samples
+        ``times`` shape (m,) (s), ``positions``, ``velocities``, ``accelerations`` shape (m, dof).
+
+    Returns
+    -------
+    bytes
+        CDR, identical in content to serializing :func:`to_joint_trajectory_msg`'s message.
+    """
+    return encode_joint_trajectory(stamp, frame_id, joint_names, samples.times, samples.positions,
+                                   samples.velocities, samples.accelerations)
+
+
+def to_joint_trajectory_msg(stamp, frame_id, joint_names, samples):
+    """The planned trajectory as a ``trajectory_msgs/JointTrajectory`` message object.
+
+    Same parameters as :func:`to_joint_trajectory_cdr`. About 6 us per point (the point objects'
+    construction); prefer the CDR bytes for publishing long trajectories.
+    """
+    msg = JointTrajectory()
+    msg.header.stamp = Time(sec=int(stamp[0]), nanosec=int(stamp[1]))
+    msg.header.frame_id = frame_id
+    msg.joint_names = list(joint_names)
+    sec, nanosec = split_seconds(samples.times)
+    msg.points = [
+        JointTrajectoryPoint(positions=q, velocities=v, accelerations=a,
+                             time_from_start=Duration(sec=s, nanosec=ns))
+        for q, v, a, s, ns in zip(samples.positions.tolist(), samples.velocities.tolist(),
+                                  samples.accelerations.tolist(), sec.tolist(), nanosec.tolist())]
+    return msg
+
+
+def diagnostic_array(stamp, name, level, message, values):
+    """A ``diagnostic_msgs/DiagnosticArray`` holding one status.
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time
+    name : str
+        Status name, ``"<node>: <task>"`` by ROS convention.
+    level : bytes
+        ``DiagnosticStatus.OK``, ``WARN`` or ``ERROR``.
+    message : str
+        One-line summary (the rejection reason for ERROR).
+    values : mapping of str to object
+        Key-value details; values are converted with ``str``.
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticArray
+    """
+    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id='',
+                              values=[KeyValue(key=key, value=str(value)) for key, value in values.items()])
+    array = DiagnosticArray()
+    array.header.stamp = stamp
+    array.status = [status]
+    return array
+
+
+def diagnostic_values(msg):
+    """The key-value pairs of a ``DiagnosticArray``'s first status as a dict (for tests and tools)."""
+    return {pair.key: pair.value for pair in msg.status[0].values}
