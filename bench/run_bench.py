@@ -1,0 +1,168 @@
+"""``make bench``: print the benchmark tables and write every figure to ``bench_output/results.json``.
+
+Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with the
+number of waypoints (``core_bench``); then the planner node's benchmark (``bench_node.py``) and the
+simulation bridge's real-time factor, each when it exists. ``--quick`` runs everything once on small
+sizes: it proves the benchmark works (the test suite uses it), its figures mean nothing.
+
+Usage::
+
+    scripts/with-loopback .venv/bin/python bench/run_bench.py [--quick] [--profile] [--out DIR]
+"""
+import argparse
+import datetime
+import importlib
+import importlib.util
+import inspect
+import json
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import scipy
+
+BENCH_DIR = Path(__file__).resolve().parent
+REPOSITORY = BENCH_DIR.parent
+# The bench modules sit beside this file; a test loads this file by path, so put them on the path here.
+if str(BENCH_DIR) not in sys.path:
+    sys.path.insert(0, str(BENCH_DIR))
+
+import core_bench  # noqa: E402
+
+SIZES = {
+    'full': {'problems': 50, 'timing_problems': 10, 'timing_repeats': 20, 'speed_repeats': 300,
+             'scaling_waypoints': (10, 100, 1_000, 10_000, 100_000), 'scaling_budget_s': 1.5,
+             'profile_repeats': 200},
+    'quick': {'problems': 3, 'timing_problems': 2, 'timing_repeats': 2, 'speed_repeats': 3,
+              'scaling_waypoints': (10, 100, 1_000), 'scaling_budget_s': 0.0, 'profile_repeats': 2},
+}
+PLANNER_NODE_BENCH = BENCH_DIR / 'bench_node.py'
+SIM_BRIDGE_MODULE = 'fivebfive_sim_bridge.sim'
+SIM_BRIDGE_FUNCTION = 'measure_real_time_factor'
+
+
+def parse_arguments(argv):
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--quick', action='store_true',
+                        help='small sizes, one pass: proves the benchmark runs (figures are meaningless)')
+    parser.add_argument('--profile', action='store_true',
+                        help='profile the 5-B-5 planning pipeline even when the speed goal passes')
+    parser.add_argument('--out', type=Path, default=REPOSITORY / 'bench_output',
+                        help='directory for results.json (default: %(default)s)')
+    return parser.parse_args(argv)
+
+
+def utc_now():
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds')
+
+
+def machine():
+    """CPU, operating system, library versions and the state of the checkout the figures come from."""
+    model = next((line.split(':', 1)[1].strip() for line in _read_lines('/proc/cpuinfo')
+                  if line.startswith('model name')), platform.processor())
+    return {
+        'cpu_count': os.cpu_count(),
+        'cpus_usable': len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count(),
+        'cpu_model': model,
+        'platform': platform.platform(),
+        'python': platform.python_version(),
+        'numpy': np.__version__,
+        'scipy': scipy.__version__,
+        # Set on some machines to work around old OpenBLAS builds; they slow a current numpy.
+        'openblas_env': {name: os.environ.get(name) for name in ('OPENBLAS_CORETYPE', 'OPENBLAS_L2_SIZE')},
+        'git_commit': _git('rev-parse', 'HEAD'),
+        'git_dirty': bool(_git('status', '--porcelain', '--untracked-files=no')),
+    }
+
+
+def _read_lines(path):
+    try:
+        return Path(path).read_text().splitlines()
+    except OSError:
+        return []
+
+
+def _git(*args):
+    try:
+        return subprocess.run(['git', *args], cwd=REPOSITORY, capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return ''
+
+
+def planner_node_benchmark(quick):
+    """The planner node engineer's ``bench_node.run(quick)`` (prints its own table), or None if absent."""
+    if not PLANNER_NODE_BENCH.exists():
+        return None
+    import bench_node
+
+    print("\n4. Planner node")
+    return bench_node.run(quick=quick)
+
+
+def sim_bridge_benchmark(quick):
+    """The simulation bridge's real-time factor in fast mode, or None until the bridge provides it."""
+    if importlib.util.find_spec(SIM_BRIDGE_MODULE) is None:
+        return None
+    measure = getattr(importlib.import_module(SIM_BRIDGE_MODULE), SIM_BRIDGE_FUNCTION, None)
+    if measure is None:
+        return None
+    print(f"\n5. Simulation bridge: real-time factor in fast mode ({SIM_BRIDGE_MODULE}.{SIM_BRIDGE_FUNCTION})")
+    accepts_quick = 'quick' in inspect.signature(measure).parameters
+    result = measure(quick=quick) if accepts_quick else measure()
+    if isinstance(result, (int, float)):
+        print(f"   real-time factor: {result:.1f}x")
+        return {'real_time_factor': float(result)}
+    return result
+
+
+def json_ready(value):
+    """numpy scalars and arrays as plain Python numbers and lists (for ``json.dump``'s ``default``)."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"cannot write {type(value).__name__} to JSON: {value!r}")
+
+
+def main(argv=None):
+    """Run the benchmarks; returns the process exit status (0: ran; goals are reported, not enforced)."""
+    args = parse_arguments(argv)
+    mode = 'quick' if args.quick else 'full'
+    size = SIZES[mode]
+    results = {'mode': mode, 'sizes': size, 'started': utc_now(), 'machine': machine()}
+    info = results['machine']
+    print(f"fivebfive benchmark ({mode}) at {results['started']}: {info['cpu_count']} CPUs "
+          f"({info['cpu_model']}), Python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
+          f"commit {info['git_commit'][:12] or '?'}{' (modified)' if info['git_dirty'] else ''}")
+    if mode == 'quick':
+        print("QUICK MODE: one pass on small sizes to prove the benchmark runs; the figures mean nothing.")
+
+    results['smoothness'] = core_bench.smoothness_table(size['problems'], size['timing_problems'],
+                                                        size['timing_repeats'])
+    results['speed'] = core_bench.speed_table(size['speed_repeats'])
+    results['scaling'] = core_bench.scaling_table(size['scaling_waypoints'], size['scaling_budget_s'])
+    results['goals'] = core_bench.goals(results['smoothness'], results['speed'])
+    speed_goal_failed = any(goal['key'] == 'speed_ratio' and goal['status'] == 'FAIL' for goal in results['goals'])
+    if args.profile or speed_goal_failed:
+        results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
+
+    for key, benchmark in (('planner_node', planner_node_benchmark), ('sim_bridge', sim_bridge_benchmark)):
+        outcome = benchmark(args.quick)
+        if outcome is not None:
+            results[key] = outcome
+
+    results['finished'] = utc_now()
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / 'results.json'
+    with open(path, 'w', encoding='utf-8') as stream:
+        json.dump(results, stream, indent=1, default=json_ready, allow_nan=False)
+    print(f"\nAll figures: {path}")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,108 @@
+"""``make bench`` works: its quick mode runs end to end and writes every figure as a finite number.
+
+No timing is asserted (the machine's load decides those); the checks are that each table is there,
+complete, and that the figures that do not depend on timing are right (the bound's ratio is 1).
+"""
+import importlib.util
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
+
+
+def load_run_bench():
+    spec = importlib.util.spec_from_file_location('run_bench', BENCH_DIR / 'run_bench.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def numbers(value, path='results'):
+    """Every number in a JSON tree as ``(path, number)``, booleans excluded."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            yield from numbers(item, f"{path}.{key}")
+    elif isinstance(value, list):
+        for index, item in enumerate(value):
+            yield from numbers(item, f"{path}[{index}]")
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        yield path, value
+
+
+@pytest.fixture(scope='module')
+def quick_results(tmp_path_factory):
+    out = tmp_path_factory.mktemp('bench')
+    run_bench = load_run_bench()
+    assert run_bench.main(['--quick', '--profile', '--out', str(out)]) == 0
+    with open(out / 'results.json', encoding='utf-8') as stream:
+        return run_bench, json.load(stream)
+
+
+def test_every_number_is_finite(quick_results):
+    _, results = quick_results
+    found = list(numbers(results))
+    assert len(found) > 100
+    bad = [(path, value) for path, value in found if not math.isfinite(value)]
+    assert bad == []
+
+
+def test_machine_and_time_are_recorded(quick_results):
+    _, results = quick_results
+    machine = results['machine']
+    assert machine['cpu_count'] >= 1
+    for library in ('python', 'numpy', 'scipy'):
+        assert machine[library].count('.') >= 1
+    assert results['started'] <= results['finished']
+    assert results['mode'] == 'quick'
+
+
+def test_smoothness_table_has_every_method_and_figure(quick_results):
+    run_bench, results = quick_results
+    smoothness = results['smoothness']
+    expected = set(run_bench.core_bench.smoothness_methods())
+    assert {'5-B-5 d3', '5-B-5 d5', '3-5-3', 'B-spline', 'min-jerk'} <= expected
+    assert set(smoothness['methods']) == expected
+    assert set(smoothness['planning_time']) == expected
+    problems = run_bench.SIZES['quick']['problems']
+    for label, entry in smoothness['methods'].items():
+        for figure in ('ratio', 'peak_acceleration', 'peak_jerk', 'boundary_velocity',
+                       'boundary_acceleration', 'waypoint_error'):
+            assert len(entry[figure]['per_problem']) == problems, (label, figure)
+            assert entry[figure]['median'] <= entry[figure]['worst'], (label, figure)
+        # Every method interpolates its waypoints.
+        assert entry['waypoint_error']['worst'] < 1e-9, label
+    bound = smoothness['methods']['min-jerk']['ratio']
+    assert bound['median'] == pytest.approx(1.0) and bound['worst'] == pytest.approx(1.0)
+    for label in expected - {'B-spline'}:   # the natural spline is not at rest at the ends
+        assert smoothness['methods'][label]['boundary_velocity']['worst'] < 1e-9, label
+        assert smoothness['methods'][label]['ratio']['median'] >= 1 - 1e-6, label
+
+
+def test_speed_and_scaling_tables_cover_both_competitors(quick_results):
+    run_bench, results = quick_results
+    speed = results['speed']
+    assert speed['samples'] == 10_001
+    for phase in ('fit', 'sample', 'total'):
+        for name in ('5-B-5', 'scipy'):
+            assert speed['seconds'][phase][name]['min'] <= speed['seconds'][phase][name]['median']
+    rows = results['scaling']['rows']
+    assert [row['waypoints'] for row in rows] == list(run_bench.SIZES['quick']['scaling_waypoints'])
+    for row in rows:
+        assert row['samples'] == results['scaling']['samples_per_interval'] * (row['waypoints'] - 1) + 1
+        assert set(row['per_waypoint']) == {'fit', 'sample', 'total'}
+
+
+def test_goals_and_profile_are_reported(quick_results):
+    _, results = quick_results
+    goals = {goal['key']: goal for goal in results['goals']}
+    assert set(goals) == {'smoothness_ratio', 'optimisation_time', 'speed_ratio'}
+    for goal in goals.values():
+        assert goal['status'] in ('PASS', 'FAIL', 'N/A')
+        assert (goal['status'] == 'N/A') == ('value' not in goal)
+    assert goals['speed_ratio']['value'] == pytest.approx(results['speed']['ratio'])
+    profile = results['speed_profile']
+    assert profile['split']['fit'] > 0 and profile['split']['sample'] > 0
+    assert any('fivebfive_planner/core' in row['function'] for row in profile['functions'])
