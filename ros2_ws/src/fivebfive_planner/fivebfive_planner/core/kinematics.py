@@ -61,12 +61,15 @@ published order itself.
 
 Acceleration and jerk limits
 ----------------------------
-None are published. The defaults are chosen so that the data-sheet efforts cover the worst case: arm
-stretched horizontally (the largest gravity and inertia about joint 2: gravity ~7.1 N m of its 9.5 N m,
-inertia ~0.19 kg m^2 about joint 2), every joint at its velocity limit and acceleration limit at once.
-Joint 2 has the least spare effort, so it gets 3 rad/s^2 and the others 5 rad/s^2; the jerk limits let
-each joint reach its acceleration limit in 0.2 s. ``tests/test_urdf_model.py`` checks the effort
-margin with PyBullet's inverse dynamics. They are defaults: planners take limits as parameters.
+None are published. The defaults are the largest round values for which the data-sheet efforts cover
+the worst case found by PyBullet's inverse dynamics of the generated URDF: any pose in the ranges
+(the arm stretched horizontally is the worst), every joint at its velocity and acceleration limit at
+once, in any combination of signs. Joint 2 carries the load: gravity alone takes 8.2 of its 9.5 N m with
+the arm stretched, and its inertia row there is (0.26, 0.13, 0.05) kg m^2 for joints 2, 3, 4, so
+accelerations (4, 1, 2, 3, 4) rad/s^2 use at most 95 % of joint 2's effort (67 % of joints 3 and 4,
+20 % of joint 1). The jerk limits let each joint reach its acceleration limit in 0.2 s.
+``tests/test_urdf_model.py`` keeps this margin. They are defaults only: planners take limits as
+parameters, and a folded arm can take far more.
 
 References
 ----------
@@ -293,9 +296,9 @@ class YoubotModel:
     position_upper: np.ndarray = field(
         default_factory=lambda: _frozen(_interval_to_dh(DATASHEET_LOWER, DATASHEET_UPPER)[1]))
     max_velocity: np.ndarray = field(default_factory=lambda: _frozen([np.pi / 2] * DOF))
-    max_acceleration: np.ndarray = field(default_factory=lambda: _frozen([5.0, 3.0, 5.0, 5.0, 5.0]))
+    max_acceleration: np.ndarray = field(default_factory=lambda: _frozen([4.0, 1.0, 2.0, 3.0, 4.0]))
     # Full acceleration reached in 0.2 s.
-    max_jerk: np.ndarray = field(default_factory=lambda: _frozen([25.0, 15.0, 25.0, 25.0, 25.0]))
+    max_jerk: np.ndarray = field(default_factory=lambda: _frozen([20.0, 5.0, 10.0, 15.0, 20.0]))
     max_effort: np.ndarray = field(default_factory=lambda: _frozen([9.5, 9.5, 6.0, 2.0, 1.0]))
     gear_ratio: np.ndarray = field(default_factory=lambda: _frozen([156.0, 156.0, 100.0, 71.0, 71.0]))
     base_mass: float = 0.961
