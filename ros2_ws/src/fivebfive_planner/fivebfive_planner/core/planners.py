@@ -11,6 +11,7 @@ from ._checks import finite_array, waypoints as check_waypoints
 from .errors import PlanningError
 from .limits import plan_within_limits
 from .nurbs import make_interp_nurbs
+from .optimize import optimize_jerk
 from .quintic import quintic_coefficients, quintic_segment
 from .trajectory import Trajectory, spline_to_ppoly
 
@@ -41,7 +42,10 @@ def nurbs_weight_count(n, degree):
     return n - 3 + degree
 
 
-def plan_5b5(times, positions, *, degree=3, weights=None, limits=None):
+OPTIMIZE_MODES = (None, 'jerk')
+
+
+def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=None):
     """Plan the 5-B-5 trajectory: quintic, NURBS through the inner waypoints, quintic.
 
     Parameters
@@ -57,13 +61,18 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None):
         joint space, as in the paper). Default: all ones. Only for n >= 4.
     limits : Limits, optional
         When given, the result never exceeds them (see :func:`plan_within_limits`).
+    optimize : {None, 'jerk'}
+        None: junction states from the Bessel rule, ``weights`` as given. ``'jerk'``: junction states
+        and weights (within 0.2..5, starting from ``weights``) that minimise ``∫||q'''||^2 dt``, see
+        :mod:`fivebfive_planner.core.optimize`. With ``degree=5`` this reaches the min-jerk bound.
 
     Returns
     -------
     Trajectory
         ``info`` holds ``method='5b5'``, ``degree``, ``weights``, ``segment_times`` (t0, t1, t_{n-2},
         t_{n-1}), ``junction_velocities`` and ``junction_accelerations`` (shape (2, dof), at t1 and
-        t_{n-2}) and ``nurbs`` (the middle :class:`NurbsCurve`, None for n < 4).
+        t_{n-2}), ``nurbs`` (the middle :class:`NurbsCurve`, None for n < 4) and, when optimised,
+        ``optimization`` (cost before and after, iterations).
 
     Notes
     -----
@@ -96,8 +105,17 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None):
                 f"got {weights.shape[0]}")
         if np.any(weights <= 0):
             raise ValueError(f"weights must be > 0, got {weights.tolist()}")
-    return plan_within_limits(_guarded(lambda t: build_5b5(t, positions, degree, weights), '5b5'),
-                              times, positions, limits)
+    if optimize not in OPTIMIZE_MODES:
+        raise ValueError(f"optimize must be one of {OPTIMIZE_MODES}, got {optimize!r}")
+
+    def build(t):
+        if optimize is None or n == 2:
+            return build_5b5(t, positions, degree, weights)
+        best_weights, states, report = optimize_jerk(t, positions, degree, initial_weights=weights)
+        return build_5b5(t, positions, degree, best_weights, junction_states=states).with_info(
+            optimization=report)
+
+    return plan_within_limits(_guarded(build, '5b5'), times, positions, limits)
 
 
 def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
