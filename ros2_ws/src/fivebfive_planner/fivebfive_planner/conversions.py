@@ -272,7 +272,3 @@ def diagnostic_array(stamp, name, level, message, values):
     array.status = [status]
     return array
 
-
-def diagnostic_values(msg):
-    """The key-value pairs of a ``DiagnosticArray``'s first status as a dict (for tests and tools)."""
-    return {pair.key: pair.value for pair in msg.status[0].values}
