@@ -16,11 +16,12 @@ References
        their derivatives), A4.2 (rational derivatives), section 4.5 (modification of weights),
        section 9.2 and eq. 9.8 (global interpolation, knot averaging).
 """
+from functools import lru_cache
 from math import comb, factorial
 
 import numpy as np
 from scipy.interpolate import BSpline, PPoly
-from scipy.linalg import LinAlgError, solve_banded
+from scipy.linalg.lapack import dgbsv
 
 from ._checks import finite_array, strictly_increasing
 from .errors import PlanningError
@@ -93,7 +94,9 @@ class NurbsCurve:
         self._knots = knots
         self._control_points = control_points
         self._weights = weights
-        homogeneous = np.column_stack([control_points * weights[:, None], weights])
+        homogeneous = np.empty((len(weights), control_points.shape[1] + 1))
+        np.multiply(control_points, weights[:, None], out=homogeneous[:, :-1])
+        homogeneous[:, -1] = weights
         self._homogeneous = BSpline.construct_fast(knots, homogeneous, degree, extrapolate=False)
 
     # -- properties ------------------------------------------------------------------------------
@@ -301,7 +304,7 @@ class NurbsCurve:
     def _basis_function_and_weight(self, u, j):
         """``N_j(u)`` and ``w(u) = sum_i N_i(u) w_i`` at one parameter."""
         span = _spans(self._knots, self._degree, np.array([u]))
-        basis = _basis_derivatives(self._knots, self._degree, np.array([u]), span, 0)[0, 0]
+        basis = _basis_functions(self._knots, self._degree, np.array([u]), span)[0][0]
         first = int(span[0]) - self._degree
         weight_sum = float(basis @ self._weights[first:first + self._degree + 1])
         local = j - first
@@ -407,31 +410,36 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
 
     knots = _interpolation_knots(u, degree, orders)
     spans = _spans(knots, degree, u)
-    # Row k: coefficients of P_{first[k]}..P_{first[k]+p} and right-hand side.
-    weighted = _basis_derivatives(knots, degree, u, spans, 0)[:, 0] * _local(weights, spans, degree)
-    point_rows = weighted
-    point_rhs = points * weighted.sum(axis=1)[:, None]
-    point_first = spans - degree
-    if orders == 0:
-        coefficients, rhs, first = point_rows, point_rhs, point_first
-    else:
-        ends = np.array([0, m - 1])
-        end_spans = spans[ends]
-        # (2, r + 1, p + 1): derivatives 0..r of the weighted basis at u[0] and u[-1].
-        end_basis = (_basis_derivatives(knots, degree, u[ends], end_spans, orders)
-                     * _local(weights, end_spans, degree)[:, None, :])
-        weight_derivatives = end_basis.sum(axis=2)                       # w^(i) at both ends, (2, r + 1)
-        states = np.concatenate([points[ends][:, None, :], end_derivatives], axis=1)   # C^(0..r), (2, r+1, dim)
+    ends = [0, m - 1]
+    basis, end_derivatives_of_basis = _basis_functions(knots, degree, u, spans, orders, ends)
+    local_weights = _local(weights, spans, degree)
+    weighted = basis * local_weights                                 # N_i(u_k) w_i, (m, p + 1)
+    weight_values = weighted.sum(axis=1)                             # w(u_k)
+    # Row layout (as make_interp_spline): first point, start orders 1..r, interior points,
+    # end orders r..1, last point. Row i holds the coefficients of P_{first[i]}..P_{first[i]+p}.
+    point_rows = np.arange(m) + orders
+    point_rows[[0, -1]] = 0, n - 1
+    coefficients = np.empty((n, degree + 1))
+    rhs = np.empty((n, dim))
+    first = np.empty(n, dtype=np.intp)
+    coefficients[point_rows] = weighted
+    rhs[point_rows] = points * weight_values[:, None]
+    first[point_rows] = spans - degree
+    if orders:
+        # A^(k) = sum_{i=0..k} binom(k, i) w^(i) C^(k-i) at both ends, with C^(0) = Q.
+        weighted_derivatives = end_derivatives_of_basis * local_weights[ends][:, None, :]   # (2, r, p + 1)
+        weight_derivatives = np.empty((2, orders + 1))                  # w^(0..r) at both ends
+        weight_derivatives[:, 0] = weight_values[ends]
+        weight_derivatives[:, 1:] = weighted_derivatives.sum(axis=2)
+        states = np.concatenate([points[ends][:, None, :], end_derivatives], axis=1)        # (2, r + 1, dim)
         derivative_rhs = np.empty((2, orders, dim))
         for k in range(1, orders + 1):
             derivative_rhs[:, k - 1] = sum(
                 comb(k, i) * weight_derivatives[:, i, None] * states[:, k - i] for i in range(k + 1))
-        start_rows, end_rows = end_basis[0, 1:], end_basis[1, :0:-1]    # end rows: order r first
-        coefficients = np.concatenate([point_rows[:1], start_rows, point_rows[1:-1], end_rows, point_rows[-1:]])
-        rhs = np.concatenate([point_rhs[:1], derivative_rhs[0], point_rhs[1:-1],
-                              derivative_rhs[1, ::-1], point_rhs[-1:]])
-        first = np.concatenate([point_first[:1], np.full(orders, point_first[0]), point_first[1:-1],
-                                np.full(orders, point_first[-1]), point_first[-1:]])
+        start, end = slice(1, orders + 1), slice(n - 1 - orders, n - 1)
+        coefficients[start], coefficients[end] = weighted_derivatives[0], weighted_derivatives[1, ::-1]
+        rhs[start], rhs[end] = derivative_rhs[0], derivative_rhs[1, ::-1]
+        first[start], first[end] = first[0], first[n - 1]
     control_points = _solve_banded_rows(coefficients, first, rhs)
     return NurbsCurve._construct_fast(degree, knots, control_points, weights)
 
@@ -475,8 +483,8 @@ def _local(values, spans, degree):
     return values[spans[:, None] - degree + np.arange(degree + 1)]
 
 
-def _basis_derivatives(knots, degree, u, spans, nu):
-    """Derivatives 0..nu of the p + 1 basis functions ``N_{s-p..s, p}`` that are non-zero at each u.
+def _basis_functions(knots, degree, u, spans, order=0, rows=()):
+    """The p + 1 basis functions ``N_{s-p..s, p}`` non-zero at each u, and derivatives at some of them.
 
     Parameters
     ----------
@@ -485,12 +493,17 @@ def _basis_derivatives(knots, degree, u, spans, nu):
     u : ndarray, shape (m,)
     spans : ndarray of int, shape (m,)
         From :func:`_spans`.
-    nu : int
+    order : int, optional
+        Highest derivative order wanted.
+    rows : sequence of int, optional
+        Indices into ``u`` where derivatives are wanted (the interpolation needs them at the ends only).
 
     Returns
     -------
-    ndarray, shape (m, nu + 1, p + 1)
-        ``[k, a, b]``: the a-th derivative of ``N_{s_k - p + b}`` at ``u_k``.
+    values : ndarray, shape (m, p + 1)
+        ``values[k, b] = N_{s_k - p + b}(u_k)``.
+    derivatives : ndarray, shape (len(rows), order, p + 1)
+        ``derivatives[i, a - 1, b]``: the a-th derivative of ``N_{s - p + b}`` at ``u[rows[i]]``.
 
     Notes
     -----
@@ -502,34 +515,46 @@ def _basis_derivatives(knots, degree, u, spans, nu):
     """
     p = degree
     m = len(u)
-    window = knots[spans[:, None] + np.arange(-p + 1, p + 1)]       # t_{s-p+1} .. t_{s+p}
-    column = u[:, None]
-    stages = [np.ones((m, 1))]
-    inverse_lengths = []
+    # Points on the last axis keeps every slice below contiguous.
+    offsets, left_ends, right_ends, stage_slices = _stage_indices(p)
+    window = knots[spans + offsets]                                  # t_{s-p+1} .. t_{s+p}, (2p, m)
+    above = u - window[:p]                                           # u - t_{s-p+1..s}
+    below = window[p:] - u                                           # t_{s+1..s+p} - u
+    # 1 / (t_{s+a+1} - t_{s-q+a}) for every stage q and a = 0..q at once: one division.
+    inverse_lengths = 1.0 / (window[right_ends] - window[left_ends])
+    stages = [np.ones((1, m))]
     for q in range(p):
-        left = window[:, p - 1 - q:p]                                # t_{s-q} .. t_s
-        right = window[:, p:p + q + 1]                               # t_{s+1} .. t_{s+q+1}
-        inverse = 1.0 / (right - left)
-        scaled = stages[q] * inverse
-        raised = np.empty((m, q + 2))
-        raised[:, 1:] = (column - left) * scaled
-        raised[:, 0] = 0.0
-        raised[:, :-1] += (right - column) * scaled
+        # Degree q -> q + 1: N_{s-q+a, q} lives on [t_{s-q+a}, t_{s+a+1}], a = 0..q.
+        scaled = stages[q] * inverse_lengths[stage_slices[q]]
+        raised = np.empty((q + 2, m))
+        raised[0] = 0.0
+        np.multiply(above[p - 1 - q:], scaled, out=raised[1:])
+        raised[:-1] += below[:q + 1] * scaled
         stages.append(raised)
-        inverse_lengths.append(inverse)
-    result = np.zeros((m, nu + 1, p + 1))
-    result[:, 0] = stages[p]
-    for order in range(1, min(nu, p) + 1):
-        derivative = stages[p - order]
-        for q in range(p - order, p):
-            scaled = derivative * inverse_lengths[q]
-            derivative = np.empty((m, q + 2))
-            derivative[:, 1:] = scaled
-            derivative[:, 0] = 0.0
-            derivative[:, :-1] -= scaled
-            derivative *= q + 1
-        result[:, order] = derivative
-    return result
+    rows = list(rows)
+    derivatives = np.zeros((len(rows), order, p + 1))
+    for a in range(1, min(order, p) + 1):
+        derivative = stages[p - a][:, rows]
+        for q in range(p - a, p):
+            scaled = (q + 1) * derivative * inverse_lengths[stage_slices[q], rows]
+            derivative = np.zeros((q + 2, len(rows)))
+            derivative[1:] = scaled
+            derivative[:-1] -= scaled
+        derivatives[:, a - 1] = derivative.T
+    return stages[p].T, derivatives
+
+
+@lru_cache(maxsize=None)
+def _stage_indices(degree):
+    """Offsets of the knot window ``t_{s-p+1} .. t_{s+p}`` from the span, and for each Cox-de Boor
+    stage q the window rows bounding the supports of its functions (``t_{s-q+a}``, ``t_{s+a+1}``)."""
+    left, right, slices = [], [], []
+    for q in range(degree):
+        slices.append(slice(len(left), len(left) + q + 1))
+        left.extend(degree - 1 - q + a for a in range(q + 1))       # t_{s-q+a}
+        right.extend(degree + a for a in range(q + 1))              # t_{s+a+1}
+    offsets = np.arange(-degree + 1, degree + 1)[:, None]
+    return offsets, np.array(left, dtype=np.intp), np.array(right, dtype=np.intp), tuple(slices)
 
 
 def _solve_banded_rows(coefficients, first, rhs):
@@ -546,17 +571,23 @@ def _solve_banded_rows(coefficients, first, rhs):
     ndarray, shape (n, dim)
     """
     n, width = coefficients.shape
-    rows = np.arange(n)
-    lower = int(np.max(rows - first))
-    upper = int(np.max(first + width - 1 - rows))
-    columns = first[:, None] + np.arange(width)
-    banded = np.zeros((lower + upper + 1, n))
-    banded[upper + rows[:, None] - columns, columns] = coefficients
-    try:
-        solution = solve_banded((lower, upper), banded, rhs, overwrite_ab=True, overwrite_b=True,
-                                check_finite=False)
-    except LinAlgError as error:
-        raise PlanningError(f"the interpolation system could not be solved: {error}") from error
+    offsets = (first - np.arange(n))[:, None] + np.arange(width)     # column - row of every entry
+    # The band is what the non-zeros need: rows at clamped ends (the first point touches P_0 only)
+    # and data at knots carry structural zeros, which would otherwise double the bandwidth.
+    nonzero_offsets = np.where(coefficients != 0, offsets, 0)
+    lower, upper = -int(nonzero_offsets.min()), int(nonzero_offsets.max())
+    # LAPACK band storage (A[i, j] at row lower + upper + i - j; the top ``lower`` rows are room for
+    # pivoting fill-in), built transposed and padded so the structural zeros outside the band have
+    # somewhere to go; then the band is a slice. dgbsv is what scipy.linalg.solve_banded calls, at
+    # 2 us instead of 30 us of overhead per call.
+    pad = int(offsets[:, -1].max()) - upper
+    storage = np.zeros((n, pad + lower + upper - int(offsets[:, 0].min()) + 1))
+    storage[first[:, None] + np.arange(width), pad + lower + upper - offsets] = coefficients
+    banded = storage[:, pad:pad + 2 * lower + upper + 1].T
+    _, _, solution, info = dgbsv(lower, upper, banded, rhs, overwrite_ab=True, overwrite_b=True)
+    if info != 0:
+        reason = f"singular matrix (zero pivot {info})" if info > 0 else f"gbsv argument {-info} invalid"
+        raise PlanningError(f"the interpolation system could not be solved: {reason}")
     if not np.all(np.isfinite(solution)):
         raise PlanningError("the interpolation system gave non-finite control points")
     return solution
