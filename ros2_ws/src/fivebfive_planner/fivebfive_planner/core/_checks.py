@@ -19,8 +19,8 @@ def strictly_increasing(name, values):
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0))
         raise ValueError(
-            f"{name} must be strictly increasing, got {name}[{i}]={values[i]!r} "
-            f"and {name}[{i + 1}]={values[i + 1]!r}")
+            f"{name} must be strictly increasing, got {name}[{i}]={float(values[i])!r} "
+            f"and {name}[{i + 1}]={float(values[i + 1])!r}")
 
 
 def waypoints(times, positions, min_points=2):
