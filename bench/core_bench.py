@@ -27,6 +27,7 @@ SPLINE_DEGREE = 5                    # scipy's comparator: a quintic spline, as 
 RATIO_GOAL = 1.10
 OPTIMISATION_GOAL = 0.050            # s, for SPEED_WAYPOINTS waypoints
 SPEED_RATIO_GOAL = 1.0
+OPTIMISED_DEGREES = (3, 5)
 
 
 # -- problems ----------------------------------------------------------------------------------------
@@ -116,7 +117,7 @@ def smoothness_methods():
         '5-B-5 d5': ("plan_5b5(t, q, degree=5)", lambda t, q: plan_5b5(t, q, degree=5)),
     }
     if optimisation_available():
-        for degree in (3, 5):
+        for degree in OPTIMISED_DEGREES:
             methods[optimised_label(degree)] = (
                 f"plan_5b5(t, q, degree={degree}, optimize='jerk')",
                 lambda t, q, degree=degree: plan_5b5(t, q, degree=degree, optimize='jerk'))
@@ -158,6 +159,8 @@ _FIGURES = {
     'waypoint_error': ('waypoint err rad', lambda m: float(m.waypoint_error)),
     'max_acceleration_jump': ('a jump rad/s²', lambda m: float(m.max_acceleration_jump)),
 }
+# Figures that only confirm a method is sound (zero up to rounding): one compact column.
+_CHECKS = ('waypoint_error', 'max_acceleration_jump')
 
 
 def smoothness_table(problem_count, timing_problems, timing_repeats):
@@ -219,20 +222,21 @@ def planning_times(methods, problem_count, repeats):
 
 
 def print_smoothness(results):
-    figures = list(_FIGURES)
+    shown = [figure for figure in _FIGURES if figure not in _CHECKS]
     print(f"\n1. Smoothness against the min-jerk bound: {results['problems']} problems "
           f"(seed {results['seed']}), {WAYPOINT_COUNTS[0]}-{WAYPOINT_COUNTS[1]} waypoints, 5 youBot joints "
           f"uniform in their ranges, intervals {INTERVAL_RANGE[0]}-{INTERVAL_RANGE[1]} s.")
-    print("   Each cell: median / worst over the problems (per problem: the worst joint and end).")
-    print("   Planning time: one call, 10 waypoints, median (min-max) over problems.")
-    headers = [_FIGURES[f][0] for f in figures] + ['plan ms (10 wp)']
+    print("   Each cell: median / worst over the problems (per problem: the worst joint and end). Checks: worst "
+          "waypoint error (rad) and acceleration jump at a breakpoint (rad/s²).")
+    print(f"   Planning time: one call, {SPEED_WAYPOINTS} waypoints, median (min-max) over problems.")
     rows = []
     for label, entry in results['methods'].items():
-        cells = [f"{entry[f]['median']:.3g} / {entry[f]['worst']:.3g}" for f in figures]
+        cells = [f"{entry[f]['median']:.3g} / {entry[f]['worst']:.3g}" for f in shown]
+        cells.append(', '.join(f"{entry[f]['worst']:.1e}" for f in _CHECKS))
         timing = results['planning_time'][label]
         cells.append(f"{timing['median'] * 1e3:.2f} ({timing['min'] * 1e3:.2f}-{timing['max'] * 1e3:.2f})")
         rows.append([label] + cells)
-    print_rows(['method'] + headers, rows)
+    print_rows(['method'] + [_FIGURES[f][0] for f in shown] + ['checks', f'plan ms ({SPEED_WAYPOINTS} wp)'], rows)
 
 
 # -- tables 2 and 3: speed against scipy, scaling ---------------------------------------------------
@@ -322,29 +326,34 @@ def scaling_table(waypoint_counts, budget):
         samples, timings = phase_timings(times, positions, period, lambda calls: repeats_for(calls, budget))
         rows.append({'waypoints': n, 'samples': samples, 'period_s': float(period), 'seconds': timings,
                      'ratio_total': timings['total']['5-B-5']['median'] / timings['total']['scipy']['median']})
-    smallest = rows[0]
-    for row in rows:
+    for previous, row in zip([None] + rows, rows):
         row['per_waypoint'] = {phase: {name: row['seconds'][phase][name]['median'] / row['waypoints']
                                        for name in COMPETITORS} for phase in PHASES}
-        row['per_waypoint_vs_smallest_n'] = (row['per_waypoint']['total']['5-B-5']
-                                             / smallest['per_waypoint']['total']['5-B-5'])
+        if previous is not None:
+            # The cost of each added waypoint: flat per-waypoint time means this stays constant.
+            row['marginal_per_waypoint'] = {
+                name: (row['seconds']['total'][name]['median'] - previous['seconds']['total'][name]['median'])
+                / (row['waypoints'] - previous['waypoints']) for name in COMPETITORS}
 
     print(f"\n3. Scaling with N waypoints (5 joints). Sampling of q, q', q'' at a FIXED "
           f"{SCALING_SAMPLES_PER_INTERVAL} samples per waypoint interval (NOT 1 kHz), period = duration / "
           f"({SCALING_SAMPLES_PER_INTERVAL} (N - 1)).")
-    print("   Time per waypoint in µs: median (min-max) of repeated runs; last column: 5-B-5 total per "
-          f"waypoint relative to N = {smallest['waypoints']} (flat = 1).")
+    print("   Time per waypoint in µs: median (min-max) of repeated runs. Marginal: 5-B-5 total time per "
+          "waypoint added since the previous row (constant = linear scaling).")
 
     def per_waypoint(timing, n):
         return (f"{timing['median'] / n * 1e6:.2f} "
                 f"({timing['min'] / n * 1e6:.2f}-{timing['max'] / n * 1e6:.2f})")
 
+    def marginal(row):
+        return f"{row['marginal_per_waypoint']['5-B-5'] * 1e6:.2f}" if 'marginal_per_waypoint' in row else '-'
+
     print_rows(['N', 'samples'] + [f"{phase} {name}" for phase in PHASES for name in COMPETITORS]
-               + ['5-B-5/scipy', 'per-wp vs first'],
+               + ['5-B-5/scipy', 'marginal µs'],
                [[f"{row['waypoints']}", f"{row['samples']}"]
                 + [per_waypoint(row['seconds'][phase][name], row['waypoints'])
                    for phase in PHASES for name in COMPETITORS]
-                + [f"{row['ratio_total']:.2f}", f"{row['per_waypoint_vs_smallest_n']:.2f}"] for row in rows])
+                + [f"{row['ratio_total']:.2f}", marginal(row)] for row in rows])
     return {'samples_per_interval': SCALING_SAMPLES_PER_INTERVAL, 'rows': rows}
 
 
@@ -395,19 +404,28 @@ def short_path(filename):
 # -- goals -------------------------------------------------------------------------------------------
 def goals(smoothness, speed):
     """The issue's goal lines: list of dicts with key, name, value (absent when not measurable yet),
-    threshold, unit and status PASS, FAIL or N/A."""
-    label = optimised_label(default_degree())
-    optimised = smoothness['methods'].get(label)
-    timing = smoothness['planning_time'].get(label)
-    lines = [
-        _goal('smoothness_ratio', f"optimised 5-B-5 ({label}) median ratio <= {RATIO_GOAL:.2f}",
-              None if optimised is None else optimised['ratio']['median'], RATIO_GOAL, ''),
-        _goal('optimisation_time',
-              f"optimisation <= {OPTIMISATION_GOAL * 1e3:.0f} ms ({SPEED_WAYPOINTS} waypoints, median)",
-              None if timing is None else timing['median'], OPTIMISATION_GOAL, 's'),
-        _goal('speed_ratio', f"planning speed 5-B-5 / scipy <= {SPEED_RATIO_GOAL:.1f}", speed['ratio'],
-              SPEED_RATIO_GOAL, ''),
-    ]
+    threshold, unit and status PASS, FAIL or N/A.
+
+    The optimised goals are stated for both NURBS degrees; the name marks the one
+    ``plan_5b5(t, q, optimize='jerk')`` uses by default.
+    """
+    lines = []
+    for degree in OPTIMISED_DEGREES:
+        label = optimised_label(degree)
+        optimised = smoothness['methods'].get(label)
+        timing = smoothness['planning_time'].get(label)
+        default = ', the default degree' if degree == default_degree() else ''
+        lines += [
+            _goal(f'smoothness_ratio_d{degree}',
+                  f"optimised 5-B-5 (degree {degree}{default}) median ratio <= {RATIO_GOAL:.2f}",
+                  None if optimised is None else optimised['ratio']['median'], RATIO_GOAL, ''),
+            _goal(f'optimisation_time_d{degree}',
+                  f"optimisation (degree {degree}) <= {OPTIMISATION_GOAL * 1e3:.0f} ms "
+                  f"({SPEED_WAYPOINTS} waypoints, median)",
+                  None if timing is None else timing['median'], OPTIMISATION_GOAL, 's'),
+        ]
+    lines.append(_goal('speed_ratio', f"planning speed 5-B-5 / scipy <= {SPEED_RATIO_GOAL:.1f}",
+                       speed['ratio'], SPEED_RATIO_GOAL, ''))
     print("\nGoals:")
     for line in lines:
         value = line.get('value')

@@ -98,7 +98,8 @@ def test_speed_and_scaling_tables_cover_both_competitors(quick_results):
 def test_goals_and_profile_are_reported(quick_results):
     _, results = quick_results
     goals = {goal['key']: goal for goal in results['goals']}
-    assert set(goals) == {'smoothness_ratio', 'optimisation_time', 'speed_ratio'}
+    assert set(goals) == {'smoothness_ratio_d3', 'optimisation_time_d3', 'smoothness_ratio_d5',
+                          'optimisation_time_d5', 'speed_ratio'}
     for goal in goals.values():
         assert goal['status'] in ('PASS', 'FAIL', 'N/A')
         assert (goal['status'] == 'N/A') == ('value' not in goal)
