@@ -59,7 +59,7 @@ class NurbsCurve:
         if np.any(steps < 0):
             i = int(np.argmax(steps < 0))
             raise ValueError(
-                f"knots must be non-decreasing, got knots[{i}]={knots[i]!r} > knots[{i + 1}]={knots[i + 1]!r}")
+                f"knots must be non-decreasing, got knots[{i}]={knots[i]} > knots[{i + 1}]={knots[i + 1]}")
         control_points = finite_array('control_points', control_points, ndim=2)
         n, dim = control_points.shape
         if dim < 1:
@@ -72,8 +72,8 @@ class NurbsCurve:
                 f"got {knots.shape[0]}")
         if not knots[degree] < knots[n]:
             raise ValueError(
-                f"knots must give a non-empty domain, got knots[{degree}]={knots[degree]!r} "
-                f"== knots[{n}]={knots[n]!r}")
+                f"knots must give a non-empty domain, got knots[{degree}]={knots[degree]} "
+                f"== knots[{n}]={knots[n]}")
         weights = finite_array('weights', weights, ndim=1)
         if weights.shape != (n,):
             raise ValueError(f"weights must have shape ({n},) like the control points, got {weights.shape}")
@@ -150,7 +150,7 @@ class NurbsCurve:
         With ``A^(k)`` and ``w^(k)`` the derivatives of the homogeneous B-spline (P&T A4.2, eq. 4.8):
         ``C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w``.
         """
-        if nu not in range(MAX_DERIVATIVE + 1):
+        if isinstance(nu, bool) or not isinstance(nu, (int, np.integer)) or not 0 <= nu <= MAX_DERIVATIVE:
             raise ValueError(f"nu must be one of 0..{MAX_DERIVATIVE}, got {nu!r}")
         u = np.asarray(u, dtype=float)
         flat = u.reshape(-1)
@@ -269,7 +269,7 @@ class NurbsCurve:
         if distance >= 0:
             if distance >= offset:
                 raise ValueError(
-                    f"distance={distance!r} pulls C(u) to or past P_{j}, which is only {offset!r} away")
+                    f"distance={distance!r} pulls C(u) to or past P_{j}, which is only {offset} away")
             new = old * (1 + distance / (ratio * (offset - distance)))
         else:
             new = old * (1 - (-distance) / (ratio * (offset - distance)))
@@ -277,7 +277,7 @@ class NurbsCurve:
                 limit = offset * ratio / (1 - ratio)
                 raise ValueError(
                     f"distance={distance!r} pushes C(u) to or past R = C(u; w_{j}=0), which is only "
-                    f"{limit!r} away: the weight would be {new!r} <= 0")
+                    f"{limit} away: the weight would be {new} <= 0")
         if not np.isfinite(new):
             raise ValueError(f"distance={distance!r} needs a weight w_{j} that is not finite")
         return new
@@ -293,7 +293,7 @@ class NurbsCurve:
         if np.any(outside):
             i = int(np.argmax(outside))
             where = 'u' if scalar else f'u[{i}]'
-            raise ValueError(f"u must lie in the domain [{start!r}, {end!r}], got {where}={flat[i]!r}")
+            raise ValueError(f"u must lie in the domain [{start}, {end}], got {where}={flat[i]}")
 
     def _checked_index(self, j):
         n = len(self._weights)
@@ -454,7 +454,7 @@ def _checked_degree(degree):
 def _check_positive_weights(weights):
     if np.any(weights <= 0):
         i = int(np.argmax(weights <= 0))
-        raise ValueError(f"weights must be > 0, got weights[{i}]={weights[i]!r}")
+        raise ValueError(f"weights must be > 0, got weights[{i}]={weights[i]}")
 
 
 def _interpolation_knots(u, degree, orders):
