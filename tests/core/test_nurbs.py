@@ -1,4 +1,6 @@
 """NURBS core: evaluation against scipy and finite differences, the weight factor, interpolation."""
+import pickle
+
 import numpy as np
 import pytest
 from scipy.interpolate import BSpline, make_interp_spline
@@ -79,6 +81,14 @@ def test_properties_are_read_only_copies(rng):
         with pytest.raises(ValueError, match='read-only'):
             array[0] = 1.0
     assert (curve.degree, curve.dim, curve.domain) == (3, 2, (0.0, 2.0))
+
+
+def test_a_pickled_curve_is_equal_and_still_read_only(rng):
+    curve = random_curve(rng, 3)
+    copy = pickle.loads(pickle.dumps(curve))
+    u = np.linspace(*curve.domain, 11)
+    np.testing.assert_array_equal(copy(u, 2), curve(u, 2))
+    assert not copy.weights.flags.writeable
 
 
 @pytest.mark.parametrize('degree', [1, 2, 3, 5])

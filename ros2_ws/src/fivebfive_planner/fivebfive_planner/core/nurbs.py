@@ -148,7 +148,9 @@ class NurbsCurve:
         Notes
         -----
         With ``A^(k)`` and ``w^(k)`` the derivatives of the homogeneous B-spline (P&T A4.2, eq. 4.8):
-        ``C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w``.
+        ``C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w``. Each order multiplies the
+        rounding error of the previous ones by about ``k |w'/w|``: weights that change by a large
+        factor over a short knot interval cost accuracy in the higher derivatives.
         """
         if isinstance(nu, bool) or not isinstance(nu, (int, np.integer)) or not 0 <= nu <= MAX_DERIVATIVE:
             raise ValueError(f"nu must be one of 0..{MAX_DERIVATIVE}, got {nu!r}")
@@ -309,6 +311,10 @@ class NurbsCurve:
         weight_sum = float(basis @ self._weights[first:first + self._degree + 1])
         local = j - first
         return (float(basis[local]) if 0 <= local <= self._degree else 0.0), weight_sum
+
+    def __reduce__(self):
+        # Rebuilt through the checked constructor, so an unpickled curve is read-only too.
+        return NurbsCurve, (self._degree, self._knots, self._control_points, self._weights)
 
     def __repr__(self):
         start, end = self.domain
