@@ -282,7 +282,7 @@ class NurbsCurve:
                     f"{limit} away: the weight would be {new} <= 0")
         if not np.isfinite(new):
             raise ValueError(f"distance={distance!r} needs a weight w_{j} that is not finite")
-        return new
+        return float(new)
 
     def pulled_toward(self, u, j, distance):
         """``with_weight(j, weight_for_displacement(u, j, distance))``: C(u) moved by ``distance``."""
