@@ -1,0 +1,635 @@
+"""The youBot arm in headless PyBullet, following sampled joint trajectories (no ROS in this module).
+
+:class:`YoubotSim` owns one PyBullet physics server (DIRECT mode, its own client id, so several can run
+in one process), loads the project's URDF with a fixed base, gravity on and a fixed time step, and runs
+a joint-space controller at every step.
+
+Trajectory input is sample based -- ``times`` (m,) and positions, velocities, accelerations (m, 5) --
+and interpolated between samples by quintic Hermite polynomials (:class:`HermiteTrajectory`), so the
+command matches every sample's position, velocity and acceleration and is C2 in between.
+
+Controller
+----------
+Computed torque (inverse dynamics with PD in the acceleration)::
+
+    a_cmd = a_d + kp (q_d - q) + kd (v_d - v),   kp = wn^2,  kd = 2 zeta wn
+    tau   = clip(ID(q, v, a_cmd), -max_effort, max_effort)
+
+``ID`` is ``pybullet.calculateInverseDynamics`` of the same model (M(q) a + C(q, v) v + g(q)), applied
+in torque mode with the motors' default velocity control disabled and PyBullet's default link damping
+removed, so the model is exact and the closed loop is ``e'' + kd e' + kp e = 0`` until an effort limit
+clips. Default ``wn = 50 rad/s``, ``zeta = 1`` (critically damped; ``wn * time_step = 0.05`` keeps the
+1 ms discrete loop far from instability). Measured on the 5-B-5 youBot test trajectory: RMS tracking
+error ~1e-6 rad, no effort saturation (``tests/test_sim.py``). Position control with velocity
+feed-forward (PyBullet's POSITION_CONTROL) was the alternative; it needs per-joint gain tuning against
+gravity and leaves a gravity-dependent steady error, which computed torque does not.
+
+Semantics
+---------
+* Idle: the controller holds the last commanded position against gravity.
+* A new trajectory starts "now" (its ``times`` are relative). If its first sample is at t = 0 it must
+  lie within ``start_tolerance`` (position) and ``start_velocity_tolerance`` of the current commanded
+  state; the small remaining offset is blended out over ``BLEND_TIME`` by a quintic, so the command stays
+  C2. If the first sample is later than 0, the current commanded state is prepended at t = 0.
+* A trajectory whose interpolated command leaves the position range or exceeds the velocity limit
+  anywhere is rejected (checked on the control grid), as is one that does not end at rest.
+* Accepting a trajectory preempts the running one, whose report then says ``completed=False``.
+"""
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pybullet
+from pybullet_utils.bullet_client import BulletClient
+
+from fivebfive_planner.core.kinematics import YOUBOT
+
+PACKAGE_NAME = 'fivebfive_sim_bridge'
+URDF_NAME = 'youbot_arm.urdf'
+TOOL_LINK = 'tool'
+GRAVITY = 9.81
+DEFAULT_TIME_STEP = 1e-3
+DEFAULT_NATURAL_FREQUENCY = 50.0
+DEFAULT_DAMPING_RATIO = 1.0
+DEFAULT_START_TOLERANCE = 0.02
+DEFAULT_START_VELOCITY_TOLERANCE = 0.05
+BLEND_TIME = 0.25
+# Interpolating between samples may overshoot a limit the samples touch by a hair.
+POSITION_SLACK = 1e-6
+VELOCITY_SLACK = 1e-3
+# Longest span of the control grid checked at once (bounds the memory of the limit check).
+CHECK_CHUNK = 20000
+
+
+def default_urdf_path():
+    """The package's URDF: next to the sources (editable install) or in ``share/`` (colcon install).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    FileNotFoundError
+        If neither place holds it.
+    """
+    source = Path(__file__).resolve().parent.parent / 'urdf' / URDF_NAME
+    if source.is_file():
+        return source
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        installed = Path(get_package_share_directory(PACKAGE_NAME)) / 'urdf' / URDF_NAME
+    except (ImportError, LookupError, OSError) as error:
+        # OSError: no AMENT_PREFIX_PATH; LookupError: the package is not in the index.
+        raise FileNotFoundError(f"{URDF_NAME} is not at {source} and the ament index cannot say where "
+                                f"{PACKAGE_NAME} is installed ({error})") from error
+    if not installed.is_file():
+        raise FileNotFoundError(f"{URDF_NAME} is neither at {source} nor at {installed}")
+    return installed
+
+
+def _finite(name, value, shape_rule, ndim):
+    array = np.asarray(value, dtype=float)
+    if array.ndim != ndim:
+        raise ValueError(f"{name} must have shape {shape_rule}, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
+        raise ValueError(f"{name} must be finite, got {float(array[index])} at index {index}")
+    return array
+
+
+def quintic_hermite_coefficients(times, positions, velocities, accelerations):
+    """Per-interval quintic coefficients matching position, velocity and acceleration at both ends.
+
+    Parameters
+    ----------
+    times : ndarray, shape (m,)
+        Strictly increasing (s), m >= 2.
+    positions, velocities, accelerations : ndarray, shape (m, dof)
+        rad, rad/s, rad/s^2.
+
+    Returns
+    -------
+    ndarray, shape (m - 1, 6, dof)
+        ``c[k, j]`` multiplies ``(t - times[k])**j`` on interval k.
+
+    Notes
+    -----
+    With ``h`` the interval length and ``D = p1 - p0``:
+    ``c3 = (20 D - (8 v1 + 12 v0) h - (3 a0 - a1) h^2) / (2 h^3)``,
+    ``c4 = (-30 D + (14 v1 + 16 v0) h + (3 a0 - 2 a1) h^2) / (2 h^4)``,
+    ``c5 = (12 D - 6 (v1 + v0) h - (a0 - a1) h^2) / (2 h^5)``.
+    """
+    h = np.diff(times)[:, None]
+    p0, p1 = positions[:-1], positions[1:]
+    v0, v1 = velocities[:-1], velocities[1:]
+    a0, a1 = accelerations[:-1], accelerations[1:]
+    rise = p1 - p0
+    c3 = (20 * rise - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h ** 2) / (2 * h ** 3)
+    c4 = (-30 * rise + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h ** 2) / (2 * h ** 4)
+    c5 = (12 * rise - 6 * (v1 + v0) * h - (a0 - a1) * h ** 2) / (2 * h ** 5)
+    return np.stack([p0, v0, a0 / 2, c3, c4, c5], axis=1)
+
+
+class CommandState(NamedTuple):
+    """Commanded joint state: each field shape (dof,) or (k, dof)."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+class HermiteTrajectory:
+    """Quintic Hermite interpolation through samples (position, velocity, acceleration at each time).
+
+    Construct with :meth:`from_samples` (validated); the constructor takes checked arrays.
+
+    Parameters
+    ----------
+    times : ndarray, shape (m,)
+        Strictly increasing (s), m >= 2.
+    coefficients : ndarray, shape (m - 1, 6, dof)
+        From :func:`quintic_hermite_coefficients`.
+    final_position : ndarray, shape (dof,)
+
+    Notes
+    -----
+    Before ``times[0]`` the first sample's state applies; after ``times[-1]`` the final position is
+    held with zero velocity and acceleration.
+    """
+
+    def __init__(self, times, coefficients, final_position):
+        self.times = times
+        self._coefficients = coefficients
+        self._final_position = final_position
+
+    @classmethod
+    def from_samples(cls, times, positions, velocities, accelerations):
+        """Validate samples and build the interpolant.
+
+        Parameters
+        ----------
+        times : array_like, shape (m,)
+            Strictly increasing (s), m >= 2.
+        positions, velocities, accelerations : array_like, shape (m, dof)
+        """
+        times = _finite('times', times, '(m,)', 1)
+        if times.shape[0] < 2:
+            raise ValueError(f"times must hold at least 2 samples, got {times.shape[0]}")
+        steps = np.diff(times)
+        if np.any(steps <= 0):
+            i = int(np.argmax(steps <= 0))
+            raise ValueError(f"times must be strictly increasing, got times[{i}]={float(times[i])!r} "
+                             f"and times[{i + 1}]={float(times[i + 1])!r}")
+        arrays = [_finite(name, value, '(m, dof)', 2) for name, value in
+                  (('positions', positions), ('velocities', velocities), ('accelerations', accelerations))]
+        for name, array in zip(('positions', 'velocities', 'accelerations'), arrays):
+            if array.shape != arrays[0].shape or array.shape[0] != times.shape[0]:
+                raise ValueError(f"{name} has shape {array.shape}, expected ({times.shape[0]}, dof) like "
+                                 f"positions {arrays[0].shape} and times {times.shape}")
+        return cls(times, quintic_hermite_coefficients(times, *arrays), arrays[0][-1].copy())
+
+    @property
+    def end_time(self):
+        """float: time of the last sample (s)."""
+        return float(self.times[-1])
+
+    def __call__(self, t):
+        """Commanded state at time(s) ``t`` (s): fields shape (dof,) for a scalar, (k, dof) for (k,)."""
+        t = np.asarray(t, dtype=float)
+        flat = np.atleast_1d(t)
+        clipped = np.clip(flat, self.times[0], self.times[-1])
+        index = np.clip(np.searchsorted(self.times, clipped, side='right') - 1, 0, len(self.times) - 2)
+        tau = (clipped - self.times[index])[:, None]
+        c = self._coefficients[index]
+        positions = c[:, 0] + tau * (c[:, 1] + tau * (c[:, 2] + tau * (c[:, 3] + tau * (c[:, 4] + tau * c[:, 5]))))
+        velocities = c[:, 1] + tau * (2 * c[:, 2] + tau * (3 * c[:, 3] + tau * (4 * c[:, 4] + tau * 5 * c[:, 5])))
+        accelerations = 2 * c[:, 2] + tau * (6 * c[:, 3] + tau * (12 * c[:, 4] + tau * 20 * c[:, 5]))
+        after = flat > self.times[-1]
+        positions[after] = self._final_position
+        velocities[after] = 0.0
+        accelerations[after] = 0.0
+        if t.ndim == 0:
+            return CommandState(positions[0], velocities[0], accelerations[0])
+        return CommandState(positions, velocities, accelerations)
+
+
+class JointStates(NamedTuple):
+    """Measured joint state, each shape (5,): rad, rad/s, and the applied (clamped) torque in N m."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    efforts: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class ExecutionReport:
+    """How one trajectory was executed. Per-joint arrays have shape (5,), in ``joint_names`` order.
+
+    Attributes
+    ----------
+    joint_names : tuple of str
+    rms_error, max_error : ndarray
+        RMS and maximum |commanded - measured| position over the control steps executed (rad).
+    final_error : ndarray
+        |commanded - measured| position when the trajectory ended or was preempted (rad).
+    peak_effort : ndarray
+        Maximum |applied torque| (N m).
+    effort_squared_integral : ndarray
+        Integral of torque^2 over the execution (N^2 m^2 s).
+    saturated_steps : ndarray of int
+        Control steps in which the effort limit clipped the controller's torque.
+    duration : float
+        Executed time (s).
+    completed : bool
+        False when a newer trajectory preempted this one.
+    """
+
+    joint_names: tuple
+    rms_error: np.ndarray
+    max_error: np.ndarray
+    final_error: np.ndarray
+    peak_effort: np.ndarray
+    effort_squared_integral: np.ndarray
+    saturated_steps: np.ndarray
+    duration: float
+    completed: bool
+
+
+class _Execution:
+    """Running totals of one trajectory's execution."""
+
+    def __init__(self, command, blend, start_time, dof):
+        self.command = command
+        self.blend = blend
+        self.start_time = start_time
+        self.squared_error = np.zeros(dof)
+        self.max_error = np.zeros(dof)
+        self.peak_effort = np.zeros(dof)
+        self.effort_squared_integral = np.zeros(dof)
+        self.saturated_steps = np.zeros(dof, dtype=int)
+        self.steps = 0
+
+    @property
+    def end_time(self):
+        return self.start_time + self.command.end_time
+
+    def desired(self, now):
+        local = now - self.start_time
+        state = self.command(local)
+        if self.blend is None:
+            return state
+        return CommandState(*(a + b for a, b in zip(state, self.blend(local))))
+
+    def record(self, error, effort, saturated, time_step):
+        magnitude = np.abs(error)
+        self.squared_error += magnitude ** 2
+        np.maximum(self.max_error, magnitude, out=self.max_error)
+        np.maximum(self.peak_effort, np.abs(effort), out=self.peak_effort)
+        self.effort_squared_integral += effort ** 2 * time_step
+        self.saturated_steps += saturated
+        self.steps += 1
+
+    def report(self, joint_names, final_error, now, completed):
+        rms = np.sqrt(self.squared_error / max(self.steps, 1))
+        return ExecutionReport(tuple(joint_names), rms, self.max_error.copy(), np.abs(final_error),
+                               self.peak_effort.copy(), self.effort_squared_integral.copy(),
+                               self.saturated_steps.copy(), float(now - self.start_time), completed)
+
+
+class YoubotSim:
+    """One simulated youBot arm: PyBullet DIRECT, gravity, fixed step, computed-torque control.
+
+    Parameters
+    ----------
+    urdf_path : str or Path, optional
+        Default: :func:`default_urdf_path`. Joints are found by name (``YOUBOT.joint_names``); the
+        position, effort and velocity limits are read from the file.
+    time_step : float
+        Physics and control step (s), in (0, 0.01].
+    initial_positions : array_like, shape (5,), optional
+        DH joint angles (rad) to start at, at rest. Default: the candle pose.
+    natural_frequency : float
+        Closed-loop ``wn`` (rad/s) of the computed-torque controller.
+    damping_ratio : float
+        Closed-loop ``zeta``.
+    start_tolerance : float
+        Largest position offset (rad) of a trajectory's t = 0 sample from the commanded state.
+    start_velocity_tolerance : float
+        Largest velocity offset (rad/s) there, and largest final velocity of a trajectory.
+
+    Notes
+    -----
+    Use as a context manager or call :meth:`close`; each instance has its own physics client.
+    """
+
+    def __init__(self, urdf_path=None, time_step=DEFAULT_TIME_STEP, initial_positions=None,
+                 natural_frequency=DEFAULT_NATURAL_FREQUENCY, damping_ratio=DEFAULT_DAMPING_RATIO,
+                 start_tolerance=DEFAULT_START_TOLERANCE,
+                 start_velocity_tolerance=DEFAULT_START_VELOCITY_TOLERANCE):
+        time_step = float(time_step)
+        if not (np.isfinite(time_step) and 0 < time_step <= 0.01):
+            raise ValueError(f"time_step must be in (0, 0.01] s, got {time_step!r}")
+        for name, value in (('natural_frequency', natural_frequency), ('damping_ratio', damping_ratio)):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be > 0, got {value!r}")
+        self.start_tolerance = start_tolerance
+        self.start_velocity_tolerance = start_velocity_tolerance
+        self.time_step = time_step
+        self.joint_names = tuple(YOUBOT.joint_names)
+        self._kp = natural_frequency ** 2
+        self._kd = 2 * damping_ratio * natural_frequency
+        path = Path(urdf_path) if urdf_path is not None else default_urdf_path()
+        if not path.is_file():
+            raise ValueError(f"urdf_path {str(path)!r} is not a file")
+        self._client = BulletClient(connection_mode=pybullet.DIRECT)
+        try:
+            self._load(path)
+            self._reset(initial_positions)
+        except Exception:
+            self._client.disconnect()
+            raise
+        self._steps = 0
+        self._execution = None
+        self._reports = []
+
+    # -- set-up ----------------------------------------------------------------------------------
+    def _load(self, path):
+        client = self._client
+        client.setGravity(0, 0, -GRAVITY)
+        client.setTimeStep(self.time_step)
+        self._body = client.loadURDF(str(path), useFixedBase=True,
+                                     flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        infos = [client.getJointInfo(self._body, j) for j in range(client.getNumJoints(self._body))]
+        by_name = {info[1].decode(): info for info in infos}
+        missing = [name for name in self.joint_names if name not in by_name]
+        if missing:
+            raise ValueError(f"urdf_path {str(path)!r} lacks joints {missing}")
+        tools = [info[0] for info in infos if info[12].decode() == TOOL_LINK]
+        if not tools:
+            raise ValueError(f"urdf_path {str(path)!r} has no link named {TOOL_LINK!r}")
+        self._tool = tools[0]
+        self._joints = [by_name[name][0] for name in self.joint_names]
+        joint_infos = [by_name[name] for name in self.joint_names]
+        self.position_lower = np.array([info[8] for info in joint_infos])
+        self.position_upper = np.array([info[9] for info in joint_infos])
+        self.max_effort = np.array([info[10] for info in joint_infos])
+        self.max_velocity = np.array([info[11] for info in joint_infos])
+        for link in range(-1, client.getNumJoints(self._body)):
+            # PyBullet damps every link by default; the inverse dynamics knows nothing of that.
+            client.changeDynamics(self._body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
+        # Torque control needs the default velocity motors switched off.
+        client.setJointMotorControlArray(self._body, self._joints, pybullet.VELOCITY_CONTROL,
+                                         forces=[0.0] * len(self._joints))
+
+    def _reset(self, initial_positions):
+        positions = YOUBOT.candle_positions if initial_positions is None else initial_positions
+        positions = _finite('initial_positions', positions, '(5,)', 1)
+        if positions.shape != (len(self.joint_names),):
+            raise ValueError(f"initial_positions must have shape (5,), got shape {positions.shape}")
+        outside = (positions < self.position_lower) | (positions > self.position_upper)
+        if np.any(outside):
+            j = int(np.argmax(outside))
+            raise ValueError(
+                f"initial_positions[{j}] = {float(positions[j])!r} rad is outside the range of {self.joint_names[j]} "
+                f"[{self.position_lower[j]:.4f}, {self.position_upper[j]:.4f}]")
+        for joint, angle in zip(self._joints, positions):
+            self._client.resetJointState(self._body, joint, float(angle), 0.0)
+        zeros = np.zeros_like(positions)
+        self._hold = CommandState(positions.copy(), zeros, zeros)
+        self._efforts = zeros.copy()
+
+    def close(self):
+        """Disconnect the physics client (idempotent)."""
+        if self._client is not None:
+            self._client.disconnect()
+            self._client = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # -- reading ---------------------------------------------------------------------------------
+    @property
+    def time(self):
+        """float: simulated time since start (s)."""
+        return self._steps * self.time_step
+
+    @property
+    def is_executing(self):
+        """bool: a trajectory is running."""
+        return self._execution is not None
+
+    def joint_states(self):
+        """Measured positions (rad), velocities (rad/s) and the torques applied in the last step (N m)."""
+        states = self._client.getJointStates(self._body, self._joints)
+        return JointStates(np.array([s[0] for s in states]), np.array([s[1] for s in states]),
+                           self._efforts.copy())
+
+    def tool_position(self):
+        """ndarray, shape (3,): the tool frame's origin in the base frame (m)."""
+        state = self._client.getLinkState(self._body, self._tool, computeForwardKinematics=True)
+        return np.array(state[4])
+
+    def commanded_state(self):
+        """CommandState, fields shape (5,): what the controller tracks now."""
+        if self._execution is None:
+            return self._hold
+        return self._execution.desired(self.time)
+
+    def take_reports(self):
+        """Reports of the trajectories finished or preempted since the last call, oldest first."""
+        reports, self._reports = self._reports, []
+        return reports
+
+    # -- commanding ------------------------------------------------------------------------------
+    def follow(self, times, positions, velocities=None, accelerations=None):
+        """Start executing a sampled trajectory now, replacing the running one.
+
+        Parameters
+        ----------
+        times : array_like, shape (m,)
+            Sample times relative to now (s), >= 0, strictly increasing.
+        positions : array_like, shape (m, 5)
+            DH joint angles (rad), joints in ``joint_names`` order.
+        velocities, accelerations : array_like, shape (m, 5), optional
+            rad/s and rad/s^2. Omitted: zero (the arm comes to rest at every sample).
+
+        Raises
+        ------
+        ValueError
+            Bad shapes or values, a t = 0 sample away from the commanded state, a command outside the
+            position range or over the velocity limit, or a final velocity that is not zero. The
+            running trajectory then carries on.
+        """
+        dof = len(self.joint_names)
+        times = _finite('times', times, '(m,)', 1)
+        if times.size == 0:
+            raise ValueError("times must hold at least one sample, got none")
+        if times[0] < 0:
+            raise ValueError(f"times must be >= 0 (relative to now), got times[0]={float(times[0])!r}")
+        positions = _finite('positions', positions, '(m, 5)', 2)
+        if positions.shape != (times.size, dof):
+            raise ValueError(f"positions must have shape ({times.size}, {dof}) for {times.size} times, "
+                             f"got shape {positions.shape}")
+        derivatives = []
+        for name, value in (('velocities', velocities), ('accelerations', accelerations)):
+            array = np.zeros_like(positions) if value is None else _finite(name, value, '(m, 5)', 2)
+            if array.shape != positions.shape:
+                raise ValueError(f"{name} must have shape {positions.shape} like positions, "
+                                 f"got shape {array.shape}")
+            derivatives.append(array)
+        velocities, accelerations = derivatives
+        self._retire_if_done()
+        current = self.commanded_state()
+        blend = None
+        if times[0] == 0:
+            command = HermiteTrajectory.from_samples(times, positions, velocities, accelerations)
+            blend = self._start_blend(command, current)
+        else:
+            command = HermiteTrajectory.from_samples(
+                np.concatenate([[0.0], times]), np.vstack([current.positions, positions]),
+                np.vstack([current.velocities, velocities]),
+                np.vstack([current.accelerations, accelerations]))
+        self._check_final_rest(velocities[-1])
+        execution = _Execution(command, blend, self.time, dof)
+        self._check_limits(execution)
+        if self._execution is not None:
+            self._finish(completed=False)
+        self._execution = execution
+
+    def _start_blend(self, command, current):
+        first = command(0.0)
+        offset = CommandState(*(c - f for c, f in zip(current, first)))
+        for name, value, tolerance, unit in (
+                ('position', offset.positions, self.start_tolerance, 'rad'),
+                ('velocity', offset.velocities, self.start_velocity_tolerance, 'rad/s')):
+            worst = int(np.argmax(np.abs(value)))
+            if abs(value[worst]) > tolerance:
+                raise ValueError(
+                    f"first point's {name} of {self.joint_names[worst]} is {-value[worst]:+.4f} {unit} away "
+                    f"from the commanded state (tolerance {tolerance} {unit}): a jump is a mechanical shock")
+        if not any(np.any(value != 0) for value in offset):
+            return None
+        duration = min(BLEND_TIME, command.end_time)
+        zeros = np.zeros_like(offset.positions)
+        return HermiteTrajectory.from_samples(
+            [0.0, duration], [offset.positions, zeros], [offset.velocities, zeros],
+            [offset.accelerations, zeros])
+
+    def _check_final_rest(self, final_velocity):
+        worst = int(np.argmax(np.abs(final_velocity)))
+        if abs(final_velocity[worst]) > self.start_velocity_tolerance:
+            raise ValueError(
+                f"last point's velocity of {self.joint_names[worst]} is {float(final_velocity[worst])!r} rad/s: a "
+                f"trajectory must end at rest (tolerance {self.start_velocity_tolerance} rad/s)")
+
+    def _check_limits(self, execution):
+        """Reject a command that leaves the range or breaks the velocity limit on the control grid."""
+        local_times = np.arange(0.0, execution.command.end_time + self.time_step, self.time_step)
+        for chunk in np.array_split(local_times, max(1, local_times.size // CHECK_CHUNK)):
+            state = execution.desired(execution.start_time + chunk)
+            for name, value, lower, upper, unit in (
+                    ('position', state.positions, self.position_lower - POSITION_SLACK,
+                     self.position_upper + POSITION_SLACK, 'rad'),
+                    ('velocity', state.velocities, -self.max_velocity * (1 + VELOCITY_SLACK),
+                     self.max_velocity * (1 + VELOCITY_SLACK), 'rad/s')):
+                outside = (value < lower) | (value > upper)
+                if np.any(outside):
+                    k, j = (int(i) for i in np.argwhere(outside)[0])
+                    raise ValueError(
+                        f"{name} of {self.joint_names[j]} reaches {value[k, j]:.4f} {unit} at t = {chunk[k]:.3f} s,"
+                        f" outside its limits [{lower[j]:.4f}, {upper[j]:.4f}] {unit}")
+
+    # -- running ---------------------------------------------------------------------------------
+    def step(self, steps=1):
+        """Advance ``steps`` control and physics steps of ``time_step`` each."""
+        for _ in range(int(steps)):
+            self._step_once()
+
+    def run(self, duration):
+        """Advance by ``duration`` seconds (rounded to whole steps)."""
+        self.step(int(round(float(duration) / self.time_step)))
+
+    def _retire_if_done(self):
+        if self._execution is not None and self.time >= self._execution.end_time:
+            self._finish(completed=True)
+
+    def _step_once(self):
+        now = self.time
+        self._retire_if_done()
+        execution = self._execution
+        desired = self._hold if execution is None else execution.desired(now)
+        measured = self._client.getJointStates(self._body, self._joints)
+        positions = np.array([s[0] for s in measured])
+        velocities = np.array([s[1] for s in measured])
+        error = desired.positions - positions
+        acceleration = desired.accelerations + self._kp * error + self._kd * (desired.velocities - velocities)
+        torques = np.array(self._client.calculateInverseDynamics(
+            self._body, positions.tolist(), velocities.tolist(), acceleration.tolist()))
+        efforts = np.clip(torques, -self.max_effort, self.max_effort)
+        self._client.setJointMotorControlArray(self._body, self._joints, pybullet.TORQUE_CONTROL,
+                                               forces=efforts.tolist())
+        self._client.stepSimulation()
+        self._efforts = efforts
+        if execution is not None:
+            execution.record(error, efforts, efforts != torques, self.time_step)
+        self._steps += 1
+
+    def _finish(self, completed):
+        """Close the running execution: report it and hold where it was commanded to be now."""
+        execution = self._execution
+        now = self.time
+        desired = execution.desired(now)
+        measured = self.joint_states().positions
+        self._reports.append(execution.report(self.joint_names, desired.positions - measured, now, completed))
+        if completed:
+            zeros = np.zeros_like(desired.positions)
+            self._hold = CommandState(desired.positions, zeros, zeros)
+        else:
+            self._hold = desired
+        self._execution = None
+
+
+def measure_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
+    """Simulated seconds per wall-clock second of :class:`YoubotSim` executing a trajectory flat out.
+
+    The motion is a rest-to-rest quintic from the candle pose towards the middle of every joint range
+    and back, sampled every 10 ms like the planner's output.
+
+    Parameters
+    ----------
+    sim_duration : float
+        Simulated time to run (s), > 0.
+    time_step : float
+        Physics step (s).
+
+    Returns
+    -------
+    float
+        Real-time factor (> 1: faster than real time).
+    """
+    sim_duration = float(sim_duration)
+    if not (np.isfinite(sim_duration) and sim_duration > 0):
+        raise ValueError(f"sim_duration must be > 0 s, got {sim_duration!r}")
+    middle = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
+    target = YOUBOT.candle_positions + 0.3 * (middle - YOUBOT.candle_positions)
+    half = sim_duration / 2
+    times = np.arange(0.0, half + 1e-9, 0.01)
+    s = times / half
+    shape = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    rate = (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / half
+    curvature = (60 * s - 180 * s ** 2 + 120 * s ** 3) / half ** 2
+    rise = target - YOUBOT.candle_positions
+    with YoubotSim(time_step=time_step) as sim:
+        start = _time.perf_counter()
+        for origin, sign in ((YOUBOT.candle_positions, 1.0), (target, -1.0)):
+            sim.follow(times, origin + sign * shape[:, None] * rise, sign * rate[:, None] * rise,
+                       sign * curvature[:, None] * rise)
+            sim.run(half)
+        elapsed = _time.perf_counter() - start
+        return sim.time / elapsed

@@ -1,0 +1,323 @@
+"""``fivebfive_sim_bridge.sim``: quintic Hermite follower, computed-torque tracking, idle hold, rejections."""
+import numpy as np
+import pytest
+
+from fivebfive_planner.core import Limits, plan_5b5
+from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_sim_bridge.sim import (
+    BLEND_TIME, HermiteTrajectory, YoubotSim, default_urdf_path, measure_real_time_factor,
+    quintic_hermite_coefficients)
+
+# A youBot pick-and-place-like tour in DH angles (rad): candle, three poses across the ranges, back up.
+WAYPOINTS = np.array([
+    YOUBOT.candle_positions,
+    [0.5, 1.0, 0.6, 1.2, 0.3],
+    [1.2, 0.6, 1.0, 0.5, -0.5],
+    [-0.4, 1.3, -0.5, 1.9, 0.8],
+    YOUBOT.candle_positions + [0.3, -0.3, 0.4, -0.2, 0.1],
+])
+LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
+SAMPLE_PERIOD = 0.01
+# Accuracy goals of issue 5.
+RMS_GOAL = 0.005
+FINAL_GOAL = 0.002
+
+
+@pytest.fixture
+def sim():
+    with YoubotSim() as simulation:
+        yield simulation
+
+
+def planned_samples(waypoints=WAYPOINTS):
+    trajectory = plan_5b5(None, waypoints, limits=LIMITS)
+    samples = trajectory.sample(SAMPLE_PERIOD)
+    return samples._replace(times=samples.times - samples.times[0])
+
+
+def rest_to_rest(start, goal, duration, period=SAMPLE_PERIOD):
+    """Samples of the rest-to-rest quintic from ``start`` to ``goal``: times, q, v, a."""
+    times = np.arange(0.0, duration + period / 2, period)
+    s = (times / duration)[:, None]
+    rise = np.asarray(goal) - np.asarray(start)
+    return (times, start + rise * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5),
+            rise * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / duration,
+            rise * (60 * s - 180 * s ** 2 + 120 * s ** 3) / duration ** 2)
+
+
+# --- quintic Hermite interpolation ---
+
+def test_hermite_matches_every_sample_from_both_sides(rng):
+    times = np.cumsum(rng.uniform(0.05, 0.3, 8))
+    samples = [rng.normal(size=(8, 3)) for _ in range(3)]
+    trajectory = HermiteTrajectory.from_samples(times, *samples)
+    # From the right: each interval starts at its sample.
+    for got, expected in zip(trajectory(times), samples):
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+    # From the left: each interval's polynomial ends at the next sample.
+    coefficients = quintic_hermite_coefficients(times, *samples)
+    h = np.diff(times)[:, None, None]
+    powers = np.arange(6)[None, :, None]
+    ends = [(coefficients * h ** powers).sum(axis=1),
+            (coefficients[:, 1:] * powers[:, 1:] * h ** (powers[:, 1:] - 1)).sum(axis=1),
+            (coefficients[:, 2:] * powers[:, 2:] * (powers[:, 2:] - 1) * h ** (powers[:, 2:] - 2)).sum(axis=1)]
+    for got, expected in zip(ends, samples):
+        np.testing.assert_allclose(got, expected[1:], atol=1e-9)
+
+
+def test_hermite_reproduces_a_quintic_exactly(rng):
+    coefficients = rng.normal(size=(6, 2))
+    poly = [np.polynomial.Polynomial(coefficients[:, j]) for j in range(2)]
+
+    def derivative(t, nu):
+        return np.stack([p.deriv(nu)(t) if nu else p(t) for p in poly], axis=-1)
+
+    times = np.array([0.0, 0.4, 1.1, 1.5])
+    trajectory = HermiteTrajectory.from_samples(times, derivative(times, 0), derivative(times, 1),
+                                                derivative(times, 2))
+    query = np.linspace(0, 1.5, 101)
+    state = trajectory(query)
+    for nu, values in enumerate(state):
+        np.testing.assert_allclose(values, derivative(query, nu), atol=1e-9)
+
+
+def test_hermite_velocity_and_acceleration_are_its_derivatives(rng):
+    times = np.array([0.0, 0.3, 0.8])
+    trajectory = HermiteTrajectory.from_samples(times, *(rng.normal(size=(3, 2)) for _ in range(3)))
+    t, h = np.linspace(0.01, 0.79, 40), 1e-6
+    state = trajectory(t)
+    np.testing.assert_allclose((trajectory(t + h).positions - trajectory(t - h).positions) / (2 * h),
+                               state.velocities, atol=1e-5)
+    np.testing.assert_allclose((trajectory(t + h).velocities - trajectory(t - h).velocities) / (2 * h),
+                               state.accelerations, atol=1e-4)
+
+
+def test_hermite_holds_the_final_position_at_rest():
+    trajectory = HermiteTrajectory.from_samples([0.0, 1.0], [[0.0], [2.0]], [[0.0], [0.5]], [[0.0], [1.0]])
+    state = trajectory(5.0)
+    assert state.positions.tolist() == [2.0] and state.velocities.tolist() == [0.0]
+    assert state.accelerations.tolist() == [0.0]
+
+
+@pytest.mark.parametrize('times, match', [
+    ([0.0], r'at least 2 samples, got 1'),
+    ([0.0, 0.0], r'strictly increasing, got times\[0\]=0.0 and times\[1\]=0.0'),
+    ([0.0, np.nan], r'times must be finite, got nan at index \(1,\)'),
+])
+def test_hermite_rejects_bad_times(times, match):
+    values = np.zeros((len(times), 2))
+    with pytest.raises(ValueError, match=match):
+        HermiteTrajectory.from_samples(times, values, values, values)
+
+
+def test_hermite_rejects_mismatched_samples():
+    with pytest.raises(ValueError, match=r'velocities has shape \(3, 2\), expected \(2, dof\)'):
+        HermiteTrajectory.from_samples([0, 1], np.zeros((2, 2)), np.zeros((3, 2)), np.zeros((2, 2)))
+
+
+# --- the simulated arm ---
+
+def test_default_urdf_is_the_package_file():
+    assert default_urdf_path().name == 'youbot_arm.urdf' and default_urdf_path().is_file()
+
+
+def test_starts_at_rest_in_the_candle_pose(sim):
+    states = sim.joint_states()
+    np.testing.assert_allclose(states.positions, YOUBOT.candle_positions)
+    np.testing.assert_array_equal(states.velocities, 0.0)
+    assert sim.time == 0.0 and not sim.is_executing
+    np.testing.assert_allclose(sim.position_upper, YOUBOT.position_upper, atol=1e-9)
+    np.testing.assert_allclose(sim.max_effort, YOUBOT.max_effort)
+
+
+@pytest.mark.parametrize('pose', [YOUBOT.candle_positions, np.array([0.0, 0.0, 0.0, np.pi / 2, 0.0]),
+                                  np.array([1.0, 0.4, 1.2, 0.3, -1.0])])
+def test_idle_arm_holds_against_gravity(pose):
+    with YoubotSim(initial_positions=pose) as sim:
+        sim.run(10.0)
+        drift = np.abs(sim.joint_states().positions - pose)
+        efforts = sim.joint_states().efforts
+    assert np.all(drift < 1e-3), f"drift {drift} rad over 10 s"
+    if pose[1] < 1.0:
+        # A leaning arm is held by real torque, not by luck.
+        assert abs(efforts[1]) > 1.0
+
+
+def test_tracks_a_planned_5b5_trajectory(sim):
+    samples = planned_samples()
+    sim.follow(*samples)
+    sim.run(samples.times[-1] + 0.1)
+    (report,) = sim.take_reports()
+    assert report.completed
+    assert report.duration == pytest.approx(samples.times[-1], abs=2 * sim.time_step)
+    assert np.all(report.rms_error <= RMS_GOAL), report.rms_error
+    assert np.all(report.max_error <= RMS_GOAL), report.max_error
+    assert np.all(report.final_error <= FINAL_GOAL), report.final_error
+    np.testing.assert_array_equal(report.saturated_steps, 0)
+    assert np.all(report.peak_effort <= sim.max_effort)
+    # Gravity and motion load joints 2-4 for real.
+    assert np.all(report.peak_effort[1:4] > 0.5) and np.all(report.effort_squared_integral[1:4] > 0)
+    np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[-1], atol=FINAL_GOAL)
+    assert not sim.is_executing
+
+
+def test_tool_position_is_the_core_kinematics_of_the_measured_joints(sim):
+    sim.follow(*planned_samples())
+    for _ in range(5):
+        sim.run(0.7)
+        expected = youbot_forward_kinematics(sim.joint_states().positions).positions
+        np.testing.assert_allclose(sim.tool_position(), expected, atol=1e-4)
+
+
+def test_holds_the_goal_after_the_trajectory(sim):
+    times, *states = rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[1], 2.0)
+    sim.follow(times, *states)
+    sim.run(2.0 + 10.0)
+    np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[1], atol=1e-3)
+
+
+def test_preemption_by_a_continuous_trajectory(sim):
+    times, *states = rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[1], 3.0)
+    sim.follow(times, *states)
+    sim.run(1.2)
+    current = sim.commanded_state()
+    # The replacement starts exactly where the running command is, moving, and ends at rest.
+    goal = WAYPOINTS[2]
+    bridge = HermiteTrajectory.from_samples([0.0, 2.0], [current.positions, goal],
+                                            [current.velocities, np.zeros(5)],
+                                            [current.accelerations, np.zeros(5)])
+    new_times = np.arange(0.0, 2.0 + 1e-9, SAMPLE_PERIOD)
+    sim.follow(new_times, *bridge(new_times))
+    (preempted,) = sim.take_reports()
+    assert not preempted.completed and preempted.duration == pytest.approx(1.2)
+    assert np.all(preempted.rms_error < RMS_GOAL)
+    sim.run(2.5)
+    (finished,) = sim.take_reports()
+    assert finished.completed and np.all(finished.rms_error < RMS_GOAL)
+    np.testing.assert_array_equal(finished.saturated_steps, 0)
+    np.testing.assert_allclose(sim.joint_states().positions, goal, atol=FINAL_GOAL)
+
+
+def test_small_start_offset_is_blended_out_without_a_jump(sim):
+    offset = np.array([0.01, -0.01, 0.005, 0.0, 0.01])
+    times, *states = rest_to_rest(YOUBOT.candle_positions + offset, WAYPOINTS[1], 2.0)
+    before = sim.commanded_state()
+    sim.follow(times, *states)
+    after = sim.commanded_state()
+    for got, expected in zip(after, before):
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+    sim.run(BLEND_TIME + sim.time_step)
+    np.testing.assert_allclose(sim.commanded_state().positions,
+                               HermiteTrajectory.from_samples(times, *states)(sim.time).positions, atol=1e-12)
+
+
+def test_a_later_first_sample_starts_from_the_commanded_state(sim):
+    goal = WAYPOINTS[1]
+    sim.follow([2.0], [goal], [np.zeros(5)], [np.zeros(5)])
+    np.testing.assert_allclose(sim.commanded_state().positions, YOUBOT.candle_positions)
+    sim.run(2.2)
+    np.testing.assert_allclose(sim.joint_states().positions, goal, atol=FINAL_GOAL)
+
+
+def test_positions_only_come_to_rest_at_every_sample(sim):
+    sim.follow([1.5, 3.0], [WAYPOINTS[1], WAYPOINTS[2]])
+    sim.run(1.5)
+    np.testing.assert_allclose(sim.commanded_state().velocities, 0.0, atol=1e-9)
+    sim.run(1.7)
+    np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[2], atol=FINAL_GOAL)
+
+
+# --- rejections leave the running trajectory alone ---
+
+@pytest.fixture
+def running(sim):
+    times, *states = rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[1], 2.0)
+    sim.follow(times, *states)
+    sim.run(0.5)
+    return sim
+
+
+def still_completes(sim):
+    sim.run(2.0)
+    (report,) = sim.take_reports()
+    assert report.completed
+    np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[1], atol=FINAL_GOAL)
+
+
+def test_rejects_a_jump(running):
+    current = running.commanded_state().positions
+    times, *states = rest_to_rest(current + [0, 0.3, 0, 0, 0], WAYPOINTS[2], 2.0)
+    with pytest.raises(ValueError, match=r"first point's position of arm_joint_2 is \+0.3000 rad away"):
+        running.follow(times, *states)
+    still_completes(running)
+
+
+def test_rejects_a_velocity_jump(running):
+    current = running.commanded_state()
+    times, positions, velocities, accelerations = rest_to_rest(current.positions, WAYPOINTS[2], 2.0)
+    with pytest.raises(ValueError, match=r"first point's velocity of arm_joint_\d is"):
+        running.follow(times, positions, velocities, accelerations)
+    still_completes(running)
+
+
+def test_rejects_a_trajectory_beyond_the_position_range(sim):
+    goal = YOUBOT.candle_positions.copy()
+    goal[1] = YOUBOT.position_upper[1] + 0.1
+    with pytest.raises(ValueError, match=r'position of arm_joint_2 reaches 2.705\d rad at t = 2.\d{3} s, outside its limits'):
+        sim.follow(*rest_to_rest(YOUBOT.candle_positions, goal, 3.0))
+    assert not sim.is_executing
+
+
+def test_rejects_a_trajectory_over_the_velocity_limit(running):
+    current = running.commanded_state()
+    with pytest.raises(ValueError, match=r'velocity of arm_joint_1 reaches .* outside its limits'):
+        running.follow([0.3], [current.positions + [1.0, 0, 0, 0, 0]])
+    still_completes(running)
+
+
+def test_rejects_a_trajectory_that_does_not_end_at_rest(sim):
+    with pytest.raises(ValueError, match=r"last point's velocity of arm_joint_3 is 0.5 rad/s"):
+        sim.follow([1.0], [WAYPOINTS[1]], [[0, 0, 0.5, 0, 0]])
+
+
+@pytest.mark.parametrize('times, positions, match', [
+    ([], np.zeros((0, 5)), r'times must hold at least one sample'),
+    ([-1.0, 0.0], np.zeros((2, 5)), r'times must be >= 0 \(relative to now\), got times\[0\]=-1.0'),
+    ([0.0, 1.0], np.zeros((2, 4)), r'positions must have shape \(2, 5\) for 2 times, got shape \(2, 4\)'),
+    ([[0.0]], np.zeros((1, 5)), r'times must have shape \(m,\), got shape \(1, 1\)'),
+    ([1.0], [[np.inf, 0, 0, 0, 0]], r'positions must be finite, got inf at index \(0, 0\)'),
+])
+def test_rejects_bad_samples(sim, times, positions, match):
+    with pytest.raises(ValueError, match=match):
+        sim.follow(times, positions)
+
+
+def test_rejects_misshaped_velocities(sim):
+    with pytest.raises(ValueError, match=r'velocities must have shape \(1, 5\) like positions'):
+        sim.follow([1.0], [WAYPOINTS[1]], np.zeros((2, 5)))
+
+
+@pytest.mark.parametrize('kwargs, match', [
+    ({'initial_positions': [0.0, -0.5, 0.0, 0.0, 0.0]}, r'initial_positions\[1\] = -0.5 rad is outside'),
+    ({'initial_positions': [0.0, 1.0]}, r'initial_positions must have shape \(5,\), got shape \(2,\)'),
+    ({'time_step': 0.0}, r'time_step must be in \(0, 0.01\] s, got 0.0'),
+    ({'natural_frequency': -1.0}, r'natural_frequency must be > 0, got -1.0'),
+    ({'urdf_path': '/nonexistent.urdf'}, r"urdf_path '/nonexistent.urdf' is not a file"),
+])
+def test_rejects_bad_construction(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        YoubotSim(**kwargs)
+
+
+def test_simulations_in_one_process_are_independent():
+    with YoubotSim() as moving, YoubotSim(initial_positions=WAYPOINTS[1]) as still:
+        moving.follow(*rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[2], 3.0))
+        moving.run(3.5)
+        assert still.time == 0.0
+        np.testing.assert_allclose(still.joint_states().positions, WAYPOINTS[1])
+        np.testing.assert_allclose(moving.joint_states().positions, WAYPOINTS[2], atol=FINAL_GOAL)
+
+
+def test_measure_real_time_factor_reports_a_positive_ratio():
+    factor = measure_real_time_factor(sim_duration=0.2)
+    assert np.isfinite(factor) and factor > 0
