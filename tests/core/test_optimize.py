@@ -52,8 +52,9 @@ def test_optimised_is_still_5b5(rng, degree, n):
         right = trajectory.one_sided(interior, nu, 'right')
         np.testing.assert_allclose(left, right, atol=1e-8 * max(1.0, np.abs(right).max()))
     if n >= 4:
-        assert trajectory.is_rational and trajectory.info['nurbs'] is not None
         weights = trajectory.info['weights']
+        assert trajectory.info['nurbs'] is not None
+        assert trajectory.is_rational == bool(np.ptp(weights) > 0)
         assert weights.shape == (n - 3 + degree,)
         assert np.all(weights >= WEIGHT_BOUNDS[0] * (1 - 1e-12)) and np.all(weights <= WEIGHT_BOUNDS[1] * (1 + 1e-12))
     # The first and last segments are quintics from and to rest, so they start at waypoints 0 and 1.

@@ -17,15 +17,15 @@ References
        section 9.2 and eq. 9.8 (global interpolation, knot averaging).
 """
 from functools import lru_cache
-from math import comb, factorial
+from math import comb
 
 import numpy as np
-from scipy.interpolate import BSpline, PPoly
+from scipy.interpolate import BSpline
 from scipy.linalg.lapack import dgbsv
 
 from ._checks import finite_array, strictly_increasing
 from .errors import PlanningError
-from .trajectory import MAX_DERIVATIVE, Trajectory, rational_derivatives
+from .trajectory import MAX_DERIVATIVE, Trajectory, rational_derivatives, spline_to_ppoly
 
 __all__ = ['NurbsCurve', 'make_interp_nurbs']
 
@@ -161,7 +161,7 @@ class NurbsCurve:
         return rational_derivatives(values, nu)[nu].reshape(u.shape + (self.dim,))
 
     def to_trajectory(self, info=None):
-        """The curve as a rational :class:`Trajectory` whose time is the parameter ``u`` (s).
+        """The curve as a :class:`Trajectory` whose time is the parameter ``u`` (s).
 
         Parameters
         ----------
@@ -172,20 +172,16 @@ class NurbsCurve:
         -------
         Trajectory
             On ``domain``; breakpoints are the distinct knots within it (repeated knots give no
-            zero-length pieces). ``trajectory(u, nu) == curve(u, nu)`` on the domain.
+            zero-length pieces). ``trajectory(u, nu) == curve(u, nu)`` on the domain. Rational unless
+            all weights are equal (then the weights cancel and the pieces are polynomials).
         """
-        p = self._degree
-        inside = self._knots[p:len(self._knots) - p]
-        nonempty = np.flatnonzero(np.diff(inside) > 0)
-        left = inside[nonempty]
-        breakpoints = np.append(left, inside[-1])
-        # Power-basis coefficients of each piece: its Taylor expansion at the left end, as
-        # PPoly.from_spline computes them (which handles one column only).
-        coefficients = np.stack(
-            [self._homogeneous(left, k) / factorial(k) for k in range(p, -1, -1)])
-        numerator = PPoly.construct_fast(coefficients[:, :, :-1], breakpoints)
-        denominator = PPoly.construct_fast(coefficients[:, :, -1], breakpoints)
-        return Trajectory.from_ppoly(numerator, denominator, info=info)
+        ppoly = spline_to_ppoly(self._homogeneous)
+        coefficients = ppoly.c
+        if np.all(self._weights == self._weights[0]):
+            # Equal weights cancel (the basis functions sum to one): the curve is polynomial, and a
+            # polynomial trajectory evaluates faster.
+            return Trajectory.assemble(coefficients[:, :, :-1] / self._weights[0], ppoly.x, info=info)
+        return Trajectory.assemble(coefficients[:, :, :-1], ppoly.x, coefficients[:, :, -1], info=info)
 
     # -- the weight factor -----------------------------------------------------------------------
     def with_weight(self, j, weight):
