@@ -35,9 +35,10 @@ import core_bench  # noqa: E402
 SIZES = {
     'full': {'problems': 50, 'timing_problems': 10, 'timing_repeats': 20, 'speed_repeats': 300,
              'scaling_waypoints': (10, 100, 1_000, 10_000, 100_000), 'scaling_budget_s': 1.5,
-             'profile_repeats': 200},
+             'profile_repeats': 200, 'sim_duration_s': 5.0, 'sim_repeats': 3},
     'quick': {'problems': 3, 'timing_problems': 2, 'timing_repeats': 2, 'speed_repeats': 3,
-              'scaling_waypoints': (10, 100, 1_000), 'scaling_budget_s': 0.0, 'profile_repeats': 2},
+              'scaling_waypoints': (10, 100, 1_000), 'scaling_budget_s': 0.0, 'profile_repeats': 2,
+              'sim_duration_s': 0.2, 'sim_repeats': 1},
 }
 PLANNER_NODE_BENCH = BENCH_DIR / 'bench_node.py'
 SIM_BRIDGE_MODULE = 'fivebfive_sim_bridge.sim'
@@ -104,18 +105,24 @@ def planner_node_benchmark(quick):
 
 
 def sim_bridge_benchmark(quick):
-    """The simulation bridge's real-time factor in fast mode, or None until the bridge provides it."""
+    """The simulation bridge's real-time factor in fast mode (median of repeats), or None while absent."""
     if importlib.util.find_spec(SIM_BRIDGE_MODULE) is None:
         return None
     measure = getattr(importlib.import_module(SIM_BRIDGE_MODULE), SIM_BRIDGE_FUNCTION, None)
     if measure is None:
         return None
-    print(f"\n5. Simulation bridge: real-time factor in fast mode ({SIM_BRIDGE_MODULE}.{SIM_BRIDGE_FUNCTION})")
-    accepts_quick = 'quick' in inspect.signature(measure).parameters
-    result = measure(quick=quick) if accepts_quick else measure()
-    if isinstance(result, (int, float)):
-        print(f"   real-time factor: {result:.1f}x")
-        return {'real_time_factor': float(result)}
+    size = SIZES['quick' if quick else 'full']
+    arguments = {}
+    if 'sim_duration' in inspect.signature(measure).parameters:
+        arguments['sim_duration'] = size['sim_duration_s']
+    factors = [float(measure(**arguments)) for _ in range(size['sim_repeats'])]
+    call = ', '.join(f'{name}={value}' for name, value in arguments.items())
+    result = {'call': f"{SIM_BRIDGE_MODULE}.{SIM_BRIDGE_FUNCTION}({call})",
+              'real_time_factor': core_bench.summarise(factors)}
+    factor = result['real_time_factor']
+    print(f"\n5. Simulation bridge in fast mode: {result['call']}, {len(factors)} runs")
+    print(f"   real-time factor (simulated s per wall-clock s): {factor['median']:.1f} "
+          f"({factor['min']:.1f}-{factor['max']:.1f})")
     return result
 
 
