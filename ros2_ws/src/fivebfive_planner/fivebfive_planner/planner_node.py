@@ -67,9 +67,13 @@ def _refuse(name, value, reason):
 
 
 def _choice(values, name, choices):
-    if values[name] not in choices:
+    value = values[name]
+    # '-p method:=353' arrives as the integer 353: accept it as the name it spells.
+    if isinstance(value, int) and not isinstance(value, bool):
+        value = str(value)
+    if value not in choices:
         _refuse(name, values[name], f"{name} must be one of {list(choices)}, got {values[name]!r}")
-    return values[name]
+    return value
 
 
 def _per_joint(values, name, dof):
@@ -147,9 +151,9 @@ def settings_from_parameters(values):
 
 
 def _descriptor(description, type_, *, read_only=False, constraints='', float_range=None,
-                integer_range=None):
+                integer_range=None, dynamic_typing=False):
     descriptor = ParameterDescriptor(description=description, type=type_, read_only=read_only,
-                                     additional_constraints=constraints)
+                                     additional_constraints=constraints, dynamic_typing=dynamic_typing)
     if float_range is not None:
         descriptor.floating_point_range = [FloatingPointRange(from_value=float_range[0],
                                                               to_value=float_range[1], step=0.0)]
@@ -168,7 +172,8 @@ def _parameter_declarations():
     return [
         ('method', '5b5', _descriptor(
             "Planner: 5b5 (quintic-NURBS-quintic), 353, bspline (natural cubic B-spline) or minjerk.",
-            string, constraints="one of 5b5, 353, bspline, minjerk")),
+            string, constraints="one of 5b5, 353, bspline, minjerk (353 may be given as an integer)",
+            dynamic_typing=True)),
         ('sample_period', 0.01, _descriptor(
             "Time between points of planned_trajectory (s); the last point is exactly at the end.",
             double, float_range=(1e-4, 1.0))),
@@ -345,10 +350,11 @@ class PlannerNode(Node):
             hold = quintic_segment(positions[0], 0.0, 0.0, positions[0], 0.0, 0.0, trajectory.start_time)
             trajectory = Trajectory.concatenate([hold, trajectory], info=trajectory.info)
         self._check_stamp(request, trajectory)
-        sample_count = int(np.floor(trajectory.end_time / settings.sample_period)) + 2
+        # Checked before sampling, so a huge plan is refused without allocating it.
+        sample_count = int(np.ceil(trajectory.end_time / settings.sample_period - 1e-9)) + 1
         if sample_count > settings.max_samples:
             raise ValueError(
-                f"the plan lasts {trajectory.end_time:.9g} s and needs about {sample_count} points at "
+                f"the plan lasts {trajectory.end_time:.9g} s and needs {sample_count} points at "
                 f"sample_period = {settings.sample_period} s, more than max_samples = {settings.max_samples}")
         samples = trajectory.sample(settings.sample_period)
         self._check_positions(samples, settings)
@@ -358,8 +364,8 @@ class PlannerNode(Node):
     def _call_planner(times, positions, settings, limits):
         planner = PLANNERS[settings.method]
         if settings.method == '5b5':
-            options = {} if settings.optimize == 'none' else {'optimize': settings.optimize}
-            return planner(times, positions, degree=settings.nurbs_degree, limits=limits, **options)
+            optimize = None if settings.optimize == 'none' else settings.optimize
+            return planner(times, positions, degree=settings.nurbs_degree, limits=limits, optimize=optimize)
         return planner(times, positions, limits=limits)
 
     @staticmethod
