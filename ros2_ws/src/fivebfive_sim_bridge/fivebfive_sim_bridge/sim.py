@@ -61,6 +61,8 @@ POSITION_SLACK = 1e-6
 VELOCITY_SLACK = 1e-3
 # Longest span of the control grid checked at once (bounds the memory of the limit check).
 CHECK_CHUNK = 20000
+# Control steps whose command is interpolated at once.
+STEP_BLOCK = 200
 
 
 def default_urdf_path():
@@ -265,6 +267,8 @@ class _Execution:
         self.command = command
         self.blend = blend
         self.start_time = start_time
+        self._block_start = 0
+        self._block = None
         self.squared_error = np.zeros(dof)
         self.max_error = np.zeros(dof)
         self.peak_effort = np.zeros(dof)
@@ -282,6 +286,14 @@ class _Execution:
         if self.blend is None:
             return state
         return CommandState(*(a + b for a, b in zip(state, self.blend(local))))
+
+    def desired_at_step(self, step, time_step):
+        """The command at the ``step``-th control step since the start, evaluated in blocks (fast)."""
+        offset = step - self._block_start
+        if self._block is None or offset >= len(self._block.positions):
+            self._block_start, offset = step, 0
+            self._block = self.desired(self.start_time + time_step * np.arange(step, step + STEP_BLOCK))
+        return CommandState(*(values[offset] for values in self._block))
 
     def record(self, error, effort, saturated, time_step):
         magnitude = np.abs(error)
@@ -560,10 +572,12 @@ class YoubotSim:
             self._finish(completed=True)
 
     def _step_once(self):
-        now = self.time
         self._retire_if_done()
         execution = self._execution
-        desired = self._hold if execution is None else execution.desired(now)
+        if execution is None:
+            desired = self._hold
+        else:
+            desired = execution.desired_at_step(execution.steps, self.time_step)
         measured = self._client.getJointStates(self._body, self._joints)
         positions = np.array([s[0] for s in measured])
         velocities = np.array([s[1] for s in measured])
@@ -571,7 +585,7 @@ class YoubotSim:
         acceleration = desired.accelerations + self._kp * error + self._kd * (desired.velocities - velocities)
         torques = np.array(self._client.calculateInverseDynamics(
             self._body, positions.tolist(), velocities.tolist(), acceleration.tolist()))
-        efforts = np.clip(torques, -self.max_effort, self.max_effort)
+        efforts = np.minimum(np.maximum(torques, -self.max_effort), self.max_effort)
         self._client.setJointMotorControlArray(self._body, self._joints, pybullet.TORQUE_CONTROL,
                                                forces=efforts.tolist())
         self._client.stepSimulation()
