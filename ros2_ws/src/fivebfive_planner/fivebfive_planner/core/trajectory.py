@@ -227,8 +227,7 @@ class Trajectory:
         -------
         ndarray, shape t.shape + (dof,)
         """
-        if nu not in range(MAX_DERIVATIVE + 1):
-            raise ValueError(f"nu must be one of 0..{MAX_DERIVATIVE}, got {nu!r}")
+        nu = _checked_order(nu)
         t = np.asarray(t, dtype=float)
         flat = t.reshape(-1)
         clipped = np.clip(flat, self.start_time, self.end_time)
@@ -281,6 +280,7 @@ class Trajectory:
         -------
         ndarray, shape (m, dof)
         """
+        nu = _checked_order(nu)
         if side not in ('left', 'right'):
             raise ValueError(f"side must be 'left' or 'right', got {side!r}")
         t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -354,6 +354,13 @@ def spline_to_ppoly(spline):
     left = x[:-1]
     coefficients = np.stack([spline(left, nu=j) / factorial(j) for j in range(k, -1, -1)])
     return PPoly.construct_fast(coefficients, x)
+
+
+def _checked_order(nu):
+    """``nu`` as an int in 0..MAX_DERIVATIVE (a float or bool order is a caller's mistake)."""
+    if isinstance(nu, bool) or not isinstance(nu, (int, np.integer)) or not 0 <= nu <= MAX_DERIVATIVE:
+        raise ValueError(f"nu must be one of 0..{MAX_DERIVATIVE} (an int), got {nu!r}")
+    return int(nu)
 
 
 def _pad_order(coefficients, order):
