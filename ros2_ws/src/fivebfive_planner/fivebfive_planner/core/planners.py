@@ -16,6 +16,8 @@ from .quintic import quintic_coefficients, quintic_segment
 from .trajectory import Trajectory, spline_to_ppoly
 
 NURBS_DEGREES = (3, 5)
+# Largest accepted waypoint miss of a solve, relative to max(1, largest |position|).
+WAYPOINT_TOLERANCE = 1e-9
 
 
 def bessel_state(times, positions):
@@ -115,7 +117,7 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=
         return build_5b5(t, positions, degree, best_weights, junction_states=states).with_info(
             optimization=report)
 
-    return plan_within_limits(_guarded(build, '5b5'), times, positions, limits)
+    return plan_within_limits(_guarded(build, '5b5', positions), times, positions, limits)
 
 
 def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
@@ -195,7 +197,8 @@ def plan_353(times, positions, *, limits=None):
     states), which is the count that makes the system square.
     """
     times, positions = check_waypoints(times, positions, min_points=4)
-    return plan_within_limits(_guarded(lambda t: _build_353(t, positions), '353'), times, positions, limits)
+    return plan_within_limits(_guarded(lambda t: _build_353(t, positions), '353', positions),
+                              times, positions, limits)
 
 
 def _build_353(times, positions):
@@ -243,7 +246,7 @@ def plan_bspline(times, positions, *, limits=None):
             spline = make_interp_spline(t, positions, k=3, bc_type='natural')
         return _spline_trajectory(spline, {'method': 'bspline'})
 
-    return plan_within_limits(_guarded(build, 'bspline'), times, positions, limits)
+    return plan_within_limits(_guarded(build, 'bspline', positions), times, positions, limits)
 
 
 def plan_minjerk(times, positions, *, limits=None):
@@ -275,7 +278,7 @@ def plan_minjerk(times, positions, *, limits=None):
         spline = make_interp_spline(t, positions, k=5, bc_type=(rest, rest))
         return _spline_trajectory(spline, {'method': 'minjerk'})
 
-    return plan_within_limits(_guarded(build, 'minjerk'), times, positions, limits)
+    return plan_within_limits(_guarded(build, 'minjerk', positions), times, positions, limits)
 
 
 def _spline_trajectory(spline, info=None):
@@ -284,8 +287,13 @@ def _spline_trajectory(spline, info=None):
     return Trajectory.assemble(ppoly.c, ppoly.x, info=info)
 
 
-def _guarded(build, method):
-    """``build`` that reports a failed solve or a non-finite result as PlanningError, never returns it."""
+def _guarded(build, method, positions):
+    """``build`` that reports a failed solve, a non-finite result or a missed waypoint as PlanningError.
+
+    An ill-conditioned solve (waypoint times far closer than their spread) can return finite numbers
+    that no longer pass the waypoints; such a result is never returned.
+    """
+    tolerance = WAYPOINT_TOLERANCE * max(1.0, float(np.max(np.abs(positions))))
 
     def guarded_build(times):
         try:
@@ -295,6 +303,12 @@ def _guarded(build, method):
         for nu in range(3):
             if not np.all(np.isfinite(trajectory(trajectory.breakpoints, nu))):
                 raise PlanningError(f"{method}: the solve produced a non-finite trajectory (ill-conditioned times)")
+        miss = np.abs(trajectory(times) - positions)
+        if np.max(miss) > tolerance:
+            i, j = np.unravel_index(np.argmax(miss), miss.shape)
+            raise PlanningError(
+                f"{method}: the solve misses waypoint {i} (joint {j}) by {miss[i, j]:.3g} rad, more than "
+                f"{tolerance:.3g} (ill-conditioned times)")
         return trajectory
 
     return guarded_build
