@@ -48,7 +48,8 @@ class Limits:
             value = getattr(self, name)
             if value is None:
                 continue
-            array = np.atleast_1d(finite_array(f"limits.{name}", value))
+            # A copy: freezing it must not freeze (or alias) the caller's array.
+            array = np.atleast_1d(finite_array(f"limits.{name}", value)).copy()
             if array.ndim != 1:
                 raise ValueError(f"limits.{name} must be a scalar or shape (dof,), got shape {array.shape}")
             if np.any(array <= 0):
