@@ -307,11 +307,15 @@ class PlannerNode(Node):
         except (ValueError, PlanningError) as error:
             self._reject(str(error))
             return
-        convert = to_joint_trajectory_cdr if settings.publish_mode == 'cdr' else to_joint_trajectory_msg
-        self._trajectory_publisher.publish(
-            convert(request.stamp, request.frame_id, settings.joint_names, plan.samples))
+        self._trajectory_publisher.publish(self._trajectory_payload(request, plan.samples, settings))
         self.last_publish_latency = time.perf_counter() - entry
         self._report_planned(plan, request, settings)
+
+    @staticmethod
+    def _trajectory_payload(request, samples, settings):
+        """``planned_trajectory`` as CDR bytes or as a message object, by ``publish_mode``."""
+        convert = to_joint_trajectory_cdr if settings.publish_mode == 'cdr' else to_joint_trajectory_msg
+        return convert(request.stamp, request.frame_id, settings.joint_names, samples)
 
     # -- planning --------------------------------------------------------------------------------
     def _recent_joint_positions(self, settings):
