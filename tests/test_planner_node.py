@@ -418,3 +418,18 @@ def test_planner_node_console_script_plans_over_dds(ros_context):
     times, positions, _, _ = trajectory_arrays(trajectories[0])
     assert len(times) == 121
     np.testing.assert_allclose(positions[np.searchsorted(times, TIMES)], WAYPOINTS, atol=1e-9)
+
+
+def test_publish_waypoints_example_gets_a_plan(harness_factory, ros_context):
+    harness = harness_factory()
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
+    process = subprocess.Popen([sys.executable, '-m', 'fivebfive_planner.publish_waypoints_example'],
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        spin_until(harness.executor, lambda: process.poll() is not None, timeout=30.0)
+    finally:
+        process.kill()
+        output, _ = process.communicate()
+    assert process.returncode == 0, output
+    assert re.search(r"planned: 5b5: 4 waypoints, 6\.000 s, 601 points", output), output
+    assert "received 601 points, the last at 6.000 s" in output
