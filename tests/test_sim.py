@@ -4,6 +4,7 @@ import pytest
 
 from fivebfive_planner.core import Limits, plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.sim import (
     BLEND_TIME, HermiteTrajectory, YoubotSim, default_urdf_path, measure_real_time_factor,
     quintic_hermite_coefficients)
@@ -29,10 +30,16 @@ def sim():
         yield simulation
 
 
-def planned_samples(waypoints=WAYPOINTS):
-    trajectory = plan_5b5(None, waypoints, limits=LIMITS)
+def planned_samples(times=None, waypoints=WAYPOINTS):
+    trajectory = plan_5b5(times, waypoints, limits=LIMITS)
     samples = trajectory.sample(SAMPLE_PERIOD)
     return samples._replace(times=samples.times - samples.times[0])
+
+
+def default_plan_samples():
+    """The 5-B-5 plan of the project's default youBot waypoint set (the demo's pick-and-place)."""
+    taught = load_waypoints(default_waypoints_path())
+    return planned_samples(taught.times, taught.positions), taught.positions
 
 
 def rest_to_rest(start, goal, duration, period=SAMPLE_PERIOD):
@@ -143,22 +150,24 @@ def test_idle_arm_holds_against_gravity(pose):
         assert abs(efforts[1]) > 1.0
 
 
-def test_tracks_a_planned_5b5_trajectory(sim):
-    samples = planned_samples()
-    sim.follow(*samples)
-    sim.run(samples.times[-1] + 0.1)
-    (report,) = sim.take_reports()
+def test_tracks_the_5b5_plan_of_the_default_waypoints():
+    samples, waypoints = default_plan_samples()
+    with YoubotSim(initial_positions=waypoints[0]) as sim:
+        sim.follow(*samples)
+        sim.run(samples.times[-1] + 0.1)
+        (report,) = sim.take_reports()
+        final_positions = sim.joint_states().positions
+        assert not sim.is_executing
     assert report.completed
     assert report.duration == pytest.approx(samples.times[-1], abs=2 * sim.time_step)
     assert np.all(report.rms_error <= RMS_GOAL), report.rms_error
     assert np.all(report.max_error <= RMS_GOAL), report.max_error
     assert np.all(report.final_error <= FINAL_GOAL), report.final_error
     np.testing.assert_array_equal(report.saturated_steps, 0)
-    assert np.all(report.peak_effort <= sim.max_effort)
+    assert np.all(report.peak_effort <= YOUBOT.max_effort)
     # Gravity and motion load joints 2-4 for real.
     assert np.all(report.peak_effort[1:4] > 0.5) and np.all(report.effort_squared_integral[1:4] > 0)
-    np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[-1], atol=FINAL_GOAL)
-    assert not sim.is_executing
+    np.testing.assert_allclose(final_positions, waypoints[-1], atol=FINAL_GOAL)
 
 
 def test_tool_position_is_the_core_kinematics_of_the_measured_joints(sim):

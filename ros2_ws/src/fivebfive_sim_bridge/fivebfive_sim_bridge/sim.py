@@ -357,23 +357,24 @@ class YoubotSim:
         if not path.is_file():
             raise ValueError(f"urdf_path {str(path)!r} is not a file")
         self._client = BulletClient(connection_mode=pybullet.DIRECT)
+        self._steps = 0
         try:
             self._load(path)
-            self._reset(initial_positions)
+            self.reset(initial_positions)
         except Exception:
             self._client.disconnect()
             raise
-        self._steps = 0
-        self._execution = None
-        self._reports = []
 
     # -- set-up ----------------------------------------------------------------------------------
     def _load(self, path):
         client = self._client
         client.setGravity(0, 0, -GRAVITY)
         client.setTimeStep(self.time_step)
-        self._body = client.loadURDF(str(path), useFixedBase=True,
-                                     flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        try:
+            self._body = client.loadURDF(str(path), useFixedBase=True,
+                                         flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+        except pybullet.error as error:
+            raise ValueError(f"urdf_path {str(path)!r} cannot be loaded: {error}") from error
         infos = [client.getJointInfo(self._body, j) for j in range(client.getNumJoints(self._body))]
         by_name = {info[1].decode(): info for info in infos}
         missing = [name for name in self.joint_names if name not in by_name]
@@ -396,7 +397,19 @@ class YoubotSim:
         client.setJointMotorControlArray(self._body, self._joints, pybullet.VELOCITY_CONTROL,
                                          forces=[0.0] * len(self._joints))
 
-    def _reset(self, initial_positions):
+    def reset(self, initial_positions=None):
+        """Put the arm at rest at ``initial_positions`` and hold it there, dropping any trajectory.
+
+        Parameters
+        ----------
+        initial_positions : array_like, shape (5,), optional
+            DH joint angles (rad) within the URDF's ranges. Default: the candle pose.
+
+        Raises
+        ------
+        ValueError
+            Wrong shape, not finite, or outside a joint's range.
+        """
         positions = YOUBOT.candle_positions if initial_positions is None else initial_positions
         positions = _finite('initial_positions', positions, '(5,)', 1)
         if positions.shape != (len(self.joint_names),):
@@ -412,6 +425,8 @@ class YoubotSim:
         zeros = np.zeros_like(positions)
         self._hold = CommandState(positions.copy(), zeros, zeros)
         self._efforts = zeros.copy()
+        self._execution = None
+        self._reports = []
 
     def close(self):
         """Disconnect the physics client (idempotent)."""
