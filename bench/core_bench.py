@@ -96,11 +96,6 @@ def repeats_for(calls, budget, bounds=(3, 200)):
 
 
 # -- the methods -------------------------------------------------------------------------------------
-def optimisation_available():
-    """True once ``plan_5b5`` takes ``optimize`` (the jerk-optimised 5-B-5)."""
-    return 'optimize' in inspect.signature(plan_5b5).parameters
-
-
 def default_degree():
     """The NURBS degree ``plan_5b5`` uses when none is given."""
     return inspect.signature(plan_5b5).parameters['degree'].default
@@ -116,11 +111,10 @@ def smoothness_methods():
         '5-B-5 d3': ("plan_5b5(t, q, degree=3)", lambda t, q: plan_5b5(t, q, degree=3)),
         '5-B-5 d5': ("plan_5b5(t, q, degree=5)", lambda t, q: plan_5b5(t, q, degree=5)),
     }
-    if optimisation_available():
-        for degree in OPTIMISED_DEGREES:
-            methods[optimised_label(degree)] = (
-                f"plan_5b5(t, q, degree={degree}, optimize='jerk')",
-                lambda t, q, degree=degree: plan_5b5(t, q, degree=degree, optimize='jerk'))
+    for degree in OPTIMISED_DEGREES:
+        methods[optimised_label(degree)] = (
+            f"plan_5b5(t, q, degree={degree}, optimize='jerk')",
+            lambda t, q, degree=degree: plan_5b5(t, q, degree=degree, optimize='jerk'))
     methods.update({
         '3-5-3': ("plan_353(t, q)", plan_353),
         'B-spline': ("plan_bspline(t, q)  (natural cubic: not at rest at the ends)", plan_bspline),
@@ -403,8 +397,7 @@ def short_path(filename):
 
 # -- goals -------------------------------------------------------------------------------------------
 def goals(smoothness, speed):
-    """The issue's goal lines: list of dicts with key, name, value (absent when not measurable yet),
-    threshold, unit and status PASS, FAIL or N/A.
+    """The issue's goal lines: list of dicts with key, name, value, threshold, unit and status PASS or FAIL.
 
     The optimised goals are stated for both NURBS degrees; the name marks the one
     ``plan_5b5(t, q, optimize='jerk')`` uses by default.
@@ -412,35 +405,28 @@ def goals(smoothness, speed):
     lines = []
     for degree in OPTIMISED_DEGREES:
         label = optimised_label(degree)
-        optimised = smoothness['methods'].get(label)
-        timing = smoothness['planning_time'].get(label)
         default = ', the default degree' if degree == default_degree() else ''
         lines += [
             _goal(f'smoothness_ratio_d{degree}',
                   f"optimised 5-B-5 (degree {degree}{default}) median ratio <= {RATIO_GOAL:.2f}",
-                  None if optimised is None else optimised['ratio']['median'], RATIO_GOAL, ''),
+                  smoothness['methods'][label]['ratio']['median'], RATIO_GOAL, ''),
             _goal(f'optimisation_time_d{degree}',
                   f"optimisation (degree {degree}) <= {OPTIMISATION_GOAL * 1e3:.0f} ms "
                   f"({SPEED_WAYPOINTS} waypoints, median)",
-                  None if timing is None else timing['median'], OPTIMISATION_GOAL, 's'),
+                  smoothness['planning_time'][label]['median'], OPTIMISATION_GOAL, 's'),
         ]
     lines.append(_goal('speed_ratio', f"planning speed 5-B-5 / scipy <= {SPEED_RATIO_GOAL:.1f}",
                        speed['ratio'], SPEED_RATIO_GOAL, ''))
     print("\nGoals:")
     for line in lines:
-        value = line.get('value')
-        figure = ("not available: plan_5b5 has no optimize= yet" if value is None
-                  else f"{value * 1e3:.2f} ms" if line['unit'] == 's' else f"{value:.3f}")
+        figure = f"{line['value'] * 1e3:.2f} ms" if line['unit'] == 's' else f"{line['value']:.3f}"
         print(f"   {line['status']:4}  {line['name']}: {figure}")
     return lines
 
 
 def _goal(key, name, value, threshold, unit):
-    status = 'N/A' if value is None else ('PASS' if value <= threshold else 'FAIL')
-    entry = {'key': key, 'name': name, 'threshold': threshold, 'unit': unit, 'status': status}
-    if value is not None:
-        entry['value'] = float(value)
-    return entry
+    return {'key': key, 'name': name, 'value': float(value), 'threshold': threshold, 'unit': unit,
+            'status': 'PASS' if value <= threshold else 'FAIL'}
 
 
 # -- printing ----------------------------------------------------------------------------------------

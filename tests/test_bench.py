@@ -102,8 +102,7 @@ def test_goals_and_profile_are_reported(quick_results):
     assert set(goals) == {'smoothness_ratio_d3', 'optimisation_time_d3', 'smoothness_ratio_d5',
                           'optimisation_time_d5', 'speed_ratio'}
     for goal in goals.values():
-        assert goal['status'] in ('PASS', 'FAIL', 'N/A')
-        assert (goal['status'] == 'N/A') == ('value' not in goal)
+        assert goal['status'] == ('PASS' if goal['value'] <= goal['threshold'] else 'FAIL')
     assert goals['speed_ratio']['value'] == pytest.approx(results['speed']['ratio'])
     profile = results['speed_profile']
     assert profile['split']['fit'] > 0 and profile['split']['sample'] > 0
