@@ -9,8 +9,13 @@ from ._checks import waypoints as check_waypoints
 # Samples per piece for peak search: dense enough to bracket every local extremum of a quintic.
 _SAMPLES_PER_PIECE = 24
 _GOLDEN_ITERATIONS = 48
-# Gauss-Legendre nodes per piece: exact for the jerk^2 of quintics, ~1e-12 relative for NURBS pieces.
+# Gauss-Legendre nodes per interval: exact for the jerk^2 of polynomial pieces up to degree 10.
 _QUADRATURE_NODES = 8
+# Rational (NURBS) pieces are bisected until halving changes no interval's integral by more than this
+# fraction of the total: their jerk can be sharply peaked (with weights in 0.2..5 one 8-node rule per
+# piece was up to 35 % off).
+_QUADRATURE_RTOL = 1e-12
+_MAX_BISECTIONS = 30
 
 
 def dense_times(trajectory):
@@ -59,13 +64,42 @@ def peak_abs(trajectory, nu):
 
 
 def jerk_squared_integral(trajectory):
-    """``∫ ||q'''(t)||^2 dt`` over the trajectory (rad^2/s^5), by Gauss-Legendre quadrature per piece."""
-    nodes, weights = np.polynomial.legendre.leggauss(_QUADRATURE_NODES)
+    """``∫ ||q'''(t)||^2 dt`` over the trajectory (rad^2/s^5).
+
+    Gauss-Legendre quadrature per piece, exact for polynomial pieces. For a rational trajectory the
+    intervals are bisected (all at once, level by level) until the two halves of each agree with the
+    whole to ``_QUADRATURE_RTOL`` of the total.
+    """
     x = trajectory.breakpoints
-    half = np.diff(x)[:, None] / 2
-    times = (x[:-1, None] + half * (nodes[None, :] + 1)).reshape(-1)
+    starts, ends = x[:-1], x[1:]
+    whole = _gauss_jerk_squared(trajectory, starts, ends)
+    if not trajectory.is_rational:
+        return float(np.sum(whole))
+    accepted = 0.0
+    for _ in range(_MAX_BISECTIONS):
+        middles = (starts + ends) / 2
+        left = _gauss_jerk_squared(trajectory, starts, middles)
+        right = _gauss_jerk_squared(trajectory, middles, ends)
+        halves = left + right
+        converged = np.abs(halves - whole) <= _QUADRATURE_RTOL * (accepted + np.sum(halves))
+        accepted += float(np.sum(halves[converged]))
+        if np.all(converged):
+            return accepted
+        refine = ~converged
+        starts = np.concatenate([starts[refine], middles[refine]])
+        ends = np.concatenate([middles[refine], ends[refine]])
+        whole = np.concatenate([left[refine], right[refine]])
+    # A positive denominator makes every piece analytic, so the bisection converges long before this.
+    return accepted + float(np.sum(whole))
+
+
+def _gauss_jerk_squared(trajectory, starts, ends):
+    """``∫ ||q'''||^2`` over each ``[starts[i], ends[i]]`` by one Gauss-Legendre rule, shape (m,)."""
+    nodes, weights = np.polynomial.legendre.leggauss(_QUADRATURE_NODES)
+    half = ((ends - starts) / 2)[:, None]
+    times = (starts[:, None] + half * (nodes[None, :] + 1)).reshape(-1)
     jerk_squared = np.sum(trajectory(times, 3) ** 2, axis=1).reshape(half.shape[0], -1)
-    return float(np.sum(half * weights[None, :] * jerk_squared))
+    return np.sum(half * weights[None, :] * jerk_squared, axis=1)
 
 
 @dataclass(frozen=True)
