@@ -1,0 +1,322 @@
+"""The simulation bridge node: ``planned_trajectory`` in, the simulated youBot's state out.
+
+A thin adapter around :class:`fivebfive_sim_bridge.sim.YoubotSim`: message -> numpy
+(:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages. A steady-clock timer advances the
+simulation one state period per tick and publishes the state after each.
+"""
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterValueException, ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from fivebfive_planner.core.kinematics import YOUBOT
+
+from .conversions import (accepted_diagnostics, clock_msg, joint_state_msg, point_stamped_msg,
+                          rejected_diagnostics, report_diagnostics, time_msg, trajectory_from_msg)
+from .sim import (DEFAULT_START_TOLERANCE, DEFAULT_START_VELOCITY_TOLERANCE, DEFAULT_TIME_STEP, YoubotSim,
+                  default_urdf_path)
+
+# Commands: every message matters, a short queue is enough.
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+# State streams: reliable so that reliable subscribers (robot_state_publisher, recorders) can connect;
+# best-effort subscribers (sensor-data QoS, like the planner's) are compatible too.
+STATE_QOS = COMMAND_QOS
+# /clock: only the newest time matters.
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+DIAGNOSTICS_QOS = COMMAND_QOS
+DYNAMIC_PARAMETERS = ('real_time_factor', 'start_tolerance', 'start_velocity_tolerance')
+
+
+@dataclass(frozen=True)
+class BridgeSettings:
+    """The node's validated parameters."""
+
+    urdf_path: str
+    time_step: float
+    real_time_factor: float
+    state_rate: float
+    initial_positions: tuple
+    publish_clock: bool
+    frame_id: str
+    start_tolerance: float
+    start_velocity_tolerance: float
+
+    @property
+    def steps_per_state(self):
+        """int: physics steps per published state."""
+        return max(1, int(round(1.0 / (self.state_rate * self.time_step))))
+
+
+def _descriptor(description, kind, read_only=False, float_range=None):
+    descriptor = ParameterDescriptor(description=description, type=kind, read_only=read_only)
+    if float_range is not None:
+        descriptor.floating_point_range = [FloatingPointRange(from_value=float_range[0],
+                                                              to_value=float_range[1], step=0.0)]
+    return descriptor
+
+
+def _parameter_declarations():
+    """``(name, default, descriptor)`` of every parameter."""
+    double, string = ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING
+    return [
+        ('urdf_path', str(default_urdf_path()), _descriptor(
+            "The arm's URDF (default: the package's youbot_arm.urdf).", string, read_only=True)),
+        ('time_step', DEFAULT_TIME_STEP, _descriptor(
+            "Physics and control step (s).", double, read_only=True, float_range=(1e-4, 1e-2))),
+        ('real_time_factor', 1.0, _descriptor(
+            "Simulated seconds per wall-clock second; 0 runs as fast as possible.", double,
+            float_range=(0.0, 100.0))),
+        ('state_rate', 100.0, _descriptor(
+            "joint_states, tool_position (and /clock) per simulated second (Hz); at most 1 / time_step.",
+            double, read_only=True, float_range=(1.0, 1000.0))),
+        ('initial_positions', YOUBOT.candle_positions.tolist(), _descriptor(
+            "Start pose: DH joint angles (rad), in arm_joint_1..5 order (default: the candle pose).",
+            ParameterType.PARAMETER_DOUBLE_ARRAY, read_only=True)),
+        ('publish_clock', False, _descriptor(
+            "Publish the simulated time on /clock and stamp every message with it.",
+            ParameterType.PARAMETER_BOOL, read_only=True)),
+        ('frame_id', 'arm_base', _descriptor(
+            "Frame of tool_position (the arm's base).", string, read_only=True)),
+        ('start_tolerance', DEFAULT_START_TOLERANCE, _descriptor(
+            "A trajectory's point at time 0 must be this close (rad) to the commanded position.", double,
+            float_range=(1e-6, 1.0))),
+        ('start_velocity_tolerance', DEFAULT_START_VELOCITY_TOLERANCE, _descriptor(
+            "...and this close (rad/s) to the commanded velocity; also the largest final velocity.",
+            double, float_range=(1e-6, 10.0))),
+    ]
+
+
+def settings_from_parameters(values):
+    """Validate parameter values; raise InvalidParameterValueException naming the first bad one."""
+    def invalid(name, reason):
+        return InvalidParameterValueException(name, values[name], reason)
+
+    rate, step = float(values['state_rate']), float(values['time_step'])
+    if rate * step > 1.0 + 1e-9:
+        raise invalid('state_rate', f"at most 1 / time_step = {1 / step:g} Hz (one state per step)")
+    factor = float(values['real_time_factor'])
+    if not (np.isfinite(factor) and factor >= 0):
+        raise invalid('real_time_factor', "must be finite and >= 0")
+    positions = tuple(float(v) for v in values['initial_positions'])
+    if len(positions) != len(YOUBOT.joint_names):
+        raise invalid('initial_positions', f"needs {len(YOUBOT.joint_names)} values, got {len(positions)}")
+    for name in ('start_tolerance', 'start_velocity_tolerance'):
+        if not float(values[name]) > 0:
+            raise invalid(name, "must be > 0")
+    return BridgeSettings(str(values['urdf_path']), step, factor, rate, positions,
+                          bool(values['publish_clock']), str(values['frame_id']),
+                          float(values['start_tolerance']), float(values['start_velocity_tolerance']))
+
+
+def _make_sim(settings):
+    """The simulator for ``settings``; a bad URDF or start pose raises InvalidParameterValueException."""
+    try:
+        sim = YoubotSim(settings.urdf_path, settings.time_step, start_tolerance=settings.start_tolerance,
+                        start_velocity_tolerance=settings.start_velocity_tolerance)
+    except (ValueError, OSError) as error:
+        raise InvalidParameterValueException('urdf_path', settings.urdf_path, str(error)) from error
+    try:
+        sim.reset(settings.initial_positions)
+    except ValueError as error:
+        sim.close()
+        raise InvalidParameterValueException('initial_positions', list(settings.initial_positions),
+                                             str(error)) from error
+    return sim
+
+
+class SimBridgeNode(Node):
+    """Executes ``planned_trajectory`` on the simulated youBot arm and publishes its state.
+
+    Topics (relative names, so namespaces and remapping apply, except the global ones):
+
+    * ``planned_trajectory`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10): joints by name in
+      any order; ``time_from_start`` relative to reception; velocities and accelerations optional.
+    * ``joint_states`` (pub, sensor_msgs/JointState, reliable, depth 10): position, velocity, applied effort,
+      ``state_rate`` times per simulated second, also while idle.
+    * ``tool_position`` (pub, geometry_msgs/PointStamped, same QoS and rate): tool in ``frame_id``.
+    * ``/clock`` (pub, rosgraph_msgs/Clock, reliable, depth 1) when ``publish_clock``.
+    * ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray, reliable, depth 10): ``<node>: trajectory``
+      on acceptance (OK) or rejection (ERROR, with the reason); ``<node>: execution`` when a trajectory
+      ends (OK) or is preempted (WARN), with the execution report.
+
+    Parameters
+    ----------
+    node_name : str
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    rclpy.exceptions.ParameterException
+        When a parameter override is invalid.
+    """
+
+    def __init__(self, node_name='fivebfive_sim_bridge', **kwargs):
+        super().__init__(node_name, **kwargs)
+        declarations = _parameter_declarations()
+        for name, default, descriptor in declarations:
+            self.declare_parameter(name, default, descriptor)
+        self._parameter_names = [name for name, _, _ in declarations]
+        try:
+            settings = settings_from_parameters(self._parameter_values())
+            self._sim = _make_sim(settings)
+        except ParameterException:
+            super().destroy_node()
+            raise
+        self._settings = settings
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._status_prefix = self.get_name()
+        self._joint_state_publisher = self.create_publisher(JointState, 'joint_states', STATE_QOS)
+        self._tool_publisher = self.create_publisher(PointStamped, 'tool_position', STATE_QOS)
+        self._diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
+        self._clock_publisher = (self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+                                 if settings.publish_clock else None)
+        self.create_subscription(JointTrajectory, 'planned_trajectory', self._on_trajectory, COMMAND_QOS)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._timer = None
+        self._wall_start = None
+        self._sim_start = 0.0
+        self._start_timer()
+        self._publish_state()
+        self.get_logger().info(
+            f"ready: {settings.urdf_path}, step {settings.time_step} s, real-time factor "
+            f"{settings.real_time_factor}, {self.resolve_topic_name('planned_trajectory')} -> "
+            f"{self.resolve_topic_name('joint_states')}")
+
+    # -- parameters ------------------------------------------------------------------------------
+    def _parameter_values(self, changes=()):
+        values = {name: self.get_parameter(name).value for name in self._parameter_names}
+        values.update({parameter.name: parameter.value for parameter in changes})
+        return values
+
+    def _on_set_parameters(self, parameters):
+        try:
+            settings_from_parameters(self._parameter_values(parameters))
+        except ParameterException as error:
+            return SetParametersResult(successful=False, reason=str(error))
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, parameters):
+        previous = self._settings
+        self._settings = settings_from_parameters(self._parameter_values())
+        self._sim.start_tolerance = self._settings.start_tolerance
+        self._sim.start_velocity_tolerance = self._settings.start_velocity_tolerance
+        if self._settings.real_time_factor != previous.real_time_factor:
+            self._start_timer()
+
+    @property
+    def settings(self):
+        """BridgeSettings: the parameters in force."""
+        return self._settings
+
+    @property
+    def sim(self):
+        """YoubotSim: the simulated arm (for in-process inspection)."""
+        return self._sim
+
+    @property
+    def achieved_real_time_factor(self):
+        """float: simulated seconds per wall second since the timer (re)started; nan before a tick."""
+        if self._wall_start is None:
+            return float('nan')
+        elapsed = time.perf_counter() - self._wall_start
+        return (self._sim.time - self._sim_start) / elapsed if elapsed > 0 else float('nan')
+
+    # -- stepping --------------------------------------------------------------------------------
+    def _start_timer(self):
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        settings = self._settings
+        state_period = settings.steps_per_state * settings.time_step
+        # Fast mode: a zero period fires on every executor turn, still serving subscriptions between.
+        period = 0.0 if settings.real_time_factor == 0 else state_period / settings.real_time_factor
+        self._wall_start = None
+        self._timer = self.create_timer(period, self._on_tick, clock=self._steady)
+
+    def _on_tick(self):
+        if self._wall_start is None:
+            self._wall_start, self._sim_start = time.perf_counter(), self._sim.time
+        self._sim.step(self._settings.steps_per_state)
+        self._publish_state()
+        self._publish_reports()
+
+    def _stamp(self):
+        if self._settings.publish_clock:
+            return time_msg(self._sim.time)
+        return self.get_clock().now().to_msg()
+
+    def _publish_state(self):
+        stamp = self._stamp()
+        if self._clock_publisher is not None:
+            self._clock_publisher.publish(clock_msg(stamp))
+        states = self._sim.joint_states()
+        self._joint_state_publisher.publish(joint_state_msg(stamp, self._sim.joint_names, *states))
+        self._tool_publisher.publish(point_stamped_msg(stamp, self._settings.frame_id, self._sim.tool_position()))
+
+    def _publish_reports(self):
+        for report in self._sim.take_reports():
+            self._diagnostics_publisher.publish(
+                report_diagnostics(self._stamp(), f"{self._status_prefix}: execution", report))
+            state = 'completed' if report.completed else 'preempted'
+            self.get_logger().info(
+                f"trajectory {state} after {report.duration:.3f} s, RMS error "
+                f"{np.array2string(report.rms_error, precision=6)} rad")
+
+    # -- commands --------------------------------------------------------------------------------
+    def _on_trajectory(self, msg):
+        name = f"{self._status_prefix}: trajectory"
+        try:
+            samples = trajectory_from_msg(msg, self._sim.joint_names)
+            self._sim.follow(*samples)
+        except ValueError as error:
+            self._diagnostics_publisher.publish(rejected_diagnostics(self._stamp(), name, str(error)))
+            self.get_logger().warning(f"rejected planned_trajectory: {error}")
+            return
+        self._publish_reports()
+        duration = float(samples.times[-1])
+        self._diagnostics_publisher.publish(
+            accepted_diagnostics(self._stamp(), name, len(samples.times), duration))
+        self.get_logger().info(f"executing {len(samples.times)} points over {duration:.3f} s")
+
+    def destroy_node(self):
+        """Release the physics server with the node."""
+        self._sim.close()
+        return super().destroy_node()
+
+
+def main(args=None):
+    """Entry point of the ``bridge_node`` console script (``ros2 run fivebfive_sim_bridge bridge_node``)."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimBridgeNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterException as error:
+        rclpy.logging.get_logger('fivebfive_sim_bridge').fatal(f"invalid parameters: {error}")
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

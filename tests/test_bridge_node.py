@@ -1,0 +1,394 @@
+"""The simulation bridge node over DDS: in-process tests (own Context each, spin_once until a deadline),
+the planner + bridge + client chain in one process, and both console scripts as separate processes.
+"""
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped
+from rclpy.exceptions import InvalidParameterValueException, ParameterException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from fivebfive_planner.core import Limits, plan_5b5
+from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
+from fivebfive_sim_bridge.bridge_node import COMMAND_QOS, SimBridgeNode
+from fivebfive_sim_bridge.conversions import report_from_diagnostics
+
+NAMES = list(YOUBOT.joint_names)
+TAUGHT = load_waypoints(default_waypoints_path())
+HOME = TAUGHT.positions[0]
+ABOVE_PICK, PICK = TAUGHT.positions[1], TAUGHT.positions[2]
+LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
+RMS_GOAL, FINAL_GOAL = 0.005, 0.002
+DEADLINE = 20.0  # s of wall time to wait for any expected message
+
+
+def spin_until(executor, predicate, timeout=DEADLINE):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return
+        executor.spin_once(timeout_sec=0.01)
+    raise AssertionError(f"condition not met within {timeout} s")
+
+
+def seconds(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def duration(t):
+    nanoseconds = int(round(t * 1e9))
+    return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def trajectory_msg(times, positions, velocities=None, accelerations=None, names=NAMES):
+    """A JointTrajectory whose columns follow ``names`` (arrays are given in NAMES order)."""
+    columns = [NAMES.index(name) for name in names]
+    msg = JointTrajectory(joint_names=list(names))
+    for k, t in enumerate(times):
+        point = JointTrajectoryPoint(positions=np.asarray(positions)[k, columns].tolist(),
+                                     time_from_start=duration(t))
+        if velocities is not None:
+            point.velocities = np.asarray(velocities)[k, columns].tolist()
+        if accelerations is not None:
+            point.accelerations = np.asarray(accelerations)[k, columns].tolist()
+        msg.points.append(point)
+    return msg
+
+
+def rest_to_rest(start, goal, seconds_, period=0.01):
+    times = np.arange(0.0, seconds_ + period / 2, period)
+    s = (times / seconds_)[:, None]
+    rise = np.asarray(goal) - np.asarray(start)
+    return (times, start + rise * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5),
+            rise * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / seconds_,
+            rise * (60 * s - 180 * s ** 2 + 120 * s ** 3) / seconds_ ** 2)
+
+
+def move_then_hold(start, goal, move=1.5, hold=120.0):
+    """Rest-to-rest move, then a long hold at ``goal``: a running trajectory that is easy to catch."""
+    times, positions, velocities, accelerations = rest_to_rest(start, goal, move)
+    at_rest = np.zeros((1, len(goal)))
+    return (np.append(times, move + hold), np.vstack([positions, positions[-1:]]),
+            np.vstack([velocities, at_rest]), np.vstack([accelerations, at_rest]))
+
+
+def default_plan_msg(names=NAMES):
+    samples = plan_5b5(TAUGHT.times, TAUGHT.positions, limits=LIMITS).sample(0.01)
+    return trajectory_msg(samples.times - samples.times[0], samples.positions, samples.velocities,
+                          samples.accelerations, names)
+
+
+class Harness:
+    """A bridge node and a client node on one executor, the client subscribed to everything."""
+
+    def __init__(self, context, overrides=None, extra_nodes=()):
+        overrides = {'real_time_factor': 0.0, **(overrides or {})}
+        self.node = SimBridgeNode(context=context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in overrides.items()])
+        self.client = rclpy.create_node('bridge_client', context=context)
+        self.states, self.tools, self.diagnostics, self.clocks = [], [], [], []
+        self.client.create_subscription(JointState, 'joint_states', self.states.append, COMMAND_QOS)
+        self.client.create_subscription(PointStamped, 'tool_position', self.tools.append, COMMAND_QOS)
+        self.client.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, COMMAND_QOS)
+        self.client.create_subscription(Clock, '/clock', self.clocks.append, 10)
+        self.publisher = self.client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in (self.node, self.client, *extra_nodes):
+            self.executor.add_node(node)
+        self.extra_nodes = extra_nodes
+        spin_until(self.executor, lambda: self.publisher.get_subscription_count() and self.states
+                   and self.tools and self.client.count_publishers('/diagnostics'))
+
+    def close(self):
+        self.executor.shutdown()
+        for node in (self.node, self.client, *self.extra_nodes):
+            node.destroy_node()
+
+    def statuses(self, task):
+        return [status for array in self.diagnostics for status in array.status
+                if status.name.endswith(f': {task}')]
+
+    def send(self, msg):
+        """Publish a trajectory; return the bridge's ``trajectory`` status (accepted or rejected)."""
+        seen = len(self.statuses('trajectory'))
+        self.publisher.publish(msg)
+        spin_until(self.executor, lambda: len(self.statuses('trajectory')) > seen)
+        return self.statuses('trajectory')[seen]
+
+    def wait_for_reports(self, count):
+        spin_until(self.executor, lambda: len(self.statuses('execution')) >= count)
+        return self.statuses('execution')[:count]
+
+    def positions(self):
+        return np.array(self.states[-1].position)
+
+    def wait_until_at(self, goal, tolerance=1e-3):
+        spin_until(self.executor, lambda: np.all(np.abs(self.positions() - goal) < tolerance)
+                   and np.all(np.abs(self.states[-1].velocity) < 1e-3))
+
+
+@pytest.fixture
+def harness_factory(ros_context):
+    made = []
+
+    def make(**kwargs):
+        made.append(Harness(ros_context, **kwargs))
+        return made[-1]
+
+    yield make
+    for harness in made:
+        harness.close()
+
+
+def test_publishes_the_idle_state(harness_factory):
+    harness = harness_factory()
+    spin_until(harness.executor, lambda: len(harness.states) > 20)
+    state, tool = harness.states[-1], harness.tools[-1]
+    assert list(state.name) == NAMES
+    np.testing.assert_allclose(state.position, YOUBOT.candle_positions, atol=1e-4)
+    assert len(state.velocity) == len(state.effort) == 5
+    assert tool.header.frame_id == 'arm_base'
+    np.testing.assert_allclose([tool.point.x, tool.point.y, tool.point.z],
+                               youbot_forward_kinematics(YOUBOT.candle_positions).positions, atol=1e-4)
+    assert not harness.clocks
+
+
+def test_executes_a_trajectory_with_its_joints_in_any_order(harness_factory):
+    harness = harness_factory(overrides={'initial_positions': HOME.tolist()})
+    shuffled = ['arm_joint_3', 'arm_joint_5', 'arm_joint_1', 'arm_joint_4', 'arm_joint_2']
+    accepted = harness.send(default_plan_msg(names=shuffled))
+    assert accepted.level == DiagnosticStatus.OK, accepted.message
+    (status,) = harness.wait_for_reports(1)
+    assert status.level == DiagnosticStatus.OK, status.message
+    report = report_from_diagnostics(status)
+    assert report['completed']
+    assert report['duration'] == pytest.approx(TAUGHT.times[-1], abs=0.01)
+    assert np.all(report['rms_error'] <= RMS_GOAL) and np.all(report['final_error'] <= FINAL_GOAL)
+    assert np.all(report['saturated_steps'] == 0)
+    assert np.all(report['peak_effort'] <= YOUBOT.max_effort) and np.all(report['peak_effort'][1:4] > 0.5)
+    spin_until(harness.executor, lambda: len(harness.states) > 0)
+    np.testing.assert_allclose(harness.positions(), TAUGHT.positions[-1], atol=FINAL_GOAL)
+    assert np.any(np.abs(harness.states[-1].effort) > 0.1)
+
+
+def test_preemption_by_a_continuous_trajectory(harness_factory):
+    harness = harness_factory(overrides={'initial_positions': HOME.tolist()})
+    assert harness.send(trajectory_msg(*move_then_hold(HOME, ABOVE_PICK))).level == DiagnosticStatus.OK
+    harness.wait_until_at(ABOVE_PICK)
+    # The first trajectory now holds still at ABOVE_PICK: a trajectory from there is continuous.
+    accepted = harness.send(trajectory_msg(*rest_to_rest(ABOVE_PICK, PICK, 2.0)))
+    assert accepted.level == DiagnosticStatus.OK, accepted.message
+    preempted, finished = harness.wait_for_reports(2)
+    assert preempted.level == DiagnosticStatus.WARN and not report_from_diagnostics(preempted)['completed']
+    assert finished.level == DiagnosticStatus.OK and report_from_diagnostics(finished)['completed']
+    assert np.all(report_from_diagnostics(finished)['rms_error'] <= RMS_GOAL)
+    harness.wait_until_at(PICK)
+
+
+def test_rejects_a_jumping_trajectory_and_carries_on(harness_factory):
+    harness = harness_factory(overrides={'initial_positions': HOME.tolist()})
+    harness.send(trajectory_msg(*move_then_hold(HOME, ABOVE_PICK)))
+    harness.wait_until_at(ABOVE_PICK)
+    jump = harness.send(trajectory_msg(*rest_to_rest(ABOVE_PICK + [0, 0.2, 0, 0, 0], PICK, 2.0)))
+    assert jump.level == DiagnosticStatus.ERROR
+    assert "first point's position of arm_joint_2 is +0.2000 rad away from the commanded state" in jump.message
+    # Nothing was preempted: the first trajectory still holds the arm.
+    spin_until(harness.executor, lambda: len(harness.states) > 50)
+    assert not harness.statuses('execution')
+    np.testing.assert_allclose(harness.positions(), ABOVE_PICK, atol=1e-3)
+
+
+def test_rejects_a_trajectory_beyond_the_limits(harness_factory):
+    harness = harness_factory()
+    beyond = YOUBOT.candle_positions + [0, 0, 0, 0, 0]
+    beyond[3] = YOUBOT.position_upper[3] + 0.05
+    status = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, beyond, 4.0)))
+    assert status.level == DiagnosticStatus.ERROR
+    assert 'position of arm_joint_4 reaches' in status.message and 'outside its limits' in status.message
+    too_fast = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions,
+                                                         YOUBOT.candle_positions + [1.0, 0, 0, 0, 0], 0.5)))
+    assert too_fast.level == DiagnosticStatus.ERROR and 'velocity of arm_joint_1 reaches' in too_fast.message
+
+
+def bad_messages():
+    good = trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 2.0))
+    cases = []
+
+    def case(reason, edit):
+        msg = JointTrajectory(joint_names=list(good.joint_names), points=[
+            JointTrajectoryPoint(positions=list(p.positions), velocities=list(p.velocities),
+                                 accelerations=list(p.accelerations), time_from_start=p.time_from_start)
+            for p in good.points])
+        edit(msg)
+        cases.append(pytest.param(msg, reason, id=reason.split()[0]))
+
+    case('joint_names must be exactly', lambda m: setattr(m, 'joint_names', NAMES[:4] + ['gripper']))
+    case("joint_names lists ['arm_joint_1'] more than once",
+         lambda m: setattr(m, 'joint_names', NAMES[:4] + ['arm_joint_1']))
+    case('points is empty', lambda m: setattr(m, 'points', []))
+    case('points[3].positions must hold 5 values, got 4',
+         lambda m: setattr(m.points[3], 'positions', [0.0] * 4))
+    case('points[7].velocities[2] = nan is not finite',
+         lambda m: m.points[7].velocities.__setitem__(2, float('nan')))
+    case('points[5].time_from_start = 0.04 s is not after points[4].time_from_start = 0.04 s',
+         lambda m: setattr(m.points[5], 'time_from_start', m.points[4].time_from_start))
+    return cases
+
+
+@pytest.mark.parametrize('msg, reason', bad_messages())
+def test_bad_messages_never_stop_the_node(harness_factory, msg, reason):
+    harness = harness_factory()
+    status = harness.send(msg)
+    assert status.level == DiagnosticStatus.ERROR and reason in status.message, status.message
+    ok = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)))
+    assert ok.level == DiagnosticStatus.OK, ok.message
+    harness.wait_for_reports(1)
+
+
+def test_idle_arm_holds_against_gravity_with_sim_time(harness_factory):
+    leaning = [0.0, 0.2, -0.08, 1.3, 0.0]  # near the worst gravity load of joint 2
+    harness = harness_factory(overrides={'initial_positions': leaning, 'publish_clock': True})
+    spin_until(harness.executor, lambda: harness.clocks and seconds(harness.clocks[-1].clock) >= 10.0)
+    spin_until(harness.executor, lambda: seconds(harness.states[-1].header.stamp) >= 10.0)
+    drift = np.abs(harness.positions() - leaning)
+    assert np.all(drift < 1e-3), drift
+    assert abs(harness.states[-1].effort[1]) > 5.0
+    # Stamps are simulated time, one state every 10 ms of it.
+    stamps = np.array([seconds(s.header.stamp) for s in harness.states])
+    np.testing.assert_allclose(np.diff(stamps[1:]), 0.01, atol=1e-9)
+
+
+def test_tool_position_is_the_kinematics_of_the_joint_states(harness_factory):
+    harness = harness_factory(overrides={'initial_positions': HOME.tolist(), 'publish_clock': True})
+    harness.send(default_plan_msg())
+    spin_until(harness.executor, lambda: len(harness.tools) > 300)
+    tools = {seconds(t.header.stamp): [t.point.x, t.point.y, t.point.z] for t in harness.tools}
+    pairs = [(s.position, tools[seconds(s.header.stamp)]) for s in harness.states
+             if seconds(s.header.stamp) in tools]
+    assert len(pairs) > 100
+    positions, tool_points = (np.array(column) for column in zip(*pairs))
+    assert np.ptp(tool_points, axis=0).max() > 0.05  # the arm really moved
+    np.testing.assert_allclose(tool_points, youbot_forward_kinematics(positions).positions, atol=1e-4)
+
+
+def test_parameters_are_validated(harness_factory):
+    node = harness_factory().node
+    results = node.set_parameters([Parameter('real_time_factor', value=-1.0)])
+    assert not results[0].successful
+    (result,) = node.set_parameters([Parameter('start_tolerance', value=0.0)])
+    assert not result.successful
+    (result,) = node.set_parameters([Parameter('time_step', value=0.002)])
+    assert not result.successful and 'read-only' in result.reason
+    (result,) = node.set_parameters([Parameter('start_tolerance', value=0.1)])
+    assert result.successful and node.settings.start_tolerance == 0.1 and node.sim.start_tolerance == 0.1
+    (result,) = node.set_parameters([Parameter('real_time_factor', value=1.0)])
+    assert result.successful and node.settings.real_time_factor == 1.0
+
+
+def test_real_time_mode_keeps_publishing(harness_factory):
+    harness = harness_factory(overrides={'real_time_factor': 1.0})
+    seen = len(harness.states)
+    spin_until(harness.executor, lambda: len(harness.states) > seen + 10)
+    assert harness.node.sim.time > 0.1
+
+
+@pytest.mark.parametrize('overrides, match', [
+    ({'state_rate': 1000.0, 'time_step': 0.01}, 'state_rate'),
+    ({'initial_positions': [0.0, -1.0, 0.0, 0.0, 0.0]}, r'initial_positions\[1\] = -1.0 rad is outside'),
+    ({'initial_positions': [0.0, 1.0]}, 'needs 5 values, got 2'),
+    ({'urdf_path': '/nonexistent.urdf'}, 'is not a file'),
+])
+def test_invalid_overrides_are_refused(ros_context, overrides, match):
+    with pytest.raises(InvalidParameterValueException, match=match):
+        SimBridgeNode(context=ros_context, parameter_overrides=[
+            Parameter(name, value=value) for name, value in overrides.items()])
+
+
+def test_out_of_range_override_is_refused(ros_context):
+    with pytest.raises(ParameterException):
+        SimBridgeNode(context=ros_context, parameter_overrides=[Parameter('time_step', value=1.0)])
+
+
+def waypoints_msg():
+    return trajectory_msg(TAUGHT.times, TAUGHT.positions)
+
+
+def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
+    from fivebfive_planner.planner_node import PlannerNode
+
+    planner = PlannerNode(context=ros_context)
+    harness = harness_factory(overrides={'initial_positions': HOME.tolist()}, extra_nodes=(planner,))
+    waypoints = harness.client.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
+    spin_until(harness.executor, lambda: waypoints.get_subscription_count())
+    waypoints.publish(waypoints_msg())
+    (status,) = harness.wait_for_reports(1)
+    report = report_from_diagnostics(status)
+    assert report['completed'] and np.all(report['rms_error'] <= RMS_GOAL)
+    assert np.all(report['final_error'] <= FINAL_GOAL)
+    assert report['duration'] == pytest.approx(TAUGHT.times[-1], abs=0.02)
+    np.testing.assert_allclose(harness.positions(), TAUGHT.positions[-1], atol=FINAL_GOAL)
+    assert np.all(np.abs(report['peak_effort'][1:4]) > 0.5)
+
+
+def test_planner_and_bridge_as_separate_processes(ros_context):
+    """Both console scripts as subprocesses on this test's domain; this process is the client."""
+    bin_dir = Path(sys.executable).parent
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
+    home = '[' + ', '.join(repr(float(v)) for v in HOME) + ']'
+    processes = [
+        subprocess.Popen([str(bin_dir / 'planner_node')], env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True),
+        subprocess.Popen([str(bin_dir / 'bridge_node'), '--ros-args', '-p', 'real_time_factor:=0.0',
+                          '-p', f'initial_positions:={home}'],
+                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True),
+    ]
+    client = rclpy.create_node('two_process_client', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(client)
+    states, diagnostics = [], []
+    client.create_subscription(JointState, 'joint_states', states.append, COMMAND_QOS)
+    client.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, COMMAND_QOS)
+    waypoints = client.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
+
+    def reports():
+        return [s for a in diagnostics for s in a.status if s.name.endswith(': execution')]
+
+    try:
+        def connected():
+            assert all(p.poll() is None for p in processes), "a node exited"
+            return waypoints.get_subscription_count() and states and client.count_subscribers('planned_trajectory')
+
+        spin_until(executor, connected, timeout=30.0)
+        waypoints.publish(waypoints_msg())
+        spin_until(executor, reports, timeout=60.0)
+        spin_until(executor, lambda: np.allclose(states[-1].position, TAUGHT.positions[-1], atol=FINAL_GOAL))
+    except AssertionError as error:
+        outputs = []
+        for process in processes:
+            process.kill()
+            outputs.append(process.communicate()[0])
+        raise AssertionError(f"{error}; the nodes printed:\n" + '\n'.join(outputs)) from None
+    finally:
+        executor.shutdown()
+        client.destroy_node()
+    for process in processes:
+        process.send_signal(signal.SIGINT)
+    outputs = [process.communicate(timeout=15)[0] for process in processes]
+    assert [p.returncode for p in processes] == [0, 0], outputs
+    assert 'ready:' in outputs[1] and 'trajectory completed' in outputs[1]
+    report = report_from_diagnostics(reports()[0])
+    assert report['completed'] and np.all(report['rms_error'] <= RMS_GOAL)
