@@ -142,10 +142,22 @@ def test_times_none_copes_with_a_repeated_waypoint(rng):
 
 
 def test_assign_times_gives_each_interval_the_rest_to_rest_quintic_time():
-    limits = Limits(max_velocity=[1.0, 2.0])
     positions = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 5.0]])
-    # Peak velocity of the rest-to-rest quintic: 15/8 D/T; the slowest joint sets each interval.
-    np.testing.assert_allclose(limits.assign_times(positions), [0.0, 15 / 8, 15 / 8 + 15 / 8 * 4 / 2])
+    # The rest-to-rest quintic over D in T peaks at 15/8 D/T, 10/sqrt(3) D/T^2 and 60 D/T^3 (derived in
+    # test_metrics); the joint that needs longest sets each interval.
+    by_velocity = Limits(max_velocity=[1.0, 2.0]).assign_times(positions)
+    np.testing.assert_allclose(by_velocity, np.cumsum([0.0, 15 / 8, 15 / 8 * 4 / 2]))
+    by_acceleration = Limits(max_acceleration=[1.0, 2.0]).assign_times(positions)
+    np.testing.assert_allclose(by_acceleration, np.cumsum([0.0, np.sqrt(10 / np.sqrt(3)),
+                                                           np.sqrt(10 / np.sqrt(3) * 4 / 2)]))
+    by_jerk = Limits(max_jerk=[1.0, 2.0]).assign_times(positions)
+    np.testing.assert_allclose(by_jerk, np.cumsum([0.0, np.cbrt(60.0), np.cbrt(60 * 4 / 2)]))
+    # Each interval satisfies every limit: the longest of the three.
+    combined = Limits([1.0, 2.0], [1.0, 2.0], [1.0, 2.0]).assign_times(positions)
+    np.testing.assert_allclose(np.diff(combined), np.max([np.diff(by_velocity), np.diff(by_acceleration),
+                                                          np.diff(by_jerk)], axis=0))
+    # A repeated waypoint still gets a positive interval (1 ms).
+    assert np.diff(Limits(max_velocity=1.0).assign_times(np.zeros((2, 2))))[0] == pytest.approx(1e-3)
 
 
 def test_scalar_limits_apply_to_every_joint(rng):
