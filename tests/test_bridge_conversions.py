@@ -1,0 +1,109 @@
+"""``fivebfive_sim_bridge.conversions``: JointTrajectory -> arrays (validated), arrays -> messages."""
+import numpy as np
+import pytest
+from builtin_interfaces.msg import Duration, Time
+from diagnostic_msgs.msg import DiagnosticStatus
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_sim_bridge.conversions import (
+    accepted_diagnostics, clock_msg, joint_state_msg, point_stamped_msg, rejected_diagnostics,
+    report_diagnostics, report_from_diagnostics, time_msg, trajectory_from_msg)
+from fivebfive_sim_bridge.sim import ExecutionReport
+
+NAMES = list(YOUBOT.joint_names)
+
+
+def msg_of(times, positions, velocities=None, accelerations=None, names=NAMES):
+    msg = JointTrajectory(joint_names=list(names))
+    for k, t in enumerate(times):
+        point = JointTrajectoryPoint(positions=list(positions[k]),
+                                     time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9))))
+        if velocities is not None:
+            point.velocities = list(velocities[k])
+        if accelerations is not None:
+            point.accelerations = list(accelerations[k])
+        msg.points.append(point)
+    return msg
+
+
+def test_reorders_the_columns_into_the_simulator_order(rng):
+    positions, velocities, accelerations = (rng.normal(size=(4, 5)) for _ in range(3))
+    order = [4, 2, 0, 1, 3]
+    msg = msg_of([0.0, 0.25, 1.5, 2.0], positions[:, order], velocities[:, order], accelerations[:, order],
+                 names=[NAMES[j] for j in order])
+    samples = trajectory_from_msg(msg, NAMES)
+    np.testing.assert_allclose(samples.times, [0.0, 0.25, 1.5, 2.0])
+    np.testing.assert_array_equal(samples.positions, positions)
+    np.testing.assert_array_equal(samples.velocities, velocities)
+    np.testing.assert_array_equal(samples.accelerations, accelerations)
+
+
+def test_missing_derivatives_are_none():
+    samples = trajectory_from_msg(msg_of([1.0], np.zeros((1, 5))), NAMES)
+    assert samples.velocities is None and samples.accelerations is None
+
+
+def test_nanosecond_times():
+    msg = msg_of([0.0], np.zeros((1, 5)))
+    msg.points[0].time_from_start = Duration(sec=2, nanosec=1)
+    assert trajectory_from_msg(msg, NAMES).times[0] == 2.000000001
+
+
+@pytest.mark.parametrize('edit, match', [
+    (lambda m: setattr(m, 'joint_names', NAMES[1:] + ['gripper']),
+     r"exactly \[.*\] in any order, got .* \(missing \['arm_joint_1'\], unknown \['gripper'\]\)"),
+    (lambda m: setattr(m, 'joint_names', NAMES[:4]), r"missing \['arm_joint_5'\]"),
+    (lambda m: setattr(m, 'joint_names', NAMES[:4] + ['arm_joint_4']), r"lists \['arm_joint_4'\] more than once"),
+    (lambda m: setattr(m, 'points', []), r'points is empty'),
+    (lambda m: setattr(m.points[0], 'time_from_start', Duration(sec=-1)), r'points\[0\].time_from_start = -1.0 s is negative'),
+    (lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=0)),
+     r'points\[2\].time_from_start = 0.0 s is not after points\[1\].time_from_start = 1.0 s'),
+    (lambda m: setattr(m.points[1], 'positions', [0.0] * 6), r'points\[1\].positions must hold 5 values, got 6'),
+    (lambda m: setattr(m.points[1], 'velocities', [0.0] * 5),
+     r'points\[0\].velocities must hold 5 values \(or none in every point\), got 0'),
+    (lambda m: m.points[2].positions.__setitem__(4, float('inf')), r'points\[2\].positions\[4\] = inf is not finite'),
+])
+def test_rejects_bad_messages(edit, match):
+    msg = msg_of([0.0, 1.0, 2.0], np.zeros((3, 5)))
+    edit(msg)
+    with pytest.raises(ValueError, match=match):
+        trajectory_from_msg(msg, NAMES)
+
+
+def test_time_msg_rounds_to_nanoseconds():
+    assert time_msg(1.5) == Time(sec=1, nanosec=500_000_000)
+    assert time_msg(2.9999999999) == Time(sec=3, nanosec=0)
+    assert clock_msg(time_msg(0.25)).clock == Time(sec=0, nanosec=250_000_000)
+
+
+def test_state_messages():
+    stamp = time_msg(3.0)
+    state = joint_state_msg(stamp, NAMES, np.arange(5.0), -np.arange(5.0), np.full(5, 0.5))
+    assert state.header.stamp == stamp and list(state.name) == NAMES
+    assert list(state.position) == [0, 1, 2, 3, 4] and list(state.effort) == [0.5] * 5
+    point = point_stamped_msg(stamp, 'arm_base', np.array([0.1, 0.2, 0.3]))
+    assert point.header.frame_id == 'arm_base' and (point.point.x, point.point.y, point.point.z) == (0.1, 0.2, 0.3)
+
+
+@pytest.mark.parametrize('completed, level', [(True, DiagnosticStatus.OK), (False, DiagnosticStatus.WARN)])
+def test_report_round_trip(rng, completed, level):
+    figures = {name: rng.uniform(size=5) for name in ('rms_error', 'max_error', 'final_error', 'peak_effort',
+                                                      'effort_squared_integral')}
+    report = ExecutionReport(tuple(NAMES), saturated_steps=np.arange(5), duration=4.25, completed=completed,
+                             **figures)
+    (status,) = report_diagnostics(time_msg(1.0), 'bridge: execution', report).status
+    assert status.level == level and status.name == 'bridge: execution'
+    parsed = report_from_diagnostics(status)
+    assert parsed['completed'] is completed and parsed['duration'] == 4.25
+    for name, values in figures.items():
+        np.testing.assert_array_equal(parsed[name], values)
+    np.testing.assert_array_equal(parsed['saturated_steps'], np.arange(5))
+
+
+def test_acceptance_and_rejection_statuses():
+    (accepted,) = accepted_diagnostics(time_msg(0.0), 'b: trajectory', 201, 2.0).status
+    assert accepted.level == DiagnosticStatus.OK and '201 points' in accepted.message
+    (rejected,) = rejected_diagnostics(time_msg(0.0), 'b: trajectory', 'points is empty').status
+    assert rejected.level == DiagnosticStatus.ERROR and rejected.message == 'rejected: points is empty'
+    assert [(kv.key, kv.value) for kv in rejected.values] == [('reason', 'points is empty')]
