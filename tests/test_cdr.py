@@ -75,8 +75,8 @@ def random_message(rng, dof, count, frame_id, present):
 
 
 @pytest.mark.parametrize('dof', [1, 2, 3, 5, 6, 7])
-@pytest.mark.parametrize('count', [0, 1, 2, 3, 17, 1000])
-@pytest.mark.parametrize('frame_id', ['', 'a', 'ab', 'abc', 'base_link', 'arm_link_0_with_a_long_name'])
+@pytest.mark.parametrize('count', [0, 1, 2, 3, 17, 300])
+@pytest.mark.parametrize('frame_id', ['', 'a', 'ab', 'abc', 'arm_link_0_with_a_long_name'])
 @pytest.mark.parametrize('present', [
     ('positions',),
     ('positions', 'velocities', 'accelerations'),

@@ -1,4 +1,4 @@
-"""The planner node: taught waypoints in (``waypoints``), a sampled 5-B-5 trajectory out (``planned_trajectory``).
+"""The planner node: taught waypoints in, a sampled 5-B-5 trajectory out on ``planned_trajectory``.
 
 A thin adapter: message -> numpy (:mod:`fivebfive_planner.conversions`) -> core planner -> CDR bytes or
 message. Every request gets one status on ``/diagnostics``; a rejected request publishes no trajectory
@@ -6,7 +6,6 @@ and the node keeps serving.
 """
 import time
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 import rclpy
@@ -18,7 +17,6 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
-from rclpy.time import Time
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -38,8 +36,8 @@ LIMIT_TOLERANCE = 1e-6
 POSITION_TOLERANCE = 1e-9  # rad; samples within this of a range end count as inside
 
 # Commands: every message matters, a short queue is enough (the ROS convention for commands).
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                         reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 DIAGNOSTICS_QOS = COMMAND_QOS
 
 
@@ -440,6 +438,8 @@ class PlannerNode(Node):
             'callback_to_publish_ms': f"{self.last_publish_latency * 1e3:.3f}",
             'unused_waypoint_fields': ' '.join(request.ignored_fields),
         }
+        if settings.method == '5b5':
+            values.update(nurbs_degree=settings.nurbs_degree, optimize=settings.optimize)
         summary = []
         for kind, fractions in zip(('velocity', 'acceleration', 'jerk'), usage):
             values[f'peak_{kind}_fraction'] = f"{fractions.max():.4f}"
