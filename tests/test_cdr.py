@@ -89,6 +89,10 @@ def test_encoding_matches_rclpy_serializer(rng, dof, count, frame_id, present):
         (message.header.stamp.sec, message.header.stamp.nanosec), frame_id, message.joint_names,
         times, arrays['positions'], arrays['velocities'], arrays['accelerations'], arrays['effort'])
 
+    assert_same_as_rclpy(message, encoded)
+
+
+def assert_same_as_rclpy(message, encoded):
     reference = serialize_message(message)
     assert len(reference) >= len(encoded)
     ours = np.frombuffer(encoded, dtype=np.uint8)
@@ -99,12 +103,12 @@ def test_encoding_matches_rclpy_serializer(rng, dof, count, frame_id, present):
     assert deserialize_message(encoded, JointTrajectory) == message
 
 
-def test_encoding_of_large_trajectory_round_trips(rng):
+def test_encoding_of_a_10_001_point_trajectory_matches_rclpy(rng):
     message, times, arrays = random_message(rng, 5, 10_001, '', ('positions', 'velocities', 'accelerations'))
-    encoded = encode_joint_trajectory((0, 0), '', message.joint_names, times, arrays['positions'],
-                                      arrays['velocities'], arrays['accelerations'])
-    message.header.stamp.sec = message.header.stamp.nanosec = 0
-    assert deserialize_message(encoded, JointTrajectory) == message
+    encoded = encode_joint_trajectory(
+        (message.header.stamp.sec, message.header.stamp.nanosec), '', message.joint_names, times,
+        arrays['positions'], arrays['velocities'], arrays['accelerations'])
+    assert_same_as_rclpy(message, encoded)
 
 
 def test_split_seconds_rounds_to_the_nearest_nanosecond():
