@@ -171,6 +171,460 @@ def timed_plan(method, times, positions):
     return trajectory, best
 
 
+# -- the simulated experiment -------------------------------------------------------------------------
+STARTUP_TIMEOUT = 60.0       # s of wall time for both child processes to come up on a loaded machine
+REPLY_TIMEOUT = 30.0         # s for a plan, a parameter change or a bridge decision
+# Wall seconds allowed per simulated second of execution, beyond REPLY_TIMEOUT (fast mode runs ~10x).
+EXECUTION_SLOWDOWN = 2.0
+STOP_TIMEOUT = 5.0           # s a child gets to exit after SIGINT, then after SIGTERM
+AT_START_TOLERANCE = 1e-6    # rad: a plan that ends this close to the first waypoint needs no return move
+# The bridge refuses a jump of more than this (its default start_velocity_tolerance, rad/s) ...
+BRIDGE_VELOCITY_TOLERANCE = 0.05
+# ... so for a plan that starts or stops moving (the B-spline) it is raised to this multiple of the jump.
+VELOCITY_TOLERANCE_HEADROOM = 1.25
+RETURN_SAMPLE_PERIOD = 0.01  # s
+SETTLE_TIME = 0.5            # s of simulated time recorded after a motion ends
+SAMPLE_PERIOD = 0.01         # s: the planner's sample_period, the bridge interpolates between samples
+PLANNER_NODE, BRIDGE_NODE = 'fivebfive_planner', 'fivebfive_sim_bridge'
+OK = b'\x00'                 # diagnostic_msgs/DiagnosticStatus.OK
+LOG_TAIL_LINES = 15
+
+
+class ChildProcesses:
+    """The demo's child processes; :meth:`close` stops every one (SIGINT, then SIGTERM, then SIGKILL).
+
+    Parameters
+    ----------
+    log_dir : Path
+        Each child's stdout and stderr go to ``<log_dir>/<name>.log``.
+    """
+
+    def __init__(self, log_dir):
+        self._log_dir = Path(log_dir)
+        self._children = {}
+
+    def start(self, name, command):
+        """Start ``command`` (a list) as child ``name``, inheriting the environment."""
+        import subprocess
+
+        self._log_dir.mkdir(parents=True, exist_ok=True)
+        log = open(self._log_dir / f"{name}.log", 'wb')
+        try:
+            process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        finally:
+            log.close()   # the child holds its own copy
+        self._children[name] = process
+        return process
+
+    def check_alive(self):
+        """Raise DemoError, with the end of its log, if a child has exited."""
+        for name, process in self._children.items():
+            if process.poll() is not None:
+                raise DemoError(f"the {name} process exited with status {process.returncode}:\n"
+                                f"{self.log_tail(name)}")
+
+    def log_tail(self, name):
+        path = self._log_dir / f"{name}.log"
+        lines = path.read_text(errors='replace').splitlines() if path.exists() else []
+        return '\n'.join(f"  | {line}" for line in lines[-LOG_TAIL_LINES:]) or '  | (no output)'
+
+    def close(self):
+        import subprocess
+
+        running = [process for process in self._children.values() if process.poll() is None]
+        for stop in (lambda p: p.send_signal(signal.SIGINT), lambda p: p.terminate(), lambda p: p.kill()):
+            for process in running:
+                stop(process)
+            deadline = time.monotonic() + STOP_TIMEOUT
+            for process in running:
+                try:
+                    process.wait(max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+            running = [process for process in running if process.poll() is None]
+            if not running:
+                break
+        self._children.clear()
+
+
+def _node_command(script, module):
+    """The venv's console script ``script`` (next to this Python), or ``python -m module`` without it."""
+    path = Path(sys.executable).parent / script
+    return [str(path)] if path.exists() else [sys.executable, '-m', module]
+
+
+def _ros_arguments(namespace, parameters):
+    arguments = ['--ros-args', '-r', f'__ns:={namespace}']
+    for name, value in parameters.items():
+        arguments += ['-p', f'{name}:={value}']
+    return arguments
+
+
+def _yaml_value(value):
+    """A parameter value as ``-p name:=value`` expects it (YAML)."""
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return '[' + ', '.join(repr(float(v)) for v in value) + ']'
+    return str(value)
+
+
+@dataclass
+class Recording:
+    """What the client saw during one execution; times are simulated seconds from its start."""
+
+    plan_times: np.ndarray = None
+    plan_positions: np.ndarray = None
+    state_times: np.ndarray = None
+    state_positions: np.ndarray = None
+    state_efforts: np.ndarray = None
+    tool_times: np.ndarray = None
+    tool_positions: np.ndarray = None
+
+
+class _Client:
+    """The demo's ROS side: a node in its own context that drives the planner and bridge processes."""
+
+    def __init__(self, namespace, children):
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PointStamped
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
+
+        from .planner_node import COMMAND_QOS
+
+        self._children = children
+        self._namespace = namespace
+        self._context = Context()
+        rclpy.init(context=self._context)
+        self.node = Node('fivebfive_demo', namespace=namespace, context=self._context)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self.node)
+        # State streams arrive ~10x faster than real time: a deep queue keeps every sample.
+        stream_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
+                                reliability=ReliabilityPolicy.RELIABLE)
+        self.waypoints = self.node.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
+        self.trajectory = self.node.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
+        self.plans, self.states, self.tools, self.statuses = [], [], [], []
+        self.node.create_subscription(JointTrajectory, 'planned_trajectory', self.plans.append, COMMAND_QOS)
+        self.node.create_subscription(JointState, 'joint_states', self._on_state, stream_qos)
+        self.node.create_subscription(PointStamped, 'tool_position', self._on_tool, stream_qos)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, COMMAND_QOS)
+        self._parameter_clients = {}
+        self.status_names = set()
+
+    # -- receiving -------------------------------------------------------------------------------
+    def _on_state(self, msg):
+        self.states.append((_seconds(msg.header.stamp), list(msg.name), np.array(msg.position),
+                            np.array(msg.effort)))
+
+    def _on_tool(self, msg):
+        self.tools.append((_seconds(msg.header.stamp), (msg.point.x, msg.point.y, msg.point.z)))
+
+    def _on_diagnostics(self, msg):
+        self.statuses.extend((_seconds(msg.header.stamp), status) for status in msg.status
+                             if status.name in self.status_names)
+
+    def wait_for(self, predicate, timeout, what):
+        """Spin until ``predicate()`` is true; DemoError after ``timeout`` s or when a child dies."""
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise DemoError(f"timed out after {timeout:.0f} s waiting for {what}")
+            self._children.check_alive()
+            self._executor.spin_once(timeout_sec=0.02)
+
+    def take_status(self, name, timeout=REPLY_TIMEOUT, what=None):
+        """Spin until a status named ``name`` arrives; returns and removes the oldest ``(stamp, status)``.
+
+        Statuses of other names stay: topics from different nodes may arrive in any order.
+        """
+        def arrived():
+            return any(status.name == name for _, status in self.statuses)
+
+        self.wait_for(arrived, timeout, what or f"a /diagnostics status {name!r}")
+        index = next(i for i, (_, status) in enumerate(self.statuses) if status.name == name)
+        return self.statuses.pop(index)
+
+    def wait_past(self, stamp):
+        """Spin until joint_states and tool_position stamped after ``stamp`` arrive: all earlier ones are in."""
+        self.wait_for(lambda: self.states and self.states[-1][0] > stamp and self.tools
+                      and self.tools[-1][0] > stamp, REPLY_TIMEOUT, "the bridge's state after the motion")
+
+    # -- commanding ------------------------------------------------------------------------------
+    def set_parameters(self, node_name, values):
+        """Set parameters of ``node_name`` (in the demo's namespace) through its service; DemoError on refusal."""
+        from rcl_interfaces.srv import SetParametersAtomically
+        from rclpy.parameter import Parameter
+
+        client = self._parameter_clients.get(node_name)
+        if client is None:
+            client = self.node.create_client(SetParametersAtomically,
+                                             f"{self._namespace}/{node_name}/set_parameters_atomically")
+            self._parameter_clients[node_name] = client
+        self.wait_for(client.service_is_ready, REPLY_TIMEOUT, f"{node_name}'s parameter service")
+        request = SetParametersAtomically.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
+        future = client.call_async(request)
+        self.wait_for(future.done, REPLY_TIMEOUT, f"{node_name} to set {values}")
+        result = future.result().result
+        if not result.successful:
+            raise DemoError(f"{node_name} refused the parameters {values}: {result.reason}")
+
+    def close(self):
+        import rclpy
+
+        self._executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self._context)
+
+
+def _seconds(stamp):
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def _waypoints_msg(joint_names, times, positions):
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    msg = JointTrajectory(joint_names=list(joint_names))
+    for t, q in zip(times, positions):
+        nanoseconds = int(round(t * 1e9))
+        msg.points.append(JointTrajectoryPoint(
+            positions=q.tolist(), time_from_start=Duration(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)))
+    return msg
+
+
+def _plan_arrays(msg, joint_names):
+    """A received JointTrajectory as ``times`` (m,) and positions (m, dof) in ``joint_names`` order."""
+    columns = [list(msg.joint_names).index(name) for name in joint_names]
+    times = np.array([_seconds(point.time_from_start) for point in msg.points])
+    positions = np.array([point.positions for point in msg.points])[:, columns]
+    return times, positions
+
+
+def _report_figures(status, joint_names):
+    """The bridge's execution report as lists per joint (keys ``<quantity>.<joint>``, see its conversions).
+
+    Its errors are against the bridge's command, which blends a start jump away; :func:`measured_execution`
+    measures against the plan itself.
+    """
+    values = {item.key: item.value for item in status.values}
+    figures = {'completed': values.get('completed') == 'True', 'duration': float(values['duration'])}
+    for quantity in ('rms_error', 'max_error', 'final_error', 'peak_effort', 'effort_squared_integral',
+                     'saturated_steps'):
+        figures[quantity] = [float(values[f'{quantity}.{joint}']) for joint in joint_names]
+    return figures
+
+
+def measured_execution(recording, trajectory):
+    """Tracking and torque figures of one execution from the recorded joint_states, against the plan.
+
+    Parameters
+    ----------
+    recording : Recording
+        joint_states of the motion and the SETTLE_TIME after it (the plan holds its end position then).
+    trajectory : Trajectory
+        The plan, time from the start of the motion.
+
+    Returns
+    -------
+    dict
+        Per joint: ``rms_error``, ``max_error`` (rad, planned - measured), ``peak_effort`` (N m),
+        ``effort_squared_integral`` (N^2 m^2 s, trapezoidal over the samples); their largest (or total)
+        over joints; ``peak_effort_fraction`` (of the joint's effort limit), ``samples``, ``window_s``.
+    """
+    times, efforts = recording.state_times, recording.state_efforts
+    if times.size < 2:
+        raise DemoError(f"only {times.size} joint_states were recorded during the motion")
+    error = np.abs(trajectory(times) - recording.state_positions)
+    rms, peak_error = np.sqrt(np.mean(error ** 2, axis=0)), error.max(axis=0)
+    peak_effort = np.abs(efforts).max(axis=0)
+    effort_integral = np.sum((efforts[1:] ** 2 + efforts[:-1] ** 2) / 2 * np.diff(times)[:, None], axis=0)
+    return {
+        'rms_error': rms.tolist(), 'max_error': peak_error.tolist(), 'peak_effort': peak_effort.tolist(),
+        'effort_squared_integral': effort_integral.tolist(),
+        'rms_error_max': float(rms.max()), 'max_error_max': float(peak_error.max()),
+        'peak_effort_max': float(peak_effort.max()),
+        'effort_squared_integral_total': float(effort_integral.sum()),
+        'peak_effort_fraction': float(np.max(peak_effort / YOUBOT.max_effort)),
+        'samples': int(times.size), 'window_s': float(times[-1]),
+    }
+
+
+class Experiment:
+    """Planner and bridge processes plus the client: executes plans and records what happens.
+
+    Use as a context manager: leaving it stops the processes, whatever happened.
+    """
+
+    def __init__(self, out_dir, first_positions):
+        import os
+
+        # DDS stays on this machine for the client and every child (scripts/with-loopback sets it too).
+        os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        self._namespace = f"/fivebfive_demo_{os.getpid()}"
+        self._children = ChildProcesses(Path(out_dir) / 'logs')
+        self._first = np.asarray(first_positions, dtype=float)
+        self._client = None
+        self.joint_names = YOUBOT.joint_names
+        self._planner_status = f"{self._namespace}/{PLANNER_NODE}: trajectory planning"
+        self._bridge_trajectory = f"{BRIDGE_NODE}: trajectory"
+        self._bridge_execution = f"{BRIDGE_NODE}: execution"
+        self._velocity_tolerance = BRIDGE_VELOCITY_TOLERANCE
+
+    def __enter__(self):
+        try:
+            self._start()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        try:
+            if self._client is not None:
+                self._client.close()
+                self._client = None
+        finally:
+            self._children.close()
+
+    def _start(self):
+        started = time.monotonic()
+        self._children.start('planner', _node_command('planner_node', 'fivebfive_planner.planner_node') + _ros_arguments(
+            self._namespace, {'sample_period': SAMPLE_PERIOD}))
+        self._children.start('bridge', _node_command('bridge_node', 'fivebfive_sim_bridge.bridge_node') + _ros_arguments(
+            self._namespace, {'real_time_factor': 0.0, 'publish_clock': 'true',
+                              'initial_positions': _yaml_value(self._first),
+                              'start_velocity_tolerance': BRIDGE_VELOCITY_TOLERANCE}))
+        self._client = _Client(self._namespace, self._children)
+        client = self._client
+        client.status_names.update((self._planner_status, self._bridge_trajectory, self._bridge_execution))
+
+        def ready():
+            return (client.waypoints.get_subscription_count() >= 1
+                    and client.trajectory.get_subscription_count() >= 1
+                    and client.node.count_publishers(f"{self._namespace}/planned_trajectory") >= 2
+                    and client.node.count_publishers('/diagnostics') >= 2
+                    and len(client.states) > 0)
+
+        client.wait_for(ready, STARTUP_TIMEOUT, "the planner and bridge nodes to come up")
+        client.set_parameters(PLANNER_NODE, {'sample_period': SAMPLE_PERIOD})   # proves the service works
+        _progress(f"planner and bridge processes up in {time.monotonic() - started:.1f} s "
+                  f"(namespace {self._namespace}, logs in {self._children._log_dir})")
+
+    def execute_plan(self, method, times, positions, boundary_velocity):
+        """Plan ``method`` in the planner node and execute it on the bridge.
+
+        Parameters
+        ----------
+        method : Method
+        times : ndarray, shape (n,)
+        positions : ndarray, shape (n, dof)
+        boundary_velocity : float
+            Largest |v| at the start or end of the plan (rad/s): above the bridge's tolerance, the
+            tolerance is raised for this run so the jump can be executed and measured.
+
+        Returns
+        -------
+        outcome : dict
+            ``planner`` (the planner's diagnostics values), ``bridge`` (the execution report's figures)
+            or ``rejected`` (who and why), and ``bridge_start_velocity_tolerance``.
+        recording : Recording or None
+        """
+        client = self._client
+        client.set_parameters(PLANNER_NODE, method.parameters())
+        tolerance = max(BRIDGE_VELOCITY_TOLERANCE, VELOCITY_TOLERANCE_HEADROOM * boundary_velocity)
+        self._set_velocity_tolerance(tolerance)
+        outcome = {'bridge_start_velocity_tolerance': tolerance}
+        client.plans.clear()
+        client.waypoints.publish(_waypoints_msg(self.joint_names, times, positions))
+        _, status = client.take_status(self._planner_status)
+        values = {item.key: item.value for item in status.values}
+        if status.level != OK:
+            outcome['rejected'] = {'by': 'planner', 'reason': status.message}
+            return outcome, None
+        outcome['planner'] = values
+        client.wait_for(lambda: client.plans, REPLY_TIMEOUT, "planned_trajectory")
+        plan_times, plan_positions = _plan_arrays(client.plans[-1], self.joint_names)
+        recording = self._run_on_bridge(plan_times[-1], outcome)
+        if recording is None:
+            return outcome, None
+        recording.plan_times, recording.plan_positions = plan_times, plan_positions
+        return outcome, recording
+
+    def _set_velocity_tolerance(self, tolerance):
+        if tolerance != self._velocity_tolerance:
+            self._client.set_parameters(BRIDGE_NODE, {'start_velocity_tolerance': float(tolerance)})
+            self._velocity_tolerance = tolerance
+
+    def _run_on_bridge(self, duration, outcome):
+        """Wait for the bridge to accept and finish the trajectory just published; record it."""
+        client = self._client
+        start, status = client.take_status(self._bridge_trajectory)
+        if status.level != OK:
+            outcome['rejected'] = {'by': 'bridge', 'reason': status.message}
+            return None
+        # Forget the idle stream before the start (samples after it may already be in).
+        client.states[:] = [state for state in client.states if state[0] >= start]
+        client.tools[:] = [tool for tool in client.tools if tool[0] >= start]
+        end, status = client.take_status(self._bridge_execution, REPLY_TIMEOUT + EXECUTION_SLOWDOWN * duration,
+                                         f"the bridge's execution report ({duration:.3g} s of motion)")
+        outcome['bridge'] = _report_figures(status, self.joint_names)
+        # Keep recording while the arm settles: a plan that ends moving is stopped by the bridge then.
+        window_end = max(end, start + duration) + SETTLE_TIME
+        client.wait_past(window_end)
+        return self._recording(start, window_end)
+
+    def _recording(self, start, end):
+        client = self._client
+        states = [state for state in client.states if start <= state[0] <= end]
+        tools = [tool for tool in client.tools if start <= tool[0] <= end]
+        columns = [states[0][1].index(name) for name in self.joint_names] if states else []
+        dof = len(self.joint_names)
+        return Recording(
+            state_times=np.array([s[0] - start for s in states]),
+            state_positions=np.array([s[2][columns] for s in states]).reshape(-1, dof),
+            state_efforts=np.array([s[3][columns] for s in states]).reshape(-1, dof),
+            tool_times=np.array([t[0] - start for t in tools]),
+            tool_positions=np.array([t[1] for t in tools]).reshape(-1, 3))
+
+    def return_to_start(self, end_positions):
+        """Bring the arm back to the first waypoint with a rest-to-rest quintic within the limits.
+
+        Parameters
+        ----------
+        end_positions : ndarray, shape (dof,)
+            Where the last execution left the commanded position (its last sample), rad.
+
+        Returns
+        -------
+        float
+            Duration of the return move (s); 0 when the arm is already there.
+        """
+        if np.max(np.abs(end_positions - self._first)) <= AT_START_TOLERANCE:
+            return 0.0
+        from .conversions import to_joint_trajectory_msg
+
+        self._set_velocity_tolerance(BRIDGE_VELOCITY_TOLERANCE)
+        move = plan_5b5(None, np.stack([end_positions, self._first]), limits=LIMITS)
+        self._client.trajectory.publish(to_joint_trajectory_msg((0, 0), '', self.joint_names,
+                                                                move.sample(RETURN_SAMPLE_PERIOD)))
+        outcome = {}
+        if self._run_on_bridge(move.duration, outcome) is None:
+            raise DemoError(f"the bridge refused the return move to the first waypoint: "
+                            f"{outcome['rejected']['reason']}")
+        return move.duration
+
+
 # -- the report --------------------------------------------------------------------------------------
 TABLE_COLUMNS = (
     ('method', ''),
@@ -287,8 +741,154 @@ def _quick_waypoints(taught):
                            f"{taught.name} (first {count} waypoints)", taught.source)
 
 
+def execute(experiment, methods, trajectories, records, times, positions):
+    """Run every method on the simulated arm; fills each record's ``execution`` (and more) in place.
+
+    Returns
+    -------
+    dict of str to Recording
+        The methods that were executed.
+    """
+    recordings = {}
+    for method, record in zip(methods, records):
+        boundary = max(record['plan']['boundary_velocity_max'])
+        _progress(f"executing {method.label} ...")
+        outcome, recording = experiment.execute_plan(method, times, positions, boundary)
+        record['bridge_start_velocity_tolerance'] = outcome['bridge_start_velocity_tolerance']
+        if 'planner' in outcome:
+            record['planner_node'] = outcome['planner']
+            record['planning_time_ms'] = float(outcome['planner']['planning_time_ms'])
+            record['planning_time_source'] = 'planner node diagnostics (planning_time_ms)'
+        if 'rejected' in outcome:
+            record['rejected'] = outcome['rejected']
+            _progress(f"  rejected by the {outcome['rejected']['by']}: {outcome['rejected']['reason']}")
+            continue
+        trajectory = trajectories[method.key]
+        record['bridge_report'] = outcome['bridge']
+        record['execution'] = figures = measured_execution(recording, trajectory)
+        record['plan_match_rad'] = float(np.max(np.abs(
+            recording.plan_positions - trajectory(recording.plan_times))))
+        recordings[method.key] = recording
+        _progress(f"  done: tracking RMS {1e3 * figures['rms_error_max']:.3g} mrad, max "
+                  f"{1e3 * figures['max_error_max']:.3g} mrad, peak torque {figures['peak_effort_max']:.3g} N·m "
+                  f"({figures['peak_effort_fraction']:.0%} of a limit), {figures['samples']} states recorded")
+        back = experiment.return_to_start(recording.plan_positions[-1])
+        if back:
+            _progress(f"  returned to the first waypoint ({back:.2f} s)")
+    return recordings
+
+
+def write_figures(out, taught, times, trajectories, bound, recordings, labels):
+    """The PNG figures of the paper's Fig. 5-10 (and the tracking error); returns ``{name: path}``."""
+    from . import plots
+
+    grid = np.linspace(times[0], times[-1], PLOT_SAMPLES)
+    shown = dict(trajectories)
+    shown.setdefault(BOUND.key, bound)
+    files = {}
+    for nu, (quantity, _) in plots.QUANTITIES.items():
+        curves = {key: (grid, trajectory(grid, nu)) for key, trajectory in shown.items()}
+        files[quantity] = plots.plot_joint_quantity(
+            out / f"{quantity}.png", nu, curves, labels, taught.joint_names, times,
+            waypoint_positions=taught.positions if nu == 0 else None)
+    planned_paths = {key: youbot_forward_kinematics(trajectory(grid)).positions
+                     for key, trajectory in shown.items()}
+    files['tool_path'] = plots.plot_tool_paths(
+        out / 'tool_path.png', planned_paths, labels, youbot_forward_kinematics(taught.positions).positions,
+        taught.labels, executed={key: r.tool_positions for key, r in recordings.items()})
+    if recordings:
+        files['torques'] = plots.plot_joint_series(
+            out / 'torques.png', {key: (r.state_times, r.state_efforts) for key, r in recordings.items()},
+            labels, taught.joint_names, times, 'torque', 'N·m',
+            title="Joint torques applied by the simulated arm's controller")
+        files['tracking_error'] = plots.plot_joint_series(
+            out / 'tracking_error.png',
+            {key: (r.state_times, 1e3 * (trajectories[key](r.state_times) - r.state_positions))
+             for key, r in recordings.items()},
+            labels, taught.joint_names, times, 'planned − measured', 'mrad',
+            title="Tracking error of the simulated arm")
+    return files
+
+
+def reading(records):
+    """Two or three sentences that read the table in plain words (only what the numbers say)."""
+    by_key = {record['key']: record for record in records}
+    sentences = []
+    moving = [r for r in records if max(r['plan']['boundary_velocity_max']) > _ZERO]
+    resting = [r['label'] for r in records if r not in moving and r['key'] != BOUND.key]
+    if resting:
+        sentences.append(f"{', '.join(resting)} start and end at rest (|v| = |a| = 0 at both ends)" + (
+            "; " + '; '.join(
+                f"{r['label']} starts at {r['plan']['boundary_velocity_max'][0]:.3g} rad/s and stops from "
+                f"{r['plan']['boundary_velocity_max'][1]:.3g} rad/s — the start–stop defect of the paper's Fig. 6"
+                for r in moving) if moving else '') + '.')
+    rest_to_rest = [r for r in records if r not in moving and r['key'] != BOUND.key]
+    if rest_to_rest:
+        ratios = ', '.join(f"{r['label']} {r['plan']['jerk_ratio_to_minjerk']:.3g}×" for r in rest_to_rest)
+        sentence = f"Against the min-jerk bound on ∫jerk² dt (1× is the least any rest-to-rest plan can have): {ratios}"
+        if moving:
+            sentence += (f"; {', '.join(r['label'] for r in moving)} may go below 1× only because it does not "
+                         "come to rest")
+        sentences.append(sentence + '.')
+    executed = [r for r in records if r.get('execution')]
+    if len(executed) > 1:
+        def extremes(figure):
+            ordered = sorted(executed, key=lambda r: r['execution'][figure])
+            return ordered[0], ordered[-1]
+
+        (calm, hard), (tight, loose) = extremes('peak_effort_max'), extremes('rms_error_max')
+        sentences.append(
+            f"On the simulated arm the peak torque ranges from {calm['execution']['peak_effort_max']:.3g} N·m "
+            f"({calm['label']}) to {hard['execution']['peak_effort_max']:.3g} N·m ({hard['label']}), and the "
+            f"RMS tracking error from {1e3 * tight['execution']['rms_error_max']:.3g} mrad ({tight['label']}) to "
+            f"{1e3 * loose['execution']['rms_error_max']:.3g} mrad ({loose['label']}).")
+    if '5b5' in by_key and '353' in by_key:
+        sentences.append(
+            f"5-B-5's peak jerk is {by_key['5b5']['plan']['peak_jerk_max']:.3g} rad/s³ against "
+            f"{by_key['353']['plan']['peak_jerk_max']:.3g} for 3-5-3, whose quintic pieces swing between the waypoints.")
+    return ' '.join(sentences)
+
+
+def write_report(out, document, files, table):
+    """report.md: set-up, the table, the reading, the figures."""
+    waypoints = document['waypoints']
+    tool = youbot_forward_kinematics(np.array(waypoints['positions'])).positions
+    lines = [
+        f"# fivebfive demo: {waypoints['name']}", '',
+        f"Waypoints from `{waypoints['source']}`; every method uses the same times. "
+        + ("Executed on the simulated youBot (planner node and PyBullet bridge as separate ROS processes)."
+           if document['simulated'] else "Planned with the core only (`--plan-only`): no execution figures."), '',
+        '| waypoint | time (s) | ' + ' | '.join(f"{name} (rad)" for name in waypoints['joint_names'])
+        + ' | tool x, y, z (mm) |',
+        '|---|---:|' + '---:|' * len(waypoints['joint_names']) + '---:|',
+    ]
+    for label, t, q, p in zip(waypoints['labels'], waypoints['times'], waypoints['positions'], tool):
+        lines.append(f"| {label} | {t:.3f} | " + ' | '.join(f"{v:.3f}" for v in q)
+                     + f" | {', '.join(f'{1e3 * c:.0f}' for c in p)} |")
+    stretched = {key: scale for key, scale in waypoints['time_stretch_needed'].items() if scale > 1}
+    if stretched:
+        lines += ['', "Stretch of the file's times each method needs to stay within the limits: "
+                  + ', '.join(f"{key} {scale:.3g}×" for key, scale in stretched.items())
+                  + " (all methods use the largest)."]
+    lines += ['', '## Metrics', '', table, '', reading(document['methods']), '']
+    rejected = [r for r in document['methods'] if r.get('rejected')]
+    for record in rejected:
+        lines.append(f"- {record['label']}: rejected by the {record['rejected']['by']}: {record['rejected']['reason']}")
+    raised = [r for r in document['methods'] if r.get('bridge_start_velocity_tolerance', 0) > BRIDGE_VELOCITY_TOLERANCE]
+    for record in raised:
+        lines.append(f"- {record['label']}: the bridge refuses a start or stop faster than "
+                     f"{BRIDGE_VELOCITY_TOLERANCE} rad/s (a jump); for this method its start_velocity_tolerance "
+                     f"was raised to {record['bridge_start_velocity_tolerance']:.3g} rad/s so the jump could be "
+                     "executed and measured.")
+    lines += ['', '## Figures', '']
+    for name, path in files.items():
+        lines += [f"### {name.replace('_', ' ')}", '', f"![{name}]({Path(path).name})", '']
+    (out / 'report.md').write_text('\n'.join(lines), encoding='utf-8')
+
+
 def run(args):
     """The demo; returns the metrics document (also written to ``args.out``)."""
+    started = time.monotonic()
     taught = load_waypoints(args.waypoints or default_waypoints_path())
     methods = [METHODS[key] for key in args.methods]
     if args.quick:
@@ -312,6 +912,12 @@ def run(args):
         records.append(method_record(method, trajectory, seconds, times, positions, bound_jerk))
         _progress(f"planned {method.label}: {trajectory.duration:.3g} s, ∫jerk² "
                   f"{records[-1]['plan']['jerk_ratio_to_minjerk']:.3g}x the min-jerk bound")
+
+    recordings = {}
+    args.out.mkdir(parents=True, exist_ok=True)
+    if not args.plan_only:
+        with Experiment(args.out, positions[0]) as experiment:
+            recordings = execute(experiment, methods, trajectories, records, times, positions)
     if BOUND.key not in trajectories:
         records.append(method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
                        | {'planning_time_ms': None, 'role': 'bound only (not executed)'})
@@ -322,16 +928,23 @@ def run(args):
                       'positions': positions.tolist(), 'file_times': None if taught.times is None
                       else taught.times.tolist(), 'time_stretch_needed': needed},
         'limits': {'max_velocity': YOUBOT.max_velocity.tolist(),
-                   'max_acceleration': YOUBOT.max_acceleration.tolist(), 'max_jerk': YOUBOT.max_jerk.tolist()},
-        'simulated': False,
+                   'max_acceleration': YOUBOT.max_acceleration.tolist(), 'max_jerk': YOUBOT.max_jerk.tolist(),
+                   'max_effort': YOUBOT.max_effort.tolist()},
+        'simulated': not args.plan_only,
         'methods': records,
     }
-    args.out.mkdir(parents=True, exist_ok=True)
+    _progress("drawing the figures ...")
+    labels = {method.key: method.label for method in METHODS.values()}
+    files = write_figures(args.out, taught, times, trajectories, bound_trajectory, recordings, labels)
+    document['figures'] = {name: Path(path).name for name, path in files.items()}
+    document['wall_time_s'] = time.monotonic() - started
     with open(args.out / 'metrics.json', 'w', encoding='utf-8') as stream:
         json.dump(document, stream, indent=1, allow_nan=False)
     table = metrics_table(records)
-    print(f"\n{table}\n", flush=True)
-    _progress(f"wrote {args.out / 'metrics.json'}")
+    write_report(args.out, document, files, table)
+    print(f"\n{table}\n\n{reading(records)}\n", flush=True)
+    _progress(f"wrote {args.out / 'report.md'}, metrics.json and {len(files)} figures in "
+              f"{document['wall_time_s']:.1f} s")
     return document
 
 
