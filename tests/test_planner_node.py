@@ -14,6 +14,7 @@ import pytest
 import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.duration import Duration as RosDuration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -222,7 +223,7 @@ BAD_REQUESTS = [
     ('limit broken with reject', {'limit_policy': 'reject'},
      lambda h: waypoints_msg(times=too_fast()),
      r"breaks max_(velocity|acceleration|jerk) of 'arm_joint_\d': peak .* and limit_policy is 'reject'"),
-    ('stamp in the past', {}, lambda h: waypoints_msg(stamp=(h.now() - rclpy.duration.Duration(seconds=60)).to_msg()),
+    ('stamp in the past', {}, lambda h: waypoints_msg(stamp=(h.now() - RosDuration(seconds=60)).to_msg()),
      r"header\.stamp = .* plus the plan's 6 s ends 5\d\.\d* s in the past"),
     ('planned overshoot', {}, lambda h: waypoints_msg(positions=overshooting_waypoints()),
      r"the planned trajectory leaves the range of 'arm_joint_2' at t = .* beyond position_upper"),
@@ -410,7 +411,7 @@ def test_planner_node_console_script_plans_over_dds(ros_context):
     process.send_signal(signal.SIGINT)
     output, _ = process.communicate(timeout=15)
     assert process.returncode == 0, output
-    assert 'ready: method 353' in output
+    assert 'ready: method 353' in output and '/cell/taught -> /cell/planned_trajectory' in output
     (status,) = diagnostics[0].status
     assert status.level == DiagnosticStatus.OK, status.message
     assert values_of(status)['method'] == '353'

@@ -257,15 +257,16 @@ class PlannerNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self._joint_state = None          # (positions shape (dof,), receipt Time)
         self._reported_ignored = set()
-        self._trajectory_publisher = self.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
-        self._diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
-        self.create_subscription(JointTrajectory, 'waypoints', self._on_waypoints, COMMAND_QOS)
+        self._trajectory_publisher = self.create_publisher(
+            JointTrajectory, 'planned_trajectory', COMMAND_QOS)
+        self._diagnostics_publisher = self.create_publisher(
+            DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
+        waypoints = self.create_subscription(JointTrajectory, 'waypoints', self._on_waypoints, COMMAND_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_joint_state, qos_profile_sensor_data)
         self.last_publish_latency = None  # s, from waypoint callback entry to publish() return
-        settings = self._settings
         self.get_logger().info(
-            f"ready: method {settings.method}, joints {list(settings.joint_names)}, "
-            f"{self.resolve_topic_name('waypoints')} -> {self.resolve_topic_name('planned_trajectory')}")
+            f"ready: method {self._settings.method}, joints {list(self._settings.joint_names)}, "
+            f"{waypoints.topic_name} -> {self._trajectory_publisher.topic_name}")
 
     # -- parameters ------------------------------------------------------------------------------
     def _parameter_values(self, changes=()):
@@ -357,7 +358,8 @@ class PlannerNode(Node):
         if sample_count > settings.max_samples:
             raise ValueError(
                 f"the plan lasts {trajectory.end_time:.9g} s and needs {sample_count} points at "
-                f"sample_period = {settings.sample_period} s, more than max_samples = {settings.max_samples}")
+                f"sample_period = {settings.sample_period} s, "
+                f"more than max_samples = {settings.max_samples}")
         samples = trajectory.sample(settings.sample_period)
         self._check_positions(samples, settings)
         return Plan(trajectory, samples, start, positions.shape[0], time.perf_counter() - started)
