@@ -77,7 +77,7 @@ class Trajectory:
         self._ppoly = ppoly
         self._rational = bool(rational)
         self._dof = ppoly.c.shape[2] - (1 if rational else 0)
-        self._info = MappingProxyType(dict(info or {}))
+        self._info = MappingProxyType({key: _read_only(value) for key, value in (info or {}).items()})
         self._breakpoints = ppoly.x.copy()
         self._breakpoints.setflags(write=False)
 
@@ -361,6 +361,14 @@ def _checked_order(nu):
     if isinstance(nu, bool) or not isinstance(nu, (int, np.integer)) or not 0 <= nu <= MAX_DERIVATIVE:
         raise ValueError(f"nu must be one of 0..{MAX_DERIVATIVE} (an int), got {nu!r}")
     return int(nu)
+
+
+def _read_only(value):
+    """An ``info`` value as stored: arrays as read-only copies (the caller's array stays writable)."""
+    if isinstance(value, np.ndarray) and value.flags.writeable:
+        value = value.copy()
+        value.setflags(write=False)
+    return value
 
 
 def _pad_order(coefficients, order):
