@@ -58,6 +58,17 @@ def test_info_is_read_only_and_a_copy(rng):
     assert trajectory.info['method'] == 'test'
 
 
+def test_info_arrays_are_read_only_copies(rng):
+    states = np.ones((2, 3))
+    trajectory = Trajectory.from_ppoly(random_ppoly(rng, [0.0, 1.0], dof=3), info={'junction_velocities': states})
+    with pytest.raises(ValueError, match='read-only'):
+        trajectory.info['junction_velocities'][0, 0] = 5.0
+    states[0, 0] = 7.0                      # the caller's array stays the caller's
+    assert trajectory.info['junction_velocities'][0, 0] == 1.0
+    tagged = trajectory.with_info(extra=np.zeros(2))
+    assert not tagged.info['extra'].flags.writeable and not tagged.info['junction_velocities'].flags.writeable
+
+
 def test_changing_the_source_ppoly_does_not_change_the_trajectory(rng):
     ppoly = random_ppoly(rng, [0.0, 1.0, 2.0], dof=2)
     trajectory = Trajectory.from_ppoly(ppoly)
