@@ -8,7 +8,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_sim_bridge.conversions import (
     accepted_diagnostics, clock_msg, joint_state_msg, point_stamped_msg, rejected_diagnostics,
-    report_diagnostics, report_from_diagnostics, time_msg, trajectory_from_msg)
+    report_diagnostics, report_from_diagnostics, time_msg, trajectory_from_msg, trajectory_msg)
 from fivebfive_sim_bridge.sim import ExecutionReport
 
 NAMES = list(YOUBOT.joint_names)
@@ -107,3 +107,16 @@ def test_acceptance_and_rejection_statuses():
     (rejected,) = rejected_diagnostics(time_msg(0.0), 'b: trajectory', 'points is empty').status
     assert rejected.level == DiagnosticStatus.ERROR and rejected.message == 'rejected: points is empty'
     assert [(kv.key, kv.value) for kv in rejected.values] == [('reason', 'points is empty')]
+
+
+def test_trajectory_msg_round_trip(rng):
+    times = np.array([0.0, 0.01, 1.5, 2.000000001])
+    positions, velocities = rng.normal(size=(4, 5)), rng.normal(size=(4, 5))
+    msg = trajectory_msg(NAMES, times, positions, velocities)
+    assert msg.points[3].time_from_start == Duration(sec=2, nanosec=1)
+    assert len(msg.points[0].accelerations) == 0
+    samples = trajectory_from_msg(msg, NAMES)
+    np.testing.assert_allclose(samples.times, times, atol=1e-12)
+    np.testing.assert_array_equal(samples.positions, positions)
+    np.testing.assert_array_equal(samples.velocities, velocities)
+    assert samples.accelerations is None

@@ -6,8 +6,8 @@ from fivebfive_planner.core import Limits, plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.sim import (
-    BLEND_TIME, HermiteTrajectory, YoubotSim, default_urdf_path, measure_real_time_factor,
-    quintic_hermite_coefficients)
+    BLEND_TIME, HermiteTrajectory, YoubotSim, benchmark_motion, default_urdf_path,
+    measure_real_time_factor, quintic_hermite_coefficients)
 
 # A youBot pick-and-place-like tour in DH angles (rad): candle, three poses across the ranges, back up.
 WAYPOINTS = np.array([
@@ -325,6 +325,21 @@ def test_simulations_in_one_process_are_independent():
         assert still.time == 0.0
         np.testing.assert_allclose(still.joint_states().positions, WAYPOINTS[1])
         np.testing.assert_allclose(moving.joint_states().positions, WAYPOINTS[2], atol=FINAL_GOAL)
+
+
+@pytest.mark.parametrize('seconds', [0.2, 5.0, 30.0])
+def test_benchmark_motion_is_smooth_at_rest_and_within_limits(seconds):
+    times, positions, velocities, accelerations = benchmark_motion(seconds)
+    assert times[0] == 0.0 and times[-1] == seconds
+    for values in (velocities, accelerations):
+        np.testing.assert_allclose(values[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(positions[[0, -1]], np.tile(YOUBOT.candle_positions, (2, 1)), atol=1e-12)
+    # Central differences over the 10 ms samples: a wrong derivative would be off by its own size.
+    for values, derivative in ((positions, velocities), (velocities, accelerations)):
+        np.testing.assert_allclose(np.gradient(values, times, axis=0)[1:-1], derivative[1:-1],
+                                   atol=0.05 * np.abs(derivative).max())
+    assert np.all(np.abs(velocities) <= YOUBOT.max_velocity)
+    assert np.all((positions >= YOUBOT.position_lower) & (positions <= YOUBOT.position_upper))
 
 
 def test_measure_real_time_factor_reports_a_positive_ratio():

@@ -964,6 +964,9 @@ def main(argv=None):
     except DemoError as error:
         print(f"fivebfive_demo: {error}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("fivebfive_demo: interrupted", file=sys.stderr)
+        return 130
     finally:
         signal.signal(signal.SIGTERM, previous)
     return 0

@@ -38,7 +38,6 @@ STATE_QOS = COMMAND_QOS
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 DIAGNOSTICS_QOS = COMMAND_QOS
-DYNAMIC_PARAMETERS = ('real_time_factor', 'start_tolerance', 'start_velocity_tolerance')
 
 
 @dataclass(frozen=True)
@@ -251,6 +250,8 @@ class SimBridgeNode(Node):
     def _on_tick(self):
         if self._wall_start is None:
             self._wall_start, self._sim_start = time.perf_counter(), self._sim.time
+        # One state period per tick, also in fast mode: rclpy takes one message per subscription per
+        # executor turn, so a burst of states would overrun an in-process subscriber's queue.
         self._sim.step(self._settings.steps_per_state)
         self._publish_state()
         self._publish_reports()
@@ -297,6 +298,69 @@ class SimBridgeNode(Node):
         """Release the physics server with the node."""
         self._sim.close()
         return super().destroy_node()
+
+
+def measure_real_time_factor(sim_duration=5.0, domain_id=None):
+    """Simulated seconds per wall-clock second of the bridge node in fast mode (``real_time_factor`` 0).
+
+    Starts rclpy on a private Context, a :class:`SimBridgeNode` and a client node that sends
+    :func:`~fivebfive_sim_bridge.sim.benchmark_motion` over DDS and subscribes to ``joint_states``; the
+    clock runs from the trajectory's acceptance until its execution report arrives, so the figure
+    includes receiving, stepping, publishing at 100 Hz of simulated time and delivering the states.
+    Run it on loopback (``scripts/with-loopback``) like every rclpy process of the project.
+
+    Parameters
+    ----------
+    sim_duration : float
+        Length of the executed motion (s of simulated time), > 0.
+    domain_id : int, optional
+        ROS domain for the private context (default: ``ROS_DOMAIN_ID``).
+
+    Returns
+    -------
+    float
+    """
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from .conversions import trajectory_msg
+    from .sim import benchmark_motion
+
+    motion = benchmark_motion(sim_duration)
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    nodes = []
+    try:
+        bridge = SimBridgeNode(context=context, parameter_overrides=[Parameter('real_time_factor', value=0.0)])
+        client = rclpy.create_node('bridge_benchmark_client', context=context)
+        nodes = [bridge, client]
+        reports, states = [], []
+        client.create_subscription(DiagnosticArray, '/diagnostics', lambda m: reports.extend(
+            s for s in m.status if s.name.endswith(': execution')), DIAGNOSTICS_QOS)
+        client.create_subscription(JointState, 'joint_states', states.append, STATE_QOS)
+        publisher = client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+        deadline = time.monotonic() + 30.0 + 10 * sim_duration
+        while not (publisher.get_subscription_count() and states):
+            if time.monotonic() > deadline:
+                raise RuntimeError("the benchmark client never connected to the bridge")
+            executor.spin_once(timeout_sec=0.01)
+        publisher.publish(trajectory_msg(bridge.sim.joint_names, *motion))
+        while not bridge.sim.is_executing:
+            executor.spin_once(timeout_sec=0.01)
+        start_wall, start_sim = time.perf_counter(), bridge.sim.time
+        while not reports:
+            if time.monotonic() > deadline:
+                raise RuntimeError("the bridge did not finish the benchmark motion in time")
+            executor.spin_once(timeout_sec=0.01)
+        return (bridge.sim.time - start_sim) / (time.perf_counter() - start_wall)
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
 
 
 def main(args=None):

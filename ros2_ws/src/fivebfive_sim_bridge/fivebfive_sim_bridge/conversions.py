@@ -2,17 +2,18 @@
 
 An incoming ``trajectory_msgs/JointTrajectory`` is validated here, once, with errors that name the field,
 point index and value (``points[3].velocities[1] = nan``), and converted to arrays in the simulator's
-joint order. Outgoing messages are built from arrays.
+joint order. Outgoing messages are built from arrays (``trajectory_msg`` too, for clients and benchmarks).
 """
 from typing import NamedTuple
 
 import numpy as np
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NANOSECONDS = 1_000_000_000
 
@@ -105,6 +106,23 @@ def trajectory_from_msg(msg, joint_names):
               for field, optional in (('positions', False), ('velocities', True), ('accelerations', True))]
     arrays = [None if values is None else values[:, order] for values in arrays]
     return TrajectorySamples(times, *arrays)
+
+
+def trajectory_msg(joint_names, times, positions, velocities=None, accelerations=None):
+    """``trajectory_msgs/JointTrajectory`` from samples: ``times`` (m,) in s, the rest (m, dof) or None."""
+    seconds = np.asarray(times, dtype=float)
+    nanoseconds = np.round(seconds * NANOSECONDS).astype(np.int64)
+    msg = JointTrajectory(joint_names=list(joint_names))
+    fields = [(name, np.asarray(values, dtype=float).tolist()) for name, values in
+              (('positions', positions), ('velocities', velocities), ('accelerations', accelerations))
+              if values is not None]
+    for k, total in enumerate(nanoseconds.tolist()):
+        point = JointTrajectoryPoint(time_from_start=Duration(sec=total // NANOSECONDS,
+                                                              nanosec=total % NANOSECONDS))
+        for name, rows in fields:
+            setattr(point, name, rows[k])
+        msg.points.append(point)
+    return msg
 
 
 def joint_state_msg(stamp, joint_names, positions, velocities, efforts):

@@ -624,11 +624,42 @@ class YoubotSim:
         self._execution = None
 
 
-def measure_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
-    """Simulated seconds per wall-clock second of :class:`YoubotSim` executing a trajectory flat out.
+def benchmark_motion(sim_duration, period=0.01):
+    """A smooth out-and-back motion from the candle pose, sampled like the planner's output.
 
-    The motion is a rest-to-rest quintic from the candle pose towards the middle of every joint range
-    and back, sampled every 10 ms like the planner's output.
+    ``q(t) = candle + rise * 64 s^3 (1 - s)^3`` with ``s = t / sim_duration``: at rest at both ends
+    (zero velocity and acceleration), the farthest out at mid-time, where ``rise`` heads 30 % of the way
+    to the middle of every joint range (scaled down for motions shorter than 5 s, to stay in the limits).
+
+    Parameters
+    ----------
+    sim_duration : float
+        Duration (s), > 0.
+    period : float
+        Sample spacing (s); the last sample is at ``sim_duration``.
+
+    Returns
+    -------
+    times, positions, velocities, accelerations : ndarray
+        Shapes (m,) and (m, 5): s, rad, rad/s, rad/s^2.
+    """
+    sim_duration = float(sim_duration)
+    if not (np.isfinite(sim_duration) and sim_duration > 0):
+        raise ValueError(f"sim_duration must be > 0 s, got {sim_duration!r}")
+    times = np.append(np.arange(0.0, sim_duration, period), sim_duration)
+    s = (times / sim_duration)[:, None]
+    middle = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
+    rise = 0.3 * min(1.0, sim_duration / 5.0) * (middle - YOUBOT.candle_positions)
+    bump = 64 * s ** 3 * (1 - s) ** 3
+    rate = 192 * s ** 2 * (1 - s) ** 2 * (1 - 2 * s) / sim_duration
+    curvature = 384 * s * (1 - s) * (5 * s ** 2 - 5 * s + 1) / sim_duration ** 2
+    return times, YOUBOT.candle_positions + bump * rise, rate * rise, curvature * rise
+
+
+def measure_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
+    """Simulated seconds per wall-clock second of :class:`YoubotSim` executing :func:`benchmark_motion`.
+
+    The simulator alone, stepped flat out; ``bridge_node.measure_real_time_factor`` measures the node.
 
     Parameters
     ----------
@@ -642,23 +673,10 @@ def measure_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
     float
         Real-time factor (> 1: faster than real time).
     """
-    sim_duration = float(sim_duration)
-    if not (np.isfinite(sim_duration) and sim_duration > 0):
-        raise ValueError(f"sim_duration must be > 0 s, got {sim_duration!r}")
-    middle = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
-    target = YOUBOT.candle_positions + 0.3 * (middle - YOUBOT.candle_positions)
-    half = sim_duration / 2
-    times = np.arange(0.0, half + 1e-9, 0.01)
-    s = times / half
-    shape = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
-    rate = (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / half
-    curvature = (60 * s - 180 * s ** 2 + 120 * s ** 3) / half ** 2
-    rise = target - YOUBOT.candle_positions
+    motion = benchmark_motion(sim_duration)
     with YoubotSim(time_step=time_step) as sim:
         start = _time.perf_counter()
-        for origin, sign in ((YOUBOT.candle_positions, 1.0), (target, -1.0)):
-            sim.follow(times, origin + sign * shape[:, None] * rise, sign * rate[:, None] * rise,
-                       sign * curvature[:, None] * rise)
-            sim.run(half)
+        sim.follow(*motion)
+        sim.run(sim_duration)
         elapsed = _time.perf_counter() - start
         return sim.time / elapsed

@@ -1,0 +1,208 @@
+"""``make demo`` in quick mode: real planner and bridge processes, real figures, the metrics document."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from fivebfive_planner import demo
+from fivebfive_planner.core import Limits
+from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
+
+PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+PLAN_KEYS = {'boundary_velocity', 'boundary_acceleration', 'boundary_velocity_max', 'boundary_acceleration_max',
+             'peak_velocity', 'peak_acceleration', 'peak_jerk', 'peak_velocity_max', 'peak_acceleration_max',
+             'peak_jerk_max', 'jerk_squared_integral', 'jerk_ratio_to_minjerk', 'max_acceleration_jump',
+             'max_jerk_jump', 'waypoint_error', 'duration', 'limit_fraction'}
+EXECUTION_KEYS = {'rms_error', 'max_error', 'peak_effort', 'effort_squared_integral', 'rms_error_max',
+                  'max_error_max', 'peak_effort_max', 'effort_squared_integral_total', 'peak_effort_fraction',
+                  'samples', 'window_s'}
+
+
+def child_pids(pid):
+    """Live child processes of ``pid`` (from /proc; zombies count as gone)."""
+    children = set()
+    for task in Path(f'/proc/{pid}/task').iterdir():
+        children.update(int(c) for c in (task / 'children').read_text().split())
+    return {c for c in children if _alive(c)}
+
+
+def _alive(pid):
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != 'Z'
+
+
+def check_png(path):
+    data = Path(path).read_bytes()
+    assert data[:8] == PNG_SIGNATURE, path
+    with Image.open(path) as image:
+        image.load()
+        assert image.width >= 600 and image.height >= 500, (path, image.size)
+        pixels = np.asarray(image.convert('L'), dtype=float)
+    # Drawn, not blank: plenty of non-white pixels.
+    assert np.mean(pixels < 200) > 0.01, path
+
+
+@pytest.fixture(scope='module')
+def quick_run(tmp_path_factory):
+    """One quick demo run for the module's tests: the document, the output directory and stdout."""
+    out = tmp_path_factory.mktemp('demo')
+    before = child_pids(os.getpid())
+    from contextlib import redirect_stdout
+    from io import StringIO
+
+    printed = StringIO()
+    with redirect_stdout(printed):
+        status = demo.main(['--quick', '--out', str(out)])
+    return {'status': status, 'out': out, 'stdout': printed.getvalue(), 'children_before': before,
+            'children_after': child_pids(os.getpid())}
+
+
+@pytest.mark.timeout(240)
+def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_run):
+    assert quick_run['status'] == 0
+    document = json.loads((quick_run['out'] / 'metrics.json').read_text())
+    assert document['simulated'] is True
+    records = {record['key']: record for record in document['methods']}
+    assert set(records) == {*demo.QUICK_METHODS, 'minjerk'}
+    times = np.array(document['waypoints']['times'])
+    assert times.size == demo.QUICK_WAYPOINTS and times[0] == 0
+    for key in demo.QUICK_METHODS:
+        record = records[key]
+        assert PLAN_KEYS <= set(record['plan'])
+        assert record['plan']['duration'] == pytest.approx(times[-1], rel=1e-12)
+        # Rest-to-rest methods at the common times: at or above the bound, within every limit.
+        assert record['plan']['jerk_ratio_to_minjerk'] >= 1 - 1e-9
+        assert max(record['plan']['limit_fraction'].values()) <= 1 + 1e-6
+        assert EXECUTION_KEYS <= set(record['execution'])
+        assert record['bridge_report']['completed'] is True
+        # What came over DDS is the plan the core makes with the same settings.
+        assert record['plan_match_rad'] < 1e-9
+        assert record['planner_node']['method'] == demo.METHODS[key].planner
+        assert float(record['planner_node']['time_scale']) == pytest.approx(1.0, abs=1e-6)
+        # The simulated arm follows a rest-to-rest plan closely and within its efforts.
+        assert record['execution']['max_error_max'] < 0.005
+        assert 0 < record['execution']['peak_effort_fraction'] <= 1
+        assert record['execution']['samples'] > 100 * times[-1] * 0.9
+    bound = records['minjerk']
+    assert bound['plan']['jerk_ratio_to_minjerk'] == pytest.approx(1.0, rel=1e-12)
+    assert bound['execution'] is None
+
+
+def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
+    out = quick_run['out']
+    document = json.loads((out / 'metrics.json').read_text())
+    expected = {'angle', 'velocity', 'acceleration', 'jerk', 'tool_path', 'torques', 'tracking_error'}
+    assert set(document['figures']) == expected
+    for name in document['figures'].values():
+        check_png(out / name)
+    report = (out / 'report.md').read_text()
+    for name in document['figures'].values():
+        assert f"]({name})" in report
+    assert '| method |' in report and 'min-jerk (bound)' in report
+    # The same table reaches the terminal, with the bound.
+    table_rows = [line for line in quick_run['stdout'].splitlines() if line.startswith('| ')]
+    assert [row.split('|')[1].strip() for row in table_rows[1:]] == \
+        [demo.METHODS[key].label for key in (*demo.QUICK_METHODS, 'minjerk')]
+    assert '[demo] executing 5-B-5' in quick_run['stdout']
+
+
+def test_quick_demo_leaves_no_child_process(quick_run):
+    assert quick_run['children_after'] <= quick_run['children_before']
+    logs = quick_run['out'] / 'logs'
+    assert 'ready' in (logs / 'planner.log').read_text()
+    assert 'ready' in (logs / 'bridge.log').read_text()
+
+
+@pytest.mark.timeout(120)
+def test_sigterm_stops_the_children(tmp_path):
+    script = Path(sys.executable).parent / 'fivebfive_demo'
+    process = subprocess.Popen([str(script), '--quick', '--out', str(tmp_path)],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        children = set()
+        while len(children) < 2:   # planner and bridge started
+            assert process.poll() is None, process.stdout.read()
+            assert time.monotonic() < deadline, "the demo never started its two processes"
+            children = child_pids(process.pid)
+            time.sleep(0.05)
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(timeout=30) == 128 + signal.SIGTERM
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    deadline = time.monotonic() + 5
+    while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(pid) for pid in children)
+
+
+def test_plan_only_with_a_users_file_without_times(tmp_path, capsys):
+    path = tmp_path / 'mine.yaml'
+    path.write_text(textwrap.dedent("""\
+        name: my motion
+        units: deg
+        joint_names: [arm_joint_5, arm_joint_4, arm_joint_3, arm_joint_2, arm_joint_1]
+        waypoints:
+          - positions: [0, 30, -60, 90, 0]
+          - positions: [20, 40, -80, 80, -30]
+          - positions: [10, 20, -70, 100, -60]
+          - positions: [0, 30, -60, 90, 0]
+          - positions: [-10, 35, -50, 85, 30]
+        """), encoding='utf-8')
+    out = tmp_path / 'out'
+    assert demo.main(['--plan-only', '--waypoints', str(path), '--methods', '5b5,bspline', '--out', str(out)]) == 0
+    document = json.loads((out / 'metrics.json').read_text())
+    assert document['simulated'] is False and document['waypoints']['file_times'] is None
+    times = np.array(document['waypoints']['times'])
+    assert times[0] == 0 and np.all(np.diff(times) > 0)
+    records = {record['key']: record for record in document['methods']}
+    assert set(records) == {'5b5', 'bspline', 'minjerk'}
+    # Times assigned from the limits, as fast as the slowest method allows: it touches a limit.
+    assert max(max(r['plan']['limit_fraction'].values()) for r in records.values()) == pytest.approx(1, rel=1e-4)
+    assert all(max(r['plan']['limit_fraction'].values()) <= 1 + 1e-6 for r in records.values())
+    assert set(document['figures']) == {'angle', 'velocity', 'acceleration', 'jerk', 'tool_path'}
+    check_png(out / 'tool_path.png')
+    assert 'my motion' in (out / 'report.md').read_text()
+    assert '| B-spline |' in capsys.readouterr().out
+
+
+def test_common_times_stretch_every_method_to_the_slowest():
+    taught = load_waypoints(default_waypoints_path())
+    fast = taught.__class__(taught.joint_names, taught.times / 2, taught.positions, taught.labels, 'fast', 'test')
+    methods = [demo.METHODS[key] for key in ('5b5', '353', 'bspline')]
+    times, needed = demo.common_times(fast, methods)
+    assert needed['353'] == max(needed.values()) > 1
+    np.testing.assert_allclose(times, fast.times * needed['353'], rtol=1e-5)
+    limits = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
+    for method in methods:
+        usage = limits.usage(method.plan(times, taught.positions, limits=None))
+        assert max(np.max(fraction) for fraction in usage) <= 1 + 1e-9
+
+
+def test_bad_waypoint_file_exits_2_naming_the_line(tmp_path, capsys):
+    path = tmp_path / 'bad.yaml'
+    path.write_text("joint_names: [arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4, arm_joint_5]\n"
+                    "waypoints:\n  - positions: [0, 1, x, 0, 0]\n  - positions: [0, 1, 0, 0, 0]\n")
+    assert demo.main(['--plan-only', '--waypoints', str(path), '--out', str(tmp_path / 'out')]) == 2
+    assert f"{path}:3: waypoints[0].positions[2]: must be a number, got 'x'" in capsys.readouterr().err
+
+
+def test_unknown_method_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        demo.parse_arguments(['--methods', '5b5,quadratic'])
+    assert exit_info.value.code == 2
+    assert "unknown method(s) ['quadratic']" in capsys.readouterr().err
