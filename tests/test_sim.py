@@ -334,10 +334,11 @@ def test_benchmark_motion_is_smooth_at_rest_and_within_limits(seconds):
     for values in (velocities, accelerations):
         np.testing.assert_allclose(values[[0, -1]], 0.0, atol=1e-12)
     np.testing.assert_allclose(positions[[0, -1]], np.tile(YOUBOT.candle_positions, (2, 1)), atol=1e-12)
-    # Central differences over the 10 ms samples: a wrong derivative would be off by its own size.
-    for values, derivative in ((positions, velocities), (velocities, accelerations)):
-        np.testing.assert_allclose(np.gradient(values, times, axis=0)[1:-1], derivative[1:-1],
-                                   atol=0.05 * np.abs(derivative).max())
+    # Central differences on a fine grid: a wrong derivative would be off by its own size.
+    fine_times, *fine = benchmark_motion(seconds, period=seconds / 2000)
+    for values, derivative in zip(fine[:2], fine[1:]):
+        np.testing.assert_allclose(np.gradient(values, fine_times, axis=0)[1:-1], derivative[1:-1],
+                                   atol=1e-3 * np.abs(derivative).max())
     assert np.all(np.abs(velocities) <= YOUBOT.max_velocity)
     assert np.all((positions >= YOUBOT.position_lower) & (positions <= YOUBOT.position_upper))
 
