@@ -16,6 +16,7 @@ REACHED = 1e-4            # the tightest limit is met to within this, relative (
 PLANNERS = {
     '5b5 degree 3': plan_5b5,
     '5b5 degree 5': partial(plan_5b5, degree=5),
+    '5b5 weighted': partial(plan_5b5, weights=[0.5, 2.0, 1.0, 3.0, 0.4, 1.5]),   # for 6 waypoints
     '353': plan_353,
     'bspline': plan_bspline,
     'minjerk': plan_minjerk,
@@ -93,11 +94,11 @@ def test_too_fast_times_are_slowed_uniformly_to_the_tightest_limit(rng, planner_
 @pytest.mark.parametrize('planner_name', list(PLANNERS))
 def test_slow_enough_times_are_left_alone(rng, planner_name):
     planner = PLANNERS[planner_name]
-    _, positions = random_waypoints(rng, 5)
-    times = np.arange(5) * 20.0          # 20 s per interval: far inside the youBot's limits
+    _, positions = random_waypoints(rng, 6)
+    times = np.arange(6) * 20.0          # 20 s per interval: far inside the youBot's limits
     trajectory = planner(times, positions, limits=LIMIT_SETS['all'])
     assert trajectory.info['time_scale'] == 1.0
-    t = np.linspace(0.0, 80.0, 301)
+    t = np.linspace(0.0, 100.0, 301)
     for nu in range(4):
         np.testing.assert_array_equal(trajectory(t, nu), planner(times, positions)(t, nu))
     usage = sampled_usage(trajectory, LIMIT_SETS['all'])

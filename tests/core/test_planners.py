@@ -280,6 +280,11 @@ def test_minjerk_with_two_waypoints_is_the_rest_to_rest_quintic(rng):
                                    atol=1e-10 * derivative_scale(expected, nu))
 
 
+def assert_no_cheaper_than(bound, cost, name=''):
+    # Relative slack for rounding, plus an absolute one for motions that barely move (cost ~ 0).
+    assert bound <= cost * (1 + 1e-9) + 1e-20, f"{name}: {cost} below the min-jerk bound {bound}"
+
+
 def rest_to_rest_rivals(rng, times, positions):
     """Every other rest-to-rest plan through the same waypoints at the same times."""
     n = len(times)
@@ -300,8 +305,17 @@ def test_minjerk_has_the_least_jerk_of_every_rest_to_rest_method(rng):
         bound = jerk_squared_integral(plan_minjerk(times, positions))
         for name, rival in rest_to_rest_rivals(rng, times, positions).items():
             assert_interpolates(rival, times, positions)
-            cost = jerk_squared_integral(rival)
-            assert bound <= cost * (1 + 1e-9), f"{name}: {cost} below the min-jerk bound {bound}"
+            assert_no_cheaper_than(bound, jerk_squared_integral(rival), name)
+
+
+@settings(max_examples=25, deadline=None)
+@given(waypoint_sets(min_points=4, max_points=9))
+def test_minjerk_bound_holds_on_random_waypoint_sets(waypoints):
+    times, positions = waypoints
+    bound = jerk_squared_integral(plan_minjerk(times, positions))
+    for degree in (3, 5):
+        assert_no_cheaper_than(bound, jerk_squared_integral(plan_5b5(times, positions, degree=degree)))
+    assert_no_cheaper_than(bound, jerk_squared_integral(plan_353(times, positions)))
 
 
 def bump_cost_change(trajectory, times, rng):
