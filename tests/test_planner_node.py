@@ -23,6 +23,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from fivebfive_planner.conversions import seconds
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner import planner_node
 from fivebfive_planner.planner_node import COMMAND_QOS, PlannerNode
 
 NAMES = list(YOUBOT.joint_names)
@@ -368,6 +369,19 @@ def test_unused_waypoint_velocities_are_reported_and_logged_once(harness_factory
         assert values_of(status)['unused_waypoint_fields'] == 'velocities accelerations'
     log = capfd.readouterr().err
     assert log.count('waypoint velocities, accelerations given: method 5b5') == 1, log
+
+
+def test_an_internal_error_is_reported_and_the_node_keeps_serving(harness_factory, monkeypatch):
+    def broken_planner(times, positions, *, limits=None):
+        raise ZeroDivisionError("a bug in a planner")
+
+    monkeypatch.setitem(planner_node.PLANNERS, 'bspline', broken_planner)
+    harness = harness_factory(overrides={'method': 'bspline'})
+    status, trajectory = harness.request(waypoints_msg())
+    assert status.level == DiagnosticStatus.ERROR and trajectory is None
+    assert status.message == "internal error while planning: ZeroDivisionError: a bug in a planner"
+    harness.node.set_parameters([Parameter('method', value='5b5')])
+    harness.plan(waypoints_msg())
 
 
 def test_message_publish_mode_sends_the_same_trajectory_as_cdr(harness_factory):

@@ -5,6 +5,7 @@ message. Every request gets one status on ``/diagnostics``; a rejected request p
 and the node keeps serving.
 """
 import time
+import traceback
 from dataclasses import dataclass
 
 import numpy as np
@@ -305,6 +306,10 @@ class PlannerNode(Node):
             plan = self._plan(request, settings)
         except (ValueError, PlanningError) as error:
             self._reject(str(error))
+            return
+        except Exception as error:  # noqa: BLE001 - a bug must not take the node down with it
+            self.get_logger().error(f"internal error while planning:\n{traceback.format_exc()}")
+            self._reject(f"internal error while planning: {type(error).__name__}: {error}")
             return
         self._trajectory_publisher.publish(self._trajectory_payload(request, plan.samples, settings))
         self.last_publish_latency = time.perf_counter() - entry
