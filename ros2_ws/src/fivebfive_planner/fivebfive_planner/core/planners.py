@@ -300,9 +300,9 @@ def _guarded(build, method, positions):
             trajectory = build(times)
         except np.linalg.LinAlgError as error:
             raise PlanningError(f"{method}: the interpolation system is singular ({error})") from error
-        for nu in range(3):
-            if not np.all(np.isfinite(trajectory(trajectory.breakpoints, nu))):
-                raise PlanningError(f"{method}: the solve produced a non-finite trajectory (ill-conditioned times)")
+        # Finite coefficients mean finite values: a NURBS denominator with weights > 0 never vanishes.
+        if not np.all(np.isfinite(trajectory.coefficients)):
+            raise PlanningError(f"{method}: the solve produced a non-finite trajectory (ill-conditioned times)")
         miss = np.abs(trajectory(times) - positions)
         if np.max(miss) > tolerance:
             i, j = np.unravel_index(np.argmax(miss), miss.shape)

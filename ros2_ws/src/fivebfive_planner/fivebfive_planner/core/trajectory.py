@@ -40,13 +40,13 @@ def rational_derivatives(values, nu):
     ``C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w`` (algorithm A4.2).
     """
     binomials = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
-    weight = values[0][..., -1:]
+    reciprocal = 1.0 / values[0][..., -1:]
     result = []
     for k in range(nu + 1):
-        numerator = values[k][..., :-1].copy()
+        numerator = values[k][..., :-1]
         for i in range(1, k + 1):
-            numerator -= binomials[k][i] * values[i][..., -1:] * result[k - i]
-        result.append(numerator / weight)
+            numerator = numerator - binomials[k][i] * values[i][..., -1:] * result[k - i]
+        result.append(numerator * reciprocal)
     return result
 
 
@@ -158,7 +158,7 @@ class Trajectory:
         for i, (left, right) in enumerate(zip(pieces, pieces[1:])):
             if left.dof != right.dof:
                 raise ValueError(f"pieces[{i}] has dof {left.dof} but pieces[{i + 1}] has {right.dof}")
-            if not np.isclose(left.end_time, right.start_time, rtol=0, atol=1e-12 * max(1, abs(left.end_time))):
+            if abs(left.end_time - right.start_time) > 1e-12 * max(1.0, abs(left.end_time)):
                 raise ValueError(
                     f"pieces[{i}] ends at {left.end_time} but pieces[{i + 1}] starts at {right.start_time}")
         rational = any(p._rational for p in pieces)
@@ -201,6 +201,16 @@ class Trajectory:
     def breakpoints(self):
         """ndarray, shape (m + 1,): segment and knot times (s), read-only."""
         return self._breakpoints
+
+    @property
+    def coefficients(self):
+        """ndarray, shape (k, m, dof) or (k, m, dof + 1): PPoly-layout coefficients, read-only.
+
+        Highest power first, local to each piece; a rational trajectory has its weight last.
+        """
+        view = self._ppoly.c.view()
+        view.setflags(write=False)
+        return view
 
     @property
     def is_rational(self):
