@@ -107,6 +107,19 @@ def test_rational_trajectory_knows_it(rational):
     assert rational.is_rational and rational.dof == 3
 
 
+def test_coefficients_are_the_read_only_ppoly_layout(rng, polynomial, rational):
+    assert polynomial.coefficients.shape == (6, 3, 3)
+    t = np.linspace(0.5, 3.0, 41)
+    np.testing.assert_allclose(PPoly(polynomial.coefficients, polynomial.breakpoints)(t), polynomial(t),
+                               rtol=1e-14)
+    # A rational trajectory carries its weight last.
+    assert rational.coefficients.shape == (6, 3, 4)
+    homogeneous = PPoly(rational.coefficients, rational.breakpoints)(t)
+    np.testing.assert_allclose(homogeneous[:, :3] / homogeneous[:, 3:], rational(t), rtol=1e-13)
+    with pytest.raises(ValueError, match='read-only'):
+        polynomial.coefficients[0, 0, 0] = 1.0
+
+
 def test_scalar_valued_ppoly_has_one_joint(rng):
     trajectory = Trajectory.from_ppoly(PPoly(rng.normal(size=(4, 2)), [0.0, 1.0, 2.0]))
     assert trajectory.dof == 1
