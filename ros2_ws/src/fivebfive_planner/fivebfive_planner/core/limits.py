@@ -25,7 +25,7 @@ class LimitUsage(NamedTuple):
     jerk: np.ndarray
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Limits:
     """Per-joint kinematic limits; None means unlimited.
 
@@ -56,6 +56,16 @@ class Limits:
                 raise ValueError(f"limits.{name} must be > 0, got {array.tolist()}")
             array.setflags(write=False)
             object.__setattr__(self, name, array)
+
+    def __eq__(self, other):
+        # Arrays compare element-wise, so the dataclass's tuple equality would be ambiguous.
+        if not isinstance(other, Limits):
+            return NotImplemented
+        return all(np.array_equal(getattr(self, name), getattr(other, name))
+                   if getattr(self, name) is not None and getattr(other, name) is not None
+                   else getattr(self, name) is getattr(other, name) for name, _ in _ORDERS)
+
+    __hash__ = None
 
     def for_dof(self, dof):
         """The limits as ``[(order, array shape (dof,)), ...]`` for the set ones; checks their size."""

@@ -3,6 +3,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 from ._checks import finite_array
+from .errors import PlanningError
 from .trajectory import Trajectory
 
 
@@ -52,8 +53,17 @@ def quintic_segment(q0, v0, a0, q1, v1, a1, duration):
         raise ValueError(f"boundary values must share one shape (dof,), got {shapes}") from None
     if q0.ndim != 1:
         raise ValueError(f"boundary values must be scalars or shape (dof,), got shape {q0.shape}")
-    return Trajectory(PPoly.construct_fast(quintic_coefficients(q0, v0, a0, q1, v1, a1, duration),
-                                           np.array([0.0, duration])), info={'method': 'quintic'})
+    with np.errstate(over='ignore', under='ignore', divide='ignore', invalid='ignore'):
+        coefficients = quintic_coefficients(q0, v0, a0, q1, v1, a1, np.float64(duration))
+    segment = Trajectory(PPoly.construct_fast(coefficients, np.array([0.0, duration])), info={'method': 'quintic'})
+    # Extreme durations overflow or underflow the powers of T: then the end state is missed.
+    with np.errstate(over='ignore', invalid='ignore'):
+        reached = np.stack([segment(duration, nu) for nu in range(3)])
+    target = np.stack([q1, v1, a1])
+    scale = 1.0 + np.abs(target) + np.abs(np.stack([q0, v0, a0]))
+    if not (np.all(np.isfinite(coefficients)) and np.all(np.abs(reached - target) <= 1e-6 * scale)):
+        raise PlanningError(f"quintic_segment: duration {duration!r} s is too extreme for this floating point")
+    return segment
 
 
 def quintic_coefficients(q0, v0, a0, q1, v1, a1, duration):

@@ -110,6 +110,10 @@ class Trajectory:
                     f"denominator coefficients must have shape (k, {coefficients.shape[1]}), got {weight.shape}")
             if not np.array_equal(np.asarray(denominator.x), x):
                 raise ValueError("denominator and numerator must share their breakpoints")
+            sign_changes = denominator.roots(extrapolate=False)
+            if np.any(denominator(x) <= 0) or sign_changes.size:
+                raise ValueError(f"denominator must stay > 0, but it reaches 0 near t = {sign_changes[:3]} "
+                                 f"or is <= 0 at a breakpoint")
         return cls.assemble(coefficients, x, weight, info)
 
     @classmethod
