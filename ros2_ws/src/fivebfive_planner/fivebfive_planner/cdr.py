@@ -3,8 +3,10 @@
 Building a 10 001-point ``JointTrajectory`` from Python message objects costs ~100 ms, almost all of it
 creating the point objects. ``rclpy.Publisher.publish`` also accepts an already serialized message
 (``bytes``), so the planner encodes the CDR itself: a fixed, documented encoding (OMG DDS-XTypes,
-"XCDR version 1", little endian, as written by ``rmw_fastrtps_cpp`` and ``rmw_cyclonedds_cpp``), built
-with vectorised numpy stores into one buffer. No private rosidl or rmw API is used.
+"XCDR version 1", little endian, as written by ``rmw_fastrtps_cpp`` and ``rmw_cyclonedds_cpp``): each
+point is a record of a numpy structured dtype whose field offsets follow the CDR alignment rules, so
+the whole trajectory is a handful of strided array assignments into one zeroed buffer. No private
+rosidl or rmw API is used.
 
 The encoding rules used here:
 
@@ -21,7 +23,6 @@ arbitrary padding and trailing bytes; every byte that carries data is identical 
 :func:`encode_joint_trajectory` (``tests/test_cdr.py`` proves it on random messages of many shapes).
 """
 import struct
-from typing import NamedTuple
 
 import numpy as np
 
@@ -52,47 +53,48 @@ def split_seconds(seconds):
     return np.divmod(total, _NANOSECONDS)
 
 
-class _PointLayout(NamedTuple):
-    """Byte offsets inside one ``JointTrajectoryPoint``, relative to the point's first byte."""
-
-    count_offsets: tuple   # one per sequence field (positions, velocities, accelerations, effort)
-    data_offsets: tuple    # offset of the first float64 of each sequence (meaningless when empty)
-    time_offset: int       # time_from_start.sec; nanosec follows at + 4
-    size: int              # bytes up to the next point's start
+FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
 
 
-def _point_layout(phase, lengths):
-    """Layout of one point that starts at an offset congruent to ``phase`` (0 or 4) modulo 8."""
+def _point_dtype(phase, lengths):
+    """A numpy structured dtype laying out one ``JointTrajectoryPoint`` in CDR.
+
+    Parameters
+    ----------
+    phase : {0, 4}
+        The point's start offset modulo 8 (a point starts with a ``uint32``, so it is 4-aligned).
+    lengths : tuple of int
+        Number of values in each of :data:`FIELDS` (0 or the number of joints).
+
+    Returns
+    -------
+    numpy.dtype
+        Fields ``<name>_count`` (uint32) and ``<name>`` (float64, shape (length,)) for each non-empty
+        array, then ``sec`` and ``nanosec``; ``itemsize`` is the distance to the next point. Bytes
+        not covered by a field are alignment padding.
+
+    Notes
+    -----
+    After the first non-empty array has been aligned to 8 the layout no longer depends on
+    ``phase``, so the next point's phase is the same for both phases: every point but the first
+    shares one layout, and its size is a multiple of 8.
+    """
+    names, formats, offsets = [], [], []
     offset = phase
-    count_offsets, data_offsets = [], []
-    for length in lengths:
+    for field, length in zip(FIELDS, lengths):
         offset = _align(offset, 4)
-        count_offsets.append(offset - phase)
+        names.append(f'{field}_count'), formats.append('<u4'), offsets.append(offset - phase)
         offset += 4
         if length:
             offset = _align(offset, 8)
-        data_offsets.append(offset - phase)
-        offset += 8 * length
+            names.append(field), formats.append(('<f8', (length,))), offsets.append(offset - phase)
+            offset += 8 * length
     offset = _align(offset, 4)
-    time_offset = offset - phase
-    offset += 8
-    return _PointLayout(tuple(count_offsets), tuple(data_offsets), time_offset, offset - phase)
-
-
-def _point_phases(first_phase, count, layouts):
-    """Start offset modulo 8 of each of ``count`` points, the first at ``first_phase``.
-
-    A point starts 4-aligned, so its phase is 0 or 4 and the next phase is a function of it; such a
-    sequence over two states is periodic with period 1 or 2 from its second element on.
-    """
-    phases = np.empty(count, dtype=np.int64)
-    phase = first_phase
-    for k in range(min(count, 3)):
-        phases[k] = phase
-        phase = (phase + layouts[phase].size) % 8
-    if count > 3:
-        phases[3:] = phases[1:3][np.arange(count - 3) % 2]
-    return phases
+    names += ['sec', 'nanosec']
+    formats += ['<i4', '<u4']
+    offsets += [offset - phase, offset + 4 - phase]
+    return np.dtype({'names': names, 'formats': formats, 'offsets': offsets,
+                     'itemsize': offset + 8 - phase})
 
 
 def _prefix(stamp, frame_id, joint_names, point_count):
@@ -154,8 +156,7 @@ def encode_joint_trajectory(stamp, frame_id, joint_names, times, positions, velo
         raise ValueError("positions must be given, got None")
     count, dof = times.shape[0], len(joint_names)
     fields = []
-    for name, values in (('positions', positions), ('velocities', velocities),
-                         ('accelerations', accelerations), ('effort', effort)):
+    for name, values in zip(FIELDS, (positions, velocities, accelerations, effort)):
         if values is None:
             fields.append(None)
             continue
@@ -169,31 +170,24 @@ def encode_joint_trajectory(stamp, frame_id, joint_names, times, positions, velo
 
     prefix = _prefix(stamp, frame_id, joint_names, count)
     lengths = tuple(0 if values is None else dof for values in fields)
-    layouts = {phase: _point_layout(phase, lengths) for phase in (0, 4)}
-    data_start = len(prefix)  # relative to the end of the encapsulation header; 4-aligned
-    phases = _point_phases(data_start % 8, count, layouts)
-    sizes = np.array([layouts[0].size, layouts[4].size], dtype=np.int64)[phases // 4]
-    starts = data_start + np.cumsum(sizes) - sizes
-    body_size = data_start + int(sizes.sum())
+    first = _point_dtype(len(prefix) % 8, lengths)       # offsets count from the end of the header
+    rest = _point_dtype((len(prefix) + first.itemsize) % 8, lengths)
+    body_size = len(prefix) + (first.itemsize + rest.itemsize * (count - 1) if count else 0)
 
-    # Buffer index 8 is data offset 0, so float64 stores at 8-aligned data offsets are aligned
-    # in memory too; the encapsulation header sits in bytes 4..7 and bytes 0..3 are dropped.
-    buffer = np.zeros(8 + _align(body_size, 8), dtype=np.uint8)
+    # Data offset 0 at buffer index 8, so float64 fields (8-aligned data offsets) are aligned in
+    # memory too; the encapsulation header takes bytes 4..7 and bytes 0..3 are not sent.
+    buffer = np.zeros(8 + body_size, dtype=np.uint8)    # zeros: the padding bytes
     buffer[4:8] = np.frombuffer(ENCAPSULATION_CDR_LE, dtype=np.uint8)
-    buffer[8:8 + data_start] = np.frombuffer(prefix, dtype=np.uint8)
-    body = buffer[8:]
-    as_uint32, as_float64 = body.view('<u4'), body.view('<f8')
-    is_phase4 = phases == 4
-    columns = np.arange(dof)
-    for index, values in enumerate(fields):
-        count_at = starts + np.where(is_phase4, layouts[4].count_offsets[index],
-                                     layouts[0].count_offsets[index])
-        as_uint32[count_at // 4] = lengths[index]
-        if values is not None and dof:
-            data_at = starts + np.where(is_phase4, layouts[4].data_offsets[index],
-                                        layouts[0].data_offsets[index])
-            as_float64[(data_at // 8)[:, None] + columns] = values
-    time_at = (starts + np.where(is_phase4, layouts[4].time_offset, layouts[0].time_offset)) // 4
-    as_uint32[time_at] = sec.astype('<i4').view('<u4')
-    as_uint32[time_at + 1] = nanosec
-    return buffer[4:8 + body_size].tobytes()
+    buffer[8:8 + len(prefix)] = np.frombuffer(prefix, dtype=np.uint8)
+    if count:
+        start = 8 + len(prefix)
+        records = [(buffer[start:start + first.itemsize].view(first), slice(0, 1)),
+                   (buffer[start + first.itemsize:].view(rest), slice(1, None))]
+        for record, points in records:
+            for field, values, length in zip(FIELDS, fields, lengths):
+                record[f'{field}_count'] = length
+                if length:
+                    record[field] = values[points]
+            record['sec'] = sec[points]
+            record['nanosec'] = nanosec[points]
+    return buffer[4:].tobytes()
