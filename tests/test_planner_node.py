@@ -361,6 +361,16 @@ def test_without_joint_state_the_first_waypoint_is_held_until_its_time(harness_f
     assert times[-1] == pytest.approx(6.5)
 
 
+def test_a_stale_joint_state_is_not_used(harness_factory):
+    harness = harness_factory(overrides={'joint_state_timeout': 0.2})
+    harness.set_joint_state(NAMES, MIDDLE + 0.1)
+    received = harness.now()
+    spin_until(harness.executor, lambda: (harness.now() - received).nanoseconds > 0.3e9)
+    status, trajectory = harness.plan(waypoints_msg(times=np.add(TIMES, 0.5)))
+    assert 'no joint_states within 0.2 s' in values_of(status)['start']
+    np.testing.assert_allclose(trajectory.points[0].positions, WAYPOINTS[0], atol=1e-12)
+
+
 def test_unused_waypoint_velocities_are_reported_and_logged_once(harness_factory, capfd):
     harness = harness_factory()
     zeros = [[0.0] * 5] * 5
