@@ -69,6 +69,7 @@ def quick_run(tmp_path_factory):
             'children_after': child_pids(os.getpid())}
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(240)
 def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_run):
     assert quick_run['status'] == 0
@@ -125,6 +126,7 @@ def test_quick_demo_leaves_no_child_process(quick_run):
     assert 'ready' in (logs / 'bridge.log').read_text()
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(120)
 def test_sigterm_stops_the_children(tmp_path):
     script = Path(sys.executable).parent / 'fivebfive_demo'

@@ -9,7 +9,8 @@ parameter service, publishes the waypoints, records ``planned_trajectory``, ``jo
 ``tool_position`` and ``/diagnostics`` until the bridge reports the execution, and then brings the arm
 back to the first waypoint, so every method starts from the same state. Smoothness figures come from
 the core (the planner node's trajectory re-planned here with the same settings; the recorded plan is
-checked against it), tracking and torque figures from the bridge.
+checked against it); tracking and torque figures from the recorded ``joint_states`` against the plan
+(the bridge's own execution report is kept in metrics.json too).
 
 All methods use the same waypoint times: the file's, or times assigned from the joint limits, stretched
 uniformly when any method would break a limit at them (the report says by how much each needed).
@@ -23,16 +24,34 @@ Usage::
 """
 import argparse
 import json
+import os
 import signal
+import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import rclpy
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.srv import SetParametersAtomically
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from . import plots
+from .cdr import split_seconds
+from .conversions import seconds, to_joint_trajectory_msg
 from .core import Limits, metrics, plan_353, plan_5b5, plan_bspline, plan_minjerk
 from .core.kinematics import YOUBOT, youbot_forward_kinematics
+from .planner_node import COMMAND_QOS
 from .waypoints_yaml import TaughtWaypoints, WaypointFileError, default_waypoints_path, load_waypoints
 
 # The youBot's default limits: the planner node's defaults too, so both plan the same trajectories.
@@ -155,8 +174,7 @@ def smoothness(trajectory, times, positions, bound_jerk):
         peak_acceleration_max=max(figures['peak_acceleration']),
         peak_jerk_max=max(figures['peak_jerk']),
         jerk_ratio_to_minjerk=figures['jerk_squared_integral'] / bound_jerk,
-        limit_fraction={'velocity': float(usage.velocity.max()), 'acceleration': float(usage.acceleration.max()),
-                        'jerk': float(usage.jerk.max())},
+        limit_fraction={kind: float(np.max(fractions)) for kind, fractions in usage._asdict().items()},
     )
     return figures
 
@@ -186,7 +204,6 @@ RETURN_SAMPLE_PERIOD = 0.01  # s
 SETTLE_TIME = 0.5            # s of simulated time recorded after a motion ends
 SAMPLE_PERIOD = 0.01         # s: the planner's sample_period, the bridge interpolates between samples
 PLANNER_NODE, BRIDGE_NODE = 'fivebfive_planner', 'fivebfive_sim_bridge'
-OK = b'\x00'                 # diagnostic_msgs/DiagnosticStatus.OK
 LOG_TAIL_LINES = 15
 
 
@@ -205,8 +222,6 @@ class ChildProcesses:
 
     def start(self, name, command):
         """Start ``command`` (a list) as child ``name``, inheriting the environment."""
-        import subprocess
-
         self._log_dir.mkdir(parents=True, exist_ok=True)
         log = open(self._log_dir / f"{name}.log", 'wb')
         try:
@@ -229,8 +244,6 @@ class ChildProcesses:
         return '\n'.join(f"  | {line}" for line in lines[-LOG_TAIL_LINES:]) or '  | (no output)'
 
     def close(self):
-        import subprocess
-
         running = [process for process in self._children.values() if process.poll() is None]
         for stop in (lambda p: p.send_signal(signal.SIGINT), lambda p: p.terminate(), lambda p: p.kill()):
             for process in running:
@@ -256,7 +269,7 @@ def _node_command(script, module):
 def _ros_arguments(namespace, parameters):
     arguments = ['--ros-args', '-r', f'__ns:={namespace}']
     for name, value in parameters.items():
-        arguments += ['-p', f'{name}:={value}']
+        arguments += ['-p', f'{name}:={_yaml_value(value)}']
     return arguments
 
 
@@ -286,18 +299,6 @@ class _Client:
     """The demo's ROS side: a node in its own context that drives the planner and bridge processes."""
 
     def __init__(self, namespace, children):
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import PointStamped
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-        from sensor_msgs.msg import JointState
-        from trajectory_msgs.msg import JointTrajectory
-
-        from .planner_node import COMMAND_QOS
-
         self._children = children
         self._namespace = namespace
         self._context = Context()
@@ -320,14 +321,14 @@ class _Client:
 
     # -- receiving -------------------------------------------------------------------------------
     def _on_state(self, msg):
-        self.states.append((_seconds(msg.header.stamp), list(msg.name), np.array(msg.position),
+        self.states.append((seconds(msg.header.stamp), list(msg.name), np.array(msg.position),
                             np.array(msg.effort)))
 
     def _on_tool(self, msg):
-        self.tools.append((_seconds(msg.header.stamp), (msg.point.x, msg.point.y, msg.point.z)))
+        self.tools.append((seconds(msg.header.stamp), (msg.point.x, msg.point.y, msg.point.z)))
 
     def _on_diagnostics(self, msg):
-        self.statuses.extend((_seconds(msg.header.stamp), status) for status in msg.status
+        self.statuses.extend((seconds(msg.header.stamp), status) for status in msg.status
                              if status.name in self.status_names)
 
     def wait_for(self, predicate, timeout, what):
@@ -358,10 +359,7 @@ class _Client:
 
     # -- commanding ------------------------------------------------------------------------------
     def set_parameters(self, node_name, values):
-        """Set parameters of ``node_name`` (in the demo's namespace) through its service; DemoError on refusal."""
-        from rcl_interfaces.srv import SetParametersAtomically
-        from rclpy.parameter import Parameter
-
+        """Set parameters of ``node_name`` (in the demo's namespace) atomically; DemoError on refusal."""
         client = self._parameter_clients.get(node_name)
         if client is None:
             client = self.node.create_client(SetParametersAtomically,
@@ -377,33 +375,23 @@ class _Client:
             raise DemoError(f"{node_name} refused the parameters {values}: {result.reason}")
 
     def close(self):
-        import rclpy
-
         self._executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self._context)
 
 
-def _seconds(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
 def _waypoints_msg(joint_names, times, positions):
-    from builtin_interfaces.msg import Duration
-    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-    msg = JointTrajectory(joint_names=list(joint_names))
-    for t, q in zip(times, positions):
-        nanoseconds = int(round(t * 1e9))
-        msg.points.append(JointTrajectoryPoint(
-            positions=q.tolist(), time_from_start=Duration(sec=nanoseconds // 10**9, nanosec=nanoseconds % 10**9)))
-    return msg
+    """The taught waypoints as the planner's request: ``time_from_start`` set, no header stamp (start now)."""
+    sec, nanosec = split_seconds(times)
+    return JointTrajectory(joint_names=list(joint_names), points=[
+        JointTrajectoryPoint(positions=q, time_from_start=Duration(sec=s, nanosec=ns))
+        for q, s, ns in zip(positions.tolist(), sec.tolist(), nanosec.tolist())])
 
 
 def _plan_arrays(msg, joint_names):
     """A received JointTrajectory as ``times`` (m,) and positions (m, dof) in ``joint_names`` order."""
     columns = [list(msg.joint_names).index(name) for name in joint_names]
-    times = np.array([_seconds(point.time_from_start) for point in msg.points])
+    times = np.array([seconds(point.time_from_start) for point in msg.points])
     positions = np.array([point.positions for point in msg.points])[:, columns]
     return times, positions
 
@@ -464,8 +452,6 @@ class Experiment:
     """
 
     def __init__(self, out_dir, first_positions):
-        import os
-
         # DDS stays on this machine for the client and every child (scripts/with-loopback sets it too).
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         self._namespace = f"/fivebfive_demo_{os.getpid()}"
@@ -499,21 +485,25 @@ class Experiment:
 
     def _start(self):
         started = time.monotonic()
-        self._children.start('planner', _node_command('planner_node', 'fivebfive_planner.planner_node') + _ros_arguments(
+        planner = _node_command('planner_node', 'fivebfive_planner.planner_node')
+        bridge = _node_command('bridge_node', 'fivebfive_sim_bridge.bridge_node')
+        self._children.start('planner', planner + _ros_arguments(
             self._namespace, {'sample_period': SAMPLE_PERIOD}))
-        self._children.start('bridge', _node_command('bridge_node', 'fivebfive_sim_bridge.bridge_node') + _ros_arguments(
-            self._namespace, {'real_time_factor': 0.0, 'publish_clock': 'true',
-                              'initial_positions': _yaml_value(self._first),
-                              'start_velocity_tolerance': BRIDGE_VELOCITY_TOLERANCE}))
+        # Fast mode, stamps in simulated time, the arm resting at the first waypoint.
+        self._children.start('bridge', bridge + _ros_arguments(self._namespace, {
+            'real_time_factor': 0.0, 'publish_clock': True, 'initial_positions': self._first,
+            'start_velocity_tolerance': BRIDGE_VELOCITY_TOLERANCE}))
         self._client = _Client(self._namespace, self._children)
         client = self._client
         client.status_names.update((self._planner_status, self._bridge_trajectory, self._bridge_execution))
 
         def ready():
-            return (client.waypoints.get_subscription_count() >= 1
-                    and client.trajectory.get_subscription_count() >= 1
+            # The client's own endpoints count too: it subscribes to planned_trajectory (the plans) and
+            # publishes on it (the return moves).
+            return (client.waypoints.get_subscription_count() >= 1                 # planner
+                    and client.trajectory.get_subscription_count() >= 2            # bridge, client
                     and client.node.count_publishers(f"{self._namespace}/planned_trajectory") >= 2
-                    and client.node.count_publishers('/diagnostics') >= 2
+                    and client.node.count_publishers('/diagnostics') >= 2          # planner, bridge
                     and len(client.states) > 0)
 
         client.wait_for(ready, STARTUP_TIMEOUT, "the planner and bridge nodes to come up")
@@ -549,7 +539,7 @@ class Experiment:
         client.waypoints.publish(_waypoints_msg(self.joint_names, times, positions))
         _, status = client.take_status(self._planner_status)
         values = {item.key: item.value for item in status.values}
-        if status.level != OK:
+        if status.level != DiagnosticStatus.OK:
             outcome['rejected'] = {'by': 'planner', 'reason': status.message}
             return outcome, None
         outcome['planner'] = values
@@ -570,7 +560,7 @@ class Experiment:
         """Wait for the bridge to accept and finish the trajectory just published; record it."""
         client = self._client
         start, status = client.take_status(self._bridge_trajectory)
-        if status.level != OK:
+        if status.level != DiagnosticStatus.OK:
             outcome['rejected'] = {'by': 'bridge', 'reason': status.message}
             return None
         # Forget the idle stream before the start (samples after it may already be in).
@@ -612,8 +602,6 @@ class Experiment:
         """
         if np.max(np.abs(end_positions - self._first)) <= AT_START_TOLERANCE:
             return 0.0
-        from .conversions import to_joint_trajectory_msg
-
         self._set_velocity_tolerance(BRIDGE_VELOCITY_TOLERANCE)
         move = plan_5b5(None, np.stack([end_positions, self._first]), limits=LIMITS)
         self._client.trajectory.publish(to_joint_trajectory_msg((0, 0), '', self.joint_names,
@@ -770,8 +758,8 @@ def execute(experiment, methods, trajectories, records, times, positions):
             recording.plan_positions - trajectory(recording.plan_times))))
         recordings[method.key] = recording
         _progress(f"  done: tracking RMS {1e3 * figures['rms_error_max']:.3g} mrad, max "
-                  f"{1e3 * figures['max_error_max']:.3g} mrad, peak torque {figures['peak_effort_max']:.3g} N·m "
-                  f"({figures['peak_effort_fraction']:.0%} of a limit), {figures['samples']} states recorded")
+                  f"{1e3 * figures['max_error_max']:.3g} mrad, peak torque {figures['peak_effort_max']:.3g} "
+                  f"N·m ({figures['peak_effort_fraction']:.0%} of a limit), {figures['samples']} states")
         back = experiment.return_to_start(recording.plan_positions[-1])
         if back:
             _progress(f"  returned to the first waypoint ({back:.2f} s)")
@@ -780,8 +768,6 @@ def execute(experiment, methods, trajectories, records, times, positions):
 
 def write_figures(out, taught, times, trajectories, bound, recordings, labels):
     """The PNG figures of the paper's Fig. 5-10 (and the tracking error); returns ``{name: path}``."""
-    from . import plots
-
     grid = np.linspace(times[0], times[-1], PLOT_SAMPLES)
     shown = dict(trajectories)
     shown.setdefault(BOUND.key, bound)
@@ -811,24 +797,23 @@ def write_figures(out, taught, times, trajectories, bound, recordings, labels):
 
 
 def reading(records):
-    """Two or three sentences that read the table in plain words (only what the numbers say)."""
-    by_key = {record['key']: record for record in records}
+    """A few sentences that read the table in plain words (only what the numbers say)."""
+    compared = [r for r in records if r['key'] != BOUND.key]
+    moving = [r for r in compared if max(r['plan']['boundary_velocity_max']) > _ZERO]
+    resting = [r for r in compared if r not in moving]
     sentences = []
-    moving = [r for r in records if max(r['plan']['boundary_velocity_max']) > _ZERO]
-    resting = [r['label'] for r in records if r not in moving and r['key'] != BOUND.key]
     if resting:
-        sentences.append(f"{', '.join(resting)} start and end at rest (|v| = |a| = 0 at both ends)" + (
-            "; " + '; '.join(
-                f"{r['label']} starts at {r['plan']['boundary_velocity_max'][0]:.3g} rad/s and stops from "
-                f"{r['plan']['boundary_velocity_max'][1]:.3g} rad/s — the start–stop defect of the paper's Fig. 6"
-                for r in moving) if moving else '') + '.')
-    rest_to_rest = [r for r in records if r not in moving and r['key'] != BOUND.key]
-    if rest_to_rest:
-        ratios = ', '.join(f"{r['label']} {r['plan']['jerk_ratio_to_minjerk']:.3g}×" for r in rest_to_rest)
-        sentence = f"Against the min-jerk bound on ∫jerk² dt (1× is the least any rest-to-rest plan can have): {ratios}"
+        sentences.append(f"{_names(resting)} start and end at rest (|v| = |a| = 0 at both ends).")
+    for r in moving:
+        start, stop = r['plan']['boundary_velocity_max']
+        sentences.append(f"{r['label']} starts at {start:.3g} rad/s and stops from {stop:.3g} rad/s: the "
+                         "start–stop defect of the paper's Fig. 6.")
+    if resting:
+        ratios = ', '.join(f"{r['label']} {r['plan']['jerk_ratio_to_minjerk']:.3g}×" for r in resting)
+        sentence = ("∫jerk² dt against the min-jerk bound (the least any rest-to-rest plan can have): "
+                    + ratios)
         if moving:
-            sentence += (f"; {', '.join(r['label'] for r in moving)} may go below 1× only because it does not "
-                         "come to rest")
+            sentence += f"; {_names(moving)} can go below 1× only because it does not come to rest"
         sentences.append(sentence + '.')
     executed = [r for r in records if r.get('execution')]
     if len(executed) > 1:
@@ -840,24 +825,34 @@ def reading(records):
         sentences.append(
             f"On the simulated arm the peak torque ranges from {calm['execution']['peak_effort_max']:.3g} N·m "
             f"({calm['label']}) to {hard['execution']['peak_effort_max']:.3g} N·m ({hard['label']}), and the "
-            f"RMS tracking error from {1e3 * tight['execution']['rms_error_max']:.3g} mrad ({tight['label']}) to "
-            f"{1e3 * loose['execution']['rms_error_max']:.3g} mrad ({loose['label']}).")
-    if '5b5' in by_key and '353' in by_key:
-        sentences.append(
-            f"5-B-5's peak jerk is {by_key['5b5']['plan']['peak_jerk_max']:.3g} rad/s³ against "
-            f"{by_key['353']['plan']['peak_jerk_max']:.3g} for 3-5-3, whose quintic pieces swing between the waypoints.")
+            f"RMS tracking error from {1e3 * tight['execution']['rms_error_max']:.3g} mrad ({tight['label']}) "
+            f"to {1e3 * loose['execution']['rms_error_max']:.3g} mrad ({loose['label']}).")
     return ' '.join(sentences)
 
 
+def _names(records):
+    return ', '.join(r['label'] for r in records)
+
+
+MEASUREMENT_NOTES = (
+    "Plan columns come from the core (`fivebfive_planner.core.metrics`) on the plan the planner node "
+    "published (re-planned here with the same settings; the two agree to `plan_match_rad` in metrics.json). "
+    "Tracking and torque columns come from the recorded `joint_states` (100 Hz of simulated time) over "
+    "the motion and the {settle:g} s after it, tracking error against the plan itself; the bridge's own "
+    "execution report (errors against its command, every 1 ms step) is in metrics.json as `bridge_report`. "
+    "`plan`: the planner node's planning_time_ms (from its diagnostics).")
+
+
 def write_report(out, document, files, table):
-    """report.md: set-up, the table, the reading, the figures."""
+    """report.md: the set-up, the table, its reading, notes and the figures."""
     waypoints = document['waypoints']
+    records = document['methods']
     tool = youbot_forward_kinematics(np.array(waypoints['positions'])).positions
+    how = ("Executed on the simulated youBot: planner node and PyBullet bridge as separate ROS processes."
+           if document['simulated'] else "Planned with the core only (`--plan-only`): no execution figures.")
     lines = [
         f"# fivebfive demo: {waypoints['name']}", '',
-        f"Waypoints from `{waypoints['source']}`; every method uses the same times. "
-        + ("Executed on the simulated youBot (planner node and PyBullet bridge as separate ROS processes)."
-           if document['simulated'] else "Planned with the core only (`--plan-only`): no execution figures."), '',
+        f"Waypoints from `{waypoints['source']}`; every method uses the same times. {how}", '',
         '| waypoint | time (s) | ' + ' | '.join(f"{name} (rad)" for name in waypoints['joint_names'])
         + ' | tool x, y, z (mm) |',
         '|---|---:|' + '---:|' * len(waypoints['joint_names']) + '---:|',
@@ -870,16 +865,18 @@ def write_report(out, document, files, table):
         lines += ['', "Stretch of the file's times each method needs to stay within the limits: "
                   + ', '.join(f"{key} {scale:.3g}×" for key, scale in stretched.items())
                   + " (all methods use the largest)."]
-    lines += ['', '## Metrics', '', table, '', reading(document['methods']), '']
-    rejected = [r for r in document['methods'] if r.get('rejected')]
-    for record in rejected:
-        lines.append(f"- {record['label']}: rejected by the {record['rejected']['by']}: {record['rejected']['reason']}")
-    raised = [r for r in document['methods'] if r.get('bridge_start_velocity_tolerance', 0) > BRIDGE_VELOCITY_TOLERANCE]
-    for record in raised:
-        lines.append(f"- {record['label']}: the bridge refuses a start or stop faster than "
-                     f"{BRIDGE_VELOCITY_TOLERANCE} rad/s (a jump); for this method its start_velocity_tolerance "
-                     f"was raised to {record['bridge_start_velocity_tolerance']:.3g} rad/s so the jump could be "
-                     "executed and measured.")
+    lines += ['', '## Metrics', '', table, '', reading(records), '',
+              MEASUREMENT_NOTES.format(settle=SETTLE_TIME), '']
+    for record in records:
+        if record.get('rejected'):
+            rejection = record['rejected']
+            lines.append(f"- {record['label']}: rejected by the {rejection['by']}: {rejection['reason']}")
+        if record.get('bridge_start_velocity_tolerance', 0) > BRIDGE_VELOCITY_TOLERANCE:
+            lines.append(
+                f"- {record['label']}: the bridge refuses to start or stop faster than "
+                f"{BRIDGE_VELOCITY_TOLERANCE} rad/s (a jump); for this method its start_velocity_tolerance was "
+                f"raised to {record['bridge_start_velocity_tolerance']:.3g} rad/s so the jump could be "
+                "executed and measured.")
     lines += ['', '## Figures', '']
     for name, path in files.items():
         lines += [f"### {name.replace('_', ' ')}", '', f"![{name}]({Path(path).name})", '']

@@ -89,7 +89,7 @@ def plot_joint_quantity(path, nu, curves, labels, joint_names, waypoint_times, w
 
 
 def plot_tool_paths(path, paths, labels, waypoint_tool_positions, waypoint_labels, executed=None, title=''):
-    """The tool's path in 3-D for each method, with the waypoints (the paper's Fig. 8 and 10).
+    """The tool's path for each method, in 3-D and seen from above, with the waypoints (Fig. 8 and 10).
 
     Parameters
     ----------
@@ -108,24 +108,38 @@ def plot_tool_paths(path, paths, labels, waypoint_tool_positions, waypoint_label
     -------
     Path
     """
-    figure = Figure(figsize=(9.0, 7.5), layout='constrained')
-    axis = figure.add_subplot(projection='3d')
-    for key, xyz in paths.items():
-        axis.plot(*(1e3 * xyz.T), label=f"{labels[key]} (planned)", **style(key))
-    for key, xyz in (executed or {}).items():
-        axis.plot(*(1e3 * xyz.T), color='black', linewidth=0.6, alpha=0.7,
-                  label=f"{labels[key]} (executed)")
+    figure = Figure(figsize=(14.0, 6.5), layout='constrained')
+    space = figure.add_subplot(1, 2, 1, projection='3d')
+    top = figure.add_subplot(1, 2, 2)
     points = 1e3 * waypoint_tool_positions
-    axis.scatter(*points.T, color='black', s=25, depthshade=False, label='waypoints', zorder=5)
+    everything = [points, *(1e3 * xyz for xyz in paths.values())]
+    for key, xyz in paths.items():
+        space.plot(*(1e3 * xyz.T), label=f"{labels[key]} (planned)", **style(key))
+        top.plot(*(1e3 * xyz[:, :2].T), **style(key))
+    for key, xyz in (executed or {}).items():
+        line = dict(color='black', linewidth=0.6, alpha=0.7)
+        space.plot(*(1e3 * xyz.T), label=f"{labels[key]} (executed)", **line)
+        top.plot(*(1e3 * xyz[:, :2].T), **line)
+    space.scatter(*points.T, color='black', s=25, depthshade=False, label='waypoints', zorder=5)
+    top.plot(*points[:, :2].T, 'o', color='black', markersize=5, zorder=5)
     seen = set()
     for label, point in zip(waypoint_labels, points):
         if label not in seen:   # a motion that returns home would print its label twice
-            axis.text(*point, f" {label}", fontsize='small')
+            space.text(*point, f" {label}", fontsize='small')
+            top.annotate(label, point[:2], textcoords='offset points', xytext=(4, 4), fontsize='small')
             seen.add(label)
-    axis.set_xlabel("x (mm)")
-    axis.set_ylabel("y (mm)")
-    axis.set_zlabel("z (mm)")
-    axis.legend(loc='upper left', fontsize='small')
+    # Equal scales on every axis: a path's shape is what the figure is about.
+    stacked = np.vstack(everything)
+    space.set_box_aspect(np.maximum(np.ptp(stacked, axis=0), 1e-3))
+    top.set_aspect('equal', adjustable='datalim')
+    space.set_xlabel("x (mm)")
+    space.set_ylabel("y (mm)")
+    space.set_zlabel("z (mm)")
+    top.set_xlabel("x (mm)")
+    top.set_ylabel("y (mm)")
+    top.set_title("seen from above", fontsize='medium')
+    top.grid(True, alpha=0.3)
+    space.legend(loc='upper left', fontsize='small')
     figure.suptitle(title or "Tool path in the arm's base frame")
     return _save(figure, path)
 

@@ -213,7 +213,8 @@ def parse_waypoints(text, source='<string>', joint_names=YOUBOT.joint_names,
         if len(values) != dof:
             document.fail(items['positions'], f"{field}.positions",
                           f"has {len(values)} values, expected {dof} (one per joint_names entry)")
-        positions[k, order] = [document.number(value, f"{field}.positions[{i}]") for i, value in enumerate(values)]
+        positions[k, order] = [document.number(value, f"{field}.positions[{i}]")
+                               for i, value in enumerate(values)]
         labels.append(document.string(items['name'], f"{field}.name") if 'name' in items else str(k))
         if 'time' in items:
             times.append(document.number(items['time'], f"{field}.time"))
