@@ -304,6 +304,7 @@ def test_real_time_mode_keeps_publishing(harness_factory):
     seen = len(harness.states)
     spin_until(harness.executor, lambda: len(harness.states) > seen + 10)
     assert harness.node.sim.time > 0.1
+    assert harness.node.achieved_real_time_factor > 0
 
 
 @pytest.mark.parametrize('overrides, match', [

@@ -167,10 +167,10 @@ class SimBridgeNode(Node):
     def __init__(self, node_name='fivebfive_sim_bridge', **kwargs):
         super().__init__(node_name, **kwargs)
         declarations = _parameter_declarations()
-        for name, default, descriptor in declarations:
-            self.declare_parameter(name, default, descriptor)
         self._parameter_names = [name for name, _, _ in declarations]
         try:
+            for name, default, descriptor in declarations:
+                self.declare_parameter(name, default, descriptor)
             settings = settings_from_parameters(self._parameter_values())
             self._sim = _make_sim(settings)
         except ParameterException:
