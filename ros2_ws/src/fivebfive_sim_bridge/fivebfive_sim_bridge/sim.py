@@ -19,10 +19,16 @@ Computed torque (inverse dynamics with PD in the acceleration)::
 in torque mode with the motors' default velocity control disabled and PyBullet's default link damping
 removed, so the model is exact and the closed loop is ``e'' + kd e' + kp e = 0`` until an effort limit
 clips. Default ``wn = 50 rad/s``, ``zeta = 1`` (critically damped; ``wn * time_step = 0.05`` keeps the
-1 ms discrete loop far from instability). Measured on the 5-B-5 youBot test trajectory: RMS tracking
-error ~1e-6 rad, no effort saturation (``tests/test_sim.py``). Position control with velocity
-feed-forward (PyBullet's POSITION_CONTROL) was the alternative; it needs per-joint gain tuning against
-gravity and leaves a gravity-dependent steady error, which computed torque does not.
+1 ms discrete loop far from instability). Measured on the 5-B-5 plan of the default youBot waypoints
+(20 s): RMS tracking error <= 6e-6 rad per joint, maximum 2e-5 rad, final error <= 3e-6 rad, no effort
+saturation (``tests/test_sim.py`` keeps the issue's goals, 0.005 and 0.002 rad).
+
+The alternative, PyBullet's POSITION_CONTROL with velocity feed-forward (position gain 0.1-1, velocity
+gain 1, force = effort limit), tracked the same plan as closely (RMS 1e-6 to 3e-6 rad), because it is a
+constraint solved inside the physics step rather than a controller with physical gains. Computed torque
+was chosen because its torques are explicit: the reported efforts are exactly what the arm received, the
+clamp to the effort limits is ours and visible (``saturated_steps``), ``integral tau^2 dt`` means what it
+says, and the error obeys a known second-order law.
 
 Semantics
 ---------
