@@ -17,6 +17,7 @@ from geometry_msgs.msg import PointStamped
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -101,10 +102,12 @@ class Harness:
             Parameter(name, value=value) for name, value in overrides.items()])
         self.client = rclpy.create_node('bridge_client', context=context)
         self.states, self.tools, self.diagnostics, self.clocks = [], [], [], []
-        self.client.create_subscription(JointState, 'joint_states', self.states.append, COMMAND_QOS)
-        self.client.create_subscription(PointStamped, 'tool_position', self.tools.append, COMMAND_QOS)
-        self.client.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, COMMAND_QOS)
-        self.client.create_subscription(Clock, '/clock', self.clocks.append, 10)
+        # Deep client queues: the test counts every state, and a loaded machine delivers in bursts.
+        streams = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.client.create_subscription(JointState, 'joint_states', self.states.append, streams)
+        self.client.create_subscription(PointStamped, 'tool_position', self.tools.append, streams)
+        self.client.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, streams)
+        self.client.create_subscription(Clock, '/clock', self.clocks.append, streams)
         self.publisher = self.client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
         self.executor = SingleThreadedExecutor(context=context)
         for node in (self.node, self.client, *extra_nodes):
