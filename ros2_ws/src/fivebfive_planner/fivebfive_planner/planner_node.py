@@ -223,7 +223,6 @@ class Plan:
     samples: object
     start: str                    # where the motion starts, for the diagnostics
     waypoint_count: int
-    planning_seconds: float
 
 
 class PlannerNode(Node):
@@ -304,6 +303,7 @@ class PlannerNode(Node):
             request = waypoints_from_msg(msg, settings.joint_names, settings.position_lower,
                                          settings.position_upper, settings.max_waypoints)
             plan = self._plan(request, settings)
+            planning_seconds = time.perf_counter() - entry
         except (ValueError, PlanningError) as error:
             self._reject(str(error))
             return
@@ -313,7 +313,7 @@ class PlannerNode(Node):
             return
         self._trajectory_publisher.publish(self._trajectory_payload(request, plan.samples, settings))
         self.last_publish_latency = time.perf_counter() - entry
-        self._report_planned(plan, request, settings)
+        self._report_planned(plan, request, settings, planning_seconds)
 
     @staticmethod
     def _trajectory_payload(request, samples, settings):
@@ -331,7 +331,6 @@ class PlannerNode(Node):
 
     def _plan(self, request, settings):
         """Plan and sample one validated request; ValueError/PlanningError reject it."""
-        started = time.perf_counter()
         times, positions, start = request.times, request.positions, 'first waypoint'
         if times is not None and times[0] > 0:
             current = self._recent_joint_positions(settings)
@@ -367,7 +366,7 @@ class PlannerNode(Node):
                 f"more than max_samples = {settings.max_samples}")
         samples = trajectory.sample(settings.sample_period)
         self._check_positions(samples, settings)
-        return Plan(trajectory, samples, start, positions.shape[0], time.perf_counter() - started)
+        return Plan(trajectory, samples, start, positions.shape[0])
 
     @staticmethod
     def _call_planner(times, positions, settings, limits):
@@ -431,7 +430,7 @@ class PlannerNode(Node):
         self._diagnostics_publisher.publish(diagnostic_array(
             self.get_clock().now().to_msg(), self._status_name(), DiagnosticStatus.ERROR, reason, {}))
 
-    def _report_planned(self, plan, request, settings):
+    def _report_planned(self, plan, request, settings, planning_seconds):
         trajectory = plan.trajectory
         usage = settings.limits.usage(trajectory)
         values = {
@@ -441,7 +440,7 @@ class PlannerNode(Node):
             'points': len(plan.samples.times),
             'start': plan.start,
             'time_scale': f"{trajectory.info.get('time_scale', 1.0):.6g}",
-            'planning_time_ms': f"{plan.planning_seconds * 1e3:.3f}",
+            'planning_time_ms': f"{planning_seconds * 1e3:.3f}",
             'callback_to_publish_ms': f"{self.last_publish_latency * 1e3:.3f}",
             'unused_waypoint_fields': ' '.join(request.ignored_fields),
         }
