@@ -349,6 +349,18 @@ def test_plan_starts_from_the_current_joint_state(harness_factory):
     np.testing.assert_allclose(positions[at_waypoints], WAYPOINTS, atol=1e-9)
 
 
+def test_a_current_position_outside_the_range_is_rejected(harness_factory):
+    harness = harness_factory()
+    current = MIDDLE.copy()
+    current[2] = YOUBOT.position_upper[2] + 0.05
+    harness.set_joint_state(NAMES, current)
+    status, trajectory = harness.request(waypoints_msg(times=np.add(TIMES, 1.0)))
+    assert status.level == DiagnosticStatus.ERROR and trajectory is None
+    assert re.search(r"the current position from joint_states, 2\.68\d* rad for 'arm_joint_3', is outside",
+                     status.message), status.message
+    harness.plan(waypoints_msg())
+
+
 def test_without_joint_state_the_first_waypoint_is_held_until_its_time(harness_factory):
     harness = harness_factory(overrides={'joint_state_timeout': 0.0})
     harness.set_joint_state(NAMES, MIDDLE + 0.1)   # present but not to be used

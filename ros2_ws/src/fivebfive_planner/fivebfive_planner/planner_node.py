@@ -335,6 +335,7 @@ class PlannerNode(Node):
         if times is not None and times[0] > 0:
             current = self._recent_joint_positions(settings)
             if current is not None:
+                self._check_current_position(current, settings)
                 times, positions = np.concatenate([[0.0], times]), np.vstack([current, positions])
                 start = 'joint_states'
             else:
@@ -367,6 +368,16 @@ class PlannerNode(Node):
         samples = trajectory.sample(settings.sample_period)
         self._check_positions(samples, settings)
         return Plan(trajectory, samples, start, positions.shape[0])
+
+    @staticmethod
+    def _check_current_position(current, settings):
+        outside = np.flatnonzero((current < settings.position_lower) | (current > settings.position_upper))
+        if outside.size:
+            j = int(outside[0])
+            raise ValueError(
+                f"the current position from joint_states, {current[j]:.9g} rad for "
+                f"{settings.joint_names[j]!r}, is outside the range [{settings.position_lower[j]:.9g}, "
+                f"{settings.position_upper[j]:.9g}] rad: cannot start a plan there")
 
     @staticmethod
     def _call_planner(times, positions, settings, limits):
