@@ -253,8 +253,14 @@ class SimBridgeNode(Node):
         # One state period per tick, also in fast mode: rclpy takes one message per subscription per
         # executor turn, so a burst of states would overrun an in-process subscriber's queue.
         self._sim.step(self._settings.steps_per_state)
-        self._publish_state()
-        self._publish_reports()
+        try:
+            self._publish_state()
+            self._publish_reports()
+        except Exception:
+            # SIGINT shuts the context down from the signal handler, possibly in the middle of a tick
+            # (likely in fast mode); publishing then fails, and the executor stops right after.
+            if self.context.ok():
+                raise
 
     def _stamp(self):
         if self._settings.publish_clock:
