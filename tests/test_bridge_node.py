@@ -336,6 +336,23 @@ def waypoints_msg():
     return trajectory_msg(TAUGHT.times, TAUGHT.positions)
 
 
+def request_until_the_bridge_hears(executor, waypoints, bridge_statuses, attempts=5):
+    """Publish the waypoints until the bridge reports on the planned trajectory.
+
+    The client sees the planner's and the bridge's endpoints, but not whether the planner's
+    ``planned_trajectory`` publisher has matched the bridge yet (volatile: a trajectory published before
+    that is lost), so an unheard request is repeated.
+    """
+    for _ in range(attempts):
+        waypoints.publish(waypoints_msg())
+        try:
+            spin_until(executor, bridge_statuses, timeout=5.0)
+            return
+        except AssertionError:
+            continue
+    raise AssertionError(f"the bridge heard no planned trajectory after {attempts} requests")
+
+
 def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
     from fivebfive_planner.planner_node import PlannerNode
 
@@ -343,7 +360,7 @@ def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
     harness = harness_factory(overrides={'initial_positions': HOME.tolist()}, extra_nodes=(planner,))
     waypoints = harness.client.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
     spin_until(harness.executor, lambda: waypoints.get_subscription_count())
-    waypoints.publish(waypoints_msg())
+    request_until_the_bridge_hears(harness.executor, waypoints, lambda: harness.statuses('trajectory'))
     (status,) = harness.wait_for_reports(1)
     report = report_from_diagnostics(status)
     assert report['completed'] and np.all(report['rms_error'] <= RMS_GOAL)
@@ -373,8 +390,11 @@ def test_planner_and_bridge_as_separate_processes(ros_context):
     client.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, COMMAND_QOS)
     waypoints = client.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
 
+    def statuses(task):
+        return [s for a in diagnostics for s in a.status if s.name == f'fivebfive_sim_bridge: {task}']
+
     def reports():
-        return [s for a in diagnostics for s in a.status if s.name.endswith(': execution')]
+        return statuses('execution')
 
     try:
         def connected():
@@ -382,7 +402,7 @@ def test_planner_and_bridge_as_separate_processes(ros_context):
             return waypoints.get_subscription_count() and states and client.count_subscribers('planned_trajectory')
 
         spin_until(executor, connected, timeout=30.0)
-        waypoints.publish(waypoints_msg())
+        request_until_the_bridge_hears(executor, waypoints, lambda: statuses('trajectory'))
         spin_until(executor, reports, timeout=60.0)
         spin_until(executor, lambda: np.allclose(states[-1].position, TAUGHT.positions[-1], atol=FINAL_GOAL))
     except AssertionError as error:
