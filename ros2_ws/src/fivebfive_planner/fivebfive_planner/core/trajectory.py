@@ -245,10 +245,27 @@ class Trajectory:
         t = np.asarray(t, dtype=float)
         flat = t.reshape(-1)
         clipped = np.clip(flat, self.start_time, self.end_time)
-        values = self._derivatives(clipped, nu)[nu]
+        values = self.evaluate_inside(clipped, nu)
         if nu > 0:
-            values[(flat < self.start_time) | (flat > self.end_time)] = 0.0
+            values[flat != clipped] = 0.0
         return values.reshape(t.shape + (self._dof,))
+
+    def evaluate_inside(self, t, nu):
+        """The ``nu``-th derivative at times known to lie in the range: no checks, no clipping.
+
+        Parameters
+        ----------
+        t : ndarray, shape (m,)
+            Times within ``[start_time, end_time]`` (s).
+        nu : int, 0..3
+
+        Returns
+        -------
+        ndarray, shape (m, dof)
+        """
+        if self._rational:
+            return self._derivatives(t, nu)[nu]
+        return self._ppoly(t, nu)     # a polynomial needs only the derivative asked for
 
     def sample(self, period):
         """Sample positions, velocities and accelerations every ``period`` seconds.
@@ -304,20 +321,19 @@ class Trajectory:
             interval = np.clip(np.searchsorted(x, t, side='right') - 1, 0, last)
         else:
             interval = np.clip(np.searchsorted(x, t, side='left') - 1, 0, last)
-        local = t - x[interval]
+        local = (t - x[interval])[:, None]
         coefficients = self._ppoly.c[:, interval, :]          # (k, m, cols)
-        order = coefficients.shape[0]
-        values = []
-        for k in range(nu + 1):
-            # k-th derivative of sum_i c_i (t - x)^(order-1-i) by Horner on the differentiated terms.
-            acc = np.zeros(coefficients.shape[1:])
-            for i in range(order - k):
-                power = order - 1 - i
-                factor = np.prod(np.arange(power - k + 1, power + 1)) if k else 1.0
-                acc = acc * local[:, None] + factor * coefficients[i]
-            values.append(acc)
+        orders = range(nu + 1) if self._rational else (nu,)
+        values = {}
+        for k in orders:
+            # k-th derivative of sum_i c_i (t - x)^(order-1-i): Horner on the differentiated terms.
+            factors = _FALLING_FACTORIALS[coefficients.shape[0]][k]
+            acc = factors[0] * coefficients[0]
+            for i in range(1, coefficients.shape[0] - k):
+                acc = acc * local + factors[i] * coefficients[i]
+            values[k] = acc
         if self._rational:
-            return rational_derivatives(values, nu)[nu]
+            return rational_derivatives([values[k] for k in orders], nu)[nu]
         return values[nu]
 
     # -- internals -------------------------------------------------------------------------------
@@ -368,6 +384,16 @@ def spline_to_ppoly(spline):
     left = x[:-1]
     coefficients = np.stack([spline(left, nu=j) / factorial(j) for j in range(k, -1, -1)])
     return PPoly.construct_fast(coefficients, x)
+
+
+def _falling_factorials(order):
+    """``table[k][i]``: the factor d^k/dt^k brings to the i-th PPoly coefficient (power order-1-i)."""
+    powers = np.arange(order - 1, -1, -1)
+    return [np.prod(powers[:, None] - np.arange(k)[None, :], axis=1).astype(float)
+            for k in range(MAX_DERIVATIVE + 1)]
+
+
+_FALLING_FACTORIALS = {order: _falling_factorials(order) for order in range(1, 12)}
 
 
 def _checked_order(nu):
