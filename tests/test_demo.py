@@ -1,6 +1,7 @@
 """``make demo`` in quick mode: real planner and bridge processes, real figures, the metrics document."""
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -43,6 +44,13 @@ def _alive(pid):
     return state != 'Z'
 
 
+def table_rows(text):
+    """Header and rows of the metrics table in ``text``, as cells (Markdown's escaped pipes kept whole)."""
+    lines = text[text.index('| method '):].split('\n\n')[0].splitlines()
+    lines = [line for line in lines if line.startswith('| ')]
+    return [[cell.strip() for cell in re.split(r'(?<!\\)\|', line)[1:-1]] for line in lines]
+
+
 def check_png(path):
     data = Path(path).read_bytes()
     assert data[:8] == PNG_SIGNATURE, path
@@ -59,11 +67,11 @@ def quick_run(tmp_path_factory):
     """One quick demo run for the module's tests: the document, the output directory and stdout."""
     out = tmp_path_factory.mktemp('demo')
     before = child_pids(os.getpid())
-    from contextlib import redirect_stdout
+    from contextlib import redirect_stderr, redirect_stdout
     from io import StringIO
 
     printed = StringIO()
-    with redirect_stdout(printed):
+    with redirect_stdout(printed), redirect_stderr(printed):
         status = demo.main(['--quick', '--out', str(out)])
     return {'status': status, 'out': out, 'stdout': printed.getvalue(), 'children_before': before,
             'children_after': child_pids(os.getpid())}
@@ -72,7 +80,7 @@ def quick_run(tmp_path_factory):
 @pytest.mark.slow
 @pytest.mark.timeout(240)
 def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_run):
-    assert quick_run['status'] == 0
+    assert quick_run['status'] == 0, quick_run['stdout']
     document = json.loads((quick_run['out'] / 'metrics.json').read_text())
     assert document['simulated'] is True
     records = {record['key']: record for record in document['methods']}
@@ -111,11 +119,13 @@ def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
     report = (out / 'report.md').read_text()
     for name in document['figures'].values():
         assert f"]({name})" in report
-    assert '| method |' in report and 'min-jerk (bound)' in report
-    # The same table reaches the terminal, with the bound.
-    table_rows = [line for line in quick_run['stdout'].splitlines() if line.startswith('| ')]
-    assert [row.split('|')[1].strip() for row in table_rows[1:]] == \
-        [demo.METHODS[key].label for key in (*demo.QUICK_METHODS, 'minjerk')]
+    labels = [demo.METHODS[key].label for key in (*demo.QUICK_METHODS, 'minjerk')]
+    # Markdown: one cell per column (the |v| of the header escaped), a row per method and the bound.
+    report_rows = table_rows(report)
+    assert len({len(row) for row in report_rows}) == 1 and len(report_rows[0]) == len(demo.TABLE_COLUMNS)
+    assert [row[0] for row in report_rows[1:]] == labels
+    # The same table reaches the terminal.
+    assert [row[0] for row in table_rows(quick_run['stdout'])[1:]] == labels
     assert '[demo] executing 5-B-5' in quick_run['stdout']
 
 
@@ -179,7 +189,7 @@ def test_plan_only_with_a_users_file_without_times(tmp_path, capsys):
     assert set(document['figures']) == {'angle', 'velocity', 'acceleration', 'jerk', 'tool_path'}
     check_png(out / 'tool_path.png')
     assert 'my motion' in (out / 'report.md').read_text()
-    assert '| B-spline |' in capsys.readouterr().out
+    assert [row[0] for row in table_rows(capsys.readouterr().out)[1:]] == ['5-B-5', 'B-spline', 'min-jerk (bound)']
 
 
 def test_common_times_stretch_every_method_to_the_slowest():

@@ -115,6 +115,10 @@ class DemoError(RuntimeError):
     """The demo cannot go on (a process died, a reply never came); the message says what and why."""
 
 
+class ReplyTimeout(DemoError):
+    """A reply did not come in time."""
+
+
 # -- waypoint times ----------------------------------------------------------------------------------
 def common_times(taught, methods, limits=LIMITS):
     """Waypoint times every method can keep within ``limits``, and what each method needed.
@@ -202,6 +206,8 @@ BRIDGE_VELOCITY_TOLERANCE = 0.05
 VELOCITY_TOLERANCE_HEADROOM = 1.25
 RETURN_SAMPLE_PERIOD = 0.01  # s
 SETTLE_TIME = 0.5            # s of simulated time recorded after a motion ends
+HANDSHAKE_HOLD = 0.2         # s: the hold at the first waypoint that proves planner -> bridge works
+HANDSHAKE_RETRY = 3.0        # s before the hold is requested again
 SAMPLE_PERIOD = 0.01         # s: the planner's sample_period, the bridge interpolates between samples
 PLANNER_NODE, BRIDGE_NODE = 'fivebfive_planner', 'fivebfive_sim_bridge'
 LOG_TAIL_LINES = 15
@@ -336,21 +342,30 @@ class _Client:
         deadline = time.monotonic() + timeout
         while not predicate():
             if time.monotonic() > deadline:
-                raise DemoError(f"timed out after {timeout:.0f} s waiting for {what}")
+                raise ReplyTimeout(f"timed out after {timeout:.0f} s waiting for {what}")
             self._children.check_alive()
             self._executor.spin_once(timeout_sec=0.02)
 
-    def take_status(self, name, timeout=REPLY_TIMEOUT, what=None):
-        """Spin until a status named ``name`` arrives; returns and removes the oldest ``(stamp, status)``.
+    def take_status(self, name, since, timeout=REPLY_TIMEOUT, what=None):
+        """Spin until a status named ``name`` stamped at or after ``since`` arrives; remove and return it.
 
-        Statuses of other names stay: topics from different nodes may arrive in any order.
+        Returns the oldest such ``(stamp, status)``. Statuses of other names stay (topics from different
+        nodes may arrive in any order); older ones of this name are answers to earlier requests.
         """
-        def arrived():
-            return any(status.name == name for _, status in self.statuses)
+        def found():
+            return next((i for i, (stamp, status) in enumerate(self.statuses)
+                         if status.name == name and stamp >= since), None)
 
-        self.wait_for(arrived, timeout, what or f"a /diagnostics status {name!r}")
-        index = next(i for i, (_, status) in enumerate(self.statuses) if status.name == name)
-        return self.statuses.pop(index)
+        self.wait_for(lambda: found() is not None, timeout, what or f"a /diagnostics status {name!r}")
+        return self.statuses.pop(found())
+
+    def now(self):
+        """The client's ROS time (s): the planner stamps its statuses on the same (system) clock."""
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def simulated_time(self):
+        """The bridge's simulated time (s) of the newest joint_states: it stamps its statuses with it."""
+        return self.states[-1][0] if self.states else 0.0
 
     def wait_past(self, stamp):
         """Spin until joint_states and tool_position stamped after ``stamp`` arrive: all earlier ones are in."""
@@ -508,8 +523,32 @@ class Experiment:
 
         client.wait_for(ready, STARTUP_TIMEOUT, "the planner and bridge nodes to come up")
         client.set_parameters(PLANNER_NODE, {'sample_period': SAMPLE_PERIOD})   # proves the service works
+        self._handshake(time.monotonic() + STARTUP_TIMEOUT)
         _progress(f"planner and bridge processes up in {time.monotonic() - started:.1f} s "
                   f"(namespace {self._namespace}, logs in {self._children._log_dir})")
+
+    def _handshake(self, deadline):
+        """Plan and execute a hold at the first waypoint until it works end to end.
+
+        The client sees its own endpoints match, not whether the planner's publisher has found the
+        bridge's subscription (discovery runs per pair): a plan sent before that is lost. A hold at the
+        start pose is harmless, so it is simply requested again until the bridge reports executing one.
+        """
+        client = self._client
+        hold = _waypoints_msg(self.joint_names, [0.0, HANDSHAKE_HOLD], np.stack([self._first, self._first]))
+        while True:
+            planner_since, bridge_since = client.now(), client.simulated_time()
+            client.waypoints.publish(hold)
+            try:
+                client.take_status(self._planner_status, planner_since, HANDSHAKE_RETRY)
+                client.take_status(self._bridge_execution, bridge_since, HANDSHAKE_RETRY)
+                client.wait_for(lambda: client.plans, HANDSHAKE_RETRY, "the hold's planned_trajectory")
+                return
+            except ReplyTimeout:
+                if time.monotonic() > deadline:
+                    raise DemoError("the bridge never executed a plan from the planner: "
+                                    f"planner log:\n{self._children.log_tail('planner')}\n"
+                                    f"bridge log:\n{self._children.log_tail('bridge')}") from None
 
     def execute_plan(self, method, times, positions, boundary_velocity):
         """Plan ``method`` in the planner node and execute it on the bridge.
@@ -536,8 +575,9 @@ class Experiment:
         self._set_velocity_tolerance(tolerance)
         outcome = {'bridge_start_velocity_tolerance': tolerance}
         client.plans.clear()
+        planner_since, bridge_since = client.now(), client.simulated_time()
         client.waypoints.publish(_waypoints_msg(self.joint_names, times, positions))
-        _, status = client.take_status(self._planner_status)
+        _, status = client.take_status(self._planner_status, planner_since)
         values = {item.key: item.value for item in status.values}
         if status.level != DiagnosticStatus.OK:
             outcome['rejected'] = {'by': 'planner', 'reason': status.message}
@@ -545,7 +585,7 @@ class Experiment:
         outcome['planner'] = values
         client.wait_for(lambda: client.plans, REPLY_TIMEOUT, "planned_trajectory")
         plan_times, plan_positions = _plan_arrays(client.plans[-1], self.joint_names)
-        recording = self._run_on_bridge(plan_times[-1], outcome)
+        recording = self._run_on_bridge(plan_times[-1], bridge_since, outcome)
         if recording is None:
             return outcome, None
         recording.plan_times, recording.plan_positions = plan_times, plan_positions
@@ -556,17 +596,18 @@ class Experiment:
             self._client.set_parameters(BRIDGE_NODE, {'start_velocity_tolerance': float(tolerance)})
             self._velocity_tolerance = tolerance
 
-    def _run_on_bridge(self, duration, outcome):
-        """Wait for the bridge to accept and finish the trajectory just published; record it."""
+    def _run_on_bridge(self, duration, since, outcome):
+        """Wait for the bridge to accept and finish the trajectory published at simulated time ``since``."""
         client = self._client
-        start, status = client.take_status(self._bridge_trajectory)
+        start, status = client.take_status(self._bridge_trajectory, since)
         if status.level != DiagnosticStatus.OK:
             outcome['rejected'] = {'by': 'bridge', 'reason': status.message}
             return None
         # Forget the idle stream before the start (samples after it may already be in).
         client.states[:] = [state for state in client.states if state[0] >= start]
         client.tools[:] = [tool for tool in client.tools if tool[0] >= start]
-        end, status = client.take_status(self._bridge_execution, REPLY_TIMEOUT + EXECUTION_SLOWDOWN * duration,
+        end, status = client.take_status(self._bridge_execution, start,
+                                         REPLY_TIMEOUT + EXECUTION_SLOWDOWN * duration,
                                          f"the bridge's execution report ({duration:.3g} s of motion)")
         outcome['bridge'] = _report_figures(status, self.joint_names)
         # Keep recording while the arm settles: a plan that ends moving is stopped by the bridge then.
@@ -604,10 +645,11 @@ class Experiment:
             return 0.0
         self._set_velocity_tolerance(BRIDGE_VELOCITY_TOLERANCE)
         move = plan_5b5(None, np.stack([end_positions, self._first]), limits=LIMITS)
+        since = self._client.simulated_time()
         self._client.trajectory.publish(to_joint_trajectory_msg((0, 0), '', self.joint_names,
                                                                 move.sample(RETURN_SAMPLE_PERIOD)))
         outcome = {}
-        if self._run_on_bridge(move.duration, outcome) is None:
+        if self._run_on_bridge(move.duration, since, outcome) is None:
             raise DemoError(f"the bridge refused the return move to the first waypoint: "
                             f"{outcome['rejected']['reason']}")
         return move.duration
@@ -645,8 +687,8 @@ def _number(value):
     return f"{value:.3g}"
 
 
-def table_row(record):
-    """One Markdown table row of a method's record (see :func:`method_record`)."""
+def table_cells(record):
+    """The table cells (strings) of a method's record (see :func:`method_record`)."""
     plan = record['plan']
     execution = record.get('execution') or {}
     cells = [
@@ -657,22 +699,43 @@ def table_row(record):
         _number(plan['peak_acceleration_max']),
         _number(plan['peak_jerk_max']),
         _number(plan['jerk_squared_integral']),
-        _number(plan['jerk_ratio_to_minjerk']),
+        f"{plan['jerk_ratio_to_minjerk']:.3f}",
         _number(1e3 * execution['rms_error_max']) if 'rms_error_max' in execution else '–',
         _number(1e3 * execution['max_error_max']) if 'max_error_max' in execution else '–',
         _number(execution.get('peak_effort_max')),
         _number(execution.get('effort_squared_integral_total')),
         _number(record['planning_time_ms']),
     ]
-    return '| ' + ' | '.join(cells) + ' |'
+    return cells
 
 
-def metrics_table(records):
-    """The per-method table in Markdown (also printed to the terminal), the min-jerk bound included."""
-    header = '| ' + ' | '.join(f"{name} ({unit})" if unit else name for name, unit in TABLE_COLUMNS) + ' |'
-    rule = '|' + '|'.join('---' if i == 0 else '---:' for i in range(len(TABLE_COLUMNS))) + '|'
-    return '\n'.join([header, rule, *(table_row(record) for record in records)]) + \
-        f"\n\nPeaks: largest over joints; 0: below {_ZERO:g}. –: not measured."
+def metrics_table(records, markdown=True):
+    """The per-method table, the min-jerk bound included, columns aligned.
+
+    Parameters
+    ----------
+    records : list of dict
+    markdown : bool
+        Escape the header's ``|`` (as in ``|v|``) so Markdown renders one cell per column; False for
+        the terminal.
+
+    Returns
+    -------
+    str
+    """
+    header = [f"{name} ({unit})" if unit else name for name, unit in TABLE_COLUMNS]
+    if markdown:
+        header = [cell.replace('|', '\\|') for cell in header]
+    rows = [header, *(table_cells(record) for record in records)]
+    widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
+
+    def line(cells):
+        return '| ' + ' | '.join(cell.ljust(width) if i == 0 else cell.rjust(width)
+                                 for i, (cell, width) in enumerate(zip(cells, widths))) + ' |'
+
+    rule = '|' + '|'.join('-' * (w + 1) + (':' if i else '-') for i, w in enumerate(widths)) + '|'
+    return '\n'.join([line(header), rule, *(line(row) for row in rows[1:])]) + \
+        f"\n\nPeaks: largest over joints; 0: below {_ZERO:g}; –: not measured."
 
 
 def method_record(method, trajectory, planning_seconds, times, positions, bound_jerk):
@@ -937,9 +1000,8 @@ def run(args):
     document['wall_time_s'] = time.monotonic() - started
     with open(args.out / 'metrics.json', 'w', encoding='utf-8') as stream:
         json.dump(document, stream, indent=1, allow_nan=False)
-    table = metrics_table(records)
-    write_report(args.out, document, files, table)
-    print(f"\n{table}\n\n{reading(records)}\n", flush=True)
+    write_report(args.out, document, files, metrics_table(records))
+    print(f"\n{metrics_table(records, markdown=False)}\n\n{reading(records)}\n", flush=True)
     _progress(f"wrote {args.out / 'report.md'}, metrics.json and {len(files)} figures in "
               f"{document['wall_time_s']:.1f} s")
     return document
