@@ -7,7 +7,7 @@ PACKAGES := ros2_ws/src/fivebfive_planner ros2_ws/src/fivebfive_sim_bridge
 # Every process that may start an rclpy context stays on loopback in a private domain.
 LOOPBACK := scripts/with-loopback
 
-.PHONY: setup demo test bench lock clean
+.PHONY: setup demo test bench container-test lock clean
 
 setup: $(STAMP)
 
@@ -28,6 +28,11 @@ test: setup
 
 bench: setup
 	$(LOOPBACK) $(PY) bench/run_bench.py
+
+# Build docker/Dockerfile with podman (installed when missing) and run the planner, the bridge and a
+# checking client in three containers, loopback and shared memory only (docker/test.sh).
+container-test: setup
+	docker/test.sh
 
 # Re-pin requirements.txt from requirements.in in a scratch venv.
 lock:

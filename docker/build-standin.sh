@@ -7,7 +7,8 @@
 # Debian bookworm's python3 is 3.11. A venv rooted at /usr/local gives the official image's layout:
 # /usr/local/bin/python, and pip installing into /usr/local/lib/python3.11/site-packages (the ROS
 # wheels look for their libraries under sys.prefix/lib; Debian's dist-packages layout breaks them).
-# DEBIAN_MIRROR / DEBIAN_SECURITY_MIRROR override the mirrors this machine's apt uses.
+# DEBIAN_MIRROR / DEBIAN_SECURITY_MIRROR override the mirrors this machine's apt uses. Labels record
+# the build time and a hash of this script, so a cache can tell a stale stand-in.
 set -euo pipefail
 
 tag=${1:?usage: build-standin.sh IMAGE_TAG}
@@ -16,6 +17,7 @@ suite=bookworm
 
 # The Debian mirror apt is configured with here, whatever the sources format; deb.debian.org otherwise.
 apt_repo_uri() {
+  # shellcheck disable=SC2016  # $(...) here is apt's field syntax, not the shell's
   apt-get indextargets --format '$(REPO_URI) $(RELEASE)' 2>/dev/null | awk -v want="$1" '
     want == "security" && $2 ~ /-security$/ { print $1; exit }
     want == "main" && $2 !~ /-/ && $1 ~ /\/debian\/?$/ { print $1; exit }'
@@ -46,5 +48,7 @@ tar --numeric-owner -C "$rootfs" -c . | "$engine" import \
   --change 'CMD ["python3"]' \
   --change 'LABEL org.fivebfive.standin=python:3.11-slim-bookworm' \
   --change "LABEL org.fivebfive.standin.mirror=${mirror%/}" \
+  --change "LABEL org.fivebfive.standin.recipe=$(sha256sum <"$0" | cut -c1-16)" \
+  --change "LABEL org.fivebfive.standin.built=$(date +%s)" \
   --quiet - "$tag" >/dev/null
 echo "built $tag from $suite at ${mirror%/}"
