@@ -9,12 +9,10 @@ import traceback
 from dataclasses import dataclass
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
@@ -26,6 +24,7 @@ from .conversions import (diagnostic_array, joint_positions_from_msg, seconds, t
 from .core import (Limits, PlanningError, Trajectory, plan_353, plan_5b5, plan_bspline, plan_minjerk,
                    quintic_segment)
 from .core.kinematics import YOUBOT
+from .node_main import spin_node
 
 PLANNERS = {'5b5': plan_5b5, '353': plan_353, 'bspline': plan_bspline, 'minjerk': plan_minjerk}
 OPTIMIZE_CHOICES = ('none', 'jerk')
@@ -471,21 +470,7 @@ class PlannerNode(Node):
 
 def main(args=None):
     """Entry point of the ``planner_node`` console script (``ros2 run fivebfive_planner planner_node``)."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlannerNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ParameterException as error:
-        rclpy.logging.get_logger('fivebfive_planner').fatal(f"invalid parameters: {error}")
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(PlannerNode, 'fivebfive_planner', args)
 
 
 if __name__ == '__main__':

@@ -14,7 +14,6 @@ from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -22,6 +21,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.node_main import spin_node
 
 from .conversions import (accepted_diagnostics, clock_msg, joint_state_msg, point_stamped_msg,
                           rejected_diagnostics, report_diagnostics, time_msg, trajectory_from_msg)
@@ -371,21 +371,7 @@ def measure_real_time_factor(sim_duration=5.0, domain_id=None):
 
 def main(args=None):
     """Entry point of the ``bridge_node`` console script (``ros2 run fivebfive_sim_bridge bridge_node``)."""
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimBridgeNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ParameterException as error:
-        rclpy.logging.get_logger('fivebfive_sim_bridge').fatal(f"invalid parameters: {error}")
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_node(SimBridgeNode, 'fivebfive_sim_bridge', args)
 
 
 if __name__ == '__main__':
