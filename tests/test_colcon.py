@@ -1,4 +1,9 @@
-"""``colcon build`` of ros2_ws works, and the installed ``planner_node`` starts from a sourced install."""
+"""``colcon build`` of ros2_ws works, and both installed nodes start from a sourced install.
+
+One build serves both checks; each node is started as ``ros2 run <package> <node>`` would: find the
+package's prefix in the ament index of the sourced install, start ``lib/<package>/<node>``, stop it
+with SIGINT once it is ready, and expect a clean exit.
+"""
 import os
 import subprocess
 import sys
@@ -8,30 +13,18 @@ import pytest
 
 REPOSITORY = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
+ENV = {**os.environ, 'PATH': f"{VENV_BIN}{os.pathsep}{os.environ['PATH']}"}
 
 pytestmark = pytest.mark.slow
 
-
-def test_colcon_build_installs_a_planner_node_that_starts(tmp_path):
-    env = {**os.environ, 'PATH': f"{VENV_BIN}{os.pathsep}{os.environ['PATH']}"}
-    build = subprocess.run(
-        [str(VENV_BIN / 'colcon'), '--log-base', str(tmp_path / 'log'), 'build',
-         '--base-paths', str(REPOSITORY / 'ros2_ws' / 'src'),
-         '--build-base', str(tmp_path / 'build'), '--install-base', str(tmp_path / 'install')],
-        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=240)
-    assert build.returncode == 0, build.stdout + build.stderr
-    assert 'Summary: 2 packages finished' in build.stdout, build.stdout
-
-    # As `ros2 run fivebfive_planner planner_node` would: find the package's prefix in the ament
-    # index of the sourced install, start lib/<package>/planner_node, stop it once it is ready.
-    script = r'''
+START_INSTALLED_NODE = r'''
 source install/setup.bash
-prefix=$(python -c "from ament_index_python.packages import get_package_prefix as p; print(p('fivebfive_planner'))")
-python -c "import fivebfive_planner; print('module', fivebfive_planner.__file__)"
-"$prefix/lib/fivebfive_planner/planner_node" --ros-args -p sample_period:=0.02 > node.log 2>&1 &
+prefix=$(python -c "from ament_index_python.packages import get_package_prefix as p; print(p('$0'))")
+python -c "import $0; print('module', $0.__file__)"
+"$prefix/lib/$0/$1" --ros-args "${@:2}" > "$1.log" 2>&1 &
 node=$!
 for _ in $(seq 300); do
-  grep -q 'ready:' node.log && break
+  grep -q 'ready:' "$1.log" && break
   kill -0 $node 2>/dev/null || break
   sleep 0.1
 done
@@ -39,12 +32,40 @@ kill -INT $node
 wait $node
 status=$?
 echo "prefix $prefix"
-cat node.log
+cat "$1.log"
 exit $status
 '''
-    run = subprocess.run(['bash', '-c', script], cwd=tmp_path, env=env, capture_output=True, text=True,
-                         timeout=120)
+
+
+@pytest.fixture(scope='module')
+def workspace(tmp_path_factory):
+    """A colcon build and install of both packages, made once for this module."""
+    root = tmp_path_factory.mktemp('colcon')
+    build = subprocess.run(
+        [str(VENV_BIN / 'colcon'), '--log-base', str(root / 'log'), 'build',
+         '--base-paths', str(REPOSITORY / 'ros2_ws' / 'src'),
+         '--build-base', str(root / 'build'), '--install-base', str(root / 'install')],
+        cwd=root, env=ENV, capture_output=True, text=True, timeout=240)
+    assert build.returncode == 0, build.stdout + build.stderr
+    assert 'Summary: 2 packages finished' in build.stdout, build.stdout
+    return root
+
+
+def start_installed(workspace, package, executable, *ros_arguments):
+    run = subprocess.run(['bash', '-c', START_INSTALLED_NODE, package, executable, *ros_arguments],
+                         cwd=workspace, env=ENV, capture_output=True, text=True, timeout=120)
     assert run.returncode == 0, run.stdout + run.stderr
-    assert f"prefix {tmp_path / 'install' / 'fivebfive_planner'}" in run.stdout
-    assert f"module {tmp_path / 'install'}" in run.stdout, run.stdout
-    assert 'ready: method 5b5' in run.stdout, run.stdout
+    assert f"prefix {workspace / 'install' / package}" in run.stdout, run.stdout
+    assert f"module {workspace / 'install'}" in run.stdout, run.stdout
+    return run.stdout
+
+
+def test_installed_planner_node_starts(workspace):
+    output = start_installed(workspace, 'fivebfive_planner', 'planner_node', '-p', 'sample_period:=0.02')
+    assert 'ready: method 5b5' in output, output
+
+
+def test_installed_bridge_node_loads_the_installed_urdf(workspace):
+    output = start_installed(workspace, 'fivebfive_sim_bridge', 'bridge_node', '-p', 'real_time_factor:=0.0')
+    installed_urdf = workspace / 'install' / 'fivebfive_sim_bridge' / 'share' / 'fivebfive_sim_bridge' / 'urdf'
+    assert f"ready: {installed_urdf / 'youbot_arm.urdf'}" in output, output
