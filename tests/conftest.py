@@ -38,6 +38,18 @@ def ros_context():
 
 
 @pytest.fixture
+def closing():
+    """``closing(obj)`` returns ``obj`` and closes it at the end of the test (newest first)."""
+    from ros_helpers import Closing
+
+    objects = Closing()
+    try:
+        yield objects
+    finally:
+        objects.close_all()
+
+
+@pytest.fixture
 def rng():
     """A seeded generator: every random test is reproducible."""
     import numpy as np

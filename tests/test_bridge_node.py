@@ -5,11 +5,11 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+import ros_helpers
 import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -38,12 +38,7 @@ DEADLINE = 20.0  # s of wall time to wait for any expected message
 
 
 def spin_until(executor, predicate, timeout=DEADLINE):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        executor.spin_once(timeout_sec=0.01)
-    raise AssertionError(f"condition not met within {timeout} s")
+    ros_helpers.spin_until(executor, predicate, timeout, step=0.01)
 
 
 def seconds(stamp):
@@ -145,16 +140,8 @@ class Harness:
 
 
 @pytest.fixture
-def harness_factory(ros_context):
-    made = []
-
-    def make(**kwargs):
-        made.append(Harness(ros_context, **kwargs))
-        return made[-1]
-
-    yield make
-    for harness in made:
-        harness.close()
+def harness_factory(ros_context, closing):
+    return lambda **kwargs: closing(Harness(ros_context, **kwargs))
 
 
 def test_publishes_the_idle_state(harness_factory):

@@ -6,11 +6,11 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+import ros_helpers
 import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -59,12 +59,7 @@ def trajectory_arrays(msg):
 
 
 def spin_until(executor, predicate, timeout=DEADLINE):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        executor.spin_once(timeout_sec=0.02)
-    raise AssertionError(f"condition not met within {timeout} s")
+    ros_helpers.spin_until(executor, predicate, timeout, step=0.02)
 
 
 class Harness:
@@ -127,16 +122,8 @@ class Harness:
 
 
 @pytest.fixture
-def harness_factory(ros_context):
-    made = []
-
-    def make(**kwargs):
-        made.append(Harness(ros_context, **kwargs))
-        return made[-1]
-
-    yield make
-    for harness in made:
-        harness.close()
+def harness_factory(ros_context, closing):
+    return lambda **kwargs: closing(Harness(ros_context, **kwargs))
 
 
 def values_of(status):
