@@ -25,7 +25,7 @@ PLAN_KEYS = {'boundary_velocity', 'boundary_acceleration', 'boundary_velocity_ma
              'max_jerk_jump', 'waypoint_error', 'duration', 'limit_fraction'}
 EXECUTION_KEYS = {'rms_error', 'max_error', 'peak_effort', 'effort_squared_integral', 'rms_error_max',
                   'max_error_max', 'peak_effort_max', 'effort_squared_integral_total', 'peak_effort_fraction',
-                  'samples', 'window_s'}
+                  'samples', 'window_s', 'peak_effort_rate', 'peak_effort_rate_max', 'peak_effort_rate_joint'}
 
 
 def child_pids(pid):

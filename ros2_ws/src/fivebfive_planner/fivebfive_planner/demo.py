@@ -324,18 +324,29 @@ class _Client:
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, COMMAND_QOS)
         self._parameter_clients = {}
         self.status_names = set()
+        # The bridge stamps in simulated time: the newest stamp received from it (states, tools, the
+        # statuses named here). Its answer to a request sent now is stamped at or after it.
+        self.simulated_status_names = set()
+        self.simulated_time = 0.0
 
     # -- receiving -------------------------------------------------------------------------------
     def _on_state(self, msg):
-        self.states.append((seconds(msg.header.stamp), list(msg.name), np.array(msg.position),
-                            np.array(msg.effort)))
+        stamp = seconds(msg.header.stamp)
+        self.states.append((stamp, list(msg.name), np.array(msg.position), np.array(msg.effort)))
+        self.simulated_time = max(self.simulated_time, stamp)
 
     def _on_tool(self, msg):
-        self.tools.append((seconds(msg.header.stamp), (msg.point.x, msg.point.y, msg.point.z)))
+        stamp = seconds(msg.header.stamp)
+        self.tools.append((stamp, (msg.point.x, msg.point.y, msg.point.z)))
+        self.simulated_time = max(self.simulated_time, stamp)
 
     def _on_diagnostics(self, msg):
-        self.statuses.extend((seconds(msg.header.stamp), status) for status in msg.status
-                             if status.name in self.status_names)
+        stamp = seconds(msg.header.stamp)
+        for status in msg.status:
+            if status.name in self.status_names:
+                self.statuses.append((stamp, status))
+                if status.name in self.simulated_status_names:
+                    self.simulated_time = max(self.simulated_time, stamp)
 
     def wait_for(self, predicate, timeout, what):
         """Spin until ``predicate()`` is true; DemoError after ``timeout`` s or when a child dies."""
@@ -363,9 +374,6 @@ class _Client:
         """The client's ROS time (s): the planner stamps its statuses on the same (system) clock."""
         return self.node.get_clock().now().nanoseconds * 1e-9
 
-    def simulated_time(self):
-        """The bridge's simulated time (s) of the newest joint_states: it stamps its statuses with it."""
-        return self.states[-1][0] if self.states else 0.0
 
     def wait_past(self, stamp):
         """Spin until joint_states and tool_position stamped after ``stamp`` arrive: all earlier ones are in."""
@@ -439,8 +447,9 @@ def measured_execution(recording, trajectory):
     -------
     dict
         Per joint: ``rms_error``, ``max_error`` (rad, planned - measured), ``peak_effort`` (N m),
-        ``effort_squared_integral`` (N^2 m^2 s, trapezoidal over the samples); their largest (or total)
-        over joints; ``peak_effort_fraction`` (of the joint's effort limit), ``samples``, ``window_s``.
+        ``effort_squared_integral`` (N^2 m^2 s, trapezoidal over the samples), ``peak_effort_rate``
+        (N m/s, between samples); their largest (or total) over joints, ``peak_effort_rate_joint`` (its
+        index); ``peak_effort_fraction`` (of the joint's effort limit), ``samples``, ``window_s``.
     """
     times, efforts = recording.state_times, recording.state_efforts
     if times.size < 2:
@@ -448,13 +457,18 @@ def measured_execution(recording, trajectory):
     error = np.abs(trajectory(times) - recording.state_positions)
     rms, peak_error = np.sqrt(np.mean(error ** 2, axis=0)), error.max(axis=0)
     peak_effort = np.abs(efforts).max(axis=0)
-    effort_integral = np.sum((efforts[1:] ** 2 + efforts[:-1] ** 2) / 2 * np.diff(times)[:, None], axis=0)
+    steps = np.diff(times)[:, None]
+    effort_integral = np.sum((efforts[1:] ** 2 + efforts[:-1] ** 2) / 2 * steps, axis=0)
+    # Gravity dominates the torque itself; a shock shows in how fast the torque changes.
+    peak_rate = np.abs(np.diff(efforts, axis=0) / steps).max(axis=0)
     return {
         'rms_error': rms.tolist(), 'max_error': peak_error.tolist(), 'peak_effort': peak_effort.tolist(),
-        'effort_squared_integral': effort_integral.tolist(),
+        'effort_squared_integral': effort_integral.tolist(), 'peak_effort_rate': peak_rate.tolist(),
         'rms_error_max': float(rms.max()), 'max_error_max': float(peak_error.max()),
         'peak_effort_max': float(peak_effort.max()),
         'effort_squared_integral_total': float(effort_integral.sum()),
+        'peak_effort_rate_max': float(peak_rate.max()),
+        'peak_effort_rate_joint': int(np.argmax(peak_rate)),
         'peak_effort_fraction': float(np.max(peak_effort / YOUBOT.max_effort)),
         'samples': int(times.size), 'window_s': float(times[-1]),
     }
@@ -511,6 +525,7 @@ class Experiment:
         self._client = _Client(self._namespace, self._children)
         client = self._client
         client.status_names.update((self._planner_status, self._bridge_trajectory, self._bridge_execution))
+        client.simulated_status_names.update((self._bridge_trajectory, self._bridge_execution))
 
         def ready():
             # The client's own endpoints count too: it subscribes to planned_trajectory (the plans) and
@@ -537,7 +552,7 @@ class Experiment:
         client = self._client
         hold = _waypoints_msg(self.joint_names, [0.0, HANDSHAKE_HOLD], np.stack([self._first, self._first]))
         while True:
-            planner_since, bridge_since = client.now(), client.simulated_time()
+            planner_since, bridge_since = client.now(), client.simulated_time
             client.waypoints.publish(hold)
             try:
                 client.take_status(self._planner_status, planner_since, HANDSHAKE_RETRY)
@@ -575,7 +590,7 @@ class Experiment:
         self._set_velocity_tolerance(tolerance)
         outcome = {'bridge_start_velocity_tolerance': tolerance}
         client.plans.clear()
-        planner_since, bridge_since = client.now(), client.simulated_time()
+        planner_since, bridge_since = client.now(), client.simulated_time
         client.waypoints.publish(_waypoints_msg(self.joint_names, times, positions))
         _, status = client.take_status(self._planner_status, planner_since)
         values = {item.key: item.value for item in status.values}
@@ -585,7 +600,7 @@ class Experiment:
         outcome['planner'] = values
         client.wait_for(lambda: client.plans, REPLY_TIMEOUT, "planned_trajectory")
         plan_times, plan_positions = _plan_arrays(client.plans[-1], self.joint_names)
-        recording = self._run_on_bridge(plan_times[-1], bridge_since, outcome)
+        recording = self._run_on_bridge(plan_times, bridge_since, outcome)
         if recording is None:
             return outcome, None
         recording.plan_times, recording.plan_positions = plan_times, plan_positions
@@ -596,13 +611,21 @@ class Experiment:
             self._client.set_parameters(BRIDGE_NODE, {'start_velocity_tolerance': float(tolerance)})
             self._velocity_tolerance = tolerance
 
-    def _run_on_bridge(self, duration, since, outcome):
-        """Wait for the bridge to accept and finish the trajectory published at simulated time ``since``."""
+    def _run_on_bridge(self, sample_times, since, outcome):
+        """Wait for the bridge to accept and finish the trajectory sent at simulated time ``since``.
+
+        ``sample_times`` (s, shape (m,)) are the trajectory's; the acceptance must name as many points.
+        """
         client = self._client
+        duration = float(sample_times[-1])
         start, status = client.take_status(self._bridge_trajectory, since)
         if status.level != DiagnosticStatus.OK:
             outcome['rejected'] = {'by': 'bridge', 'reason': status.message}
             return None
+        accepted = {item.key: item.value for item in status.values}
+        if int(accepted['points']) != sample_times.size:
+            raise DemoError(f"the bridge accepted a trajectory of {accepted['points']} points while one of "
+                            f"{sample_times.size} was sent ({status.message})")
         # Forget the idle stream before the start (samples after it may already be in).
         client.states[:] = [state for state in client.states if state[0] >= start]
         client.tools[:] = [tool for tool in client.tools if tool[0] >= start]
@@ -645,11 +668,11 @@ class Experiment:
             return 0.0
         self._set_velocity_tolerance(BRIDGE_VELOCITY_TOLERANCE)
         move = plan_5b5(None, np.stack([end_positions, self._first]), limits=LIMITS)
-        since = self._client.simulated_time()
-        self._client.trajectory.publish(to_joint_trajectory_msg((0, 0), '', self.joint_names,
-                                                                move.sample(RETURN_SAMPLE_PERIOD)))
+        samples = move.sample(RETURN_SAMPLE_PERIOD)
+        since = self._client.simulated_time
+        self._client.trajectory.publish(to_joint_trajectory_msg((0, 0), '', self.joint_names, samples))
         outcome = {}
-        if self._run_on_bridge(move.duration, since, outcome) is None:
+        if self._run_on_bridge(samples.times, since, outcome) is None:
             raise DemoError(f"the bridge refused the return move to the first waypoint: "
                             f"{outcome['rejected']['reason']}")
         return move.duration
@@ -668,6 +691,7 @@ TABLE_COLUMNS = (
     ('track RMS', 'mrad'),
     ('track max', 'mrad'),
     ('peak |τ|', 'N·m'),
+    ('peak |dτ/dt|', 'N·m/s'),
     ('∫τ² dt', 'N²m²s'),
     ('plan', 'ms'),
 )
@@ -703,6 +727,7 @@ def table_cells(record):
         _number(1e3 * execution['rms_error_max']) if 'rms_error_max' in execution else '–',
         _number(1e3 * execution['max_error_max']) if 'max_error_max' in execution else '–',
         _number(execution.get('peak_effort_max')),
+        _number(execution.get('peak_effort_rate_max')),
         _number(execution.get('effort_squared_integral_total')),
         _number(record['planning_time_ms']),
     ]
@@ -890,6 +915,12 @@ def reading(records):
             f"({calm['label']}) to {hard['execution']['peak_effort_max']:.3g} N·m ({hard['label']}), and the "
             f"RMS tracking error from {1e3 * tight['execution']['rms_error_max']:.3g} mrad ({tight['label']}) "
             f"to {1e3 * loose['execution']['rms_error_max']:.3g} mrad ({loose['label']}).")
+        calm, shock = extremes('peak_effort_rate_max')
+        joint = shock['execution']['peak_effort_rate_joint']
+        sentences.append(
+            f"The fastest torque change, a shock, is {shock['label']}'s: "
+            f"{shock['execution']['peak_effort_rate_max']:.3g} N·m/s on {YOUBOT.joint_names[joint]}, where "
+            f"{calm['label']} needs {calm['execution']['peak_effort_rate'][joint]:.3g} N·m/s.")
     return ' '.join(sentences)
 
 
