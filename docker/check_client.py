@@ -213,8 +213,8 @@ def run(args):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--tolerance', type=float, default=0.01,
-                        help='largest joint error accepted at the last waypoint, rad (default 0.01)')
+    parser.add_argument('--tolerance', type=float, default=1e-3,
+                        help='largest joint error accepted at the last waypoint, rad (default 1e-3)')
     parser.add_argument('--timeout', type=float, default=20.0,
                         help='time allowed beyond the planned duration to reach it, s (default 20)')
     parser.add_argument('--sample-period', type=float,

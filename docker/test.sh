@@ -237,3 +237,17 @@ for name in "$PLANNER" "$BRIDGE"; do
   fi
 done
 done_step
+
+# ---------------------------------------------------------------------------------------------------
+step "demo --quick (planner and bridge as processes in one container)"
+# The image's user writes the demo's output into a host directory, as the README shows.
+mkdir "$WORK_DIR/demo_output"
+chown 10001:10001 "$WORK_DIR/demo_output"
+"$ENGINE" run --rm --name "$RUN_ID-demo" --network none "${ROS_ENV[@]}" \
+  -v "$WORK_DIR/demo_output:/home/ros/demo_output" "$IMAGE" demo --quick >"$WORK_DIR/demo.log" 2>&1 \
+  || { tail -n 30 "$WORK_DIR/demo.log" >&2; fail "demo --quick"; }
+figures=("$WORK_DIR"/demo_output/*.png)
+[ -s "$WORK_DIR/demo_output/report.md" ] && [ -s "$WORK_DIR/demo_output/metrics.json" ] && [ -s "${figures[0]}" ] \
+  || fail "demo wrote no report.md, metrics.json or figures: $(ls "$WORK_DIR/demo_output")"
+echo "ok  demo wrote report.md, metrics.json and ${#figures[@]} figures: $(tail -n 1 "$WORK_DIR/demo.log")"
+done_step
