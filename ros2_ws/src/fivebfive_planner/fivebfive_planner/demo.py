@@ -297,7 +297,6 @@ class Recording:
     state_times: np.ndarray = None
     state_positions: np.ndarray = None
     state_efforts: np.ndarray = None
-    tool_times: np.ndarray = None
     tool_positions: np.ndarray = None
 
 
@@ -648,7 +647,6 @@ class Experiment:
             state_times=np.array([s[0] - start for s in states]),
             state_positions=np.array([s[2][columns] for s in states]).reshape(-1, dof),
             state_efforts=np.array([s[3][columns] for s in states]).reshape(-1, dof),
-            tool_times=np.array([t[0] - start for t in tools]),
             tool_positions=np.array([t[1] for t in tools]).reshape(-1, 3))
 
     def return_to_start(self, end_positions):

@@ -144,8 +144,7 @@ def plot_tool_paths(path, paths, labels, waypoint_tool_positions, waypoint_label
     return _save(figure, path)
 
 
-def plot_joint_series(path, series, labels, joint_names, waypoint_times, quantity, unit, limits=None,
-                      title=''):
+def plot_joint_series(path, series, labels, joint_names, waypoint_times, quantity, unit, title=''):
     """A measured quantity of every joint against time, the methods overlaid (torques, tracking error).
 
     Parameters
@@ -158,8 +157,6 @@ def plot_joint_series(path, series, labels, joint_names, waypoint_times, quantit
     waypoint_times : ndarray, shape (n,)
     quantity, unit : str
         For the axis labels.
-    limits : ndarray, shape (dof,), optional
-        Drawn as ``±limit`` dashed lines (e.g. effort limits).
     title : str
 
     Returns
@@ -173,10 +170,6 @@ def plot_joint_series(path, series, labels, joint_names, waypoint_times, quantit
         _mark_waypoints(axis, waypoint_times)
         for key, (times, values) in series.items():
             axis.plot(times, values[:, j], label=labels[key], **style(key))
-        if limits is not None:
-            for sign in (-1, 1):
-                axis.axhline(sign * limits[j], color='black', linestyle='--', linewidth=0.8,
-                             label='limit' if sign > 0 else None)
         axis.set_ylabel(f"{joint_names[j]}\n{quantity} ({unit})")
         axis.grid(True, alpha=0.3)
     axes[-1].set_xlabel("time (s)")
