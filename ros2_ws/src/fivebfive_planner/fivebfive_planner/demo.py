@@ -49,7 +49,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from . import plots
 from .cdr import split_seconds
 from .conversions import seconds, to_joint_trajectory_msg
-from .core import Limits, metrics, plan_353, plan_5b5, plan_bspline, plan_minjerk
+from .core import Limits, PlanningError, metrics, plan_353, plan_5b5, plan_bspline, plan_minjerk
 from .core.kinematics import YOUBOT, youbot_forward_kinematics
 from .planner_node import COMMAND_QOS
 from .waypoints_yaml import TaughtWaypoints, WaypointFileError, default_waypoints_path, load_waypoints
@@ -60,6 +60,14 @@ LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
 TIME_SCALE_MARGIN = 1e-6
 QUICK_WAYPOINTS = 4
 PLOT_SAMPLES = 2000
+
+
+class DemoError(RuntimeError):
+    """The demo cannot go on (a process died, a reply never came); the message says what and why."""
+
+
+class ReplyTimeout(DemoError):
+    """A reply did not come in time."""
 
 
 @dataclass(frozen=True)
@@ -91,11 +99,21 @@ class Method:
         return {'method': self.planner, 'nurbs_degree': self.nurbs_degree, 'optimize': self.optimize}
 
     def plan(self, times, positions, limits=LIMITS):
-        """The core's plan with the planner node's settings: a Trajectory (see the planners' docs)."""
-        if self.planner == '5b5':
-            return plan_5b5(times, positions, degree=self.nurbs_degree, limits=limits,
-                            optimize=None if self.optimize == 'none' else self.optimize)
-        return _BASELINES[self.planner](times, positions, limits=limits)
+        """The core's plan with the planner node's settings: a Trajectory (see the planners' docs).
+
+        Raises
+        ------
+        DemoError
+            When the method cannot plan these waypoints (e.g. 3-5-3 needs at least 4), saying so.
+        """
+        try:
+            if self.planner == '5b5':
+                return plan_5b5(times, positions, degree=self.nurbs_degree, limits=limits,
+                                optimize=None if self.optimize == 'none' else self.optimize)
+            return _BASELINES[self.planner](times, positions, limits=limits)
+        except (ValueError, PlanningError) as error:
+            raise DemoError(f"{self.label} cannot plan these waypoints: {error} "
+                            "(leave it out with --methods)") from error
 
 
 _BASELINES = {'353': plan_353, 'bspline': plan_bspline, 'minjerk': plan_minjerk}
@@ -109,14 +127,6 @@ METHODS = {method.key: method for method in (
 )}
 QUICK_METHODS = ('5b5', '353')
 BOUND = METHODS['minjerk']
-
-
-class DemoError(RuntimeError):
-    """The demo cannot go on (a process died, a reply never came); the message says what and why."""
-
-
-class ReplyTimeout(DemoError):
-    """A reply did not come in time."""
 
 
 # -- waypoint times ----------------------------------------------------------------------------------
@@ -536,7 +546,6 @@ class Experiment:
                     and len(client.states) > 0)
 
         client.wait_for(ready, STARTUP_TIMEOUT, "the planner and bridge nodes to come up")
-        client.set_parameters(PLANNER_NODE, {'sample_period': SAMPLE_PERIOD})   # proves the service works
         self._handshake(time.monotonic() + STARTUP_TIMEOUT)
         _progress(f"planner and bridge processes up in {time.monotonic() - started:.1f} s "
                   f"(namespace {self._namespace}, logs in {self._children._log_dir})")
@@ -549,6 +558,7 @@ class Experiment:
         start pose is harmless, so it is simply requested again until the bridge reports executing one.
         """
         client = self._client
+        client.set_parameters(PLANNER_NODE, METHODS['5b5'].parameters())   # plans any n >= 2
         hold = _waypoints_msg(self.joint_names, [0.0, HANDSHAKE_HOLD], np.stack([self._first, self._first]))
         while True:
             planner_since, bridge_since = client.now(), client.simulated_time
@@ -996,9 +1006,9 @@ def run(args):
     bound_jerk = metrics(bound_trajectory).jerk_squared_integral
     trajectories, records = {}, []
     for method in methods:
-        trajectory, seconds = timed_plan(method, times, positions)
+        trajectory, planning_seconds = timed_plan(method, times, positions)
         trajectories[method.key] = trajectory
-        records.append(method_record(method, trajectory, seconds, times, positions, bound_jerk))
+        records.append(method_record(method, trajectory, planning_seconds, times, positions, bound_jerk))
         _progress(f"planned {method.label}: {trajectory.duration:.3g} s, ∫jerk² "
                   f"{records[-1]['plan']['jerk_ratio_to_minjerk']:.3g}x the min-jerk bound")
 
