@@ -223,7 +223,8 @@ def test_unknown_method_is_a_usage_error(capsys):
 def test_a_method_that_cannot_plan_the_waypoints_is_named(tmp_path, capsys):
     path = tmp_path / 'three.yaml'
     path.write_text("joint_names: [arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4, arm_joint_5]\n"
-                    "waypoints:\n  - positions: [0, 1.9, -1.1, 0.2, 0]\n  - positions: [-0.9, 1.4, -1.0, 0.2, 0.4]\n"
+                    "waypoints:\n  - positions: [0, 1.9, -1.1, 0.2, 0]\n"
+                    "  - positions: [-0.9, 1.4, -1.0, 0.2, 0.4]\n"
                     "  - positions: [-0.9, 1.5, -1.7, 0.8, 0.4]\n")
     arguments = ['--plan-only', '--waypoints', str(path), '--out', str(tmp_path / 'out')]
     assert demo.main(arguments) == 1

@@ -88,7 +88,8 @@ def test_degrees_and_no_times():
     (edited(", arm_joint_5]", "]"), 2, r"joint_names: is missing the joints \['arm_joint_5'\]"),
     (edited("joint_names: [arm_joint_1", "joint_names: [7"), 2, r"joint_names\[0\]: must be a non-empty string"),
     (edited("  - time: 1.5\n    positions: [0.5, 1.2, -0.8, 0.4, 0.2]\n  - time: 3.0\n"
-            "    positions: [1.0, 1.0, -0.5, 0.3, 0.4]\n", ""), 4, r"waypoints: needs at least 2 waypoints, got 1"),
+            "    positions: [1.0, 1.0, -0.5, 0.3, 0.4]\n", ""), 4,
+     r"waypoints: needs at least 2 waypoints, got 1"),
     (GOOD.split("waypoints:")[0] + "waypoints: 3\n", 3, r"waypoints: must be a list, got a scalar"),
     (edited("  - time: 1.5\n", "  - 1.5\n  - time: 1.5\n"), 6, r"waypoints\[1\]: must be a mapping"),
     (edited("    positions: [0.5, 1.2, -0.8, 0.4, 0.2]", "    position: [0.5, 1.2, -0.8, 0.4, 0.2]"), 7,
@@ -119,7 +120,8 @@ def test_degrees_and_no_times():
     (edited("  - time: 0.0\n", "  - time: 0.5\n"), 4, r"waypoints\[0\].time: must be 0 .* got 0.5"),
     (edited("  - time: 3.0\n", "  - time: 1.5\n"), 8,
      r"waypoints\[2\].time: 1.5 s is not after waypoints\[1\].time = 1.5 s"),
-    (edited("  - time: 1.5\n", "  - time: 1.5\n    name: ''\n"), 7, r"waypoints\[1\].name: must be a non-empty string"),
+    (edited("  - time: 1.5\n", "  - time: 1.5\n    name: ''\n"), 7,
+     r"waypoints\[1\].name: must be a non-empty string"),
 ])
 def test_each_rule_names_the_line_and_field(text, line, match):
     with pytest.raises(WaypointFileError, match=match) as caught:
