@@ -230,3 +230,14 @@ def test_a_method_that_cannot_plan_the_waypoints_is_named(tmp_path, capsys):
     assert demo.main(arguments) == 1
     assert "3-5-3 cannot plan these waypoints: need at least 4 waypoints, got n=3" in capsys.readouterr().err
     assert demo.main(arguments + ['--methods', '5b5,bspline,minjerk']) == 0
+
+
+def test_children_get_localhost_discovery_when_it_is_missing(monkeypatch, tmp_path):
+    monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
+    before = dict(os.environ)
+    demo.Experiment(tmp_path, YOUBOT.candle_positions)        # nothing started until entered
+    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
+    assert {key: value for key, value in os.environ.items() if key != 'ROS_AUTOMATIC_DISCOVERY_RANGE'} == before
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')   # a stricter choice is kept
+    demo.Experiment(tmp_path, YOUBOT.candle_positions)
+    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'OFF'
