@@ -282,8 +282,10 @@ def _node_command(script, module):
     return [str(path)] if path.exists() else [sys.executable, '-m', module]
 
 
-def _ros_arguments(namespace, parameters):
+def _ros_arguments(namespace, parameters, node_name=None):
     arguments = ['--ros-args', '-r', f'__ns:={namespace}']
+    if node_name is not None:
+        arguments += ['-r', f'__node:={node_name}']
     for name, value in parameters.items():
         arguments += ['-p', f'{name}:={_yaml_value(value)}']
     return arguments
@@ -498,8 +500,11 @@ class Experiment:
         self._client = None
         self.joint_names = YOUBOT.joint_names
         self._planner_status = f"{self._namespace}/{PLANNER_NODE}: trajectory planning"
-        self._bridge_trajectory = f"{BRIDGE_NODE}: trajectory"
-        self._bridge_execution = f"{BRIDGE_NODE}: execution"
+        # The bridge names its statuses by its node name alone: a name of this run's own keeps another
+        # demo's bridge on the same domain from answering for it.
+        self._bridge_node = f"{BRIDGE_NODE}_{os.getpid()}"
+        self._bridge_trajectory = f"{self._bridge_node}: trajectory"
+        self._bridge_execution = f"{self._bridge_node}: execution"
         self._velocity_tolerance = BRIDGE_VELOCITY_TOLERANCE
 
     def __enter__(self):
@@ -530,7 +535,7 @@ class Experiment:
         # Fast mode, stamps in simulated time, the arm resting at the first waypoint.
         self._children.start('bridge', bridge + _ros_arguments(self._namespace, {
             'real_time_factor': 0.0, 'publish_clock': True, 'initial_positions': self._first,
-            'start_velocity_tolerance': BRIDGE_VELOCITY_TOLERANCE}))
+            'start_velocity_tolerance': BRIDGE_VELOCITY_TOLERANCE}, node_name=self._bridge_node))
         self._client = _Client(self._namespace, self._children)
         client = self._client
         client.status_names.update((self._planner_status, self._bridge_trajectory, self._bridge_execution))
@@ -617,7 +622,7 @@ class Experiment:
 
     def _set_velocity_tolerance(self, tolerance):
         if tolerance != self._velocity_tolerance:
-            self._client.set_parameters(BRIDGE_NODE, {'start_velocity_tolerance': float(tolerance)})
+            self._client.set_parameters(self._bridge_node, {'start_velocity_tolerance': float(tolerance)})
             self._velocity_tolerance = tolerance
 
     def _run_on_bridge(self, sample_times, since, outcome):
