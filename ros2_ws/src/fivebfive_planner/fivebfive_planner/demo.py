@@ -233,13 +233,13 @@ class ChildProcesses:
     """
 
     def __init__(self, log_dir):
-        self._log_dir = Path(log_dir)
+        self.log_dir = Path(log_dir)
         self._children = {}
 
     def start(self, name, command):
         """Start ``command`` (a list) as child ``name``, inheriting the environment."""
-        self._log_dir.mkdir(parents=True, exist_ok=True)
-        log = open(self._log_dir / f"{name}.log", 'wb')
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        log = open(self.log_dir / f"{name}.log", 'wb')
         try:
             process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
         finally:
@@ -255,7 +255,7 @@ class ChildProcesses:
                                 f"{self.log_tail(name)}")
 
     def log_tail(self, name):
-        path = self._log_dir / f"{name}.log"
+        path = self.log_dir / f"{name}.log"
         lines = path.read_text(errors='replace').splitlines() if path.exists() else []
         return '\n'.join(f"  | {line}" for line in lines[-LOG_TAIL_LINES:]) or '  | (no output)'
 
@@ -553,7 +553,7 @@ class Experiment:
         client.wait_for(ready, STARTUP_TIMEOUT, "the planner and bridge nodes to come up")
         self._handshake(time.monotonic() + STARTUP_TIMEOUT)
         _progress(f"planner and bridge processes up in {time.monotonic() - started:.1f} s "
-                  f"(namespace {self._namespace}, logs in {self._children._log_dir})")
+                  f"(namespace {self._namespace}, logs in {self._children.log_dir})")
 
     def _handshake(self, deadline):
         """Plan and execute a hold at the first waypoint until it works end to end.
