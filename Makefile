@@ -21,7 +21,7 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xm
 	touch $@
 
 demo: setup
-	$(LOOPBACK) $(PY) -m fivebfive_planner.demo
+	$(LOOPBACK) $(PY) -m fivebfive_sim_bridge.demo
 
 test: setup
 	$(LOOPBACK) $(PY) -m pytest

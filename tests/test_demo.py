@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from fivebfive_planner import demo
+from fivebfive_sim_bridge import demo
 from fivebfive_planner.core import Limits
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints

@@ -23,7 +23,6 @@ setup(
     entry_points={
         'console_scripts': [
             'planner_node = fivebfive_planner.planner_node:main',
-            'fivebfive_demo = fivebfive_planner.demo:main',
         ],
     },
 )

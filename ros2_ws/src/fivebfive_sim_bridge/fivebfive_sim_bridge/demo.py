@@ -17,7 +17,7 @@ uniformly when any method would break a limit at them (the report says by how mu
 
 Usage::
 
-    scripts/with-loopback .venv/bin/python -m fivebfive_planner.demo [--waypoints FILE]
+    scripts/with-loopback .venv/bin/python -m fivebfive_sim_bridge.demo [--waypoints FILE]
         [--methods 5b5,353,...] [--out DIR] [--quick] [--plan-only]
 
 (``fivebfive_demo`` is the same entry point as a console script.)
@@ -46,13 +46,14 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from fivebfive_planner.cdr import split_seconds
+from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg
+from fivebfive_planner.core import Limits, PlanningError, metrics, plan_353, plan_5b5, plan_bspline, plan_minjerk
+from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_planner.planner_node import COMMAND_QOS
+from fivebfive_planner.waypoints_yaml import TaughtWaypoints, WaypointFileError, default_waypoints_path, load_waypoints
+
 from . import plots
-from .cdr import split_seconds
-from .conversions import seconds, to_joint_trajectory_msg
-from .core import Limits, PlanningError, metrics, plan_353, plan_5b5, plan_bspline, plan_minjerk
-from .core.kinematics import YOUBOT, youbot_forward_kinematics
-from .planner_node import COMMAND_QOS
-from .waypoints_yaml import TaughtWaypoints, WaypointFileError, default_waypoints_path, load_waypoints
 
 # The youBot's default limits: the planner node's defaults too, so both plan the same trajectories.
 LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
@@ -1056,7 +1057,7 @@ def _exit_on_sigterm(signum, frame):
 
 
 def main(argv=None):
-    """Entry point of ``python -m fivebfive_planner.demo`` and the ``fivebfive_demo`` console script."""
+    """Entry point of ``python -m fivebfive_sim_bridge.demo`` and the ``fivebfive_demo`` console script."""
     args = parse_arguments(sys.argv[1:] if argv is None else argv)
     previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:
