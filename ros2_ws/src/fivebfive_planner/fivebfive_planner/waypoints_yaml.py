@@ -188,7 +188,7 @@ def parse_waypoints(text, source='<string>', joint_names=YOUBOT.joint_names,
     top = document.mapping(document.root, '', TOP_LEVEL_KEYS)
     for required in ('joint_names', 'waypoints'):
         if required not in top:
-            document.fail(document.root, required, f"is missing (required keys: joint_names, waypoints)")
+            document.fail(document.root, required, "is missing (required keys: joint_names, waypoints)")
     name = document.string(top['name'], 'name') if 'name' in top else Path(source).stem
     units = 'rad'
     if 'units' in top:
