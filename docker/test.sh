@@ -149,6 +149,9 @@ standin_fresh() {
 if timeout 60 "$ENGINE" pull -q "$BASE_IMAGE" >"$WORK_DIR/pull.log" 2>&1; then
   python_image=$BASE_IMAGE
   echo "pulled $BASE_IMAGE"
+elif image_exists "$BASE_IMAGE"; then
+  python_image=$BASE_IMAGE
+  echo "cannot pull $BASE_IMAGE; using the copy pulled before"
 else
   echo "cannot pull $BASE_IMAGE ($(tail -n 1 "$WORK_DIR/pull.log" | cut -c1-160))"
   python_image=$STANDIN_IMAGE
