@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from fivebfive_planner.core import Limits, metrics, plan_5b5, plan_minjerk
-from fivebfive_planner.core.optimize import WEIGHT_BOUNDS, JerkProblem, optimize_jerk
+from fivebfive_planner.core.optimize import WEIGHT_BOUNDS, WEIGHT_SEARCH_MAX_WAYPOINTS, JerkProblem, optimize_jerk
 from fivebfive_planner.core.planners import build_5b5
 
 
@@ -120,3 +120,38 @@ def test_two_waypoints_need_no_optimisation():
 def test_unknown_optimize_mode_is_rejected():
     with pytest.raises(ValueError, match=r"optimize must be one of .* got 'time'"):
         plan_5b5([0.0, 1.0, 2.0], np.zeros((3, 2)), optimize='time')
+
+
+@pytest.mark.parametrize('degree', [3, 5])
+def test_fixed_weight_path_agrees_with_the_search_path(rng, degree):
+    """The O(n) junction solve (trajectory + quadrature) and the dense one give the same optimum."""
+    times, positions = random_problem(rng, 9)
+    problem = JerkProblem(times, positions, degree)
+    weights = rng.uniform(0.5, 2.0, problem.weight_count)
+    fixed_cost, fixed_parameters = problem.solve_fixed(weights)
+    dense_cost, dense_parameters = problem.solve(weights)
+    assert fixed_cost == pytest.approx(dense_cost, rel=1e-9)
+    np.testing.assert_allclose(fixed_parameters, dense_parameters, rtol=1e-7, atol=1e-9)
+
+
+def test_weight_search_runs_where_it_pays_and_is_skipped_where_it_cannot(rng):
+    times, positions = random_problem(rng, 10)
+    searched = plan_5b5(times, positions, optimize='jerk').info['optimization']
+    assert searched['weight_search'] == 'done' and searched['iterations'] > 0
+    quintic = plan_5b5(times, positions, degree=5, optimize='jerk').info['optimization']
+    assert quintic['weight_search'].startswith('skipped: not needed')
+
+
+def test_large_problems_still_get_the_best_junction_states(rng):
+    """Beyond WEIGHT_SEARCH_MAX_WAYPOINTS only the junctions are optimised, in O(n): still optimal for
+    the given weights, so never worse than the Bessel default."""
+    n = WEIGHT_SEARCH_MAX_WAYPOINTS + 30
+    times, positions = random_problem(rng, n)
+    trajectory = plan_5b5(times, positions, optimize='jerk')
+    report = trajectory.info['optimization']
+    assert report['weight_search'].startswith('skipped: too large')
+    assert np.all(trajectory.info['weights'] == 1.0)
+    assert jerk_cost(trajectory) <= jerk_cost(plan_5b5(times, positions)) * (1 + 1e-12)
+    velocities = trajectory.info['junction_velocities']
+    nudged = (velocities + 1e-3 * rng.standard_normal(velocities.shape), trajectory.info['junction_accelerations'])
+    assert jerk_cost(build_5b5(times, positions, 3, None, nudged)) > jerk_cost(trajectory)

@@ -41,6 +41,8 @@ from .nurbs import make_interp_nurbs
 from .quintic import quintic_coefficients
 
 WEIGHT_BOUNDS = (0.2, 5.0)
+# Beyond this the weight search (O(n^3)) is skipped and only the junction states are optimised.
+WEIGHT_SEARCH_MAX_WAYPOINTS = 20
 _NURBS_NODES = 8       # Gauss-Legendre nodes per knot interval of the NURBS (rational: near-exact)
 _QUINTIC_NODES = 3     # exact for the square of a quintic's jerk (degree 4)
 
@@ -83,11 +85,35 @@ class JerkProblem:
         self._quintic_nodes, quintic_quadrature = np.polynomial.legendre.leggauss(_QUINTIC_NODES)
         self._quadrature = np.concatenate([(times[1] - times[0]) / 2 * quintic_quadrature,
                                            (times[-1] - times[-2]) / 2 * quintic_quadrature])
-        if self.weight_count:
-            self._prepare_nurbs()
+        self._weight_map = None
 
-    def _prepare_nurbs(self):
-        """The linear map weights -> homogeneous control points, and basis matrices at the nodes."""
+    def solve_fixed(self, weights):
+        """Least cost over junction states for fixed weights, in O(n) time and memory.
+
+        Builds the 5-B-5 trajectory of every column once (banded solves) and integrates its jerk with
+        Gauss-Legendre nodes per piece: exact for polynomial pieces, near-exact for rational ones.
+
+        Returns
+        -------
+        cost : float
+        parameters : ndarray, shape (r, dof)
+        """
+        # Imported here: planners imports this module for plan_5b5(optimize='jerk').
+        from .planners import build_5b5
+        trajectory = build_5b5(self.times, self.columns_positions, self.degree, weights,
+                               junction_states=(self.junction_inputs[0], self.junction_inputs[1]))
+        nodes, quadrature = np.polynomial.legendre.leggauss(_NURBS_NODES)
+        x = trajectory.breakpoints
+        half = np.diff(x)[:, None] / 2
+        times = (x[:-1, None] + half * (nodes + 1)).reshape(-1)
+        return self._least_squares(trajectory.evaluate_inside(times, 3), (half * quadrature).reshape(-1))
+
+    def prepare_weight_search(self):
+        """The linear map weights -> homogeneous control points, and basis matrices at the nodes.
+
+        Dense in the number of control points (O(n^2) memory, n + 1 interpolations): for the
+        search over weights only, which :func:`optimize_jerk` limits to small problems.
+        """
         u = self.times[1:-1]
         orders = 1 if self.degree == 3 else 2
         end_derivatives = np.moveaxis(self.junction_inputs[:orders], 0, 1)       # (2, r, columns)
@@ -186,7 +212,20 @@ class JerkProblem:
             Only with ``gradient``: d cost / d w, by the envelope theorem (the parameters are optimal,
             so only the explicit dependence on the weights counts).
         """
+        if self.weight_count and self._weight_map is None:
+            self.prepare_weight_search()
         jerk, quadrature, tangents = self._jerk(weights, gradient)
+        cost, parameters = self._least_squares(jerk, quadrature)
+        if not gradient:
+            return cost, parameters
+        dof = self.dof
+        combination = np.concatenate([np.eye(dof), parameters])                        # (columns, dof)
+        joint_jerk = jerk @ combination                                                # (nodes, dof)
+        cost_gradient = 2 * np.einsum('n,nj,knj->k', quadrature, joint_jerk, tangents @ combination)
+        return cost, parameters, cost_gradient
+
+    def _least_squares(self, jerk, quadrature):
+        """Each joint's best junction parameters from the columns' jerk at quadrature nodes."""
         gram = jerk.T @ (quadrature[:, None] * jerk)
         dof = self.dof
         coupling = gram[dof:, :dof]
@@ -194,13 +233,7 @@ class JerkProblem:
             parameters = -np.linalg.solve(gram[dof:, dof:], coupling)
         except np.linalg.LinAlgError as error:
             raise PlanningError(f"jerk optimisation: singular junction system ({error})") from error
-        cost = float(np.trace(gram[:dof, :dof]) + np.sum(coupling * parameters))
-        if not gradient:
-            return cost, parameters
-        combination = np.concatenate([np.eye(dof), parameters])                        # (columns, dof)
-        joint_jerk = jerk @ combination                                                # (nodes, dof)
-        cost_gradient = 2 * np.einsum('n,nj,knj->k', quadrature, joint_jerk, tangents @ combination)
-        return cost, parameters, cost_gradient
+        return float(np.trace(gram[:dof, :dof]) + np.sum(coupling * parameters)), parameters
 
     def states(self, parameters):
         """Junction (velocities, accelerations), each shape (2, dof), from the least-squares parameters."""
@@ -232,19 +265,41 @@ def optimize_jerk(times, positions, degree, initial_weights=None, bounds=WEIGHT_
     junction_states : (velocities, accelerations), each ndarray shape (2, dof)
     report : dict
         ``jerk_integral``, ``initial_jerk_integral`` (the best junction states at the initial weights),
-        ``iterations``, ``evaluations``, ``converged``.
+        ``weight_search`` (``'done'`` or why it was skipped), ``iterations``, ``evaluations``,
+        ``converged``.
+
+    Notes
+    -----
+    The junction states are always optimal (closed form, O(n)). The weight search runs when it can
+    pay and stays affordable:
+
+    * degree 5 from equal weights: skipped, because the result is then already the min-jerk
+      interpolant, the global lower bound (module Notes);
+    * more than ``WEIGHT_SEARCH_MAX_WAYPOINTS`` waypoints: skipped, because its cost grows as n^3
+      (dense weight map and quasi-Newton updates; 40 waypoints take seconds). The weights stay as
+      given; the trajectory is still the best 5-B-5 for them.
     """
     problem = JerkProblem(times, positions, degree)
-    if not problem.weight_count:
-        cost, parameters = problem.solve(None)
-        return None, problem.states(parameters), {
-            'jerk_integral': cost, 'initial_jerk_integral': cost, 'iterations': 0, 'evaluations': 1,
-            'converged': True}
+    n = positions.shape[0]
     start = np.ones(problem.weight_count) if initial_weights is None else np.asarray(initial_weights)
-    log_bounds = np.log(bounds)
-    start = np.clip(np.log(start), *log_bounds)
-    initial_cost, _ = problem.solve(np.exp(start))
+    if problem.weight_count:
+        log_bounds = np.log(bounds)
+        start = np.exp(np.clip(np.log(start), *log_bounds))
+    skip = None
+    if not problem.weight_count:
+        skip = 'no NURBS (n = 3)'
+    elif degree == 5 and np.ptp(start) == 0:
+        skip = 'not needed: degree 5 with equal weights is the min-jerk interpolant'
+    elif n > WEIGHT_SEARCH_MAX_WAYPOINTS:
+        skip = f'too large: n = {n} > {WEIGHT_SEARCH_MAX_WAYPOINTS} waypoints'
+    if skip is not None:
+        cost, parameters = problem.solve_fixed(start if problem.weight_count else None)
+        return (start if problem.weight_count else None), problem.states(parameters), {
+            'jerk_integral': cost, 'initial_jerk_integral': cost, 'weight_search': f'skipped: {skip}',
+            'iterations': 0, 'evaluations': 1, 'converged': True}
+    initial_cost, _ = problem.solve(start)
     scale = initial_cost if initial_cost > 0 else 1.0
+
     def objective(log_weights):
         weights = np.exp(log_weights)
         cost, _, cost_gradient = problem.solve(weights, gradient=True)
@@ -252,13 +307,13 @@ def optimize_jerk(times, positions, degree, initial_weights=None, bounds=WEIGHT_
 
     # SLSQP: bounded quasi-Newton that needs the fewest cost evaluations here (measured against
     # L-BFGS-B and TNC on the benchmark's problems, same optimum to 1e-3).
-    result = minimize(objective, start, jac=True, method='SLSQP',
+    result = minimize(objective, np.log(start), jac=True, method='SLSQP',
                       bounds=[tuple(log_bounds)] * problem.weight_count,
                       options={'ftol': 1e-10, 'maxiter': 200})
     weights = np.exp(result.x)
     cost, parameters = problem.solve(weights)
     if cost > initial_cost:       # never return worse than where the search started
-        weights, (cost, parameters) = np.exp(start), problem.solve(np.exp(start))
+        weights, (cost, parameters) = start, problem.solve(start)
     return weights, problem.states(parameters), {
-        'jerk_integral': cost, 'initial_jerk_integral': initial_cost, 'iterations': int(result.nit),
-        'evaluations': int(result.nfev), 'converged': bool(result.success)}
+        'jerk_integral': cost, 'initial_jerk_integral': initial_cost, 'weight_search': 'done',
+        'iterations': int(result.nit), 'evaluations': int(result.nfev), 'converged': bool(result.success)}
