@@ -1,11 +1,18 @@
 """The Jazzy entry point shared by the project's console scripts (planner_node, bridge_node)."""
+import signal
+import threading
+
 import rclpy
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+# How often the main loop looks at the stop flag while no callback is due (s).
+STOP_CHECK_PERIOD = 0.1
 
 
 def spin_node(node_factory, logger_name, args=None):
-    """Initialise rclpy, spin one node until shutdown or Ctrl-C, then clean up.
+    """Initialise rclpy, spin one node until SIGINT, SIGTERM or shutdown, then clean up.
 
     Parameters
     ----------
@@ -20,18 +27,33 @@ def spin_node(node_factory, logger_name, args=None):
     -------
     int
         Exit status: 0 after a normal shutdown, 1 when a parameter override was invalid.
+
+    Notes
+    -----
+    rclpy's own signal handlers shut the context down from outside the executor, which races with a
+    callback in flight ("failed to initialize wait set", "publisher's context is invalid", seen in
+    about one stop in six). Here SIGINT and SIGTERM only set a flag; the executor finishes the
+    callback it is in, the loop sees the flag, and the node is destroyed before rclpy shuts down.
     """
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    previous = {number: signal.signal(number, lambda *_: stop.set())
+                for number in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         node = node_factory()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=STOP_CHECK_PERIOD)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterException as error:
         rclpy.logging.get_logger(logger_name).fatal(f"invalid parameters: {error}")
         return 1
     finally:
+        for number, handler in previous.items():
+            signal.signal(number, handler)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
