@@ -357,7 +357,8 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
     and touches at most p + 1 neighbouring ones. Rows are ordered as in
     ``scipy.interpolate.make_interp_spline`` -- first point, start derivatives of order 1..r, interior
     points, end derivatives of order r..1, last point -- which keeps the matrix banded; it is solved
-    with ``scipy.linalg.solve_banded`` (LAPACK gbsv, partial pivoting). Cost O(m p^2 dim).
+    with LAPACK's banded gbsv (``scipy.linalg.lapack.dgbsv``, what ``solve_banded`` calls; partial
+    pivoting). Cost O(m p^2 dim).
 
     **Knot vector.** Clamped: ``p + 1`` copies of ``u[0]`` and of ``u[-1]``, with ``n - p - 1`` interior
     knots:
