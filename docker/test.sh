@@ -146,14 +146,16 @@ standin_fresh() {
   built=$(image_label "$STANDIN_IMAGE" org.fivebfive.standin.built)
   [ "$recipe" = "$standin_recipe" ] && [ $(($(date +%s) - ${built:-0})) -lt $((STANDIN_MAX_AGE_DAYS * 86400)) ]
 }
-if timeout 60 "$ENGINE" pull -q "$BASE_IMAGE" >"$WORK_DIR/pull.log" 2>&1; then
+# The test reaches no registry unless asked (CONTAINER_TEST_PULL=1, for machines that have one):
+# here only PyPI and Debian's archive are reachable, so the base comes from a local copy or is built.
+if [ "${CONTAINER_TEST_PULL:-0}" = 1 ] && timeout 60 "$ENGINE" pull -q "$BASE_IMAGE" >"$WORK_DIR/pull.log" 2>&1; then
   python_image=$BASE_IMAGE
   echo "pulled $BASE_IMAGE"
 elif image_exists "$BASE_IMAGE"; then
   python_image=$BASE_IMAGE
-  echo "cannot pull $BASE_IMAGE; using the copy pulled before"
+  echo "using the local $BASE_IMAGE"
 else
-  echo "cannot pull $BASE_IMAGE ($(tail -n 1 "$WORK_DIR/pull.log" | cut -c1-160))"
+  echo "no local $BASE_IMAGE (set CONTAINER_TEST_PULL=1 to pull it from a registry)"
   python_image=$STANDIN_IMAGE
   # One run builds the stand-in while a concurrent run waits for it.
   exec {lock}>"$STATE_DIR/standin.lock"
@@ -224,20 +226,14 @@ done_step
 
 # ---------------------------------------------------------------------------------------------------
 step "stop the nodes (SIGTERM)"
-# Reported, not failed on, unless CONTAINER_TEST_STRICT_STOP=1: the nodes' SIGTERM path still loses
-# rclpy's shutdown race now and then (exit 1 with RCLError "context is invalid"), which says nothing
-# about the image.
+# A clean stop is part of what the image must do (the nodes take SIGTERM between callbacks).
 for name in "$PLANNER" "$BRIDGE"; do
   stop_start=$SECONDS
   "$ENGINE" stop -t 10 "$name" >/dev/null 2>&1
   code=$("$ENGINE" inspect --format '{{.State.ExitCode}}' "$name")
-  if [ "$code" = 0 ]; then
-    echo "ok  $name exited cleanly (status 0) $((SECONDS - stop_start)) s after SIGTERM"
-  else
-    echo "warn $name: status $code $((SECONDS - stop_start)) s after SIGTERM (137: killed after 10 s);" \
-      "its last log line: $("$ENGINE" logs --tail 1 "$name" 2>&1)"
-    [ "${CONTAINER_TEST_STRICT_STOP:-0}" = 0 ] || fail "$name did not stop cleanly on SIGTERM"
-  fi
+  [ "$code" = 0 ] || fail "$name: status $code $((SECONDS - stop_start)) s after SIGTERM (137: killed" \
+    "after 10 s); its last log line: $("$ENGINE" logs --tail 1 "$name" 2>&1)"
+  echo "ok  $name exited cleanly (status 0) $((SECONDS - stop_start)) s after SIGTERM"
 done
 done_step
 
