@@ -6,8 +6,8 @@ from fivebfive_planner.core import Limits, plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.sim import (
-    BLEND_TIME, HermiteTrajectory, YoubotSim, benchmark_motion, default_urdf_path,
-    measure_real_time_factor, quintic_hermite_coefficients)
+    BLEND_TIME, HermiteTrajectory, YoubotSim, _extreme_times, benchmark_motion, default_urdf_path,
+    measure_real_time_factor)
 
 # A youBot pick-and-place-like tour in DH angles (rad): candle, three poses across the ranges, back up.
 WAYPOINTS = np.array([
@@ -62,14 +62,8 @@ def test_hermite_matches_every_sample_from_both_sides(rng):
     for got, expected in zip(trajectory(times), samples):
         np.testing.assert_allclose(got, expected, atol=1e-12)
     # From the left: each interval's polynomial ends at the next sample.
-    coefficients = quintic_hermite_coefficients(times, *samples)
-    h = np.diff(times)[:, None, None]
-    powers = np.arange(6)[None, :, None]
-    ends = [(coefficients * h ** powers).sum(axis=1),
-            (coefficients[:, 1:] * powers[:, 1:] * h ** (powers[:, 1:] - 1)).sum(axis=1),
-            (coefficients[:, 2:] * powers[:, 2:] * (powers[:, 2:] - 1) * h ** (powers[:, 2:] - 2)).sum(axis=1)]
-    for got, expected in zip(ends, samples):
-        np.testing.assert_allclose(got, expected[1:], atol=1e-9)
+    for nu, expected in enumerate(samples):
+        np.testing.assert_allclose(trajectory.trajectory.one_sided(times[1:], nu, 'left'), expected[1:], atol=1e-9)
 
 
 def test_hermite_reproduces_a_quintic_exactly(rng):
@@ -163,8 +157,9 @@ def test_tracks_the_5b5_plan_of_the_default_waypoints():
     assert np.all(report.rms_error <= RMS_GOAL), report.rms_error
     assert np.all(report.max_error <= RMS_GOAL), report.max_error
     assert np.all(report.final_error <= FINAL_GOAL), report.final_error
+    # The efforts stayed within the limits: the clamp never acted (peak_effort <= max_effort could not
+    # fail, the applied torque is clamped).
     np.testing.assert_array_equal(report.saturated_steps, 0)
-    assert np.all(report.peak_effort <= YOUBOT.max_effort)
     # Gravity and motion load joints 2-4 for real.
     assert np.all(report.peak_effort[1:4] > 0.5) and np.all(report.effort_squared_integral[1:4] > 0)
     np.testing.assert_allclose(final_positions, waypoints[-1], atol=FINAL_GOAL)
@@ -220,20 +215,40 @@ def test_small_start_offset_is_blended_out_without_a_jump(sim):
                                HermiteTrajectory.from_samples(times, *states)(sim.time).positions, atol=1e-12)
 
 
-def test_a_later_first_sample_starts_from_the_commanded_state(sim):
-    goal = WAYPOINTS[1]
-    sim.follow([2.0], [goal], [np.zeros(5)], [np.zeros(5)])
-    np.testing.assert_allclose(sim.commanded_state().positions, YOUBOT.candle_positions)
+def test_a_later_first_sample_near_the_commanded_state_is_reached_from_it(sim):
+    start = YOUBOT.candle_positions + [0.01, -0.01, 0.0, 0.015, 0.0]
+    times, *states = rest_to_rest(start, WAYPOINTS[1], 2.0)
+    sim.follow(times + 1.0, *states)
+    np.testing.assert_allclose(sim.commanded_state().positions, YOUBOT.candle_positions, atol=1e-12)
+    sim.run(1.0)
+    np.testing.assert_allclose(sim.commanded_state().positions, start, atol=1e-12)
     sim.run(2.2)
-    np.testing.assert_allclose(sim.joint_states().positions, goal, atol=FINAL_GOAL)
+    (report,) = sim.take_reports()
+    np.testing.assert_array_equal(report.saturated_steps, 0)
+    np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[1], atol=FINAL_GOAL)
 
 
 def test_positions_only_come_to_rest_at_every_sample(sim):
-    sim.follow([1.5, 3.0], [WAYPOINTS[1], WAYPOINTS[2]])
+    sim.follow([0.0, 1.5, 3.0], [YOUBOT.candle_positions, WAYPOINTS[1], WAYPOINTS[2]])
     sim.run(1.5)
     np.testing.assert_allclose(sim.commanded_state().velocities, 0.0, atol=1e-9)
     sim.run(1.7)
     np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[2], atol=FINAL_GOAL)
+
+
+def test_a_short_blend_lasts_its_full_time(sim):
+    # The command is 10 ms long, the offset is still blended out over BLEND_TIME, not in 10 ms.
+    offset = np.array([0.0, 0.015, 0.0, 0.0, 0.0])
+    target = YOUBOT.candle_positions + offset
+    sim.follow([0.0, 0.01], [target, target])
+    sim.run(BLEND_TIME / 2)
+    assert sim.is_executing
+    halfway = sim.commanded_state().positions[1] - YOUBOT.candle_positions[1]
+    assert 0.3 * offset[1] < halfway < 0.7 * offset[1]
+    sim.run(BLEND_TIME)
+    (report,) = sim.take_reports()
+    assert report.completed and report.duration == pytest.approx(BLEND_TIME, abs=2 * sim.time_step)
+    np.testing.assert_allclose(sim.joint_states().positions, target, atol=FINAL_GOAL)
 
 
 # --- rejections leave the running trajectory alone ---
@@ -261,6 +276,28 @@ def test_rejects_a_jump(running):
     still_completes(running)
 
 
+@pytest.mark.parametrize('first_time', [0.1, 2.0])
+def test_rejects_a_jump_to_a_later_first_point(running, first_time):
+    # The reviewer's case: a 0.08 rad step reached in 0.1 s saturated the efforts when it was accepted.
+    current = running.commanded_state().positions
+    target = current + [0, 0.08, 0, 0, 0]
+    with pytest.raises(ValueError, match=r"first point's position of arm_joint_2 is \+0.0800 rad away"):
+        running.follow([first_time, first_time + 0.1], [target, target])
+    still_completes(running)
+
+
+def test_rejects_a_connection_beyond_the_effort_limits(sim):
+    # Within the position tolerance, but reached in 30 ms: about 120 rad/s^2 on joint 2.
+    target = YOUBOT.candle_positions + [0, 0.019, 0, 0, 0]
+    with pytest.raises(ValueError, match=r"reaching the first point at t = 0.030 s from the commanded state "
+                                         r"needs [+-]\d+\.\d\d N m on arm_joint_2 at t = 0.\d{3} s, beyond its "
+                                         r"effort limit 9.5 N m"):
+        sim.follow([0.03, 1.0], [target, target])
+    assert not sim.is_executing
+    sim.follow([1.0, 2.0], [target, target])   # the same offset over 1 s is gentle
+    assert sim.is_executing
+
+
 def test_rejects_a_velocity_jump(running):
     current = running.commanded_state()
     times, positions, velocities, accelerations = rest_to_rest(current.positions, WAYPOINTS[2], 2.0)
@@ -272,16 +309,35 @@ def test_rejects_a_velocity_jump(running):
 def test_rejects_a_trajectory_beyond_the_position_range(sim):
     goal = YOUBOT.candle_positions.copy()
     goal[1] = YOUBOT.position_upper[1] + 0.1
-    with pytest.raises(ValueError, match=r'position of arm_joint_2 reaches 2.705\d rad at t = 2.\d{3} s, outside its limits'):
+    with pytest.raises(ValueError, match=r'position of arm_joint_2 reaches 2.8053 rad at t = 3.000 s, outside its '
+                                         r'limits \[-0.0000, 2.7053\] rad'):
         sim.follow(*rest_to_rest(YOUBOT.candle_positions, goal, 3.0))
     assert not sim.is_executing
 
 
 def test_rejects_a_trajectory_over_the_velocity_limit(running):
     current = running.commanded_state()
-    with pytest.raises(ValueError, match=r'velocity of arm_joint_1 reaches .* outside its limits'):
-        running.follow([0.3], [current.positions + [1.0, 0, 0, 0, 0]])
+    rest = np.zeros(5)
+    with pytest.raises(ValueError, match=r'velocity of arm_joint_1 reaches \d.\d{4} rad/s at t = 0.\d{3} s, '
+                                         r'outside its limits \[-1.5724, 1.5724\] rad/s'):
+        running.follow([0.0, 0.3], [current.positions, current.positions + [1.0, 0, 0, 0, 0]],
+                       [current.velocities, rest], [current.accelerations, rest])
     still_completes(running)
+
+
+def test_the_velocity_check_finds_a_peak_between_samples(sim):
+    # Two samples at rest 1.6 s apart: the quintic between them peaks at 15/8 * 1.35 / 1.6 = 1.58 rad/s,
+    # over joint 1's limit, though both samples are at rest.
+    start = YOUBOT.candle_positions
+    with pytest.raises(ValueError, match=r'velocity of arm_joint_1 reaches 1.5820 rad/s at t = 0.800 s'):
+        sim.follow([0.0, 1.6], [start, start + [1.35, 0, 0, 0, 0]])
+
+
+def test_the_limit_check_costs_points_not_duration(sim):
+    # A day-long hold: a control-grid check would evaluate 86.4 million steps.
+    start = YOUBOT.candle_positions
+    sim.follow([0.0, 86_400.0], [start, start])
+    assert sim.is_executing
 
 
 def test_rejects_a_trajectory_that_does_not_end_at_rest(sim):
@@ -293,7 +349,7 @@ def test_rejects_a_trajectory_that_does_not_end_at_rest(sim):
     ([], np.zeros((0, 5)), r'times must hold at least one sample'),
     ([-1.0, 0.0], np.zeros((2, 5)), r'times must be >= 0 \(relative to now\), got times\[0\]=-1.0'),
     ([0.0, 1.0], np.zeros((2, 4)), r'positions must have shape \(2, 5\) for 2 times, got shape \(2, 4\)'),
-    ([[0.0]], np.zeros((1, 5)), r'times must have shape \(m,\), got shape \(1, 1\)'),
+    ([[0.0]], np.zeros((1, 5)), r'times must have 1 dimension\(s\), got shape \(1, 1\)'),
     ([1.0], [[np.inf, 0, 0, 0, 0]], r'positions must be finite, got inf at index \(0, 0\)'),
 ])
 def test_rejects_bad_samples(sim, times, positions, match):
@@ -346,3 +402,34 @@ def test_benchmark_motion_is_smooth_at_rest_and_within_limits(seconds):
 def test_measure_real_time_factor_reports_a_positive_ratio():
     factor = measure_real_time_factor(sim_duration=0.2)
     assert np.isfinite(factor) and factor > 0
+
+
+@pytest.mark.parametrize('margin', [0.0, 0.5])
+def test_extreme_times_hold_every_peak_of_the_interpolant(rng, margin):
+    # Random samples: the peaks lie between them. With bounds at (or inside) the samples' own range,
+    # pieces are searched for roots; the dense grid must find nothing beyond the values at the times.
+    times = np.cumsum(rng.uniform(0.05, 0.5, 30))
+    command = HermiteTrajectory.from_samples(times, *(rng.normal(size=(30, 5)) for _ in range(3)))
+    for curve in (command.ppoly, command.ppoly.derivative()):
+        dense = curve(np.linspace(times[0], times[-1], 200_001))
+        middle = (dense.max(axis=0) + dense.min(axis=0)) / 2
+        half = (dense.max(axis=0) - dense.min(axis=0)) / 2 * (1 - margin)
+        found = curve(_extreme_times(curve, middle - half, middle + half))
+        assert np.all(found.max(axis=0) >= dense.max(axis=0) - 1e-12)
+        assert np.all(found.min(axis=0) <= dense.min(axis=0) + 1e-12)
+
+
+def test_extreme_times_search_only_pieces_that_may_leave_the_bounds():
+    times = np.linspace(0.0, 1.0, 11)
+    positions, velocities = np.zeros((11, 1)), np.zeros((11, 1))
+    positions[5], velocities[5] = 0.5, 1.0     # still rising at t = 0.5: the peak is inside (0.5, 0.6)
+    command = HermiteTrajectory.from_samples(times, positions, velocities, np.zeros((11, 1)))
+    dense = np.linspace(0.0, 1.0, 100_001)
+    peak = command.ppoly(dense).max()
+    extra = np.setdiff1d(_extreme_times(command.ppoly, np.array([-0.4]), np.array([0.4])), times)
+    assert extra.size == 1 and 0.5 < extra[0] < 0.6
+    # The root is the true peak: the 10 us grid can only come close from below.
+    assert peak > 0.5 and peak <= command.ppoly(extra)[0, 0] <= peak + 1e-8
+    # Far enough above the peak, no piece's Bernstein hull reaches the bound: the breakpoints suffice.
+    np.testing.assert_array_equal(_extreme_times(command.ppoly, np.array([-2 * peak]), np.array([2 * peak])),
+                                  times)

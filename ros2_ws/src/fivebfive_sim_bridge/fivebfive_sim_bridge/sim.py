@@ -33,14 +33,20 @@ says, and the error obeys a known second-order law.
 Semantics
 ---------
 * Idle: the controller holds the last commanded position against gravity.
-* A new trajectory starts "now" (its ``times`` are relative). If its first sample is at t = 0 it must
+* A new trajectory starts "now" (its ``times`` are relative). Its first sample, whatever its time, must
   lie within ``start_tolerance`` (position) and ``start_velocity_tolerance`` of the current commanded
-  state; the small remaining offset is blended out over ``BLEND_TIME`` by a quintic, so the command stays
-  C2. If the first sample is later than 0, the current commanded state is prepended at t = 0.
-* A trajectory whose interpolated command leaves the position range or exceeds the velocity limit
-  anywhere is rejected (checked on the control grid), as is one that does not end at rest.
+  state: a jump is a mechanical shock. At t = 0 the small remaining offset is blended out over
+  ``BLEND_TIME`` by a quintic, so the command stays C2; a first sample later than 0 is reached from the
+  current commanded state by the quintic Hermite connection over ``[0, times[0]]``, which must also be
+  within the effort limits (inverse dynamics of the commanded motion at ``CONNECTION_EFFORT_SAMPLES``
+  times), so a short ``times[0]`` cannot turn the small offset into a shock.
+* A trajectory whose interpolated command (connection or blend included) leaves the position range or
+  exceeds the velocity limit anywhere is rejected, as is one that does not end at rest. The check is
+  exact and costs O(samples), not O(duration / time_step): each quintic piece's extremes are at its
+  ends or at the real roots of its derivative.
 * Accepting a trajectory preempts the running one, whose report then says ``completed=False``.
 """
+import math
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
@@ -49,8 +55,12 @@ from typing import NamedTuple
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
+from scipy.interpolate import PPoly
 
+from fivebfive_planner.core import Trajectory
+from fivebfive_planner.core._checks import finite_array, strictly_increasing
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.core.quintic import quintic_coefficients
 
 PACKAGE_NAME = 'fivebfive_sim_bridge'
 URDF_NAME = 'youbot_arm.urdf'
@@ -62,11 +72,13 @@ DEFAULT_DAMPING_RATIO = 1.0
 DEFAULT_START_TOLERANCE = 0.02
 DEFAULT_START_VELOCITY_TOLERANCE = 0.05
 BLEND_TIME = 0.25
+# A sample this close to BLEND_TIME ends the blend itself: a tiny extra piece would be ill-conditioned.
+BLEND_SNAP = 0.1 * BLEND_TIME
+# Times at which the connection to a first sample later than t = 0 is checked against the effort limits.
+CONNECTION_EFFORT_SAMPLES = 33
 # Interpolating between samples may overshoot a limit the samples touch by a hair.
 POSITION_SLACK = 1e-6
 VELOCITY_SLACK = 1e-3
-# Longest span of the control grid checked at once (bounds the memory of the limit check).
-CHECK_CHUNK = 20000
 # Control steps whose command is interpolated at once.
 STEP_BLOCK = 200
 
@@ -98,47 +110,50 @@ def default_urdf_path():
     return installed
 
 
-def _finite(name, value, shape_rule, ndim):
-    array = np.asarray(value, dtype=float)
-    if array.ndim != ndim:
-        raise ValueError(f"{name} must have shape {shape_rule}, got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
-        index = tuple(int(i) for i in np.argwhere(~np.isfinite(array))[0])
-        raise ValueError(f"{name} must be finite, got {float(array[index])} at index {index}")
-    return array
+def _bernstein_matrix(degree):
+    """``B[i, j] = C(i, j) / C(degree, j)``: power-basis coefficients on [0, 1] to Bernstein ones."""
+    return np.array([[math.comb(i, j) / math.comb(degree, j) if j <= i else 0.0 for j in range(degree + 1)]
+                     for i in range(degree + 1)])
 
 
-def quintic_hermite_coefficients(times, positions, velocities, accelerations):
-    """Per-interval quintic coefficients matching position, velocity and acceleration at both ends.
+def _extreme_times(curve, lower, upper):
+    """Times at which a piecewise polynomial takes its extreme values, where they could leave bounds.
 
     Parameters
     ----------
-    times : ndarray, shape (m,)
-        Strictly increasing (s), m >= 2.
-    positions, velocities, accelerations : ndarray, shape (m, dof)
-        rad, rad/s, rad/s^2.
+    curve : scipy.interpolate.PPoly
+        Coefficients shape (k, m, dof).
+    lower, upper : ndarray, shape (dof,)
 
     Returns
     -------
-    ndarray, shape (m - 1, 6, dof)
-        ``c[k, j]`` multiplies ``(t - times[k])**j`` on interval k.
+    ndarray, shape (n,)
+        The breakpoints and, on every piece that could leave ``[lower, upper]``, the real roots of the
+        derivative (s), sorted.
 
     Notes
     -----
-    With ``h`` the interval length and ``D = p1 - p0``:
-    ``c3 = (20 D - (8 v1 + 12 v0) h - (3 a0 - a1) h^2) / (2 h^3)``,
-    ``c4 = (-30 D + (14 v1 + 16 v0) h + (3 a0 - 2 a1) h^2) / (2 h^4)``,
-    ``c5 = (12 D - 6 (v1 + v0) h - (a0 - a1) h^2) / (2 h^5)``.
+    A piece's extremes are at its ends or where its derivative is zero. Roots are costly (an eigenvalue
+    problem per piece and joint), so they are sought only on pieces whose Bernstein coefficients (on
+    the piece, a polynomial lies between its smallest and largest one) leave the bounds: O(m) work, and
+    root finding on the few pieces near a limit.
     """
-    h = np.diff(times)[:, None]
-    p0, p1 = positions[:-1], positions[1:]
-    v0, v1 = velocities[:-1], velocities[1:]
-    a0, a1 = accelerations[:-1], accelerations[1:]
-    rise = p1 - p0
-    c3 = (20 * rise - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h ** 2) / (2 * h ** 3)
-    c4 = (-30 * rise + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h ** 2) / (2 * h ** 4)
-    c5 = (12 * rise - 6 * (v1 + v0) * h - (a0 - a1) * h ** 2) / (2 * h ** 5)
-    return np.stack([p0, v0, a0 / 2, c3, c4, c5], axis=1)
+    coefficients, x = curve.c, curve.x
+    lengths = np.diff(x)
+    degree = coefficients.shape[0] - 1
+    # Power-basis coefficients in s = (t - x_i) / h_i, lowest power first: shape (degree + 1, m, dof).
+    scaled = coefficients[::-1] * lengths[None, :, None] ** np.arange(degree + 1)[:, None, None]
+    bernstein = np.tensordot(_bernstein_matrix(degree), scaled, axes=1)
+    suspect = np.flatnonzero(((bernstein.max(axis=0) > upper) | (bernstein.min(axis=0) < lower)).any(axis=1))
+    if suspect.size == 0:
+        return x
+    # The suspect pieces side by side (coefficients are local to each piece, so only the breakpoints move).
+    packed_x = np.concatenate([[0.0], np.cumsum(lengths[suspect])])
+    packed = PPoly.construct_fast(coefficients[:, suspect], packed_x)
+    roots = np.concatenate(list(packed.derivative().roots(extrapolate=False)))
+    roots = roots[np.isfinite(roots)]
+    piece = np.clip(np.searchsorted(packed_x, roots, side='right') - 1, 0, suspect.size - 1)
+    return np.unique(np.concatenate([x, x[suspect[piece]] + roots - packed_x[piece]]))
 
 
 class CommandState(NamedTuple):
@@ -152,26 +167,25 @@ class CommandState(NamedTuple):
 class HermiteTrajectory:
     """Quintic Hermite interpolation through samples (position, velocity, acceleration at each time).
 
-    Construct with :meth:`from_samples` (validated); the constructor takes checked arrays.
+    Construct with :meth:`from_samples` (validated); the constructor takes a checked piecewise
+    polynomial.
 
     Parameters
     ----------
-    times : ndarray, shape (m,)
-        Strictly increasing (s), m >= 2.
-    coefficients : ndarray, shape (m - 1, 6, dof)
-        From :func:`quintic_hermite_coefficients`.
-    final_position : ndarray, shape (dof,)
+    ppoly : scipy.interpolate.PPoly
+        Quintic pieces between the sample times, coefficients shape (6, m - 1, dof).
 
     Notes
     -----
-    Before ``times[0]`` the first sample's state applies; after ``times[-1]`` the final position is
-    held with zero velocity and acceleration.
+    Each piece is the core's quintic with the samples' position, velocity and acceleration at both ends
+    (:func:`fivebfive_planner.core.quintic.quintic_coefficients`); outside the sample times the
+    nearer end's position is held with zero velocity and acceleration
+    (:class:`fivebfive_planner.core.Trajectory`).
     """
 
-    def __init__(self, times, coefficients, final_position):
-        self.times = times
-        self._coefficients = coefficients
-        self._final_position = final_position
+    def __init__(self, ppoly):
+        self.ppoly = ppoly
+        self.trajectory = Trajectory(ppoly)
 
     @classmethod
     def from_samples(cls, times, positions, velocities, accelerations):
@@ -183,45 +197,33 @@ class HermiteTrajectory:
             Strictly increasing (s), m >= 2.
         positions, velocities, accelerations : array_like, shape (m, dof)
         """
-        times = _finite('times', times, '(m,)', 1)
+        times = finite_array('times', times, ndim=1)
         if times.shape[0] < 2:
             raise ValueError(f"times must hold at least 2 samples, got {times.shape[0]}")
-        steps = np.diff(times)
-        if np.any(steps <= 0):
-            i = int(np.argmax(steps <= 0))
-            raise ValueError(f"times must be strictly increasing, got times[{i}]={float(times[i])!r} "
-                             f"and times[{i + 1}]={float(times[i + 1])!r}")
-        arrays = [_finite(name, value, '(m, dof)', 2) for name, value in
+        strictly_increasing('times', times)
+        arrays = [finite_array(name, value, ndim=2) for name, value in
                   (('positions', positions), ('velocities', velocities), ('accelerations', accelerations))]
         for name, array in zip(('positions', 'velocities', 'accelerations'), arrays):
             if array.shape != arrays[0].shape or array.shape[0] != times.shape[0]:
                 raise ValueError(f"{name} has shape {array.shape}, expected ({times.shape[0]}, dof) like "
                                  f"positions {arrays[0].shape} and times {times.shape}")
-        return cls(times, quintic_hermite_coefficients(times, *arrays), arrays[0][-1].copy())
+        q, v, a = arrays
+        coefficients = quintic_coefficients(q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:], np.diff(times)[:, None])
+        return cls(PPoly.construct_fast(coefficients[:, 0], times))
+
+    @property
+    def times(self):
+        """ndarray, shape (m,): the sample times (s)."""
+        return self.trajectory.breakpoints
 
     @property
     def end_time(self):
         """float: time of the last sample (s)."""
-        return float(self.times[-1])
+        return self.trajectory.end_time
 
     def __call__(self, t):
         """Commanded state at time(s) ``t`` (s): fields shape (dof,) for a scalar, (k, dof) for (k,)."""
-        t = np.asarray(t, dtype=float)
-        flat = np.atleast_1d(t)
-        clipped = np.clip(flat, self.times[0], self.times[-1])
-        index = np.clip(np.searchsorted(self.times, clipped, side='right') - 1, 0, len(self.times) - 2)
-        tau = (clipped - self.times[index])[:, None]
-        c = self._coefficients[index]
-        positions = c[:, 0] + tau * (c[:, 1] + tau * (c[:, 2] + tau * (c[:, 3] + tau * (c[:, 4] + tau * c[:, 5]))))
-        velocities = c[:, 1] + tau * (2 * c[:, 2] + tau * (3 * c[:, 3] + tau * (4 * c[:, 4] + tau * 5 * c[:, 5])))
-        accelerations = 2 * c[:, 2] + tau * (6 * c[:, 3] + tau * (12 * c[:, 4] + tau * 20 * c[:, 5]))
-        after = flat > self.times[-1]
-        positions[after] = self._final_position
-        velocities[after] = 0.0
-        accelerations[after] = 0.0
-        if t.ndim == 0:
-            return CommandState(positions[0], velocities[0], accelerations[0])
-        return CommandState(positions, velocities, accelerations)
+        return CommandState(*(self.trajectory(t, nu) for nu in range(3)))
 
 
 class JointStates(NamedTuple):
@@ -269,9 +271,8 @@ class ExecutionReport:
 class _Execution:
     """Running totals of one trajectory's execution."""
 
-    def __init__(self, command, blend, start_time, dof):
+    def __init__(self, command, start_time, dof):
         self.command = command
-        self.blend = blend
         self.start_time = start_time
         self._block_start = 0
         self._block = None
@@ -287,11 +288,7 @@ class _Execution:
         return self.start_time + self.command.end_time
 
     def desired(self, now):
-        local = now - self.start_time
-        state = self.command(local)
-        if self.blend is None:
-            return state
-        return CommandState(*(a + b for a, b in zip(state, self.blend(local))))
+        return self.command(now - self.start_time)
 
     def desired_at_step(self, step, time_step):
         """The command at the ``step``-th control step since the start, evaluated in blocks (fast)."""
@@ -334,7 +331,7 @@ class YoubotSim:
     damping_ratio : float
         Closed-loop ``zeta``.
     start_tolerance : float
-        Largest position offset (rad) of a trajectory's t = 0 sample from the commanded state.
+        Largest position offset (rad) of a trajectory's first sample from the commanded state.
     start_velocity_tolerance : float
         Largest velocity offset (rad/s) there, and largest final velocity of a trajectory.
 
@@ -417,7 +414,7 @@ class YoubotSim:
             Wrong shape, not finite, or outside a joint's range.
         """
         positions = YOUBOT.candle_positions if initial_positions is None else initial_positions
-        positions = _finite('initial_positions', positions, '(5,)', 1)
+        positions = finite_array('initial_positions', positions, ndim=1)
         if positions.shape != (len(self.joint_names),):
             raise ValueError(f"initial_positions must have shape (5,), got shape {positions.shape}")
         outside = (positions < self.position_lower) | (positions > self.position_upper)
@@ -495,64 +492,98 @@ class YoubotSim:
         Raises
         ------
         ValueError
-            Bad shapes or values, a t = 0 sample away from the commanded state, a command outside the
-            position range or over the velocity limit, or a final velocity that is not zero. The
-            running trajectory then carries on.
+            Bad shapes or values; a first sample away from the commanded state (at any time); a
+            connection to a later first sample beyond the effort limits; a command outside the
+            position range or over the velocity limit; a final velocity that is not zero. The running
+            trajectory then carries on.
         """
         dof = len(self.joint_names)
-        times = _finite('times', times, '(m,)', 1)
+        times = finite_array('times', times, ndim=1)
         if times.size == 0:
             raise ValueError("times must hold at least one sample, got none")
         if times[0] < 0:
             raise ValueError(f"times must be >= 0 (relative to now), got times[0]={float(times[0])!r}")
-        positions = _finite('positions', positions, '(m, 5)', 2)
+        positions = finite_array('positions', positions, ndim=2)
         if positions.shape != (times.size, dof):
             raise ValueError(f"positions must have shape ({times.size}, {dof}) for {times.size} times, "
                              f"got shape {positions.shape}")
         derivatives = []
         for name, value in (('velocities', velocities), ('accelerations', accelerations)):
-            array = np.zeros_like(positions) if value is None else _finite(name, value, '(m, 5)', 2)
+            array = np.zeros_like(positions) if value is None else finite_array(name, value, ndim=2)
             if array.shape != positions.shape:
                 raise ValueError(f"{name} must have shape {positions.shape} like positions, "
                                  f"got shape {array.shape}")
             derivatives.append(array)
         velocities, accelerations = derivatives
+        self._check_final_rest(velocities[-1])
         self._retire_if_done()
         current = self.commanded_state()
-        blend = None
+        self._check_start(positions[0], velocities[0], current)
         if times[0] == 0:
-            command = HermiteTrajectory.from_samples(times, positions, velocities, accelerations)
-            blend = self._start_blend(command, current)
+            command = self._blended(HermiteTrajectory.from_samples(times, positions, velocities, accelerations),
+                                    current)
         else:
             command = HermiteTrajectory.from_samples(
                 np.concatenate([[0.0], times]), np.vstack([current.positions, positions]),
                 np.vstack([current.velocities, velocities]),
                 np.vstack([current.accelerations, accelerations]))
-        self._check_final_rest(velocities[-1])
-        execution = _Execution(command, blend, self.time, dof)
-        self._check_limits(execution)
+            self._check_connection_effort(command, float(times[0]))
+        self._check_limits(command)
         if self._execution is not None:
             self._finish(completed=False)
-        self._execution = execution
+        self._execution = _Execution(command, self.time, dof)
 
-    def _start_blend(self, command, current):
-        first = command(0.0)
-        offset = CommandState(*(c - f for c, f in zip(current, first)))
+    def _check_start(self, first_positions, first_velocities, current):
+        """The first sample must be within tolerance of the commanded state, whatever its time."""
         for name, value, tolerance, unit in (
-                ('position', offset.positions, self.start_tolerance, 'rad'),
-                ('velocity', offset.velocities, self.start_velocity_tolerance, 'rad/s')):
+                ('position', current.positions - first_positions, self.start_tolerance, 'rad'),
+                ('velocity', current.velocities - first_velocities, self.start_velocity_tolerance, 'rad/s')):
             worst = int(np.argmax(np.abs(value)))
             if abs(value[worst]) > tolerance:
                 raise ValueError(
                     f"first point's {name} of {self.joint_names[worst]} is {-value[worst]:+.4f} {unit} away "
                     f"from the commanded state (tolerance {tolerance} {unit}): a jump is a mechanical shock")
+
+    @staticmethod
+    def _blended(command, current):
+        """``command`` plus a quintic that takes the offset ``current - command(0)`` to zero.
+
+        The blend lasts ``BLEND_TIME`` (or ends at a sample within ``BLEND_SNAP`` of it), also past the
+        end of a shorter command. The sum is quintic on every piece between the sample times and the
+        blend's end, so it is the Hermite interpolant of its own states there (exact, one piecewise
+        polynomial for the controller and the limit check).
+        """
+        offset = CommandState(*(c - f for c, f in zip(current, command(0.0))))
         if not any(np.any(value != 0) for value in offset):
-            return None
-        duration = min(BLEND_TIME, command.end_time)
+            return command
+        times = command.times
+        nearest = times[int(np.argmin(np.abs(times - BLEND_TIME)))]
+        duration = nearest if abs(nearest - BLEND_TIME) < BLEND_SNAP else BLEND_TIME
         zeros = np.zeros_like(offset.positions)
-        return HermiteTrajectory.from_samples(
+        blend = HermiteTrajectory.from_samples(
             [0.0, duration], [offset.positions, zeros], [offset.velocities, zeros],
             [offset.accelerations, zeros])
+        knots = np.union1d(times, [duration])
+        return HermiteTrajectory.from_samples(knots, *(c + b for c, b in zip(command(knots), blend(knots))))
+
+    def _check_connection_effort(self, command, duration):
+        """Reject a connection to a later first sample that needs more than the effort limits.
+
+        The torque is the inverse dynamics of the commanded motion (what the controller feeds forward
+        with zero tracking error), at ``CONNECTION_EFFORT_SAMPLES`` evenly spaced times of ``[0,
+        duration]``.
+        """
+        sample_times = np.linspace(0.0, duration, CONNECTION_EFFORT_SAMPLES)
+        state = command(sample_times)
+        torques = np.array([self._client.calculateInverseDynamics(self._body, q.tolist(), v.tolist(), a.tolist())
+                            for q, v, a in zip(*state)])
+        beyond = np.abs(torques) > self.max_effort
+        if np.any(beyond):
+            k, j = (int(i) for i in np.argwhere(beyond)[0])
+            raise ValueError(
+                f"reaching the first point at t = {duration:.3f} s from the commanded state needs "
+                f"{torques[k, j]:+.2f} N m on {self.joint_names[j]} at t = {sample_times[k]:.3f} s, beyond its "
+                f"effort limit {self.max_effort[j]:g} N m: give the first point a later time_from_start")
 
     def _check_final_rest(self, final_velocity):
         worst = int(np.argmax(np.abs(final_velocity)))
@@ -561,22 +592,26 @@ class YoubotSim:
                 f"last point's velocity of {self.joint_names[worst]} is {float(final_velocity[worst])!r} rad/s: a "
                 f"trajectory must end at rest (tolerance {self.start_velocity_tolerance} rad/s)")
 
-    def _check_limits(self, execution):
-        """Reject a command that leaves the range or breaks the velocity limit on the control grid."""
-        local_times = np.arange(0.0, execution.command.end_time + self.time_step, self.time_step)
-        for chunk in np.array_split(local_times, max(1, local_times.size // CHECK_CHUNK)):
-            state = execution.desired(execution.start_time + chunk)
-            for name, value, lower, upper, unit in (
-                    ('position', state.positions, self.position_lower - POSITION_SLACK,
-                     self.position_upper + POSITION_SLACK, 'rad'),
-                    ('velocity', state.velocities, -self.max_velocity * (1 + VELOCITY_SLACK),
-                     self.max_velocity * (1 + VELOCITY_SLACK), 'rad/s')):
-                outside = (value < lower) | (value > upper)
-                if np.any(outside):
-                    k, j = (int(i) for i in np.argwhere(outside)[0])
-                    raise ValueError(
-                        f"{name} of {self.joint_names[j]} reaches {value[k, j]:.4f} {unit} at t = {chunk[k]:.3f} s,"
-                        f" outside its limits [{lower[j]:.4f}, {upper[j]:.4f}] {unit}")
+    def _check_limits(self, command):
+        """Reject a command that leaves the range or breaks the velocity limit anywhere (exact).
+
+        Position is checked at the sample times and where the velocity is zero, velocity at the sample
+        times and where the acceleration is zero (:func:`_extreme_times`). Reports the worst excess.
+        """
+        position = command.ppoly
+        for name, curve, lower, upper, unit in (
+                ('position', position, self.position_lower - POSITION_SLACK,
+                 self.position_upper + POSITION_SLACK, 'rad'),
+                ('velocity', position.derivative(), -self.max_velocity * (1 + VELOCITY_SLACK),
+                 self.max_velocity * (1 + VELOCITY_SLACK), 'rad/s')):
+            times = _extreme_times(curve, lower, upper)
+            values = curve(times)
+            excess = np.maximum(values - upper, lower - values)
+            if np.any(excess > 0):
+                k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
+                raise ValueError(
+                    f"{name} of {self.joint_names[j]} reaches {values[k, j]:.4f} {unit} at t = {times[k]:.3f} s,"
+                    f" outside its limits [{lower[j]:.4f}, {upper[j]:.4f}] {unit}")
 
     # -- running ---------------------------------------------------------------------------------
     def step(self, steps=1):
