@@ -5,13 +5,20 @@ from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+from fivebfive_planner.conversions import to_joint_trajectory_msg
+from fivebfive_planner.core import Samples
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_sim_bridge.conversions import (
     accepted_diagnostics, clock_msg, joint_state_msg, point_stamped_msg, rejected_diagnostics,
-    report_diagnostics, report_from_diagnostics, time_msg, trajectory_from_msg, trajectory_msg)
+    report_diagnostics, report_from_diagnostics, time_msg, trajectory_from_msg)
 from fivebfive_sim_bridge.sim import ExecutionReport
 
 NAMES = list(YOUBOT.joint_names)
+MAX_POINTS, MAX_DURATION = 100, 60.0
+
+
+def convert(msg, max_points=MAX_POINTS, max_duration=MAX_DURATION):
+    return trajectory_from_msg(msg, NAMES, max_points, max_duration)
 
 
 def msg_of(times, positions, velocities=None, accelerations=None, names=NAMES):
@@ -32,7 +39,7 @@ def test_reorders_the_columns_into_the_simulator_order(rng):
     order = [4, 2, 0, 1, 3]
     msg = msg_of([0.0, 0.25, 1.5, 2.0], positions[:, order], velocities[:, order], accelerations[:, order],
                  names=[NAMES[j] for j in order])
-    samples = trajectory_from_msg(msg, NAMES)
+    samples = convert(msg)
     np.testing.assert_allclose(samples.times, [0.0, 0.25, 1.5, 2.0])
     np.testing.assert_array_equal(samples.positions, positions)
     np.testing.assert_array_equal(samples.velocities, velocities)
@@ -40,35 +47,41 @@ def test_reorders_the_columns_into_the_simulator_order(rng):
 
 
 def test_missing_derivatives_are_none():
-    samples = trajectory_from_msg(msg_of([1.0], np.zeros((1, 5))), NAMES)
+    samples = convert(msg_of([1.0], np.zeros((1, 5))))
     assert samples.velocities is None and samples.accelerations is None
 
 
 def test_nanosecond_times():
     msg = msg_of([0.0], np.zeros((1, 5)))
     msg.points[0].time_from_start = Duration(sec=2, nanosec=1)
-    assert trajectory_from_msg(msg, NAMES).times[0] == 2.000000001
+    assert convert(msg).times[0] == 2.000000001
 
 
 @pytest.mark.parametrize('edit, match', [
     (lambda m: setattr(m, 'joint_names', NAMES[1:] + ['gripper']),
-     r"exactly \[.*\] in any order, got .* \(missing \['arm_joint_1'\], unknown \['gripper'\]\)"),
+     r"are not the configured joints \[.*\]: missing \['arm_joint_1'\], unexpected \['gripper'\]"),
     (lambda m: setattr(m, 'joint_names', NAMES[:4]), r"missing \['arm_joint_5'\]"),
-    (lambda m: setattr(m, 'joint_names', NAMES[:4] + ['arm_joint_4']), r"lists \['arm_joint_4'\] more than once"),
+    (lambda m: setattr(m, 'joint_names', NAMES[:4] + ['arm_joint_4']),
+     r"joint_names\[4\] = 'arm_joint_4' duplicates joint_names\[3\]"),
     (lambda m: setattr(m, 'points', []), r'points is empty'),
     (lambda m: setattr(m.points[0], 'time_from_start', Duration(sec=-1)), r'points\[0\].time_from_start = -1.0 s is negative'),
     (lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=0)),
      r'points\[2\].time_from_start = 0.0 s is not after points\[1\].time_from_start = 1.0 s'),
-    (lambda m: setattr(m.points[1], 'positions', [0.0] * 6), r'points\[1\].positions must hold 5 values, got 6'),
+    (lambda m: setattr(m.points[1], 'positions', [0.0] * 6), r'points\[1\].positions has 6 values, expected 5'),
     (lambda m: setattr(m.points[1], 'velocities', [0.0] * 5),
-     r'points\[0\].velocities must hold 5 values \(or none in every point\), got 0'),
-    (lambda m: m.points[2].positions.__setitem__(4, float('inf')), r'points\[2\].positions\[4\] = inf is not finite'),
+     r'points\[0\].velocities is empty but other points give 5 values: give velocities in every point or in none'),
+    (lambda m: m.points[2].positions.__setitem__(4, float('inf')), r'points\[2\].positions\[4\] = inf'),
+    (lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=61)),
+     r'points\[2\].time_from_start = 61.0 s is beyond max_duration = 60.0 s'),
+    (lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=2_000_000_000)),
+     r'points\[2\].time_from_start = 2000000000.0 s is beyond max_duration'),
+    (lambda m: setattr(m, 'points', m.points * 34), r'points has 102 points, more than max_points = 100'),
 ])
 def test_rejects_bad_messages(edit, match):
     msg = msg_of([0.0, 1.0, 2.0], np.zeros((3, 5)))
     edit(msg)
     with pytest.raises(ValueError, match=match):
-        trajectory_from_msg(msg, NAMES)
+        convert(msg)
 
 
 def test_time_msg_rounds_to_nanoseconds():
@@ -109,14 +122,17 @@ def test_acceptance_and_rejection_statuses():
     assert [(kv.key, kv.value) for kv in rejected.values] == [('reason', 'points is empty')]
 
 
-def test_trajectory_msg_round_trip(rng):
+def test_the_planners_trajectory_message_round_trips(rng):
     times = np.array([0.0, 0.01, 1.5, 2.000000001])
-    positions, velocities = rng.normal(size=(4, 5)), rng.normal(size=(4, 5))
-    msg = trajectory_msg(NAMES, times, positions, velocities)
+    positions, velocities, accelerations = (rng.normal(size=(4, 5)) for _ in range(3))
+    msg = to_joint_trajectory_msg((0, 0), '', NAMES, Samples(times, positions, velocities, accelerations))
     assert msg.points[3].time_from_start == Duration(sec=2, nanosec=1)
-    assert len(msg.points[0].accelerations) == 0
-    samples = trajectory_from_msg(msg, NAMES)
+    samples = convert(msg)
     np.testing.assert_allclose(samples.times, times, atol=1e-12)
-    np.testing.assert_array_equal(samples.positions, positions)
-    np.testing.assert_array_equal(samples.velocities, velocities)
-    assert samples.accelerations is None
+    for got, expected in zip(samples[1:], (positions, velocities, accelerations)):
+        np.testing.assert_array_equal(got, expected)
+
+
+def test_limits_are_inclusive():
+    msg = msg_of([0.0, 1.0, 60.0], np.zeros((3, 5)))
+    assert convert(msg, max_points=3, max_duration=60.0).times[-1] == 60.0

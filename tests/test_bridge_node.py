@@ -168,8 +168,10 @@ def test_executes_a_trajectory_with_its_joints_in_any_order(harness_factory):
     assert report['completed']
     assert report['duration'] == pytest.approx(TAUGHT.times[-1], abs=0.01)
     assert np.all(report['rms_error'] <= RMS_GOAL) and np.all(report['final_error'] <= FINAL_GOAL)
+    # Within the effort limits: the clamp never acted (the applied peak_effort <= max_effort could not
+    # fail, it is clamped).
     assert np.all(report['saturated_steps'] == 0)
-    assert np.all(report['peak_effort'] <= YOUBOT.max_effort) and np.all(report['peak_effort'][1:4] > 0.5)
+    assert np.all(report['peak_effort'][1:4] > 0.5)
     spin_until(harness.executor, lambda: len(harness.states) > 0)
     np.testing.assert_allclose(harness.positions(), TAUGHT.positions[-1], atol=FINAL_GOAL)
     assert np.any(np.abs(harness.states[-1].effort) > 0.1)
@@ -202,6 +204,17 @@ def test_rejects_a_jumping_trajectory_and_carries_on(harness_factory):
     np.testing.assert_allclose(harness.positions(), ABOVE_PICK, atol=1e-3)
 
 
+def test_rejects_a_jump_to_a_later_first_point(harness_factory):
+    harness = harness_factory()
+    target = YOUBOT.candle_positions + [0, 0.08, 0, 0, 0]
+    status = harness.send(trajectory_msg([0.1, 0.2], np.stack([target, target])))
+    assert status.level == DiagnosticStatus.ERROR
+    assert "first point's position of arm_joint_2 is +0.0800 rad away" in status.message
+    spin_until(harness.executor, lambda: len(harness.states) > 30)
+    assert not harness.statuses('execution')
+    np.testing.assert_allclose(harness.positions(), YOUBOT.candle_positions, atol=1e-4)
+
+
 def test_rejects_a_trajectory_beyond_the_limits(harness_factory):
     harness = harness_factory()
     beyond = YOUBOT.candle_positions + [0, 0, 0, 0, 0]
@@ -226,16 +239,20 @@ def bad_messages():
         edit(msg)
         cases.append(pytest.param(msg, reason, id=reason.split()[0]))
 
-    case('joint_names must be exactly', lambda m: setattr(m, 'joint_names', NAMES[:4] + ['gripper']))
-    case("joint_names lists ['arm_joint_1'] more than once",
+    case("are not the configured joints", lambda m: setattr(m, 'joint_names', NAMES[:4] + ['gripper']))
+    case("joint_names[4] = 'arm_joint_1' duplicates joint_names[0]",
          lambda m: setattr(m, 'joint_names', NAMES[:4] + ['arm_joint_1']))
     case('points is empty', lambda m: setattr(m, 'points', []))
-    case('points[3].positions must hold 5 values, got 4',
+    case('points[3].positions has 4 values, expected 5',
          lambda m: setattr(m.points[3], 'positions', [0.0] * 4))
-    case('points[7].velocities[2] = nan is not finite',
-         lambda m: m.points[7].velocities.__setitem__(2, float('nan')))
+    case('points[7].velocities[2] = nan', lambda m: m.points[7].velocities.__setitem__(2, float('nan')))
     case('points[5].time_from_start = 0.04 s is not after points[4].time_from_start = 0.04 s',
          lambda m: setattr(m.points[5], 'time_from_start', m.points[4].time_from_start))
+    # The reviewer's crash: a limit check on the control grid allocated 15 TiB for this one.
+    case('points[200].time_from_start = 2000000000.0 s is beyond max_duration = 3600.0 s',
+         lambda m: setattr(m.points[-1], 'time_from_start', Duration(sec=2_000_000_000)))
+    case('points has 100001 points, more than max_points = 100000',
+         lambda m: setattr(m, 'points', m.points * 497 + m.points[:104]))
     return cases
 
 
@@ -247,6 +264,52 @@ def test_bad_messages_never_stop_the_node(harness_factory, msg, reason):
     ok = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)))
     assert ok.level == DiagnosticStatus.OK, ok.message
     harness.wait_for_reports(1)
+
+
+def test_the_reviewers_crash_message_leaves_the_node_serving(harness_factory):
+    """A last time_from_start of 2e9 s: rejected with the rule, then the next good trajectory runs."""
+    harness = harness_factory()
+    crash = JointTrajectory(joint_names=NAMES, points=[
+        JointTrajectoryPoint(positions=YOUBOT.candle_positions.tolist(), time_from_start=Duration(sec=sec))
+        for sec in (0, 2_000_000_000)])
+    status = harness.send(crash)
+    assert status.level == DiagnosticStatus.ERROR
+    assert 'points[1].time_from_start = 2000000000.0 s is beyond max_duration = 3600.0 s' in status.message
+    # Raised limits: the same message passes the conversion, and the limit check costs 2 points, not
+    # 2e12 control steps.
+    harness.node.set_parameters([Parameter('max_duration', value=1e6)])
+    crash.points[1].time_from_start = Duration(sec=900_000)
+    assert harness.send(crash).level == DiagnosticStatus.OK
+    good = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)))
+    assert good.level == DiagnosticStatus.OK, good.message
+    preempted, finished = harness.wait_for_reports(2)
+    assert not report_from_diagnostics(preempted)['completed'] and report_from_diagnostics(finished)['completed']
+
+
+def test_max_points_is_a_parameter(harness_factory):
+    harness = harness_factory(overrides={'max_points': 50})
+    status = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)))
+    assert status.level == DiagnosticStatus.ERROR
+    assert 'points has 101 points, more than max_points = 50' in status.message
+
+
+def test_an_unexpected_error_is_reported_and_the_node_keeps_serving(harness_factory, monkeypatch):
+    harness = harness_factory()
+    sim = harness.node.sim
+    real_follow = sim.follow
+
+    def failing_once(*args):
+        monkeypatch.setattr(sim, 'follow', real_follow)
+        raise MemoryError("simulated allocation failure")
+
+    monkeypatch.setattr(sim, 'follow', failing_once)
+    good = trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0))
+    status = harness.send(good)
+    assert status.level == DiagnosticStatus.ERROR
+    assert status.message == 'rejected: internal error: MemoryError: simulated allocation failure'
+    assert harness.send(good).level == DiagnosticStatus.OK
+    (report,) = harness.wait_for_reports(1)
+    assert report_from_diagnostics(report)['completed']
 
 
 def test_idle_arm_holds_against_gravity_with_sim_time(harness_factory):
@@ -287,6 +350,12 @@ def test_parameters_are_validated(harness_factory):
     assert result.successful and node.settings.start_tolerance == 0.1 and node.sim.start_tolerance == 0.1
     (result,) = node.set_parameters([Parameter('real_time_factor', value=1.0)])
     assert result.successful and node.settings.real_time_factor == 1.0
+    for name, value in (('max_points', 0), ('max_duration', 0.0), ('max_duration', float('nan'))):
+        (result,) = node.set_parameters([Parameter(name, value=value)])
+        assert not result.successful, (name, value)
+    results = node.set_parameters([Parameter('max_points', value=500), Parameter('max_duration', value=60.0)])
+    assert all(result.successful for result in results)
+    assert (node.settings.max_points, node.settings.max_duration) == (500, 60.0)
 
 
 def test_real_time_mode_keeps_publishing(harness_factory):

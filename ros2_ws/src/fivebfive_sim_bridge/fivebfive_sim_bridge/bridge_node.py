@@ -5,13 +5,15 @@ A thin adapter around :class:`fivebfive_sim_bridge.sim.YoubotSim`: message -> nu
 simulation one state period per tick and publishes the state after each.
 """
 import time
+import traceback
 from dataclasses import dataclass
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
@@ -22,15 +24,14 @@ from trajectory_msgs.msg import JointTrajectory
 
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node_main import spin_node
+from fivebfive_planner.planner_node import COMMAND_QOS
 
 from .conversions import (accepted_diagnostics, clock_msg, joint_state_msg, point_stamped_msg,
                           rejected_diagnostics, report_diagnostics, time_msg, trajectory_from_msg)
 from .sim import (DEFAULT_START_TOLERANCE, DEFAULT_START_VELOCITY_TOLERANCE, DEFAULT_TIME_STEP, YoubotSim,
                   default_urdf_path)
 
-# Commands: every message matters, a short queue is enough.
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
+# Commands (planned_trajectory) use the planner's COMMAND_QOS: reliable, keep last 10, volatile.
 # State streams: reliable so that reliable subscribers (robot_state_publisher, recorders) can connect;
 # best-effort subscribers (sensor-data QoS, like the planner's) are compatible too.
 STATE_QOS = COMMAND_QOS
@@ -38,6 +39,10 @@ STATE_QOS = COMMAND_QOS
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                        durability=DurabilityPolicy.VOLATILE)
 DIAGNOSTICS_QOS = COMMAND_QOS
+# One trajectory message's cost is bounded by these (defaults: the planner's largest plan, max_samples
+# 100 000 points, fits; an hour is far beyond any single motion of the arm).
+DEFAULT_MAX_POINTS = 100_000
+DEFAULT_MAX_DURATION = 3600.0
 
 
 @dataclass(frozen=True)
@@ -53,6 +58,8 @@ class BridgeSettings:
     frame_id: str
     start_tolerance: float
     start_velocity_tolerance: float
+    max_points: int
+    max_duration: float
 
     @property
     def steps_per_state(self):
@@ -60,11 +67,14 @@ class BridgeSettings:
         return max(1, int(round(1.0 / (self.state_rate * self.time_step))))
 
 
-def _descriptor(description, kind, read_only=False, float_range=None):
+def _descriptor(description, kind, read_only=False, float_range=None, integer_range=None):
     descriptor = ParameterDescriptor(description=description, type=kind, read_only=read_only)
     if float_range is not None:
         descriptor.floating_point_range = [FloatingPointRange(from_value=float_range[0],
                                                               to_value=float_range[1], step=0.0)]
+    if integer_range is not None:
+        descriptor.integer_range = [IntegerRange(from_value=integer_range[0], to_value=integer_range[1],
+                                                 step=1)]
     return descriptor
 
 
@@ -91,11 +101,17 @@ def _parameter_declarations():
         ('frame_id', 'arm_base', _descriptor(
             "Frame of tool_position (the arm's base).", string, read_only=True)),
         ('start_tolerance', DEFAULT_START_TOLERANCE, _descriptor(
-            "A trajectory's point at time 0 must be this close (rad) to the commanded position.", double,
-            float_range=(1e-6, 1.0))),
+            "A trajectory's first point (at any time_from_start) must be this close (rad) to the "
+            "commanded position.", double, float_range=(1e-6, 1.0))),
         ('start_velocity_tolerance', DEFAULT_START_VELOCITY_TOLERANCE, _descriptor(
             "...and this close (rad/s) to the commanded velocity; also the largest final velocity.",
             double, float_range=(1e-6, 10.0))),
+        ('max_points', DEFAULT_MAX_POINTS, _descriptor(
+            "Largest number of points a planned_trajectory may hold.", ParameterType.PARAMETER_INTEGER,
+            integer_range=(1, 10_000_000))),
+        ('max_duration', DEFAULT_MAX_DURATION, _descriptor(
+            "Latest time_from_start (s) a planned_trajectory may reach.", double,
+            float_range=(0.001, 1e6))),
     ]
 
 
@@ -113,12 +129,15 @@ def settings_from_parameters(values):
     positions = tuple(float(v) for v in values['initial_positions'])
     if len(positions) != len(YOUBOT.joint_names):
         raise invalid('initial_positions', f"needs {len(YOUBOT.joint_names)} values, got {len(positions)}")
-    for name in ('start_tolerance', 'start_velocity_tolerance'):
-        if not float(values[name]) > 0:
-            raise invalid(name, "must be > 0")
+    for name in ('start_tolerance', 'start_velocity_tolerance', 'max_duration'):
+        if not (np.isfinite(float(values[name])) and float(values[name]) > 0):
+            raise invalid(name, "must be finite and > 0")
+    if int(values['max_points']) < 1:
+        raise invalid('max_points', "must be >= 1")
     return BridgeSettings(str(values['urdf_path']), step, factor, rate, positions,
                           bool(values['publish_clock']), str(values['frame_id']),
-                          float(values['start_tolerance']), float(values['start_velocity_tolerance']))
+                          float(values['start_tolerance']), float(values['start_velocity_tolerance']),
+                          int(values['max_points']), float(values['max_duration']))
 
 
 def _make_sim(settings):
@@ -143,7 +162,8 @@ class SimBridgeNode(Node):
     Topics (relative names, so namespaces and remapping apply, except the global ones):
 
     * ``planned_trajectory`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10): joints by name in
-      any order; ``time_from_start`` relative to reception; velocities and accelerations optional.
+      any order; ``time_from_start`` relative to reception; velocities and accelerations optional; at
+      most ``max_points`` points up to ``max_duration``.
     * ``joint_states`` (pub, sensor_msgs/JointState, reliable, depth 10): position, velocity, applied effort,
       ``state_rate`` times per simulated second, also while idle.
     * ``tool_position`` (pub, geometry_msgs/PointStamped, same QoS and rate): tool in ``frame_id``.
@@ -287,12 +307,19 @@ class SimBridgeNode(Node):
     # -- commands --------------------------------------------------------------------------------
     def _on_trajectory(self, msg):
         name = f"{self._status_prefix}: trajectory"
+        settings = self._settings
         try:
-            samples = trajectory_from_msg(msg, self._sim.joint_names)
+            samples = trajectory_from_msg(msg, self._sim.joint_names, settings.max_points, settings.max_duration)
             self._sim.follow(*samples)
         except ValueError as error:
             self._diagnostics_publisher.publish(rejected_diagnostics(self._stamp(), name, str(error)))
             self.get_logger().warning(f"rejected planned_trajectory: {error}")
+            return
+        except Exception as error:  # noqa: BLE001 - a bug must not take the node down with it
+            # follow() changes nothing before it accepts, so the running trajectory carries on.
+            self.get_logger().error(f"internal error on planned_trajectory:\n{traceback.format_exc()}")
+            reason = f"internal error: {type(error).__name__}: {error}"
+            self._diagnostics_publisher.publish(rejected_diagnostics(self._stamp(), name, reason))
             return
         self._publish_reports()
         duration = float(samples.times[-1])
@@ -325,15 +352,23 @@ def measure_real_time_factor(sim_duration=5.0, domain_id=None):
     Returns
     -------
     float
+
+    Raises
+    ------
+    RuntimeError
+        When the client does not connect, the bridge rejects the motion or does not start or finish it
+        within ``30 + 10 * sim_duration`` s of wall time.
     """
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from .conversions import trajectory_msg
+    from fivebfive_planner.conversions import to_joint_trajectory_msg
+    from fivebfive_planner.core import Samples
+
     from .sim import benchmark_motion
 
-    motion = benchmark_motion(sim_duration)
+    motion = Samples(*benchmark_motion(sim_duration))
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     nodes = []
@@ -341,9 +376,14 @@ def measure_real_time_factor(sim_duration=5.0, domain_id=None):
         bridge = SimBridgeNode(context=context, parameter_overrides=[Parameter('real_time_factor', value=0.0)])
         client = rclpy.create_node('bridge_benchmark_client', context=context)
         nodes = [bridge, client]
-        reports, states = [], []
-        client.create_subscription(DiagnosticArray, '/diagnostics', lambda m: reports.extend(
-            s for s in m.status if s.name.endswith(': execution')), DIAGNOSTICS_QOS)
+        reports, rejections, states = [], [], []
+
+        def on_diagnostics(msg):
+            reports.extend(s for s in msg.status if s.name.endswith(': execution'))
+            rejections.extend(s.message for s in msg.status
+                              if s.name.endswith(': trajectory') and s.level == DiagnosticStatus.ERROR)
+
+        client.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, DIAGNOSTICS_QOS)
         client.create_subscription(JointState, 'joint_states', states.append, STATE_QOS)
         publisher = client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
         executor = SingleThreadedExecutor(context=context)
@@ -354,8 +394,12 @@ def measure_real_time_factor(sim_duration=5.0, domain_id=None):
             if time.monotonic() > deadline:
                 raise RuntimeError("the benchmark client never connected to the bridge")
             executor.spin_once(timeout_sec=0.01)
-        publisher.publish(trajectory_msg(bridge.sim.joint_names, *motion))
+        publisher.publish(to_joint_trajectory_msg((0, 0), '', bridge.sim.joint_names, motion))
         while not bridge.sim.is_executing:
+            if rejections:
+                raise RuntimeError(f"the bridge rejected the benchmark motion: {rejections[0]}")
+            if time.monotonic() > deadline:
+                raise RuntimeError("the bridge did not start the benchmark motion in time")
             executor.spin_once(timeout_sec=0.01)
         start_wall, start_sim = time.perf_counter(), bridge.sim.time
         while not reports:
