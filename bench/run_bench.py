@@ -2,7 +2,8 @@
 
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with the
 number of waypoints (``core_bench``); then the planner node's benchmark (``bench_node.py``) and the
-simulation bridge's real-time factor, each when it exists. ``--quick`` runs everything once on small
+simulation bridge node's real-time factor in fast mode (with the simulator's alone beside it), each when
+it exists. ``--quick`` runs everything once on small
 sizes: it proves the benchmark works (the test suite uses it), its figures mean nothing.
 
 Usage::
@@ -41,8 +42,11 @@ SIZES = {
               'sim_duration_s': 0.2, 'sim_repeats': 1},
 }
 PLANNER_NODE_BENCH = BENCH_DIR / 'bench_node.py'
-SIM_BRIDGE_MODULE = 'fivebfive_sim_bridge.sim'
+# The bridge node in fast mode: trajectory in and joint_states out over DDS (loopback), as issue 5 asks.
+SIM_BRIDGE_MODULE = 'fivebfive_sim_bridge.bridge_node'
 SIM_BRIDGE_FUNCTION = 'measure_real_time_factor'
+# The simulator alone (no ROS), for comparison: what the node's messaging costs.
+SIMULATOR_MODULE = 'fivebfive_sim_bridge.sim'
 
 
 def parse_arguments(argv):
@@ -104,25 +108,43 @@ def planner_node_benchmark(quick):
     return bench_node.run(quick=quick)
 
 
-def sim_bridge_benchmark(quick):
-    """The simulation bridge's real-time factor in fast mode (median of repeats), or None while absent."""
-    if importlib.util.find_spec(SIM_BRIDGE_MODULE) is None:
+def _real_time_factor(module, size):
+    """``module.measure_real_time_factor`` repeated: ``(call, summary)``, or None while it is absent."""
+    if importlib.util.find_spec(module) is None:
         return None
-    measure = getattr(importlib.import_module(SIM_BRIDGE_MODULE), SIM_BRIDGE_FUNCTION, None)
+    measure = getattr(importlib.import_module(module), SIM_BRIDGE_FUNCTION, None)
     if measure is None:
         return None
-    size = SIZES['quick' if quick else 'full']
     arguments = {}
     if 'sim_duration' in inspect.signature(measure).parameters:
         arguments['sim_duration'] = size['sim_duration_s']
     factors = [float(measure(**arguments)) for _ in range(size['sim_repeats'])]
     call = ', '.join(f'{name}={value}' for name, value in arguments.items())
-    result = {'call': f"{SIM_BRIDGE_MODULE}.{SIM_BRIDGE_FUNCTION}({call})",
-              'real_time_factor': core_bench.summarise(factors)}
-    factor = result['real_time_factor']
-    print(f"\n5. Simulation bridge in fast mode: {result['call']}, {len(factors)} runs")
-    print(f"   real-time factor (simulated s per wall-clock s): {factor['median']:.1f} "
-          f"({factor['min']:.1f}-{factor['max']:.1f})")
+    return f"{module}.{SIM_BRIDGE_FUNCTION}({call})", core_bench.summarise(factors)
+
+
+def sim_bridge_benchmark(quick):
+    """The bridge node's real-time factor in fast mode (median of repeats), or None while absent.
+
+    ``real_time_factor`` is the node's (``real_time_factor`` parameter 0, a trajectory sent over DDS,
+    ``joint_states`` delivered at 100 Hz of simulated time); ``simulator_only`` the simulator stepped
+    without ROS.
+    """
+    size = SIZES['quick' if quick else 'full']
+    node = _real_time_factor(SIM_BRIDGE_MODULE, size)
+    if node is None:
+        return None
+    result = {'call': node[0], 'real_time_factor': node[1]}
+    print(f"\n5. Simulation bridge node in fast mode (trajectory in, joint_states out over DDS): "
+          f"{result['call']}, {size['sim_repeats']} runs")
+    rows = [('bridge node', node[1])]
+    simulator = _real_time_factor(SIMULATOR_MODULE, size)
+    if simulator is not None:
+        result['simulator_only'] = {'call': simulator[0], 'real_time_factor': simulator[1]}
+        rows.append(('simulator alone, no ROS', simulator[1]))
+    for label, factor in rows:
+        print(f"   real-time factor (simulated s per wall-clock s), {label}: {factor['median']:.1f} "
+              f"({factor['min']:.1f}-{factor['max']:.1f})")
     return result
 
 
