@@ -50,7 +50,11 @@ def seconds(stamp):
     return sec + nanosec * 1e-9
 
 
-def _check_joint_names(names, expected):
+def joint_order(names, expected):
+    """Index into ``names`` of each ``expected`` joint: the message's joints reordered to the node's.
+
+    Raises ``ValueError`` for empty, duplicate, missing or unexpected names, naming them.
+    """
     if not names:
         raise ValueError("joint_names is empty; expected the joints "
                          f"{list(expected)} in any order")
@@ -67,7 +71,7 @@ def _check_joint_names(names, expected):
     return [first_index[name] for name in expected]
 
 
-def _stacked(points, field, dof, allow_empty):
+def stacked_point_field(points, field, dof, allow_empty):
     """One point field of every point as an array: shape (n, dof), or None when empty in all points.
 
     Raises ``ValueError`` naming the first point whose size is wrong or whose values are not finite.
@@ -149,13 +153,13 @@ def waypoints_from_msg(msg, joint_names, position_lower, position_upper, max_way
         One rule per message: names the field, the point index and the offending value.
     """
     dof = len(joint_names)
-    order = _check_joint_names(list(msg.joint_names), list(joint_names))
+    order = joint_order(list(msg.joint_names), list(joint_names))
     points = msg.points
     if not points:
         raise ValueError("points is empty; need at least one waypoint")
     if len(points) > max_waypoints:
         raise ValueError(f"points has {len(points)} waypoints, more than max_waypoints = {max_waypoints}")
-    stacked = {field: _stacked(points, field, dof, allow_empty=field != 'positions')
+    stacked = {field: stacked_point_field(points, field, dof, allow_empty=field != 'positions')
                for field in _POINT_ARRAYS}
     times = _times(points)
     positions = stacked['positions'][:, order]

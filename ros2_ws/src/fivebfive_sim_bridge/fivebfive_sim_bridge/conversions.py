@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
 
 from fivebfive_planner.cdr import split_seconds
-from fivebfive_planner.conversions import _check_joint_names, _stacked, diagnostic_array
+from fivebfive_planner.conversions import diagnostic_array, joint_order, stacked_point_field
 
 
 class TrajectorySamples(NamedTuple):
@@ -60,7 +60,7 @@ def _times(points, max_duration):
 
 def _every_point_or_none(points, field, dof):
     """``points[i].<field>`` as shape (m, dof), or None when empty in every point (not in some only)."""
-    values = _stacked(points, field, dof, allow_empty=True)
+    values = stacked_point_field(points, field, dof, allow_empty=True)
     if values is not None:
         empty = next((i for i, point in enumerate(points) if not len(getattr(point, field))), None)
         if empty is not None:
@@ -93,7 +93,7 @@ def trajectory_from_msg(msg, joint_names, max_points, max_duration):
         non-finite values, ``time_from_start`` negative, not strictly increasing or beyond
         ``max_duration``.
     """
-    order = _check_joint_names(list(msg.joint_names), list(joint_names))
+    order = joint_order(list(msg.joint_names), list(joint_names))
     points = msg.points
     if not points:
         raise ValueError("points is empty: nothing to execute")
@@ -101,7 +101,7 @@ def trajectory_from_msg(msg, joint_names, max_points, max_duration):
         raise ValueError(f"points has {len(points)} points, more than max_points = {max_points}")
     times = _times(points, max_duration)
     dof = len(order)
-    positions = _stacked(points, 'positions', dof, allow_empty=False)
+    positions = stacked_point_field(points, 'positions', dof, allow_empty=False)
     velocities, accelerations = (_every_point_or_none(points, field, dof)
                                  for field in ('velocities', 'accelerations'))
     return TrajectorySamples(times, *(None if values is None else values[:, order]
