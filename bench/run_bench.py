@@ -2,9 +2,9 @@
 
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with the
 number of waypoints (``core_bench``); then the planner node's benchmark (``bench_node.py``) and the
-simulation bridge node's real-time factor in fast mode (with the simulator's alone beside it), each when
-it exists. ``--quick`` runs everything once on small
-sizes: it proves the benchmark works (the test suite uses it), its figures mean nothing.
+simulation bridge node's real-time factor in fast mode (with the simulator's alone beside it).
+``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses it),
+its figures mean nothing.
 
 Usage::
 
@@ -12,9 +12,6 @@ Usage::
 """
 import argparse
 import datetime
-import importlib
-import importlib.util
-import inspect
 import json
 import os
 import platform
@@ -31,7 +28,9 @@ REPOSITORY = BENCH_DIR.parent
 if str(BENCH_DIR) not in sys.path:
     sys.path.insert(0, str(BENCH_DIR))
 
+import bench_node  # noqa: E402
 import core_bench  # noqa: E402
+from fivebfive_sim_bridge import bridge_node, sim  # noqa: E402
 
 SIZES = {
     'full': {'problems': 50, 'timing_problems': 10, 'timing_repeats': 20, 'speed_repeats': 300,
@@ -41,12 +40,6 @@ SIZES = {
               'scaling_waypoints': (10, 100, 1_000), 'scaling_budget_s': 0.0, 'profile_repeats': 2,
               'sim_duration_s': 0.2, 'sim_repeats': 1},
 }
-PLANNER_NODE_BENCH = BENCH_DIR / 'bench_node.py'
-# The bridge node in fast mode: trajectory in and joint_states out over DDS (loopback), as issue 5 asks.
-SIM_BRIDGE_MODULE = 'fivebfive_sim_bridge.bridge_node'
-SIM_BRIDGE_FUNCTION = 'measure_real_time_factor'
-# The simulator alone (no ROS), for comparison: what the node's messaging costs.
-SIMULATOR_MODULE = 'fivebfive_sim_bridge.sim'
 
 
 def parse_arguments(argv):
@@ -99,50 +92,33 @@ def _git(*args):
 
 
 def planner_node_benchmark(quick):
-    """The planner node engineer's ``bench_node.run(quick)`` (prints its own table), or None if absent."""
-    if not PLANNER_NODE_BENCH.exists():
-        return None
-    import bench_node
-
+    """The planner node's callback-to-publish benchmark (``bench_node.run``, prints its own table)."""
     print("\n4. Planner node")
     return bench_node.run(quick=quick)
 
 
-def _real_time_factor(module, size):
-    """``module.measure_real_time_factor`` repeated: ``(call, summary)``, or None while it is absent."""
-    if importlib.util.find_spec(module) is None:
-        return None
-    measure = getattr(importlib.import_module(module), SIM_BRIDGE_FUNCTION, None)
-    if measure is None:
-        return None
-    arguments = {}
-    if 'sim_duration' in inspect.signature(measure).parameters:
-        arguments['sim_duration'] = size['sim_duration_s']
-    factors = [float(measure(**arguments)) for _ in range(size['sim_repeats'])]
-    call = ', '.join(f'{name}={value}' for name, value in arguments.items())
-    return f"{module}.{SIM_BRIDGE_FUNCTION}({call})", core_bench.summarise(factors)
+def _real_time_factor(measure, size):
+    """``measure(sim_duration=...)`` repeated: ``(call, summary)``."""
+    factors = [float(measure(sim_duration=size['sim_duration_s'])) for _ in range(size['sim_repeats'])]
+    call = f"{measure.__module__}.{measure.__name__}(sim_duration={size['sim_duration_s']})"
+    return call, core_bench.summarise(factors)
 
 
 def sim_bridge_benchmark(quick):
-    """The bridge node's real-time factor in fast mode (median of repeats), or None while absent.
+    """The bridge node's real-time factor in fast mode (median of repeats), and the simulator's alone.
 
     ``real_time_factor`` is the node's (``real_time_factor`` parameter 0, a trajectory sent over DDS,
     ``joint_states`` delivered at 100 Hz of simulated time); ``simulator_only`` the simulator stepped
     without ROS.
     """
     size = SIZES['quick' if quick else 'full']
-    node = _real_time_factor(SIM_BRIDGE_MODULE, size)
-    if node is None:
-        return None
-    result = {'call': node[0], 'real_time_factor': node[1]}
+    node = _real_time_factor(bridge_node.measure_real_time_factor, size)
+    simulator = _real_time_factor(sim.measure_real_time_factor, size)
+    result = {'call': node[0], 'real_time_factor': node[1],
+              'simulator_only': {'call': simulator[0], 'real_time_factor': simulator[1]}}
     print(f"\n5. Simulation bridge node in fast mode (trajectory in, joint_states out over DDS): "
           f"{result['call']}, {size['sim_repeats']} runs")
-    rows = [('bridge node', node[1])]
-    simulator = _real_time_factor(SIMULATOR_MODULE, size)
-    if simulator is not None:
-        result['simulator_only'] = {'call': simulator[0], 'real_time_factor': simulator[1]}
-        rows.append(('simulator alone, no ROS', simulator[1]))
-    for label, factor in rows:
+    for label, factor in (('bridge node', node[1]), ('simulator alone, no ROS', simulator[1])):
         print(f"   real-time factor (simulated s per wall-clock s), {label}: {factor['median']:.1f} "
               f"({factor['min']:.1f}-{factor['max']:.1f})")
     return result
@@ -179,10 +155,8 @@ def main(argv=None):
     if args.profile or speed_goal_failed:
         results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
 
-    for key, benchmark in (('planner_node', planner_node_benchmark), ('sim_bridge', sim_bridge_benchmark)):
-        outcome = benchmark(args.quick)
-        if outcome is not None:
-            results[key] = outcome
+    results['planner_node'] = planner_node_benchmark(args.quick)
+    results['sim_bridge'] = sim_bridge_benchmark(args.quick)
 
     results['finished'] = utc_now()
     args.out.mkdir(parents=True, exist_ok=True)

@@ -3,7 +3,6 @@
 No timing is asserted (the machine's load decides those); the checks are that each table is there,
 complete, and that the figures that do not depend on timing are right (the bound's ratio is 1).
 """
-import importlib
 import importlib.util
 import json
 import math
@@ -109,12 +108,8 @@ def test_goals_and_profile_are_reported(quick_results):
     assert any('fivebfive_planner/core' in row['function'] for row in profile['functions'])
 
 
-def test_other_benchmarks_are_included_exactly_when_they_exist(quick_results):
-    run_bench, results = quick_results
-    assert ('planner_node' in results) == run_bench.PLANNER_NODE_BENCH.exists()
-    spec = importlib.util.find_spec(run_bench.SIM_BRIDGE_MODULE)
-    bridge_measures = spec is not None and hasattr(
-        importlib.import_module(run_bench.SIM_BRIDGE_MODULE), run_bench.SIM_BRIDGE_FUNCTION)
-    assert ('sim_bridge' in results) == bridge_measures
-    if bridge_measures:
-        assert results['sim_bridge']['real_time_factor']['median'] > 0
+def test_node_and_bridge_benchmarks_report_figures(quick_results):
+    _, results = quick_results
+    assert results['planner_node']
+    assert results['sim_bridge']['real_time_factor']['median'] > 0
+    assert results['sim_bridge']['simulator_only']['real_time_factor']['median'] > 0
