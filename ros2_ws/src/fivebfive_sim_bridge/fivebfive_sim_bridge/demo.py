@@ -43,6 +43,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -320,7 +321,9 @@ class _Client:
         self._children = children
         self._namespace = namespace
         self._context = Context()
-        rclpy.init(context=self._context)
+        # The demo's own SIGTERM handler (and Python's SIGINT) must stay in charge of stopping: rclpy's
+        # handlers would shut this context down under the running client and swallow the signal.
+        rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node('fivebfive_demo', namespace=namespace, context=self._context)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
