@@ -26,7 +26,7 @@ from fivebfive_planner.core import Limits, plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.bridge_node import COMMAND_QOS, SimBridgeNode, measure_real_time_factor
-from fivebfive_sim_bridge.conversions import report_from_diagnostics
+from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
 
 NAMES = list(YOUBOT.joint_names)
 TAUGHT = load_waypoints(default_waypoints_path())
@@ -293,12 +293,93 @@ def test_max_points_is_a_parameter(harness_factory):
     assert 'points has 101 points, more than max_points = 50' in status.message
 
 
+def stamped(msg, seconds_):
+    msg.header.stamp = time_msg(seconds_)
+    return msg
+
+
+def test_a_future_stamp_starts_the_trajectory_at_its_stamp(harness_factory):
+    harness = harness_factory(overrides={'publish_clock': True})
+    spin_until(harness.executor, lambda: seconds(harness.states[-1].header.stamp) >= 0.5)
+    start = seconds(harness.states[-1].header.stamp) + 2.0
+    goal = YOUBOT.candle_positions + [0.3, 0, 0, 0, 0]
+    accepted = harness.send(stamped(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, goal, 1.0)), start))
+    assert accepted.level == DiagnosticStatus.OK, accepted.message
+    (status,) = harness.wait_for_reports(1)
+    report = report_from_diagnostics(status)
+    assert report['completed'] and report['duration'] == pytest.approx(1.0, abs=0.011)
+    # The report is stamped when the trajectory ended: one second after its stamp, in simulated time.
+    assert seconds(status_stamp(harness, status)) == pytest.approx(start + 1.0, abs=0.011)
+    stamps = np.array([seconds(state.header.stamp) for state in harness.states])
+    positions = np.array([state.position for state in harness.states])
+    offsets = np.abs(positions - YOUBOT.candle_positions).max(axis=1)
+    # Held until the stamp (states were published while waiting), then on the way 0.2 s later.
+    assert np.count_nonzero(stamps < start - 1.0) > 50
+    assert np.all(offsets[stamps <= start] < 1e-4)
+    assert np.all(offsets[stamps >= start + 0.2] > 2e-3)
+    harness.wait_until_at(goal)
+
+
+def status_stamp(harness, status):
+    return next(array.header.stamp for array in harness.diagnostics if status in array.status)
+
+
+def test_stale_and_far_stamps_are_rejected_and_the_node_keeps_serving(harness_factory):
+    harness = harness_factory(overrides={'publish_clock': True})
+    spin_until(harness.executor, lambda: seconds(harness.states[-1].header.stamp) >= 3.0)
+    now = seconds(harness.states[-1].header.stamp)
+    move = rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)
+    over = harness.send(stamped(trajectory_msg(*move), 1.0))
+    assert over.level == DiagnosticStatus.ERROR
+    assert "header.stamp = 1.000000000 s plus the trajectory's 1 s is before now (" in over.message
+    assert 'the whole trajectory is over' in over.message
+    late = harness.send(stamped(trajectory_msg(*move), now - 0.5))
+    assert late.level == DiagnosticStatus.ERROR
+    assert f"header.stamp = {now - 0.5:.9f} s is " in late.message
+    assert 'more than one state period (0.01 s): starting in the middle' in late.message
+    far = harness.send(stamped(trajectory_msg(*move), now + 4000.0))
+    assert far.level == DiagnosticStatus.ERROR and 'beyond max_duration = 3600 s' in far.message
+    assert not harness.statuses('execution')
+    # A zero stamp starts on receipt, as before.
+    ok = harness.send(trajectory_msg(*move))
+    assert ok.level == DiagnosticStatus.OK, ok.message
+    (report,) = harness.wait_for_reports(1)
+    assert report_from_diagnostics(report)['completed']
+
+
+def test_in_real_time_mode_stamps_are_on_the_node_clock(harness_factory):
+    harness = harness_factory(overrides={'real_time_factor': 2.0})
+    move = rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)
+    now = harness.client.get_clock().now().nanoseconds * 1e-9
+    over = harness.send(stamped(trajectory_msg(*move), now - 10.0))
+    assert over.level == DiagnosticStatus.ERROR and 'the whole trajectory is over' in over.message
+    start = harness.client.get_clock().now().nanoseconds * 1e-9 + 0.5
+    accepted = harness.send(stamped(trajectory_msg(*move), start))
+    assert accepted.level == DiagnosticStatus.OK, accepted.message
+    (report,) = harness.wait_for_reports(1)
+    assert report_from_diagnostics(report)['completed']
+    waiting = [state for state in harness.states if seconds(state.header.stamp) <= start]
+    offsets = np.abs(np.array([state.position for state in waiting]) - YOUBOT.candle_positions)
+    assert np.all(offsets < 1e-4)
+
+
+def test_a_stamp_in_fast_mode_without_sim_time_is_rejected(harness_factory):
+    harness = harness_factory()
+    move = rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)
+    now = harness.client.get_clock().now().nanoseconds * 1e-9
+    status = harness.send(stamped(trajectory_msg(*move), now + 1.0))
+    assert status.level == DiagnosticStatus.ERROR
+    assert 'in fast mode (real_time_factor 0) without publish_clock' in status.message
+    assert harness.send(trajectory_msg(*move)).level == DiagnosticStatus.OK
+    harness.wait_for_reports(1)
+
+
 def test_an_unexpected_error_is_reported_and_the_node_keeps_serving(harness_factory, monkeypatch):
     harness = harness_factory()
     sim = harness.node.sim
     real_follow = sim.follow
 
-    def failing_once(*args):
+    def failing_once(*args, **kwargs):
         monkeypatch.setattr(sim, 'follow', real_follow)
         raise MemoryError("simulated allocation failure")
 

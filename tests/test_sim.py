@@ -202,6 +202,63 @@ def test_preemption_by_a_continuous_trajectory(sim):
     np.testing.assert_allclose(sim.joint_states().positions, goal, atol=FINAL_GOAL)
 
 
+def test_a_later_start_waits_and_is_checked_against_the_state_commanded_then(sim):
+    times, *states = rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[1], 3.0)
+    sim.follow(times, *states)
+    sim.run(0.5)
+    start = 1.2
+    running = HermiteTrajectory.from_samples(times, *states)
+    then, now = running(start), sim.commanded_state()
+    new_times = np.arange(0.0, 2.0 + 1e-9, SAMPLE_PERIOD)
+    rest = np.zeros(5)
+    from_now = HermiteTrajectory.from_samples([0.0, 2.0], [now.positions, WAYPOINTS[2]], [now.velocities, rest],
+                                              [now.accelerations, rest])
+    with pytest.raises(ValueError, match="away from the commanded state"):
+        sim.follow(new_times, *from_now(new_times), start_time=start)
+    from_then = HermiteTrajectory.from_samples([0.0, 2.0], [then.positions, WAYPOINTS[2]], [then.velocities, rest],
+                                               [then.accelerations, rest])
+    sim.follow(new_times, *from_then(new_times), start_time=start)
+    assert sim.pending_start_time == pytest.approx(start)
+    sim.run(start - 0.5)
+    # Until its start the running trajectory carries on; the new one takes over with the next step.
+    assert not sim.take_reports()
+    np.testing.assert_allclose(sim.commanded_state().positions, then.positions)
+    sim.step()
+    (preempted,) = sim.take_reports()
+    assert not preempted.completed and preempted.duration == pytest.approx(start)
+    assert np.isnan(sim.pending_start_time)
+    np.testing.assert_allclose(sim.commanded_state().positions, from_then(sim.time_step).positions)
+    sim.run(2.5)
+    (finished,) = sim.take_reports()
+    assert finished.completed and finished.duration == pytest.approx(2.0, abs=2 * sim.time_step)
+    assert np.all(finished.rms_error < RMS_GOAL)
+    np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[2], atol=FINAL_GOAL)
+
+
+def test_a_waiting_trajectory_is_replaced_by_the_next_one(sim):
+    times, *states = rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[1], 2.0)
+    sim.follow(times, *states, start_time=1.0)
+    sim.follow(times, *states, start_time=0.5)
+    (replaced,) = sim.take_reports()
+    assert not replaced.completed and replaced.duration == 0.0
+    assert sim.pending_start_time == pytest.approx(0.5)
+    sim.run(0.5)
+    assert not sim.is_executing
+    sim.step()
+    assert sim.is_executing
+    sim.run(2.0)
+    (finished,) = sim.take_reports()
+    assert finished.completed
+    np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[1], atol=FINAL_GOAL)
+
+
+@pytest.mark.parametrize('start_time', [-0.01, float('nan')])
+def test_rejects_a_start_before_now(sim, start_time):
+    sim.run(0.1)
+    with pytest.raises(ValueError, match="start_time must be finite and not before now"):
+        sim.follow([0.0, 1.0], [YOUBOT.candle_positions] * 2, start_time=start_time)
+
+
 def test_small_start_offset_is_blended_out_without_a_jump(sim):
     offset = np.array([0.01, -0.01, 0.005, 0.0, 0.01])
     times, *states = rest_to_rest(YOUBOT.candle_positions + offset, WAYPOINTS[1], 2.0)

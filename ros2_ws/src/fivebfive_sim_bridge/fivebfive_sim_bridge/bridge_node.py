@@ -110,7 +110,8 @@ def _parameter_declarations():
             "Largest number of points a planned_trajectory may hold.", ParameterType.PARAMETER_INTEGER,
             integer_range=(1, 10_000_000))),
         ('max_duration', DEFAULT_MAX_DURATION, _descriptor(
-            "Latest time_from_start (s) a planned_trajectory may reach.", double,
+            "Latest time_from_start (s) a planned_trajectory may reach, and farthest (s of simulated "
+            "time) its header.stamp may lie ahead.", double,
             float_range=(0.001, 1e6))),
     ]
 
@@ -162,8 +163,11 @@ class SimBridgeNode(Node):
     Topics (relative names, so namespaces and remapping apply, except the global ones):
 
     * ``planned_trajectory`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10): joints by name in
-      any order; ``time_from_start`` relative to reception; velocities and accelerations optional; at
-      most ``max_points`` points up to ``max_duration``.
+      any order; velocities and accelerations optional; at most ``max_points`` points up to
+      ``max_duration``. ``time_from_start`` counts from ``header.stamp``, in the time base of the
+      bridge's own stamps (README, "Simulation bridge"): zero starts on receipt; a future stamp waits, at most
+      ``max_duration`` ahead, while the running trajectory carries on until then; a stamp more than one
+      state period past, or a trajectory already over, is rejected.
     * ``joint_states`` (pub, sensor_msgs/JointState, reliable, depth 10): position, velocity, applied effort,
       ``state_rate`` times per simulated second, also while idle.
     * ``tool_position`` (pub, geometry_msgs/PointStamped, same QoS and rate): tool in ``frame_id``.
@@ -287,6 +291,50 @@ class SimBridgeNode(Node):
             return time_msg(self._sim.time)
         return self.get_clock().now().to_msg()
 
+    def _start_time(self, stamp, duration):
+        """Simulated time (s) at which a trajectory stamped ``stamp``, ``duration`` s long, starts.
+
+        ``stamp`` is in the base of the bridge's own stamps: simulated time with ``publish_clock``, else
+        the node's clock, whose seconds are ``real_time_factor`` simulated ones (the timer's pace). Zero
+        means now; a stamp within one state period in the past starts now too, since the trajectory
+        cannot start between two ticks.
+
+        Raises
+        ------
+        ValueError
+            The trajectory is already over; it started more than one state period ago (starting in
+            its middle would be a jump); it starts more than ``max_duration`` ahead; or a non-zero stamp
+            in fast mode without ``publish_clock``, where simulated time does not follow the clock.
+        """
+        settings, sim_now = self._settings, self._sim.time
+        if stamp.sec == 0 and stamp.nanosec == 0:
+            return sim_now
+        start = stamp.sec + stamp.nanosec * 1e-9
+        if settings.publish_clock:
+            now_ns, sim_per_second = round(sim_now * 1e9), 1.0
+        elif settings.real_time_factor > 0:
+            now_ns, sim_per_second = self.get_clock().now().nanoseconds, settings.real_time_factor
+        else:
+            raise ValueError(
+                f"header.stamp = {start:.9f} s cannot be honoured in fast mode (real_time_factor 0) without "
+                "publish_clock: simulated time does not follow the node's clock (send a zero stamp to start "
+                "on receipt)")
+        now = now_ns * 1e-9
+        # Simulated seconds from now to the trajectory's t = 0 (integer nanoseconds: stamps are ~1e9 s).
+        lead = (stamp.sec * 1_000_000_000 + stamp.nanosec - now_ns) * 1e-9 * sim_per_second
+        state_period = settings.steps_per_state * settings.time_step
+        if lead + duration < 0:
+            raise ValueError(f"header.stamp = {start:.9f} s plus the trajectory's {duration:.6g} s is before "
+                             f"now ({now:.9f} s): the whole trajectory is over")
+        if lead < -state_period:
+            raise ValueError(f"header.stamp = {start:.9f} s is {-lead:.6g} s before now ({now:.9f} s), more "
+                             f"than one state period ({state_period:g} s): starting in the middle of the "
+                             "trajectory would be a jump")
+        if lead > settings.max_duration:
+            raise ValueError(f"header.stamp = {start:.9f} s is {lead:.6g} s after now ({now:.9f} s), beyond "
+                             f"max_duration = {settings.max_duration:g} s")
+        return sim_now + max(lead, 0.0)
+
     def _publish_state(self):
         stamp = self._stamp()
         if self._clock_publisher is not None:
@@ -310,7 +358,8 @@ class SimBridgeNode(Node):
         settings = self._settings
         try:
             samples = trajectory_from_msg(msg, self._sim.joint_names, settings.max_points, settings.max_duration)
-            self._sim.follow(*samples)
+            start_time = self._start_time(msg.header.stamp, float(samples.times[-1]))
+            self._sim.follow(*samples, start_time=start_time)
         except ValueError as error:
             self._diagnostics_publisher.publish(rejected_diagnostics(self._stamp(), name, str(error)))
             self.get_logger().warning(f"rejected planned_trajectory: {error}")
@@ -325,7 +374,8 @@ class SimBridgeNode(Node):
         duration = float(samples.times[-1])
         self._diagnostics_publisher.publish(
             accepted_diagnostics(self._stamp(), name, len(samples.times), duration))
-        self.get_logger().info(f"executing {len(samples.times)} points over {duration:.3f} s")
+        self.get_logger().info(f"executing {len(samples.times)} points over {duration:.3f} s from simulated "
+                               f"time {start_time:.3f} s")
 
     def destroy_node(self):
         """Release the physics server with the node."""

@@ -33,18 +33,24 @@ says, and the error obeys a known second-order law.
 Semantics
 ---------
 * Idle: the controller holds the last commanded position against gravity.
-* A new trajectory starts "now" (its ``times`` are relative). Its first sample, whatever its time, must
-  lie within ``start_tolerance`` (position) and ``start_velocity_tolerance`` of the current commanded
-  state: a jump is a mechanical shock. At t = 0 the small remaining offset is blended out over
-  ``BLEND_TIME`` by a quintic, so the command stays C2; a first sample later than 0 is reached from the
-  current commanded state by the quintic Hermite connection over ``[0, times[0]]``, which must also be
-  within the effort limits (inverse dynamics of the commanded motion at ``CONNECTION_EFFORT_SAMPLES``
-  times), so a short ``times[0]`` cannot turn the small offset into a shock.
+* A new trajectory starts now or at its ``start_time`` (below); its ``times`` count from there. Its
+  first sample, whatever its time, must lie within ``start_tolerance`` (position) and
+  ``start_velocity_tolerance`` of the commanded state: a jump is a mechanical shock. At t = 0 the small
+  remaining offset is blended out over ``BLEND_TIME`` by a quintic, so the command stays C2; a first
+  sample later than 0 is reached from the commanded state by the quintic Hermite connection over
+  ``[0, times[0]]``, which must also be within the effort limits (inverse dynamics of the commanded
+  motion at ``CONNECTION_EFFORT_SAMPLES`` times), so a short ``times[0]`` cannot turn the small offset
+  into a shock.
 * A trajectory whose interpolated command (connection or blend included) leaves the position range or
   exceeds the velocity limit anywhere is rejected, as is one that does not end at rest. The check is
   exact and costs O(samples), not O(duration / time_step): each quintic piece's extremes are at its
   ends or at the real roots of its derivative.
-* Accepting a trajectory preempts the running one, whose report then says ``completed=False``.
+* A trajectory may start later (``follow(..., start_time=...)``, on the control-step grid): until then
+  the running trajectory (or the hold) carries on, and the checks above use the state commanded at the
+  start -- the command is a function of time, so it is known at acceptance. At most one trajectory
+  waits; accepting another replaces it (reported as preempted after 0 s).
+* A trajectory preempts the running one when it starts; the preempted one's report says
+  ``completed=False``.
 """
 import math
 import time as _time
@@ -254,7 +260,8 @@ class ExecutionReport:
     duration : float
         Executed time (s).
     completed : bool
-        False when a newer trajectory preempted this one.
+        False when a newer trajectory preempted this one (``duration`` 0 and zero errors when it was
+        replaced while waiting for its start).
     """
 
     joint_names: tuple
@@ -429,6 +436,7 @@ class YoubotSim:
         self._hold = CommandState(positions.copy(), zeros, zeros)
         self._efforts = zeros.copy()
         self._execution = None
+        self._pending = None
         self._reports = []
 
     def close(self):
@@ -465,11 +473,26 @@ class YoubotSim:
         state = self._client.getLinkState(self._body, self._tool, computeForwardKinematics=True)
         return np.array(state[4])
 
+    @property
+    def pending_start_time(self):
+        """float: simulated time (s) at which the waiting trajectory starts; nan when none waits."""
+        return float('nan') if self._pending is None else self._pending.start_time
+
     def commanded_state(self):
         """CommandState, fields shape (5,): what the controller tracks now."""
-        if self._execution is None:
+        return self._command_at(self.time)
+
+    def _command_at(self, at):
+        """The state commanded at simulated time ``at`` >= now (s) by the running trajectory or the hold."""
+        execution = self._execution
+        if execution is None:
             return self._hold
-        return self._execution.desired(self.time)
+        desired = execution.desired(at)
+        if at < execution.end_time:
+            return desired
+        # What _finish will hold once the trajectory is over.
+        zeros = np.zeros_like(desired.positions)
+        return CommandState(desired.positions, zeros, zeros)
 
     def take_reports(self):
         """Reports of the trajectories finished or preempted since the last call, oldest first."""
@@ -477,8 +500,8 @@ class YoubotSim:
         return reports
 
     # -- commanding ------------------------------------------------------------------------------
-    def follow(self, times, positions, velocities=None, accelerations=None):
-        """Start executing a sampled trajectory now, replacing the running one.
+    def follow(self, times, positions, velocities=None, accelerations=None, start_time=None):
+        """Execute a sampled trajectory from now or from ``start_time``, replacing the running one then.
 
         Parameters
         ----------
@@ -488,14 +511,17 @@ class YoubotSim:
             DH joint angles (rad), joints in ``joint_names`` order.
         velocities, accelerations : array_like, shape (m, 5), optional
             rad/s and rad/s^2. Omitted: zero (the arm comes to rest at every sample).
+        start_time : float, optional
+            Simulated time (s) of the trajectory's t = 0, rounded to the nearest control step, not
+            before now. Default: now. A later start waits, replacing a trajectory already waiting.
 
         Raises
         ------
         ValueError
-            Bad shapes or values; a first sample away from the commanded state (at any time); a
-            connection to a later first sample beyond the effort limits; a command outside the
-            position range or over the velocity limit; a final velocity that is not zero. The running
-            trajectory then carries on.
+            Bad shapes or values; a ``start_time`` before now; a first sample away from the state
+            commanded at the start (at any time); a connection to a later first sample beyond the
+            effort limits; a command outside the position range or over the velocity limit; a final
+            velocity that is not zero. The running and the waiting trajectory then carry on.
         """
         dof = len(self.joint_names)
         times = finite_array('times', times, ndim=1)
@@ -516,8 +542,8 @@ class YoubotSim:
             derivatives.append(array)
         velocities, accelerations = derivatives
         self._check_final_rest(velocities[-1])
-        self._retire_if_done()
-        current = self.commanded_state()
+        start_step = self._start_step(start_time)
+        current = self._command_at(start_step * self.time_step)
         self._check_start(positions[0], velocities[0], current)
         if times[0] == 0:
             command = self._blended(HermiteTrajectory.from_samples(times, positions, velocities, accelerations),
@@ -529,9 +555,23 @@ class YoubotSim:
                 np.vstack([current.accelerations, accelerations]))
             self._check_connection_effort(command, float(times[0]))
         self._check_limits(command)
-        if self._execution is not None:
-            self._finish(completed=False)
-        self._execution = _Execution(command, self.time, dof)
+        waiting, self._pending = self._pending, _Execution(command, start_step * self.time_step, dof)
+        if waiting is not None:
+            # Replaced before its start: nothing executed.
+            self._reports.append(waiting.report(self.joint_names, np.zeros(dof), waiting.start_time,
+                                                completed=False))
+        self._start_if_due()
+
+    def _start_step(self, start_time):
+        """The control step at which a trajectory starting at ``start_time`` (s, None: now) begins."""
+        if start_time is None:
+            return self._steps
+        start_time = float(start_time)
+        step = round(start_time / self.time_step) if math.isfinite(start_time) else -1
+        if step < self._steps:
+            raise ValueError(f"start_time must be finite and not before now ({self.time:.6f} s), "
+                             f"got {start_time!r} s")
+        return step
 
     def _check_start(self, first_positions, first_velocities, current):
         """The first sample must be within tolerance of the commanded state, whatever its time."""
@@ -627,8 +667,17 @@ class YoubotSim:
         if self._execution is not None and self.time >= self._execution.end_time:
             self._finish(completed=True)
 
-    def _step_once(self):
+    def _start_if_due(self):
+        """Retire a finished trajectory; start the waiting one at its time, preempting the running one."""
         self._retire_if_done()
+        if self._pending is None or self.time < self._pending.start_time:
+            return
+        if self._execution is not None:
+            self._finish(completed=False)
+        self._execution, self._pending = self._pending, None
+
+    def _step_once(self):
+        self._start_if_due()
         execution = self._execution
         if execution is None:
             desired = self._hold
