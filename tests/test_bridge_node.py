@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from motions import rest_to_rest
 import ros_helpers
 import rclpy
 from builtin_interfaces.msg import Duration
@@ -63,15 +64,6 @@ def trajectory_msg(times, positions, velocities=None, accelerations=None, names=
             point.accelerations = np.asarray(accelerations)[k, columns].tolist()
         msg.points.append(point)
     return msg
-
-
-def rest_to_rest(start, goal, seconds_, period=0.01):
-    times = np.arange(0.0, seconds_ + period / 2, period)
-    s = (times / seconds_)[:, None]
-    rise = np.asarray(goal) - np.asarray(start)
-    return (times, start + rise * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5),
-            rise * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / seconds_,
-            rise * (60 * s - 180 * s ** 2 + 120 * s ** 3) / seconds_ ** 2)
 
 
 def move_then_hold(start, goal, move=1.5, hold=120.0):

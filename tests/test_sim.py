@@ -1,6 +1,7 @@
 """``fivebfive_sim_bridge.sim``: quintic Hermite follower, computed-torque tracking, idle hold, rejections."""
 import numpy as np
 import pytest
+from motions import rest_to_rest
 
 from fivebfive_planner.core import Limits, plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
@@ -40,16 +41,6 @@ def default_plan_samples():
     """The 5-B-5 plan of the project's default youBot waypoint set (the demo's pick-and-place)."""
     taught = load_waypoints(default_waypoints_path())
     return planned_samples(taught.times, taught.positions), taught.positions
-
-
-def rest_to_rest(start, goal, duration, period=SAMPLE_PERIOD):
-    """Samples of the rest-to-rest quintic from ``start`` to ``goal``: times, q, v, a."""
-    times = np.arange(0.0, duration + period / 2, period)
-    s = (times / duration)[:, None]
-    rise = np.asarray(goal) - np.asarray(start)
-    return (times, start + rise * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5),
-            rise * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / duration,
-            rise * (60 * s - 180 * s ** 2 + 120 * s ** 3) / duration ** 2)
 
 
 # --- quintic Hermite interpolation ---
