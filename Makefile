@@ -7,7 +7,7 @@ PACKAGES := ros2_ws/src/fivebfive_planner ros2_ws/src/fivebfive_sim_bridge
 # Every process that may start an rclpy context stays on loopback in a private domain.
 LOOPBACK := scripts/with-loopback
 
-.PHONY: setup demo test bench container-test lock clean
+.PHONY: setup demo test lint bench container-test lock clean
 
 setup: $(STAMP)
 
@@ -25,6 +25,11 @@ demo: setup
 
 test: setup
 	$(LOOPBACK) $(PY) -m pytest
+
+# ament's flake8 settings (99 columns) and pep257 docstrings, by ruff (pinned in requirements.txt).
+lint: setup
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 
 bench: setup
 	$(LOOPBACK) $(PY) bench/run_bench.py

@@ -4,6 +4,7 @@ Each ``*_table`` function measures, prints its table and returns a JSON-ready di
 Times are wall-clock ``time.perf_counter`` seconds with the garbage collector off during each call (as
 ``timeit`` does); competitors are interleaved round by round so drifting machine load hits all alike.
 """
+
 import cProfile
 import gc
 import inspect
@@ -11,21 +12,20 @@ import pstats
 import time
 
 import numpy as np
+from fivebfive_planner.core import metrics, plan_5b5, plan_353, plan_bspline, plan_minjerk
+from fivebfive_planner.core.kinematics import YOUBOT
 from scipy.interpolate import make_interp_spline
 
-from fivebfive_planner.core import metrics, plan_353, plan_5b5, plan_bspline, plan_minjerk
-from fivebfive_planner.core.kinematics import YOUBOT
-
 PROBLEM_SEED = 20261213
-WAYPOINT_COUNTS = (7, 20)            # inclusive range of waypoints per smoothness problem
-INTERVAL_RANGE = (0.5, 2.0)          # s, between consecutive waypoints
+WAYPOINT_COUNTS = (7, 20)  # inclusive range of waypoints per smoothness problem
+INTERVAL_RANGE = (0.5, 2.0)  # s, between consecutive waypoints
 SPEED_WAYPOINTS = 10
-SPEED_DURATION = 10.0                # s
-SAMPLE_PERIOD = 1e-3                 # s: the 1 kHz a joint trajectory controller runs at
+SPEED_DURATION = 10.0  # s
+SAMPLE_PERIOD = 1e-3  # s: the 1 kHz a joint trajectory controller runs at
 SCALING_SAMPLES_PER_INTERVAL = 10
-SPLINE_DEGREE = 5                    # scipy's comparator: a quintic spline, as smooth as 5-B-5's ends
+SPLINE_DEGREE = 5  # scipy's comparator: a quintic spline, as smooth as 5-B-5's ends
 RATIO_GOAL = 1.10
-OPTIMISATION_GOAL = 0.050            # s, for SPEED_WAYPOINTS waypoints
+OPTIMISATION_GOAL = 0.050  # s, for SPEED_WAYPOINTS waypoints
 SPEED_RATIO_GOAL = 1.0
 OPTIMISED_DEGREES = (3, 5)
 
@@ -33,17 +33,22 @@ OPTIMISED_DEGREES = (3, 5)
 # -- problems ----------------------------------------------------------------------------------------
 def random_problem(rng, n):
     """``n`` waypoints: times from 0 with intervals uniform in INTERVAL_RANGE, positions uniform in the
-    youBot's joint ranges. Returns ``times`` shape (n,) (s) and ``positions`` shape (n, 5) (rad)."""
+    youBot's joint ranges. Returns ``times`` shape (n,) (s) and ``positions`` shape (n, 5) (rad).
+    """
     times = np.concatenate([[0.0], np.cumsum(rng.uniform(*INTERVAL_RANGE, n - 1))])
-    positions = rng.uniform(YOUBOT.position_lower, YOUBOT.position_upper, (n, len(YOUBOT.joint_names)))
+    positions = rng.uniform(
+        YOUBOT.position_lower, YOUBOT.position_upper, (n, len(YOUBOT.joint_names))
+    )
     return times, positions
 
 
 def waypoint_problems(count, seed=PROBLEM_SEED):
     """The fixed-seed problem set of the smoothness table: ``count`` problems of 7-20 waypoints."""
     rng = np.random.default_rng(seed)
-    return [random_problem(rng, int(rng.integers(WAYPOINT_COUNTS[0], WAYPOINT_COUNTS[1] + 1)))
-            for _ in range(count)]
+    return [
+        random_problem(rng, int(rng.integers(WAYPOINT_COUNTS[0], WAYPOINT_COUNTS[1] + 1)))
+        for _ in range(count)
+    ]
 
 
 def speed_problem(n, seed=PROBLEM_SEED):
@@ -56,8 +61,12 @@ def speed_problem(n, seed=PROBLEM_SEED):
 def summarise(seconds):
     """Median, min and max of a list of timings (s), and how many there were."""
     values = np.asarray(seconds, dtype=float)
-    return {'median': float(np.median(values)), 'min': float(values.min()), 'max': float(values.max()),
-            'repeats': int(values.size)}
+    return {
+        'median': float(np.median(values)),
+        'min': float(values.min()),
+        'max': float(values.max()),
+        'repeats': int(values.size),
+    }
 
 
 def time_call(call):
@@ -114,12 +123,18 @@ def smoothness_methods():
     for degree in OPTIMISED_DEGREES:
         methods[optimised_label(degree)] = (
             f"plan_5b5(t, q, degree={degree}, optimize='jerk')",
-            lambda t, q, degree=degree: plan_5b5(t, q, degree=degree, optimize='jerk'))
-    methods.update({
-        '3-5-3': ("plan_353(t, q)", plan_353),
-        'B-spline': ("plan_bspline(t, q)  (natural cubic: not at rest at the ends)", plan_bspline),
-        'min-jerk': ("plan_minjerk(t, q)  (the bound)", plan_minjerk),
-    })
+            lambda t, q, degree=degree: plan_5b5(t, q, degree=degree, optimize='jerk'),
+        )
+    methods.update(
+        {
+            '3-5-3': ("plan_353(t, q)", plan_353),
+            'B-spline': (
+                "plan_bspline(t, q)  (natural cubic: not at rest at the ends)",
+                plan_bspline,
+            ),
+            'min-jerk': ("plan_minjerk(t, q)  (the bound)", plan_minjerk),
+        }
+    )
     return methods
 
 
@@ -129,7 +144,7 @@ def plan_and_sample_5b5(times, positions, period):
 
 
 def plan_and_sample_scipy(times, positions, grid):
-    """scipy's counterpart: fit the quintic spline, evaluate nu = 0, 1, 2 on ``grid`` (s, shape (m,)).
+    """Scipy's counterpart: fit the quintic spline, evaluate nu = 0, 1, 2 on ``grid`` (s, shape (m,)).
 
     The grid is the one ``Trajectory.sample`` makes, built outside the timed call (~10 µs for 10 001
     samples, a gift to scipy).
@@ -177,8 +192,10 @@ def smoothness_table(problem_count, timing_problems, timing_repeats):
     methods = smoothness_methods()
     per_problem = {label: {figure: [] for figure in _FIGURES} for label in methods}
     for times, positions in problems:
-        measured = {label: metrics(plan(times, positions), (times, positions))
-                    for label, (_, plan) in methods.items()}
+        measured = {
+            label: metrics(plan(times, positions), (times, positions))
+            for label, (_, plan) in methods.items()
+        }
         bound = measured['min-jerk'].jerk_squared_integral
         for label, figures in measured.items():
             per_problem[label]['ratio'].append(figures.jerk_squared_integral / bound)
@@ -186,14 +203,22 @@ def smoothness_table(problem_count, timing_problems, timing_repeats):
                 if reduce is not None:
                     per_problem[label][figure].append(reduce(figures))
 
-    results = {'problems': problem_count, 'seed': PROBLEM_SEED, 'waypoints_per_problem': list(WAYPOINT_COUNTS),
-               'interval_range_s': list(INTERVAL_RANGE),
-               'waypoint_counts': [int(times.size) for times, _ in problems], 'methods': {}}
+    results = {
+        'problems': problem_count,
+        'seed': PROBLEM_SEED,
+        'waypoints_per_problem': list(WAYPOINT_COUNTS),
+        'interval_range_s': list(INTERVAL_RANGE),
+        'waypoint_counts': [int(times.size) for times, _ in problems],
+        'methods': {},
+    }
     for label, (call, _) in methods.items():
         entry = {'call': call}
         for figure, values in per_problem[label].items():
-            entry[figure] = {'median': float(np.median(values)), 'worst': float(np.max(values)),
-                             'per_problem': [float(v) for v in values]}
+            entry[figure] = {
+                'median': float(np.median(values)),
+                'worst': float(np.max(values)),
+                'per_problem': [float(v) for v in values],
+            }
         results['methods'][label] = entry
 
     results['planning_time'] = planning_times(methods, timing_problems, timing_repeats)
@@ -207,30 +232,52 @@ def planning_times(methods, problem_count, repeats):
     rng = np.random.default_rng(PROBLEM_SEED + 1)
     for _ in range(problem_count):
         times, positions = random_problem(rng, SPEED_WAYPOINTS)
-        calls = {label: (lambda plan=plan: plan(times, positions)) for label, (_, plan) in methods.items()}
+        calls = {
+            label: (lambda plan=plan: plan(times, positions))
+            for label, (_, plan) in methods.items()
+        }
         for label, summary in time_interleaved(calls, repeats).items():
             timings[label].append(summary['median'])
-    return {label: {**summarise(values), 'problems': problem_count, 'repeats_per_problem': repeats,
-                    'statistic': 'median and min-max over problems of the per-problem median'}
-            for label, values in timings.items()}
+    return {
+        label: {
+            **summarise(values),
+            'problems': problem_count,
+            'repeats_per_problem': repeats,
+            'statistic': 'median and min-max over problems of the per-problem median',
+        }
+        for label, values in timings.items()
+    }
 
 
 def print_smoothness(results):
     shown = [figure for figure in _FIGURES if figure not in _CHECKS]
-    print(f"\n1. Smoothness against the min-jerk bound: {results['problems']} problems "
-          f"(seed {results['seed']}), {WAYPOINT_COUNTS[0]}-{WAYPOINT_COUNTS[1]} waypoints, 5 youBot joints "
-          f"uniform in their ranges, intervals {INTERVAL_RANGE[0]}-{INTERVAL_RANGE[1]} s.")
-    print("   Each cell: median / worst over the problems (per problem: the worst joint and end). Checks: worst "
-          "waypoint error (rad) and acceleration jump at a breakpoint (rad/s²).")
-    print(f"   Planning time: one call, {SPEED_WAYPOINTS} waypoints, median (min-max) over problems.")
+    print(
+        f"\n1. Smoothness against the min-jerk bound: {results['problems']} problems "
+        f"(seed {results['seed']}), {WAYPOINT_COUNTS[0]}-{WAYPOINT_COUNTS[1]} waypoints, 5 youBot joints "
+        f"uniform in their ranges, intervals {INTERVAL_RANGE[0]}-{INTERVAL_RANGE[1]} s."
+    )
+    print(
+        "   Each cell: median / worst over the problems (per problem: the worst joint and end). Checks: worst "
+        "waypoint error (rad) and acceleration jump at a breakpoint (rad/s²)."
+    )
+    print(
+        f"   Planning time: one call, {SPEED_WAYPOINTS} waypoints, median (min-max) over problems."
+    )
     rows = []
     for label, entry in results['methods'].items():
         cells = [f"{entry[f]['median']:.3g} / {entry[f]['worst']:.3g}" for f in shown]
         cells.append(', '.join(f"{entry[f]['worst']:.1e}" for f in _CHECKS))
         timing = results['planning_time'][label]
-        cells.append(f"{timing['median'] * 1e3:.2f} ({timing['min'] * 1e3:.2f}-{timing['max'] * 1e3:.2f})")
+        cells.append(
+            f"{timing['median'] * 1e3:.2f} ({timing['min'] * 1e3:.2f}-{timing['max'] * 1e3:.2f})"
+        )
         rows.append([label] + cells)
-    print_rows(['method'] + [_FIGURES[f][0] for f in shown] + ['checks', f'plan ms ({SPEED_WAYPOINTS} wp)'], rows)
+    print_rows(
+        ['method']
+        + [_FIGURES[f][0] for f in shown]
+        + ['checks', f'plan ms ({SPEED_WAYPOINTS} wp)'],
+        rows,
+    )
 
 
 # -- tables 2 and 3: speed against scipy, scaling ---------------------------------------------------
@@ -261,14 +308,22 @@ def phase_timings(times, positions, period, repeats_of):
     spline = make_interp_spline(times, positions, k=SPLINE_DEGREE)
     grid = trajectory.sample_times(period)
     phases = {
-        'fit': {'5-B-5': lambda: plan_5b5(times, positions),
-                'scipy': lambda: make_interp_spline(times, positions, k=SPLINE_DEGREE)},
-        'sample': {'5-B-5': lambda: trajectory.sample(period),
-                   'scipy': lambda: sample_spline(spline, grid)},
-        'total': {'5-B-5': lambda: plan_and_sample_5b5(times, positions, period),
-                  'scipy': lambda: plan_and_sample_scipy(times, positions, grid)},
+        'fit': {
+            '5-B-5': lambda: plan_5b5(times, positions),
+            'scipy': lambda: make_interp_spline(times, positions, k=SPLINE_DEGREE),
+        },
+        'sample': {
+            '5-B-5': lambda: trajectory.sample(period),
+            'scipy': lambda: sample_spline(spline, grid),
+        },
+        'total': {
+            '5-B-5': lambda: plan_and_sample_5b5(times, positions, period),
+            'scipy': lambda: plan_and_sample_scipy(times, positions, grid),
+        },
     }
-    return int(grid.size), {phase: time_interleaved(calls, repeats_of(calls)) for phase, calls in phases.items()}
+    return int(grid.size), {
+        phase: time_interleaved(calls, repeats_of(calls)) for phase, calls in phases.items()
+    }
 
 
 def milliseconds(timing, scale=1.0):
@@ -282,21 +337,36 @@ def speed_table(repeats):
     times, positions = speed_problem(SPEED_WAYPOINTS)
     samples, timings = phase_timings(times, positions, SAMPLE_PERIOD, lambda calls: repeats)
     results = {
-        'waypoints': SPEED_WAYPOINTS, 'joints': positions.shape[1], 'duration_s': SPEED_DURATION,
-        'sample_period_s': SAMPLE_PERIOD, 'samples': samples, 'repeats': repeats,
-        'calls': {'5-B-5': "plan_5b5(t, q).sample(0.001)",
-                  'scipy': f"make_interp_spline(t, q, k={SPLINE_DEGREE}); spline(ts, nu) for nu = 0, 1, 2"},
+        'waypoints': SPEED_WAYPOINTS,
+        'joints': positions.shape[1],
+        'duration_s': SPEED_DURATION,
+        'sample_period_s': SAMPLE_PERIOD,
+        'samples': samples,
+        'repeats': repeats,
+        'calls': {
+            '5-B-5': "plan_5b5(t, q).sample(0.001)",
+            'scipy': f"make_interp_spline(t, q, k={SPLINE_DEGREE}); spline(ts, nu) for nu = 0, 1, 2",
+        },
         'seconds': timings,
         'ratio': timings['total']['5-B-5']['median'] / timings['total']['scipy']['median'],
     }
-    print(f"\n2. Planning speed against scipy: fit + sampling of q, q', q'' at {1 / SAMPLE_PERIOD:.0f} Hz "
-          f"over {SPEED_DURATION:g} s ({samples} samples), {SPEED_WAYPOINTS} waypoints x "
-          f"{positions.shape[1]} joints; {repeats} interleaved repeats per phase.")
-    print("   ms: median (min-max). 'total' is fit + sampling timed as one call (the goal's figure); "
-          "scipy gets the sample grid for free.")
-    print_rows(['method', 'call'] + [f"{phase} ms" for phase in PHASES],
-               [[name, results['calls'][name]] + [milliseconds(timings[phase][name]) for phase in PHASES]
-                for name in COMPETITORS])
+    print(
+        f"\n2. Planning speed against scipy: fit + sampling of q, q', q'' at {1 / SAMPLE_PERIOD:.0f} Hz "
+        f"over {SPEED_DURATION:g} s ({samples} samples), {SPEED_WAYPOINTS} waypoints x "
+        f"{positions.shape[1]} joints; {repeats} interleaved repeats per phase."
+    )
+    print(
+        "   ms: median (min-max). 'total' is fit + sampling timed as one call (the goal's figure); "
+        "scipy gets the sample grid for free."
+    )
+    print_rows(
+        ['method', 'call'] + [f"{phase} ms" for phase in PHASES],
+        [
+            [name, results['calls'][name]]
+            + [milliseconds(timings[phase][name]) for phase in PHASES]
+            for name in COMPETITORS
+        ],
+    )
     print(f"   ratio 5-B-5 / scipy (total, medians): {results['ratio']:.3f}")
     return results
 
@@ -317,42 +387,81 @@ def scaling_table(waypoint_counts, budget):
     for n in waypoint_counts:
         times, positions = random_problem(np.random.default_rng(PROBLEM_SEED + n), n)
         period = (times[-1] - times[0]) / (SCALING_SAMPLES_PER_INTERVAL * (n - 1))
-        samples, timings = phase_timings(times, positions, period, lambda calls: repeats_for(calls, budget))
-        rows.append({'waypoints': n, 'samples': samples, 'period_s': float(period), 'seconds': timings,
-                     'ratio_total': timings['total']['5-B-5']['median'] / timings['total']['scipy']['median']})
+        samples, timings = phase_timings(
+            times, positions, period, lambda calls: repeats_for(calls, budget)
+        )
+        rows.append(
+            {
+                'waypoints': n,
+                'samples': samples,
+                'period_s': float(period),
+                'seconds': timings,
+                'ratio_total': timings['total']['5-B-5']['median']
+                / timings['total']['scipy']['median'],
+            }
+        )
     for previous, row in zip([None] + rows, rows):
-        row['per_waypoint'] = {phase: {name: row['seconds'][phase][name]['median'] / row['waypoints']
-                                       for name in COMPETITORS} for phase in PHASES}
+        row['per_waypoint'] = {
+            phase: {
+                name: row['seconds'][phase][name]['median'] / row['waypoints']
+                for name in COMPETITORS
+            }
+            for phase in PHASES
+        }
         if previous is not None:
             # The cost of each added waypoint: flat per-waypoint time means this stays constant.
             row['marginal_per_waypoint'] = {
-                name: (row['seconds']['total'][name]['median'] - previous['seconds']['total'][name]['median'])
-                / (row['waypoints'] - previous['waypoints']) for name in COMPETITORS}
+                name: (
+                    row['seconds']['total'][name]['median']
+                    - previous['seconds']['total'][name]['median']
+                )
+                / (row['waypoints'] - previous['waypoints'])
+                for name in COMPETITORS
+            }
 
-    print(f"\n3. Scaling with N waypoints (5 joints). Sampling of q, q', q'' at a FIXED "
-          f"{SCALING_SAMPLES_PER_INTERVAL} samples per waypoint interval (NOT 1 kHz), period = duration / "
-          f"({SCALING_SAMPLES_PER_INTERVAL} (N - 1)).")
-    print("   Time per waypoint in µs: median (min-max) of repeated runs. Marginal: 5-B-5 total time per "
-          "waypoint added since the previous row (constant = linear scaling).")
+    print(
+        f"\n3. Scaling with N waypoints (5 joints). Sampling of q, q', q'' at a FIXED "
+        f"{SCALING_SAMPLES_PER_INTERVAL} samples per waypoint interval (NOT 1 kHz), period = duration / "
+        f"({SCALING_SAMPLES_PER_INTERVAL} (N - 1))."
+    )
+    print(
+        "   Time per waypoint in µs: median (min-max) of repeated runs. Marginal: 5-B-5 total time per "
+        "waypoint added since the previous row (constant = linear scaling)."
+    )
 
     def per_waypoint(timing, n):
-        return (f"{timing['median'] / n * 1e6:.2f} "
-                f"({timing['min'] / n * 1e6:.2f}-{timing['max'] / n * 1e6:.2f})")
+        return (
+            f"{timing['median'] / n * 1e6:.2f} "
+            f"({timing['min'] / n * 1e6:.2f}-{timing['max'] / n * 1e6:.2f})"
+        )
 
     def marginal(row):
-        return f"{row['marginal_per_waypoint']['5-B-5'] * 1e6:.2f}" if 'marginal_per_waypoint' in row else '-'
+        return (
+            f"{row['marginal_per_waypoint']['5-B-5'] * 1e6:.2f}"
+            if 'marginal_per_waypoint' in row
+            else '-'
+        )
 
-    print_rows(['N', 'samples'] + [f"{phase} {name}" for phase in PHASES for name in COMPETITORS]
-               + ['5-B-5/scipy', 'marginal µs'],
-               [[f"{row['waypoints']}", f"{row['samples']}"]
-                + [per_waypoint(row['seconds'][phase][name], row['waypoints'])
-                   for phase in PHASES for name in COMPETITORS]
-                + [f"{row['ratio_total']:.2f}", marginal(row)] for row in rows])
+    print_rows(
+        ['N', 'samples']
+        + [f"{phase} {name}" for phase in PHASES for name in COMPETITORS]
+        + ['5-B-5/scipy', 'marginal µs'],
+        [
+            [f"{row['waypoints']}", f"{row['samples']}"]
+            + [
+                per_waypoint(row['seconds'][phase][name], row['waypoints'])
+                for phase in PHASES
+                for name in COMPETITORS
+            ]
+            + [f"{row['ratio_total']:.2f}", marginal(row)]
+            for row in rows
+        ],
+    )
     return {'samples_per_interval': SCALING_SAMPLES_PER_INTERVAL, 'rows': rows}
 
 
 def profile_speed(repeats, top=20):
-    """cProfile of the speed table's 5-B-5 pipeline: the ``top`` functions by own time.
+    """CProfile of the speed table's 5-B-5 pipeline: the ``top`` functions by own time.
 
     Returns
     -------
@@ -369,19 +478,38 @@ def profile_speed(repeats, top=20):
     stats = pstats.Stats(profiler)
     rows = []
     for (filename, line, name), (_, calls, own, cumulative, _) in stats.stats.items():
-        rows.append({'function': f"{short_path(filename)}:{line}({name})", 'calls': calls / repeats,
-                     'own_s': own / repeats, 'cumulative_s': cumulative / repeats})
+        rows.append(
+            {
+                'function': f"{short_path(filename)}:{line}({name})",
+                'calls': calls / repeats,
+                'own_s': own / repeats,
+                'cumulative_s': cumulative / repeats,
+            }
+        )
     rows.sort(key=lambda row: row['own_s'], reverse=True)
 
     def cumulative(name):
-        return next((row['cumulative_s'] for row in rows if row['function'].endswith(f"({name})")), 0.0)
+        return next(
+            (row['cumulative_s'] for row in rows if row['function'].endswith(f"({name})")), 0.0
+        )
 
     split = {'fit': cumulative('plan_5b5'), 'sample': cumulative('sample')}
-    print(f"\n   Profile of plan_5b5(t, q).sample(0.001), {repeats} calls (cProfile, per call; "
-          f"fit {split['fit'] * 1e3:.3f} ms, sample {split['sample'] * 1e3:.3f} ms):")
-    print_rows(['own ms', 'cum ms', 'calls', 'function'],
-               [[f"{row['own_s'] * 1e3:.3f}", f"{row['cumulative_s'] * 1e3:.3f}", f"{row['calls']:g}",
-                 row['function']] for row in rows[:top]])
+    print(
+        f"\n   Profile of plan_5b5(t, q).sample(0.001), {repeats} calls (cProfile, per call; "
+        f"fit {split['fit'] * 1e3:.3f} ms, sample {split['sample'] * 1e3:.3f} ms):"
+    )
+    print_rows(
+        ['own ms', 'cum ms', 'calls', 'function'],
+        [
+            [
+                f"{row['own_s'] * 1e3:.3f}",
+                f"{row['cumulative_s'] * 1e3:.3f}",
+                f"{row['calls']:g}",
+                row['function'],
+            ]
+            for row in rows[:top]
+        ],
+    )
     return {'repeats': repeats, 'split': split, 'functions': rows[:top]}
 
 
@@ -390,7 +518,7 @@ def short_path(filename):
     parts = filename.replace('\\', '/').split('/')
     for anchor in ('fivebfive_planner', 'scipy', 'numpy'):
         if anchor in parts:
-            last = len(parts) - 1 - parts[::-1].index(anchor)   # the package, not its source folder
+            last = len(parts) - 1 - parts[::-1].index(anchor)  # the package, not its source folder
             return '/'.join(parts[last:])
     return filename
 
@@ -407,16 +535,31 @@ def goals(smoothness, speed):
         label = optimised_label(degree)
         default = ', the default degree' if degree == default_degree() else ''
         lines += [
-            _goal(f'smoothness_ratio_d{degree}',
-                  f"optimised 5-B-5 (degree {degree}{default}) median ratio <= {RATIO_GOAL:.2f}",
-                  smoothness['methods'][label]['ratio']['median'], RATIO_GOAL, ''),
-            _goal(f'optimisation_time_d{degree}',
-                  f"optimisation (degree {degree}) <= {OPTIMISATION_GOAL * 1e3:.0f} ms "
-                  f"({SPEED_WAYPOINTS} waypoints, median)",
-                  smoothness['planning_time'][label]['median'], OPTIMISATION_GOAL, 's'),
+            _goal(
+                f'smoothness_ratio_d{degree}',
+                f"optimised 5-B-5 (degree {degree}{default}) median ratio <= {RATIO_GOAL:.2f}",
+                smoothness['methods'][label]['ratio']['median'],
+                RATIO_GOAL,
+                '',
+            ),
+            _goal(
+                f'optimisation_time_d{degree}',
+                f"optimisation (degree {degree}) <= {OPTIMISATION_GOAL * 1e3:.0f} ms "
+                f"({SPEED_WAYPOINTS} waypoints, median)",
+                smoothness['planning_time'][label]['median'],
+                OPTIMISATION_GOAL,
+                's',
+            ),
         ]
-    lines.append(_goal('speed_ratio', f"planning speed 5-B-5 / scipy <= {SPEED_RATIO_GOAL:.1f}",
-                       speed['ratio'], SPEED_RATIO_GOAL, ''))
+    lines.append(
+        _goal(
+            'speed_ratio',
+            f"planning speed 5-B-5 / scipy <= {SPEED_RATIO_GOAL:.1f}",
+            speed['ratio'],
+            SPEED_RATIO_GOAL,
+            '',
+        )
+    )
     print("\nGoals:")
     for line in lines:
         figure = f"{line['value'] * 1e3:.2f} ms" if line['unit'] == 's' else f"{line['value']:.3f}"
@@ -425,8 +568,14 @@ def goals(smoothness, speed):
 
 
 def _goal(key, name, value, threshold, unit):
-    return {'key': key, 'name': name, 'value': float(value), 'threshold': threshold, 'unit': unit,
-            'status': 'PASS' if value <= threshold else 'FAIL'}
+    return {
+        'key': key,
+        'name': name,
+        'value': float(value),
+        'threshold': threshold,
+        'unit': unit,
+        'status': 'PASS' if value <= threshold else 'FAIL',
+    }
 
 
 # -- printing ----------------------------------------------------------------------------------------

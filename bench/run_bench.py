@@ -10,6 +10,7 @@ Usage::
 
     scripts/with-loopback .venv/bin/python bench/run_bench.py [--quick] [--profile] [--out DIR]
 """
+
 import argparse
 import datetime
 import json
@@ -33,23 +34,49 @@ import core_bench  # noqa: E402
 from fivebfive_sim_bridge import bridge_node, sim  # noqa: E402
 
 SIZES = {
-    'full': {'problems': 50, 'timing_problems': 10, 'timing_repeats': 20, 'speed_repeats': 300,
-             'scaling_waypoints': (10, 100, 1_000, 10_000, 100_000), 'scaling_budget_s': 1.5,
-             'profile_repeats': 200, 'sim_duration_s': 5.0, 'sim_repeats': 3},
-    'quick': {'problems': 3, 'timing_problems': 2, 'timing_repeats': 2, 'speed_repeats': 3,
-              'scaling_waypoints': (10, 100, 1_000), 'scaling_budget_s': 0.0, 'profile_repeats': 2,
-              'sim_duration_s': 0.2, 'sim_repeats': 1},
+    'full': {
+        'problems': 50,
+        'timing_problems': 10,
+        'timing_repeats': 20,
+        'speed_repeats': 300,
+        'scaling_waypoints': (10, 100, 1_000, 10_000, 100_000),
+        'scaling_budget_s': 1.5,
+        'profile_repeats': 200,
+        'sim_duration_s': 5.0,
+        'sim_repeats': 3,
+    },
+    'quick': {
+        'problems': 3,
+        'timing_problems': 2,
+        'timing_repeats': 2,
+        'speed_repeats': 3,
+        'scaling_waypoints': (10, 100, 1_000),
+        'scaling_budget_s': 0.0,
+        'profile_repeats': 2,
+        'sim_duration_s': 0.2,
+        'sim_repeats': 1,
+    },
 }
 
 
 def parse_arguments(argv):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--quick', action='store_true',
-                        help='small sizes, one pass: proves the benchmark runs (figures are meaningless)')
-    parser.add_argument('--profile', action='store_true',
-                        help='profile the 5-B-5 planning pipeline even when the speed goal passes')
-    parser.add_argument('--out', type=Path, default=REPOSITORY / 'bench_output',
-                        help='directory for results.json (default: %(default)s)')
+    parser.add_argument(
+        '--quick',
+        action='store_true',
+        help='small sizes, one pass: proves the benchmark runs (figures are meaningless)',
+    )
+    parser.add_argument(
+        '--profile',
+        action='store_true',
+        help='profile the 5-B-5 planning pipeline even when the speed goal passes',
+    )
+    parser.add_argument(
+        '--out',
+        type=Path,
+        default=REPOSITORY / 'bench_output',
+        help='directory for results.json (default: %(default)s)',
+    )
     return parser.parse_args(argv)
 
 
@@ -59,18 +86,28 @@ def utc_now():
 
 def machine():
     """CPU, operating system, library versions and the state of the checkout the figures come from."""
-    model = next((line.split(':', 1)[1].strip() for line in _read_lines('/proc/cpuinfo')
-                  if line.startswith('model name')), platform.processor())
+    model = next(
+        (
+            line.split(':', 1)[1].strip()
+            for line in _read_lines('/proc/cpuinfo')
+            if line.startswith('model name')
+        ),
+        platform.processor(),
+    )
     return {
         'cpu_count': os.cpu_count(),
-        'cpus_usable': len(os.sched_getaffinity(0)) if hasattr(os, 'sched_getaffinity') else os.cpu_count(),
+        'cpus_usable': len(os.sched_getaffinity(0))
+        if hasattr(os, 'sched_getaffinity')
+        else os.cpu_count(),
         'cpu_model': model,
         'platform': platform.platform(),
         'python': platform.python_version(),
         'numpy': np.__version__,
         'scipy': scipy.__version__,
         # Set on some machines to work around old OpenBLAS builds; they slow a current numpy.
-        'openblas_env': {name: os.environ.get(name) for name in ('OPENBLAS_CORETYPE', 'OPENBLAS_L2_SIZE')},
+        'openblas_env': {
+            name: os.environ.get(name) for name in ('OPENBLAS_CORETYPE', 'OPENBLAS_L2_SIZE')
+        },
         'git_commit': _git('rev-parse', 'HEAD'),
         'git_dirty': bool(_git('status', '--porcelain', '--untracked-files=no')),
     }
@@ -85,8 +122,9 @@ def _read_lines(path):
 
 def _git(*args):
     try:
-        return subprocess.run(['git', *args], cwd=REPOSITORY, capture_output=True, text=True,
-                              check=True).stdout.strip()
+        return subprocess.run(
+            ['git', *args], cwd=REPOSITORY, capture_output=True, text=True, check=True
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return ''
 
@@ -99,7 +137,9 @@ def planner_node_benchmark(quick):
 
 def _real_time_factor(measure, size):
     """``measure(sim_duration=...)`` repeated: ``(call, summary)``."""
-    factors = [float(measure(sim_duration=size['sim_duration_s'])) for _ in range(size['sim_repeats'])]
+    factors = [
+        float(measure(sim_duration=size['sim_duration_s'])) for _ in range(size['sim_repeats'])
+    ]
     call = f"{measure.__module__}.{measure.__name__}(sim_duration={size['sim_duration_s']})"
     return call, core_bench.summarise(factors)
 
@@ -114,18 +154,25 @@ def sim_bridge_benchmark(quick):
     size = SIZES['quick' if quick else 'full']
     node = _real_time_factor(bridge_node.measure_real_time_factor, size)
     simulator = _real_time_factor(sim.measure_real_time_factor, size)
-    result = {'call': node[0], 'real_time_factor': node[1],
-              'simulator_only': {'call': simulator[0], 'real_time_factor': simulator[1]}}
-    print(f"\n5. Simulation bridge node in fast mode (trajectory in, joint_states out over DDS): "
-          f"{result['call']}, {size['sim_repeats']} runs")
+    result = {
+        'call': node[0],
+        'real_time_factor': node[1],
+        'simulator_only': {'call': simulator[0], 'real_time_factor': simulator[1]},
+    }
+    print(
+        f"\n5. Simulation bridge node in fast mode (trajectory in, joint_states out over DDS): "
+        f"{result['call']}, {size['sim_repeats']} runs"
+    )
     for label, factor in (('bridge node', node[1]), ('simulator alone, no ROS', simulator[1])):
-        print(f"   real-time factor (simulated s per wall-clock s), {label}: {factor['median']:.1f} "
-              f"({factor['min']:.1f}-{factor['max']:.1f})")
+        print(
+            f"   real-time factor (simulated s per wall-clock s), {label}: {factor['median']:.1f} "
+            f"({factor['min']:.1f}-{factor['max']:.1f})"
+        )
     return result
 
 
 def json_ready(value):
-    """numpy scalars and arrays as plain Python numbers and lists (for ``json.dump``'s ``default``)."""
+    """Numpy scalars and arrays as plain Python numbers and lists (for ``json.dump``'s ``default``)."""
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
@@ -140,18 +187,27 @@ def main(argv=None):
     size = SIZES[mode]
     results = {'mode': mode, 'sizes': size, 'started': utc_now(), 'machine': machine()}
     info = results['machine']
-    print(f"fivebfive benchmark ({mode}) at {results['started']}: {info['cpu_count']} CPUs "
-          f"({info['cpu_model']}), Python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
-          f"commit {info['git_commit'][:12] or '?'}{' (modified)' if info['git_dirty'] else ''}")
+    print(
+        f"fivebfive benchmark ({mode}) at {results['started']}: {info['cpu_count']} CPUs "
+        f"({info['cpu_model']}), Python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
+        f"commit {info['git_commit'][:12] or '?'}{' (modified)' if info['git_dirty'] else ''}"
+    )
     if mode == 'quick':
-        print("QUICK MODE: one pass on small sizes to prove the benchmark runs; the figures mean nothing.")
+        print(
+            "QUICK MODE: one pass on small sizes to prove the benchmark runs; the figures mean nothing."
+        )
 
-    results['smoothness'] = core_bench.smoothness_table(size['problems'], size['timing_problems'],
-                                                        size['timing_repeats'])
+    results['smoothness'] = core_bench.smoothness_table(
+        size['problems'], size['timing_problems'], size['timing_repeats']
+    )
     results['speed'] = core_bench.speed_table(size['speed_repeats'])
-    results['scaling'] = core_bench.scaling_table(size['scaling_waypoints'], size['scaling_budget_s'])
+    results['scaling'] = core_bench.scaling_table(
+        size['scaling_waypoints'], size['scaling_budget_s']
+    )
     results['goals'] = core_bench.goals(results['smoothness'], results['speed'])
-    speed_goal_failed = any(goal['key'] == 'speed_ratio' and goal['status'] == 'FAIL' for goal in results['goals'])
+    speed_goal_failed = any(
+        goal['key'] == 'speed_ratio' and goal['status'] == 'FAIL' for goal in results['goals']
+    )
     if args.profile or speed_goal_failed:
         results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
 

@@ -21,6 +21,7 @@ Steps, each printed as it passes:
 
 Exit status 0 when every step passed, 1 otherwise (with the reason on stderr).
 """
+
 import argparse
 import sys
 import time
@@ -35,11 +36,13 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 JOINT_NAMES = tuple(f'arm_joint_{i}' for i in range(1, 6))
 # DH angles (rad) of the upright pose; the waypoints are offsets from it.
 CANDLE = np.array([0.0, np.pi / 2, 0.0, np.pi / 2, 0.0])
-VIA_OFFSETS = np.array([
-    [0.5, -0.3, 0.4, -0.3, 0.6],
-    [-0.4, 0.25, -0.35, 0.35, -0.5],
-    [0.3, -0.2, 0.3, -0.25, 0.4],
-])
+VIA_OFFSETS = np.array(
+    [
+        [0.5, -0.3, 0.4, -0.3, 0.6],
+        [-0.4, 0.25, -0.35, 0.35, -0.5],
+        [0.3, -0.2, 0.3, -0.25, 0.4],
+    ]
+)
 SEGMENT_S = 2.0
 SETTLE_S = 0.5
 STARTUP_TIMEOUT_S = 30.0
@@ -64,9 +67,12 @@ def make_waypoints(positions, times_s):
     msg = JointTrajectory(joint_names=list(JOINT_NAMES))
     for q, t in zip(positions, times_s):
         sec = int(t)
-        msg.points.append(JointTrajectoryPoint(
-            positions=[float(v) for v in q],
-            time_from_start=Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)))))
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=[float(v) for v in q],
+                time_from_start=Duration(sec=sec, nanosec=int(round((t - sec) * 1e9))),
+            )
+        )
     return msg
 
 
@@ -78,15 +84,25 @@ class Client:
         self.joint_state = None
         self.joint_state_count = 0
         self.plans = []
-        self.node.create_subscription(JointState, 'joint_states', self._on_joint_state,
-                                      qos_profile_sensor_data)
-        self.node.create_subscription(JointTrajectory, 'planned_trajectory', self.plans.append,
-                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        self.node.create_subscription(
+            JointState, 'joint_states', self._on_joint_state, qos_profile_sensor_data
+        )
+        self.node.create_subscription(
+            JointTrajectory,
+            'planned_trajectory',
+            self.plans.append,
+            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+        )
         # Transient local is compatible with volatile and transient-local subscriptions alike.
         self.waypoints = self.node.create_publisher(
-            JointTrajectory, 'waypoints',
-            QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.TRANSIENT_LOCAL))
+            JointTrajectory,
+            'waypoints',
+            QoSProfile(
+                depth=10,
+                reliability=ReliabilityPolicy.RELIABLE,
+                durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            ),
+        )
 
     def _on_joint_state(self, msg):
         self.joint_state = msg
@@ -109,15 +125,20 @@ class Client:
         index = {name: i for i, name in enumerate(self.joint_state.name)}
         missing = [name for name in JOINT_NAMES if name not in index]
         if missing:
-            raise CheckFailed(f'joint_states lacks joints {missing}; names {list(self.joint_state.name)}')
+            raise CheckFailed(
+                f'joint_states lacks joints {missing}; names {list(self.joint_state.name)}'
+            )
         return np.array([self.joint_state.position[index[name]] for name in JOINT_NAMES])
 
 
 def check_plan(plan, waypoints, sample_period):
     """Raise CheckFailed unless plan starts and ends at the waypoints' ends, sampled every
-    sample_period seconds (the last step may be shorter); return its duration, s."""
+    sample_period seconds (the last step may be shorter); return its duration, s.
+    """
     if tuple(plan.joint_names) != JOINT_NAMES:
-        raise CheckFailed(f'planned_trajectory joint_names {list(plan.joint_names)} != {list(JOINT_NAMES)}')
+        raise CheckFailed(
+            f'planned_trajectory joint_names {list(plan.joint_names)} != {list(JOINT_NAMES)}'
+        )
     if len(plan.points) < 2:
         raise CheckFailed(f'planned_trajectory has {len(plan.points)} points')
     times = np.array([duration_s(p.time_from_start) for p in plan.points])
@@ -125,14 +146,20 @@ def check_plan(plan, waypoints, sample_period):
     if np.any(steps <= 0):
         raise CheckFailed(f'planned_trajectory times not increasing: {times}')
     if sample_period is not None and not np.allclose(steps[:-1], sample_period, rtol=0, atol=1e-6):
-        raise CheckFailed(f'planned_trajectory steps {np.unique(steps.round(6))} s, not the planner\'s '
-                          f'sample_period {sample_period} s')
-    for which, point, wanted in (('first', plan.points[0], waypoints.points[0]),
-                                 ('last', plan.points[-1], waypoints.points[-1])):
+        raise CheckFailed(
+            f'planned_trajectory steps {np.unique(steps.round(6))} s, not the planner\'s '
+            f'sample_period {sample_period} s'
+        )
+    for which, point, wanted in (
+        ('first', plan.points[0], waypoints.points[0]),
+        ('last', plan.points[-1], waypoints.points[-1]),
+    ):
         error = np.max(np.abs(np.subtract(point.positions, wanted.positions)))
         if error > 1e-6:
-            raise CheckFailed(f'planned_trajectory {which} point {list(point.positions)} is {error:.3g} rad '
-                              f'from the {which} waypoint {list(wanted.positions)}')
+            raise CheckFailed(
+                f'planned_trajectory {which} point {list(point.positions)} is {error:.3g} rad '
+                f'from the {which} waypoint {list(wanted.positions)}'
+            )
     return times[-1]
 
 
@@ -141,13 +168,23 @@ def run(args):
     started = time.monotonic()
     client.spin_until(lambda: client.joint_state is not None, STARTUP_TIMEOUT_S, 'joint_states')
     start = client.arm_positions()
-    print(f'ok  joint_states arrive and name {list(JOINT_NAMES)}; arm at {np.round(start, 4).tolist()} rad')
-    client.spin_until(lambda: client.waypoints.get_subscription_count() > 0, STARTUP_TIMEOUT_S,
-                      'a subscriber of waypoints (the planner)')
-    client.spin_until(lambda: client.node.count_subscribers('planned_trajectory') >= 2,
-                      STARTUP_TIMEOUT_S, 'a subscriber of planned_trajectory besides this client (the bridge)')
-    print(f'ok  the planner subscribes waypoints, the bridge planned_trajectory '
-          f'({time.monotonic() - started:.1f} s after start)')
+    print(
+        f'ok  joint_states arrive and name {list(JOINT_NAMES)}; arm at {np.round(start, 4).tolist()} rad'
+    )
+    client.spin_until(
+        lambda: client.waypoints.get_subscription_count() > 0,
+        STARTUP_TIMEOUT_S,
+        'a subscriber of waypoints (the planner)',
+    )
+    client.spin_until(
+        lambda: client.node.count_subscribers('planned_trajectory') >= 2,
+        STARTUP_TIMEOUT_S,
+        'a subscriber of planned_trajectory besides this client (the bridge)',
+    )
+    print(
+        f'ok  the planner subscribes waypoints, the bridge planned_trajectory '
+        f'({time.monotonic() - started:.1f} s after start)'
+    )
 
     # This client sees the planner's and the bridge's endpoints, not whether the planner has matched
     # the bridge's subscription yet. Seen to take over 1 s; Fast DDS re-announces a participant every
@@ -163,27 +200,42 @@ def run(args):
     good = make_waypoints(positions, times)
     for attempt in range(1, PLAN_ATTEMPTS + 1):
         client.waypoints.publish(good)
-        client.spin_until(lambda: len(client.plans) >= attempt, args.plan_timeout, 'planned_trajectory')
+        client.spin_until(
+            lambda: len(client.plans) >= attempt, args.plan_timeout, 'planned_trajectory'
+        )
         plan_duration = check_plan(client.plans[-1], good, args.sample_period)
         if attempt == 1:
-            print(f'ok  malformed waypoints (times {bad_times.tolist()} s) were not planned; the planner '
-                  f'kept serving')
-            print(f'ok  planned_trajectory: {len(client.plans[0].points)} points over {plan_duration:.3f} s, '
-                  f'from the first to the last of {len(positions)} waypoints'
-                  + ('' if args.sample_period is None else f', every {args.sample_period} s'))
+            print(
+                f'ok  malformed waypoints (times {bad_times.tolist()} s) were not planned; the planner '
+                f'kept serving'
+            )
+            print(
+                f'ok  planned_trajectory: {len(client.plans[0].points)} points over {plan_duration:.3f} s, '
+                f'from the first to the last of {len(positions)} waypoints'
+                + ('' if args.sample_period is None else f', every {args.sample_period} s')
+            )
         plan_received = time.monotonic()
         try:
-            client.spin_until(lambda: np.max(np.abs(client.arm_positions() - start)) > MOVED_RAD,
-                              MOVE_TIMEOUT_S, f'the arm to move {MOVED_RAD} rad')
+            client.spin_until(
+                lambda: np.max(np.abs(client.arm_positions() - start)) > MOVED_RAD,
+                MOVE_TIMEOUT_S,
+                f'the arm to move {MOVED_RAD} rad',
+            )
             break
         except CheckFailed:
             if attempt == PLAN_ATTEMPTS:
-                raise CheckFailed(f'the arm did not move within {MOVE_TIMEOUT_S} s of any of '
-                                  f'{PLAN_ATTEMPTS} plans: the bridge does not execute planned_trajectory')
-            print(f'warn the arm did not move within {MOVE_TIMEOUT_S} s of plan {attempt} (the bridge had '
-                  f'not matched the planner yet?): publishing the waypoints again')
-    print(f'ok  the bridge executes the plan: the arm moved {MOVED_RAD} rad '
-          f'{time.monotonic() - plan_received:.2f} s after it')
+                raise CheckFailed(
+                    f'the arm did not move within {MOVE_TIMEOUT_S} s of any of '
+                    f'{PLAN_ATTEMPTS} plans: the bridge does not execute planned_trajectory'
+                )
+            print(
+                f'warn the arm did not move within {MOVE_TIMEOUT_S} s of plan {attempt} (the bridge had '
+                f'not matched the planner yet?): publishing the waypoints again'
+            )
+    print(
+        f'ok  the bridge executes the plan: the arm moved {MOVED_RAD} rad '
+        f'{time.monotonic() - plan_received:.2f} s after it'
+    )
 
     goal = positions[-1]
     counted_from = client.joint_state_count
@@ -199,28 +251,50 @@ def run(args):
             settled_since = now
         return settled_since is not None and now - settled_since >= SETTLE_S
 
-    client.spin_until(settled, plan_duration + args.timeout,
-                      f'joint_states within {args.tolerance} rad of the last waypoint {goal.tolist()}')
+    client.spin_until(
+        settled,
+        plan_duration + args.timeout,
+        f'joint_states within {args.tolerance} rad of the last waypoint {goal.tolist()}',
+    )
     elapsed = time.monotonic() - plan_received
     error = np.abs(client.arm_positions() - goal)
     rate = (client.joint_state_count - counted_from) / elapsed
-    print(f'ok  joint_states reached the last waypoint {elapsed - SETTLE_S:.2f} s after the plan '
-          f'(planned {plan_duration:.2f} s) and held it {SETTLE_S} s: max error {error.max():.2e} rad '
-          f'(tolerance {args.tolerance}); joint_states at {rate:.0f} Hz')
+    print(
+        f'ok  joint_states reached the last waypoint {elapsed - SETTLE_S:.2f} s after the plan '
+        f'(planned {plan_duration:.2f} s) and held it {SETTLE_S} s: max error {error.max():.2e} rad '
+        f'(tolerance {args.tolerance}); joint_states at {rate:.0f} Hz'
+    )
     if len(client.plans) != attempt:
-        raise CheckFailed(f'{len(client.plans)} planned trajectories for {attempt} valid waypoints messages')
+        raise CheckFailed(
+            f'{len(client.plans)} planned trajectories for {attempt} valid waypoints messages'
+        )
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--tolerance', type=float, default=1e-3,
-                        help='largest joint error accepted at the last waypoint, rad (default 1e-3)')
-    parser.add_argument('--timeout', type=float, default=20.0,
-                        help='time allowed beyond the planned duration to reach it, s (default 20)')
-    parser.add_argument('--sample-period', type=float,
-                        help="the planner's sample_period parameter, s: check the plan's time steps")
-    parser.add_argument('--plan-timeout', type=float, default=20.0,
-                        help='time allowed for the planner to answer, s (default 20)')
+    parser.add_argument(
+        '--tolerance',
+        type=float,
+        default=1e-3,
+        help='largest joint error accepted at the last waypoint, rad (default 1e-3)',
+    )
+    parser.add_argument(
+        '--timeout',
+        type=float,
+        default=20.0,
+        help='time allowed beyond the planned duration to reach it, s (default 20)',
+    )
+    parser.add_argument(
+        '--sample-period',
+        type=float,
+        help="the planner's sample_period parameter, s: check the plan's time steps",
+    )
+    parser.add_argument(
+        '--plan-timeout',
+        type=float,
+        default=20.0,
+        help='time allowed for the planner to answer, s (default 20)',
+    )
     args = parser.parse_args()
     rclpy.init()
     try:

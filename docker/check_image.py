@@ -6,6 +6,7 @@ Passes when the process runs as a non-root user, DDS discovery defaults to LOCAL
 on PATH, and every distribution pip installed has exactly the version the lock file pins (the two
 project packages aside). Prints one line per check; exit status 1 on the first failure.
 """
+
 import os
 import re
 import shutil
@@ -46,16 +47,31 @@ def main():
     discovery = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
     check(discovery == 'LOCALHOST', f'ROS_AUTOMATIC_DISCOVERY_RANGE defaults to {discovery}')
     found = {name: shutil.which(name) for name in COMPILERS if shutil.which(name)}
-    check(not found, f'no compiler or build tool on PATH (looked for {", ".join(COMPILERS)}; found {found})')
+    check(
+        not found,
+        f'no compiler or build tool on PATH (looked for {", ".join(COMPILERS)}; found {found})',
+    )
 
     pins = read_pins(sys.argv[1])
-    installed = {canonical(d.metadata['Name']): d.version for d in distributions()
-                 if (d.read_text('INSTALLER') or '').strip() == 'pip'}
-    unpinned = {name: version for name, version in installed.items()
-                if name not in BOOTSTRAP | {canonical(p) for p in PROJECT} and pins.get(name) != version}
-    check(not unpinned, f'{len(installed)} distributions installed, each at its requirements.txt pin '
-                        f'(mismatched or unpinned: {unpinned})')
-    check(all(canonical(p) in installed for p in PROJECT), f'project packages installed: {sorted(PROJECT)}')
+    installed = {
+        canonical(d.metadata['Name']): d.version
+        for d in distributions()
+        if (d.read_text('INSTALLER') or '').strip() == 'pip'
+    }
+    unpinned = {
+        name: version
+        for name, version in installed.items()
+        if name not in BOOTSTRAP | {canonical(p) for p in PROJECT} and pins.get(name) != version
+    }
+    check(
+        not unpinned,
+        f'{len(installed)} distributions installed, each at its requirements.txt pin '
+        f'(mismatched or unpinned: {unpinned})',
+    )
+    check(
+        all(canonical(p) in installed for p in PROJECT),
+        f'project packages installed: {sorted(PROJECT)}',
+    )
     return 1 if failures else 0
 
 

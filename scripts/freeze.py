@@ -3,6 +3,7 @@
 The ROS wheels also carry egg-info metadata of the packages bundled inside them (``rclpy``,
 ``action_msgs``, ...); those are not separate distributions on PyPI, so they are left out.
 """
+
 from importlib.metadata import distributions
 
 SKIP = {'pip', 'setuptools', 'wheel'}

@@ -3,6 +3,7 @@
 The environment is fixed here, before anything imports rclpy, so the suite is safe however it is
 started (``make test`` also runs it inside a loopback-only network namespace).
 """
+
 import itertools
 import os
 

@@ -1,4 +1,5 @@
 """Test motions shared by the simulator and bridge tests."""
+
 from fivebfive_planner.core import quintic_segment
 
 

@@ -1,4 +1,5 @@
 """Helpers for launch-free node tests: drive an executor until something happens, clean up after."""
+
 import time
 
 

@@ -3,6 +3,7 @@
 No timing is asserted (the machine's load decides those); the checks are that each table is there,
 complete, and that the figures that do not depend on timing are right (the bound's ratio is 1).
 """
+
 import importlib.util
 import json
 import math
@@ -68,15 +69,21 @@ def test_smoothness_table_has_every_method_and_figure(quick_results):
     assert set(smoothness['planning_time']) == expected
     problems = run_bench.SIZES['quick']['problems']
     for label, entry in smoothness['methods'].items():
-        for figure in ('ratio', 'peak_acceleration', 'peak_jerk', 'boundary_velocity',
-                       'boundary_acceleration', 'waypoint_error'):
+        for figure in (
+            'ratio',
+            'peak_acceleration',
+            'peak_jerk',
+            'boundary_velocity',
+            'boundary_acceleration',
+            'waypoint_error',
+        ):
             assert len(entry[figure]['per_problem']) == problems, (label, figure)
             assert entry[figure]['median'] <= entry[figure]['worst'], (label, figure)
         # Every method interpolates its waypoints.
         assert entry['waypoint_error']['worst'] < 1e-9, label
     bound = smoothness['methods']['min-jerk']['ratio']
     assert bound['median'] == pytest.approx(1.0) and bound['worst'] == pytest.approx(1.0)
-    for label in expected - {'B-spline'}:   # the natural spline is not at rest at the ends
+    for label in expected - {'B-spline'}:  # the natural spline is not at rest at the ends
         assert smoothness['methods'][label]['boundary_velocity']['worst'] < 1e-9, label
         assert smoothness['methods'][label]['ratio']['median'] >= 1 - 1e-6, label
 
@@ -89,17 +96,27 @@ def test_speed_and_scaling_tables_cover_both_competitors(quick_results):
         for name in ('5-B-5', 'scipy'):
             assert speed['seconds'][phase][name]['min'] <= speed['seconds'][phase][name]['median']
     rows = results['scaling']['rows']
-    assert [row['waypoints'] for row in rows] == list(run_bench.SIZES['quick']['scaling_waypoints'])
+    assert [row['waypoints'] for row in rows] == list(
+        run_bench.SIZES['quick']['scaling_waypoints']
+    )
     for row in rows:
-        assert row['samples'] == results['scaling']['samples_per_interval'] * (row['waypoints'] - 1) + 1
+        assert (
+            row['samples']
+            == results['scaling']['samples_per_interval'] * (row['waypoints'] - 1) + 1
+        )
         assert set(row['per_waypoint']) == {'fit', 'sample', 'total'}
 
 
 def test_goals_and_profile_are_reported(quick_results):
     _, results = quick_results
     goals = {goal['key']: goal for goal in results['goals']}
-    assert set(goals) == {'smoothness_ratio_d3', 'optimisation_time_d3', 'smoothness_ratio_d5',
-                          'optimisation_time_d5', 'speed_ratio'}
+    assert set(goals) == {
+        'smoothness_ratio_d3',
+        'optimisation_time_d3',
+        'smoothness_ratio_d5',
+        'optimisation_time_d5',
+        'speed_ratio',
+    }
     for goal in goals.values():
         assert goal['status'] == ('PASS' if goal['value'] <= goal['threshold'] else 'FAIL')
     assert goals['speed_ratio']['value'] == pytest.approx(results['speed']['ratio'])

@@ -1,17 +1,25 @@
 """``fivebfive_sim_bridge.conversions``: JointTrajectory -> arrays (validated), arrays -> messages."""
+
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
 from fivebfive_planner.conversions import to_joint_trajectory_msg
 from fivebfive_planner.core import Samples
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_sim_bridge.conversions import (
-    accepted_diagnostics, clock_msg, joint_state_msg, point_stamped_msg, rejected_diagnostics,
-    report_diagnostics, report_from_diagnostics, time_msg, trajectory_from_msg)
+    accepted_diagnostics,
+    clock_msg,
+    joint_state_msg,
+    point_stamped_msg,
+    rejected_diagnostics,
+    report_diagnostics,
+    report_from_diagnostics,
+    time_msg,
+    trajectory_from_msg,
+)
 from fivebfive_sim_bridge.sim import ExecutionReport
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NAMES = list(YOUBOT.joint_names)
 MAX_POINTS, MAX_DURATION = 100, 60.0
@@ -24,8 +32,10 @@ def convert(msg, max_points=MAX_POINTS, max_duration=MAX_DURATION):
 def msg_of(times, positions, velocities=None, accelerations=None, names=NAMES):
     msg = JointTrajectory(joint_names=list(names))
     for k, t in enumerate(times):
-        point = JointTrajectoryPoint(positions=list(positions[k]),
-                                     time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9))))
+        point = JointTrajectoryPoint(
+            positions=list(positions[k]),
+            time_from_start=Duration(sec=int(t), nanosec=int(round((t % 1) * 1e9))),
+        )
         if velocities is not None:
             point.velocities = list(velocities[k])
         if accelerations is not None:
@@ -37,8 +47,13 @@ def msg_of(times, positions, velocities=None, accelerations=None, names=NAMES):
 def test_reorders_the_columns_into_the_simulator_order(rng):
     positions, velocities, accelerations = (rng.normal(size=(4, 5)) for _ in range(3))
     order = [4, 2, 0, 1, 3]
-    msg = msg_of([0.0, 0.25, 1.5, 2.0], positions[:, order], velocities[:, order], accelerations[:, order],
-                 names=[NAMES[j] for j in order])
+    msg = msg_of(
+        [0.0, 0.25, 1.5, 2.0],
+        positions[:, order],
+        velocities[:, order],
+        accelerations[:, order],
+        names=[NAMES[j] for j in order],
+    )
     samples = convert(msg)
     np.testing.assert_allclose(samples.times, [0.0, 0.25, 1.5, 2.0])
     np.testing.assert_array_equal(samples.positions, positions)
@@ -57,26 +72,53 @@ def test_nanosecond_times():
     assert convert(msg).times[0] == 2.000000001
 
 
-@pytest.mark.parametrize('edit, match', [
-    (lambda m: setattr(m, 'joint_names', NAMES[1:] + ['gripper']),
-     r"are not the configured joints \[.*\]: missing \['arm_joint_1'\], unexpected \['gripper'\]"),
-    (lambda m: setattr(m, 'joint_names', NAMES[:4]), r"missing \['arm_joint_5'\]"),
-    (lambda m: setattr(m, 'joint_names', NAMES[:4] + ['arm_joint_4']),
-     r"joint_names\[4\] = 'arm_joint_4' duplicates joint_names\[3\]"),
-    (lambda m: setattr(m, 'points', []), r'points is empty'),
-    (lambda m: setattr(m.points[0], 'time_from_start', Duration(sec=-1)), r'points\[0\].time_from_start = -1.0 s is negative'),
-    (lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=0)),
-     r'points\[2\].time_from_start = 0.0 s is not after points\[1\].time_from_start = 1.0 s'),
-    (lambda m: setattr(m.points[1], 'positions', [0.0] * 6), r'points\[1\].positions has 6 values, expected 5'),
-    (lambda m: setattr(m.points[1], 'velocities', [0.0] * 5),
-     r'points\[0\].velocities is empty but other points give 5 values: give velocities in every point or in none'),
-    (lambda m: m.points[2].positions.__setitem__(4, float('inf')), r'points\[2\].positions\[4\] = inf'),
-    (lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=61)),
-     r'points\[2\].time_from_start = 61.0 s is beyond max_duration = 60.0 s'),
-    (lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=2_000_000_000)),
-     r'points\[2\].time_from_start = 2000000000.0 s is beyond max_duration'),
-    (lambda m: setattr(m, 'points', m.points * 34), r'points has 102 points, more than max_points = 100'),
-])
+@pytest.mark.parametrize(
+    'edit, match',
+    [
+        (
+            lambda m: setattr(m, 'joint_names', NAMES[1:] + ['gripper']),
+            r"are not the configured joints \[.*\]: missing \['arm_joint_1'\], unexpected \['gripper'\]",
+        ),
+        (lambda m: setattr(m, 'joint_names', NAMES[:4]), r"missing \['arm_joint_5'\]"),
+        (
+            lambda m: setattr(m, 'joint_names', NAMES[:4] + ['arm_joint_4']),
+            r"joint_names\[4\] = 'arm_joint_4' duplicates joint_names\[3\]",
+        ),
+        (lambda m: setattr(m, 'points', []), r'points is empty'),
+        (
+            lambda m: setattr(m.points[0], 'time_from_start', Duration(sec=-1)),
+            r'points\[0\].time_from_start = -1.0 s is negative',
+        ),
+        (
+            lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=0)),
+            r'points\[2\].time_from_start = 0.0 s is not after points\[1\].time_from_start = 1.0 s',
+        ),
+        (
+            lambda m: setattr(m.points[1], 'positions', [0.0] * 6),
+            r'points\[1\].positions has 6 values, expected 5',
+        ),
+        (
+            lambda m: setattr(m.points[1], 'velocities', [0.0] * 5),
+            r'points\[0\].velocities is empty but other points give 5 values: give velocities in every point or in none',
+        ),
+        (
+            lambda m: m.points[2].positions.__setitem__(4, float('inf')),
+            r'points\[2\].positions\[4\] = inf',
+        ),
+        (
+            lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=61)),
+            r'points\[2\].time_from_start = 61.0 s is beyond max_duration = 60.0 s',
+        ),
+        (
+            lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=2_000_000_000)),
+            r'points\[2\].time_from_start = 2000000000.0 s is beyond max_duration',
+        ),
+        (
+            lambda m: setattr(m, 'points', m.points * 34),
+            r'points has 102 points, more than max_points = 100',
+        ),
+    ],
+)
 def test_rejects_bad_messages(edit, match):
     msg = msg_of([0.0, 1.0, 2.0], np.zeros((3, 5)))
     edit(msg)
@@ -96,15 +138,30 @@ def test_state_messages():
     assert state.header.stamp == stamp and list(state.name) == NAMES
     assert list(state.position) == [0, 1, 2, 3, 4] and list(state.effort) == [0.5] * 5
     point = point_stamped_msg(stamp, 'arm_base', np.array([0.1, 0.2, 0.3]))
-    assert point.header.frame_id == 'arm_base' and (point.point.x, point.point.y, point.point.z) == (0.1, 0.2, 0.3)
+    assert point.header.frame_id == 'arm_base' and (
+        point.point.x,
+        point.point.y,
+        point.point.z,
+    ) == (0.1, 0.2, 0.3)
 
 
-@pytest.mark.parametrize('completed, level', [(True, DiagnosticStatus.OK), (False, DiagnosticStatus.WARN)])
+@pytest.mark.parametrize(
+    'completed, level', [(True, DiagnosticStatus.OK), (False, DiagnosticStatus.WARN)]
+)
 def test_report_round_trip(rng, completed, level):
-    figures = {name: rng.uniform(size=5) for name in ('rms_error', 'max_error', 'final_error', 'peak_effort',
-                                                      'effort_squared_integral')}
-    report = ExecutionReport(tuple(NAMES), saturated_steps=np.arange(5), duration=4.25, completed=completed,
-                             **figures)
+    figures = {
+        name: rng.uniform(size=5)
+        for name in (
+            'rms_error',
+            'max_error',
+            'final_error',
+            'peak_effort',
+            'effort_squared_integral',
+        )
+    }
+    report = ExecutionReport(
+        tuple(NAMES), saturated_steps=np.arange(5), duration=4.25, completed=completed, **figures
+    )
     (status,) = report_diagnostics(time_msg(1.0), 'bridge: execution', report).status
     assert status.level == level and status.name == 'bridge: execution'
     parsed = report_from_diagnostics(status)
@@ -118,14 +175,19 @@ def test_acceptance_and_rejection_statuses():
     (accepted,) = accepted_diagnostics(time_msg(0.0), 'b: trajectory', 201, 2.0).status
     assert accepted.level == DiagnosticStatus.OK and '201 points' in accepted.message
     (rejected,) = rejected_diagnostics(time_msg(0.0), 'b: trajectory', 'points is empty').status
-    assert rejected.level == DiagnosticStatus.ERROR and rejected.message == 'rejected: points is empty'
+    assert (
+        rejected.level == DiagnosticStatus.ERROR
+        and rejected.message == 'rejected: points is empty'
+    )
     assert [(kv.key, kv.value) for kv in rejected.values] == [('reason', 'points is empty')]
 
 
 def test_the_planners_trajectory_message_round_trips(rng):
     times = np.array([0.0, 0.01, 1.5, 2.000000001])
     positions, velocities, accelerations = (rng.normal(size=(4, 5)) for _ in range(3))
-    msg = to_joint_trajectory_msg((0, 0), '', NAMES, Samples(times, positions, velocities, accelerations))
+    msg = to_joint_trajectory_msg(
+        (0, 0), '', NAMES, Samples(times, positions, velocities, accelerations)
+    )
     assert msg.points[3].time_from_start == Duration(sec=2, nanosec=1)
     samples = convert(msg)
     np.testing.assert_allclose(samples.times, times, atol=1e-12)

@@ -1,6 +1,7 @@
 """The simulation bridge node over DDS: in-process tests (own Context each, spin_once until a deadline),
 the planner + bridge + client chain in one process, and both console scripts as separate processes.
 """
+
 import os
 import signal
 import subprocess
@@ -9,12 +10,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from motions import rest_to_rest
-import ros_helpers
 import rclpy
+import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from fivebfive_planner.core import Limits, plan_5b5
+from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
+from fivebfive_sim_bridge.bridge_node import COMMAND_QOS, SimBridgeNode, measure_real_time_factor
+from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
 from geometry_msgs.msg import PointStamped
+from motions import rest_to_rest
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -22,12 +28,6 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-from fivebfive_planner.core import Limits, plan_5b5
-from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
-from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
-from fivebfive_sim_bridge.bridge_node import COMMAND_QOS, SimBridgeNode, measure_real_time_factor
-from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
 
 NAMES = list(YOUBOT.joint_names)
 TAUGHT = load_waypoints(default_waypoints_path())
@@ -56,8 +56,9 @@ def trajectory_msg(times, positions, velocities=None, accelerations=None, names=
     columns = [NAMES.index(name) for name in names]
     msg = JointTrajectory(joint_names=list(names))
     for k, t in enumerate(times):
-        point = JointTrajectoryPoint(positions=np.asarray(positions)[k, columns].tolist(),
-                                     time_from_start=duration(t))
+        point = JointTrajectoryPoint(
+            positions=np.asarray(positions)[k, columns].tolist(), time_from_start=duration(t)
+        )
         if velocities is not None:
             point.velocities = np.asarray(velocities)[k, columns].tolist()
         if accelerations is not None:
@@ -70,14 +71,23 @@ def move_then_hold(start, goal, move=1.5, hold=120.0):
     """Rest-to-rest move, then a long hold at ``goal``: a running trajectory that is easy to catch."""
     times, positions, velocities, accelerations = rest_to_rest(start, goal, move)
     at_rest = np.zeros((1, len(goal)))
-    return (np.append(times, move + hold), np.vstack([positions, positions[-1:]]),
-            np.vstack([velocities, at_rest]), np.vstack([accelerations, at_rest]))
+    return (
+        np.append(times, move + hold),
+        np.vstack([positions, positions[-1:]]),
+        np.vstack([velocities, at_rest]),
+        np.vstack([accelerations, at_rest]),
+    )
 
 
 def default_plan_msg(names=NAMES):
     samples = plan_5b5(TAUGHT.times, TAUGHT.positions, limits=LIMITS).sample(0.01)
-    return trajectory_msg(samples.times - samples.times[0], samples.positions, samples.velocities,
-                          samples.accelerations, names)
+    return trajectory_msg(
+        samples.times - samples.times[0],
+        samples.positions,
+        samples.velocities,
+        samples.accelerations,
+        names,
+    )
 
 
 class Harness:
@@ -85,23 +95,38 @@ class Harness:
 
     def __init__(self, context, overrides=None, extra_nodes=()):
         overrides = {'real_time_factor': 0.0, **(overrides or {})}
-        self.node = SimBridgeNode(context=context, parameter_overrides=[
-            Parameter(name, value=value) for name, value in overrides.items()])
+        self.node = SimBridgeNode(
+            context=context,
+            parameter_overrides=[
+                Parameter(name, value=value) for name, value in overrides.items()
+            ],
+        )
         self.client = rclpy.create_node('bridge_client', context=context)
         self.states, self.tools, self.diagnostics, self.clocks = [], [], [], []
         # Deep client queues: the test counts every state, and a loaded machine delivers in bursts.
         streams = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.client.create_subscription(JointState, 'joint_states', self.states.append, streams)
         self.client.create_subscription(PointStamped, 'tool_position', self.tools.append, streams)
-        self.client.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, streams)
+        self.client.create_subscription(
+            DiagnosticArray, '/diagnostics', self.diagnostics.append, streams
+        )
         self.client.create_subscription(Clock, '/clock', self.clocks.append, streams)
-        self.publisher = self.client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
+        self.publisher = self.client.create_publisher(
+            JointTrajectory, 'planned_trajectory', COMMAND_QOS
+        )
         self.executor = SingleThreadedExecutor(context=context)
         for node in (self.node, self.client, *extra_nodes):
             self.executor.add_node(node)
         self.extra_nodes = extra_nodes
-        spin_until(self.executor, lambda: self.publisher.get_subscription_count() and self.states
-                   and self.tools and self.client.count_publishers('/diagnostics'))
+        spin_until(
+            self.executor,
+            lambda: (
+                self.publisher.get_subscription_count()
+                and self.states
+                and self.tools
+                and self.client.count_publishers('/diagnostics')
+            ),
+        )
 
     def close(self):
         self.executor.shutdown()
@@ -109,8 +134,12 @@ class Harness:
             node.destroy_node()
 
     def statuses(self, task):
-        return [status for array in self.diagnostics for status in array.status
-                if status.name.endswith(f': {task}')]
+        return [
+            status
+            for array in self.diagnostics
+            for status in array.status
+            if status.name.endswith(f': {task}')
+        ]
 
     def send(self, msg):
         """Publish a trajectory; return the bridge's ``trajectory`` status (accepted or rejected)."""
@@ -127,8 +156,13 @@ class Harness:
         return np.array(self.states[-1].position)
 
     def wait_until_at(self, goal, tolerance=1e-3):
-        spin_until(self.executor, lambda: np.all(np.abs(self.positions() - goal) < tolerance)
-                   and np.all(np.abs(self.states[-1].velocity) < 1e-3))
+        spin_until(
+            self.executor,
+            lambda: (
+                np.all(np.abs(self.positions() - goal) < tolerance)
+                and np.all(np.abs(self.states[-1].velocity) < 1e-3)
+            ),
+        )
 
 
 @pytest.fixture
@@ -144,8 +178,11 @@ def test_publishes_the_idle_state(harness_factory):
     np.testing.assert_allclose(state.position, YOUBOT.candle_positions, atol=1e-4)
     assert len(state.velocity) == len(state.effort) == 5
     assert tool.header.frame_id == 'arm_base'
-    np.testing.assert_allclose([tool.point.x, tool.point.y, tool.point.z],
-                               youbot_forward_kinematics(YOUBOT.candle_positions).positions, atol=1e-4)
+    np.testing.assert_allclose(
+        [tool.point.x, tool.point.y, tool.point.z],
+        youbot_forward_kinematics(YOUBOT.candle_positions).positions,
+        atol=1e-4,
+    )
     assert not harness.clocks
 
 
@@ -171,13 +208,19 @@ def test_executes_a_trajectory_with_its_joints_in_any_order(harness_factory):
 
 def test_preemption_by_a_continuous_trajectory(harness_factory):
     harness = harness_factory(overrides={'initial_positions': HOME.tolist()})
-    assert harness.send(trajectory_msg(*move_then_hold(HOME, ABOVE_PICK))).level == DiagnosticStatus.OK
+    assert (
+        harness.send(trajectory_msg(*move_then_hold(HOME, ABOVE_PICK))).level
+        == DiagnosticStatus.OK
+    )
     harness.wait_until_at(ABOVE_PICK)
     # The first trajectory now holds still at ABOVE_PICK: a trajectory from there is continuous.
     accepted = harness.send(trajectory_msg(*rest_to_rest(ABOVE_PICK, PICK, 2.0)))
     assert accepted.level == DiagnosticStatus.OK, accepted.message
     preempted, finished = harness.wait_for_reports(2)
-    assert preempted.level == DiagnosticStatus.WARN and not report_from_diagnostics(preempted)['completed']
+    assert (
+        preempted.level == DiagnosticStatus.WARN
+        and not report_from_diagnostics(preempted)['completed']
+    )
     assert finished.level == DiagnosticStatus.OK and report_from_diagnostics(finished)['completed']
     assert np.all(report_from_diagnostics(finished)['rms_error'] <= RMS_GOAL)
     harness.wait_until_at(PICK)
@@ -189,7 +232,10 @@ def test_rejects_a_jumping_trajectory_and_carries_on(harness_factory):
     harness.wait_until_at(ABOVE_PICK)
     jump = harness.send(trajectory_msg(*rest_to_rest(ABOVE_PICK + [0, 0.2, 0, 0, 0], PICK, 2.0)))
     assert jump.level == DiagnosticStatus.ERROR
-    assert "first point's position of arm_joint_2 is +0.2000 rad away from the commanded state" in jump.message
+    assert (
+        "first point's position of arm_joint_2 is +0.2000 rad away from the commanded state"
+        in jump.message
+    )
     # Nothing was preempted: the first trajectory still holds the arm.
     spin_until(harness.executor, lambda: len(harness.states) > 50)
     assert not harness.statuses('execution')
@@ -213,38 +259,75 @@ def test_rejects_a_trajectory_beyond_the_limits(harness_factory):
     beyond[3] = YOUBOT.position_upper[3] + 0.05
     status = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, beyond, 4.0)))
     assert status.level == DiagnosticStatus.ERROR
-    assert 'position of arm_joint_4 reaches' in status.message and 'outside its limits' in status.message
-    too_fast = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions,
-                                                         YOUBOT.candle_positions + [1.0, 0, 0, 0, 0], 0.5)))
-    assert too_fast.level == DiagnosticStatus.ERROR and 'velocity of arm_joint_1 reaches' in too_fast.message
+    assert (
+        'position of arm_joint_4 reaches' in status.message
+        and 'outside its limits' in status.message
+    )
+    too_fast = harness.send(
+        trajectory_msg(
+            *rest_to_rest(
+                YOUBOT.candle_positions, YOUBOT.candle_positions + [1.0, 0, 0, 0, 0], 0.5
+            )
+        )
+    )
+    assert (
+        too_fast.level == DiagnosticStatus.ERROR
+        and 'velocity of arm_joint_1 reaches' in too_fast.message
+    )
 
 
 def bad_messages():
-    good = trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 2.0))
+    good = trajectory_msg(
+        *rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 2.0)
+    )
     cases = []
 
     def case(reason, edit):
-        msg = JointTrajectory(joint_names=list(good.joint_names), points=[
-            JointTrajectoryPoint(positions=list(p.positions), velocities=list(p.velocities),
-                                 accelerations=list(p.accelerations), time_from_start=p.time_from_start)
-            for p in good.points])
+        msg = JointTrajectory(
+            joint_names=list(good.joint_names),
+            points=[
+                JointTrajectoryPoint(
+                    positions=list(p.positions),
+                    velocities=list(p.velocities),
+                    accelerations=list(p.accelerations),
+                    time_from_start=p.time_from_start,
+                )
+                for p in good.points
+            ],
+        )
         edit(msg)
         cases.append(pytest.param(msg, reason, id=reason.split()[0]))
 
-    case("are not the configured joints", lambda m: setattr(m, 'joint_names', NAMES[:4] + ['gripper']))
-    case("joint_names[4] = 'arm_joint_1' duplicates joint_names[0]",
-         lambda m: setattr(m, 'joint_names', NAMES[:4] + ['arm_joint_1']))
+    case(
+        "are not the configured joints",
+        lambda m: setattr(m, 'joint_names', NAMES[:4] + ['gripper']),
+    )
+    case(
+        "joint_names[4] = 'arm_joint_1' duplicates joint_names[0]",
+        lambda m: setattr(m, 'joint_names', NAMES[:4] + ['arm_joint_1']),
+    )
     case('points is empty', lambda m: setattr(m, 'points', []))
-    case('points[3].positions has 4 values, expected 5',
-         lambda m: setattr(m.points[3], 'positions', [0.0] * 4))
-    case('points[7].velocities[2] = nan', lambda m: m.points[7].velocities.__setitem__(2, float('nan')))
-    case('points[5].time_from_start = 0.04 s is not after points[4].time_from_start = 0.04 s',
-         lambda m: setattr(m.points[5], 'time_from_start', m.points[4].time_from_start))
+    case(
+        'points[3].positions has 4 values, expected 5',
+        lambda m: setattr(m.points[3], 'positions', [0.0] * 4),
+    )
+    case(
+        'points[7].velocities[2] = nan',
+        lambda m: m.points[7].velocities.__setitem__(2, float('nan')),
+    )
+    case(
+        'points[5].time_from_start = 0.04 s is not after points[4].time_from_start = 0.04 s',
+        lambda m: setattr(m.points[5], 'time_from_start', m.points[4].time_from_start),
+    )
     # The reviewer's crash: a limit check on the control grid allocated 15 TiB for this one.
-    case('points[200].time_from_start = 2000000000.0 s is beyond max_duration = 3600.0 s',
-         lambda m: setattr(m.points[-1], 'time_from_start', Duration(sec=2_000_000_000)))
-    case('points has 100001 points, more than max_points = 100000',
-         lambda m: setattr(m, 'points', m.points * 497 + m.points[:104]))
+    case(
+        'points[200].time_from_start = 2000000000.0 s is beyond max_duration = 3600.0 s',
+        lambda m: setattr(m.points[-1], 'time_from_start', Duration(sec=2_000_000_000)),
+    )
+    case(
+        'points has 100001 points, more than max_points = 100000',
+        lambda m: setattr(m, 'points', m.points * 497 + m.points[:104]),
+    )
     return cases
 
 
@@ -253,7 +336,9 @@ def test_bad_messages_never_stop_the_node(harness_factory, msg, reason):
     harness = harness_factory()
     status = harness.send(msg)
     assert status.level == DiagnosticStatus.ERROR and reason in status.message, status.message
-    ok = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)))
+    ok = harness.send(
+        trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0))
+    )
     assert ok.level == DiagnosticStatus.OK, ok.message
     harness.wait_for_reports(1)
 
@@ -261,26 +346,42 @@ def test_bad_messages_never_stop_the_node(harness_factory, msg, reason):
 def test_the_reviewers_crash_message_leaves_the_node_serving(harness_factory):
     """A last time_from_start of 2e9 s: rejected with the rule, then the next good trajectory runs."""
     harness = harness_factory()
-    crash = JointTrajectory(joint_names=NAMES, points=[
-        JointTrajectoryPoint(positions=YOUBOT.candle_positions.tolist(), time_from_start=Duration(sec=sec))
-        for sec in (0, 2_000_000_000)])
+    crash = JointTrajectory(
+        joint_names=NAMES,
+        points=[
+            JointTrajectoryPoint(
+                positions=YOUBOT.candle_positions.tolist(), time_from_start=Duration(sec=sec)
+            )
+            for sec in (0, 2_000_000_000)
+        ],
+    )
     status = harness.send(crash)
     assert status.level == DiagnosticStatus.ERROR
-    assert 'points[1].time_from_start = 2000000000.0 s is beyond max_duration = 3600.0 s' in status.message
+    assert (
+        'points[1].time_from_start = 2000000000.0 s is beyond max_duration = 3600.0 s'
+        in status.message
+    )
     # Raised limits: the same message passes the conversion, and the limit check costs 2 points, not
     # 2e12 control steps.
     harness.node.set_parameters([Parameter('max_duration', value=1e6)])
     crash.points[1].time_from_start = Duration(sec=900_000)
     assert harness.send(crash).level == DiagnosticStatus.OK
-    good = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)))
+    good = harness.send(
+        trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0))
+    )
     assert good.level == DiagnosticStatus.OK, good.message
     preempted, finished = harness.wait_for_reports(2)
-    assert not report_from_diagnostics(preempted)['completed'] and report_from_diagnostics(finished)['completed']
+    assert (
+        not report_from_diagnostics(preempted)['completed']
+        and report_from_diagnostics(finished)['completed']
+    )
 
 
 def test_max_points_is_a_parameter(harness_factory):
     harness = harness_factory(overrides={'max_points': 50})
-    status = harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)))
+    status = harness.send(
+        trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0))
+    )
     assert status.level == DiagnosticStatus.ERROR
     assert 'points has 101 points, more than max_points = 50' in status.message
 
@@ -295,7 +396,9 @@ def test_a_future_stamp_starts_the_trajectory_at_its_stamp(harness_factory):
     spin_until(harness.executor, lambda: seconds(harness.states[-1].header.stamp) >= 0.5)
     start = seconds(harness.states[-1].header.stamp) + 2.0
     goal = YOUBOT.candle_positions + [0.3, 0, 0, 0, 0]
-    accepted = harness.send(stamped(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, goal, 1.0)), start))
+    accepted = harness.send(
+        stamped(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, goal, 1.0)), start)
+    )
     assert accepted.level == DiagnosticStatus.OK, accepted.message
     (status,) = harness.wait_for_reports(1)
     report = report_from_diagnostics(status)
@@ -376,7 +479,9 @@ def test_an_unexpected_error_is_reported_and_the_node_keeps_serving(harness_fact
         raise MemoryError("simulated allocation failure")
 
     monkeypatch.setattr(sim, 'follow', failing_once)
-    good = trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0))
+    good = trajectory_msg(
+        *rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)
+    )
     status = harness.send(good)
     assert status.level == DiagnosticStatus.ERROR
     assert status.message == 'rejected: internal error: MemoryError: simulated allocation failure'
@@ -388,7 +493,9 @@ def test_an_unexpected_error_is_reported_and_the_node_keeps_serving(harness_fact
 def test_idle_arm_holds_against_gravity_with_sim_time(harness_factory):
     leaning = [0.0, 0.2, -0.08, 1.3, 0.0]  # near the worst gravity load of joint 2
     harness = harness_factory(overrides={'initial_positions': leaning, 'publish_clock': True})
-    spin_until(harness.executor, lambda: harness.clocks and seconds(harness.clocks[-1].clock) >= 10.0)
+    spin_until(
+        harness.executor, lambda: harness.clocks and seconds(harness.clocks[-1].clock) >= 10.0
+    )
     spin_until(harness.executor, lambda: seconds(harness.states[-1].header.stamp) >= 10.0)
     drift = np.abs(harness.positions() - leaning)
     assert np.all(drift < 1e-3), drift
@@ -399,16 +506,23 @@ def test_idle_arm_holds_against_gravity_with_sim_time(harness_factory):
 
 
 def test_tool_position_is_the_kinematics_of_the_joint_states(harness_factory):
-    harness = harness_factory(overrides={'initial_positions': HOME.tolist(), 'publish_clock': True})
+    harness = harness_factory(
+        overrides={'initial_positions': HOME.tolist(), 'publish_clock': True}
+    )
     harness.send(default_plan_msg())
     spin_until(harness.executor, lambda: len(harness.tools) > 300)
     tools = {seconds(t.header.stamp): [t.point.x, t.point.y, t.point.z] for t in harness.tools}
-    pairs = [(s.position, tools[seconds(s.header.stamp)]) for s in harness.states
-             if seconds(s.header.stamp) in tools]
+    pairs = [
+        (s.position, tools[seconds(s.header.stamp)])
+        for s in harness.states
+        if seconds(s.header.stamp) in tools
+    ]
     assert len(pairs) > 100
     positions, tool_points = (np.array(column) for column in zip(*pairs))
     assert np.ptp(tool_points, axis=0).max() > 0.05  # the arm really moved
-    np.testing.assert_allclose(tool_points, youbot_forward_kinematics(positions).positions, atol=1e-4)
+    np.testing.assert_allclose(
+        tool_points, youbot_forward_kinematics(positions).positions, atol=1e-4
+    )
 
 
 def test_parameters_are_validated(harness_factory):
@@ -420,13 +534,19 @@ def test_parameters_are_validated(harness_factory):
     (result,) = node.set_parameters([Parameter('time_step', value=0.002)])
     assert not result.successful and 'read-only' in result.reason
     (result,) = node.set_parameters([Parameter('start_tolerance', value=0.1)])
-    assert result.successful and node.settings.start_tolerance == 0.1 and node.sim.start_tolerance == 0.1
+    assert (
+        result.successful
+        and node.settings.start_tolerance == 0.1
+        and node.sim.start_tolerance == 0.1
+    )
     (result,) = node.set_parameters([Parameter('real_time_factor', value=1.0)])
     assert result.successful and node.settings.real_time_factor == 1.0
     for name, value in (('max_points', 0), ('max_duration', 0.0), ('max_duration', float('nan'))):
         (result,) = node.set_parameters([Parameter(name, value=value)])
         assert not result.successful, (name, value)
-    results = node.set_parameters([Parameter('max_points', value=500), Parameter('max_duration', value=60.0)])
+    results = node.set_parameters(
+        [Parameter('max_points', value=500), Parameter('max_duration', value=60.0)]
+    )
     assert all(result.successful for result in results)
     assert (node.settings.max_points, node.settings.max_duration) == (500, 60.0)
 
@@ -439,16 +559,26 @@ def test_real_time_mode_keeps_publishing(harness_factory):
     assert harness.node.achieved_real_time_factor > 0
 
 
-@pytest.mark.parametrize('overrides, match', [
-    ({'state_rate': 1000.0, 'time_step': 0.01}, 'state_rate'),
-    ({'initial_positions': [0.0, -1.0, 0.0, 0.0, 0.0]}, r'initial_positions\[1\] = -1.0 rad is outside'),
-    ({'initial_positions': [0.0, 1.0]}, 'needs 5 values, got 2'),
-    ({'urdf_path': '/nonexistent.urdf'}, 'is not a file'),
-])
+@pytest.mark.parametrize(
+    'overrides, match',
+    [
+        ({'state_rate': 1000.0, 'time_step': 0.01}, 'state_rate'),
+        (
+            {'initial_positions': [0.0, -1.0, 0.0, 0.0, 0.0]},
+            r'initial_positions\[1\] = -1.0 rad is outside',
+        ),
+        ({'initial_positions': [0.0, 1.0]}, 'needs 5 values, got 2'),
+        ({'urdf_path': '/nonexistent.urdf'}, 'is not a file'),
+    ],
+)
 def test_invalid_overrides_are_refused(ros_context, overrides, match):
     with pytest.raises(InvalidParameterValueException, match=match):
-        SimBridgeNode(context=ros_context, parameter_overrides=[
-            Parameter(name, value=value) for name, value in overrides.items()])
+        SimBridgeNode(
+            context=ros_context,
+            parameter_overrides=[
+                Parameter(name, value=value) for name, value in overrides.items()
+            ],
+        )
 
 
 def test_out_of_range_override_is_refused(ros_context):
@@ -486,10 +616,14 @@ def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
     from fivebfive_planner.planner_node import PlannerNode
 
     planner = PlannerNode(context=ros_context)
-    harness = harness_factory(overrides={'initial_positions': HOME.tolist()}, extra_nodes=(planner,))
+    harness = harness_factory(
+        overrides={'initial_positions': HOME.tolist()}, extra_nodes=(planner,)
+    )
     waypoints = harness.client.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
     spin_until(harness.executor, lambda: waypoints.get_subscription_count())
-    request_until_the_bridge_hears(harness.executor, waypoints, lambda: harness.statuses('trajectory'))
+    request_until_the_bridge_hears(
+        harness.executor, waypoints, lambda: harness.statuses('trajectory')
+    )
     (status,) = harness.wait_for_reports(1)
     report = report_from_diagnostics(status)
     assert report['completed'] and np.all(report['rms_error'] <= RMS_GOAL)
@@ -505,11 +639,27 @@ def test_planner_and_bridge_as_separate_processes(ros_context):
     env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
     home = '[' + ', '.join(repr(float(v)) for v in HOME) + ']'
     processes = [
-        subprocess.Popen([str(bin_dir / 'planner_node')], env=env, stdout=subprocess.PIPE,
-                         stderr=subprocess.STDOUT, text=True),
-        subprocess.Popen([str(bin_dir / 'bridge_node'), '--ros-args', '-p', 'real_time_factor:=0.0',
-                          '-p', f'initial_positions:={home}'],
-                         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True),
+        subprocess.Popen(
+            [str(bin_dir / 'planner_node')],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        ),
+        subprocess.Popen(
+            [
+                str(bin_dir / 'bridge_node'),
+                '--ros-args',
+                '-p',
+                'real_time_factor:=0.0',
+                '-p',
+                f'initial_positions:={home}',
+            ],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        ),
     ]
     client = rclpy.create_node('two_process_client', context=ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
@@ -520,20 +670,30 @@ def test_planner_and_bridge_as_separate_processes(ros_context):
     waypoints = client.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
 
     def statuses(task):
-        return [s for a in diagnostics for s in a.status if s.name == f'fivebfive_sim_bridge: {task}']
+        return [
+            s for a in diagnostics for s in a.status if s.name == f'fivebfive_sim_bridge: {task}'
+        ]
 
     def reports():
         return statuses('execution')
 
     try:
+
         def connected():
             assert all(p.poll() is None for p in processes), "a node exited"
-            return waypoints.get_subscription_count() and states and client.count_subscribers('planned_trajectory')
+            return (
+                waypoints.get_subscription_count()
+                and states
+                and client.count_subscribers('planned_trajectory')
+            )
 
         spin_until(executor, connected, timeout=30.0)
         request_until_the_bridge_hears(executor, waypoints, lambda: statuses('trajectory'))
         spin_until(executor, reports, timeout=60.0)
-        spin_until(executor, lambda: np.allclose(states[-1].position, TAUGHT.positions[-1], atol=FINAL_GOAL))
+        spin_until(
+            executor,
+            lambda: np.allclose(states[-1].position, TAUGHT.positions[-1], atol=FINAL_GOAL),
+        )
     except AssertionError as error:
         outputs = []
         for process in processes:

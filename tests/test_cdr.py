@@ -5,13 +5,13 @@ upper-bound estimate, so the comparison is: every data byte equal, padding bytes
 scalar walk of the CDR rules below) zero in our output, and rclpy's deserializer reads our bytes back
 as exactly the same message.
 """
+
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
+from fivebfive_planner.cdr import encode_joint_trajectory, split_seconds
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-from fivebfive_planner.cdr import encode_joint_trajectory, split_seconds
 
 FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
 
@@ -63,10 +63,14 @@ def random_message(rng, dof, count, frame_id, present):
     message.header.frame_id = frame_id
     # Names of varying length move every later offset.
     message.joint_names = [f"joint_{'x' * int(rng.integers(0, 9))}{i}" for i in range(dof)]
-    arrays = {field: (rng.normal(scale=3.0, size=(count, dof)) if field in present else None)
-              for field in FIELDS}
+    arrays = {
+        field: (rng.normal(scale=3.0, size=(count, dof)) if field in present else None)
+        for field in FIELDS
+    }
     for k in range(count):
-        point = JointTrajectoryPoint(time_from_start=Duration(sec=int(sec[k]), nanosec=int(nanosec[k])))
+        point = JointTrajectoryPoint(
+            time_from_start=Duration(sec=int(sec[k]), nanosec=int(nanosec[k]))
+        )
         for field, values in arrays.items():
             if values is not None:
                 setattr(point, field, values[k].tolist())
@@ -77,17 +81,27 @@ def random_message(rng, dof, count, frame_id, present):
 @pytest.mark.parametrize('dof', [1, 2, 3, 5, 6, 7])
 @pytest.mark.parametrize('count', [0, 1, 2, 3, 17, 300])
 @pytest.mark.parametrize('frame_id', ['', 'a', 'ab', 'abc', 'arm_link_0_with_a_long_name'])
-@pytest.mark.parametrize('present', [
-    ('positions',),
-    ('positions', 'velocities', 'accelerations'),
-    ('positions', 'velocities', 'accelerations', 'effort'),
-    ('positions', 'accelerations', 'effort'),
-])
+@pytest.mark.parametrize(
+    'present',
+    [
+        ('positions',),
+        ('positions', 'velocities', 'accelerations'),
+        ('positions', 'velocities', 'accelerations', 'effort'),
+        ('positions', 'accelerations', 'effort'),
+    ],
+)
 def test_encoding_matches_rclpy_serializer(rng, dof, count, frame_id, present):
     message, times, arrays = random_message(rng, dof, count, frame_id, present)
     encoded = encode_joint_trajectory(
-        (message.header.stamp.sec, message.header.stamp.nanosec), frame_id, message.joint_names,
-        times, arrays['positions'], arrays['velocities'], arrays['accelerations'], arrays['effort'])
+        (message.header.stamp.sec, message.header.stamp.nanosec),
+        frame_id,
+        message.joint_names,
+        times,
+        arrays['positions'],
+        arrays['velocities'],
+        arrays['accelerations'],
+        arrays['effort'],
+    )
 
     assert_same_as_rclpy(message, encoded)
 
@@ -96,7 +110,7 @@ def assert_same_as_rclpy(message, encoded):
     reference = serialize_message(message)
     assert len(reference) >= len(encoded)
     ours = np.frombuffer(encoded, dtype=np.uint8)
-    theirs = np.frombuffer(reference, dtype=np.uint8)[:len(encoded)]
+    theirs = np.frombuffer(reference, dtype=np.uint8)[: len(encoded)]
     padding = reference_padding_mask(message, len(encoded))
     np.testing.assert_array_equal(ours[~padding], theirs[~padding])
     assert not ours[padding].any()
@@ -104,10 +118,18 @@ def assert_same_as_rclpy(message, encoded):
 
 
 def test_encoding_of_a_10_001_point_trajectory_matches_rclpy(rng):
-    message, times, arrays = random_message(rng, 5, 10_001, '', ('positions', 'velocities', 'accelerations'))
+    message, times, arrays = random_message(
+        rng, 5, 10_001, '', ('positions', 'velocities', 'accelerations')
+    )
     encoded = encode_joint_trajectory(
-        (message.header.stamp.sec, message.header.stamp.nanosec), '', message.joint_names, times,
-        arrays['positions'], arrays['velocities'], arrays['accelerations'])
+        (message.header.stamp.sec, message.header.stamp.nanosec),
+        '',
+        message.joint_names,
+        times,
+        arrays['positions'],
+        arrays['velocities'],
+        arrays['accelerations'],
+    )
     assert_same_as_rclpy(message, encoded)
 
 
@@ -117,11 +139,18 @@ def test_split_seconds_rounds_to_the_nearest_nanosecond():
     np.testing.assert_array_equal(nanosec, [0, 30_000_000, 0, 500_000_000])
 
 
-@pytest.mark.parametrize('argument, bad, match', [
-    ('positions', np.zeros((3, 4)), r"positions must have shape \(2, 5\), got shape \(3, 4\)"),
-    ('velocities', np.zeros((2, 4)), r"velocities must have shape \(2, 5\), got shape \(2, 4\)"),
-    ('times', np.zeros((2, 1)), r"times must have shape \(m,\), got shape \(2, 1\)"),
-])
+@pytest.mark.parametrize(
+    'argument, bad, match',
+    [
+        ('positions', np.zeros((3, 4)), r"positions must have shape \(2, 5\), got shape \(3, 4\)"),
+        (
+            'velocities',
+            np.zeros((2, 4)),
+            r"velocities must have shape \(2, 5\), got shape \(2, 4\)",
+        ),
+        ('times', np.zeros((2, 1)), r"times must have shape \(m,\), got shape \(2, 1\)"),
+    ],
+)
 def test_encoding_rejects_mismatched_shapes(argument, bad, match):
     arguments = {'times': np.array([0.0, 1.0]), 'positions': np.zeros((2, 5)), 'velocities': None}
     arguments[argument] = bad

@@ -4,6 +4,7 @@ One build serves both checks; each node is started as ``ros2 run <package> <node
 package's prefix in the ament index of the sourced install, start ``lib/<package>/<node>``, stop it
 with SIGINT once it is ready, and expect a clean exit.
 """
+
 import os
 import subprocess
 import sys
@@ -42,18 +43,38 @@ def workspace(tmp_path_factory):
     """A colcon build and install of both packages, made once for this module."""
     root = tmp_path_factory.mktemp('colcon')
     build = subprocess.run(
-        [str(VENV_BIN / 'colcon'), '--log-base', str(root / 'log'), 'build',
-         '--base-paths', str(REPOSITORY / 'ros2_ws' / 'src'),
-         '--build-base', str(root / 'build'), '--install-base', str(root / 'install')],
-        cwd=root, env=ENV, capture_output=True, text=True, timeout=240)
+        [
+            str(VENV_BIN / 'colcon'),
+            '--log-base',
+            str(root / 'log'),
+            'build',
+            '--base-paths',
+            str(REPOSITORY / 'ros2_ws' / 'src'),
+            '--build-base',
+            str(root / 'build'),
+            '--install-base',
+            str(root / 'install'),
+        ],
+        cwd=root,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert build.returncode == 0, build.stdout + build.stderr
     assert 'Summary: 2 packages finished' in build.stdout, build.stdout
     return root
 
 
 def start_installed(workspace, package, executable, *ros_arguments):
-    run = subprocess.run(['bash', '-c', START_INSTALLED_NODE, package, executable, *ros_arguments],
-                         cwd=workspace, env=ENV, capture_output=True, text=True, timeout=120)
+    run = subprocess.run(
+        ['bash', '-c', START_INSTALLED_NODE, package, executable, *ros_arguments],
+        cwd=workspace,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert run.returncode == 0, run.stdout + run.stderr
     assert f"prefix {workspace / 'install' / package}" in run.stdout, run.stdout
     assert f"module {workspace / 'install'}" in run.stdout, run.stdout
@@ -61,11 +82,17 @@ def start_installed(workspace, package, executable, *ros_arguments):
 
 
 def test_installed_planner_node_starts(workspace):
-    output = start_installed(workspace, 'fivebfive_planner', 'planner_node', '-p', 'sample_period:=0.02')
+    output = start_installed(
+        workspace, 'fivebfive_planner', 'planner_node', '-p', 'sample_period:=0.02'
+    )
     assert 'ready: method 5b5' in output, output
 
 
 def test_installed_bridge_node_loads_the_installed_urdf(workspace):
-    output = start_installed(workspace, 'fivebfive_sim_bridge', 'bridge_node', '-p', 'real_time_factor:=0.0')
-    installed_urdf = workspace / 'install' / 'fivebfive_sim_bridge' / 'share' / 'fivebfive_sim_bridge' / 'urdf'
+    output = start_installed(
+        workspace, 'fivebfive_sim_bridge', 'bridge_node', '-p', 'real_time_factor:=0.0'
+    )
+    installed_urdf = (
+        workspace / 'install' / 'fivebfive_sim_bridge' / 'share' / 'fivebfive_sim_bridge' / 'urdf'
+    )
     assert f"ready: {installed_urdf / 'youbot_arm.urdf'}" in output, output

@@ -1,16 +1,21 @@
 """Message <-> numpy conversions of the planner node: one test per validation rule, and the outputs."""
+
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
+from fivebfive_planner.conversions import (
+    diagnostic_array,
+    joint_positions_from_msg,
+    seconds,
+    to_joint_trajectory_cdr,
+    to_joint_trajectory_msg,
+    waypoints_from_msg,
+)
+from fivebfive_planner.core import Samples
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-from fivebfive_planner.conversions import (diagnostic_array, joint_positions_from_msg, seconds,
-                                           to_joint_trajectory_cdr, to_joint_trajectory_msg,
-                                           waypoints_from_msg)
-from fivebfive_planner.core import Samples
 
 NAMES = ('a', 'b', 'c')
 LOWER = np.array([-1.0, -2.0, -3.0])
@@ -24,7 +29,9 @@ def make_msg(names=NAMES, positions=POSITIONS, times=TIMES, **fields):
     msg.header.stamp = Time(sec=12, nanosec=34)
     msg.header.frame_id = 'arm_base'
     for k, (q, (sec, nanosec)) in enumerate(zip(positions, times)):
-        point = JointTrajectoryPoint(positions=q, time_from_start=Duration(sec=sec, nanosec=nanosec))
+        point = JointTrajectoryPoint(
+            positions=q, time_from_start=Duration(sec=sec, nanosec=nanosec)
+        )
         for field, values in fields.items():
             setattr(point, field, values[k])
         msg.points.append(point)
@@ -46,7 +53,9 @@ def test_good_message_converts_to_arrays():
 
 def test_reordered_joint_names_are_remapped_to_the_configured_order():
     order = [2, 0, 1]
-    msg = make_msg(names=[NAMES[i] for i in order], positions=np.array(POSITIONS)[:, order].tolist())
+    msg = make_msg(
+        names=[NAMES[i] for i in order], positions=np.array(POSITIONS)[:, order].tolist()
+    )
     np.testing.assert_array_equal(convert(msg).positions, POSITIONS)
 
 
@@ -69,37 +78,77 @@ NAN, INF = float('nan'), float('inf')
 GOOD = [[0.1, 0.2, 0.3]] * 4
 
 
-@pytest.mark.parametrize('msg, match', [
-    (make_msg(names=[]), r"joint_names is empty; expected the joints \['a', 'b', 'c'\]"),
-    (make_msg(names=['a', 'b', 'a']), r"joint_names\[2\] = 'a' duplicates joint_names\[0\]"),
-    (make_msg(names=['a', 'b', 'x']), r"missing \['c'\], unexpected \['x'\]"),
-    (make_msg(names=['a', 'b']), r"joint_names \['a', 'b'\] are not the configured joints .*missing \['c'\]"),
-    (make_msg(positions=[], times=[]), r"points is empty"),
-    (make_msg(positions=POSITIONS[:2] + [[0.0, 0.0]] + POSITIONS[3:]),
-     r"points\[2\]\.positions has 2 values, expected 3 \(one per joint\)"),
-    (make_msg(velocities=GOOD[:3] + [[0.0]]), r"points\[3\]\.velocities has 1 values, expected 0 or 3"),
-    (make_msg(accelerations=[[1.0, 2.0, 3.0, 4.0]] + GOOD[1:]),
-     r"points\[0\]\.accelerations has 4 values, expected 0 or 3"),
-    (make_msg(effort=[[], [1.0], [], []]), r"points\[1\]\.effort has 1 values, expected 0 or 3"),
-    (make_msg(positions=POSITIONS[:3] + [[0.0, NAN, 0.0]]), r"points\[3\]\.positions\[1\] = nan"),
-    (make_msg(positions=[[INF, 0.0, 0.0]] + POSITIONS[1:]), r"points\[0\]\.positions\[0\] = inf"),
-    (make_msg(velocities=[[], [], [0.0, 0.0, -INF], []]), r"points\[2\]\.velocities\[2\] = -inf"),
-    (make_msg(accelerations=[[0.0, NAN, 0.0]] * 4), r"points\[0\]\.accelerations\[1\] = nan"),
-    (make_msg(effort=[[], [], [], [NAN, 0.0, 0.0]]), r"points\[3\]\.effort\[0\] = nan"),
-    (make_msg(times=[(0, 0), (-1, 0), (1, 0), (2, 0)]), r"points\[1\]\.time_from_start = -1 s is negative"),
-    (make_msg(times=[(0, 0), (1, 0), (1, 0), (2, 0)]),
-     r"points\[2\]\.time_from_start = 1 s is not after points\[1\]\.time_from_start = 1 s"),
-    (make_msg(times=[(0, 0), (2, 0), (1, 0), (3, 0)]),
-     r"points\[2\]\.time_from_start = 1 s is not after points\[1\]\.time_from_start = 2 s"),
-    (make_msg(times=[(0, 0), (0, 0), (1, 0), (2, 0)]),
-     r"points\[1\]\.time_from_start = 0 s but points\[2\]\.time_from_start = 1 s: .*zero in every point"),
-    (make_msg(times=[(1, 0), (2, 0), (0, 0), (0, 0)]),
-     r"points\[2\]\.time_from_start = 0 s but points\[0\]\.time_from_start = 1 s"),
-    (make_msg(positions=POSITIONS[:1] + [[0.5, -2.5, 2.0]] + POSITIONS[2:]),
-     r"points\[1\]\.positions\[1\] = -2\.5 rad is outside the range \[-2, 2\] rad of joint 'b'"),
-    (make_msg(names=['c', 'a', 'b'], positions=[[3.5, 0.0, 0.0]] + POSITIONS[1:]),
-     r"points\[0\]\.positions\[0\] = 3\.5 rad is outside the range \[-3, 3\] rad of joint 'c'"),
-])
+@pytest.mark.parametrize(
+    'msg, match',
+    [
+        (make_msg(names=[]), r"joint_names is empty; expected the joints \['a', 'b', 'c'\]"),
+        (make_msg(names=['a', 'b', 'a']), r"joint_names\[2\] = 'a' duplicates joint_names\[0\]"),
+        (make_msg(names=['a', 'b', 'x']), r"missing \['c'\], unexpected \['x'\]"),
+        (
+            make_msg(names=['a', 'b']),
+            r"joint_names \['a', 'b'\] are not the configured joints .*missing \['c'\]",
+        ),
+        (make_msg(positions=[], times=[]), r"points is empty"),
+        (
+            make_msg(positions=POSITIONS[:2] + [[0.0, 0.0]] + POSITIONS[3:]),
+            r"points\[2\]\.positions has 2 values, expected 3 \(one per joint\)",
+        ),
+        (
+            make_msg(velocities=GOOD[:3] + [[0.0]]),
+            r"points\[3\]\.velocities has 1 values, expected 0 or 3",
+        ),
+        (
+            make_msg(accelerations=[[1.0, 2.0, 3.0, 4.0]] + GOOD[1:]),
+            r"points\[0\]\.accelerations has 4 values, expected 0 or 3",
+        ),
+        (
+            make_msg(effort=[[], [1.0], [], []]),
+            r"points\[1\]\.effort has 1 values, expected 0 or 3",
+        ),
+        (
+            make_msg(positions=POSITIONS[:3] + [[0.0, NAN, 0.0]]),
+            r"points\[3\]\.positions\[1\] = nan",
+        ),
+        (
+            make_msg(positions=[[INF, 0.0, 0.0]] + POSITIONS[1:]),
+            r"points\[0\]\.positions\[0\] = inf",
+        ),
+        (
+            make_msg(velocities=[[], [], [0.0, 0.0, -INF], []]),
+            r"points\[2\]\.velocities\[2\] = -inf",
+        ),
+        (make_msg(accelerations=[[0.0, NAN, 0.0]] * 4), r"points\[0\]\.accelerations\[1\] = nan"),
+        (make_msg(effort=[[], [], [], [NAN, 0.0, 0.0]]), r"points\[3\]\.effort\[0\] = nan"),
+        (
+            make_msg(times=[(0, 0), (-1, 0), (1, 0), (2, 0)]),
+            r"points\[1\]\.time_from_start = -1 s is negative",
+        ),
+        (
+            make_msg(times=[(0, 0), (1, 0), (1, 0), (2, 0)]),
+            r"points\[2\]\.time_from_start = 1 s is not after points\[1\]\.time_from_start = 1 s",
+        ),
+        (
+            make_msg(times=[(0, 0), (2, 0), (1, 0), (3, 0)]),
+            r"points\[2\]\.time_from_start = 1 s is not after points\[1\]\.time_from_start = 2 s",
+        ),
+        (
+            make_msg(times=[(0, 0), (0, 0), (1, 0), (2, 0)]),
+            r"points\[1\]\.time_from_start = 0 s but points\[2\]\.time_from_start = 1 s: .*zero in every point",
+        ),
+        (
+            make_msg(times=[(1, 0), (2, 0), (0, 0), (0, 0)]),
+            r"points\[2\]\.time_from_start = 0 s but points\[0\]\.time_from_start = 1 s",
+        ),
+        (
+            make_msg(positions=POSITIONS[:1] + [[0.5, -2.5, 2.0]] + POSITIONS[2:]),
+            r"points\[1\]\.positions\[1\] = -2\.5 rad is outside the range \[-2, 2\] rad of joint 'b'",
+        ),
+        (
+            make_msg(names=['c', 'a', 'b'], positions=[[3.5, 0.0, 0.0]] + POSITIONS[1:]),
+            r"points\[0\]\.positions\[0\] = 3\.5 rad is outside the range \[-3, 3\] rad of joint 'c'",
+        ),
+    ],
+)
 def test_each_rule_rejects_with_field_index_and_value(msg, match):
     with pytest.raises(ValueError, match=match):
         convert(msg)
@@ -115,11 +164,23 @@ def test_joint_state_positions_in_configured_order_ignoring_other_joints():
     np.testing.assert_array_equal(joint_positions_from_msg(msg, NAMES), [1.0, 2.0, 3.0])
 
 
-@pytest.mark.parametrize('msg, match', [
-    (JointState(name=['a', 'b', 'c'], position=[1.0, 2.0]), r"joint_states has 3 names but 2 positions"),
-    (JointState(name=['a', 'c'], position=[1.0, 2.0]), r"joint_states has no position for \['b'\]"),
-    (JointState(name=['c', 'b', 'a'], position=[1.0, NAN, 2.0]), r"joint_states position\[1\] = nan \('b'\)"),
-])
+@pytest.mark.parametrize(
+    'msg, match',
+    [
+        (
+            JointState(name=['a', 'b', 'c'], position=[1.0, 2.0]),
+            r"joint_states has 3 names but 2 positions",
+        ),
+        (
+            JointState(name=['a', 'c'], position=[1.0, 2.0]),
+            r"joint_states has no position for \['b'\]",
+        ),
+        (
+            JointState(name=['c', 'b', 'a'], position=[1.0, NAN, 2.0]),
+            r"joint_states position\[1\] = nan \('b'\)",
+        ),
+    ],
+)
 def test_bad_joint_states_are_rejected(msg, match):
     with pytest.raises(ValueError, match=match):
         joint_positions_from_msg(msg, NAMES)
@@ -149,8 +210,14 @@ def test_message_and_cdr_outputs_carry_the_same_trajectory(rng, count):
 
 
 def test_diagnostic_array_holds_one_status_with_string_values():
-    array = diagnostic_array(Time(sec=3), 'planner: planning', DiagnosticStatus.ERROR, 'bad', {'points': 7})
+    array = diagnostic_array(
+        Time(sec=3), 'planner: planning', DiagnosticStatus.ERROR, 'bad', {'points': 7}
+    )
     assert array.header.stamp.sec == 3
     (status,) = array.status
-    assert (status.level, status.name, status.message) == (DiagnosticStatus.ERROR, 'planner: planning', 'bad')
+    assert (status.level, status.name, status.message) == (
+        DiagnosticStatus.ERROR,
+        'planner: planning',
+        'bad',
+    )
     assert [(v.key, v.value) for v in status.values] == [('points', '7')]

@@ -1,4 +1,5 @@
 """``make demo`` in quick mode: real planner and bridge processes, real figures, the metrics document."""
+
 import json
 import os
 import re
@@ -11,21 +12,48 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
-
-from fivebfive_sim_bridge import demo
 from fivebfive_planner.core import Limits
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
+from fivebfive_sim_bridge import demo
+from PIL import Image
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
-PLAN_KEYS = {'boundary_velocity', 'boundary_acceleration', 'boundary_velocity_max', 'boundary_acceleration_max',
-             'peak_velocity', 'peak_acceleration', 'peak_jerk', 'peak_velocity_max', 'peak_acceleration_max',
-             'peak_jerk_max', 'jerk_squared_integral', 'jerk_ratio_to_minjerk', 'max_acceleration_jump',
-             'max_jerk_jump', 'waypoint_error', 'duration', 'limit_fraction'}
-EXECUTION_KEYS = {'rms_error', 'max_error', 'peak_effort', 'effort_squared_integral', 'rms_error_max',
-                  'max_error_max', 'peak_effort_max', 'effort_squared_integral_total', 'peak_effort_fraction',
-                  'samples', 'window_s', 'peak_effort_rate', 'peak_effort_rate_max', 'peak_effort_rate_joint'}
+PLAN_KEYS = {
+    'boundary_velocity',
+    'boundary_acceleration',
+    'boundary_velocity_max',
+    'boundary_acceleration_max',
+    'peak_velocity',
+    'peak_acceleration',
+    'peak_jerk',
+    'peak_velocity_max',
+    'peak_acceleration_max',
+    'peak_jerk_max',
+    'jerk_squared_integral',
+    'jerk_ratio_to_minjerk',
+    'max_acceleration_jump',
+    'max_jerk_jump',
+    'waypoint_error',
+    'duration',
+    'limit_fraction',
+}
+EXECUTION_KEYS = {
+    'rms_error',
+    'max_error',
+    'peak_effort',
+    'effort_squared_integral',
+    'rms_error_max',
+    'max_error_max',
+    'peak_effort_max',
+    'effort_squared_integral_total',
+    'peak_effort_fraction',
+    'samples',
+    'window_s',
+    'peak_effort_rate',
+    'peak_effort_rate_max',
+    'peak_effort_rate_joint',
+}
 
 
 def child_pids(pid):
@@ -46,7 +74,7 @@ def _alive(pid):
 
 def table_rows(text):
     """Header and rows of the metrics table in ``text``, as cells (Markdown's escaped pipes kept whole)."""
-    lines = text[text.index('| method '):].split('\n\n')[0].splitlines()
+    lines = text[text.index('| method ') :].split('\n\n')[0].splitlines()
     lines = [line for line in lines if line.startswith('| ')]
     return [[cell.strip() for cell in re.split(r'(?<!\\)\|', line)[1:-1]] for line in lines]
 
@@ -73,8 +101,13 @@ def quick_run(tmp_path_factory):
     printed = StringIO()
     with redirect_stdout(printed), redirect_stderr(printed):
         status = demo.main(['--quick', '--out', str(out)])
-    return {'status': status, 'out': out, 'stdout': printed.getvalue(), 'children_before': before,
-            'children_after': child_pids(os.getpid())}
+    return {
+        'status': status,
+        'out': out,
+        'stdout': printed.getvalue(),
+        'children_before': before,
+        'children_after': child_pids(os.getpid()),
+    }
 
 
 @pytest.mark.slow
@@ -112,7 +145,15 @@ def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_run):
 def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
     out = quick_run['out']
     document = json.loads((out / 'metrics.json').read_text())
-    expected = {'angle', 'velocity', 'acceleration', 'jerk', 'tool_path', 'torques', 'tracking_error'}
+    expected = {
+        'angle',
+        'velocity',
+        'acceleration',
+        'jerk',
+        'tool_path',
+        'torques',
+        'tracking_error',
+    }
     assert set(document['figures']) == expected
     for name in document['figures'].values():
         check_png(out / name)
@@ -122,7 +163,9 @@ def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
     labels = [demo.METHODS[key].label for key in (*demo.QUICK_METHODS, 'minjerk')]
     # Markdown: one cell per column (the |v| of the header escaped), a row per method and the bound.
     report_rows = table_rows(report)
-    assert len({len(row) for row in report_rows}) == 1 and len(report_rows[0]) == len(demo.TABLE_COLUMNS)
+    assert len({len(row) for row in report_rows}) == 1 and len(report_rows[0]) == len(
+        demo.TABLE_COLUMNS
+    )
     assert [row[0] for row in report_rows[1:]] == labels
     # The same table reaches the terminal.
     assert [row[0] for row in table_rows(quick_run['stdout'])[1:]] == labels
@@ -140,12 +183,16 @@ def test_quick_demo_leaves_no_child_process(quick_run):
 @pytest.mark.timeout(120)
 def test_sigterm_stops_the_children(tmp_path):
     script = Path(sys.executable).parent / 'fivebfive_demo'
-    process = subprocess.Popen([str(script), '--quick', '--out', str(tmp_path)],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    process = subprocess.Popen(
+        [str(script), '--quick', '--out', str(tmp_path)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         deadline = time.monotonic() + 60
         children = set()
-        while len(children) < 2:   # planner and bridge started
+        while len(children) < 2:  # planner and bridge started
             assert process.poll() is None, process.stdout.read()
             assert time.monotonic() < deadline, "the demo never started its two processes"
             children = child_pids(process.pid)
@@ -164,7 +211,8 @@ def test_sigterm_stops_the_children(tmp_path):
 
 def test_plan_only_with_a_users_file_without_times(tmp_path, capsys):
     path = tmp_path / 'mine.yaml'
-    path.write_text(textwrap.dedent("""\
+    path.write_text(
+        textwrap.dedent("""\
         name: my motion
         units: deg
         joint_names: [arm_joint_5, arm_joint_4, arm_joint_3, arm_joint_2, arm_joint_1]
@@ -174,9 +222,24 @@ def test_plan_only_with_a_users_file_without_times(tmp_path, capsys):
           - positions: [10, 20, -70, 100, -60]
           - positions: [0, 30, -60, 90, 0]
           - positions: [-10, 35, -50, 85, 30]
-        """), encoding='utf-8')
+        """),
+        encoding='utf-8',
+    )
     out = tmp_path / 'out'
-    assert demo.main(['--plan-only', '--waypoints', str(path), '--methods', '5b5,bspline', '--out', str(out)]) == 0
+    assert (
+        demo.main(
+            [
+                '--plan-only',
+                '--waypoints',
+                str(path),
+                '--methods',
+                '5b5,bspline',
+                '--out',
+                str(out),
+            ]
+        )
+        == 0
+    )
     document = json.loads((out / 'metrics.json').read_text())
     assert document['simulated'] is False and document['waypoints']['file_times'] is None
     times = np.array(document['waypoints']['times'])
@@ -184,17 +247,25 @@ def test_plan_only_with_a_users_file_without_times(tmp_path, capsys):
     records = {record['key']: record for record in document['methods']}
     assert set(records) == {'5b5', 'bspline', 'minjerk'}
     # Times assigned from the limits, as fast as the slowest method allows: it touches a limit.
-    assert max(max(r['plan']['limit_fraction'].values()) for r in records.values()) == pytest.approx(1, rel=1e-4)
+    assert max(
+        max(r['plan']['limit_fraction'].values()) for r in records.values()
+    ) == pytest.approx(1, rel=1e-4)
     assert all(max(r['plan']['limit_fraction'].values()) <= 1 + 1e-6 for r in records.values())
     assert set(document['figures']) == {'angle', 'velocity', 'acceleration', 'jerk', 'tool_path'}
     check_png(out / 'tool_path.png')
     assert 'my motion' in (out / 'report.md').read_text()
-    assert [row[0] for row in table_rows(capsys.readouterr().out)[1:]] == ['5-B-5', 'B-spline', 'min-jerk (bound)']
+    assert [row[0] for row in table_rows(capsys.readouterr().out)[1:]] == [
+        '5-B-5',
+        'B-spline',
+        'min-jerk (bound)',
+    ]
 
 
 def test_common_times_stretch_every_method_to_the_slowest():
     taught = load_waypoints(default_waypoints_path())
-    fast = taught.__class__(taught.joint_names, taught.times / 2, taught.positions, taught.labels, 'fast', 'test')
+    fast = taught.__class__(
+        taught.joint_names, taught.times / 2, taught.positions, taught.labels, 'fast', 'test'
+    )
     methods = [demo.METHODS[key] for key in ('5b5', '353', 'bspline')]
     times, needed = demo.common_times(fast, methods)
     assert needed['353'] == max(needed.values()) > 1
@@ -207,10 +278,17 @@ def test_common_times_stretch_every_method_to_the_slowest():
 
 def test_bad_waypoint_file_exits_2_naming_the_line(tmp_path, capsys):
     path = tmp_path / 'bad.yaml'
-    path.write_text("joint_names: [arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4, arm_joint_5]\n"
-                    "waypoints:\n  - positions: [0, 1, x, 0, 0]\n  - positions: [0, 1, 0, 0, 0]\n")
-    assert demo.main(['--plan-only', '--waypoints', str(path), '--out', str(tmp_path / 'out')]) == 2
-    assert f"{path}:3: waypoints[0].positions[2]: must be a number, got 'x'" in capsys.readouterr().err
+    path.write_text(
+        "joint_names: [arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4, arm_joint_5]\n"
+        "waypoints:\n  - positions: [0, 1, x, 0, 0]\n  - positions: [0, 1, 0, 0, 0]\n"
+    )
+    assert (
+        demo.main(['--plan-only', '--waypoints', str(path), '--out', str(tmp_path / 'out')]) == 2
+    )
+    assert (
+        f"{path}:3: waypoints[0].positions[2]: must be a number, got 'x'"
+        in capsys.readouterr().err
+    )
 
 
 def test_unknown_method_is_a_usage_error(capsys):
@@ -222,22 +300,29 @@ def test_unknown_method_is_a_usage_error(capsys):
 
 def test_a_method_that_cannot_plan_the_waypoints_is_named(tmp_path, capsys):
     path = tmp_path / 'three.yaml'
-    path.write_text("joint_names: [arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4, arm_joint_5]\n"
-                    "waypoints:\n  - positions: [0, 1.9, -1.1, 0.2, 0]\n"
-                    "  - positions: [-0.9, 1.4, -1.0, 0.2, 0.4]\n"
-                    "  - positions: [-0.9, 1.5, -1.7, 0.8, 0.4]\n")
+    path.write_text(
+        "joint_names: [arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4, arm_joint_5]\n"
+        "waypoints:\n  - positions: [0, 1.9, -1.1, 0.2, 0]\n"
+        "  - positions: [-0.9, 1.4, -1.0, 0.2, 0.4]\n"
+        "  - positions: [-0.9, 1.5, -1.7, 0.8, 0.4]\n"
+    )
     arguments = ['--plan-only', '--waypoints', str(path), '--out', str(tmp_path / 'out')]
     assert demo.main(arguments) == 1
-    assert "3-5-3 cannot plan these waypoints: need at least 4 waypoints, got n=3" in capsys.readouterr().err
+    assert (
+        "3-5-3 cannot plan these waypoints: need at least 4 waypoints, got n=3"
+        in capsys.readouterr().err
+    )
     assert demo.main(arguments + ['--methods', '5b5,bspline,minjerk']) == 0
 
 
 def test_children_get_localhost_discovery_when_it_is_missing(monkeypatch, tmp_path):
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
     before = dict(os.environ)
-    demo.Experiment(tmp_path, YOUBOT.candle_positions)        # nothing started until entered
+    demo.Experiment(tmp_path, YOUBOT.candle_positions)  # nothing started until entered
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
-    assert {key: value for key, value in os.environ.items() if key != 'ROS_AUTOMATIC_DISCOVERY_RANGE'} == before
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')   # a stricter choice is kept
+    assert {
+        key: value for key, value in os.environ.items() if key != 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+    } == before
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')  # a stricter choice is kept
     demo.Experiment(tmp_path, YOUBOT.candle_positions)
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'OFF'

@@ -1,11 +1,17 @@
 """youBot forward kinematics (the paper's Table 1) and the model numbers of ``core.kinematics``."""
+
 import numpy as np
 import pytest
-
 from fivebfive_planner.core import kinematics
 from fivebfive_planner.core.kinematics import (
-    CANDLE_POSITIONS, YOUBOT, datasheet_to_dh, dh_to_ros_description, ros_description_to_dh,
-    youbot_forward_kinematics, youbot_link_frames)
+    CANDLE_POSITIONS,
+    YOUBOT,
+    datasheet_to_dh,
+    dh_to_ros_description,
+    ros_description_to_dh,
+    youbot_forward_kinematics,
+    youbot_link_frames,
+)
 
 TOL = 1e-12
 D1, D5 = 0.075, 0.218
@@ -33,23 +39,43 @@ def elementary_fk(q):
     for theta, d, a, alpha in zip(q, YOUBOT.dh_d, YOUBOT.dh_a, YOUBOT.dh_alpha):
         c, s = np.cos(alpha), np.sin(alpha)
         rot_x = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-        transform = (transform @ homogeneous(rot_z(theta)) @ homogeneous(translation=(0, 0, d))
-                     @ homogeneous(translation=(a, 0, 0)) @ homogeneous(rot_x))
+        transform = (
+            transform
+            @ homogeneous(rot_z(theta))
+            @ homogeneous(translation=(0, 0, d))
+            @ homogeneous(translation=(a, 0, 0))
+            @ homogeneous(rot_x)
+        )
     return transform
 
 
-@pytest.mark.parametrize('q, position, rotation', [
-    # DH zero: links 2 and 3 horizontal along x, last link hanging down.
-    (np.zeros(5), [A1 + A2 + A3, 0.0, D1 - D5], np.diag([1.0, -1.0, -1.0])),
-    # Candle: everything vertical, the tool straight above the shoulder.
-    (CANDLE_POSITIONS, [A1, 0.0, D1 + A2 + A3 + D5], np.diag([-1.0, -1.0, 1.0])),
-    # Joint 1 at 90 deg turns the stretched arm onto the y axis.
-    ([np.pi / 2, 0, 0, 0, 0], [0.0, A1 + A2 + A3, D1 - D5], rot_z(np.pi / 2) @ np.diag([1.0, -1.0, -1.0])),
-    # Wrist at 90 deg: the last link continues the horizontal arm.
-    ([0, 0, 0, np.pi / 2, 0], [A1 + A2 + A3 + D5, 0.0, D1], [[0, 0, 1], [0, -1, 0], [1, 0, 0]]),
-    # Upper arm up, forearm forward, last link down.
-    ([0, np.pi / 2, -np.pi / 2, 0, 0], [A1 + A3, 0.0, D1 + A2 - D5], np.diag([1.0, -1.0, -1.0])),
-])
+@pytest.mark.parametrize(
+    'q, position, rotation',
+    [
+        # DH zero: links 2 and 3 horizontal along x, last link hanging down.
+        (np.zeros(5), [A1 + A2 + A3, 0.0, D1 - D5], np.diag([1.0, -1.0, -1.0])),
+        # Candle: everything vertical, the tool straight above the shoulder.
+        (CANDLE_POSITIONS, [A1, 0.0, D1 + A2 + A3 + D5], np.diag([-1.0, -1.0, 1.0])),
+        # Joint 1 at 90 deg turns the stretched arm onto the y axis.
+        (
+            [np.pi / 2, 0, 0, 0, 0],
+            [0.0, A1 + A2 + A3, D1 - D5],
+            rot_z(np.pi / 2) @ np.diag([1.0, -1.0, -1.0]),
+        ),
+        # Wrist at 90 deg: the last link continues the horizontal arm.
+        (
+            [0, 0, 0, np.pi / 2, 0],
+            [A1 + A2 + A3 + D5, 0.0, D1],
+            [[0, 0, 1], [0, -1, 0], [1, 0, 0]],
+        ),
+        # Upper arm up, forearm forward, last link down.
+        (
+            [0, np.pi / 2, -np.pi / 2, 0, 0],
+            [A1 + A3, 0.0, D1 + A2 - D5],
+            np.diag([1.0, -1.0, -1.0]),
+        ),
+    ],
+)
 def test_hand_computed_poses(q, position, rotation):
     fk = youbot_forward_kinematics(q)
     np.testing.assert_allclose(fk.positions, position, atol=TOL)
@@ -75,8 +101,11 @@ def test_matches_the_elementary_product(rng):
 def test_rotations_are_proper_orthonormal(rng):
     q = rng.uniform(-np.pi, np.pi, size=(200, 5))
     rotations = youbot_forward_kinematics(q).rotations
-    np.testing.assert_allclose(rotations @ rotations.transpose(0, 2, 1),
-                               np.broadcast_to(np.eye(3), rotations.shape), atol=1e-12)
+    np.testing.assert_allclose(
+        rotations @ rotations.transpose(0, 2, 1),
+        np.broadcast_to(np.eye(3), rotations.shape),
+        atol=1e-12,
+    )
     np.testing.assert_allclose(np.linalg.det(rotations), 1.0, atol=1e-12)
 
 
@@ -98,11 +127,13 @@ def test_link_frames_end_in_the_tool_frame(rng):
     np.testing.assert_array_equal(frames[:, -1, :3, 3], youbot_forward_kinematics(q).positions)
     # Shoulder (frame 1) and elbow (frame 2) sit at the lengths of the table whatever the angles.
     np.testing.assert_allclose(frames[:, 0, 2, 3], D1, atol=TOL)
-    np.testing.assert_allclose(np.linalg.norm(frames[:, 1, :3, 3] - frames[:, 0, :3, 3], axis=1), A2,
-                               atol=TOL)
+    np.testing.assert_allclose(
+        np.linalg.norm(frames[:, 1, :3, 3] - frames[:, 0, :3, 3], axis=1), A2, atol=TOL
+    )
 
 
 # --- joint ranges in the DH zero ---
+
 
 def test_ranges_have_the_published_widths():
     widths = np.degrees(YOUBOT.position_upper - YOUBOT.position_lower)
@@ -110,10 +141,12 @@ def test_ranges_have_the_published_widths():
 
 
 def test_ranges_in_dh_angles():
-    np.testing.assert_allclose(np.degrees(YOUBOT.position_lower), [-169, 0, -146, -12.5, -167.5],
-                               atol=1e-9)
-    np.testing.assert_allclose(np.degrees(YOUBOT.position_upper), [169, 155, 151, 192.5, 167.5],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        np.degrees(YOUBOT.position_lower), [-169, 0, -146, -12.5, -167.5], atol=1e-9
+    )
+    np.testing.assert_allclose(
+        np.degrees(YOUBOT.position_upper), [169, 155, 151, 192.5, 167.5], atol=1e-9
+    )
 
 
 def test_candle_lies_inside_every_range_at_the_published_distances():
@@ -132,7 +165,9 @@ def test_candle_is_the_data_sheet_zero_and_stands_upright():
     np.testing.assert_allclose(fk.positions[:2], [A1, 0.0], atol=TOL)
     np.testing.assert_allclose(fk.rotations[:, 2], [0.0, 0.0, 1.0], atol=TOL)
     # Every link frame stacks straight above the shoulder.
-    np.testing.assert_allclose(youbot_link_frames(q)[:, :2, 3], np.tile([A1, 0.0], (5, 1)), atol=TOL)
+    np.testing.assert_allclose(
+        youbot_link_frames(q)[:, :2, 3], np.tile([A1, 0.0], (5, 1)), atol=TOL
+    )
 
 
 def test_a2_plus_90_bends_the_upper_arm_down_to_the_offset_side():
@@ -146,13 +181,15 @@ def test_ros_description_range_maps_onto_the_dh_range():
     # Every sense is reversed: the description's lower end stops are the DH upper ends.
     np.testing.assert_allclose(ros_description_to_dh(ROS_LOWER), YOUBOT.position_upper, atol=1e-4)
     np.testing.assert_allclose(ros_description_to_dh(ROS_UPPER), YOUBOT.position_lower, atol=1e-4)
-    np.testing.assert_allclose(ros_description_to_dh(kinematics.ROS_CANDLE_POSITIONS),
-                               CANDLE_POSITIONS, atol=TOL)
+    np.testing.assert_allclose(
+        ros_description_to_dh(kinematics.ROS_CANDLE_POSITIONS), CANDLE_POSITIONS, atol=TOL
+    )
 
 
 def test_driver_soft_limits_lie_inside_the_dh_range():
-    ends = ros_description_to_dh(np.stack([kinematics.ROS_DRIVER_SOFT_LOWER,
-                                           kinematics.ROS_DRIVER_SOFT_UPPER]))
+    ends = ros_description_to_dh(
+        np.stack([kinematics.ROS_DRIVER_SOFT_LOWER, kinematics.ROS_DRIVER_SOFT_UPPER])
+    )
     assert np.all(ends.min(axis=0) > YOUBOT.position_lower)
     assert np.all(ends.max(axis=0) < YOUBOT.position_upper)
 
@@ -164,14 +201,20 @@ def test_ros_description_round_trip(rng):
 
 # --- the other model numbers ---
 
+
 def test_model_arrays_are_read_only():
     with pytest.raises(ValueError, match='read-only'):
         YOUBOT.max_velocity[0] = 10.0
 
 
 def test_published_limits():
-    assert YOUBOT.joint_names == ('arm_joint_1', 'arm_joint_2', 'arm_joint_3', 'arm_joint_4',
-                                  'arm_joint_5')
+    assert YOUBOT.joint_names == (
+        'arm_joint_1',
+        'arm_joint_2',
+        'arm_joint_3',
+        'arm_joint_4',
+        'arm_joint_5',
+    )
     np.testing.assert_allclose(YOUBOT.max_velocity, np.pi / 2)
     np.testing.assert_array_equal(YOUBOT.max_effort, [9.5, 9.5, 6.0, 2.0, 1.0])
     np.testing.assert_array_equal(YOUBOT.gear_ratio, [156, 156, 100, 71, 71])
@@ -204,6 +247,7 @@ def test_smallest_principal_moment_is_about_the_long_axis():
 
 
 # --- bad input ---
+
 
 @pytest.mark.parametrize('q', [np.zeros(4), np.zeros((3, 6)), np.zeros((2, 2, 5)), 0.0])
 def test_rejects_wrong_shapes(q):

@@ -1,6 +1,7 @@
 """The planner node over DDS: in-process tests (own Context each, spin_once until a deadline) and one
 two-process test against the installed ``planner_node`` console script.
 """
+
 import os
 import re
 import signal
@@ -10,10 +11,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import ros_helpers
 import rclpy
+import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from fivebfive_planner import planner_node
+from fivebfive_planner.conversions import seconds
+from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.planner_node import COMMAND_QOS, PlannerNode
 from rclpy.duration import Duration as RosDuration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
@@ -21,16 +26,19 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from fivebfive_planner.conversions import seconds
-from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner import planner_node
-from fivebfive_planner.planner_node import COMMAND_QOS, PlannerNode
-
 NAMES = list(YOUBOT.joint_names)
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
 # Five taught waypoints 1.5 s apart around the middle of the ranges: well within every youBot limit.
-WAYPOINTS = MIDDLE + 0.15 * np.array([[0, 0, 0, 0, 0], [1, -1, 1, 0.5, -1], [0.5, 1, -1, 1, 0],
-                                     [-1, 0.5, 0.5, -1, 1], [0, 0, 0, 0, 0]], dtype=float)
+WAYPOINTS = MIDDLE + 0.15 * np.array(
+    [
+        [0, 0, 0, 0, 0],
+        [1, -1, 1, 0.5, -1],
+        [0.5, 1, -1, 1, 0],
+        [-1, 0.5, 0.5, -1, 1],
+        [0, 0, 0, 0, 0],
+    ],
+    dtype=float,
+)
 TIMES = [0.0, 1.5, 3.0, 4.5, 6.0]
 POINTS = 601  # at the default sample_period of 0.01 s
 DEADLINE = 10.0  # s to wait for any expected message
@@ -54,8 +62,10 @@ def waypoints_msg(positions=WAYPOINTS, times=TIMES, names=NAMES, stamp=None, **f
 
 def trajectory_arrays(msg):
     times = np.array([seconds(p.time_from_start) for p in msg.points])
-    return times, *(np.array([getattr(p, field) for p in msg.points])
-                    for field in ('positions', 'velocities', 'accelerations'))
+    return times, *(
+        np.array([getattr(p, field) for p in msg.points])
+        for field in ('positions', 'velocities', 'accelerations')
+    )
 
 
 def spin_until(executor, predicate, timeout=DEADLINE):
@@ -67,25 +77,40 @@ class Harness:
 
     def __init__(self, context, overrides=None, namespace=None, cli_args=None, topics=None):
         overrides = [Parameter(name, value=value) for name, value in (overrides or {}).items()]
-        self.node = PlannerNode(context=context, parameter_overrides=overrides, namespace=namespace,
-                                cli_args=cli_args)
-        topics = {'waypoints': 'waypoints', 'planned_trajectory': 'planned_trajectory',
-                  'joint_states': 'joint_states', **(topics or {})}
+        self.node = PlannerNode(
+            context=context, parameter_overrides=overrides, namespace=namespace, cli_args=cli_args
+        )
+        topics = {
+            'waypoints': 'waypoints',
+            'planned_trajectory': 'planned_trajectory',
+            'joint_states': 'joint_states',
+            **(topics or {}),
+        }
         self.probe = rclpy.create_node('probe', context=context)
         self.trajectories, self.diagnostics = [], []
-        self.probe.create_subscription(JointTrajectory, topics['planned_trajectory'],
-                                       self.trajectories.append, COMMAND_QOS)
-        self.probe.create_subscription(DiagnosticArray, '/diagnostics', self.diagnostics.append, COMMAND_QOS)
-        self.waypoints = self.probe.create_publisher(JointTrajectory, topics['waypoints'], COMMAND_QOS)
+        self.probe.create_subscription(
+            JointTrajectory, topics['planned_trajectory'], self.trajectories.append, COMMAND_QOS
+        )
+        self.probe.create_subscription(
+            DiagnosticArray, '/diagnostics', self.diagnostics.append, COMMAND_QOS
+        )
+        self.waypoints = self.probe.create_publisher(
+            JointTrajectory, topics['waypoints'], COMMAND_QOS
+        )
         self.joint_states = self.probe.create_publisher(JointState, topics['joint_states'], 10)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.executor.add_node(self.probe)
         self.planned = 0
-        spin_until(self.executor, lambda: (
-            self.waypoints.get_subscription_count() and self.joint_states.get_subscription_count()
-            and self.probe.count_publishers(topics['planned_trajectory'])
-            and self.probe.count_publishers('/diagnostics')))
+        spin_until(
+            self.executor,
+            lambda: (
+                self.waypoints.get_subscription_count()
+                and self.joint_states.get_subscription_count()
+                and self.probe.count_publishers(topics['planned_trajectory'])
+                and self.probe.count_publishers('/diagnostics')
+            ),
+        )
 
     def close(self):
         self.executor.shutdown()
@@ -137,7 +162,10 @@ def test_good_plan_passes_the_waypoints_at_their_times_and_ends_at_rest(harness_
     times, positions, velocities, accelerations = trajectory_arrays(trajectory)
 
     assert trajectory.joint_names == NAMES
-    assert (trajectory.header.stamp.sec, trajectory.header.stamp.nanosec) == (stamp.sec, stamp.nanosec)
+    assert (trajectory.header.stamp.sec, trajectory.header.stamp.nanosec) == (
+        stamp.sec,
+        stamp.nanosec,
+    )
     np.testing.assert_allclose(np.diff(times), 0.01, atol=1e-9)
     assert times[0] == 0.0 and trajectory.points[-1].time_from_start == duration(6.0)
     at_waypoints = np.searchsorted(times, TIMES)
@@ -180,51 +208,137 @@ def long_times():
 BAD_REQUESTS = [
     # (id, parameter overrides, message factory taking the harness, expected reason)
     ('empty joint_names', {}, lambda h: waypoints_msg(names=[]), r"joint_names is empty"),
-    ('duplicate name', {}, lambda h: waypoints_msg(names=NAMES[:4] + NAMES[:1]),
-     r"joint_names\[4\] = 'arm_joint_1' duplicates joint_names\[0\]"),
-    ('foreign name', {}, lambda h: waypoints_msg(names=NAMES[:4] + ['gripper']),
-     r"missing \['arm_joint_5'\], unexpected \['gripper'\]"),
-    ('no points', {}, lambda h: waypoints_msg(positions=np.zeros((0, 5)), times=[]), r"points is empty"),
-    ('short positions', {}, lambda h: waypoints_msg(positions=WAYPOINTS[:, :4]),
-     r"points\[0\]\.positions has 4 values, expected 5"),
-    ('wrong velocities size', {}, lambda h: waypoints_msg(velocities=[[0.0] * 3] * 5),
-     r"points\[0\]\.velocities has 3 values, expected 0 or 5"),
-    ('wrong accelerations size', {}, lambda h: waypoints_msg(accelerations=[[]] * 4 + [[0.0] * 6]),
-     r"points\[4\]\.accelerations has 6 values, expected 0 or 5"),
-    ('wrong effort size', {}, lambda h: waypoints_msg(effort=[[]] * 2 + [[1.0]] + [[]] * 2),
-     r"points\[2\]\.effort has 1 values, expected 0 or 5"),
-    ('nan position', {}, lambda h: waypoints_msg(positions=np.where(
-        np.arange(25).reshape(5, 5) == 16, np.nan, WAYPOINTS)), r"points\[3\]\.positions\[1\] = nan"),
-    ('inf velocity', {}, lambda h: waypoints_msg(velocities=[[0.0] * 5] * 4 + [[0, 0, float('inf'), 0, 0]]),
-     r"points\[4\]\.velocities\[2\] = inf"),
-    ('equal times', {}, lambda h: waypoints_msg(times=[0.0, 1.0, 1.0, 2.0, 3.0]),
-     r"points\[2\]\.time_from_start = 1 s is not after points\[1\]\.time_from_start = 1 s"),
-    ('some zero times', {}, lambda h: waypoints_msg(times=[0.0, 0.0, 0.0, 2.0, 3.0]),
-     r"points\[1\]\.time_from_start = 0 s but points\[3\]\.time_from_start = 2 s"),
-    ('negative time', {}, lambda h: waypoints_msg(times=[0.0, -1.0, 1.0, 2.0, 3.0]),
-     r"points\[1\]\.time_from_start = -1 s is negative"),
-    ('position out of range', {}, lambda h: waypoints_msg(positions=np.where(
-        np.arange(25).reshape(5, 5) == 11, YOUBOT.position_lower[1] - 0.1, WAYPOINTS)),
-     r"points\[2\]\.positions\[1\] = -0\.1 rad is outside the range \[0, 2\.70526\d*\] rad of joint 'arm_joint_2'"),
-    ('too many waypoints', {'max_waypoints': 5}, lambda h: six_waypoints(),
-     r"points has 6 waypoints, more than max_waypoints = 5"),
-    ('limit broken with reject', {'limit_policy': 'reject'},
-     lambda h: waypoints_msg(times=too_fast()),
-     r"breaks max_(velocity|acceleration|jerk) of 'arm_joint_\d': peak .* and limit_policy is 'reject'"),
-    ('stamp in the past', {}, lambda h: waypoints_msg(stamp=(h.now() - RosDuration(seconds=60)).to_msg()),
-     r"header\.stamp = .* plus the plan's 6 s ends 5\d\.\d* s in the past"),
-    ('planned overshoot', {}, lambda h: waypoints_msg(positions=overshooting_waypoints()),
-     r"the planned trajectory leaves the range of 'arm_joint_2' at t = .* beyond position_upper"),
-    ('too many samples', {'max_samples': 1000}, lambda h: waypoints_msg(times=long_times()),
-     r"the plan lasts 20 s and needs 2001 points .* more than max_samples = 1000"),
-    ('single waypoint without state', {}, lambda h: waypoints_msg(positions=WAYPOINTS[:1], times=[1.0]),
-     r"points has 1 waypoint and there is no current position to start from"),
+    (
+        'duplicate name',
+        {},
+        lambda h: waypoints_msg(names=NAMES[:4] + NAMES[:1]),
+        r"joint_names\[4\] = 'arm_joint_1' duplicates joint_names\[0\]",
+    ),
+    (
+        'foreign name',
+        {},
+        lambda h: waypoints_msg(names=NAMES[:4] + ['gripper']),
+        r"missing \['arm_joint_5'\], unexpected \['gripper'\]",
+    ),
+    (
+        'no points',
+        {},
+        lambda h: waypoints_msg(positions=np.zeros((0, 5)), times=[]),
+        r"points is empty",
+    ),
+    (
+        'short positions',
+        {},
+        lambda h: waypoints_msg(positions=WAYPOINTS[:, :4]),
+        r"points\[0\]\.positions has 4 values, expected 5",
+    ),
+    (
+        'wrong velocities size',
+        {},
+        lambda h: waypoints_msg(velocities=[[0.0] * 3] * 5),
+        r"points\[0\]\.velocities has 3 values, expected 0 or 5",
+    ),
+    (
+        'wrong accelerations size',
+        {},
+        lambda h: waypoints_msg(accelerations=[[]] * 4 + [[0.0] * 6]),
+        r"points\[4\]\.accelerations has 6 values, expected 0 or 5",
+    ),
+    (
+        'wrong effort size',
+        {},
+        lambda h: waypoints_msg(effort=[[]] * 2 + [[1.0]] + [[]] * 2),
+        r"points\[2\]\.effort has 1 values, expected 0 or 5",
+    ),
+    (
+        'nan position',
+        {},
+        lambda h: waypoints_msg(
+            positions=np.where(np.arange(25).reshape(5, 5) == 16, np.nan, WAYPOINTS)
+        ),
+        r"points\[3\]\.positions\[1\] = nan",
+    ),
+    (
+        'inf velocity',
+        {},
+        lambda h: waypoints_msg(velocities=[[0.0] * 5] * 4 + [[0, 0, float('inf'), 0, 0]]),
+        r"points\[4\]\.velocities\[2\] = inf",
+    ),
+    (
+        'equal times',
+        {},
+        lambda h: waypoints_msg(times=[0.0, 1.0, 1.0, 2.0, 3.0]),
+        r"points\[2\]\.time_from_start = 1 s is not after points\[1\]\.time_from_start = 1 s",
+    ),
+    (
+        'some zero times',
+        {},
+        lambda h: waypoints_msg(times=[0.0, 0.0, 0.0, 2.0, 3.0]),
+        r"points\[1\]\.time_from_start = 0 s but points\[3\]\.time_from_start = 2 s",
+    ),
+    (
+        'negative time',
+        {},
+        lambda h: waypoints_msg(times=[0.0, -1.0, 1.0, 2.0, 3.0]),
+        r"points\[1\]\.time_from_start = -1 s is negative",
+    ),
+    (
+        'position out of range',
+        {},
+        lambda h: waypoints_msg(
+            positions=np.where(
+                np.arange(25).reshape(5, 5) == 11, YOUBOT.position_lower[1] - 0.1, WAYPOINTS
+            )
+        ),
+        r"points\[2\]\.positions\[1\] = -0\.1 rad is outside the range \[0, 2\.70526\d*\] rad of joint 'arm_joint_2'",
+    ),
+    (
+        'too many waypoints',
+        {'max_waypoints': 5},
+        lambda h: six_waypoints(),
+        r"points has 6 waypoints, more than max_waypoints = 5",
+    ),
+    (
+        'limit broken with reject',
+        {'limit_policy': 'reject'},
+        lambda h: waypoints_msg(times=too_fast()),
+        r"breaks max_(velocity|acceleration|jerk) of 'arm_joint_\d': peak .* and limit_policy is 'reject'",
+    ),
+    (
+        'stamp in the past',
+        {},
+        lambda h: waypoints_msg(stamp=(h.now() - RosDuration(seconds=60)).to_msg()),
+        r"header\.stamp = .* plus the plan's 6 s ends 5\d\.\d* s in the past",
+    ),
+    (
+        'planned overshoot',
+        {},
+        lambda h: waypoints_msg(positions=overshooting_waypoints()),
+        r"the planned trajectory leaves the range of 'arm_joint_2' at t = .* beyond position_upper",
+    ),
+    (
+        'too many samples',
+        {'max_samples': 1000},
+        lambda h: waypoints_msg(times=long_times()),
+        r"the plan lasts 20 s and needs 2001 points .* more than max_samples = 1000",
+    ),
+    (
+        'single waypoint without state',
+        {},
+        lambda h: waypoints_msg(positions=WAYPOINTS[:1], times=[1.0]),
+        r"points has 1 waypoint and there is no current position to start from",
+    ),
 ]
 
 
-@pytest.mark.parametrize('overrides, make_msg, match', [case[1:] for case in BAD_REQUESTS],
-                         ids=[case[0] for case in BAD_REQUESTS])
-def test_bad_request_is_rejected_and_the_next_good_one_planned(harness_factory, overrides, make_msg, match):
+@pytest.mark.parametrize(
+    'overrides, make_msg, match',
+    [case[1:] for case in BAD_REQUESTS],
+    ids=[case[0] for case in BAD_REQUESTS],
+)
+def test_bad_request_is_rejected_and_the_next_good_one_planned(
+    harness_factory, overrides, make_msg, match
+):
     harness = harness_factory(overrides=overrides)
     status, trajectory = harness.request(make_msg(harness))
     assert status.level == DiagnosticStatus.ERROR
@@ -242,7 +356,9 @@ def test_too_fast_times_are_slowed_uniformly_with_limit_policy_scale(harness_fac
     assert scale > 1
     assert times[-1] == pytest.approx(too_fast()[-1] * scale, rel=1e-6)
     # Slowed by the smallest factor: the tightest limit is reached, none is exceeded.
-    fractions = [float(values[f'peak_{kind}_fraction']) for kind in ('velocity', 'acceleration', 'jerk')]
+    fractions = [
+        float(values[f'peak_{kind}_fraction']) for kind in ('velocity', 'acceleration', 'jerk')
+    ]
     assert max(fractions) == pytest.approx(1.0, rel=1e-4)
     assert np.all(np.abs(velocities) <= YOUBOT.max_velocity * (1 + 1e-6))
     assert np.all(np.abs(accelerations) <= YOUBOT.max_acceleration * (1 + 1e-6))
@@ -252,16 +368,24 @@ def test_reordered_joint_names_are_planned_in_the_configured_order(harness_facto
     harness = harness_factory()
     _, expected = harness.plan(waypoints_msg())
     order = [3, 0, 4, 2, 1]
-    _, reordered = harness.plan(waypoints_msg(positions=WAYPOINTS[:, order], names=[NAMES[i] for i in order]))
+    _, reordered = harness.plan(
+        waypoints_msg(positions=WAYPOINTS[:, order], names=[NAMES[i] for i in order])
+    )
     assert reordered.joint_names == NAMES
     for got, want in zip(trajectory_arrays(reordered), trajectory_arrays(expected)):
         np.testing.assert_allclose(got, want, atol=1e-12)
 
 
 def test_namespace_and_remapping_apply_to_every_relative_topic(harness_factory):
-    harness = harness_factory(namespace='cell', cli_args=['--ros-args', '-r', 'waypoints:=taught'],
-                              topics={'waypoints': '/cell/taught', 'planned_trajectory': '/cell/planned_trajectory',
-                                      'joint_states': '/cell/joint_states'})
+    harness = harness_factory(
+        namespace='cell',
+        cli_args=['--ros-args', '-r', 'waypoints:=taught'],
+        topics={
+            'waypoints': '/cell/taught',
+            'planned_trajectory': '/cell/planned_trajectory',
+            'joint_states': '/cell/joint_states',
+        },
+    )
     _, trajectory = harness.plan(waypoints_msg())
     assert len(trajectory.points) == POINTS
 
@@ -272,39 +396,59 @@ def test_all_zero_times_are_assigned_from_the_limits(harness_factory):
     values = values_of(status)
     assert float(values['duration_s']) > 0
     # Times from the limits are scaled so the tightest limit is reached exactly.
-    assert max(float(values[f'peak_{k}_fraction']) for k in ('velocity', 'acceleration', 'jerk')) == \
-        pytest.approx(1.0, rel=1e-4)
-    np.testing.assert_allclose(trajectory_arrays(trajectory)[1][[0, -1]], WAYPOINTS[[0, -1]], atol=1e-9)
+    assert max(
+        float(values[f'peak_{k}_fraction']) for k in ('velocity', 'acceleration', 'jerk')
+    ) == pytest.approx(1.0, rel=1e-4)
+    np.testing.assert_allclose(
+        trajectory_arrays(trajectory)[1][[0, -1]], WAYPOINTS[[0, -1]], atol=1e-9
+    )
 
 
 def test_runtime_parameter_change_applies_to_the_next_plan(harness_factory):
     harness = harness_factory()
-    results = harness.node.set_parameters([Parameter('sample_period', value=0.02),
-                                           Parameter('method', value='minjerk')])
+    results = harness.node.set_parameters(
+        [Parameter('sample_period', value=0.02), Parameter('method', value='minjerk')]
+    )
     assert all(result.successful for result in results)
     status, trajectory = harness.plan(waypoints_msg())
     assert values_of(status)['method'] == 'minjerk'
     assert len(trajectory.points) == 301
 
-    harness.node.set_parameters([Parameter('method', value='5b5'), Parameter('nurbs_degree', value=5),
-                                 Parameter('optimize', value='jerk')])
+    harness.node.set_parameters(
+        [
+            Parameter('method', value='5b5'),
+            Parameter('nurbs_degree', value=5),
+            Parameter('optimize', value='jerk'),
+        ]
+    )
     status, _ = harness.plan(waypoints_msg())
     assert values_of(status)['method'] == '5b5'
 
 
-@pytest.mark.parametrize('name, value, reason', [
-    ('method', 'cubic', r"method must be one of \['5b5', '353', 'bspline', 'minjerk'\], got 'cubic'"),
-    ('sample_period', -0.01, r"not within bounds|range"),
-    ('nurbs_degree', 4, r"step|range|bounds"),
-    ('optimize', 'snap', r"optimize must be one of \['none', 'jerk'\], got 'snap'"),
-    ('max_velocity', [1.0, 1.0], r"max_velocity needs one value per joint \(5\), got 2"),
-    ('max_jerk', [10.0, 10.0, -1.0, 10.0, 10.0], r"max_jerk must be > 0 for every joint"),
-    ('max_acceleration', [1.0, float('inf'), 1.0, 1.0, 1.0], r"or \.inf for all \(no limit\)"),
-    ('position_lower', [0.0, 3.0, 0.0, 0.0, 0.0], r"position_lower must be below position_upper .*'arm_joint_2'"),
-    ('limit_policy', 'clip', r"limit_policy must be one of \['scale', 'reject'\], got 'clip'"),
-    ('publish_mode', 'json', r"publish_mode must be one of \['cdr', 'message'\]"),
-    ('joint_names', ['a', 'b', 'c', 'd', 'e'], r"read-only|read_only|read only"),
-])
+@pytest.mark.parametrize(
+    'name, value, reason',
+    [
+        (
+            'method',
+            'cubic',
+            r"method must be one of \['5b5', '353', 'bspline', 'minjerk'\], got 'cubic'",
+        ),
+        ('sample_period', -0.01, r"not within bounds|range"),
+        ('nurbs_degree', 4, r"step|range|bounds"),
+        ('optimize', 'snap', r"optimize must be one of \['none', 'jerk'\], got 'snap'"),
+        ('max_velocity', [1.0, 1.0], r"max_velocity needs one value per joint \(5\), got 2"),
+        ('max_jerk', [10.0, 10.0, -1.0, 10.0, 10.0], r"max_jerk must be > 0 for every joint"),
+        ('max_acceleration', [1.0, float('inf'), 1.0, 1.0, 1.0], r"or \.inf for all \(no limit\)"),
+        (
+            'position_lower',
+            [0.0, 3.0, 0.0, 0.0, 0.0],
+            r"position_lower must be below position_upper .*'arm_joint_2'",
+        ),
+        ('limit_policy', 'clip', r"limit_policy must be one of \['scale', 'reject'\], got 'clip'"),
+        ('publish_mode', 'json', r"publish_mode must be one of \['cdr', 'message'\]"),
+        ('joint_names', ['a', 'b', 'c', 'd', 'e'], r"read-only|read_only|read only"),
+    ],
+)
 def test_bad_parameter_value_is_refused_and_the_old_one_kept(harness_factory, name, value, reason):
     harness = harness_factory()
     before = harness.node.get_parameter(name).value
@@ -319,7 +463,9 @@ def test_bad_parameter_value_is_refused_and_the_old_one_kept(harness_factory, na
 
 def test_invalid_override_is_refused_at_construction(ros_context):
     with pytest.raises(ParameterException, match="max_velocity needs one value per joint"):
-        PlannerNode(context=ros_context, parameter_overrides=[Parameter('max_velocity', value=[1.0])])
+        PlannerNode(
+            context=ros_context, parameter_overrides=[Parameter('max_velocity', value=[1.0])]
+        )
 
 
 def test_plan_starts_from_the_current_joint_state(harness_factory):
@@ -343,19 +489,23 @@ def test_a_current_position_outside_the_range_is_rejected(harness_factory):
     harness.set_joint_state(NAMES, current)
     status, trajectory = harness.request(waypoints_msg(times=np.add(TIMES, 1.0)))
     assert status.level == DiagnosticStatus.ERROR and trajectory is None
-    assert re.search(r"the current position from joint_states, 2\.68\d* rad for 'arm_joint_3', is outside",
-                     status.message), status.message
+    assert re.search(
+        r"the current position from joint_states, 2\.68\d* rad for 'arm_joint_3', is outside",
+        status.message,
+    ), status.message
     harness.plan(waypoints_msg())
 
 
 def test_without_joint_state_the_first_waypoint_is_held_until_its_time(harness_factory):
     harness = harness_factory(overrides={'joint_state_timeout': 0.0})
-    harness.set_joint_state(NAMES, MIDDLE + 0.1)   # present but not to be used
+    harness.set_joint_state(NAMES, MIDDLE + 0.1)  # present but not to be used
     status, trajectory = harness.plan(waypoints_msg(times=np.add(TIMES, 0.5)))
     times, positions, velocities, _ = trajectory_arrays(trajectory)
     assert 'no joint_states within 0.0 s' in values_of(status)['start']
     held = times <= 0.5 + 1e-9
-    np.testing.assert_allclose(positions[held], np.broadcast_to(WAYPOINTS[0], positions[held].shape), atol=1e-12)
+    np.testing.assert_allclose(
+        positions[held], np.broadcast_to(WAYPOINTS[0], positions[held].shape), atol=1e-12
+    )
     np.testing.assert_allclose(velocities[held], 0.0, atol=1e-12)
     assert times[-1] == pytest.approx(6.5)
 
@@ -406,28 +556,52 @@ def test_planner_node_console_script_plans_over_dds(ros_context):
     script = Path(sys.executable).with_name('planner_node')
     env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
     process = subprocess.Popen(
-        [str(script), '--ros-args', '-p', 'method:=353', '-p', 'sample_period:=0.05',
-         '-p', 'max_acceleration:=[10.0, 10.0, 10.0, 10.0, 10.0]', '-p', 'max_jerk:=[1e3, 1e3, 1e3, 1e3, 1e3]',
-         '-r', '__ns:=/cell', '-r', 'waypoints:=taught'],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        [
+            str(script),
+            '--ros-args',
+            '-p',
+            'method:=353',
+            '-p',
+            'sample_period:=0.05',
+            '-p',
+            'max_acceleration:=[10.0, 10.0, 10.0, 10.0, 10.0]',
+            '-p',
+            'max_jerk:=[1e3, 1e3, 1e3, 1e3, 1e3]',
+            '-r',
+            '__ns:=/cell',
+            '-r',
+            'waypoints:=taught',
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     probe = rclpy.create_node('probe', context=ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     executor.add_node(probe)
     trajectories, diagnostics = [], []
-    probe.create_subscription(JointTrajectory, '/cell/planned_trajectory', trajectories.append, COMMAND_QOS)
+    probe.create_subscription(
+        JointTrajectory, '/cell/planned_trajectory', trajectories.append, COMMAND_QOS
+    )
     probe.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, COMMAND_QOS)
     publisher = probe.create_publisher(JointTrajectory, '/cell/taught', COMMAND_QOS)
     try:
+
         def connected():
             assert process.poll() is None, "planner_node exited"
-            return publisher.get_subscription_count() and probe.count_publishers('/cell/planned_trajectory')
+            return publisher.get_subscription_count() and probe.count_publishers(
+                '/cell/planned_trajectory'
+            )
 
         spin_until(executor, connected, timeout=20.0)
         publisher.publish(waypoints_msg())
         spin_until(executor, lambda: trajectories and diagnostics)
     except AssertionError as error:
         process.kill()
-        raise AssertionError(f"{error}; planner_node printed:\n{process.communicate()[0]}") from None
+        raise AssertionError(
+            f"{error}; planner_node printed:\n{process.communicate()[0]}"
+        ) from None
     finally:
         executor.shutdown()
         probe.destroy_node()
@@ -447,8 +621,13 @@ def test_planner_node_console_script_plans_over_dds(ros_context):
 def test_publish_waypoints_example_gets_a_plan(harness_factory, ros_context):
     harness = harness_factory()
     env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
-    process = subprocess.Popen([sys.executable, '-m', 'fivebfive_planner.publish_waypoints_example'],
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    process = subprocess.Popen(
+        [sys.executable, '-m', 'fivebfive_planner.publish_waypoints_example'],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     try:
         spin_until(harness.executor, lambda: process.poll() is not None, timeout=30.0)
     finally:

@@ -1,23 +1,31 @@
 """``fivebfive_sim_bridge.sim``: quintic Hermite follower, computed-torque tracking, idle hold, rejections."""
+
 import numpy as np
 import pytest
-from motions import rest_to_rest
-
 from fivebfive_planner.core import Limits, plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.sim import (
-    BLEND_TIME, HermiteTrajectory, YoubotSim, _extreme_times, benchmark_motion, default_urdf_path,
-    measure_real_time_factor)
+    BLEND_TIME,
+    HermiteTrajectory,
+    YoubotSim,
+    _extreme_times,
+    benchmark_motion,
+    default_urdf_path,
+    measure_real_time_factor,
+)
+from motions import rest_to_rest
 
 # A youBot pick-and-place-like tour in DH angles (rad): candle, three poses across the ranges, back up.
-WAYPOINTS = np.array([
-    YOUBOT.candle_positions,
-    [0.5, 1.0, 0.6, 1.2, 0.3],
-    [1.2, 0.6, 1.0, 0.5, -0.5],
-    [-0.4, 1.3, -0.5, 1.9, 0.8],
-    YOUBOT.candle_positions + [0.3, -0.3, 0.4, -0.2, 0.1],
-])
+WAYPOINTS = np.array(
+    [
+        YOUBOT.candle_positions,
+        [0.5, 1.0, 0.6, 1.2, 0.3],
+        [1.2, 0.6, 1.0, 0.5, -0.5],
+        [-0.4, 1.3, -0.5, 1.9, 0.8],
+        YOUBOT.candle_positions + [0.3, -0.3, 0.4, -0.2, 0.1],
+    ]
+)
 LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
 SAMPLE_PERIOD = 0.01
 # Accuracy goals of issue 5.
@@ -45,6 +53,7 @@ def default_plan_samples():
 
 # --- quintic Hermite interpolation ---
 
+
 def test_hermite_matches_every_sample_from_both_sides(rng):
     times = np.cumsum(rng.uniform(0.05, 0.3, 8))
     samples = [rng.normal(size=(8, 3)) for _ in range(3)]
@@ -54,7 +63,9 @@ def test_hermite_matches_every_sample_from_both_sides(rng):
         np.testing.assert_allclose(got, expected, atol=1e-12)
     # From the left: each interval's polynomial ends at the next sample.
     for nu, expected in enumerate(samples):
-        np.testing.assert_allclose(trajectory.trajectory.one_sided(times[1:], nu, 'left'), expected[1:], atol=1e-9)
+        np.testing.assert_allclose(
+            trajectory.trajectory.one_sided(times[1:], nu, 'left'), expected[1:], atol=1e-9
+        )
 
 
 def test_hermite_reproduces_a_quintic_exactly(rng):
@@ -65,8 +76,9 @@ def test_hermite_reproduces_a_quintic_exactly(rng):
         return np.stack([p.deriv(nu)(t) if nu else p(t) for p in poly], axis=-1)
 
     times = np.array([0.0, 0.4, 1.1, 1.5])
-    trajectory = HermiteTrajectory.from_samples(times, derivative(times, 0), derivative(times, 1),
-                                                derivative(times, 2))
+    trajectory = HermiteTrajectory.from_samples(
+        times, derivative(times, 0), derivative(times, 1), derivative(times, 2)
+    )
     query = np.linspace(0, 1.5, 101)
     state = trajectory(query)
     for nu, values in enumerate(state):
@@ -75,27 +87,40 @@ def test_hermite_reproduces_a_quintic_exactly(rng):
 
 def test_hermite_velocity_and_acceleration_are_its_derivatives(rng):
     times = np.array([0.0, 0.3, 0.8])
-    trajectory = HermiteTrajectory.from_samples(times, *(rng.normal(size=(3, 2)) for _ in range(3)))
+    trajectory = HermiteTrajectory.from_samples(
+        times, *(rng.normal(size=(3, 2)) for _ in range(3))
+    )
     t, h = np.linspace(0.01, 0.79, 40), 1e-6
     state = trajectory(t)
-    np.testing.assert_allclose((trajectory(t + h).positions - trajectory(t - h).positions) / (2 * h),
-                               state.velocities, atol=1e-5)
-    np.testing.assert_allclose((trajectory(t + h).velocities - trajectory(t - h).velocities) / (2 * h),
-                               state.accelerations, atol=1e-4)
+    np.testing.assert_allclose(
+        (trajectory(t + h).positions - trajectory(t - h).positions) / (2 * h),
+        state.velocities,
+        atol=1e-5,
+    )
+    np.testing.assert_allclose(
+        (trajectory(t + h).velocities - trajectory(t - h).velocities) / (2 * h),
+        state.accelerations,
+        atol=1e-4,
+    )
 
 
 def test_hermite_holds_the_final_position_at_rest():
-    trajectory = HermiteTrajectory.from_samples([0.0, 1.0], [[0.0], [2.0]], [[0.0], [0.5]], [[0.0], [1.0]])
+    trajectory = HermiteTrajectory.from_samples(
+        [0.0, 1.0], [[0.0], [2.0]], [[0.0], [0.5]], [[0.0], [1.0]]
+    )
     state = trajectory(5.0)
     assert state.positions.tolist() == [2.0] and state.velocities.tolist() == [0.0]
     assert state.accelerations.tolist() == [0.0]
 
 
-@pytest.mark.parametrize('times, match', [
-    ([0.0], r'at least 2 samples, got 1'),
-    ([0.0, 0.0], r'strictly increasing, got times\[0\]=0.0 and times\[1\]=0.0'),
-    ([0.0, np.nan], r'times must be finite, got nan at index \(1,\)'),
-])
+@pytest.mark.parametrize(
+    'times, match',
+    [
+        ([0.0], r'at least 2 samples, got 1'),
+        ([0.0, 0.0], r'strictly increasing, got times\[0\]=0.0 and times\[1\]=0.0'),
+        ([0.0, np.nan], r'times must be finite, got nan at index \(1,\)'),
+    ],
+)
 def test_hermite_rejects_bad_times(times, match):
     values = np.zeros((len(times), 2))
     with pytest.raises(ValueError, match=match):
@@ -104,10 +129,13 @@ def test_hermite_rejects_bad_times(times, match):
 
 def test_hermite_rejects_mismatched_samples():
     with pytest.raises(ValueError, match=r'velocities has shape \(3, 2\), expected \(2, dof\)'):
-        HermiteTrajectory.from_samples([0, 1], np.zeros((2, 2)), np.zeros((3, 2)), np.zeros((2, 2)))
+        HermiteTrajectory.from_samples(
+            [0, 1], np.zeros((2, 2)), np.zeros((3, 2)), np.zeros((2, 2))
+        )
 
 
 # --- the simulated arm ---
+
 
 def test_default_urdf_is_the_package_file():
     assert default_urdf_path().name == 'youbot_arm.urdf' and default_urdf_path().is_file()
@@ -122,8 +150,14 @@ def test_starts_at_rest_in_the_candle_pose(sim):
     np.testing.assert_allclose(sim.max_effort, YOUBOT.max_effort)
 
 
-@pytest.mark.parametrize('pose', [YOUBOT.candle_positions, np.array([0.0, 0.0, 0.0, np.pi / 2, 0.0]),
-                                  np.array([1.0, 0.4, 1.2, 0.3, -1.0])])
+@pytest.mark.parametrize(
+    'pose',
+    [
+        YOUBOT.candle_positions,
+        np.array([0.0, 0.0, 0.0, np.pi / 2, 0.0]),
+        np.array([1.0, 0.4, 1.2, 0.3, -1.0]),
+    ],
+)
 def test_idle_arm_holds_against_gravity(pose):
     with YoubotSim(initial_positions=pose) as sim:
         sim.run(10.0)
@@ -152,7 +186,9 @@ def test_tracks_the_5b5_plan_of_the_default_waypoints():
     # fail, the applied torque is clamped).
     np.testing.assert_array_equal(report.saturated_steps, 0)
     # Gravity and motion load joints 2-4 for real.
-    assert np.all(report.peak_effort[1:4] > 0.5) and np.all(report.effort_squared_integral[1:4] > 0)
+    assert np.all(report.peak_effort[1:4] > 0.5) and np.all(
+        report.effort_squared_integral[1:4] > 0
+    )
     np.testing.assert_allclose(final_positions, waypoints[-1], atol=FINAL_GOAL)
 
 
@@ -178,9 +214,12 @@ def test_preemption_by_a_continuous_trajectory(sim):
     current = sim.commanded_state()
     # The replacement starts exactly where the running command is, moving, and ends at rest.
     goal = WAYPOINTS[2]
-    bridge = HermiteTrajectory.from_samples([0.0, 2.0], [current.positions, goal],
-                                            [current.velocities, np.zeros(5)],
-                                            [current.accelerations, np.zeros(5)])
+    bridge = HermiteTrajectory.from_samples(
+        [0.0, 2.0],
+        [current.positions, goal],
+        [current.velocities, np.zeros(5)],
+        [current.accelerations, np.zeros(5)],
+    )
     new_times = np.arange(0.0, 2.0 + 1e-9, SAMPLE_PERIOD)
     sim.follow(new_times, *bridge(new_times))
     (preempted,) = sim.take_reports()
@@ -202,12 +241,20 @@ def test_a_later_start_waits_and_is_checked_against_the_state_commanded_then(sim
     then, now = running(start), sim.commanded_state()
     new_times = np.arange(0.0, 2.0 + 1e-9, SAMPLE_PERIOD)
     rest = np.zeros(5)
-    from_now = HermiteTrajectory.from_samples([0.0, 2.0], [now.positions, WAYPOINTS[2]], [now.velocities, rest],
-                                              [now.accelerations, rest])
+    from_now = HermiteTrajectory.from_samples(
+        [0.0, 2.0],
+        [now.positions, WAYPOINTS[2]],
+        [now.velocities, rest],
+        [now.accelerations, rest],
+    )
     with pytest.raises(ValueError, match="away from the commanded state"):
         sim.follow(new_times, *from_now(new_times), start_time=start)
-    from_then = HermiteTrajectory.from_samples([0.0, 2.0], [then.positions, WAYPOINTS[2]], [then.velocities, rest],
-                                               [then.accelerations, rest])
+    from_then = HermiteTrajectory.from_samples(
+        [0.0, 2.0],
+        [then.positions, WAYPOINTS[2]],
+        [then.velocities, rest],
+        [then.accelerations, rest],
+    )
     sim.follow(new_times, *from_then(new_times), start_time=start)
     assert sim.pending_start_time == pytest.approx(start)
     sim.run(start - 0.5)
@@ -259,15 +306,20 @@ def test_small_start_offset_is_blended_out_without_a_jump(sim):
     for got, expected in zip(after, before):
         np.testing.assert_allclose(got, expected, atol=1e-12)
     sim.run(BLEND_TIME + sim.time_step)
-    np.testing.assert_allclose(sim.commanded_state().positions,
-                               HermiteTrajectory.from_samples(times, *states)(sim.time).positions, atol=1e-12)
+    np.testing.assert_allclose(
+        sim.commanded_state().positions,
+        HermiteTrajectory.from_samples(times, *states)(sim.time).positions,
+        atol=1e-12,
+    )
 
 
 def test_a_later_first_sample_near_the_commanded_state_is_reached_from_it(sim):
     start = YOUBOT.candle_positions + [0.01, -0.01, 0.0, 0.015, 0.0]
     times, *states = rest_to_rest(start, WAYPOINTS[1], 2.0)
     sim.follow(times + 1.0, *states)
-    np.testing.assert_allclose(sim.commanded_state().positions, YOUBOT.candle_positions, atol=1e-12)
+    np.testing.assert_allclose(
+        sim.commanded_state().positions, YOUBOT.candle_positions, atol=1e-12
+    )
     sim.run(1.0)
     np.testing.assert_allclose(sim.commanded_state().positions, start, atol=1e-12)
     sim.run(2.2)
@@ -301,6 +353,7 @@ def test_a_short_blend_lasts_its_full_time(sim):
 
 # --- rejections leave the running trajectory alone ---
 
+
 @pytest.fixture
 def running(sim):
     times, *states = rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[1], 2.0)
@@ -319,7 +372,9 @@ def still_completes(sim):
 def test_rejects_a_jump(running):
     current = running.commanded_state().positions
     times, *states = rest_to_rest(current + [0, 0.3, 0, 0, 0], WAYPOINTS[2], 2.0)
-    with pytest.raises(ValueError, match=r"first point's position of arm_joint_2 is \+0.3000 rad away"):
+    with pytest.raises(
+        ValueError, match=r"first point's position of arm_joint_2 is \+0.3000 rad away"
+    ):
         running.follow(times, *states)
     still_completes(running)
 
@@ -329,7 +384,9 @@ def test_rejects_a_jump_to_a_later_first_point(running, first_time):
     # The reviewer's case: a 0.08 rad step reached in 0.1 s saturated the efforts when it was accepted.
     current = running.commanded_state().positions
     target = current + [0, 0.08, 0, 0, 0]
-    with pytest.raises(ValueError, match=r"first point's position of arm_joint_2 is \+0.0800 rad away"):
+    with pytest.raises(
+        ValueError, match=r"first point's position of arm_joint_2 is \+0.0800 rad away"
+    ):
         running.follow([first_time, first_time + 0.1], [target, target])
     still_completes(running)
 
@@ -337,18 +394,23 @@ def test_rejects_a_jump_to_a_later_first_point(running, first_time):
 def test_rejects_a_connection_beyond_the_effort_limits(sim):
     # Within the position tolerance, but reached in 30 ms: about 120 rad/s^2 on joint 2.
     target = YOUBOT.candle_positions + [0, 0.019, 0, 0, 0]
-    with pytest.raises(ValueError, match=r"reaching the first point at t = 0.030 s from the commanded state "
-                                         r"needs [+-]\d+\.\d\d N m on arm_joint_2 at t = 0.\d{3} s, beyond its "
-                                         r"effort limit 9.5 N m"):
+    with pytest.raises(
+        ValueError,
+        match=r"reaching the first point at t = 0.030 s from the commanded state "
+        r"needs [+-]\d+\.\d\d N m on arm_joint_2 at t = 0.\d{3} s, beyond its "
+        r"effort limit 9.5 N m",
+    ):
         sim.follow([0.03, 1.0], [target, target])
     assert not sim.is_executing
-    sim.follow([1.0, 2.0], [target, target])   # the same offset over 1 s is gentle
+    sim.follow([1.0, 2.0], [target, target])  # the same offset over 1 s is gentle
     assert sim.is_executing
 
 
 def test_rejects_a_velocity_jump(running):
     current = running.commanded_state()
-    times, positions, velocities, accelerations = rest_to_rest(current.positions, WAYPOINTS[2], 2.0)
+    times, positions, velocities, accelerations = rest_to_rest(
+        current.positions, WAYPOINTS[2], 2.0
+    )
     with pytest.raises(ValueError, match=r"first point's velocity of arm_joint_\d is"):
         running.follow(times, positions, velocities, accelerations)
     still_completes(running)
@@ -357,8 +419,11 @@ def test_rejects_a_velocity_jump(running):
 def test_rejects_a_trajectory_beyond_the_position_range(sim):
     goal = YOUBOT.candle_positions.copy()
     goal[1] = YOUBOT.position_upper[1] + 0.1
-    with pytest.raises(ValueError, match=r'position of arm_joint_2 reaches 2.8053 rad at t = 3.000 s, outside its '
-                                         r'limits \[-0.0000, 2.7053\] rad'):
+    with pytest.raises(
+        ValueError,
+        match=r'position of arm_joint_2 reaches 2.8053 rad at t = 3.000 s, outside its '
+        r'limits \[-0.0000, 2.7053\] rad',
+    ):
         sim.follow(*rest_to_rest(YOUBOT.candle_positions, goal, 3.0))
     assert not sim.is_executing
 
@@ -366,10 +431,17 @@ def test_rejects_a_trajectory_beyond_the_position_range(sim):
 def test_rejects_a_trajectory_over_the_velocity_limit(running):
     current = running.commanded_state()
     rest = np.zeros(5)
-    with pytest.raises(ValueError, match=r'velocity of arm_joint_1 reaches \d.\d{4} rad/s at t = 0.\d{3} s, '
-                                         r'outside its limits \[-1.5724, 1.5724\] rad/s'):
-        running.follow([0.0, 0.3], [current.positions, current.positions + [1.0, 0, 0, 0, 0]],
-                       [current.velocities, rest], [current.accelerations, rest])
+    with pytest.raises(
+        ValueError,
+        match=r'velocity of arm_joint_1 reaches \d.\d{4} rad/s at t = 0.\d{3} s, '
+        r'outside its limits \[-1.5724, 1.5724\] rad/s',
+    ):
+        running.follow(
+            [0.0, 0.3],
+            [current.positions, current.positions + [1.0, 0, 0, 0, 0]],
+            [current.velocities, rest],
+            [current.accelerations, rest],
+        )
     still_completes(running)
 
 
@@ -377,7 +449,9 @@ def test_the_velocity_check_finds_a_peak_between_samples(sim):
     # Two samples at rest 1.6 s apart: the quintic between them peaks at 15/8 * 1.35 / 1.6 = 1.58 rad/s,
     # over joint 1's limit, though both samples are at rest.
     start = YOUBOT.candle_positions
-    with pytest.raises(ValueError, match=r'velocity of arm_joint_1 reaches 1.5820 rad/s at t = 0.800 s'):
+    with pytest.raises(
+        ValueError, match=r'velocity of arm_joint_1 reaches 1.5820 rad/s at t = 0.800 s'
+    ):
         sim.follow([0.0, 1.6], [start, start + [1.35, 0, 0, 0, 0]])
 
 
@@ -393,13 +467,24 @@ def test_rejects_a_trajectory_that_does_not_end_at_rest(sim):
         sim.follow([1.0], [WAYPOINTS[1]], [[0, 0, 0.5, 0, 0]])
 
 
-@pytest.mark.parametrize('times, positions, match', [
-    ([], np.zeros((0, 5)), r'times must hold at least one sample'),
-    ([-1.0, 0.0], np.zeros((2, 5)), r'times must be >= 0 \(relative to now\), got times\[0\]=-1.0'),
-    ([0.0, 1.0], np.zeros((2, 4)), r'positions must have shape \(2, 5\) for 2 times, got shape \(2, 4\)'),
-    ([[0.0]], np.zeros((1, 5)), r'times must have 1 dimension\(s\), got shape \(1, 1\)'),
-    ([1.0], [[np.inf, 0, 0, 0, 0]], r'positions must be finite, got inf at index \(0, 0\)'),
-])
+@pytest.mark.parametrize(
+    'times, positions, match',
+    [
+        ([], np.zeros((0, 5)), r'times must hold at least one sample'),
+        (
+            [-1.0, 0.0],
+            np.zeros((2, 5)),
+            r'times must be >= 0 \(relative to now\), got times\[0\]=-1.0',
+        ),
+        (
+            [0.0, 1.0],
+            np.zeros((2, 4)),
+            r'positions must have shape \(2, 5\) for 2 times, got shape \(2, 4\)',
+        ),
+        ([[0.0]], np.zeros((1, 5)), r'times must have 1 dimension\(s\), got shape \(1, 1\)'),
+        ([1.0], [[np.inf, 0, 0, 0, 0]], r'positions must be finite, got inf at index \(0, 0\)'),
+    ],
+)
 def test_rejects_bad_samples(sim, times, positions, match):
     with pytest.raises(ValueError, match=match):
         sim.follow(times, positions)
@@ -410,13 +495,22 @@ def test_rejects_misshaped_velocities(sim):
         sim.follow([1.0], [WAYPOINTS[1]], np.zeros((2, 5)))
 
 
-@pytest.mark.parametrize('kwargs, match', [
-    ({'initial_positions': [0.0, -0.5, 0.0, 0.0, 0.0]}, r'initial_positions\[1\] = -0.5 rad is outside'),
-    ({'initial_positions': [0.0, 1.0]}, r'initial_positions must have shape \(5,\), got shape \(2,\)'),
-    ({'time_step': 0.0}, r'time_step must be in \(0, 0.01\] s, got 0.0'),
-    ({'natural_frequency': -1.0}, r'natural_frequency must be > 0, got -1.0'),
-    ({'urdf_path': '/nonexistent.urdf'}, r"urdf_path '/nonexistent.urdf' is not a file"),
-])
+@pytest.mark.parametrize(
+    'kwargs, match',
+    [
+        (
+            {'initial_positions': [0.0, -0.5, 0.0, 0.0, 0.0]},
+            r'initial_positions\[1\] = -0.5 rad is outside',
+        ),
+        (
+            {'initial_positions': [0.0, 1.0]},
+            r'initial_positions must have shape \(5,\), got shape \(2,\)',
+        ),
+        ({'time_step': 0.0}, r'time_step must be in \(0, 0.01\] s, got 0.0'),
+        ({'natural_frequency': -1.0}, r'natural_frequency must be > 0, got -1.0'),
+        ({'urdf_path': '/nonexistent.urdf'}, r"urdf_path '/nonexistent.urdf' is not a file"),
+    ],
+)
 def test_rejects_bad_construction(kwargs, match):
     with pytest.raises(ValueError, match=match):
         YoubotSim(**kwargs)
@@ -437,12 +531,17 @@ def test_benchmark_motion_is_smooth_at_rest_and_within_limits(seconds):
     assert times[0] == 0.0 and times[-1] == seconds
     for values in (velocities, accelerations):
         np.testing.assert_allclose(values[[0, -1]], 0.0, atol=1e-12)
-    np.testing.assert_allclose(positions[[0, -1]], np.tile(YOUBOT.candle_positions, (2, 1)), atol=1e-12)
+    np.testing.assert_allclose(
+        positions[[0, -1]], np.tile(YOUBOT.candle_positions, (2, 1)), atol=1e-12
+    )
     # Central differences on a fine grid: a wrong derivative would be off by its own size.
     fine_times, *fine = benchmark_motion(seconds, period=seconds / 2000)
     for values, derivative in zip(fine[:2], fine[1:]):
-        np.testing.assert_allclose(np.gradient(values, fine_times, axis=0)[1:-1], derivative[1:-1],
-                                   atol=1e-3 * np.abs(derivative).max())
+        np.testing.assert_allclose(
+            np.gradient(values, fine_times, axis=0)[1:-1],
+            derivative[1:-1],
+            atol=1e-3 * np.abs(derivative).max(),
+        )
     assert np.all(np.abs(velocities) <= YOUBOT.max_velocity)
     assert np.all((positions >= YOUBOT.position_lower) & (positions <= YOUBOT.position_upper))
 
@@ -470,7 +569,10 @@ def test_extreme_times_hold_every_peak_of_the_interpolant(rng, margin):
 def test_extreme_times_search_only_pieces_that_may_leave_the_bounds():
     times = np.linspace(0.0, 1.0, 11)
     positions, velocities = np.zeros((11, 1)), np.zeros((11, 1))
-    positions[5], velocities[5] = 0.5, 1.0     # still rising at t = 0.5: the peak is inside (0.5, 0.6)
+    positions[5], velocities[5] = (
+        0.5,
+        1.0,
+    )  # still rising at t = 0.5: the peak is inside (0.5, 0.6)
     command = HermiteTrajectory.from_samples(times, positions, velocities, np.zeros((11, 1)))
     dense = np.linspace(0.0, 1.0, 100_001)
     peak = command.ppoly(dense).max()
@@ -479,5 +581,6 @@ def test_extreme_times_search_only_pieces_that_may_leave_the_bounds():
     # The root is the true peak: the 10 us grid can only come close from below.
     assert peak > 0.5 and peak <= command.ppoly(extra)[0, 0] <= peak + 1e-8
     # Far enough above the peak, no piece's Bernstein hull reaches the bound: the breakpoints suffice.
-    np.testing.assert_array_equal(_extreme_times(command.ppoly, np.array([-2 * peak]), np.array([2 * peak])),
-                                  times)
+    np.testing.assert_array_equal(
+        _extreme_times(command.ppoly, np.array([-2 * peak]), np.array([2 * peak])), times
+    )

@@ -1,9 +1,9 @@
 """Edge cases found in review: extreme durations, a vanishing denominator, comparing limits."""
+
 import numpy as np
 import pytest
-from scipy.interpolate import PPoly
-
 from fivebfive_planner.core import Limits, PlanningError, Trajectory, quintic_segment
+from scipy.interpolate import PPoly
 
 
 @pytest.mark.parametrize('duration', [1e-70, 1e70])
@@ -15,7 +15,7 @@ def test_quintic_with_a_duration_beyond_floating_point_is_a_planning_error(durat
 def test_rational_trajectory_needs_a_positive_denominator():
     breakpoints = np.array([0.0, 1.0])
     numerator = PPoly(np.array([[1.0], [0.0]])[:, :, None], breakpoints)
-    crossing = PPoly(np.array([[-2.0], [1.0]]), breakpoints)          # 1 - 2t: zero at t = 0.5
+    crossing = PPoly(np.array([[-2.0], [1.0]]), breakpoints)  # 1 - 2t: zero at t = 0.5
     with pytest.raises(ValueError, match=r'denominator must stay > 0.*0\.5'):
         Trajectory.from_ppoly(numerator, crossing)
 

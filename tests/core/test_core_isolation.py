@@ -1,14 +1,15 @@
 """The math core stands alone: it imports and plans without rclpy, pybullet or matplotlib, and its
-modules import nothing but numpy, scipy, the standard library and each other."""
+modules import nothing but numpy, scipy, the standard library and each other.
+"""
+
 import ast
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
-import pytest
-
 import fivebfive_planner.core
+import pytest
 
 CORE = Path(fivebfive_planner.core.__file__).parent
 BLOCKED = ('rclpy', 'pybullet', 'matplotlib')
@@ -67,15 +68,21 @@ ISOLATED_RUN = textwrap.dedent(f"""
 
 
 def test_core_imports_and_plans_with_rclpy_pybullet_and_matplotlib_unimportable():
-    result = subprocess.run([sys.executable, '-c', ISOLATED_RUN], capture_output=True, text=True, timeout=120)
+    result = subprocess.run(
+        [sys.executable, '-c', ISOLATED_RUN], capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stderr + result.stdout
     assert result.stdout.startswith('core ok:')
 
 
 def test_the_isolated_run_fails_when_the_core_needs_a_blocked_module():
     # The same harness, with a core that imports matplotlib: it must not pass.
-    needy = ISOLATED_RUN.replace('import fivebfive_planner.core as core', 'import matplotlib.pyplot as core')
-    result = subprocess.run([sys.executable, '-c', needy], capture_output=True, text=True, timeout=120)
+    needy = ISOLATED_RUN.replace(
+        'import fivebfive_planner.core as core', 'import matplotlib.pyplot as core'
+    )
+    result = subprocess.run(
+        [sys.executable, '-c', needy], capture_output=True, text=True, timeout=120
+    )
     assert result.returncode != 0
     assert 'matplotlib is made unimportable' in result.stderr
 
@@ -111,12 +118,18 @@ def forbidden_imports(source, siblings):
             elif node.level == 1:
                 ok = all(alias.name in siblings for alias in node.names)
             else:
-                ok = False                         # beyond core/: the package's ROS or sim side
+                ok = False  # beyond core/: the package's ROS or sim side
             if not ok:
-                problems.append(f"line {node.lineno}: from {'.' * node.level}{node.module or ''} import ...")
+                problems.append(
+                    f"line {node.lineno}: from {'.' * node.level}{node.module or ''} import ..."
+                )
         elif isinstance(node, ast.Call):
             function = node.func
-            name = function.attr if isinstance(function, ast.Attribute) else getattr(function, 'id', None)
+            name = (
+                function.attr
+                if isinstance(function, ast.Attribute)
+                else getattr(function, 'id', None)
+            )
             if name in ('__import__', 'import_module'):
                 problems.append(f"line {node.lineno}: dynamic import via {name}()")
     return problems
@@ -135,12 +148,22 @@ def core_modules():
 
 
 def sibling_names():
-    return {path.stem for path in CORE.glob('*.py')} | {path.name for path in CORE.iterdir() if path.is_dir()}
+    return {path.stem for path in CORE.glob('*.py')} | {
+        path.name for path in CORE.iterdir() if path.is_dir()
+    }
 
 
 def test_the_core_has_modules_to_check():
     names = {path.stem for path in core_modules()}
-    assert {'trajectory', 'quintic', 'planners', 'limits', 'metrics', 'nurbs', 'kinematics'} <= names
+    assert {
+        'trajectory',
+        'quintic',
+        'planners',
+        'limits',
+        'metrics',
+        'nurbs',
+        'kinematics',
+    } <= names
 
 
 @pytest.mark.parametrize('path', core_modules(), ids=lambda path: path.name)
@@ -148,15 +171,24 @@ def test_core_module_imports_only_numpy_scipy_stdlib_and_siblings(path):
     assert forbidden_imports(path.read_text(encoding='utf-8'), sibling_names()) == []
 
 
-@pytest.mark.parametrize('source, offender', [
-    ('import rclpy', 'import rclpy'),
-    ('import numpy as np\nfrom matplotlib import pyplot', 'from matplotlib import ...'),
-    ('def plot():\n    import pybullet\n', 'import pybullet'),
-    ('from ..planner_node import PlannerNode', 'from ..planner_node import ...'),
-    ('from .missing import thing', 'from .missing import ...'),
-    ('from fivebfive_planner.conversions import to_msg', 'from fivebfive_planner.conversions import ...'),
-    ('import importlib\nviz = importlib.import_module("matplotlib")', 'dynamic import via import_module()'),
-])
+@pytest.mark.parametrize(
+    'source, offender',
+    [
+        ('import rclpy', 'import rclpy'),
+        ('import numpy as np\nfrom matplotlib import pyplot', 'from matplotlib import ...'),
+        ('def plot():\n    import pybullet\n', 'import pybullet'),
+        ('from ..planner_node import PlannerNode', 'from ..planner_node import ...'),
+        ('from .missing import thing', 'from .missing import ...'),
+        (
+            'from fivebfive_planner.conversions import to_msg',
+            'from fivebfive_planner.conversions import ...',
+        ),
+        (
+            'import importlib\nviz = importlib.import_module("matplotlib")',
+            'dynamic import via import_module()',
+        ),
+    ],
+)
 def test_the_static_check_catches_forbidden_imports(source, offender):
     problems = forbidden_imports(source, {'nurbs', 'trajectory'})
     assert len(problems) == 1 and problems[0].endswith(offender)

@@ -1,22 +1,29 @@
 """Limits: uniform slow-down to the smallest sufficient factor, times from limits, validation."""
+
 import dataclasses
 from functools import partial
 
 import numpy as np
 import pytest
-
-from fivebfive_planner.core import Limits, LimitUsage, plan_353, plan_5b5, plan_bspline, plan_minjerk
+from fivebfive_planner.core import (
+    Limits,
+    LimitUsage,
+    plan_5b5,
+    plan_353,
+    plan_bspline,
+    plan_minjerk,
+)
 from fivebfive_planner.core.kinematics import YOUBOT
 from waypoint_sets import random_waypoints
 
 DENSE_SAMPLES = 20_000
-RESPECTED = 1e-6          # a peak may exceed its limit by this much, relative
-REACHED = 1e-4            # the tightest limit is met to within this, relative (sampled peaks sit just below)
+RESPECTED = 1e-6  # a peak may exceed its limit by this much, relative
+REACHED = 1e-4  # the tightest limit is met to within this, relative (sampled peaks sit just below)
 
 PLANNERS = {
     '5b5 degree 3': plan_5b5,
     '5b5 degree 5': partial(plan_5b5, degree=5),
-    '5b5 weighted': partial(plan_5b5, weights=[0.5, 2.0, 1.0, 3.0, 0.4, 1.5]),   # for 6 waypoints
+    '5b5 weighted': partial(plan_5b5, weights=[0.5, 2.0, 1.0, 3.0, 0.4, 1.5]),  # for 6 waypoints
     '353': plan_353,
     'bspline': plan_bspline,
     'minjerk': plan_minjerk,
@@ -31,16 +38,26 @@ LIMIT_SETS = {
 
 def sampled_usage(trajectory, limits):
     """Peak |q^(nu)| / limit per limited derivative, on a dense uniform grid plus both sides of every
-    breakpoint (acceleration and jerk may jump there). Independent of the core's peak search."""
+    breakpoint (acceleration and jerk may jump there). Independent of the core's peak search.
+    """
     grid = np.linspace(trajectory.start_time, trajectory.end_time, DENSE_SAMPLES)
     usage = {}
     for name, nu in (('max_velocity', 1), ('max_acceleration', 2), ('max_jerk', 3)):
         limit = getattr(limits, name)
         if limit is None:
             continue
-        peak = np.max(np.abs(np.concatenate([
-            trajectory(grid, nu), trajectory(trajectory.breakpoints, nu),
-            trajectory.one_sided(trajectory.breakpoints, nu, 'left')])), axis=0)
+        peak = np.max(
+            np.abs(
+                np.concatenate(
+                    [
+                        trajectory(grid, nu),
+                        trajectory(trajectory.breakpoints, nu),
+                        trajectory.one_sided(trajectory.breakpoints, nu, 'left'),
+                    ]
+                )
+            ),
+            axis=0,
+        )
         usage[name] = peak / limit
     return usage
 
@@ -50,7 +67,9 @@ def assert_within_limits_and_tight(trajectory, limits):
     for name, ratio in usage.items():
         assert np.max(ratio) <= 1 + RESPECTED, f"{name} broken: {np.max(ratio):.9f} of the limit"
     tightest = max(np.max(ratio) for ratio in usage.values())
-    assert tightest >= 1 - REACHED, f"no limit is reached (tightest {tightest:.6f}): not the smallest factor"
+    assert tightest >= 1 - REACHED, (
+        f"no limit is reached (tightest {tightest:.6f}): not the smallest factor"
+    )
 
 
 def fast_waypoints(rng, n):
@@ -61,7 +80,7 @@ def fast_waypoints(rng, n):
 
 
 def scale_needed(trajectory, limits):
-    """s = max(v / v_max, sqrt(a / a_max), cbrt(j / j_max)) of ``trajectory``, from dense samples."""
+    """S = max(v / v_max, sqrt(a / a_max), cbrt(j / j_max)) of ``trajectory``, from dense samples."""
     usage = sampled_usage(trajectory, limits)
     powers = {'max_velocity': 1, 'max_acceleration': 2, 'max_jerk': 3}
     return max(np.max(ratio) ** (1 / powers[name]) for name, ratio in usage.items())
@@ -86,8 +105,12 @@ def test_too_fast_times_are_slowed_uniformly_to_the_tightest_limit(rng, planner_
     for nu in range(4):
         np.testing.assert_allclose(trajectory(t, nu), stretched(t, nu), rtol=1e-9, atol=1e-9)
         # ... which is the unlimited plan in slow motion.
-        np.testing.assert_allclose(trajectory(t, nu) * scale**nu, unlimited(times[0] + (t - times[0]) / scale, nu),
-                                   rtol=1e-7, atol=1e-7 * scale**nu)
+        np.testing.assert_allclose(
+            trajectory(t, nu) * scale**nu,
+            unlimited(times[0] + (t - times[0]) / scale, nu),
+            rtol=1e-7,
+            atol=1e-7 * scale**nu,
+        )
     assert_within_limits_and_tight(trajectory, limits)
 
 
@@ -95,7 +118,7 @@ def test_too_fast_times_are_slowed_uniformly_to_the_tightest_limit(rng, planner_
 def test_slow_enough_times_are_left_alone(rng, planner_name):
     planner = PLANNERS[planner_name]
     _, positions = random_waypoints(rng, 6)
-    times = np.arange(6) * 20.0          # 20 s per interval: far inside the youBot's limits
+    times = np.arange(6) * 20.0  # 20 s per interval: far inside the youBot's limits
     trajectory = planner(times, positions, limits=LIMIT_SETS['all'])
     assert trajectory.info['time_scale'] == 1.0
     t = np.linspace(0.0, 100.0, 301)
@@ -109,7 +132,9 @@ def test_a_motion_that_does_not_move_is_left_alone():
     positions = np.tile([0.1, 0.2, 0.3, 0.4, 0.5], (4, 1))
     trajectory = plan_5b5([0.0, 0.1, 0.2, 0.3], positions, limits=LIMIT_SETS['all'])
     assert trajectory.info['time_scale'] == 1.0
-    np.testing.assert_allclose(trajectory(np.linspace(0, 0.3, 31)), np.tile(positions[0], (31, 1)), atol=1e-15)
+    np.testing.assert_allclose(
+        trajectory(np.linspace(0, 0.3, 31)), np.tile(positions[0], (31, 1)), atol=1e-15
+    )
 
 
 def test_without_limits_the_time_scale_is_one(rng):
@@ -149,16 +174,22 @@ def test_assign_times_gives_each_interval_the_rest_to_rest_quintic_time():
     by_velocity = Limits(max_velocity=[1.0, 2.0]).assign_times(positions)
     np.testing.assert_allclose(by_velocity, np.cumsum([0.0, 15 / 8, 15 / 8 * 4 / 2]))
     by_acceleration = Limits(max_acceleration=[1.0, 2.0]).assign_times(positions)
-    np.testing.assert_allclose(by_acceleration, np.cumsum([0.0, np.sqrt(10 / np.sqrt(3)),
-                                                           np.sqrt(10 / np.sqrt(3) * 4 / 2)]))
+    np.testing.assert_allclose(
+        by_acceleration,
+        np.cumsum([0.0, np.sqrt(10 / np.sqrt(3)), np.sqrt(10 / np.sqrt(3) * 4 / 2)]),
+    )
     by_jerk = Limits(max_jerk=[1.0, 2.0]).assign_times(positions)
     np.testing.assert_allclose(by_jerk, np.cumsum([0.0, np.cbrt(60.0), np.cbrt(60 * 4 / 2)]))
     # Each interval satisfies every limit: the longest of the three.
     combined = Limits([1.0, 2.0], [1.0, 2.0], [1.0, 2.0]).assign_times(positions)
-    np.testing.assert_allclose(np.diff(combined), np.max([np.diff(by_velocity), np.diff(by_acceleration),
-                                                          np.diff(by_jerk)], axis=0))
+    np.testing.assert_allclose(
+        np.diff(combined),
+        np.max([np.diff(by_velocity), np.diff(by_acceleration), np.diff(by_jerk)], axis=0),
+    )
     # A repeated waypoint still gets a positive interval (1 ms).
-    assert np.diff(Limits(max_velocity=1.0).assign_times(np.zeros((2, 2))))[0] == pytest.approx(1e-3)
+    assert np.diff(Limits(max_velocity=1.0).assign_times(np.zeros((2, 2))))[0] == pytest.approx(
+        1e-3
+    )
 
 
 def test_scalar_limits_apply_to_every_joint(rng):
@@ -180,7 +211,8 @@ def test_usage_is_peak_over_limit_per_joint(rng):
     np.testing.assert_allclose(usage.jerk, sampled['max_jerk'], rtol=1e-6)
     np.testing.assert_array_equal(usage.acceleration, np.zeros(5))
     assert limits.scale_factor(trajectory) == pytest.approx(
-        max(np.max(usage.velocity), np.cbrt(np.max(usage.jerk))), rel=1e-12)
+        max(np.max(usage.velocity), np.cbrt(np.max(usage.jerk))), rel=1e-12
+    )
 
 
 def test_limits_are_frozen_and_read_only():
@@ -194,7 +226,7 @@ def test_limits_are_frozen_and_read_only():
 def test_limits_copy_the_callers_array():
     velocity = np.array([1.0, 2.0])
     limits = Limits(max_velocity=velocity)
-    velocity[0] = 7.0                      # the caller's array stays the caller's: writable, not shared
+    velocity[0] = 7.0  # the caller's array stays the caller's: writable, not shared
     np.testing.assert_array_equal(limits.max_velocity, [1.0, 2.0])
 
 
@@ -208,29 +240,42 @@ def test_limits_must_be_positive(name, bad):
 @pytest.mark.parametrize('name', ['max_velocity', 'max_acceleration', 'max_jerk'])
 @pytest.mark.parametrize('bad', [np.nan, np.inf])
 def test_limits_must_be_finite(name, bad):
-    with pytest.raises(ValueError, match=rf'limits.{name} must be finite, got {bad} at index \(1,\)'):
+    with pytest.raises(
+        ValueError, match=rf'limits.{name} must be finite, got {bad} at index \(1,\)'
+    ):
         Limits(**{name: [1.0, bad, 2.0]})
 
 
 def test_limits_must_be_a_scalar_or_a_vector():
-    with pytest.raises(ValueError, match=r'limits.max_jerk must be a scalar or shape \(dof,\), got shape \(2, 2\)'):
+    with pytest.raises(
+        ValueError, match=r'limits.max_jerk must be a scalar or shape \(dof,\), got shape \(2, 2\)'
+    ):
         Limits(max_jerk=np.ones((2, 2)))
 
 
 @pytest.mark.parametrize('times', ['given', None])
 def test_limits_must_match_the_number_of_joints(rng, times):
     given, positions = random_waypoints(rng, 4)
-    with pytest.raises(ValueError, match='limits.max_acceleration has 3 entries but the waypoints have 5 joints'):
-        plan_5b5(given if times else None, positions, limits=Limits(max_acceleration=[1.0, 2.0, 3.0]))
+    with pytest.raises(
+        ValueError, match='limits.max_acceleration has 3 entries but the waypoints have 5 joints'
+    ):
+        plan_5b5(
+            given if times else None, positions, limits=Limits(max_acceleration=[1.0, 2.0, 3.0])
+        )
 
 
 def test_times_none_needs_a_limit_that_is_set(rng):
     _, positions = random_waypoints(rng, 4)
-    with pytest.raises(ValueError, match=r'times=None needs at least one limit to assign times from, got Limits\(\)'):
+    with pytest.raises(
+        ValueError,
+        match=r'times=None needs at least one limit to assign times from, got Limits\(\)',
+    ):
         plan_5b5(None, positions, limits=Limits())
 
 
 def test_times_none_without_limits(rng):
     _, positions = random_waypoints(rng, 4)
-    with pytest.raises(ValueError, match='times=None needs limits to assign times from, got limits=None'):
+    with pytest.raises(
+        ValueError, match='times=None needs limits to assign times from, got limits=None'
+    ):
         plan_minjerk(None, positions)

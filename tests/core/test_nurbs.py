@@ -1,12 +1,12 @@
 """NURBS core: evaluation against scipy and finite differences, the weight factor, interpolation."""
+
 import pickle
 
 import numpy as np
 import pytest
-from scipy.interpolate import BSpline, make_interp_spline
-
 from fivebfive_planner.core.errors import PlanningError
 from fivebfive_planner.core.nurbs import NurbsCurve, make_interp_nurbs
+from scipy.interpolate import BSpline, make_interp_spline
 
 
 def random_clamped_knots(rng, degree, n, start=0.0, end=2.0):
@@ -31,11 +31,11 @@ def derivative_scale(values):
 def test_unit_weights_agree_with_scipy_bspline(rng, degree, nu):
     n = degree + 7
     knots = random_clamped_knots(rng, degree, n)
-    knots[degree + 3] = knots[degree + 2]             # one repeated interior knot too
+    knots[degree + 3] = knots[degree + 2]  # one repeated interior knot too
     control_points = rng.normal(size=(n, 2))
     curve = NurbsCurve(degree, knots, control_points, np.ones(n))
     spline = BSpline(knots, control_points, degree)
-    u = np.concatenate([np.linspace(0.0, 2.0, 101), knots[degree:n + 1]])
+    u = np.concatenate([np.linspace(0.0, 2.0, 101), knots[degree : n + 1]])
     expected = spline(u, nu)
     scale = derivative_scale([spline(u, k) for k in range(nu + 1)])
     np.testing.assert_allclose(curve(u, nu), expected, rtol=0, atol=1e-12 * scale)
@@ -75,7 +75,7 @@ def test_properties_are_read_only_copies(rng):
     points = rng.normal(size=(6, 2))
     weights = np.ones(6)
     curve = NurbsCurve(3, knots, points, weights)
-    points[0] = 100.0                                  # the caller's array stays the caller's
+    points[0] = 100.0  # the caller's array stays the caller's
     assert curve.control_points[0, 0] != 100.0
     for array in (curve.knots, curve.control_points, curve.weights):
         with pytest.raises(ValueError, match='read-only'):
@@ -95,14 +95,14 @@ def test_a_pickled_curve_is_equal_and_still_read_only(rng):
 def test_to_trajectory_equals_the_curve(rng, degree):
     n = degree + 6
     knots = random_clamped_knots(rng, degree, n, start=0.5, end=3.0)
-    knots[degree + 2] = knots[degree + 1]              # repeated knot: no zero-length piece
+    knots[degree + 2] = knots[degree + 1]  # repeated knot: no zero-length piece
     curve = NurbsCurve(degree, knots, rng.normal(size=(n, 3)), rng.uniform(0.2, 5.0, n))
     trajectory = curve.to_trajectory(info={'method': 'nurbs'})
     assert trajectory.is_rational and trajectory.dof == 3 and trajectory.info['method'] == 'nurbs'
     assert (trajectory.start_time, trajectory.end_time) == curve.domain
     assert np.all(np.diff(trajectory.breakpoints) > 0)
     np.testing.assert_array_equal(trajectory.breakpoints, np.unique(knots))
-    u = np.concatenate([np.linspace(0.5, 3.0, 201), knots[degree:n + 1]])
+    u = np.concatenate([np.linspace(0.5, 3.0, 201), knots[degree : n + 1]])
     for nu in range(4):
         expected = curve(u, nu)
         scale = derivative_scale([curve(u, k) for k in range(nu + 1)])
@@ -110,8 +110,10 @@ def test_to_trajectory_equals_the_curve(rng, degree):
 
 
 # -- interpolation ---------------------------------------------------------------------------------
-@pytest.mark.parametrize('degree, orders', [(1, 0), (2, 0), (3, 0), (4, 0), (5, 0), (3, 1), (5, 2), (5, 1),
-                                            (2, 1), (3, 2), (4, 1)])
+@pytest.mark.parametrize(
+    'degree, orders',
+    [(1, 0), (2, 0), (3, 0), (4, 0), (5, 0), (3, 1), (5, 2), (5, 1), (2, 1), (3, 2), (4, 1)],
+)
 def test_interpolation_passes_through_points_and_end_derivatives(rng, degree, orders):
     m, dim = 9, 3
     u = np.cumsum(rng.uniform(0.2, 1.5, m))
@@ -124,7 +126,9 @@ def test_interpolation_passes_through_points_and_end_derivatives(rng, degree, or
     np.testing.assert_array_equal(curve.weights, weights)
     np.testing.assert_allclose(curve(u), points, rtol=0, atol=1e-10)
     for k in range(1, min(orders, 3) + 1):
-        np.testing.assert_allclose(curve(u[[0, -1]], k), end_derivatives[:, k - 1], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(
+            curve(u[[0, -1]], k), end_derivatives[:, k - 1], rtol=0, atol=1e-9
+        )
 
 
 @pytest.mark.parametrize('degree', [2, 3, 4, 5])
@@ -139,8 +143,12 @@ def test_interpolation_with_the_most_end_derivatives(rng, degree):
     curve = make_interp_nurbs(u, points, degree, end_derivatives=end_derivatives)
     np.testing.assert_allclose(curve(u), points, rtol=0, atol=1e-10)
     for k in range(1, min(orders, 3) + 1):
-        np.testing.assert_allclose(curve(u[[0, -1]], k), end_derivatives[:, k - 1], rtol=0, atol=1e-9)
-    weighted = make_interp_nurbs(u, points, degree, rng.uniform(0.2, 5.0, m + 2 * orders), end_derivatives)
+        np.testing.assert_allclose(
+            curve(u[[0, -1]], k), end_derivatives[:, k - 1], rtol=0, atol=1e-9
+        )
+    weighted = make_interp_nurbs(
+        u, points, degree, rng.uniform(0.2, 5.0, m + 2 * orders), end_derivatives
+    )
     np.testing.assert_allclose(weighted(u), points, rtol=0, atol=1e-10)
 
 
@@ -200,8 +208,8 @@ def test_weight_change_moves_the_point_by_the_requested_distance(rng, degree, sh
     step = after - before
     direction = (target - before) / to_target
     assert abs(np.linalg.norm(step) - abs(distance)) < 1e-10
-    assert abs(step @ direction - distance) < 1e-10                # toward P_j when distance > 0
-    assert np.linalg.norm(step - (step @ direction) * direction) < 1e-10   # stays on the line R P_j
+    assert abs(step @ direction - distance) < 1e-10  # toward P_j when distance > 0
+    assert np.linalg.norm(step - (step @ direction) * direction) < 1e-10  # stays on the line R P_j
     changed = np.flatnonzero(moved.weights != curve.weights)
     np.testing.assert_array_equal(changed, [j])
     assert moved.weights[j] == curve.weight_for_displacement(u, j, distance)
@@ -218,7 +226,8 @@ def test_cross_ratio_of_the_weight_factor(rng):
     p = curve(u)
     target = curve.control_points[j]
     ratio = (np.linalg.norm(target - m) / np.linalg.norm(r - m)) / (
-        np.linalg.norm(target - p) / np.linalg.norm(r - p))
+        np.linalg.norm(target - p) / np.linalg.norm(r - p)
+    )
     assert ratio == pytest.approx(curve.weights[j], rel=1e-10)
 
 
@@ -307,24 +316,59 @@ def test_displacement_parameter_must_be_a_scalar_in_the_domain(cubic):
 
 
 # -- bad input ---------------------------------------------------------------------------------------
-GOOD_CURVE = dict(degree=2, knots=[0, 0, 0, 1, 2, 2, 2.0], control_points=[[0, 0], [1, 2], [2, 0], [3, 1]],
-                  weights=[1, 2, 1, 1.0])
+GOOD_CURVE = dict(
+    degree=2,
+    knots=[0, 0, 0, 1, 2, 2, 2.0],
+    control_points=[[0, 0], [1, 2], [2, 0], [3, 1]],
+    weights=[1, 2, 1, 1.0],
+)
 
 CURVE_RULES = [
     (dict(degree=0), 'degree must be an integer >= 1, got 0'),
     (dict(degree=2.0), 'degree must be an integer >= 1, got 2.0'),
     (dict(degree=True), 'degree must be an integer >= 1, got True'),
-    (dict(knots=[[0, 0, 0, 1, 2, 2, 2.0]]), r'knots must have 1 dimension\(s\), got shape \(1, 7\)'),
+    (
+        dict(knots=[[0, 0, 0, 1, 2, 2, 2.0]]),
+        r'knots must have 1 dimension\(s\), got shape \(1, 7\)',
+    ),
     (dict(knots=[0, 0, 0, np.nan, 2, 2, 2]), 'knots must be finite, got nan at index \\(3,\\)'),
-    (dict(knots=[0, 0, 0, 1.5, 1, 2, 2]), r'knots must be non-decreasing, got knots\[3\]=1.5 > knots\[4\]=1'),
-    (dict(knots=[0, 0, 0, 1, 2, 2]), 'knots must have n \\+ degree \\+ 1 = 7 entries for n=4 control points, got 6'),
-    (dict(knots=[0, 0, 0, 0, 0, 0, 0]), r'knots must give a non-empty domain, got knots\[2\]=0.0 == knots\[4\]=0.0'),
-    (dict(control_points=[0, 1, 2, 3.0]), r'control_points must have 2 dimension\(s\), got shape \(4,\)'),
-    (dict(control_points=[[0, 0], [1, np.inf], [2, 0], [3, 1]]), r'control_points must be finite, got inf at index \(1, 1\)'),
-    (dict(control_points=np.zeros((4, 0))), r'control_points must have at least one coordinate, got shape \(4, 0\)'),
-    (dict(knots=[0, 0, 0, 2, 2, 2.0], control_points=[[0, 0], [1, 2], [2, 0]], weights=[1, 1, 1.0], degree=3),
-     'degree 3 needs at least 4 control points, got n=3'),
-    (dict(weights=[1, 2, 1.0]), r'weights must have shape \(4,\) like the control points, got \(3,\)'),
+    (
+        dict(knots=[0, 0, 0, 1.5, 1, 2, 2]),
+        r'knots must be non-decreasing, got knots\[3\]=1.5 > knots\[4\]=1',
+    ),
+    (
+        dict(knots=[0, 0, 0, 1, 2, 2]),
+        'knots must have n \\+ degree \\+ 1 = 7 entries for n=4 control points, got 6',
+    ),
+    (
+        dict(knots=[0, 0, 0, 0, 0, 0, 0]),
+        r'knots must give a non-empty domain, got knots\[2\]=0.0 == knots\[4\]=0.0',
+    ),
+    (
+        dict(control_points=[0, 1, 2, 3.0]),
+        r'control_points must have 2 dimension\(s\), got shape \(4,\)',
+    ),
+    (
+        dict(control_points=[[0, 0], [1, np.inf], [2, 0], [3, 1]]),
+        r'control_points must be finite, got inf at index \(1, 1\)',
+    ),
+    (
+        dict(control_points=np.zeros((4, 0))),
+        r'control_points must have at least one coordinate, got shape \(4, 0\)',
+    ),
+    (
+        dict(
+            knots=[0, 0, 0, 2, 2, 2.0],
+            control_points=[[0, 0], [1, 2], [2, 0]],
+            weights=[1, 1, 1.0],
+            degree=3,
+        ),
+        'degree 3 needs at least 4 control points, got n=3',
+    ),
+    (
+        dict(weights=[1, 2, 1.0]),
+        r'weights must have shape \(4,\) like the control points, got \(3,\)',
+    ),
     (dict(weights=[1, np.nan, 1, 1]), r'weights must be finite, got nan at index \(1,\)'),
     (dict(weights=[1, 2, 0, 1.0]), r'weights must be > 0, got weights\[2\]=0.0'),
 ]
@@ -332,7 +376,7 @@ CURVE_RULES = [
 
 @pytest.mark.parametrize('change, message', CURVE_RULES, ids=[m[:30] for _, m in CURVE_RULES])
 def test_curve_rejects_bad_input(change, message):
-    NurbsCurve(**GOOD_CURVE)                          # the base case is valid
+    NurbsCurve(**GOOD_CURVE)  # the base case is valid
     with pytest.raises(ValueError, match=message):
         NurbsCurve(**{**GOOD_CURVE, **change})
 
@@ -343,18 +387,26 @@ def test_curve_derivative_order_must_be_0_to_3(nu):
         NurbsCurve(**GOOD_CURVE)(1.0, nu)
 
 
-@pytest.mark.parametrize('u, message', [
-    (2.0 + 1e-12, r'u must lie in the domain \[0.0, 2.0\], got u=2.000000000001'),
-    ([0.5, -0.1, 3.0], r'got u\[1\]=-0.1'),
-    ([0.5, np.nan], r'got u\[1\]=nan'),
-])
+@pytest.mark.parametrize(
+    'u, message',
+    [
+        (2.0 + 1e-12, r'u must lie in the domain \[0.0, 2.0\], got u=2.000000000001'),
+        ([0.5, -0.1, 3.0], r'got u\[1\]=-0.1'),
+        ([0.5, np.nan], r'got u\[1\]=nan'),
+    ],
+)
 def test_curve_rejects_parameters_outside_its_domain(u, message):
     with pytest.raises(ValueError, match=message):
         NurbsCurve(**GOOD_CURVE)(u)
 
 
-GOOD_INTERPOLATION = dict(u=[0, 1, 2.5, 3, 4.0], points=[[0, 0], [1, 2], [2, 0], [3, 1], [4, 4]], degree=3,
-                          weights=None, end_derivatives=None)
+GOOD_INTERPOLATION = dict(
+    u=[0, 1, 2.5, 3, 4.0],
+    points=[[0, 0], [1, 2], [2, 0], [3, 1], [4, 4]],
+    degree=3,
+    weights=None,
+    end_derivatives=None,
+)
 
 INTERPOLATION_RULES = [
     (dict(degree=-3), 'degree must be an integer >= 1, got -3'),
@@ -362,27 +414,58 @@ INTERPOLATION_RULES = [
     (dict(u=[0, 1, np.inf, 3, 4]), r'u must be finite, got inf at index \(2,\)'),
     (dict(u=[0, 1, 2.5, 2.5, 4]), r'u must be strictly increasing, got u\[2\]=2.5 and u\[3\]=2.5'),
     (dict(points=[0, 1, 2, 3, 4.0]), r'points must have 2 dimension\(s\), got shape \(5,\)'),
-    (dict(points=[[0, 0], [1, 2], [2, np.nan], [3, 1], [4, 4]]), r'points must be finite, got nan at index \(2, 1\)'),
-    (dict(points=np.zeros((5, 0))), r'points must have at least one coordinate, got shape \(5, 0\)'),
+    (
+        dict(points=[[0, 0], [1, 2], [2, np.nan], [3, 1], [4, 4]]),
+        r'points must be finite, got nan at index \(2, 1\)',
+    ),
+    (
+        dict(points=np.zeros((5, 0))),
+        r'points must have at least one coordinate, got shape \(5, 0\)',
+    ),
     (dict(u=[0, 1, 2.5, 3]), r'u \(4,\) and points \(5, 2\) disagree on the number of points'),
     (dict(u=[0.0], points=[[1, 1.0]]), 'need at least 2 points, got m=1'),
-    (dict(u=[0, 1, 2.0], points=[[0, 0], [1, 2], [2, 0]]),
-     'degree 3 needs at least 4 control points, but m=3 points with r=0 end derivatives give n=3'),
-    (dict(weights=[1, 1, 1, 1.0]), r'weights must have shape \(5,\): one per control point, n = m \+ 2r = 5 \+ 2\*0, got \(4,\)'),
+    (
+        dict(u=[0, 1, 2.0], points=[[0, 0], [1, 2], [2, 0]]),
+        'degree 3 needs at least 4 control points, but m=3 points with r=0 end derivatives give n=3',
+    ),
+    (
+        dict(weights=[1, 1, 1, 1.0]),
+        r'weights must have shape \(5,\): one per control point, n = m \+ 2r = 5 \+ 2\*0, got \(4,\)',
+    ),
     (dict(weights=[1, 1, -1, 1, 1.0]), r'weights must be > 0, got weights\[2\]=-1.0'),
     (dict(weights=[1, 1, np.nan, 1, 1.0]), r'weights must be finite, got nan at index \(2,\)'),
-    (dict(end_derivatives=np.zeros((2, 2))), r'end_derivatives must have 3 dimension\(s\), got shape \(2, 2\)'),
-    (dict(end_derivatives=[[[0, np.nan]], [[0, 0]]]), r'end_derivatives must be finite, got nan at index \(0, 0, 1\)'),
-    (dict(end_derivatives=np.zeros((1, 1, 2))), r'end_derivatives must have shape \(2, r, 2\) for points of dim 2, got \(1, 1, 2\)'),
-    (dict(end_derivatives=np.zeros((2, 1, 3))), r'end_derivatives must have shape \(2, r, 2\) for points of dim 2, got \(2, 1, 3\)'),
-    (dict(end_derivatives=np.zeros((2, 3, 2))), r'end_derivatives must prescribe r = 1..degree-1 = 1..2 orders for degree 3, got r=3'),
-    (dict(end_derivatives=np.zeros((2, 0, 2))), r'end_derivatives must prescribe r = 1..degree-1 = 1..2 orders for degree 3, got r=0'),
+    (
+        dict(end_derivatives=np.zeros((2, 2))),
+        r'end_derivatives must have 3 dimension\(s\), got shape \(2, 2\)',
+    ),
+    (
+        dict(end_derivatives=[[[0, np.nan]], [[0, 0]]]),
+        r'end_derivatives must be finite, got nan at index \(0, 0, 1\)',
+    ),
+    (
+        dict(end_derivatives=np.zeros((1, 1, 2))),
+        r'end_derivatives must have shape \(2, r, 2\) for points of dim 2, got \(1, 1, 2\)',
+    ),
+    (
+        dict(end_derivatives=np.zeros((2, 1, 3))),
+        r'end_derivatives must have shape \(2, r, 2\) for points of dim 2, got \(2, 1, 3\)',
+    ),
+    (
+        dict(end_derivatives=np.zeros((2, 3, 2))),
+        r'end_derivatives must prescribe r = 1..degree-1 = 1..2 orders for degree 3, got r=3',
+    ),
+    (
+        dict(end_derivatives=np.zeros((2, 0, 2))),
+        r'end_derivatives must prescribe r = 1..degree-1 = 1..2 orders for degree 3, got r=0',
+    ),
 ]
 
 
-@pytest.mark.parametrize('change, message', INTERPOLATION_RULES, ids=[m[:30] for _, m in INTERPOLATION_RULES])
+@pytest.mark.parametrize(
+    'change, message', INTERPOLATION_RULES, ids=[m[:30] for _, m in INTERPOLATION_RULES]
+)
 def test_interpolation_rejects_bad_input(change, message):
-    make_interp_nurbs(**GOOD_INTERPOLATION)           # the base case is valid
+    make_interp_nurbs(**GOOD_INTERPOLATION)  # the base case is valid
     with pytest.raises(ValueError, match=message):
         make_interp_nurbs(**{**GOOD_INTERPOLATION, **change})
 

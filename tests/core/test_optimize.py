@@ -1,9 +1,14 @@
 """plan_5b5(optimize='jerk'): still 5-B-5, never worse than the default, at the bound for degree 5."""
+
 import numpy as np
 import pytest
-
 from fivebfive_planner.core import Limits, metrics, plan_5b5, plan_minjerk
-from fivebfive_planner.core.optimize import WEIGHT_BOUNDS, WEIGHT_SEARCH_MAX_WAYPOINTS, JerkProblem, optimize_jerk
+from fivebfive_planner.core.optimize import (
+    WEIGHT_BOUNDS,
+    WEIGHT_SEARCH_MAX_WAYPOINTS,
+    JerkProblem,
+    optimize_jerk,
+)
 from fivebfive_planner.core.planners import build_5b5
 
 
@@ -23,8 +28,13 @@ def test_cost_gradient_matches_central_differences(rng, degree):
     weights = rng.uniform(0.5, 2.0, problem.weight_count)
     _, _, gradient = problem.solve(weights, gradient=True)
     step = 1e-6
-    finite = np.array([(problem.solve(weights + step * e)[0] - problem.solve(weights - step * e)[0]) / (2 * step)
-                       for e in np.eye(problem.weight_count)])
+    finite = np.array(
+        [
+            (problem.solve(weights + step * e)[0] - problem.solve(weights - step * e)[0])
+            / (2 * step)
+            for e in np.eye(problem.weight_count)
+        ]
+    )
     np.testing.assert_allclose(gradient, finite, rtol=1e-5, atol=1e-6 * np.abs(finite).max())
 
 
@@ -57,10 +67,16 @@ def test_optimised_is_still_5b5(rng, degree, n):
         assert trajectory.info['nurbs'] is not None
         assert trajectory.is_rational == bool(np.ptp(weights) > 0)
         assert weights.shape == (n - 3 + degree,)
-        assert np.all(weights >= WEIGHT_BOUNDS[0] * (1 - 1e-12)) and np.all(weights <= WEIGHT_BOUNDS[1] * (1 + 1e-12))
+        assert np.all(weights >= WEIGHT_BOUNDS[0] * (1 - 1e-12)) and np.all(
+            weights <= WEIGHT_BOUNDS[1] * (1 + 1e-12)
+        )
     # The first and last segments are quintics from and to rest, so they start at waypoints 0 and 1.
     segment_times = trajectory.info['segment_times']
-    assert segment_times[0] == times[0] and segment_times[1] == times[1] and segment_times[-1] == times[-1]
+    assert (
+        segment_times[0] == times[0]
+        and segment_times[1] == times[1]
+        and segment_times[-1] == times[-1]
+    )
 
 
 @pytest.mark.parametrize('n', [5, 9, 16])
@@ -90,8 +106,10 @@ def test_junction_states_are_the_least_squares_optimum(rng):
     weights, (velocities, accelerations), report = optimize_jerk(times, positions, 5)
     best = jerk_cost(build_5b5(times, positions, 5, weights, (velocities, accelerations)))
     for _ in range(5):
-        nudged = (velocities + 1e-3 * rng.standard_normal(velocities.shape),
-                  accelerations + 1e-3 * rng.standard_normal(accelerations.shape))
+        nudged = (
+            velocities + 1e-3 * rng.standard_normal(velocities.shape),
+            accelerations + 1e-3 * rng.standard_normal(accelerations.shape),
+        )
         assert jerk_cost(build_5b5(times, positions, 5, weights, nudged)) > best
 
 
@@ -144,7 +162,8 @@ def test_weight_search_runs_where_it_pays_and_is_skipped_where_it_cannot(rng):
 
 def test_large_problems_still_get_the_best_junction_states(rng):
     """Beyond WEIGHT_SEARCH_MAX_WAYPOINTS only the junctions are optimised, in O(n): still optimal for
-    the given weights, so never worse than the Bessel default."""
+    the given weights, so never worse than the Bessel default.
+    """
     n = WEIGHT_SEARCH_MAX_WAYPOINTS + 30
     times, positions = random_problem(rng, n)
     trajectory = plan_5b5(times, positions, optimize='jerk')
@@ -153,5 +172,8 @@ def test_large_problems_still_get_the_best_junction_states(rng):
     assert np.all(trajectory.info['weights'] == 1.0)
     assert jerk_cost(trajectory) <= jerk_cost(plan_5b5(times, positions)) * (1 + 1e-12)
     velocities = trajectory.info['junction_velocities']
-    nudged = (velocities + 1e-3 * rng.standard_normal(velocities.shape), trajectory.info['junction_accelerations'])
+    nudged = (
+        velocities + 1e-3 * rng.standard_normal(velocities.shape),
+        trajectory.info['junction_accelerations'],
+    )
     assert jerk_cost(build_5b5(times, positions, 3, None, nudged)) > jerk_cost(trajectory)

@@ -1,19 +1,32 @@
 """The planners: 5-B-5 (structure, interpolation, rest, C2), 3-5-3, natural B-spline, min-jerk; bad input."""
+
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from scipy.interpolate import CubicSpline
-
 from fivebfive_planner.core import (
-    Limits, NurbsCurve, PlanningError, plan_353, plan_5b5, plan_bspline, plan_minjerk, quintic_segment)
+    Limits,
+    NurbsCurve,
+    PlanningError,
+    plan_5b5,
+    plan_353,
+    plan_bspline,
+    plan_minjerk,
+    quintic_segment,
+)
 from fivebfive_planner.core.metrics import jerk_squared_integral
 from fivebfive_planner.core.planners import bessel_state
+from hypothesis import given, settings
+from scipy.interpolate import CubicSpline
 from waypoint_sets import (
-    derivative_scale, random_waypoints, relative_jumps, snap_jumps, waypoint_sets)
+    derivative_scale,
+    random_waypoints,
+    relative_jumps,
+    snap_jumps,
+    waypoint_sets,
+)
 
 PLANNERS = {'5b5': plan_5b5, '353': plan_353, 'bspline': plan_bspline, 'minjerk': plan_minjerk}
-INTERPOLATION = 1e-10     # rad, at the waypoint times
-CONTINUITY = 1e-8         # relative to the derivative's scale over the motion
+INTERPOLATION = 1e-10  # rad, at the waypoint times
+CONTINUITY = 1e-8  # relative to the derivative's scale over the motion
 
 
 def assert_interpolates(trajectory, times, positions):
@@ -25,7 +38,9 @@ def assert_at_rest_at_both_ends(trajectory):
     ends = [trajectory.start_time, trajectory.end_time]
     for nu in (1, 2):
         residual = np.max(np.abs(trajectory(ends, nu)))
-        assert residual <= 1e-10 * derivative_scale(trajectory, nu), f"derivative {nu} is {residual:.3g} at an end"
+        assert residual <= 1e-10 * derivative_scale(trajectory, nu), (
+            f"derivative {nu} is {residual:.3g} at an end"
+        )
 
 
 def assert_continuous(trajectory, orders, at=None):
@@ -50,7 +65,9 @@ def test_5b5_interpolates_rests_and_is_c2(rng, degree, n):
     assert_5b5_properties(trajectory, times, positions)
     assert trajectory.dof == 5
     assert trajectory.info['method'] == '5b5' and trajectory.info['degree'] == degree
-    np.testing.assert_array_equal(trajectory.info['segment_times'], np.unique(times[[0, 1, -2, -1]]))
+    np.testing.assert_array_equal(
+        trajectory.info['segment_times'], np.unique(times[[0, 1, -2, -1]])
+    )
 
 
 @pytest.mark.parametrize('degree', [3, 5])
@@ -67,39 +84,68 @@ def test_5b5_is_quintic_nurbs_quintic(rng, degree, n):
     middle = np.linspace(times[1], times[-2], 101)
     for nu in range(3):
         expected = nurbs(middle, nu)
-        np.testing.assert_allclose(trajectory(middle, nu), expected, rtol=0,
-                                   atol=1e-10 * derivative_scale(trajectory, nu))
+        np.testing.assert_allclose(
+            trajectory(middle, nu), expected, rtol=0, atol=1e-10 * derivative_scale(trajectory, nu)
+        )
     # ... whose end derivatives follow the Bessel rule (degree 5: the parabola's acceleration too) ...
     first, last = bessel_state(times[:3], positions[:3]), bessel_state(times[-3:], positions[-3:])
     np.testing.assert_allclose(nurbs(times[[1, -2]], 1), [first[0], last[0]], rtol=1e-9, atol=1e-9)
     if degree == 5:
-        np.testing.assert_allclose(nurbs(times[[1, -2]], 2), [first[1], last[1]], rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(
+            nurbs(times[[1, -2]], 2), [first[1], last[1]], rtol=1e-9, atol=1e-9
+        )
     # ... and the quintics take the NURBS's state at the junctions.
-    velocities, accelerations = trajectory.info['junction_velocities'], trajectory.info['junction_accelerations']
+    velocities, accelerations = (
+        trajectory.info['junction_velocities'],
+        trajectory.info['junction_accelerations'],
+    )
     np.testing.assert_allclose(velocities, nurbs(times[[1, -2]], 1), rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(accelerations, nurbs(times[[1, -2]], 2), rtol=1e-12, atol=1e-12)
     zeros = np.zeros(5)
     quintics = [
-        quintic_segment(positions[0], zeros, zeros, positions[1], velocities[0], accelerations[0],
-                        times[1] - times[0]).shifted(times[0]),
-        quintic_segment(positions[-2], velocities[1], accelerations[1], positions[-1], zeros, zeros,
-                        times[-1] - times[-2]).shifted(times[-2])]
+        quintic_segment(
+            positions[0],
+            zeros,
+            zeros,
+            positions[1],
+            velocities[0],
+            accelerations[0],
+            times[1] - times[0],
+        ).shifted(times[0]),
+        quintic_segment(
+            positions[-2],
+            velocities[1],
+            accelerations[1],
+            positions[-1],
+            zeros,
+            zeros,
+            times[-1] - times[-2],
+        ).shifted(times[-2]),
+    ]
     for quintic in quintics:
         t = np.linspace(quintic.start_time, quintic.end_time, 41)
         for nu in range(4):
-            np.testing.assert_allclose(trajectory(t[1:-1], nu), quintic(t[1:-1], nu), rtol=0,
-                                       atol=1e-9 * derivative_scale(quintic, nu))
+            np.testing.assert_allclose(
+                trajectory(t[1:-1], nu),
+                quintic(t[1:-1], nu),
+                rtol=0,
+                atol=1e-9 * derivative_scale(quintic, nu),
+            )
 
 
 def test_5b5_with_two_waypoints_is_one_rest_to_rest_quintic(rng):
     times, positions = random_waypoints(rng, 2, start=1.0)
     trajectory = plan_5b5(times, positions)
     zeros = np.zeros(5)
-    expected = quintic_segment(positions[0], zeros, zeros, positions[1], zeros, zeros, times[1] - times[0])
+    expected = quintic_segment(
+        positions[0], zeros, zeros, positions[1], zeros, zeros, times[1] - times[0]
+    )
     np.testing.assert_array_equal(trajectory.breakpoints, times)
     t = np.linspace(times[0], times[1], 31)
     for nu in range(4):
-        np.testing.assert_allclose(trajectory(t, nu), expected(t - times[0], nu), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            trajectory(t, nu), expected(t - times[0], nu), rtol=1e-12, atol=1e-12
+        )
     assert trajectory.info['nurbs'] is None and trajectory.info['weights'] is None
 
 
@@ -133,10 +179,14 @@ def test_5b5_with_non_unit_weights_still_interpolates_and_is_c2(rng, degree, n):
 
 def test_bessel_state_is_exact_on_a_parabola(rng):
     times = np.array([0.3, 1.1, 2.9])
-    coefficients = rng.normal(size=(3, 4))                       # q = c0 + c1 t + c2 t^2 per joint
-    positions = coefficients[0] + coefficients[1] * times[:, None] + coefficients[2] * times[:, None] ** 2
+    coefficients = rng.normal(size=(3, 4))  # q = c0 + c1 t + c2 t^2 per joint
+    positions = (
+        coefficients[0] + coefficients[1] * times[:, None] + coefficients[2] * times[:, None] ** 2
+    )
     velocity, acceleration = bessel_state(times, positions)
-    np.testing.assert_allclose(velocity, coefficients[1] + 2 * coefficients[2] * times[1], rtol=1e-12)
+    np.testing.assert_allclose(
+        velocity, coefficients[1] + 2 * coefficients[2] * times[1], rtol=1e-12
+    )
     np.testing.assert_allclose(acceleration, 2 * coefficients[2], rtol=1e-12)
 
 
@@ -164,8 +214,12 @@ def test_planners_are_invariant_under_affine_time_changes(rng, name):
     moved = PLANNERS[name](offset + stretch * times, positions)
     t = np.linspace(times[0], times[-1], 301)
     for nu in range(4):
-        np.testing.assert_allclose(moved(offset + stretch * t, nu) * stretch**nu, base(t, nu), rtol=0,
-                                   atol=1e-9 * derivative_scale(base, nu))
+        np.testing.assert_allclose(
+            moved(offset + stretch * t, nu) * stretch**nu,
+            base(t, nu),
+            rtol=0,
+            atol=1e-9 * derivative_scale(base, nu),
+        )
 
 
 @pytest.mark.parametrize('name', list(PLANNERS))
@@ -235,8 +289,12 @@ def test_bspline_is_the_natural_cubic_spline(rng, n):
     reference = CubicSpline(times, positions, bc_type='natural')
     t = np.linspace(times[0], times[-1], 301)
     for nu in range(4):
-        np.testing.assert_allclose(trajectory(t, nu), reference(t, nu), rtol=0,
-                                   atol=1e-10 * derivative_scale(trajectory, nu))
+        np.testing.assert_allclose(
+            trajectory(t, nu),
+            reference(t, nu),
+            rtol=0,
+            atol=1e-10 * derivative_scale(trajectory, nu),
+        )
 
 
 def test_bspline_does_not_start_or_stop_at_rest(rng):
@@ -276,8 +334,12 @@ def test_minjerk_with_two_waypoints_is_the_rest_to_rest_quintic(rng):
     expected = quintic_segment(positions[0], zeros, zeros, positions[1], zeros, zeros, times[1])
     t = np.linspace(0.0, times[1], 31)
     for nu in range(4):
-        np.testing.assert_allclose(plan_minjerk(times, positions)(t, nu), expected(t, nu), rtol=0,
-                                   atol=1e-10 * derivative_scale(expected, nu))
+        np.testing.assert_allclose(
+            plan_minjerk(times, positions)(t, nu),
+            expected(t, nu),
+            rtol=0,
+            atol=1e-10 * derivative_scale(expected, nu),
+        )
 
 
 def assert_no_cheaper_than(bound, cost, name=''):
@@ -288,14 +350,17 @@ def assert_no_cheaper_than(bound, cost, name=''):
 def rest_to_rest_rivals(rng, times, positions):
     """Every other rest-to-rest plan through the same waypoints at the same times."""
     n = len(times)
-    rivals = {'5b5 degree 3': plan_5b5(times, positions, degree=3),
-              '5b5 degree 5': plan_5b5(times, positions, degree=5)}
+    rivals = {
+        '5b5 degree 3': plan_5b5(times, positions, degree=3),
+        '5b5 degree 5': plan_5b5(times, positions, degree=5),
+    }
     if n >= 4:
         rivals['353'] = plan_353(times, positions)
         for degree in (3, 5):
             weights = rng.uniform(0.2, 5.0, n - 3 + degree)
             rivals[f'5b5 degree {degree}, weights {np.round(weights, 2)}'] = plan_5b5(
-                times, positions, degree=degree, weights=weights)
+                times, positions, degree=degree, weights=weights
+            )
     return rivals
 
 
@@ -314,7 +379,9 @@ def test_minjerk_bound_holds_on_random_waypoint_sets(waypoints):
     times, positions = waypoints
     bound = jerk_squared_integral(plan_minjerk(times, positions))
     for degree in (3, 5):
-        assert_no_cheaper_than(bound, jerk_squared_integral(plan_5b5(times, positions, degree=degree)))
+        assert_no_cheaper_than(
+            bound, jerk_squared_integral(plan_5b5(times, positions, degree=degree))
+        )
     assert_no_cheaper_than(bound, jerk_squared_integral(plan_353(times, positions)))
 
 
@@ -338,13 +405,19 @@ def bump_cost_change(trajectory, times, rng):
     joint = int(rng.integers(0, trajectory.dof))
     start, length = times[i - 1], times[i + 1] - times[i - 1]
     polynomial = np.polynomial.Polynomial
-    bump = (polynomial([0, 0, 0, 1]) * polynomial([-1, 1]) ** 3 * polynomial([-(times[i] - start) / length, 1])
-            * polynomial(rng.normal(size=3)))
+    bump = (
+        polynomial([0, 0, 0, 1])
+        * polynomial([-1, 1]) ** 3
+        * polynomial([-(times[i] - start) / length, 1])
+        * polynomial(rng.normal(size=3))
+    )
     nodes, node_weights = np.polynomial.legendre.leggauss(16)
     # Gauss points on each of the two intervals (the trajectory is smooth only piecewise).
-    edges = (times[i - 1:i + 2] - start) / length
+    edges = (times[i - 1 : i + 2] - start) / length
     u = np.concatenate([a + (b - a) * (nodes + 1) / 2 for a, b in zip(edges[:-1], edges[1:])])
-    weights = np.concatenate([node_weights * (b - a) * length / 2 for a, b in zip(edges[:-1], edges[1:])])
+    weights = np.concatenate(
+        [node_weights * (b - a) * length / 2 for a, b in zip(edges[:-1], edges[1:])]
+    )
     base_jerk = trajectory(start + length * u, 3)[:, joint]
     bump_jerk = bump.deriv(3)(u) / length**3
 
@@ -353,7 +426,12 @@ def bump_cost_change(trajectory, times, rng):
 
     first_variation = float(np.sum(weights * base_jerk * bump_jerk))
     bump_cost = float(np.sum(weights * bump_jerk**2))
-    return change, first_variation, bump_cost, float(np.sqrt(np.sum(weights * base_jerk**2) * bump_cost))
+    return (
+        change,
+        first_variation,
+        bump_cost,
+        float(np.sqrt(np.sum(weights * base_jerk**2) * bump_cost)),
+    )
 
 
 def test_minjerk_cost_grows_under_every_admissible_bump(rng):
@@ -392,12 +470,18 @@ GOOD_POSITIONS = np.arange(10.0).reshape(5, 2)
 
 
 def test_rejects_decreasing_times(planner):
-    with pytest.raises(ValueError, match=r'times must be strictly increasing, got times\[2\]=2.0 and times\[3\]=1.5'):
+    with pytest.raises(
+        ValueError,
+        match=r'times must be strictly increasing, got times\[2\]=2.0 and times\[3\]=1.5',
+    ):
         planner([0.0, 1.0, 2.0, 1.5, 4.0], GOOD_POSITIONS)
 
 
 def test_rejects_equal_times(planner):
-    with pytest.raises(ValueError, match=r'times must be strictly increasing, got times\[0\]=0.0 and times\[1\]=0.0'):
+    with pytest.raises(
+        ValueError,
+        match=r'times must be strictly increasing, got times\[0\]=0.0 and times\[1\]=0.0',
+    ):
         planner([0.0, 0.0, 2.0, 3.0, 4.0], GOOD_POSITIONS)
 
 
@@ -411,12 +495,17 @@ def test_rejects_non_finite_times(planner, bad):
 def test_rejects_non_finite_positions(planner, bad):
     positions = GOOD_POSITIONS.copy()
     positions[2, 1] = bad
-    with pytest.raises(ValueError, match=rf'positions must be finite, got {bad} at index \(2, 1\)'):
+    with pytest.raises(
+        ValueError, match=rf'positions must be finite, got {bad} at index \(2, 1\)'
+    ):
         planner(GOOD_TIMES, positions)
 
 
 def test_rejects_times_and_positions_of_different_lengths(planner):
-    with pytest.raises(ValueError, match=r'times \(4,\) and positions \(5, 2\) disagree on the number of waypoints'):
+    with pytest.raises(
+        ValueError,
+        match=r'times \(4,\) and positions \(5, 2\) disagree on the number of waypoints',
+    ):
         planner(GOOD_TIMES[:4], GOOD_POSITIONS)
 
 
@@ -426,12 +515,16 @@ def test_rejects_times_that_are_not_a_vector(planner):
 
 
 def test_rejects_positions_that_are_not_a_matrix(planner):
-    with pytest.raises(ValueError, match=r'positions must have shape \(n, dof\), got shape \(5,\)'):
+    with pytest.raises(
+        ValueError, match=r'positions must have shape \(n, dof\), got shape \(5,\)'
+    ):
         planner(GOOD_TIMES, GOOD_POSITIONS[:, 0])
 
 
 def test_rejects_positions_without_joints(planner):
-    with pytest.raises(ValueError, match=r'positions must have at least one joint, got shape \(5, 0\)'):
+    with pytest.raises(
+        ValueError, match=r'positions must have at least one joint, got shape \(5, 0\)'
+    ):
         planner(GOOD_TIMES, np.empty((5, 0)))
 
 
@@ -455,8 +548,11 @@ def test_5b5_rejects_bad_degree(degree):
 @pytest.mark.parametrize('degree, count', [(3, 4), (3, 6), (5, 5), (5, 8)])
 def test_5b5_rejects_wrong_number_of_weights(degree, count):
     expected = 5 - 3 + degree
-    with pytest.raises(ValueError, match=rf'weights must have n - 3 \+ degree = {expected} entries for n=5, '
-                                         rf'degree={degree}, got {count}'):
+    with pytest.raises(
+        ValueError,
+        match=rf'weights must have n - 3 \+ degree = {expected} entries for n=5, '
+        rf'degree={degree}, got {count}',
+    ):
         plan_5b5(GOOD_TIMES, GOOD_POSITIONS, degree=degree, weights=np.ones(count))
 
 
@@ -474,29 +570,41 @@ def test_5b5_rejects_non_finite_weights():
 
 
 def test_5b5_rejects_weights_that_are_not_a_vector():
-    with pytest.raises(ValueError, match=r'weights must have 1 dimension\(s\), got shape \(5, 1\)'):
+    with pytest.raises(
+        ValueError, match=r'weights must have 1 dimension\(s\), got shape \(5, 1\)'
+    ):
         plan_5b5(GOOD_TIMES, GOOD_POSITIONS, weights=np.ones((5, 1)))
 
 
 @pytest.mark.parametrize('n', [2, 3])
 def test_5b5_rejects_weights_without_a_nurbs_segment(n):
-    with pytest.raises(ValueError, match=rf'weights need n >= 4 waypoints \(a NURBS middle segment\), got n={n}'):
+    with pytest.raises(
+        ValueError, match=rf'weights need n >= 4 waypoints \(a NURBS middle segment\), got n={n}'
+    ):
         plan_5b5(GOOD_TIMES[:n], GOOD_POSITIONS[:n], weights=np.ones(n))
 
 
 def test_times_none_needs_limits(planner):
-    with pytest.raises(ValueError, match='times=None needs limits to assign times from, got limits=None'):
+    with pytest.raises(
+        ValueError, match='times=None needs limits to assign times from, got limits=None'
+    ):
         planner(None, GOOD_POSITIONS)
 
 
 def test_bad_input_is_reported_before_limits_are_used(planner):
     # The waypoint rules come first, whatever the limits.
     with pytest.raises(ValueError, match='positions must be finite'):
-        planner(None, [[0.0, 1.0], [np.nan, 2.0], [1.0, 1.0], [2.0, 0.0]], limits=Limits(max_velocity=1.0))
+        planner(
+            None,
+            [[0.0, 1.0], [np.nan, 2.0], [1.0, 1.0], [2.0, 0.0]],
+            limits=Limits(max_velocity=1.0),
+        )
 
 
 def test_an_ill_conditioned_solve_is_a_planning_error():
     times = np.array([0.0, 1.0, 1.0 + 1e-15, 2.0, 3.0])
     positions = np.array([[0.0], [1.0], [-1.0], [2.0], [0.5]])
-    with pytest.raises(PlanningError, match=r'minjerk: the solve misses waypoint \d \(joint 0\) by'):
+    with pytest.raises(
+        PlanningError, match=r'minjerk: the solve misses waypoint \d \(joint 0\) by'
+    ):
         plan_minjerk(times, positions)

@@ -1,7 +1,7 @@
 """quintic_segment: the six boundary conditions, the two typos of the paper's eq. 10, bad input."""
+
 import numpy as np
 import pytest
-
 from fivebfive_planner.core import Trajectory, quintic_segment
 
 DURATIONS = [1e-3, 0.05, 1.0, 7.5, 100.0]
@@ -18,13 +18,19 @@ def derivative_scale(boundary, duration, nu):
     Rounding errors scale with the largest term, not with the (possibly cancelling) result.
     """
     q0, v0, a0, q1, v1, a1 = (np.abs(b) for b in boundary)
-    return (q0 + q1) / duration**nu + (v0 + v1) / duration**(nu - 1) + (a0 + a1) * duration**(2 - nu)
+    return (
+        (q0 + q1) / duration**nu
+        + (v0 + v1) / duration ** (nu - 1)
+        + (a0 + a1) * duration ** (2 - nu)
+    )
 
 
 def assert_within(actual, expected, tolerance):
     """Per-joint absolute tolerance (an array), with the offending excess in the message."""
     excess = np.abs(actual - expected) / tolerance
-    assert np.all(excess <= 1), f"error up to {np.max(excess):.3g} x tolerance: {actual} vs {expected}"
+    assert np.all(excess <= 1), (
+        f"error up to {np.max(excess):.3g} x tolerance: {actual} vs {expected}"
+    )
 
 
 @pytest.mark.parametrize('duration', DURATIONS)
@@ -59,7 +65,7 @@ def test_it_is_one_quintic_piece(rng, duration):
 def test_scalar_and_broadcast_boundary_values():
     segment = quintic_segment(0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 2.0)
     assert segment.dof == 1
-    np.testing.assert_allclose(segment(1.0), [1.0], atol=1e-15)   # rest to rest is symmetric
+    np.testing.assert_allclose(segment(1.0), [1.0], atol=1e-15)  # rest to rest is symmetric
     mixed = quintic_segment([0.0, 1.0, 2.0], 0.5, 0.0, [1.0, 1.0, 1.0], 0.0, [1.0, 2.0, 3.0], 1.5)
     assert mixed.dof == 3
     np.testing.assert_allclose(mixed(0.0, 1), [0.5, 0.5, 0.5], atol=1e-14)
@@ -73,8 +79,12 @@ def test_rest_to_rest_is_the_textbook_polynomial(rng):
     s = (t / duration)[:, None]
     expected = q0 + (q1 - q0) * (10 * s**3 - 15 * s**4 + 6 * s**5)
     zeros = np.zeros(3)
-    np.testing.assert_allclose(quintic_segment(q0, zeros, zeros, q1, zeros, zeros, duration)(t), expected,
-                               rtol=0, atol=1e-14)
+    np.testing.assert_allclose(
+        quintic_segment(q0, zeros, zeros, q1, zeros, zeros, duration)(t),
+        expected,
+        rtol=0,
+        atol=1e-14,
+    )
 
 
 # -- the paper's eq. 10 as printed ---------------------------------------------------------------------
@@ -105,8 +115,12 @@ def test_corrected_eq10_meets_all_six_conditions_and_is_what_the_core_computes(r
             assert start == pytest.approx(want_start, abs=1e-11)
             assert end == pytest.approx(want_end, abs=1e-11)
         t = np.linspace(0.0, T, 13)
-        np.testing.assert_allclose(quintic_segment(q0, v0, a0, q1, v1, a1, T)(t)[:, 0],
-                                   np.polynomial.Polynomial(coefficients)(t), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            quintic_segment(q0, v0, a0, q1, v1, a1, T)(t)[:, 0],
+            np.polynomial.Polynomial(coefficients)(t),
+            rtol=0,
+            atol=1e-12,
+        )
 
 
 def test_printed_t2_coefficient_gives_the_wrong_start_acceleration(rng):
@@ -155,10 +169,15 @@ def test_rejects_non_finite_boundary_values(index, name, bad):
 
 
 def test_rejects_boundary_values_of_different_lengths():
-    with pytest.raises(ValueError, match=r'boundary values must share one shape \(dof,\), got q0 \(2,\), v0 \(3,\)'):
+    with pytest.raises(
+        ValueError,
+        match=r'boundary values must share one shape \(dof,\), got q0 \(2,\), v0 \(3,\)',
+    ):
         quintic_segment(np.zeros(2), np.zeros(3), 0.0, np.ones(2), 0.0, 0.0, 1.0)
 
 
 def test_rejects_matrix_boundary_values():
-    with pytest.raises(ValueError, match=r'boundary values must be scalars or shape \(dof,\), got shape \(2, 2\)'):
+    with pytest.raises(
+        ValueError, match=r'boundary values must be scalars or shape \(dof,\), got shape \(2, 2\)'
+    ):
         quintic_segment(np.zeros((2, 2)), 0.0, 0.0, 1.0, 0.0, 0.0, 1.0)

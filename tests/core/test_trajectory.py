@@ -1,28 +1,34 @@
 """Trajectory: immutability, evaluation (shapes, derivatives, outside the range), sampling, factories."""
+
 from math import factorial
 
 import numpy as np
 import pytest
-from numpy.polynomial import Polynomial
-from scipy.interpolate import PPoly, make_interp_spline
-
 from fivebfive_planner.core import Trajectory, quintic_segment
 from fivebfive_planner.core.trajectory import rational_derivatives, spline_to_ppoly
+from numpy.polynomial import Polynomial
+from scipy.interpolate import PPoly, make_interp_spline
 
 
 def random_ppoly(rng, breakpoints, dof, order=6):
     """A random piecewise polynomial (not continuous) with values shape (dof,)."""
-    return PPoly(rng.normal(size=(order, len(breakpoints) - 1, dof)), np.asarray(breakpoints, float))
+    return PPoly(
+        rng.normal(size=(order, len(breakpoints) - 1, dof)), np.asarray(breakpoints, float)
+    )
 
 
 def positive_denominator(rng, breakpoints):
     """A weight PPoly that is > 0 on every piece: positive coefficients in the local variable t - x_i >= 0."""
-    return PPoly(rng.uniform(0.2, 1.5, size=(3, len(breakpoints) - 1)), np.asarray(breakpoints, float))
+    return PPoly(
+        rng.uniform(0.2, 1.5, size=(3, len(breakpoints) - 1)), np.asarray(breakpoints, float)
+    )
 
 
 @pytest.fixture
 def polynomial(rng):
-    return Trajectory.from_ppoly(random_ppoly(rng, [0.5, 1.0, 1.7, 3.0], dof=3), info={'method': 'test'})
+    return Trajectory.from_ppoly(
+        random_ppoly(rng, [0.5, 1.0, 1.7, 3.0], dof=3), info={'method': 'test'}
+    )
 
 
 @pytest.fixture
@@ -36,8 +42,9 @@ def away_from(points, breakpoints, distance):
 
 
 # -- immutability --------------------------------------------------------------------------------
-@pytest.mark.parametrize('name', ['start_time', 'end_time', 'duration', 'dof', 'breakpoints', 'info',
-                                  'is_rational'])
+@pytest.mark.parametrize(
+    'name', ['start_time', 'end_time', 'duration', 'dof', 'breakpoints', 'info', 'is_rational']
+)
 def test_properties_have_no_setters(polynomial, name):
     with pytest.raises(AttributeError):
         setattr(polynomial, name, getattr(polynomial, name))
@@ -60,13 +67,18 @@ def test_info_is_read_only_and_a_copy(rng):
 
 def test_info_arrays_are_read_only_copies(rng):
     states = np.ones((2, 3))
-    trajectory = Trajectory.from_ppoly(random_ppoly(rng, [0.0, 1.0], dof=3), info={'junction_velocities': states})
+    trajectory = Trajectory.from_ppoly(
+        random_ppoly(rng, [0.0, 1.0], dof=3), info={'junction_velocities': states}
+    )
     with pytest.raises(ValueError, match='read-only'):
         trajectory.info['junction_velocities'][0, 0] = 5.0
-    states[0, 0] = 7.0                      # the caller's array stays the caller's
+    states[0, 0] = 7.0  # the caller's array stays the caller's
     assert trajectory.info['junction_velocities'][0, 0] == 1.0
     tagged = trajectory.with_info(extra=np.zeros(2))
-    assert not tagged.info['extra'].flags.writeable and not tagged.info['junction_velocities'].flags.writeable
+    assert (
+        not tagged.info['extra'].flags.writeable
+        and not tagged.info['junction_velocities'].flags.writeable
+    )
 
 
 def test_changing_the_source_ppoly_does_not_change_the_trajectory(rng):
@@ -110,8 +122,9 @@ def test_rational_trajectory_knows_it(rational):
 def test_coefficients_are_the_read_only_ppoly_layout(rng, polynomial, rational):
     assert polynomial.coefficients.shape == (6, 3, 3)
     t = np.linspace(0.5, 3.0, 41)
-    np.testing.assert_allclose(PPoly(polynomial.coefficients, polynomial.breakpoints)(t), polynomial(t),
-                               rtol=1e-14)
+    np.testing.assert_allclose(
+        PPoly(polynomial.coefficients, polynomial.breakpoints)(t), polynomial(t), rtol=1e-14
+    )
     # A rational trajectory carries its weight last.
     assert rational.coefficients.shape == (6, 3, 4)
     homogeneous = PPoly(rational.coefficients, rational.breakpoints)(t)
@@ -196,8 +209,10 @@ def test_bad_derivative_order(polynomial, nu):
 
 
 # -- sampling ----------------------------------------------------------------------------------------
-@pytest.mark.parametrize('start, duration, period', [
-    (0.0, 1.0, 0.3), (0.5, 2.5, 0.01), (1.7, 0.3, 0.07), (0.0, 0.05, 0.2), (12.3, 7.77, 0.004)])
+@pytest.mark.parametrize(
+    'start, duration, period',
+    [(0.0, 1.0, 0.3), (0.5, 2.5, 0.01), (1.7, 0.3, 0.07), (0.0, 0.05, 0.2), (12.3, 7.77, 0.004)],
+)
 def test_sample_ends_exactly_at_end_time(rng, start, duration, period):
     trajectory = Trajectory.from_ppoly(random_ppoly(rng, [start, start + duration], dof=2))
     samples = trajectory.sample(period)
@@ -209,8 +224,10 @@ def test_sample_ends_exactly_at_end_time(rng, start, duration, period):
     assert len(samples.times) == int(np.ceil(duration / period - 1e-9)) + 1
 
 
-@pytest.mark.parametrize('start, duration, period', [
-    (0.0, 2.0, 0.5), (0.0, 1.0, 0.1), (1.7, 0.3, 0.1), (0.0, 3.0, 0.001), (5.0, 1.0, 1.0)])
+@pytest.mark.parametrize(
+    'start, duration, period',
+    [(0.0, 2.0, 0.5), (0.0, 1.0, 0.1), (1.7, 0.3, 0.1), (0.0, 3.0, 0.001), (5.0, 1.0, 1.0)],
+)
 def test_sample_on_an_exact_multiple_has_no_duplicate_end(rng, start, duration, period):
     trajectory = Trajectory.from_ppoly(random_ppoly(rng, [start, start + duration], dof=1))
     times = trajectory.sample(period).times
@@ -221,8 +238,12 @@ def test_sample_on_an_exact_multiple_has_no_duplicate_end(rng, start, duration, 
 
 def test_sample_values_are_the_trajectory(rational):
     samples = rational.sample(0.01)
-    assert samples.positions.shape == samples.velocities.shape == samples.accelerations.shape == (
-        len(samples.times), 3)
+    assert (
+        samples.positions.shape
+        == samples.velocities.shape
+        == samples.accelerations.shape
+        == (len(samples.times), 3)
+    )
     for nu, values in enumerate(samples[1:]):
         np.testing.assert_allclose(values, rational(samples.times, nu), rtol=1e-13, atol=1e-13)
     np.testing.assert_array_equal(rational.sample_times(0.01), samples.times)
@@ -253,7 +274,9 @@ def test_one_sided_limits_agree_with_call_between_breakpoints(request, kind, nu)
     expected = trajectory(t, nu)
     scale = max(1.0, np.max(np.abs(expected)))
     for side in ('left', 'right'):
-        np.testing.assert_allclose(trajectory.one_sided(t, nu, side), expected, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            trajectory.one_sided(t, nu, side), expected, rtol=0, atol=1e-12 * scale
+        )
 
 
 @pytest.mark.parametrize('kind', ['polynomial', 'rational'])
@@ -263,18 +286,32 @@ def test_one_sided_limits_are_limits(request, kind, nu):
     inner = trajectory.breakpoints[1:-1]
     h = 1e-7
     scale = max(1.0, np.max(np.abs(trajectory(np.linspace(0.5, 3.0, 101), nu))))
-    np.testing.assert_allclose(trajectory.one_sided(inner, nu, 'left'), trajectory(inner - h, nu),
-                               rtol=0, atol=1e-4 * scale)
-    np.testing.assert_allclose(trajectory.one_sided(inner, nu, 'right'), trajectory(inner + h, nu),
-                               rtol=0, atol=1e-4 * scale)
+    np.testing.assert_allclose(
+        trajectory.one_sided(inner, nu, 'left'),
+        trajectory(inner - h, nu),
+        rtol=0,
+        atol=1e-4 * scale,
+    )
+    np.testing.assert_allclose(
+        trajectory.one_sided(inner, nu, 'right'),
+        trajectory(inner + h, nu),
+        rtol=0,
+        atol=1e-4 * scale,
+    )
     # The pieces are independent random polynomials, so the two limits really differ.
-    assert np.all(np.abs(trajectory.one_sided(inner, nu, 'left') - trajectory.one_sided(inner, nu, 'right'))
-                  > 1e-3)
+    assert np.all(
+        np.abs(trajectory.one_sided(inner, nu, 'left') - trajectory.one_sided(inner, nu, 'right'))
+        > 1e-3
+    )
     # At the ends the only side there is is used.
     ends = np.array([trajectory.start_time, trajectory.end_time])
     for side in ('left', 'right'):
-        np.testing.assert_allclose(trajectory.one_sided(ends, nu, side), trajectory(ends, nu),
-                                   rtol=1e-12, atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            trajectory.one_sided(ends, nu, side),
+            trajectory(ends, nu),
+            rtol=1e-12,
+            atol=1e-12 * scale,
+        )
 
 
 def test_one_sided_rejects_bad_side(polynomial):
@@ -295,8 +332,12 @@ def test_concatenate_joins_pieces_and_keeps_their_values(rng):
         t = np.linspace(piece.start_time, piece.end_time, 23)[1:-1]
         for nu in range(4):
             expected = piece(t, nu)
-            np.testing.assert_allclose(joined(t, nu), expected, rtol=1e-12,
-                                       atol=1e-12 * max(1.0, np.max(np.abs(expected))))
+            np.testing.assert_allclose(
+                joined(t, nu),
+                expected,
+                rtol=1e-12,
+                atol=1e-12 * max(1.0, np.max(np.abs(expected))),
+            )
 
 
 def test_concatenate_polynomial_pieces_stays_polynomial():
@@ -327,38 +368,49 @@ def test_concatenate_rejects_a_gap():
 def test_from_ppoly_rejects_non_finite_coefficients(rng):
     ppoly = random_ppoly(rng, [0.0, 1.0], dof=2)
     ppoly.c[2, 0, 1] = np.nan
-    with pytest.raises(ValueError, match=r'ppoly coefficients must be finite, got nan at index \(2, 0, 1\)'):
+    with pytest.raises(
+        ValueError, match=r'ppoly coefficients must be finite, got nan at index \(2, 0, 1\)'
+    ):
         Trajectory.from_ppoly(ppoly)
 
 
 def test_from_ppoly_rejects_matrix_values(rng):
-    with pytest.raises(ValueError, match=r'ppoly coefficients must have shape \(k, m, dof\), got \(3, 1, 2, 2\)'):
+    with pytest.raises(
+        ValueError, match=r'ppoly coefficients must have shape \(k, m, dof\), got \(3, 1, 2, 2\)'
+    ):
         Trajectory.from_ppoly(PPoly(rng.normal(size=(3, 1, 2, 2)), [0.0, 1.0]))
 
 
 def test_from_ppoly_rejects_non_finite_breakpoints(rng):
     with pytest.raises(ValueError, match='ppoly breakpoints must be finite'):
-        Trajectory.from_ppoly(PPoly.construct_fast(rng.normal(size=(3, 1, 1)), np.array([0.0, np.inf])))
+        Trajectory.from_ppoly(
+            PPoly.construct_fast(rng.normal(size=(3, 1, 1)), np.array([0.0, np.inf]))
+        )
 
 
 @pytest.mark.parametrize('x', [[2.0, 1.0, 0.0], [0.0, 2.0, 1.0], [1.0, 1.0]])
 def test_from_ppoly_rejects_bad_breakpoints(rng, x):
     ppoly = PPoly.construct_fast(rng.normal(size=(3, len(x) - 1, 1)), np.array(x))
-    with pytest.raises(ValueError, match='ppoly breakpoints must be non-decreasing over a positive span'):
+    with pytest.raises(
+        ValueError, match='ppoly breakpoints must be non-decreasing over a positive span'
+    ):
         Trajectory.from_ppoly(ppoly)
 
 
 def test_from_ppoly_rejects_denominator_of_wrong_shape(rng):
     x = [0.0, 1.0, 2.0]
     denominator = PPoly(rng.uniform(0.5, 1.0, size=(2, 2, 1)), x)
-    with pytest.raises(ValueError, match=r'denominator coefficients must have shape \(k, 2\), got \(2, 2, 1\)'):
+    with pytest.raises(
+        ValueError, match=r'denominator coefficients must have shape \(k, 2\), got \(2, 2, 1\)'
+    ):
         Trajectory.from_ppoly(random_ppoly(rng, x, dof=2), denominator)
 
 
 def test_from_ppoly_rejects_denominator_on_other_breakpoints(rng):
     with pytest.raises(ValueError, match='denominator and numerator must share their breakpoints'):
-        Trajectory.from_ppoly(random_ppoly(rng, [0.0, 1.0, 2.0], dof=2),
-                              positive_denominator(rng, [0.0, 1.5, 2.0]))
+        Trajectory.from_ppoly(
+            random_ppoly(rng, [0.0, 1.0, 2.0], dof=2), positive_denominator(rng, [0.0, 1.5, 2.0])
+        )
 
 
 def test_from_ppoly_rejects_non_finite_denominator(rng):
@@ -377,13 +429,14 @@ def test_from_spline_matches_the_spline(rng):
     grid = np.linspace(t[0], t[-1], 301)
     for nu in range(4):
         expected = spline(grid, nu)
-        np.testing.assert_allclose(trajectory(grid, nu), expected, rtol=0,
-                                   atol=1e-10 * max(1.0, np.max(np.abs(expected))))
+        np.testing.assert_allclose(
+            trajectory(grid, nu), expected, rtol=0, atol=1e-10 * max(1.0, np.max(np.abs(expected)))
+        )
 
 
 # -- helpers ---------------------------------------------------------------------------------------
 def test_spline_to_ppoly_handles_any_value_shape(rng):
-    knots = np.concatenate([[0.0] * 4, [0.5, 0.5, 1.2], [2.0] * 4])   # a double interior knot
+    knots = np.concatenate([[0.0] * 4, [0.5, 0.5, 1.2], [2.0] * 4])  # a double interior knot
     spline = make_interp_spline(np.linspace(0, 2, 7), rng.normal(size=(7, 2, 3)), k=3, t=knots)
     ppoly = spline_to_ppoly(spline)
     np.testing.assert_array_equal(ppoly.x, [0.0, 0.5, 1.2, 2.0])
@@ -399,10 +452,16 @@ def test_rational_derivatives_recover_a_known_quotient(rng, nu):
     curve = [Polynomial(rng.normal(size=5)) for _ in range(2)]
     weight = Polynomial([1.0, 0.3, 0.4])
     t = np.linspace(-0.5, 1.5, 9)
-    homogeneous = [np.column_stack([(c * weight).deriv(k)(t) for c in curve] + [weight.deriv(k)(t)])
-                   for k in range(nu + 1)]
+    homogeneous = [
+        np.column_stack([(c * weight).deriv(k)(t) for c in curve] + [weight.deriv(k)(t)])
+        for k in range(nu + 1)
+    ]
     result = rational_derivatives(homogeneous, nu)
     assert len(result) == nu + 1
     for k in range(nu + 1):
-        np.testing.assert_allclose(result[k], np.column_stack([c.deriv(k)(t) for c in curve]),
-                                   rtol=1e-12, atol=1e-12 * factorial(k) * 10)
+        np.testing.assert_allclose(
+            result[k],
+            np.column_stack([c.deriv(k)(t) for c in curve]),
+            rtol=1e-12,
+            atol=1e-12 * factorial(k) * 10,
+        )

@@ -1,8 +1,8 @@
 """Shared helpers of the core's planner tests: youBot-like waypoint sets and continuity measures."""
-import numpy as np
-from hypothesis import strategies as st
 
+import numpy as np
 from fivebfive_planner.core.kinematics import YOUBOT
+from hypothesis import strategies as st
 
 # Random waypoint intervals (s) and joint ranges (rad, DH zero) like the youBot arm's.
 MIN_INTERVAL, MAX_INTERVAL = 0.5, 2.0
@@ -16,7 +16,9 @@ def joint_ranges(dof):
 
 def random_waypoints(rng, n, dof=5, start=0.0):
     """``times`` shape (n,) with intervals in [0.5, 2] s and ``positions`` shape (n, dof) within the ranges."""
-    times = start + np.concatenate([[0.0], np.cumsum(rng.uniform(MIN_INTERVAL, MAX_INTERVAL, n - 1))])
+    times = start + np.concatenate(
+        [[0.0], np.cumsum(rng.uniform(MIN_INTERVAL, MAX_INTERVAL, n - 1))]
+    )
     lower, upper = joint_ranges(dof)
     return times, rng.uniform(lower, upper, size=(n, dof))
 
@@ -27,10 +29,17 @@ def waypoint_sets(draw, min_points=2, max_points=10, max_dof=5):
     n = draw(st.integers(min_points, max_points))
     dof = draw(st.integers(1, max_dof))
     start = draw(st.floats(-5.0, 5.0))
-    intervals = draw(st.lists(st.floats(MIN_INTERVAL, MAX_INTERVAL), min_size=n - 1, max_size=n - 1))
+    intervals = draw(
+        st.lists(st.floats(MIN_INTERVAL, MAX_INTERVAL), min_size=n - 1, max_size=n - 1)
+    )
     lower, upper = joint_ranges(dof)
-    fractions = np.array(draw(st.lists(st.lists(st.floats(0.0, 1.0), min_size=dof, max_size=dof),
-                                       min_size=n, max_size=n)))
+    fractions = np.array(
+        draw(
+            st.lists(
+                st.lists(st.floats(0.0, 1.0), min_size=dof, max_size=dof), min_size=n, max_size=n
+            )
+        )
+    )
     times = start + np.concatenate([[0.0], np.cumsum(intervals)])
     return times, lower + fractions * (upper - lower)
 
@@ -60,9 +69,15 @@ def snap_jumps(trajectory, at):
     x = trajectory.breakpoints
     index = np.searchsorted(x, at)
     step = 0.25 * np.minimum(at - x[index - 1], x[index + 1] - at)[:, None]
-    left = (3 * trajectory.one_sided(at, 3, 'left') - 4 * trajectory(at - step[:, 0], 3)
-            + trajectory(at - 2 * step[:, 0], 3)) / (2 * step)
-    right = (-3 * trajectory.one_sided(at, 3, 'right') + 4 * trajectory(at + step[:, 0], 3)
-             - trajectory(at + 2 * step[:, 0], 3)) / (2 * step)
+    left = (
+        3 * trajectory.one_sided(at, 3, 'left')
+        - 4 * trajectory(at - step[:, 0], 3)
+        + trajectory(at - 2 * step[:, 0], 3)
+    ) / (2 * step)
+    right = (
+        -3 * trajectory.one_sided(at, 3, 'right')
+        + 4 * trajectory(at + step[:, 0], 3)
+        - trajectory(at + 2 * step[:, 0], 3)
+    ) / (2 * step)
     scale = derivative_scale(trajectory, 3) / np.min(np.diff(x))
     return float(np.max(np.abs(right - left))) / scale

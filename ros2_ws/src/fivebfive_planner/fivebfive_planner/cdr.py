@@ -22,6 +22,7 @@ its padding bytes uninitialised and returns a buffer sized by an upper-bound est
 arbitrary padding and trailing bytes; every byte that carries data is identical to the output of
 :func:`encode_joint_trajectory` (``tests/test_cdr.py`` proves it on random messages of many shapes).
 """
+
 import struct
 
 import numpy as np
@@ -93,8 +94,9 @@ def _point_dtype(phase, lengths):
     names += ['sec', 'nanosec']
     formats += ['<i4', '<u4']
     offsets += [offset - phase, offset + 4 - phase]
-    return np.dtype({'names': names, 'formats': formats, 'offsets': offsets,
-                     'itemsize': offset + 8 - phase})
+    return np.dtype(
+        {'names': names, 'formats': formats, 'offsets': offsets, 'itemsize': offset + 8 - phase}
+    )
 
 
 def _prefix(stamp, frame_id, joint_names, point_count):
@@ -120,8 +122,16 @@ def _prefix(stamp, frame_id, joint_names, point_count):
     return b''.join(parts)
 
 
-def encode_joint_trajectory(stamp, frame_id, joint_names, times, positions, velocities=None,
-                            accelerations=None, effort=None):
+def encode_joint_trajectory(
+    stamp,
+    frame_id,
+    joint_names,
+    times,
+    positions,
+    velocities=None,
+    accelerations=None,
+    effort=None,
+):
     """Serialize a ``trajectory_msgs/msg/JointTrajectory`` to CDR bytes for ``Publisher.publish``.
 
     Parameters
@@ -166,23 +176,27 @@ def encode_joint_trajectory(stamp, frame_id, joint_names, times, positions, velo
         fields.append(values)
     sec, nanosec = split_seconds(times)
     if count and (sec.min() < -_INT32_MAX - 1 or sec.max() > _INT32_MAX):
-        raise ValueError(f"times must fit int32 seconds, got range [{times.min()}, {times.max()}] s")
+        raise ValueError(
+            f"times must fit int32 seconds, got range [{times.min()}, {times.max()}] s"
+        )
 
     prefix = _prefix(stamp, frame_id, joint_names, count)
     lengths = tuple(0 if values is None else dof for values in fields)
-    first = _point_dtype(len(prefix) % 8, lengths)       # offsets count from the end of the header
+    first = _point_dtype(len(prefix) % 8, lengths)  # offsets count from the end of the header
     rest = _point_dtype((len(prefix) + first.itemsize) % 8, lengths)
     body_size = len(prefix) + (first.itemsize + rest.itemsize * (count - 1) if count else 0)
 
     # Data offset 0 at buffer index 8, so float64 fields (8-aligned data offsets) are aligned in
     # memory too; the encapsulation header takes bytes 4..7 and bytes 0..3 are not sent.
-    buffer = np.zeros(8 + body_size, dtype=np.uint8)    # zeros: the padding bytes
+    buffer = np.zeros(8 + body_size, dtype=np.uint8)  # zeros: the padding bytes
     buffer[4:8] = np.frombuffer(ENCAPSULATION_CDR_LE, dtype=np.uint8)
-    buffer[8:8 + len(prefix)] = np.frombuffer(prefix, dtype=np.uint8)
+    buffer[8 : 8 + len(prefix)] = np.frombuffer(prefix, dtype=np.uint8)
     if count:
         start = 8 + len(prefix)
-        records = [(buffer[start:start + first.itemsize].view(first), slice(0, 1)),
-                   (buffer[start + first.itemsize:].view(rest), slice(1, None))]
+        records = [
+            (buffer[start : start + first.itemsize].view(first), slice(0, 1)),
+            (buffer[start + first.itemsize :].view(rest), slice(1, None)),
+        ]
         for record, points in records:
             for field, values, length in zip(FIELDS, fields, lengths):
                 record[f'{field}_count'] = length

@@ -5,6 +5,7 @@ point index and the value (``points[3].positions[1] = nan``); the core then rece
 Outgoing trajectories are built either as CDR bytes (:func:`to_joint_trajectory_cdr`, fast) or as a
 message object (:func:`to_joint_trajectory_msg`, for callers that need one).
 """
+
 from dataclasses import dataclass
 from typing import Optional
 
@@ -56,18 +57,23 @@ def joint_order(names, expected):
     Raises ``ValueError`` for empty, duplicate, missing or unexpected names, naming them.
     """
     if not names:
-        raise ValueError("joint_names is empty; expected the joints "
-                         f"{list(expected)} in any order")
+        raise ValueError(
+            f"joint_names is empty; expected the joints {list(expected)} in any order"
+        )
     first_index = {}
     for i, name in enumerate(names):
         if name in first_index:
-            raise ValueError(f"joint_names[{i}] = {name!r} duplicates joint_names[{first_index[name]}]")
+            raise ValueError(
+                f"joint_names[{i}] = {name!r} duplicates joint_names[{first_index[name]}]"
+            )
         first_index[name] = i
     missing = [name for name in expected if name not in first_index]
     unexpected = [name for name in names if name not in expected]
     if missing or unexpected:
-        raise ValueError(f"joint_names {list(names)} are not the configured joints {list(expected)}: "
-                         f"missing {missing}, unexpected {unexpected}")
+        raise ValueError(
+            f"joint_names {list(names)} are not the configured joints {list(expected)}: "
+            f"missing {missing}, unexpected {unexpected}"
+        )
     return [first_index[name] for name in expected]
 
 
@@ -76,20 +82,23 @@ def stacked_point_field(points, field, dof, allow_empty):
 
     Raises ``ValueError`` naming the first point whose size is wrong or whose values are not finite.
     """
-    sizes = np.fromiter((len(getattr(point, field)) for point in points), dtype=np.int64,
-                        count=len(points))
+    sizes = np.fromiter(
+        (len(getattr(point, field)) for point in points), dtype=np.int64, count=len(points)
+    )
     allowed = (0, dof) if allow_empty else (dof,)
     wrong = np.flatnonzero(~np.isin(sizes, allowed))
     if wrong.size:
         k = int(wrong[0])
         expected = f"0 or {dof}" if allow_empty else f"{dof}"
-        raise ValueError(f"points[{k}].{field} has {sizes[k]} values, expected {expected} "
-                         f"(one per joint)")
+        raise ValueError(
+            f"points[{k}].{field} has {sizes[k]} values, expected {expected} (one per joint)"
+        )
     if not sizes.any():
         return None
     given = np.flatnonzero(sizes)
-    values = np.frombuffer(b''.join([getattr(points[k], field).tobytes() for k in given]),
-                           dtype=np.float64).reshape(len(given), dof)
+    values = np.frombuffer(
+        b''.join([getattr(points[k], field).tobytes() for k in given]), dtype=np.float64
+    ).reshape(len(given), dof)
     bad = np.argwhere(~np.isfinite(values))
     if bad.size:
         row, column = bad[0]
@@ -103,9 +112,12 @@ def stacked_point_field(points, field, dof, allow_empty):
 
 def _times(points):
     """``time_from_start`` of every point (s), or None when all are zero; checks the timing rules."""
-    sec = np.fromiter((point.time_from_start.sec for point in points), dtype=np.int64, count=len(points))
-    nanosec = np.fromiter((point.time_from_start.nanosec for point in points), dtype=np.int64,
-                          count=len(points))
+    sec = np.fromiter(
+        (point.time_from_start.sec for point in points), dtype=np.int64, count=len(points)
+    )
+    nanosec = np.fromiter(
+        (point.time_from_start.nanosec for point in points), dtype=np.int64, count=len(points)
+    )
     times = sec + nanosec * 1e-9
     negative = np.flatnonzero(times < 0)
     if negative.size:
@@ -120,13 +132,16 @@ def _times(points):
         raise ValueError(
             f"points[{k}].time_from_start = 0 s but points[{timed}].time_from_start = {times[timed]:.9g} s: "
             "time_from_start must be zero in every point (times assigned from the limits) or in none "
-            "but the first")
+            "but the first"
+        )
     steps = np.diff(times)
     stalled = np.flatnonzero(steps <= 0)
     if stalled.size:
         k = int(stalled[0]) + 1
-        raise ValueError(f"points[{k}].time_from_start = {times[k]:.9g} s is not after "
-                         f"points[{k - 1}].time_from_start = {times[k - 1]:.9g} s (must strictly increase)")
+        raise ValueError(
+            f"points[{k}].time_from_start = {times[k]:.9g} s is not after "
+            f"points[{k - 1}].time_from_start = {times[k - 1]:.9g} s (must strictly increase)"
+        )
     return times
 
 
@@ -158,9 +173,13 @@ def waypoints_from_msg(msg, joint_names, position_lower, position_upper, max_way
     if not points:
         raise ValueError("points is empty; need at least one waypoint")
     if len(points) > max_waypoints:
-        raise ValueError(f"points has {len(points)} waypoints, more than max_waypoints = {max_waypoints}")
-    stacked = {field: stacked_point_field(points, field, dof, allow_empty=field != 'positions')
-               for field in _POINT_ARRAYS}
+        raise ValueError(
+            f"points has {len(points)} waypoints, more than max_waypoints = {max_waypoints}"
+        )
+    stacked = {
+        field: stacked_point_field(points, field, dof, allow_empty=field != 'positions')
+        for field in _POINT_ARRAYS
+    }
     times = _times(points)
     positions = stacked['positions'][:, order]
     outside = (positions < position_lower) | (positions > position_upper)
@@ -168,11 +187,18 @@ def waypoints_from_msg(msg, joint_names, position_lower, position_upper, max_way
         k, j = (int(i) for i in np.argwhere(outside)[0])
         raise ValueError(
             f"points[{k}].positions[{order[j]}] = {positions[k, j]:.9g} rad is outside the range "
-            f"[{position_lower[j]:.9g}, {position_upper[j]:.9g}] rad of joint {joint_names[j]!r}")
-    ignored = tuple(field for field in ('velocities', 'accelerations', 'effort')
-                    if stacked[field] is not None)
-    return Waypoints(times, positions, (msg.header.stamp.sec, msg.header.stamp.nanosec),
-                     msg.header.frame_id, ignored)
+            f"[{position_lower[j]:.9g}, {position_upper[j]:.9g}] rad of joint {joint_names[j]!r}"
+        )
+    ignored = tuple(
+        field for field in ('velocities', 'accelerations', 'effort') if stacked[field] is not None
+    )
+    return Waypoints(
+        times,
+        positions,
+        (msg.header.stamp.sec, msg.header.stamp.nanosec),
+        msg.header.frame_id,
+        ignored,
+    )
 
 
 def joint_positions_from_msg(msg, joint_names):
@@ -205,8 +231,10 @@ def joint_positions_from_msg(msg, joint_names):
     positions = np.asarray(msg.position, dtype=float)[columns]
     bad = np.flatnonzero(~np.isfinite(positions))
     if bad.size:
-        raise ValueError(f"joint_states position[{columns[bad[0]]}] = {positions[bad[0]]} "
-                         f"({joint_names[bad[0]]!r})")
+        raise ValueError(
+            f"joint_states position[{columns[bad[0]]}] = {positions[bad[0]]} "
+            f"({joint_names[bad[0]]!r})"
+        )
     return positions
 
 
@@ -227,8 +255,15 @@ def to_joint_trajectory_cdr(stamp, frame_id, joint_names, samples):
     bytes
         CDR, identical in content to serializing :func:`to_joint_trajectory_msg`'s message.
     """
-    return encode_joint_trajectory(stamp, frame_id, joint_names, samples.times, samples.positions,
-                                   samples.velocities, samples.accelerations)
+    return encode_joint_trajectory(
+        stamp,
+        frame_id,
+        joint_names,
+        samples.times,
+        samples.positions,
+        samples.velocities,
+        samples.accelerations,
+    )
 
 
 def to_joint_trajectory_msg(stamp, frame_id, joint_names, samples):
@@ -243,10 +278,17 @@ def to_joint_trajectory_msg(stamp, frame_id, joint_names, samples):
     msg.joint_names = list(joint_names)
     sec, nanosec = split_seconds(samples.times)
     msg.points = [
-        JointTrajectoryPoint(positions=q, velocities=v, accelerations=a,
-                             time_from_start=Duration(sec=s, nanosec=ns))
-        for q, v, a, s, ns in zip(samples.positions.tolist(), samples.velocities.tolist(),
-                                  samples.accelerations.tolist(), sec.tolist(), nanosec.tolist())]
+        JointTrajectoryPoint(
+            positions=q, velocities=v, accelerations=a, time_from_start=Duration(sec=s, nanosec=ns)
+        )
+        for q, v, a, s, ns in zip(
+            samples.positions.tolist(),
+            samples.velocities.tolist(),
+            samples.accelerations.tolist(),
+            sec.tolist(),
+            nanosec.tolist(),
+        )
+    ]
     return msg
 
 
@@ -269,10 +311,14 @@ def diagnostic_array(stamp, name, level, message, values):
     -------
     diagnostic_msgs.msg.DiagnosticArray
     """
-    status = DiagnosticStatus(level=level, name=name, message=message, hardware_id='',
-                              values=[KeyValue(key=key, value=str(value)) for key, value in values.items()])
+    status = DiagnosticStatus(
+        level=level,
+        name=name,
+        message=message,
+        hardware_id='',
+        values=[KeyValue(key=key, value=str(value)) for key, value in values.items()],
+    )
     array = DiagnosticArray()
     array.header.stamp = stamp
     array.status = [status]
     return array
-

@@ -1,4 +1,5 @@
 """The Jazzy entry point shared by the project's console scripts (planner_node, bridge_node)."""
+
 import signal
 import threading
 
@@ -37,8 +38,10 @@ def spin_node(node_factory, logger_name, args=None):
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
-    previous = {number: signal.signal(number, lambda *_: stop.set())
-                for number in (signal.SIGINT, signal.SIGTERM)}
+    previous = {
+        number: signal.signal(number, lambda *_: stop.set())
+        for number in (signal.SIGINT, signal.SIGTERM)
+    }
     node = None
     try:
         node = node_factory()

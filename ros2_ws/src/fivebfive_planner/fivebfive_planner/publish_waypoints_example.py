@@ -8,6 +8,7 @@ It publishes four youBot waypoints on ``waypoints``, waits for the planner's sta
 ``/diagnostics`` and, when the plan was accepted, for the ``planned_trajectory``; exit status 0 when a
 trajectory arrived, 1 when the request was rejected or nothing came back within 10 s.
 """
+
 import sys
 import time
 
@@ -28,9 +29,12 @@ def taught_waypoints():
     msg = JointTrajectory()
     msg.joint_names = list(YOUBOT.joint_names)
     for seconds, offset in ((0, 0.0), (2, 0.3), (4, -0.2), (6, 0.1)):
-        msg.points.append(JointTrajectoryPoint(
-            positions=(middle + offset).tolist(),   # velocities/accelerations may stay empty
-            time_from_start=Duration(sec=seconds)))
+        msg.points.append(
+            JointTrajectoryPoint(
+                positions=(middle + offset).tolist(),  # velocities/accelerations may stay empty
+                time_from_start=Duration(sec=seconds),
+            )
+        )
     # header.stamp left zero: "start on receipt", as in ros2_control.
     return msg
 
@@ -38,7 +42,7 @@ def taught_waypoints():
 def main(args=None):
     rclpy.init(args=args)
     node = rclpy.create_node('waypoint_teacher')
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)   # as the planner's topics
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # as the planner's topics
     replies = {'status': None, 'trajectory': None}
 
     def on_status(msg):
@@ -60,7 +64,9 @@ def main(args=None):
 
         def answered():
             status = replies['status']
-            return status is not None and (status.level != DiagnosticStatus.OK or replies['trajectory'])
+            return status is not None and (
+                status.level != DiagnosticStatus.OK or replies['trajectory']
+            )
 
         while not answered() and time.monotonic() < deadline:
             rclpy.spin_once(node, timeout_sec=0.1)
@@ -73,9 +79,11 @@ def main(args=None):
             return 1
         last = trajectory.points[-1]
         print(f"planned: {status.message}")
-        print(f"received {len(trajectory.points)} points, the last at "
-              f"{last.time_from_start.sec + last.time_from_start.nanosec * 1e-9:.3f} s: "
-              f"{[round(q, 4) for q in last.positions]} rad")
+        print(
+            f"received {len(trajectory.points)} points, the last at "
+            f"{last.time_from_start.sec + last.time_from_start.nanosec * 1e-9:.3f} s: "
+            f"{[round(q, 4) for q in last.positions]} rad"
+        )
         return 0
     finally:
         node.destroy_node()

@@ -19,6 +19,7 @@ The format (``fivebfive_planner/data/default_waypoints.yaml`` is an example)::
 Angles are DH angles of :mod:`fivebfive_planner.core.kinematics` (the arm stretched horizontally at
 zero). Unknown keys are errors, so a typo never silently drops a setting.
 """
+
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -100,16 +101,24 @@ class _Document:
             self.root = loader.get_single_node()
         except yaml.MarkedYAMLError as error:
             mark = error.problem_mark or error.context_mark
-            raise WaypointFileError(source, None if mark is None else mark.line + 1, 'document',
-                                    f"not valid YAML: {error.problem}") from error
+            raise WaypointFileError(
+                source,
+                None if mark is None else mark.line + 1,
+                'document',
+                f"not valid YAML: {error.problem}",
+            ) from error
         except yaml.YAMLError as error:
-            raise WaypointFileError(source, None, 'document', f"not valid YAML: {error}") from error
+            raise WaypointFileError(
+                source, None, 'document', f"not valid YAML: {error}"
+            ) from error
         finally:
             loader.dispose()
         self._loader = yaml.SafeLoader('')
 
     def fail(self, node, field, problem):
-        raise WaypointFileError(self.source, None if node is None else node.start_mark.line + 1, field, problem)
+        raise WaypointFileError(
+            self.source, None if node is None else node.start_mark.line + 1, field, problem
+        )
 
     def scalar(self, node):
         """The Python value of a scalar node (YAML 1.1 core types, as ``yaml.safe_load`` gives)."""
@@ -118,7 +127,9 @@ class _Document:
     def mapping(self, node, field, allowed):
         """A mapping node as ``{key: value node}``; rejects other kinds, duplicate and unknown keys."""
         if not isinstance(node, yaml.MappingNode):
-            self.fail(node, field, f"must be a mapping with keys {list(allowed)}, got {self._kind(node)}")
+            self.fail(
+                node, field, f"must be a mapping with keys {list(allowed)}, got {self._kind(node)}"
+            )
         items = {}
         for key_node, value_node in node.value:
             key = self.scalar(key_node) if isinstance(key_node, yaml.ScalarNode) else None
@@ -126,8 +137,11 @@ class _Document:
             if key not in allowed:
                 self.fail(key_node, name, f"unknown key {key!r}; allowed keys are {list(allowed)}")
             if key in items:
-                self.fail(key_node, name, f"key {key!r} given twice (first on line "
-                                          f"{items[key].start_mark.line + 1})")
+                self.fail(
+                    key_node,
+                    name,
+                    f"key {key!r} given twice (first on line {items[key].start_mark.line + 1})",
+                )
             items[key] = value_node
         return items
 
@@ -155,11 +169,18 @@ class _Document:
 
     @staticmethod
     def _kind(node):
-        return {yaml.MappingNode: 'a mapping', yaml.SequenceNode: 'a list'}.get(type(node), 'a scalar')
+        return {yaml.MappingNode: 'a mapping', yaml.SequenceNode: 'a list'}.get(
+            type(node), 'a scalar'
+        )
 
 
-def parse_waypoints(text, source='<string>', joint_names=YOUBOT.joint_names,
-                    position_lower=YOUBOT.position_lower, position_upper=YOUBOT.position_upper):
+def parse_waypoints(
+    text,
+    source='<string>',
+    joint_names=YOUBOT.joint_names,
+    position_lower=YOUBOT.position_lower,
+    position_upper=YOUBOT.position_upper,
+):
     """Parse and validate the text of a waypoint file.
 
     Parameters
@@ -188,18 +209,25 @@ def parse_waypoints(text, source='<string>', joint_names=YOUBOT.joint_names,
     top = document.mapping(document.root, '', TOP_LEVEL_KEYS)
     for required in ('joint_names', 'waypoints'):
         if required not in top:
-            document.fail(document.root, required, "is missing (required keys: joint_names, waypoints)")
+            document.fail(
+                document.root, required, "is missing (required keys: joint_names, waypoints)"
+            )
     name = document.string(top['name'], 'name') if 'name' in top else Path(source).stem
     units = 'rad'
     if 'units' in top:
-        units = document.scalar(top['units']) if isinstance(top['units'], yaml.ScalarNode) else None
+        units = (
+            document.scalar(top['units']) if isinstance(top['units'], yaml.ScalarNode) else None
+        )
         if units not in UNITS:
             document.fail(top['units'], 'units', f"must be one of {list(UNITS)}, got {units!r}")
     order = _column_order(document, top['joint_names'], tuple(joint_names))
     waypoint_nodes = document.sequence(top['waypoints'], 'waypoints')
     if len(waypoint_nodes) < MIN_WAYPOINTS:
-        document.fail(top['waypoints'], 'waypoints',
-                      f"needs at least {MIN_WAYPOINTS} waypoints, got {len(waypoint_nodes)}")
+        document.fail(
+            top['waypoints'],
+            'waypoints',
+            f"needs at least {MIN_WAYPOINTS} waypoints, got {len(waypoint_nodes)}",
+        )
 
     dof = len(joint_names)
     positions = np.empty((len(waypoint_nodes), dof))
@@ -211,11 +239,17 @@ def parse_waypoints(text, source='<string>', joint_names=YOUBOT.joint_names,
             document.fail(node, f"{field}.positions", "is missing")
         values = document.sequence(items['positions'], f"{field}.positions")
         if len(values) != dof:
-            document.fail(items['positions'], f"{field}.positions",
-                          f"has {len(values)} values, expected {dof} (one per joint_names entry)")
-        positions[k, order] = [document.number(value, f"{field}.positions[{i}]")
-                               for i, value in enumerate(values)]
-        labels.append(document.string(items['name'], f"{field}.name") if 'name' in items else str(k))
+            document.fail(
+                items['positions'],
+                f"{field}.positions",
+                f"has {len(values)} values, expected {dof} (one per joint_names entry)",
+            )
+        positions[k, order] = [
+            document.number(value, f"{field}.positions[{i}]") for i, value in enumerate(values)
+        ]
+        labels.append(
+            document.string(items['name'], f"{field}.name") if 'name' in items else str(k)
+        )
         if 'time' in items:
             times.append(document.number(items['time'], f"{field}.time"))
             time_nodes.append((k, items['time']))
@@ -228,9 +262,12 @@ def parse_waypoints(text, source='<string>', joint_names=YOUBOT.joint_names,
         k, j = (int(i) for i in np.argwhere(outside)[0])
         column = order.index(j)
         scale = UNITS[units]
-        document.fail(waypoint_nodes[k], f"waypoints[{k}].positions[{column}]",
-                      f"{positions[k, j] / scale:.6g} {units} is outside the range "
-                      f"[{lower[j] / scale:.6g}, {upper[j] / scale:.6g}] {units} of {joint_names[j]!r}")
+        document.fail(
+            waypoint_nodes[k],
+            f"waypoints[{k}].positions[{column}]",
+            f"{positions[k, j] / scale:.6g} {units} is outside the range "
+            f"[{lower[j] / scale:.6g}, {upper[j] / scale:.6g}] {units} of {joint_names[j]!r}",
+        )
     return TaughtWaypoints(tuple(joint_names), times, positions, tuple(labels), name, source)
 
 
@@ -240,14 +277,22 @@ def _column_order(document, node, joint_names):
     names = [document.string(entry, f"joint_names[{i}]") for i, entry in enumerate(entries)]
     for i, joint in enumerate(names):
         if joint not in joint_names:
-            document.fail(entries[i], f"joint_names[{i}]",
-                          f"unknown joint {joint!r}; the arm's joints are {list(joint_names)}")
+            document.fail(
+                entries[i],
+                f"joint_names[{i}]",
+                f"unknown joint {joint!r}; the arm's joints are {list(joint_names)}",
+            )
         if joint in names[:i]:
-            document.fail(entries[i], f"joint_names[{i}]",
-                          f"{joint!r} repeats joint_names[{names.index(joint)}]")
+            document.fail(
+                entries[i],
+                f"joint_names[{i}]",
+                f"{joint!r} repeats joint_names[{names.index(joint)}]",
+            )
     missing = [joint for joint in joint_names if joint not in names]
     if missing:
-        document.fail(node, 'joint_names', f"is missing the joints {missing} (every joint exactly once)")
+        document.fail(
+            node, 'joint_names', f"is missing the joints {missing} (every joint exactly once)"
+        )
     return [joint_names.index(joint) for joint in names]
 
 
@@ -259,17 +304,26 @@ def _checked_times(document, times, time_nodes, waypoint_nodes):
     untimed = [k for k in range(len(waypoint_nodes)) if k not in timed]
     if untimed:
         k = untimed[0]
-        document.fail(waypoint_nodes[k], f"waypoints[{k}].time",
-                      f"is missing but waypoints[{time_nodes[0][0]}] has one: give time in every "
-                      "waypoint or in none")
+        document.fail(
+            waypoint_nodes[k],
+            f"waypoints[{k}].time",
+            f"is missing but waypoints[{time_nodes[0][0]}] has one: give time in every "
+            "waypoint or in none",
+        )
     if times[0] != 0.0:
-        document.fail(time_nodes[0][1], 'waypoints[0].time',
-                      f"must be 0 (the motion starts at the first waypoint), got {times[0]:g}")
+        document.fail(
+            time_nodes[0][1],
+            'waypoints[0].time',
+            f"must be 0 (the motion starts at the first waypoint), got {times[0]:g}",
+        )
     for (k, node), previous, current in zip(time_nodes[1:], times, times[1:]):
         if current <= previous:
-            document.fail(node, f"waypoints[{k}].time",
-                          f"{current:g} s is not after waypoints[{k - 1}].time = {previous:g} s "
-                          "(times must strictly increase)")
+            document.fail(
+                node,
+                f"waypoints[{k}].time",
+                f"{current:g} s is not after waypoints[{k - 1}].time = {previous:g} s "
+                "(times must strictly increase)",
+            )
     return np.array(times)
 
 

@@ -4,6 +4,7 @@ A thin adapter around :class:`fivebfive_sim_bridge.sim.YoubotSim`: message -> nu
 (:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages. A steady-clock timer advances the
 simulation one state period per tick and publishes the state after each.
 """
+
 import time
 import traceback
 from dataclasses import dataclass
@@ -11,9 +12,17 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.node_main import spin_node
+from fivebfive_planner.planner_node import COMMAND_QOS
 from geometry_msgs.msg import PointStamped
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
@@ -22,22 +31,35 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node_main import spin_node
-from fivebfive_planner.planner_node import COMMAND_QOS
-
-from .conversions import (accepted_diagnostics, clock_msg, joint_state_msg, point_stamped_msg,
-                          rejected_diagnostics, report_diagnostics, time_msg, trajectory_from_msg)
-from .sim import (DEFAULT_START_TOLERANCE, DEFAULT_START_VELOCITY_TOLERANCE, DEFAULT_TIME_STEP, YoubotSim,
-                  default_urdf_path)
+from .conversions import (
+    accepted_diagnostics,
+    clock_msg,
+    joint_state_msg,
+    point_stamped_msg,
+    rejected_diagnostics,
+    report_diagnostics,
+    time_msg,
+    trajectory_from_msg,
+)
+from .sim import (
+    DEFAULT_START_TOLERANCE,
+    DEFAULT_START_VELOCITY_TOLERANCE,
+    DEFAULT_TIME_STEP,
+    YoubotSim,
+    default_urdf_path,
+)
 
 # Commands (planned_trajectory) use the planner's COMMAND_QOS: reliable, keep last 10, volatile.
 # State streams: reliable so that reliable subscribers (robot_state_publisher, recorders) can connect;
 # best-effort subscribers (sensor-data QoS, like the planner's) are compatible too.
 STATE_QOS = COMMAND_QOS
 # /clock: only the newest time matters.
-CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
 DIAGNOSTICS_QOS = COMMAND_QOS
 # One trajectory message's cost is bounded by these (defaults: the planner's largest plan, max_samples
 # 100 000 points, fits; an hour is far beyond any single motion of the arm).
@@ -70,11 +92,13 @@ class BridgeSettings:
 def _descriptor(description, kind, read_only=False, float_range=None, integer_range=None):
     descriptor = ParameterDescriptor(description=description, type=kind, read_only=read_only)
     if float_range is not None:
-        descriptor.floating_point_range = [FloatingPointRange(from_value=float_range[0],
-                                                              to_value=float_range[1], step=0.0)]
+        descriptor.floating_point_range = [
+            FloatingPointRange(from_value=float_range[0], to_value=float_range[1], step=0.0)
+        ]
     if integer_range is not None:
-        descriptor.integer_range = [IntegerRange(from_value=integer_range[0], to_value=integer_range[1],
-                                                 step=1)]
+        descriptor.integer_range = [
+            IntegerRange(from_value=integer_range[0], to_value=integer_range[1], step=1)
+        ]
     return descriptor
 
 
@@ -82,78 +106,162 @@ def _parameter_declarations():
     """``(name, default, descriptor)`` of every parameter."""
     double, string = ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_STRING
     return [
-        ('urdf_path', str(default_urdf_path()), _descriptor(
-            "The arm's URDF (default: the package's youbot_arm.urdf).", string, read_only=True)),
-        ('time_step', DEFAULT_TIME_STEP, _descriptor(
-            "Physics and control step (s).", double, read_only=True, float_range=(1e-4, 1e-2))),
-        ('real_time_factor', 1.0, _descriptor(
-            "Simulated seconds per wall-clock second; 0 runs as fast as possible.", double,
-            float_range=(0.0, 100.0))),
-        ('state_rate', 100.0, _descriptor(
-            "joint_states, tool_position (and /clock) per simulated second (Hz); at most 1 / time_step.",
-            double, read_only=True, float_range=(1.0, 1000.0))),
-        ('initial_positions', YOUBOT.candle_positions.tolist(), _descriptor(
-            "Start pose: DH joint angles (rad), in arm_joint_1..5 order (default: the candle pose).",
-            ParameterType.PARAMETER_DOUBLE_ARRAY, read_only=True)),
-        ('publish_clock', False, _descriptor(
-            "Publish the simulated time on /clock and stamp every message with it.",
-            ParameterType.PARAMETER_BOOL, read_only=True)),
-        ('frame_id', 'arm_base', _descriptor(
-            "Frame of tool_position (the arm's base).", string, read_only=True)),
-        ('start_tolerance', DEFAULT_START_TOLERANCE, _descriptor(
-            "A trajectory's first point (at any time_from_start) must be this close (rad) to the "
-            "commanded position.", double, float_range=(1e-6, 1.0))),
-        ('start_velocity_tolerance', DEFAULT_START_VELOCITY_TOLERANCE, _descriptor(
-            "...and this close (rad/s) to the commanded velocity; also the largest final velocity.",
-            double, float_range=(1e-6, 10.0))),
-        ('max_points', DEFAULT_MAX_POINTS, _descriptor(
-            "Largest number of points a planned_trajectory may hold.", ParameterType.PARAMETER_INTEGER,
-            integer_range=(1, 10_000_000))),
-        ('max_duration', DEFAULT_MAX_DURATION, _descriptor(
-            "Latest time_from_start (s) a planned_trajectory may reach, and farthest (s of simulated "
-            "time) its header.stamp may lie ahead.", double,
-            float_range=(0.001, 1e6))),
+        (
+            'urdf_path',
+            str(default_urdf_path()),
+            _descriptor(
+                "The arm's URDF (default: the package's youbot_arm.urdf).", string, read_only=True
+            ),
+        ),
+        (
+            'time_step',
+            DEFAULT_TIME_STEP,
+            _descriptor(
+                "Physics and control step (s).", double, read_only=True, float_range=(1e-4, 1e-2)
+            ),
+        ),
+        (
+            'real_time_factor',
+            1.0,
+            _descriptor(
+                "Simulated seconds per wall-clock second; 0 runs as fast as possible.",
+                double,
+                float_range=(0.0, 100.0),
+            ),
+        ),
+        (
+            'state_rate',
+            100.0,
+            _descriptor(
+                "joint_states, tool_position (and /clock) per simulated second (Hz); at most 1 / time_step.",
+                double,
+                read_only=True,
+                float_range=(1.0, 1000.0),
+            ),
+        ),
+        (
+            'initial_positions',
+            YOUBOT.candle_positions.tolist(),
+            _descriptor(
+                "Start pose: DH joint angles (rad), in arm_joint_1..5 order (default: the candle pose).",
+                ParameterType.PARAMETER_DOUBLE_ARRAY,
+                read_only=True,
+            ),
+        ),
+        (
+            'publish_clock',
+            False,
+            _descriptor(
+                "Publish the simulated time on /clock and stamp every message with it.",
+                ParameterType.PARAMETER_BOOL,
+                read_only=True,
+            ),
+        ),
+        (
+            'frame_id',
+            'arm_base',
+            _descriptor("Frame of tool_position (the arm's base).", string, read_only=True),
+        ),
+        (
+            'start_tolerance',
+            DEFAULT_START_TOLERANCE,
+            _descriptor(
+                "A trajectory's first point (at any time_from_start) must be this close (rad) to the "
+                "commanded position.",
+                double,
+                float_range=(1e-6, 1.0),
+            ),
+        ),
+        (
+            'start_velocity_tolerance',
+            DEFAULT_START_VELOCITY_TOLERANCE,
+            _descriptor(
+                "...and this close (rad/s) to the commanded velocity; also the largest final velocity.",
+                double,
+                float_range=(1e-6, 10.0),
+            ),
+        ),
+        (
+            'max_points',
+            DEFAULT_MAX_POINTS,
+            _descriptor(
+                "Largest number of points a planned_trajectory may hold.",
+                ParameterType.PARAMETER_INTEGER,
+                integer_range=(1, 10_000_000),
+            ),
+        ),
+        (
+            'max_duration',
+            DEFAULT_MAX_DURATION,
+            _descriptor(
+                "Latest time_from_start (s) a planned_trajectory may reach, and farthest (s of simulated "
+                "time) its header.stamp may lie ahead.",
+                double,
+                float_range=(0.001, 1e6),
+            ),
+        ),
     ]
 
 
 def settings_from_parameters(values):
     """Validate parameter values; raise InvalidParameterValueException naming the first bad one."""
+
     def invalid(name, reason):
         return InvalidParameterValueException(name, values[name], reason)
 
     rate, step = float(values['state_rate']), float(values['time_step'])
     if rate * step > 1.0 + 1e-9:
-        raise invalid('state_rate', f"at most 1 / time_step = {1 / step:g} Hz (one state per step)")
+        raise invalid(
+            'state_rate', f"at most 1 / time_step = {1 / step:g} Hz (one state per step)"
+        )
     factor = float(values['real_time_factor'])
     if not (np.isfinite(factor) and factor >= 0):
         raise invalid('real_time_factor', "must be finite and >= 0")
     positions = tuple(float(v) for v in values['initial_positions'])
     if len(positions) != len(YOUBOT.joint_names):
-        raise invalid('initial_positions', f"needs {len(YOUBOT.joint_names)} values, got {len(positions)}")
+        raise invalid(
+            'initial_positions', f"needs {len(YOUBOT.joint_names)} values, got {len(positions)}"
+        )
     for name in ('start_tolerance', 'start_velocity_tolerance', 'max_duration'):
         if not (np.isfinite(float(values[name])) and float(values[name]) > 0):
             raise invalid(name, "must be finite and > 0")
     if int(values['max_points']) < 1:
         raise invalid('max_points', "must be >= 1")
-    return BridgeSettings(str(values['urdf_path']), step, factor, rate, positions,
-                          bool(values['publish_clock']), str(values['frame_id']),
-                          float(values['start_tolerance']), float(values['start_velocity_tolerance']),
-                          int(values['max_points']), float(values['max_duration']))
+    return BridgeSettings(
+        str(values['urdf_path']),
+        step,
+        factor,
+        rate,
+        positions,
+        bool(values['publish_clock']),
+        str(values['frame_id']),
+        float(values['start_tolerance']),
+        float(values['start_velocity_tolerance']),
+        int(values['max_points']),
+        float(values['max_duration']),
+    )
 
 
 def _make_sim(settings):
     """The simulator for ``settings``; a bad URDF or start pose raises InvalidParameterValueException."""
     try:
-        sim = YoubotSim(settings.urdf_path, settings.time_step, start_tolerance=settings.start_tolerance,
-                        start_velocity_tolerance=settings.start_velocity_tolerance)
+        sim = YoubotSim(
+            settings.urdf_path,
+            settings.time_step,
+            start_tolerance=settings.start_tolerance,
+            start_velocity_tolerance=settings.start_velocity_tolerance,
+        )
     except (ValueError, OSError) as error:
-        raise InvalidParameterValueException('urdf_path', settings.urdf_path, str(error)) from error
+        raise InvalidParameterValueException(
+            'urdf_path', settings.urdf_path, str(error)
+        ) from error
     try:
         sim.reset(settings.initial_positions)
     except ValueError as error:
         sim.close()
-        raise InvalidParameterValueException('initial_positions', list(settings.initial_positions),
-                                             str(error)) from error
+        raise InvalidParameterValueException(
+            'initial_positions', list(settings.initial_positions), str(error)
+        ) from error
     return sim
 
 
@@ -206,10 +314,17 @@ class SimBridgeNode(Node):
         self._status_prefix = self.get_name()
         self._joint_state_publisher = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         self._tool_publisher = self.create_publisher(PointStamped, 'tool_position', STATE_QOS)
-        self._diagnostics_publisher = self.create_publisher(DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS)
-        self._clock_publisher = (self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-                                 if settings.publish_clock else None)
-        self.create_subscription(JointTrajectory, 'planned_trajectory', self._on_trajectory, COMMAND_QOS)
+        self._diagnostics_publisher = self.create_publisher(
+            DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS
+        )
+        self._clock_publisher = (
+            self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+            if settings.publish_clock
+            else None
+        )
+        self.create_subscription(
+            JointTrajectory, 'planned_trajectory', self._on_trajectory, COMMAND_QOS
+        )
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
         self._wall_start = None
@@ -219,7 +334,8 @@ class SimBridgeNode(Node):
         self.get_logger().info(
             f"ready: {settings.urdf_path}, step {settings.time_step} s, real-time factor "
             f"{settings.real_time_factor}, {self.resolve_topic_name('planned_trajectory')} -> "
-            f"{self.resolve_topic_name('joint_states')}")
+            f"{self.resolve_topic_name('joint_states')}"
+        )
 
     # -- parameters ------------------------------------------------------------------------------
     def _parameter_values(self, changes=()):
@@ -267,7 +383,9 @@ class SimBridgeNode(Node):
         settings = self._settings
         state_period = settings.steps_per_state * settings.time_step
         # Fast mode: a zero period fires on every executor turn, still serving subscriptions between.
-        period = 0.0 if settings.real_time_factor == 0 else state_period / settings.real_time_factor
+        period = (
+            0.0 if settings.real_time_factor == 0 else state_period / settings.real_time_factor
+        )
         self._wall_start = None
         self._timer = self.create_timer(period, self._on_tick, clock=self._steady)
 
@@ -318,21 +436,28 @@ class SimBridgeNode(Node):
             raise ValueError(
                 f"header.stamp = {start:.9f} s cannot be honoured in fast mode (real_time_factor 0) without "
                 "publish_clock: simulated time does not follow the node's clock (send a zero stamp to start "
-                "on receipt)")
+                "on receipt)"
+            )
         now = now_ns * 1e-9
         # Simulated seconds from now to the trajectory's t = 0 (integer nanoseconds: stamps are ~1e9 s).
         lead = (stamp.sec * 1_000_000_000 + stamp.nanosec - now_ns) * 1e-9 * sim_per_second
         state_period = settings.steps_per_state * settings.time_step
         if lead + duration < 0:
-            raise ValueError(f"header.stamp = {start:.9f} s plus the trajectory's {duration:.6g} s is before "
-                             f"now ({now:.9f} s): the whole trajectory is over")
+            raise ValueError(
+                f"header.stamp = {start:.9f} s plus the trajectory's {duration:.6g} s is before "
+                f"now ({now:.9f} s): the whole trajectory is over"
+            )
         if lead < -state_period:
-            raise ValueError(f"header.stamp = {start:.9f} s is {-lead:.6g} s before now ({now:.9f} s), more "
-                             f"than one state period ({state_period:g} s): starting in the middle of the "
-                             "trajectory would be a jump")
+            raise ValueError(
+                f"header.stamp = {start:.9f} s is {-lead:.6g} s before now ({now:.9f} s), more "
+                f"than one state period ({state_period:g} s): starting in the middle of the "
+                "trajectory would be a jump"
+            )
         if lead > settings.max_duration:
-            raise ValueError(f"header.stamp = {start:.9f} s is {lead:.6g} s after now ({now:.9f} s), beyond "
-                             f"max_duration = {settings.max_duration:g} s")
+            raise ValueError(
+                f"header.stamp = {start:.9f} s is {lead:.6g} s after now ({now:.9f} s), beyond "
+                f"max_duration = {settings.max_duration:g} s"
+            )
         return sim_now + max(lead, 0.0)
 
     def _publish_state(self):
@@ -341,41 +466,54 @@ class SimBridgeNode(Node):
             self._clock_publisher.publish(clock_msg(stamp))
         states = self._sim.joint_states()
         self._joint_state_publisher.publish(joint_state_msg(stamp, self._sim.joint_names, *states))
-        self._tool_publisher.publish(point_stamped_msg(stamp, self._settings.frame_id, self._sim.tool_position()))
+        self._tool_publisher.publish(
+            point_stamped_msg(stamp, self._settings.frame_id, self._sim.tool_position())
+        )
 
     def _publish_reports(self):
         for report in self._sim.take_reports():
             self._diagnostics_publisher.publish(
-                report_diagnostics(self._stamp(), f"{self._status_prefix}: execution", report))
+                report_diagnostics(self._stamp(), f"{self._status_prefix}: execution", report)
+            )
             state = 'completed' if report.completed else 'preempted'
             self.get_logger().info(
                 f"trajectory {state} after {report.duration:.3f} s, RMS error "
-                f"{np.array2string(report.rms_error, precision=6)} rad")
+                f"{np.array2string(report.rms_error, precision=6)} rad"
+            )
 
     # -- commands --------------------------------------------------------------------------------
     def _on_trajectory(self, msg):
         name = f"{self._status_prefix}: trajectory"
         settings = self._settings
         try:
-            samples = trajectory_from_msg(msg, self._sim.joint_names, settings.max_points, settings.max_duration)
+            samples = trajectory_from_msg(
+                msg, self._sim.joint_names, settings.max_points, settings.max_duration
+            )
             start_time = self._start_time(msg.header.stamp, float(samples.times[-1]))
             self._sim.follow(*samples, start_time=start_time)
         except ValueError as error:
-            self._diagnostics_publisher.publish(rejected_diagnostics(self._stamp(), name, str(error)))
+            self._diagnostics_publisher.publish(
+                rejected_diagnostics(self._stamp(), name, str(error))
+            )
             self.get_logger().warning(f"rejected planned_trajectory: {error}")
             return
         except Exception as error:  # noqa: BLE001 - a bug must not take the node down with it
             # follow() changes nothing before it accepts, so the running trajectory carries on.
-            self.get_logger().error(f"internal error on planned_trajectory:\n{traceback.format_exc()}")
+            self.get_logger().error(
+                f"internal error on planned_trajectory:\n{traceback.format_exc()}"
+            )
             reason = f"internal error: {type(error).__name__}: {error}"
             self._diagnostics_publisher.publish(rejected_diagnostics(self._stamp(), name, reason))
             return
         self._publish_reports()
         duration = float(samples.times[-1])
         self._diagnostics_publisher.publish(
-            accepted_diagnostics(self._stamp(), name, len(samples.times), duration))
-        self.get_logger().info(f"executing {len(samples.times)} points over {duration:.3f} s from simulated "
-                               f"time {start_time:.3f} s")
+            accepted_diagnostics(self._stamp(), name, len(samples.times), duration)
+        )
+        self.get_logger().info(
+            f"executing {len(samples.times)} points over {duration:.3f} s from simulated "
+            f"time {start_time:.3f} s"
+        )
 
     def destroy_node(self):
         """Release the physics server with the node."""
@@ -409,12 +547,11 @@ def measure_real_time_factor(sim_duration=5.0, domain_id=None):
         When the client does not connect, the bridge rejects the motion or does not start or finish it
         within ``30 + 10 * sim_duration`` s of wall time.
     """
+    from fivebfive_planner.conversions import to_joint_trajectory_msg
+    from fivebfive_planner.core import Samples
     from rclpy.context import Context
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-
-    from fivebfive_planner.conversions import to_joint_trajectory_msg
-    from fivebfive_planner.core import Samples
 
     from .sim import benchmark_motion
 
@@ -423,17 +560,24 @@ def measure_real_time_factor(sim_duration=5.0, domain_id=None):
     rclpy.init(context=context, domain_id=domain_id)
     nodes = []
     try:
-        bridge = SimBridgeNode(context=context, parameter_overrides=[Parameter('real_time_factor', value=0.0)])
+        bridge = SimBridgeNode(
+            context=context, parameter_overrides=[Parameter('real_time_factor', value=0.0)]
+        )
         client = rclpy.create_node('bridge_benchmark_client', context=context)
         nodes = [bridge, client]
         reports, rejections, states = [], [], []
 
         def on_diagnostics(msg):
             reports.extend(s for s in msg.status if s.name.endswith(': execution'))
-            rejections.extend(s.message for s in msg.status
-                              if s.name.endswith(': trajectory') and s.level == DiagnosticStatus.ERROR)
+            rejections.extend(
+                s.message
+                for s in msg.status
+                if s.name.endswith(': trajectory') and s.level == DiagnosticStatus.ERROR
+            )
 
-        client.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, DIAGNOSTICS_QOS)
+        client.create_subscription(
+            DiagnosticArray, '/diagnostics', on_diagnostics, DIAGNOSTICS_QOS
+        )
         client.create_subscription(JointState, 'joint_states', states.append, STATE_QOS)
         publisher = client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
         executor = SingleThreadedExecutor(context=context)

@@ -7,18 +7,18 @@ joint order. The joint-name and point-field rules are the planner's
 in none, and a message may hold at most ``max_points`` points lasting at most ``max_duration``.
 Trajectory messages for clients are the planner's ``to_joint_trajectory_msg``.
 """
+
 from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
+from fivebfive_planner.cdr import split_seconds
+from fivebfive_planner.conversions import diagnostic_array, joint_order, stacked_point_field
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
-
-from fivebfive_planner.cdr import split_seconds
-from fivebfive_planner.conversions import diagnostic_array, joint_order, stacked_point_field
 
 
 class TrajectorySamples(NamedTuple):
@@ -43,18 +43,24 @@ def _times(points, max_duration):
     """``time_from_start`` of every point (s): >= 0, strictly increasing, the last <= ``max_duration``."""
     count = len(points)
     sec = np.fromiter((point.time_from_start.sec for point in points), dtype=np.int64, count=count)
-    nanosec = np.fromiter((point.time_from_start.nanosec for point in points), dtype=np.int64, count=count)
+    nanosec = np.fromiter(
+        (point.time_from_start.nanosec for point in points), dtype=np.int64, count=count
+    )
     times = sec + nanosec * 1e-9
     if times[0] < 0:
         raise ValueError(f"points[0].time_from_start = {float(times[0])} s is negative")
     steps = np.diff(times)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0)) + 1
-        raise ValueError(f"points[{i}].time_from_start = {float(times[i])} s is not after "
-                         f"points[{i - 1}].time_from_start = {float(times[i - 1])} s")
+        raise ValueError(
+            f"points[{i}].time_from_start = {float(times[i])} s is not after "
+            f"points[{i - 1}].time_from_start = {float(times[i - 1])} s"
+        )
     if times[-1] > max_duration:
-        raise ValueError(f"points[{count - 1}].time_from_start = {float(times[-1])} s is beyond "
-                         f"max_duration = {max_duration} s")
+        raise ValueError(
+            f"points[{count - 1}].time_from_start = {float(times[-1])} s is beyond "
+            f"max_duration = {max_duration} s"
+        )
     return times
 
 
@@ -64,8 +70,10 @@ def _every_point_or_none(points, field, dof):
     if values is not None:
         empty = next((i for i, point in enumerate(points) if not len(getattr(point, field))), None)
         if empty is not None:
-            raise ValueError(f"points[{empty}].{field} is empty but other points give {dof} values: "
-                             f"give {field} in every point or in none")
+            raise ValueError(
+                f"points[{empty}].{field} is empty but other points give {dof} values: "
+                f"give {field} in every point or in none"
+            )
     return values
 
 
@@ -102,16 +110,27 @@ def trajectory_from_msg(msg, joint_names, max_points, max_duration):
     times = _times(points, max_duration)
     dof = len(order)
     positions = stacked_point_field(points, 'positions', dof, allow_empty=False)
-    velocities, accelerations = (_every_point_or_none(points, field, dof)
-                                 for field in ('velocities', 'accelerations'))
-    return TrajectorySamples(times, *(None if values is None else values[:, order]
-                                      for values in (positions, velocities, accelerations)))
+    velocities, accelerations = (
+        _every_point_or_none(points, field, dof) for field in ('velocities', 'accelerations')
+    )
+    return TrajectorySamples(
+        times,
+        *(
+            None if values is None else values[:, order]
+            for values in (positions, velocities, accelerations)
+        ),
+    )
 
 
 def joint_state_msg(stamp, joint_names, positions, velocities, efforts):
     """``sensor_msgs/JointState`` from arrays of shape (dof,): rad, rad/s, N m."""
-    return JointState(header=_header(stamp, ''), name=list(joint_names), position=positions.tolist(),
-                      velocity=velocities.tolist(), effort=efforts.tolist())
+    return JointState(
+        header=_header(stamp, ''),
+        name=list(joint_names),
+        position=positions.tolist(),
+        velocity=velocities.tolist(),
+        effort=efforts.tolist(),
+    )
 
 
 def point_stamped_msg(stamp, frame_id, position):
@@ -138,39 +157,67 @@ def report_diagnostics(stamp, name, report):
     ``peak_effort`` (N m), ``effort_squared_integral`` (N^2 m^2 s) and ``saturated_steps``.
     """
     values = {'completed': str(report.completed), 'duration': repr(report.duration)}
-    for quantity in ('rms_error', 'max_error', 'final_error', 'peak_effort', 'effort_squared_integral',
-                     'saturated_steps'):
+    for quantity in (
+        'rms_error',
+        'max_error',
+        'final_error',
+        'peak_effort',
+        'effort_squared_integral',
+        'saturated_steps',
+    ):
         array = getattr(report, quantity)
-        values.update((f'{quantity}.{joint}', repr(value)) for joint, value in zip(report.joint_names,
-                                                                                  array.tolist()))
+        values.update(
+            (f'{quantity}.{joint}', repr(value))
+            for joint, value in zip(report.joint_names, array.tolist())
+        )
     if report.completed:
-        level, message = DiagnosticStatus.OK, (
-            f"trajectory completed in {report.duration:.3f} s, worst RMS tracking error "
-            f"{float(report.rms_error.max()):.2e} rad")
+        level, message = (
+            DiagnosticStatus.OK,
+            (
+                f"trajectory completed in {report.duration:.3f} s, worst RMS tracking error "
+                f"{float(report.rms_error.max()):.2e} rad"
+            ),
+        )
     else:
-        level, message = DiagnosticStatus.WARN, f"trajectory preempted after {report.duration:.3f} s"
+        level, message = (
+            DiagnosticStatus.WARN,
+            f"trajectory preempted after {report.duration:.3f} s",
+        )
     return diagnostic_array(stamp, name, level, message, values)
 
 
 def report_from_diagnostics(status):
     """The per-joint figures of a :func:`report_diagnostics` status as ``{quantity: ndarray}``, plus
-    ``completed`` (bool) and ``duration`` (float) -- for clients and tests."""
+    ``completed`` (bool) and ``duration`` (float) -- for clients and tests.
+    """
     values = {item.key: item.value for item in status.values}
     figures = {'completed': values['completed'] == 'True', 'duration': float(values['duration'])}
     joints = [key.split('.', 1)[1] for key in values if key.startswith('rms_error.')]
-    for quantity in ('rms_error', 'max_error', 'final_error', 'peak_effort', 'effort_squared_integral',
-                     'saturated_steps'):
+    for quantity in (
+        'rms_error',
+        'max_error',
+        'final_error',
+        'peak_effort',
+        'effort_squared_integral',
+        'saturated_steps',
+    ):
         figures[quantity] = np.array([float(values[f'{quantity}.{joint}']) for joint in joints])
     return figures
 
 
 def accepted_diagnostics(stamp, name, point_count, duration):
     """``/diagnostics`` OK entry: a trajectory was accepted and started."""
-    return diagnostic_array(stamp, name, DiagnosticStatus.OK,
-                            f"executing trajectory of {point_count} points, {duration:.3f} s",
-                            {'points': str(point_count), 'duration': repr(duration)})
+    return diagnostic_array(
+        stamp,
+        name,
+        DiagnosticStatus.OK,
+        f"executing trajectory of {point_count} points, {duration:.3f} s",
+        {'points': str(point_count), 'duration': repr(duration)},
+    )
 
 
 def rejected_diagnostics(stamp, name, reason):
     """``/diagnostics`` ERROR entry: a trajectory was rejected, with the reason."""
-    return diagnostic_array(stamp, name, DiagnosticStatus.ERROR, f"rejected: {reason}", {'reason': reason})
+    return diagnostic_array(
+        stamp, name, DiagnosticStatus.ERROR, f"rejected: {reason}", {'reason': reason}
+    )

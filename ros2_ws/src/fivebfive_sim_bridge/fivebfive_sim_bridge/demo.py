@@ -22,6 +22,7 @@ Usage::
 
 (``fivebfive_demo`` is the same entry point as a console script.)
 """
+
 import argparse
 import json
 import os
@@ -36,6 +37,25 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from fivebfive_planner.cdr import split_seconds
+from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg
+from fivebfive_planner.core import (
+    Limits,
+    PlanningError,
+    metrics,
+    plan_5b5,
+    plan_353,
+    plan_bspline,
+    plan_minjerk,
+)
+from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_planner.planner_node import COMMAND_QOS
+from fivebfive_planner.waypoints_yaml import (
+    TaughtWaypoints,
+    WaypointFileError,
+    default_waypoints_path,
+    load_waypoints,
+)
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.context import Context
@@ -46,13 +66,6 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
-
-from fivebfive_planner.cdr import split_seconds
-from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg
-from fivebfive_planner.core import Limits, PlanningError, metrics, plan_353, plan_5b5, plan_bspline, plan_minjerk
-from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
-from fivebfive_planner.planner_node import COMMAND_QOS
-from fivebfive_planner.waypoints_yaml import TaughtWaypoints, WaypointFileError, default_waypoints_path, load_waypoints
 
 from . import plots
 
@@ -98,7 +111,11 @@ class Method:
 
     def parameters(self):
         """The planner node's parameters for this method, name -> value."""
-        return {'method': self.planner, 'nurbs_degree': self.nurbs_degree, 'optimize': self.optimize}
+        return {
+            'method': self.planner,
+            'nurbs_degree': self.nurbs_degree,
+            'optimize': self.optimize,
+        }
 
     def plan(self, times, positions, limits=LIMITS):
         """The core's plan with the planner node's settings: a Trajectory (see the planners' docs).
@@ -110,23 +127,32 @@ class Method:
         """
         try:
             if self.planner == '5b5':
-                return plan_5b5(times, positions, degree=self.nurbs_degree, limits=limits,
-                                optimize=None if self.optimize == 'none' else self.optimize)
+                return plan_5b5(
+                    times,
+                    positions,
+                    degree=self.nurbs_degree,
+                    limits=limits,
+                    optimize=None if self.optimize == 'none' else self.optimize,
+                )
             return _BASELINES[self.planner](times, positions, limits=limits)
         except (ValueError, PlanningError) as error:
-            raise DemoError(f"{self.label} cannot plan these waypoints: {error} "
-                            "(leave it out with --methods)") from error
+            raise DemoError(
+                f"{self.label} cannot plan these waypoints: {error} (leave it out with --methods)"
+            ) from error
 
 
 _BASELINES = {'353': plan_353, 'bspline': plan_bspline, 'minjerk': plan_minjerk}
-METHODS = {method.key: method for method in (
-    Method('5b5', '5-B-5', '5b5'),
-    Method('5b5-opt5', '5-B-5 opt. (quintic)', '5b5', nurbs_degree=5, optimize='jerk'),
-    Method('5b5-opt3', '5-B-5 opt. (cubic)', '5b5', nurbs_degree=3, optimize='jerk'),
-    Method('353', '3-5-3', '353'),
-    Method('bspline', 'B-spline', 'bspline'),
-    Method('minjerk', 'min-jerk (bound)', 'minjerk'),
-)}
+METHODS = {
+    method.key: method
+    for method in (
+        Method('5b5', '5-B-5', '5b5'),
+        Method('5b5-opt5', '5-B-5 opt. (quintic)', '5b5', nurbs_degree=5, optimize='jerk'),
+        Method('5b5-opt3', '5-B-5 opt. (cubic)', '5b5', nurbs_degree=3, optimize='jerk'),
+        Method('353', '3-5-3', '353'),
+        Method('bspline', 'B-spline', 'bspline'),
+        Method('minjerk', 'min-jerk (bound)', 'minjerk'),
+    )
+}
 QUICK_METHODS = ('5b5', '353')
 BOUND = METHODS['minjerk']
 
@@ -153,8 +179,10 @@ def common_times(taught, methods, limits=LIMITS):
     assigned = taught.times is None
     times = limits.assign_times(taught.positions) if assigned else taught.times
     # The exact stretch at which each method meets its tightest limit (the planners' own rule).
-    needed = {method.key: float(limits.scale_factor(method.plan(times, taught.positions, limits=None)))
-              for method in methods}
+    needed = {
+        method.key: float(limits.scale_factor(method.plan(times, taught.positions, limits=None)))
+        for method in methods
+    }
     stretch = max(needed.values()) if assigned else max(1.0, max(needed.values()))
     if stretch != 1.0:
         stretch *= 1.0 + TIME_SCALE_MARGIN
@@ -190,7 +218,9 @@ def smoothness(trajectory, times, positions, bound_jerk):
         peak_acceleration_max=max(figures['peak_acceleration']),
         peak_jerk_max=max(figures['peak_jerk']),
         jerk_ratio_to_minjerk=figures['jerk_squared_integral'] / bound_jerk,
-        limit_fraction={kind: float(np.max(fractions)) for kind, fractions in usage._asdict().items()},
+        limit_fraction={
+            kind: float(np.max(fractions)) for kind, fractions in usage._asdict().items()
+        },
     )
     return figures
 
@@ -206,21 +236,23 @@ def timed_plan(method, times, positions):
 
 
 # -- the simulated experiment -------------------------------------------------------------------------
-STARTUP_TIMEOUT = 60.0       # s of wall time for both child processes to come up on a loaded machine
-REPLY_TIMEOUT = 30.0         # s for a plan, a parameter change or a bridge decision
+STARTUP_TIMEOUT = 60.0  # s of wall time for both child processes to come up on a loaded machine
+REPLY_TIMEOUT = 30.0  # s for a plan, a parameter change or a bridge decision
 # Wall seconds allowed per simulated second of execution, beyond REPLY_TIMEOUT (fast mode runs ~10x).
 EXECUTION_SLOWDOWN = 2.0
-STOP_TIMEOUT = 5.0           # s a child gets to exit after SIGINT, then after SIGTERM
-AT_START_TOLERANCE = 1e-6    # rad: a plan that ends this close to the first waypoint needs no return move
+STOP_TIMEOUT = 5.0  # s a child gets to exit after SIGINT, then after SIGTERM
+AT_START_TOLERANCE = (
+    1e-6  # rad: a plan that ends this close to the first waypoint needs no return move
+)
 # The bridge refuses a jump of more than this (its default start_velocity_tolerance, rad/s) ...
 BRIDGE_VELOCITY_TOLERANCE = 0.05
 # ... so for a plan that starts or stops moving (the B-spline) it is raised to this multiple of the jump.
 VELOCITY_TOLERANCE_HEADROOM = 1.25
 RETURN_SAMPLE_PERIOD = 0.01  # s
-SETTLE_TIME = 0.5            # s of simulated time recorded after a motion ends
-HANDSHAKE_HOLD = 0.2         # s: the hold at the first waypoint that proves planner -> bridge works
-HANDSHAKE_RETRY = 3.0        # s before the hold is requested again
-SAMPLE_PERIOD = 0.01         # s: the planner's sample_period, the bridge interpolates between samples
+SETTLE_TIME = 0.5  # s of simulated time recorded after a motion ends
+HANDSHAKE_HOLD = 0.2  # s: the hold at the first waypoint that proves planner -> bridge works
+HANDSHAKE_RETRY = 3.0  # s before the hold is requested again
+SAMPLE_PERIOD = 0.01  # s: the planner's sample_period, the bridge interpolates between samples
 PLANNER_NODE, BRIDGE_NODE = 'fivebfive_planner', 'fivebfive_sim_bridge'
 LOG_TAIL_LINES = 15
 
@@ -243,9 +275,11 @@ class ChildProcesses:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log = open(self.log_dir / f"{name}.log", 'wb')
         try:
-            process = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+            process = subprocess.Popen(
+                command, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+            )
         finally:
-            log.close()   # the child holds its own copy
+            log.close()  # the child holds its own copy
         self._children[name] = process
         return process
 
@@ -253,8 +287,10 @@ class ChildProcesses:
         """Raise DemoError, with the end of its log, if a child has exited."""
         for name, process in self._children.items():
             if process.poll() is not None:
-                raise DemoError(f"the {name} process exited with status {process.returncode}:\n"
-                                f"{self.log_tail(name)}")
+                raise DemoError(
+                    f"the {name} process exited with status {process.returncode}:\n"
+                    f"{self.log_tail(name)}"
+                )
 
     def log_tail(self, name):
         path = self.log_dir / f"{name}.log"
@@ -263,7 +299,11 @@ class ChildProcesses:
 
     def close(self):
         running = [process for process in self._children.values() if process.poll() is None]
-        for stop in (lambda p: p.send_signal(signal.SIGINT), lambda p: p.terminate(), lambda p: p.kill()):
+        for stop in (
+            lambda p: p.send_signal(signal.SIGINT),
+            lambda p: p.terminate(),
+            lambda p: p.kill(),
+        ):
             for process in running:
                 stop(process)
             deadline = time.monotonic() + STOP_TIMEOUT
@@ -328,15 +368,22 @@ class _Client:
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
         # State streams arrive ~10x faster than real time: a deep queue keeps every sample.
-        stream_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                                reliability=ReliabilityPolicy.RELIABLE)
+        stream_qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE
+        )
         self.waypoints = self.node.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
-        self.trajectory = self.node.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
+        self.trajectory = self.node.create_publisher(
+            JointTrajectory, 'planned_trajectory', COMMAND_QOS
+        )
         self.plans, self.states, self.tools, self.statuses = [], [], [], []
-        self.node.create_subscription(JointTrajectory, 'planned_trajectory', self.plans.append, COMMAND_QOS)
+        self.node.create_subscription(
+            JointTrajectory, 'planned_trajectory', self.plans.append, COMMAND_QOS
+        )
         self.node.create_subscription(JointState, 'joint_states', self._on_state, stream_qos)
         self.node.create_subscription(PointStamped, 'tool_position', self._on_tool, stream_qos)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, COMMAND_QOS)
+        self.node.create_subscription(
+            DiagnosticArray, '/diagnostics', self._on_diagnostics, COMMAND_QOS
+        )
         self._parameter_clients = {}
         self.status_names = set()
         # The bridge stamps in simulated time: the newest stamp received from it (states, tools, the
@@ -378,34 +425,54 @@ class _Client:
         Returns the oldest such ``(stamp, status)``. Statuses of other names stay (topics from different
         nodes may arrive in any order); older ones of this name are answers to earlier requests.
         """
-        def found():
-            return next((i for i, (stamp, status) in enumerate(self.statuses)
-                         if status.name == name and stamp >= since), None)
 
-        self.wait_for(lambda: found() is not None, timeout, what or f"a /diagnostics status {name!r}")
+        def found():
+            return next(
+                (
+                    i
+                    for i, (stamp, status) in enumerate(self.statuses)
+                    if status.name == name and stamp >= since
+                ),
+                None,
+            )
+
+        self.wait_for(
+            lambda: found() is not None, timeout, what or f"a /diagnostics status {name!r}"
+        )
         return self.statuses.pop(found())
 
     def now(self):
         """The client's ROS time (s): the planner stamps its statuses on the same (system) clock."""
         return self.node.get_clock().now().nanoseconds * 1e-9
 
-
     def wait_past(self, stamp):
         """Spin until joint_states and tool_position stamped after ``stamp`` arrive: all earlier ones are in."""
-        self.wait_for(lambda: self.states and self.states[-1][0] > stamp and self.tools
-                      and self.tools[-1][0] > stamp, REPLY_TIMEOUT, "the bridge's state after the motion")
+        self.wait_for(
+            lambda: (
+                self.states
+                and self.states[-1][0] > stamp
+                and self.tools
+                and self.tools[-1][0] > stamp
+            ),
+            REPLY_TIMEOUT,
+            "the bridge's state after the motion",
+        )
 
     # -- commanding ------------------------------------------------------------------------------
     def set_parameters(self, node_name, values):
         """Set parameters of ``node_name`` (in the demo's namespace) atomically; DemoError on refusal."""
         client = self._parameter_clients.get(node_name)
         if client is None:
-            client = self.node.create_client(SetParametersAtomically,
-                                             f"{self._namespace}/{node_name}/set_parameters_atomically")
+            client = self.node.create_client(
+                SetParametersAtomically, f"{self._namespace}/{node_name}/set_parameters_atomically"
+            )
             self._parameter_clients[node_name] = client
         self.wait_for(client.service_is_ready, REPLY_TIMEOUT, f"{node_name}'s parameter service")
         request = SetParametersAtomically.Request(
-            parameters=[Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
+            parameters=[
+                Parameter(name, value=value).to_parameter_msg() for name, value in values.items()
+            ]
+        )
         future = client.call_async(request)
         self.wait_for(future.done, REPLY_TIMEOUT, f"{node_name} to set {values}")
         result = future.result().result
@@ -421,9 +488,13 @@ class _Client:
 def _waypoints_msg(joint_names, times, positions):
     """The taught waypoints as the planner's request: ``time_from_start`` set, no header stamp (start now)."""
     sec, nanosec = split_seconds(times)
-    return JointTrajectory(joint_names=list(joint_names), points=[
-        JointTrajectoryPoint(positions=q, time_from_start=Duration(sec=s, nanosec=ns))
-        for q, s, ns in zip(positions.tolist(), sec.tolist(), nanosec.tolist())])
+    return JointTrajectory(
+        joint_names=list(joint_names),
+        points=[
+            JointTrajectoryPoint(positions=q, time_from_start=Duration(sec=s, nanosec=ns))
+            for q, s, ns in zip(positions.tolist(), sec.tolist(), nanosec.tolist())
+        ],
+    )
 
 
 def _plan_arrays(msg, joint_names):
@@ -441,9 +512,18 @@ def _report_figures(status, joint_names):
     measures against the plan itself.
     """
     values = {item.key: item.value for item in status.values}
-    figures = {'completed': values.get('completed') == 'True', 'duration': float(values['duration'])}
-    for quantity in ('rms_error', 'max_error', 'final_error', 'peak_effort', 'effort_squared_integral',
-                     'saturated_steps'):
+    figures = {
+        'completed': values.get('completed') == 'True',
+        'duration': float(values['duration']),
+    }
+    for quantity in (
+        'rms_error',
+        'max_error',
+        'final_error',
+        'peak_effort',
+        'effort_squared_integral',
+        'saturated_steps',
+    ):
         figures[quantity] = [float(values[f'{quantity}.{joint}']) for joint in joint_names]
     return figures
 
@@ -470,22 +550,27 @@ def measured_execution(recording, trajectory):
     if times.size < 2:
         raise DemoError(f"only {times.size} joint_states were recorded during the motion")
     error = np.abs(trajectory(times) - recording.state_positions)
-    rms, peak_error = np.sqrt(np.mean(error ** 2, axis=0)), error.max(axis=0)
+    rms, peak_error = np.sqrt(np.mean(error**2, axis=0)), error.max(axis=0)
     peak_effort = np.abs(efforts).max(axis=0)
     steps = np.diff(times)[:, None]
     effort_integral = np.sum((efforts[1:] ** 2 + efforts[:-1] ** 2) / 2 * steps, axis=0)
     # Gravity dominates the torque itself; a shock shows in how fast the torque changes.
     peak_rate = np.abs(np.diff(efforts, axis=0) / steps).max(axis=0)
     return {
-        'rms_error': rms.tolist(), 'max_error': peak_error.tolist(), 'peak_effort': peak_effort.tolist(),
-        'effort_squared_integral': effort_integral.tolist(), 'peak_effort_rate': peak_rate.tolist(),
-        'rms_error_max': float(rms.max()), 'max_error_max': float(peak_error.max()),
+        'rms_error': rms.tolist(),
+        'max_error': peak_error.tolist(),
+        'peak_effort': peak_effort.tolist(),
+        'effort_squared_integral': effort_integral.tolist(),
+        'peak_effort_rate': peak_rate.tolist(),
+        'rms_error_max': float(rms.max()),
+        'max_error_max': float(peak_error.max()),
         'peak_effort_max': float(peak_effort.max()),
         'effort_squared_integral_total': float(effort_integral.sum()),
         'peak_effort_rate_max': float(peak_rate.max()),
         'peak_effort_rate_joint': int(np.argmax(peak_rate)),
         'peak_effort_fraction': float(np.max(peak_effort / YOUBOT.max_effort)),
-        'samples': int(times.size), 'window_s': float(times[-1]),
+        'samples': int(times.size),
+        'window_s': float(times[-1]),
     }
 
 
@@ -534,30 +619,48 @@ class Experiment:
         started = time.monotonic()
         planner = _node_command('planner_node', 'fivebfive_planner.planner_node')
         bridge = _node_command('bridge_node', 'fivebfive_sim_bridge.bridge_node')
-        self._children.start('planner', planner + _ros_arguments(
-            self._namespace, {'sample_period': SAMPLE_PERIOD}))
+        self._children.start(
+            'planner', planner + _ros_arguments(self._namespace, {'sample_period': SAMPLE_PERIOD})
+        )
         # Fast mode, stamps in simulated time, the arm resting at the first waypoint.
-        self._children.start('bridge', bridge + _ros_arguments(self._namespace, {
-            'real_time_factor': 0.0, 'publish_clock': True, 'initial_positions': self._first,
-            'start_velocity_tolerance': BRIDGE_VELOCITY_TOLERANCE}, node_name=self._bridge_node))
+        self._children.start(
+            'bridge',
+            bridge
+            + _ros_arguments(
+                self._namespace,
+                {
+                    'real_time_factor': 0.0,
+                    'publish_clock': True,
+                    'initial_positions': self._first,
+                    'start_velocity_tolerance': BRIDGE_VELOCITY_TOLERANCE,
+                },
+                node_name=self._bridge_node,
+            ),
+        )
         self._client = _Client(self._namespace, self._children)
         client = self._client
-        client.status_names.update((self._planner_status, self._bridge_trajectory, self._bridge_execution))
+        client.status_names.update(
+            (self._planner_status, self._bridge_trajectory, self._bridge_execution)
+        )
         client.simulated_status_names.update((self._bridge_trajectory, self._bridge_execution))
 
         def ready():
             # The client's own endpoints count too: it subscribes to planned_trajectory (the plans) and
             # publishes on it (the return moves).
-            return (client.waypoints.get_subscription_count() >= 1                 # planner
-                    and client.trajectory.get_subscription_count() >= 2            # bridge, client
-                    and client.node.count_publishers(f"{self._namespace}/planned_trajectory") >= 2
-                    and client.node.count_publishers('/diagnostics') >= 2          # planner, bridge
-                    and len(client.states) > 0)
+            return (
+                client.waypoints.get_subscription_count() >= 1  # planner
+                and client.trajectory.get_subscription_count() >= 2  # bridge, client
+                and client.node.count_publishers(f"{self._namespace}/planned_trajectory") >= 2
+                and client.node.count_publishers('/diagnostics') >= 2  # planner, bridge
+                and len(client.states) > 0
+            )
 
         client.wait_for(ready, STARTUP_TIMEOUT, "the planner and bridge nodes to come up")
         self._handshake(time.monotonic() + STARTUP_TIMEOUT)
-        _progress(f"planner and bridge processes up in {time.monotonic() - started:.1f} s "
-                  f"(namespace {self._namespace}, logs in {self._children.log_dir})")
+        _progress(
+            f"planner and bridge processes up in {time.monotonic() - started:.1f} s "
+            f"(namespace {self._namespace}, logs in {self._children.log_dir})"
+        )
 
     def _handshake(self, deadline):
         """Plan and execute a hold at the first waypoint until it works end to end.
@@ -567,21 +670,27 @@ class Experiment:
         start pose is harmless, so it is simply requested again until the bridge reports executing one.
         """
         client = self._client
-        client.set_parameters(PLANNER_NODE, METHODS['5b5'].parameters())   # plans any n >= 2
-        hold = _waypoints_msg(self.joint_names, [0.0, HANDSHAKE_HOLD], np.stack([self._first, self._first]))
+        client.set_parameters(PLANNER_NODE, METHODS['5b5'].parameters())  # plans any n >= 2
+        hold = _waypoints_msg(
+            self.joint_names, [0.0, HANDSHAKE_HOLD], np.stack([self._first, self._first])
+        )
         while True:
             planner_since, bridge_since = client.now(), client.simulated_time
             client.waypoints.publish(hold)
             try:
                 client.take_status(self._planner_status, planner_since, HANDSHAKE_RETRY)
                 client.take_status(self._bridge_execution, bridge_since, HANDSHAKE_RETRY)
-                client.wait_for(lambda: client.plans, HANDSHAKE_RETRY, "the hold's planned_trajectory")
+                client.wait_for(
+                    lambda: client.plans, HANDSHAKE_RETRY, "the hold's planned_trajectory"
+                )
                 return
             except ReplyTimeout:
                 if time.monotonic() > deadline:
-                    raise DemoError("the bridge never executed a plan from the planner: "
-                                    f"planner log:\n{self._children.log_tail('planner')}\n"
-                                    f"bridge log:\n{self._children.log_tail('bridge')}") from None
+                    raise DemoError(
+                        "the bridge never executed a plan from the planner: "
+                        f"planner log:\n{self._children.log_tail('planner')}\n"
+                        f"bridge log:\n{self._children.log_tail('bridge')}"
+                    ) from None
 
     def execute_plan(self, method, times, positions, boundary_velocity):
         """Plan ``method`` in the planner node and execute it on the bridge.
@@ -626,7 +735,9 @@ class Experiment:
 
     def _set_velocity_tolerance(self, tolerance):
         if tolerance != self._velocity_tolerance:
-            self._client.set_parameters(self._bridge_node, {'start_velocity_tolerance': float(tolerance)})
+            self._client.set_parameters(
+                self._bridge_node, {'start_velocity_tolerance': float(tolerance)}
+            )
             self._velocity_tolerance = tolerance
 
     def _run_on_bridge(self, sample_times, since, outcome):
@@ -642,14 +753,19 @@ class Experiment:
             return None
         accepted = {item.key: item.value for item in status.values}
         if int(accepted['points']) != sample_times.size:
-            raise DemoError(f"the bridge accepted a trajectory of {accepted['points']} points while one of "
-                            f"{sample_times.size} was sent ({status.message})")
+            raise DemoError(
+                f"the bridge accepted a trajectory of {accepted['points']} points while one of "
+                f"{sample_times.size} was sent ({status.message})"
+            )
         # Forget the idle stream before the start (samples after it may already be in).
         client.states[:] = [state for state in client.states if state[0] >= start]
         client.tools[:] = [tool for tool in client.tools if tool[0] >= start]
-        end, status = client.take_status(self._bridge_execution, start,
-                                         REPLY_TIMEOUT + EXECUTION_SLOWDOWN * duration,
-                                         f"the bridge's execution report ({duration:.3g} s of motion)")
+        end, status = client.take_status(
+            self._bridge_execution,
+            start,
+            REPLY_TIMEOUT + EXECUTION_SLOWDOWN * duration,
+            f"the bridge's execution report ({duration:.3g} s of motion)",
+        )
         outcome['bridge'] = _report_figures(status, self.joint_names)
         # Keep recording while the arm settles: a plan that ends moving is stopped by the bridge then.
         window_end = max(end, start + duration) + SETTLE_TIME
@@ -666,7 +782,8 @@ class Experiment:
             state_times=np.array([s[0] - start for s in states]),
             state_positions=np.array([s[2][columns] for s in states]).reshape(-1, dof),
             state_efforts=np.array([s[3][columns] for s in states]).reshape(-1, dof),
-            tool_positions=np.array([t[1] for t in tools]).reshape(-1, 3))
+            tool_positions=np.array([t[1] for t in tools]).reshape(-1, 3),
+        )
 
     def return_to_start(self, end_positions):
         """Bring the arm back to the first waypoint with a rest-to-rest quintic within the limits.
@@ -687,11 +804,15 @@ class Experiment:
         move = plan_5b5(None, np.stack([end_positions, self._first]), limits=LIMITS)
         samples = move.sample(RETURN_SAMPLE_PERIOD)
         since = self._client.simulated_time
-        self._client.trajectory.publish(to_joint_trajectory_msg((0, 0), '', self.joint_names, samples))
+        self._client.trajectory.publish(
+            to_joint_trajectory_msg((0, 0), '', self.joint_names, samples)
+        )
         outcome = {}
         if self._run_on_bridge(samples.times, since, outcome) is None:
-            raise DemoError(f"the bridge refused the return move to the first waypoint: "
-                            f"{outcome['rejected']['reason']}")
+            raise DemoError(
+                f"the bridge refused the return move to the first waypoint: "
+                f"{outcome['rejected']['reason']}"
+            )
         return move.duration
 
 
@@ -772,12 +893,20 @@ def metrics_table(records, markdown=True):
     widths = [max(len(row[i]) for row in rows) for i in range(len(header))]
 
     def line(cells):
-        return '| ' + ' | '.join(cell.ljust(width) if i == 0 else cell.rjust(width)
-                                 for i, (cell, width) in enumerate(zip(cells, widths))) + ' |'
+        return (
+            '| '
+            + ' | '.join(
+                cell.ljust(width) if i == 0 else cell.rjust(width)
+                for i, (cell, width) in enumerate(zip(cells, widths))
+            )
+            + ' |'
+        )
 
     rule = '|' + '|'.join('-' * (w + 1) + (':' if i else '-') for i, w in enumerate(widths)) + '|'
-    return '\n'.join([line(header), rule, *(line(row) for row in rows[1:])]) + \
-        f"\n\nPeaks: largest over joints; 0: below {_ZERO:g}; –: not measured."
+    return (
+        '\n'.join([line(header), rule, *(line(row) for row in rows[1:])])
+        + f"\n\nPeaks: largest over joints; 0: below {_ZERO:g}; –: not measured."
+    )
 
 
 def method_record(method, trajectory, planning_seconds, times, positions, bound_jerk):
@@ -799,27 +928,48 @@ def _method_list(text):
     unknown = [key for key in keys if key not in METHODS]
     if unknown or not keys:
         raise argparse.ArgumentTypeError(
-            f"unknown method(s) {unknown or [text]}; choose from {', '.join(METHODS)} (comma-separated)")
+            f"unknown method(s) {unknown or [text]}; choose from {', '.join(METHODS)} (comma-separated)"
+        )
     return tuple(dict.fromkeys(keys))
 
 
 def parse_arguments(argv):
     parser = argparse.ArgumentParser(
-        prog='fivebfive_demo', description=__doc__.split('\n\n')[0],
-        epilog="Waypoint file format: see fivebfive_planner/waypoints_yaml.py or README, 'Demo'.")
-    parser.add_argument('--waypoints', type=Path, default=None,
-                        help="YAML waypoint file (default: the packaged youBot pick-and-place, "
-                             f"{default_waypoints_path().name})")
-    parser.add_argument('--methods', type=_method_list, default=tuple(METHODS),
-                        help=f"comma-separated, from {', '.join(METHODS)} (default: all; min-jerk is "
-                             "always computed as the bound)")
-    parser.add_argument('--out', type=Path, default=Path('demo_output'),
-                        help="output directory (default: %(default)s)")
-    parser.add_argument('--quick', action='store_true',
-                        help=f"the methods {', '.join(QUICK_METHODS)} on the first {QUICK_WAYPOINTS} "
-                             "waypoints only (for tests: real processes and figures, shorter run)")
-    parser.add_argument('--plan-only', action='store_true',
-                        help="plan and measure with the core only: no ROS processes, no simulation")
+        prog='fivebfive_demo',
+        description=__doc__.split('\n\n')[0],
+        epilog="Waypoint file format: see fivebfive_planner/waypoints_yaml.py or README, 'Demo'.",
+    )
+    parser.add_argument(
+        '--waypoints',
+        type=Path,
+        default=None,
+        help="YAML waypoint file (default: the packaged youBot pick-and-place, "
+        f"{default_waypoints_path().name})",
+    )
+    parser.add_argument(
+        '--methods',
+        type=_method_list,
+        default=tuple(METHODS),
+        help=f"comma-separated, from {', '.join(METHODS)} (default: all; min-jerk is "
+        "always computed as the bound)",
+    )
+    parser.add_argument(
+        '--out',
+        type=Path,
+        default=Path('demo_output'),
+        help="output directory (default: %(default)s)",
+    )
+    parser.add_argument(
+        '--quick',
+        action='store_true',
+        help=f"the methods {', '.join(QUICK_METHODS)} on the first {QUICK_WAYPOINTS} "
+        "waypoints only (for tests: real processes and figures, shorter run)",
+    )
+    parser.add_argument(
+        '--plan-only',
+        action='store_true',
+        help="plan and measure with the core only: no ROS processes, no simulation",
+    )
     return parser.parse_args(argv)
 
 
@@ -829,9 +979,14 @@ def _progress(message):
 
 def _quick_waypoints(taught):
     count = min(QUICK_WAYPOINTS, taught.positions.shape[0])
-    return TaughtWaypoints(taught.joint_names, None if taught.times is None else taught.times[:count].copy(),
-                           taught.positions[:count].copy(), taught.labels[:count],
-                           f"{taught.name} (first {count} waypoints)", taught.source)
+    return TaughtWaypoints(
+        taught.joint_names,
+        None if taught.times is None else taught.times[:count].copy(),
+        taught.positions[:count].copy(),
+        taught.labels[:count],
+        f"{taught.name} (first {count} waypoints)",
+        taught.source,
+    )
 
 
 def execute(experiment, methods, trajectories, records, times, positions):
@@ -854,17 +1009,22 @@ def execute(experiment, methods, trajectories, records, times, positions):
             record['planning_time_source'] = 'planner node diagnostics (planning_time_ms)'
         if 'rejected' in outcome:
             record['rejected'] = outcome['rejected']
-            _progress(f"  rejected by the {outcome['rejected']['by']}: {outcome['rejected']['reason']}")
+            _progress(
+                f"  rejected by the {outcome['rejected']['by']}: {outcome['rejected']['reason']}"
+            )
             continue
         trajectory = trajectories[method.key]
         record['bridge_report'] = outcome['bridge']
         record['execution'] = figures = measured_execution(recording, trajectory)
-        record['plan_match_rad'] = float(np.max(np.abs(
-            recording.plan_positions - trajectory(recording.plan_times))))
+        record['plan_match_rad'] = float(
+            np.max(np.abs(recording.plan_positions - trajectory(recording.plan_times)))
+        )
         recordings[method.key] = recording
-        _progress(f"  done: tracking RMS {1e3 * figures['rms_error_max']:.3g} mrad, max "
-                  f"{1e3 * figures['max_error_max']:.3g} mrad, peak torque {figures['peak_effort_max']:.3g} "
-                  f"N·m ({figures['peak_effort_fraction']:.0%} of a limit), {figures['samples']} states")
+        _progress(
+            f"  done: tracking RMS {1e3 * figures['rms_error_max']:.3g} mrad, max "
+            f"{1e3 * figures['max_error_max']:.3g} mrad, peak torque {figures['peak_effort_max']:.3g} "
+            f"N·m ({figures['peak_effort_fraction']:.0%} of a limit), {figures['samples']} states"
+        )
         back = experiment.return_to_start(recording.plan_positions[-1])
         if back:
             _progress(f"  returned to the first waypoint ({back:.2f} s)")
@@ -880,24 +1040,50 @@ def write_figures(out, taught, times, trajectories, bound, recordings, labels):
     for nu, (quantity, _) in plots.QUANTITIES.items():
         curves = {key: (grid, trajectory(grid, nu)) for key, trajectory in shown.items()}
         files[quantity] = plots.plot_joint_quantity(
-            out / f"{quantity}.png", nu, curves, labels, taught.joint_names, times,
-            waypoint_positions=taught.positions if nu == 0 else None)
-    planned_paths = {key: youbot_forward_kinematics(trajectory(grid)).positions
-                     for key, trajectory in shown.items()}
+            out / f"{quantity}.png",
+            nu,
+            curves,
+            labels,
+            taught.joint_names,
+            times,
+            waypoint_positions=taught.positions if nu == 0 else None,
+        )
+    planned_paths = {
+        key: youbot_forward_kinematics(trajectory(grid)).positions
+        for key, trajectory in shown.items()
+    }
     files['tool_path'] = plots.plot_tool_paths(
-        out / 'tool_path.png', planned_paths, labels, youbot_forward_kinematics(taught.positions).positions,
-        taught.labels, executed={key: r.tool_positions for key, r in recordings.items()})
+        out / 'tool_path.png',
+        planned_paths,
+        labels,
+        youbot_forward_kinematics(taught.positions).positions,
+        taught.labels,
+        executed={key: r.tool_positions for key, r in recordings.items()},
+    )
     if recordings:
         files['torques'] = plots.plot_joint_series(
-            out / 'torques.png', {key: (r.state_times, r.state_efforts) for key, r in recordings.items()},
-            labels, taught.joint_names, times, 'torque', 'N·m',
-            title="Joint torques applied by the simulated arm's controller")
+            out / 'torques.png',
+            {key: (r.state_times, r.state_efforts) for key, r in recordings.items()},
+            labels,
+            taught.joint_names,
+            times,
+            'torque',
+            'N·m',
+            title="Joint torques applied by the simulated arm's controller",
+        )
         files['tracking_error'] = plots.plot_joint_series(
             out / 'tracking_error.png',
-            {key: (r.state_times, 1e3 * (trajectories[key](r.state_times) - r.state_positions))
-             for key, r in recordings.items()},
-            labels, taught.joint_names, times, 'planned − measured', 'mrad',
-            title="Tracking error of the simulated arm")
+            {
+                key: (r.state_times, 1e3 * (trajectories[key](r.state_times) - r.state_positions))
+                for key, r in recordings.items()
+            },
+            labels,
+            taught.joint_names,
+            times,
+            'planned − measured',
+            'mrad',
+            title="Tracking error of the simulated arm",
+        )
     return files
 
 
@@ -911,17 +1097,24 @@ def reading(records):
         sentences.append(f"{_names(resting)} start and end at rest (|v| = |a| = 0 at both ends).")
     for r in moving:
         start, stop = r['plan']['boundary_velocity_max']
-        sentences.append(f"{r['label']} starts at {start:.3g} rad/s and stops from {stop:.3g} rad/s: the "
-                         "start–stop defect of the paper's Fig. 6.")
+        sentences.append(
+            f"{r['label']} starts at {start:.3g} rad/s and stops from {stop:.3g} rad/s: the "
+            "start–stop defect of the paper's Fig. 6."
+        )
     if resting:
-        ratios = ', '.join(f"{r['label']} {r['plan']['jerk_ratio_to_minjerk']:.3g}×" for r in resting)
-        sentence = ("∫jerk² dt against the min-jerk bound (the least any rest-to-rest plan can have): "
-                    + ratios)
+        ratios = ', '.join(
+            f"{r['label']} {r['plan']['jerk_ratio_to_minjerk']:.3g}×" for r in resting
+        )
+        sentence = (
+            "∫jerk² dt against the min-jerk bound (the least any rest-to-rest plan can have): "
+            + ratios
+        )
         if moving:
             sentence += f"; {_names(moving)} can go below 1× only because it does not come to rest"
         sentences.append(sentence + '.')
     executed = [r for r in records if r.get('execution')]
     if len(executed) > 1:
+
         def extremes(figure):
             ordered = sorted(executed, key=lambda r: r['execution'][figure])
             return ordered[0], ordered[-1]
@@ -931,13 +1124,15 @@ def reading(records):
             f"On the simulated arm the peak torque ranges from {calm['execution']['peak_effort_max']:.3g} N·m "
             f"({calm['label']}) to {hard['execution']['peak_effort_max']:.3g} N·m ({hard['label']}), and the "
             f"RMS tracking error from {1e3 * tight['execution']['rms_error_max']:.3g} mrad ({tight['label']}) "
-            f"to {1e3 * loose['execution']['rms_error_max']:.3g} mrad ({loose['label']}).")
+            f"to {1e3 * loose['execution']['rms_error_max']:.3g} mrad ({loose['label']})."
+        )
         calm, shock = extremes('peak_effort_rate_max')
         joint = shock['execution']['peak_effort_rate_joint']
         sentences.append(
             f"The fastest torque change, a shock, is {shock['label']}'s: "
             f"{shock['execution']['peak_effort_rate_max']:.3g} N·m/s on {YOUBOT.joint_names[joint]}, where "
-            f"{calm['label']} needs {calm['execution']['peak_effort_rate'][joint]:.3g} N·m/s.")
+            f"{calm['label']} needs {calm['execution']['peak_effort_rate'][joint]:.3g} N·m/s."
+        )
     return ' '.join(sentences)
 
 
@@ -951,7 +1146,8 @@ MEASUREMENT_NOTES = (
     "Tracking and torque columns come from the recorded `joint_states` (100 Hz of simulated time) over "
     "the motion and the {settle:g} s after it, tracking error against the plan itself; the bridge's own "
     "execution report (errors against its command, every 1 ms step) is in metrics.json as `bridge_report`. "
-    "`plan`: the planner node's planning_time_ms (from its diagnostics).")
+    "`plan`: the planner node's planning_time_ms (from its diagnostics)."
+)
 
 
 def write_report(out, document, files, table):
@@ -959,35 +1155,63 @@ def write_report(out, document, files, table):
     waypoints = document['waypoints']
     records = document['methods']
     tool = youbot_forward_kinematics(np.array(waypoints['positions'])).positions
-    how = ("Executed on the simulated youBot: planner node and PyBullet bridge as separate ROS processes."
-           if document['simulated'] else "Planned with the core only (`--plan-only`): no execution figures.")
+    how = (
+        "Executed on the simulated youBot: planner node and PyBullet bridge as separate ROS processes."
+        if document['simulated']
+        else "Planned with the core only (`--plan-only`): no execution figures."
+    )
     lines = [
-        f"# fivebfive demo: {waypoints['name']}", '',
-        f"Waypoints from `{waypoints['source']}`; every method uses the same times. {how}", '',
-        '| waypoint | time (s) | ' + ' | '.join(f"{name} (rad)" for name in waypoints['joint_names'])
+        f"# fivebfive demo: {waypoints['name']}",
+        '',
+        f"Waypoints from `{waypoints['source']}`; every method uses the same times. {how}",
+        '',
+        '| waypoint | time (s) | '
+        + ' | '.join(f"{name} (rad)" for name in waypoints['joint_names'])
         + ' | tool x, y, z (mm) |',
         '|---|---:|' + '---:|' * len(waypoints['joint_names']) + '---:|',
     ]
-    for label, t, q, p in zip(waypoints['labels'], waypoints['times'], waypoints['positions'], tool):
-        lines.append(f"| {label} | {t:.3f} | " + ' | '.join(f"{v:.3f}" for v in q)
-                     + f" | {', '.join(f'{1e3 * c:.0f}' for c in p)} |")
-    stretched = {key: scale for key, scale in waypoints['time_stretch_needed'].items() if scale > 1}
+    for label, t, q, p in zip(
+        waypoints['labels'], waypoints['times'], waypoints['positions'], tool
+    ):
+        lines.append(
+            f"| {label} | {t:.3f} | "
+            + ' | '.join(f"{v:.3f}" for v in q)
+            + f" | {', '.join(f'{1e3 * c:.0f}' for c in p)} |"
+        )
+    stretched = {
+        key: scale for key, scale in waypoints['time_stretch_needed'].items() if scale > 1
+    }
     if stretched:
-        lines += ['', "Stretch of the file's times each method needs to stay within the limits: "
-                  + ', '.join(f"{key} {scale:.3g}×" for key, scale in stretched.items())
-                  + " (all methods use the largest)."]
-    lines += ['', '## Metrics', '', table, '', reading(records), '',
-              MEASUREMENT_NOTES.format(settle=SETTLE_TIME), '']
+        lines += [
+            '',
+            "Stretch of the file's times each method needs to stay within the limits: "
+            + ', '.join(f"{key} {scale:.3g}×" for key, scale in stretched.items())
+            + " (all methods use the largest).",
+        ]
+    lines += [
+        '',
+        '## Metrics',
+        '',
+        table,
+        '',
+        reading(records),
+        '',
+        MEASUREMENT_NOTES.format(settle=SETTLE_TIME),
+        '',
+    ]
     for record in records:
         if record.get('rejected'):
             rejection = record['rejected']
-            lines.append(f"- {record['label']}: rejected by the {rejection['by']}: {rejection['reason']}")
+            lines.append(
+                f"- {record['label']}: rejected by the {rejection['by']}: {rejection['reason']}"
+            )
         if record.get('bridge_start_velocity_tolerance', 0) > BRIDGE_VELOCITY_TOLERANCE:
             lines.append(
                 f"- {record['label']}: the bridge refuses to start or stop faster than "
                 f"{BRIDGE_VELOCITY_TOLERANCE} rad/s (a jump); for this method its start_velocity_tolerance was "
                 f"raised to {record['bridge_start_velocity_tolerance']:.3g} rad/s so the jump could be "
-                "executed and measured.")
+                "executed and measured."
+            )
     lines += ['', '## Figures', '']
     for name, path in files.items():
         lines += [f"### {name.replace('_', ' ')}", '', f"![{name}]({Path(path).name})", '']
@@ -1006,7 +1230,9 @@ def run(args):
     times, needed = common_times(taught, [*methods, BOUND])
     for key, scale in needed.items():
         if scale > 1.0:
-            _progress(f"{METHODS[key].label} needs the times stretched {scale:.3g}x to stay within the limits")
+            _progress(
+                f"{METHODS[key].label} needs the times stretched {scale:.3g}x to stay within the limits"
+            )
     if taught.times is None or not np.array_equal(times, taught.times):
         _progress(f"every method uses the same times: {np.array2string(times, precision=3)} s")
     positions = taught.positions
@@ -1017,9 +1243,13 @@ def run(args):
     for method in methods:
         trajectory, planning_seconds = timed_plan(method, times, positions)
         trajectories[method.key] = trajectory
-        records.append(method_record(method, trajectory, planning_seconds, times, positions, bound_jerk))
-        _progress(f"planned {method.label}: {trajectory.duration:.3g} s, ∫jerk² "
-                  f"{records[-1]['plan']['jerk_ratio_to_minjerk']:.3g}x the min-jerk bound")
+        records.append(
+            method_record(method, trajectory, planning_seconds, times, positions, bound_jerk)
+        )
+        _progress(
+            f"planned {method.label}: {trajectory.duration:.3g} s, ∫jerk² "
+            f"{records[-1]['plan']['jerk_ratio_to_minjerk']:.3g}x the min-jerk bound"
+        )
 
     recordings = {}
     args.out.mkdir(parents=True, exist_ok=True)
@@ -1027,36 +1257,51 @@ def run(args):
         with Experiment(args.out, positions[0]) as experiment:
             recordings = execute(experiment, methods, trajectories, records, times, positions)
     if BOUND.key not in trajectories:
-        records.append(method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
-                       | {'planning_time_ms': None, 'role': 'bound only (not executed)'})
+        records.append(
+            method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
+            | {'planning_time_ms': None, 'role': 'bound only (not executed)'}
+        )
 
     document = {
-        'waypoints': {'name': taught.name, 'source': taught.source, 'labels': list(taught.labels),
-                      'joint_names': list(taught.joint_names), 'times': times.tolist(),
-                      'positions': positions.tolist(), 'file_times': None if taught.times is None
-                      else taught.times.tolist(), 'time_stretch_needed': needed},
-        'limits': {'max_velocity': YOUBOT.max_velocity.tolist(),
-                   'max_acceleration': YOUBOT.max_acceleration.tolist(), 'max_jerk': YOUBOT.max_jerk.tolist(),
-                   'max_effort': YOUBOT.max_effort.tolist()},
+        'waypoints': {
+            'name': taught.name,
+            'source': taught.source,
+            'labels': list(taught.labels),
+            'joint_names': list(taught.joint_names),
+            'times': times.tolist(),
+            'positions': positions.tolist(),
+            'file_times': None if taught.times is None else taught.times.tolist(),
+            'time_stretch_needed': needed,
+        },
+        'limits': {
+            'max_velocity': YOUBOT.max_velocity.tolist(),
+            'max_acceleration': YOUBOT.max_acceleration.tolist(),
+            'max_jerk': YOUBOT.max_jerk.tolist(),
+            'max_effort': YOUBOT.max_effort.tolist(),
+        },
         'simulated': not args.plan_only,
         'methods': records,
     }
     _progress("drawing the figures ...")
     labels = {method.key: method.label for method in METHODS.values()}
-    files = write_figures(args.out, taught, times, trajectories, bound_trajectory, recordings, labels)
+    files = write_figures(
+        args.out, taught, times, trajectories, bound_trajectory, recordings, labels
+    )
     document['figures'] = {name: Path(path).name for name, path in files.items()}
     document['wall_time_s'] = time.monotonic() - started
     with open(args.out / 'metrics.json', 'w', encoding='utf-8') as stream:
         json.dump(document, stream, indent=1, allow_nan=False)
     write_report(args.out, document, files, metrics_table(records))
     print(f"\n{metrics_table(records, markdown=False)}\n\n{reading(records)}\n", flush=True)
-    _progress(f"wrote {args.out / 'report.md'}, metrics.json and {len(files)} figures in "
-              f"{document['wall_time_s']:.1f} s")
+    _progress(
+        f"wrote {args.out / 'report.md'}, metrics.json and {len(files)} figures in "
+        f"{document['wall_time_s']:.1f} s"
+    )
     return document
 
 
 def _exit_on_sigterm(signum, frame):
-    raise SystemExit(128 + signum)   # runs every finally: the child processes are stopped
+    raise SystemExit(128 + signum)  # runs every finally: the child processes are stopped
 
 
 def main(argv=None):

@@ -4,6 +4,7 @@ No pyplot: every figure is a standalone :class:`matplotlib.figure.Figure` (no gl
 needed). The functions take plain numpy arrays, so they know nothing of ROS or the planners; the core
 never imports this module.
 """
+
 from pathlib import Path
 
 import numpy as np
@@ -44,8 +45,9 @@ def _save(figure, path):
     return path
 
 
-def plot_joint_quantity(path, nu, curves, labels, joint_names, waypoint_times, waypoint_positions=None,
-                        title=''):
+def plot_joint_quantity(
+    path, nu, curves, labels, joint_names, waypoint_times, waypoint_positions=None, title=''
+):
     """One derivative of every joint against time, the methods overlaid (the paper's Fig. 5-7).
 
     Parameters
@@ -78,8 +80,15 @@ def plot_joint_quantity(path, nu, curves, labels, joint_names, waypoint_times, w
         for key, (times, values) in curves.items():
             axis.plot(times, values[:, j], label=labels[key], **style(key))
         if waypoint_positions is not None:
-            axis.plot(waypoint_times, waypoint_positions[:, j], 'o', color='black', markersize=4,
-                      label='waypoints', zorder=5)
+            axis.plot(
+                waypoint_times,
+                waypoint_positions[:, j],
+                'o',
+                color='black',
+                markersize=4,
+                label='waypoints',
+                zorder=5,
+            )
         axis.set_ylabel(f"{joint_names[j]}\n{quantity} ({unit})")
         axis.grid(True, alpha=0.3)
     axis.set_xlabel("time (s)")
@@ -88,7 +97,9 @@ def plot_joint_quantity(path, nu, curves, labels, joint_names, waypoint_times, w
     return _save(figure, path)
 
 
-def plot_tool_paths(path, paths, labels, waypoint_tool_positions, waypoint_labels, executed=None, title=''):
+def plot_tool_paths(
+    path, paths, labels, waypoint_tool_positions, waypoint_labels, executed=None, title=''
+):
     """The tool's path for each method, in 3-D and seen from above, with the waypoints (Fig. 8 and 10).
 
     Parameters
@@ -124,9 +135,11 @@ def plot_tool_paths(path, paths, labels, waypoint_tool_positions, waypoint_label
     top.plot(*points[:, :2].T, 'o', color='black', markersize=5, zorder=5)
     seen = set()
     for label, point in zip(waypoint_labels, points):
-        if label not in seen:   # a motion that returns home would print its label twice
+        if label not in seen:  # a motion that returns home would print its label twice
             space.text(*point, f" {label}", fontsize='small')
-            top.annotate(label, point[:2], textcoords='offset points', xytext=(4, 4), fontsize='small')
+            top.annotate(
+                label, point[:2], textcoords='offset points', xytext=(4, 4), fontsize='small'
+            )
             seen.add(label)
     # Equal scales on every axis: a path's shape is what the figure is about.
     stacked = np.vstack(everything)

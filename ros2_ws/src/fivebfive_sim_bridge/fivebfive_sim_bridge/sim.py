@@ -52,6 +52,7 @@ Semantics
 * A trajectory preempts the running one when it starts; the preempted one's report says
   ``completed=False``.
 """
+
 import math
 import time as _time
 from dataclasses import dataclass
@@ -60,13 +61,12 @@ from typing import NamedTuple
 
 import numpy as np
 import pybullet
-from pybullet_utils.bullet_client import BulletClient
-from scipy.interpolate import PPoly
-
 from fivebfive_planner.core import Trajectory
 from fivebfive_planner.core._checks import finite_array, strictly_increasing
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.quintic import quintic_coefficients
+from pybullet_utils.bullet_client import BulletClient
+from scipy.interpolate import PPoly
 
 PACKAGE_NAME = 'fivebfive_sim_bridge'
 URDF_NAME = 'youbot_arm.urdf'
@@ -106,11 +106,14 @@ def default_urdf_path():
         return source
     try:
         from ament_index_python.packages import get_package_share_directory
+
         installed = Path(get_package_share_directory(PACKAGE_NAME)) / 'urdf' / URDF_NAME
     except (ImportError, LookupError, OSError) as error:
         # OSError: no AMENT_PREFIX_PATH; LookupError: the package is not in the index.
-        raise FileNotFoundError(f"{URDF_NAME} is not at {source} and the ament index cannot say where "
-                                f"{PACKAGE_NAME} is installed ({error})") from error
+        raise FileNotFoundError(
+            f"{URDF_NAME} is not at {source} and the ament index cannot say where "
+            f"{PACKAGE_NAME} is installed ({error})"
+        ) from error
     if not installed.is_file():
         raise FileNotFoundError(f"{URDF_NAME} is neither at {source} nor at {installed}")
     return installed
@@ -118,8 +121,12 @@ def default_urdf_path():
 
 def _bernstein_matrix(degree):
     """``B[i, j] = C(i, j) / C(degree, j)``: power-basis coefficients on [0, 1] to Bernstein ones."""
-    return np.array([[math.comb(i, j) / math.comb(degree, j) if j <= i else 0.0 for j in range(degree + 1)]
-                     for i in range(degree + 1)])
+    return np.array(
+        [
+            [math.comb(i, j) / math.comb(degree, j) if j <= i else 0.0 for j in range(degree + 1)]
+            for i in range(degree + 1)
+        ]
+    )
 
 
 def _extreme_times(curve, lower, upper):
@@ -150,7 +157,9 @@ def _extreme_times(curve, lower, upper):
     # Power-basis coefficients in s = (t - x_i) / h_i, lowest power first: shape (degree + 1, m, dof).
     scaled = coefficients[::-1] * lengths[None, :, None] ** np.arange(degree + 1)[:, None, None]
     bernstein = np.tensordot(_bernstein_matrix(degree), scaled, axes=1)
-    suspect = np.flatnonzero(((bernstein.max(axis=0) > upper) | (bernstein.min(axis=0) < lower)).any(axis=1))
+    suspect = np.flatnonzero(
+        ((bernstein.max(axis=0) > upper) | (bernstein.min(axis=0) < lower)).any(axis=1)
+    )
     if suspect.size == 0:
         return x
     # The suspect pieces side by side (coefficients are local to each piece, so only the breakpoints move).
@@ -207,14 +216,24 @@ class HermiteTrajectory:
         if times.shape[0] < 2:
             raise ValueError(f"times must hold at least 2 samples, got {times.shape[0]}")
         strictly_increasing('times', times)
-        arrays = [finite_array(name, value, ndim=2) for name, value in
-                  (('positions', positions), ('velocities', velocities), ('accelerations', accelerations))]
+        arrays = [
+            finite_array(name, value, ndim=2)
+            for name, value in (
+                ('positions', positions),
+                ('velocities', velocities),
+                ('accelerations', accelerations),
+            )
+        ]
         for name, array in zip(('positions', 'velocities', 'accelerations'), arrays):
             if array.shape != arrays[0].shape or array.shape[0] != times.shape[0]:
-                raise ValueError(f"{name} has shape {array.shape}, expected ({times.shape[0]}, dof) like "
-                                 f"positions {arrays[0].shape} and times {times.shape}")
+                raise ValueError(
+                    f"{name} has shape {array.shape}, expected ({times.shape[0]}, dof) like "
+                    f"positions {arrays[0].shape} and times {times.shape}"
+                )
         q, v, a = arrays
-        coefficients = quintic_coefficients(q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:], np.diff(times)[:, None])
+        coefficients = quintic_coefficients(
+            q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:], np.diff(times)[:, None]
+        )
         return cls(PPoly.construct_fast(coefficients[:, 0], times))
 
     @property
@@ -302,23 +321,33 @@ class _Execution:
         offset = step - self._block_start
         if self._block is None or offset >= len(self._block.positions):
             self._block_start, offset = step, 0
-            self._block = self.desired(self.start_time + time_step * np.arange(step, step + STEP_BLOCK))
+            self._block = self.desired(
+                self.start_time + time_step * np.arange(step, step + STEP_BLOCK)
+            )
         return CommandState(*(values[offset] for values in self._block))
 
     def record(self, error, effort, saturated, time_step):
         magnitude = np.abs(error)
-        self.squared_error += magnitude ** 2
+        self.squared_error += magnitude**2
         np.maximum(self.max_error, magnitude, out=self.max_error)
         np.maximum(self.peak_effort, np.abs(effort), out=self.peak_effort)
-        self.effort_squared_integral += effort ** 2 * time_step
+        self.effort_squared_integral += effort**2 * time_step
         self.saturated_steps += saturated
         self.steps += 1
 
     def report(self, joint_names, final_error, now, completed):
         rms = np.sqrt(self.squared_error / max(self.steps, 1))
-        return ExecutionReport(tuple(joint_names), rms, self.max_error.copy(), np.abs(final_error),
-                               self.peak_effort.copy(), self.effort_squared_integral.copy(),
-                               self.saturated_steps.copy(), float(now - self.start_time), completed)
+        return ExecutionReport(
+            tuple(joint_names),
+            rms,
+            self.max_error.copy(),
+            np.abs(final_error),
+            self.peak_effort.copy(),
+            self.effort_squared_integral.copy(),
+            self.saturated_steps.copy(),
+            float(now - self.start_time),
+            completed,
+        )
 
 
 class YoubotSim:
@@ -347,21 +376,30 @@ class YoubotSim:
     Use as a context manager or call :meth:`close`; each instance has its own physics client.
     """
 
-    def __init__(self, urdf_path=None, time_step=DEFAULT_TIME_STEP, initial_positions=None,
-                 natural_frequency=DEFAULT_NATURAL_FREQUENCY, damping_ratio=DEFAULT_DAMPING_RATIO,
-                 start_tolerance=DEFAULT_START_TOLERANCE,
-                 start_velocity_tolerance=DEFAULT_START_VELOCITY_TOLERANCE):
+    def __init__(
+        self,
+        urdf_path=None,
+        time_step=DEFAULT_TIME_STEP,
+        initial_positions=None,
+        natural_frequency=DEFAULT_NATURAL_FREQUENCY,
+        damping_ratio=DEFAULT_DAMPING_RATIO,
+        start_tolerance=DEFAULT_START_TOLERANCE,
+        start_velocity_tolerance=DEFAULT_START_VELOCITY_TOLERANCE,
+    ):
         time_step = float(time_step)
         if not (np.isfinite(time_step) and 0 < time_step <= 0.01):
             raise ValueError(f"time_step must be in (0, 0.01] s, got {time_step!r}")
-        for name, value in (('natural_frequency', natural_frequency), ('damping_ratio', damping_ratio)):
+        for name, value in (
+            ('natural_frequency', natural_frequency),
+            ('damping_ratio', damping_ratio),
+        ):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be > 0, got {value!r}")
         self.start_tolerance = start_tolerance
         self.start_velocity_tolerance = start_velocity_tolerance
         self.time_step = time_step
         self.joint_names = tuple(YOUBOT.joint_names)
-        self._kp = natural_frequency ** 2
+        self._kp = natural_frequency**2
         self._kd = 2 * damping_ratio * natural_frequency
         path = Path(urdf_path) if urdf_path is not None else default_urdf_path()
         if not path.is_file():
@@ -381,11 +419,14 @@ class YoubotSim:
         client.setGravity(0, 0, -GRAVITY)
         client.setTimeStep(self.time_step)
         try:
-            self._body = client.loadURDF(str(path), useFixedBase=True,
-                                         flags=pybullet.URDF_USE_INERTIA_FROM_FILE)
+            self._body = client.loadURDF(
+                str(path), useFixedBase=True, flags=pybullet.URDF_USE_INERTIA_FROM_FILE
+            )
         except pybullet.error as error:
             raise ValueError(f"urdf_path {str(path)!r} cannot be loaded: {error}") from error
-        infos = [client.getJointInfo(self._body, j) for j in range(client.getNumJoints(self._body))]
+        infos = [
+            client.getJointInfo(self._body, j) for j in range(client.getNumJoints(self._body))
+        ]
         by_name = {info[1].decode(): info for info in infos}
         missing = [name for name in self.joint_names if name not in by_name]
         if missing:
@@ -402,10 +443,13 @@ class YoubotSim:
         self.max_velocity = np.array([info[11] for info in joint_infos])
         for link in range(-1, client.getNumJoints(self._body)):
             # PyBullet damps every link by default; the inverse dynamics knows nothing of that.
-            client.changeDynamics(self._body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0)
+            client.changeDynamics(
+                self._body, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0
+            )
         # Torque control needs the default velocity motors switched off.
-        client.setJointMotorControlArray(self._body, self._joints, pybullet.VELOCITY_CONTROL,
-                                         forces=[0.0] * len(self._joints))
+        client.setJointMotorControlArray(
+            self._body, self._joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self._joints)
+        )
 
     def reset(self, initial_positions=None):
         """Put the arm at rest at ``initial_positions`` and hold it there, dropping any trajectory.
@@ -423,13 +467,16 @@ class YoubotSim:
         positions = YOUBOT.candle_positions if initial_positions is None else initial_positions
         positions = finite_array('initial_positions', positions, ndim=1)
         if positions.shape != (len(self.joint_names),):
-            raise ValueError(f"initial_positions must have shape (5,), got shape {positions.shape}")
+            raise ValueError(
+                f"initial_positions must have shape (5,), got shape {positions.shape}"
+            )
         outside = (positions < self.position_lower) | (positions > self.position_upper)
         if np.any(outside):
             j = int(np.argmax(outside))
             raise ValueError(
                 f"initial_positions[{j}] = {float(positions[j])!r} rad is outside the range of {self.joint_names[j]} "
-                f"[{self.position_lower[j]:.4f}, {self.position_upper[j]:.4f}]")
+                f"[{self.position_lower[j]:.4f}, {self.position_upper[j]:.4f}]"
+            )
         for joint, angle in zip(self._joints, positions):
             self._client.resetJointState(self._body, joint, float(angle), 0.0)
         zeros = np.zeros_like(positions)
@@ -465,8 +512,11 @@ class YoubotSim:
     def joint_states(self):
         """Measured positions (rad), velocities (rad/s) and the torques applied in the last step (N m)."""
         states = self._client.getJointStates(self._body, self._joints)
-        return JointStates(np.array([s[0] for s in states]), np.array([s[1] for s in states]),
-                           self._efforts.copy())
+        return JointStates(
+            np.array([s[0] for s in states]),
+            np.array([s[1] for s in states]),
+            self._efforts.copy(),
+        )
 
     def tool_position(self):
         """ndarray, shape (3,): the tool frame's origin in the base frame (m)."""
@@ -528,17 +578,25 @@ class YoubotSim:
         if times.size == 0:
             raise ValueError("times must hold at least one sample, got none")
         if times[0] < 0:
-            raise ValueError(f"times must be >= 0 (relative to now), got times[0]={float(times[0])!r}")
+            raise ValueError(
+                f"times must be >= 0 (relative to now), got times[0]={float(times[0])!r}"
+            )
         positions = finite_array('positions', positions, ndim=2)
         if positions.shape != (times.size, dof):
-            raise ValueError(f"positions must have shape ({times.size}, {dof}) for {times.size} times, "
-                             f"got shape {positions.shape}")
+            raise ValueError(
+                f"positions must have shape ({times.size}, {dof}) for {times.size} times, "
+                f"got shape {positions.shape}"
+            )
         derivatives = []
         for name, value in (('velocities', velocities), ('accelerations', accelerations)):
-            array = np.zeros_like(positions) if value is None else finite_array(name, value, ndim=2)
+            array = (
+                np.zeros_like(positions) if value is None else finite_array(name, value, ndim=2)
+            )
             if array.shape != positions.shape:
-                raise ValueError(f"{name} must have shape {positions.shape} like positions, "
-                                 f"got shape {array.shape}")
+                raise ValueError(
+                    f"{name} must have shape {positions.shape} like positions, "
+                    f"got shape {array.shape}"
+                )
             derivatives.append(array)
         velocities, accelerations = derivatives
         self._check_final_rest(velocities[-1])
@@ -546,20 +604,30 @@ class YoubotSim:
         current = self._command_at(start_step * self.time_step)
         self._check_start(positions[0], velocities[0], current)
         if times[0] == 0:
-            command = self._blended(HermiteTrajectory.from_samples(times, positions, velocities, accelerations),
-                                    current)
+            command = self._blended(
+                HermiteTrajectory.from_samples(times, positions, velocities, accelerations),
+                current,
+            )
         else:
             command = HermiteTrajectory.from_samples(
-                np.concatenate([[0.0], times]), np.vstack([current.positions, positions]),
+                np.concatenate([[0.0], times]),
+                np.vstack([current.positions, positions]),
                 np.vstack([current.velocities, velocities]),
-                np.vstack([current.accelerations, accelerations]))
+                np.vstack([current.accelerations, accelerations]),
+            )
             self._check_connection_effort(command, float(times[0]))
         self._check_limits(command)
-        waiting, self._pending = self._pending, _Execution(command, start_step * self.time_step, dof)
+        waiting, self._pending = (
+            self._pending,
+            _Execution(command, start_step * self.time_step, dof),
+        )
         if waiting is not None:
             # Replaced before its start: nothing executed.
-            self._reports.append(waiting.report(self.joint_names, np.zeros(dof), waiting.start_time,
-                                                completed=False))
+            self._reports.append(
+                waiting.report(
+                    self.joint_names, np.zeros(dof), waiting.start_time, completed=False
+                )
+            )
         self._start_if_due()
 
     def _start_step(self, start_time):
@@ -569,20 +637,29 @@ class YoubotSim:
         start_time = float(start_time)
         step = round(start_time / self.time_step) if math.isfinite(start_time) else -1
         if step < self._steps:
-            raise ValueError(f"start_time must be finite and not before now ({self.time:.6f} s), "
-                             f"got {start_time!r} s")
+            raise ValueError(
+                f"start_time must be finite and not before now ({self.time:.6f} s), "
+                f"got {start_time!r} s"
+            )
         return step
 
     def _check_start(self, first_positions, first_velocities, current):
         """The first sample must be within tolerance of the commanded state, whatever its time."""
         for name, value, tolerance, unit in (
-                ('position', current.positions - first_positions, self.start_tolerance, 'rad'),
-                ('velocity', current.velocities - first_velocities, self.start_velocity_tolerance, 'rad/s')):
+            ('position', current.positions - first_positions, self.start_tolerance, 'rad'),
+            (
+                'velocity',
+                current.velocities - first_velocities,
+                self.start_velocity_tolerance,
+                'rad/s',
+            ),
+        ):
             worst = int(np.argmax(np.abs(value)))
             if abs(value[worst]) > tolerance:
                 raise ValueError(
                     f"first point's {name} of {self.joint_names[worst]} is {-value[worst]:+.4f} {unit} away "
-                    f"from the commanded state (tolerance {tolerance} {unit}): a jump is a mechanical shock")
+                    f"from the commanded state (tolerance {tolerance} {unit}): a jump is a mechanical shock"
+                )
 
     @staticmethod
     def _blended(command, current):
@@ -601,10 +678,15 @@ class YoubotSim:
         duration = nearest if abs(nearest - BLEND_TIME) < BLEND_SNAP else BLEND_TIME
         zeros = np.zeros_like(offset.positions)
         blend = HermiteTrajectory.from_samples(
-            [0.0, duration], [offset.positions, zeros], [offset.velocities, zeros],
-            [offset.accelerations, zeros])
+            [0.0, duration],
+            [offset.positions, zeros],
+            [offset.velocities, zeros],
+            [offset.accelerations, zeros],
+        )
         knots = np.union1d(times, [duration])
-        return HermiteTrajectory.from_samples(knots, *(c + b for c, b in zip(command(knots), blend(knots))))
+        return HermiteTrajectory.from_samples(
+            knots, *(c + b for c, b in zip(command(knots), blend(knots)))
+        )
 
     def _check_connection_effort(self, command, duration):
         """Reject a connection to a later first sample that needs more than the effort limits.
@@ -615,22 +697,30 @@ class YoubotSim:
         """
         sample_times = np.linspace(0.0, duration, CONNECTION_EFFORT_SAMPLES)
         state = command(sample_times)
-        torques = np.array([self._client.calculateInverseDynamics(self._body, q.tolist(), v.tolist(), a.tolist())
-                            for q, v, a in zip(*state)])
+        torques = np.array(
+            [
+                self._client.calculateInverseDynamics(
+                    self._body, q.tolist(), v.tolist(), a.tolist()
+                )
+                for q, v, a in zip(*state)
+            ]
+        )
         beyond = np.abs(torques) > self.max_effort
         if np.any(beyond):
             k, j = (int(i) for i in np.argwhere(beyond)[0])
             raise ValueError(
                 f"reaching the first point at t = {duration:.3f} s from the commanded state needs "
                 f"{torques[k, j]:+.2f} N m on {self.joint_names[j]} at t = {sample_times[k]:.3f} s, beyond its "
-                f"effort limit {self.max_effort[j]:g} N m: give the first point a later time_from_start")
+                f"effort limit {self.max_effort[j]:g} N m: give the first point a later time_from_start"
+            )
 
     def _check_final_rest(self, final_velocity):
         worst = int(np.argmax(np.abs(final_velocity)))
         if abs(final_velocity[worst]) > self.start_velocity_tolerance:
             raise ValueError(
                 f"last point's velocity of {self.joint_names[worst]} is {float(final_velocity[worst])!r} rad/s: a "
-                f"trajectory must end at rest (tolerance {self.start_velocity_tolerance} rad/s)")
+                f"trajectory must end at rest (tolerance {self.start_velocity_tolerance} rad/s)"
+            )
 
     def _check_limits(self, command):
         """Reject a command that leaves the range or breaks the velocity limit anywhere (exact).
@@ -640,10 +730,21 @@ class YoubotSim:
         """
         position = command.ppoly
         for name, curve, lower, upper, unit in (
-                ('position', position, self.position_lower - POSITION_SLACK,
-                 self.position_upper + POSITION_SLACK, 'rad'),
-                ('velocity', position.derivative(), -self.max_velocity * (1 + VELOCITY_SLACK),
-                 self.max_velocity * (1 + VELOCITY_SLACK), 'rad/s')):
+            (
+                'position',
+                position,
+                self.position_lower - POSITION_SLACK,
+                self.position_upper + POSITION_SLACK,
+                'rad',
+            ),
+            (
+                'velocity',
+                position.derivative(),
+                -self.max_velocity * (1 + VELOCITY_SLACK),
+                self.max_velocity * (1 + VELOCITY_SLACK),
+                'rad/s',
+            ),
+        ):
             times = _extreme_times(curve, lower, upper)
             values = curve(times)
             excess = np.maximum(values - upper, lower - values)
@@ -651,7 +752,8 @@ class YoubotSim:
                 k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
                 raise ValueError(
                     f"{name} of {self.joint_names[j]} reaches {values[k, j]:.4f} {unit} at t = {times[k]:.3f} s,"
-                    f" outside its limits [{lower[j]:.4f}, {upper[j]:.4f}] {unit}")
+                    f" outside its limits [{lower[j]:.4f}, {upper[j]:.4f}] {unit}"
+                )
 
     # -- running ---------------------------------------------------------------------------------
     def step(self, steps=1):
@@ -687,12 +789,18 @@ class YoubotSim:
         positions = np.array([s[0] for s in measured])
         velocities = np.array([s[1] for s in measured])
         error = desired.positions - positions
-        acceleration = desired.accelerations + self._kp * error + self._kd * (desired.velocities - velocities)
-        torques = np.array(self._client.calculateInverseDynamics(
-            self._body, positions.tolist(), velocities.tolist(), acceleration.tolist()))
+        acceleration = (
+            desired.accelerations + self._kp * error + self._kd * (desired.velocities - velocities)
+        )
+        torques = np.array(
+            self._client.calculateInverseDynamics(
+                self._body, positions.tolist(), velocities.tolist(), acceleration.tolist()
+            )
+        )
         efforts = np.minimum(np.maximum(torques, -self.max_effort), self.max_effort)
-        self._client.setJointMotorControlArray(self._body, self._joints, pybullet.TORQUE_CONTROL,
-                                               forces=efforts.tolist())
+        self._client.setJointMotorControlArray(
+            self._body, self._joints, pybullet.TORQUE_CONTROL, forces=efforts.tolist()
+        )
         self._client.stepSimulation()
         self._efforts = efforts
         if execution is not None:
@@ -705,7 +813,9 @@ class YoubotSim:
         now = self.time
         desired = execution.desired(now)
         measured = self.joint_states().positions
-        self._reports.append(execution.report(self.joint_names, desired.positions - measured, now, completed))
+        self._reports.append(
+            execution.report(self.joint_names, desired.positions - measured, now, completed)
+        )
         if completed:
             zeros = np.zeros_like(desired.positions)
             self._hold = CommandState(desired.positions, zeros, zeros)
@@ -740,9 +850,9 @@ def benchmark_motion(sim_duration, period=0.01):
     s = (times / sim_duration)[:, None]
     middle = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
     rise = 0.3 * min(1.0, sim_duration / 5.0) * (middle - YOUBOT.candle_positions)
-    bump = 64 * s ** 3 * (1 - s) ** 3
-    rate = 192 * s ** 2 * (1 - s) ** 2 * (1 - 2 * s) / sim_duration
-    curvature = 384 * s * (1 - s) * (5 * s ** 2 - 5 * s + 1) / sim_duration ** 2
+    bump = 64 * s**3 * (1 - s) ** 3
+    rate = 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s) / sim_duration
+    curvature = 384 * s * (1 - s) * (5 * s**2 - 5 * s + 1) / sim_duration**2
     return times, YOUBOT.candle_positions + bump * rise, rate * rise, curvature * rise
 
 

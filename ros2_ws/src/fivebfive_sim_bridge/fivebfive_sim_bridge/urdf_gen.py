@@ -13,11 +13,11 @@ DH zero and the ``tool`` link's frame is DH frame 5: PyBullet's tool pose equals
 ``youbot_forward_kinematics(q)``. The model's centres of mass and inertias, given in DH frame i, are
 mapped into the URDF frame of link i through the same fixed transform.
 """
+
 import sys
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
-
 from fivebfive_planner.core.kinematics import DOF, YOUBOT
 
 BASE_LINK = 'arm_base'
@@ -82,21 +82,25 @@ def _vec(values):
 
 
 def _inertial(mass, com, inertia):
-    return (f'    <inertial>\n'
-            f'      <origin xyz="{_vec(com)}" rpy="0 0 0"/>\n'
-            f'      <mass value="{_num(mass)}"/>\n'
-            f'      <inertia ixx="{_num(inertia[0, 0])}" ixy="{_num(inertia[0, 1])}" '
-            f'ixz="{_num(inertia[0, 2])}" iyy="{_num(inertia[1, 1])}" iyz="{_num(inertia[1, 2])}" '
-            f'izz="{_num(inertia[2, 2])}"/>\n'
-            f'    </inertial>\n')
+    return (
+        f'    <inertial>\n'
+        f'      <origin xyz="{_vec(com)}" rpy="0 0 0"/>\n'
+        f'      <mass value="{_num(mass)}"/>\n'
+        f'      <inertia ixx="{_num(inertia[0, 0])}" ixy="{_num(inertia[0, 1])}" '
+        f'ixz="{_num(inertia[0, 2])}" iyy="{_num(inertia[1, 1])}" iyz="{_num(inertia[1, 2])}" '
+        f'izz="{_num(inertia[2, 2])}"/>\n'
+        f'    </inertial>\n'
+    )
 
 
 def _shape(geometry, xyz, rpy, material):
     """One primitive, as both visual and collision."""
     origin = f'<origin xyz="{_vec(xyz)}" rpy="{_vec(rpy)}"/>'
-    return (f'    <visual>\n      {origin}\n      <geometry>{geometry}</geometry>\n'
-            f'      <material name={quoteattr(material)}/>\n    </visual>\n'
-            f'    <collision>\n      {origin}\n      <geometry>{geometry}</geometry>\n    </collision>\n')
+    return (
+        f'    <visual>\n      {origin}\n      <geometry>{geometry}</geometry>\n'
+        f'      <material name={quoteattr(material)}/>\n    </visual>\n'
+        f'    <collision>\n      {origin}\n      <geometry>{geometry}</geometry>\n    </collision>\n'
+    )
 
 
 def _cylinder(start, end, radius, material):
@@ -106,16 +110,21 @@ def _cylinder(start, end, radius, material):
     # URDF cylinders lie along z; turn them onto x or y.
     rpy = {0: (0.0, np.pi / 2, 0.0), 1: (np.pi / 2, 0.0, 0.0), 2: (0.0, 0.0, 0.0)}[axis]
     length = float(np.linalg.norm(end - start))
-    return _shape(f'<cylinder radius="{_num(radius)}" length="{_num(length)}"/>', (start + end) / 2, rpy,
-                  material)
+    return _shape(
+        f'<cylinder radius="{_num(radius)}" length="{_num(length)}"/>',
+        (start + end) / 2,
+        rpy,
+        material,
+    )
 
 
 def _link_shapes(i):
     """Primitive shapes along link i (0-based) in its URDF frame (joint i at the origin)."""
     a, d = YOUBOT.dh_a, YOUBOT.dh_d
     if i == 0:
-        return (_cylinder((0, 0, 0), (0, 0, d[0]), LINK_RADIUS * 1.3, 'orange')
-                + _cylinder((0, 0, d[0]), (a[0], 0, d[0]), LINK_RADIUS, 'orange'))
+        return _cylinder((0, 0, 0), (0, 0, d[0]), LINK_RADIUS * 1.3, 'orange') + _cylinder(
+            (0, 0, d[0]), (a[0], 0, d[0]), LINK_RADIUS, 'orange'
+        )
     if i in (1, 2):
         return _cylinder((0, 0, 0), (a[i], 0, 0), LINK_RADIUS, 'orange')
     # Links 4 and 5 share the wrist axis: DH z4, which is -y in link 4's frame and z in link 5's.
@@ -125,15 +134,19 @@ def _link_shapes(i):
 
 
 def _joint(name, kind, parent, child, translation, rotation_x, limits=None):
-    text = (f'  <joint name="{name}" type="{kind}">\n'
-            f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
-            f'    <origin xyz="{_vec(translation)}" rpy="{_num(rotation_x)} 0 0"/>\n')
+    text = (
+        f'  <joint name="{name}" type="{kind}">\n'
+        f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
+        f'    <origin xyz="{_vec(translation)}" rpy="{_num(rotation_x)} 0 0"/>\n'
+    )
     if limits is not None:
         lower, upper, effort, velocity = limits
-        text += (f'    <axis xyz="0 0 1"/>\n'
-                 f'    <limit lower="{_num(lower)}" upper="{_num(upper)}" effort="{_num(effort)}" '
-                 f'velocity="{_num(velocity)}"/>\n'
-                 f'    <dynamics damping="0" friction="0"/>\n')
+        text += (
+            f'    <axis xyz="0 0 1"/>\n'
+            f'    <limit lower="{_num(lower)}" upper="{_num(upper)}" effort="{_num(effort)}" '
+            f'velocity="{_num(velocity)}"/>\n'
+            f'    <dynamics damping="0" friction="0"/>\n'
+        )
     return text + '  </joint>\n'
 
 
@@ -162,19 +175,30 @@ def youbot_urdf():
     ]
     parent, translation, rotation_x = BASE_LINK, np.zeros(3), 0.0
     for i, (joint, link) in enumerate(zip(YOUBOT.joint_names, LINK_NAMES)):
-        limits = (YOUBOT.position_lower[i], YOUBOT.position_upper[i], YOUBOT.max_effort[i],
-                  YOUBOT.max_velocity[i])
+        limits = (
+            YOUBOT.position_lower[i],
+            YOUBOT.position_upper[i],
+            YOUBOT.max_effort[i],
+            YOUBOT.max_velocity[i],
+        )
         parts.append(_joint(joint, 'revolute', parent, link, translation, rotation_x, limits))
         com, inertia = link_inertial(i)
-        parts += [f'  <link name="{link}">\n    <!-- {COM_NOTES[i]} -->\n',
-                  _inertial(YOUBOT.link_masses[i], com, inertia), _link_shapes(i), '  </link>\n']
+        parts += [
+            f'  <link name="{link}">\n    <!-- {COM_NOTES[i]} -->\n',
+            _inertial(YOUBOT.link_masses[i], com, inertia),
+            _link_shapes(i),
+            '  </link>\n',
+        ]
         parent = link
         translation, _ = dh_fixed_part(i)
         rotation_x = YOUBOT.dh_alpha[i]
-    parts += [_joint(TOOL_JOINT, 'fixed', parent, TOOL_LINK, translation, rotation_x),
-              f'  <link name="{TOOL_LINK}">\n    <!-- DH frame 5; a token mass, PyBullet needs one -->\n',
-              _inertial(TOOL_MASS, np.zeros(3), np.eye(3) * TOOL_INERTIA), '  </link>\n',
-              '</robot>\n']
+    parts += [
+        _joint(TOOL_JOINT, 'fixed', parent, TOOL_LINK, translation, rotation_x),
+        f'  <link name="{TOOL_LINK}">\n    <!-- DH frame 5; a token mass, PyBullet needs one -->\n',
+        _inertial(TOOL_MASS, np.zeros(3), np.eye(3) * TOOL_INERTIA),
+        '  </link>\n',
+        '</robot>\n',
+    ]
     return ''.join(parts)
 
 

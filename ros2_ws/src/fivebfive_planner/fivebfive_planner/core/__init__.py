@@ -3,16 +3,28 @@
 Every planner returns an immutable :class:`Trajectory`; bad input raises ``ValueError`` naming the
 argument and value, numerical failure raises :class:`PlanningError`.
 """
+
 from .errors import PlanningError
 from .limits import Limits, LimitUsage
 from .metrics import Metrics, metrics
 from .nurbs import NurbsCurve, make_interp_nurbs
-from .planners import plan_353, plan_5b5, plan_bspline, plan_minjerk
+from .planners import plan_5b5, plan_353, plan_bspline, plan_minjerk
 from .quintic import quintic_segment
 from .trajectory import Samples, Trajectory
 
 __all__ = [
-    'NurbsCurve', 'make_interp_nurbs', 'quintic_segment',
-    'plan_5b5', 'plan_353', 'plan_bspline', 'plan_minjerk',
-    'Trajectory', 'Samples', 'Limits', 'LimitUsage', 'metrics', 'Metrics', 'PlanningError',
+    'NurbsCurve',
+    'make_interp_nurbs',
+    'quintic_segment',
+    'plan_5b5',
+    'plan_353',
+    'plan_bspline',
+    'plan_minjerk',
+    'Trajectory',
+    'Samples',
+    'Limits',
+    'LimitUsage',
+    'metrics',
+    'Metrics',
+    'PlanningError',
 ]

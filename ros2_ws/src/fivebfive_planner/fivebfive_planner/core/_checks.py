@@ -1,4 +1,5 @@
 """Input checks shared by the core's public factories: one rule, one ``ValueError``, values named."""
+
 import numpy as np
 
 
@@ -20,7 +21,8 @@ def strictly_increasing(name, values):
         i = int(np.argmax(steps <= 0))
         raise ValueError(
             f"{name} must be strictly increasing, got {name}[{i}]={float(values[i])!r} "
-            f"and {name}[{i + 1}]={float(values[i + 1])!r}")
+            f"and {name}[{i + 1}]={float(values[i + 1])!r}"
+        )
 
 
 def waypoints(times, positions, min_points=2):
@@ -44,6 +46,7 @@ def waypoints(times, positions, min_points=2):
     times = finite_array('times', times, ndim=1)
     if times.shape[0] != n:
         raise ValueError(
-            f"times {times.shape} and positions {positions.shape} disagree on the number of waypoints")
+            f"times {times.shape} and positions {positions.shape} disagree on the number of waypoints"
+        )
     strictly_increasing('times', times)
     return times, positions

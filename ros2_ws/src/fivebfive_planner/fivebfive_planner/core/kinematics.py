@@ -76,6 +76,7 @@ References
 The paper's Table 1 (in ``shared/seed``); KUKA youBot data sheet; ``youbot_description``
 (``urdf/youbot_arm/arm.urdf.xacro``, ``limits.urdf.xacro``).
 """
+
 from dataclasses import dataclass, field, fields
 from typing import NamedTuple
 
@@ -292,34 +293,49 @@ class YoubotModel:
     dh_alpha: np.ndarray = field(default_factory=lambda: _frozen(DH_ALPHA))
     candle_positions: np.ndarray = field(default_factory=lambda: _frozen(CANDLE_POSITIONS))
     position_lower: np.ndarray = field(
-        default_factory=lambda: _frozen(_interval_to_dh(DATASHEET_LOWER, DATASHEET_UPPER)[0]))
+        default_factory=lambda: _frozen(_interval_to_dh(DATASHEET_LOWER, DATASHEET_UPPER)[0])
+    )
     position_upper: np.ndarray = field(
-        default_factory=lambda: _frozen(_interval_to_dh(DATASHEET_LOWER, DATASHEET_UPPER)[1]))
+        default_factory=lambda: _frozen(_interval_to_dh(DATASHEET_LOWER, DATASHEET_UPPER)[1])
+    )
     max_velocity: np.ndarray = field(default_factory=lambda: _frozen([np.pi / 2] * DOF))
-    max_acceleration: np.ndarray = field(default_factory=lambda: _frozen([4.0, 1.0, 2.0, 3.0, 4.0]))
+    max_acceleration: np.ndarray = field(
+        default_factory=lambda: _frozen([4.0, 1.0, 2.0, 3.0, 4.0])
+    )
     # Full acceleration reached in 0.2 s.
     max_jerk: np.ndarray = field(default_factory=lambda: _frozen([20.0, 5.0, 10.0, 15.0, 20.0]))
     max_effort: np.ndarray = field(default_factory=lambda: _frozen([9.5, 9.5, 6.0, 2.0, 1.0]))
-    gear_ratio: np.ndarray = field(default_factory=lambda: _frozen([156.0, 156.0, 100.0, 71.0, 71.0]))
+    gear_ratio: np.ndarray = field(
+        default_factory=lambda: _frozen([156.0, 156.0, 100.0, 71.0, 71.0])
+    )
     base_mass: float = 0.961
     link_masses: np.ndarray = field(
-        default_factory=lambda: _frozen([1.390, 1.318, 0.821, 0.769, 0.687]))
+        default_factory=lambda: _frozen([1.390, 1.318, 0.821, 0.769, 0.687])
+    )
     # Frame 1 sits at the shoulder (x1 radial, y1 up, z1 = -y0); frames 2 and 3 at the distal joint with
     # x along the link; frames 4 and 5 on the wrist axis z4 = z5, frame 4 at joint 4, frame 5 at the tool.
-    link_coms: np.ndarray = field(default_factory=lambda: _frozen([
-        [0.01489 - 0.033, -0.01687, 0.0],
-        [0.08597 - 0.155, 0.0, 0.0],
-        [0.07107 - 0.135, 0.0, 0.0],
-        [0.0, 0.0, 0.05019],
-        [0.0, 0.0, 0.130 - 0.01683 - 0.218],
-    ]))
-    link_inertias: np.ndarray = field(default_factory=lambda: _frozen([
-        [0.0060091, 0.0029525, 0.0058821],
-        [0.0005843, 0.0031145, 0.0031631],
-        [0.00041967, 0.00172767, 0.0018468],
-        [0.0006764, 0.0010573, 0.0006610],
-        [0.0001934, 0.0001602, 0.0000689],
-    ]))
+    link_coms: np.ndarray = field(
+        default_factory=lambda: _frozen(
+            [
+                [0.01489 - 0.033, -0.01687, 0.0],
+                [0.08597 - 0.155, 0.0, 0.0],
+                [0.07107 - 0.135, 0.0, 0.0],
+                [0.0, 0.0, 0.05019],
+                [0.0, 0.0, 0.130 - 0.01683 - 0.218],
+            ]
+        )
+    )
+    link_inertias: np.ndarray = field(
+        default_factory=lambda: _frozen(
+            [
+                [0.0060091, 0.0029525, 0.0058821],
+                [0.0005843, 0.0031145, 0.0031631],
+                [0.00041967, 0.00172767, 0.0018468],
+                [0.0006764, 0.0010573, 0.0006610],
+                [0.0001934, 0.0001602, 0.0000689],
+            ]
+        )
+    )
 
     def __post_init__(self):
         for item in fields(self):

@@ -1,4 +1,5 @@
 """Kinematic limits and the uniform time scaling that makes any planned trajectory respect them."""
+
 from dataclasses import dataclass
 from typing import NamedTuple, Optional
 
@@ -51,7 +52,9 @@ class Limits:
             # A copy: freezing it must not freeze (or alias) the caller's array.
             array = np.atleast_1d(finite_array(f"limits.{name}", value)).copy()
             if array.ndim != 1:
-                raise ValueError(f"limits.{name} must be a scalar or shape (dof,), got shape {array.shape}")
+                raise ValueError(
+                    f"limits.{name} must be a scalar or shape (dof,), got shape {array.shape}"
+                )
             if np.any(array <= 0):
                 raise ValueError(f"limits.{name} must be > 0, got {array.tolist()}")
             array.setflags(write=False)
@@ -61,9 +64,12 @@ class Limits:
         # Arrays compare element-wise, so the dataclass's tuple equality would be ambiguous.
         if not isinstance(other, Limits):
             return NotImplemented
-        return all(np.array_equal(getattr(self, name), getattr(other, name))
-                   if getattr(self, name) is not None and getattr(other, name) is not None
-                   else getattr(self, name) is getattr(other, name) for name, _ in _ORDERS)
+        return all(
+            np.array_equal(getattr(self, name), getattr(other, name))
+            if getattr(self, name) is not None and getattr(other, name) is not None
+            else getattr(self, name) is getattr(other, name)
+            for name, _ in _ORDERS
+        )
 
     __hash__ = None
 
@@ -75,7 +81,9 @@ class Limits:
             if value is None:
                 continue
             if value.shape[0] not in (1, dof):
-                raise ValueError(f"limits.{name} has {value.shape[0]} entries but the waypoints have {dof} joints")
+                raise ValueError(
+                    f"limits.{name} has {value.shape[0]} entries but the waypoints have {dof} joints"
+                )
             result.append((order, np.broadcast_to(value, (dof,))))
         return result
 
@@ -87,7 +95,11 @@ class Limits:
         LimitUsage
             Each field shape (dof,); 0 where unlimited.
         """
-        usage = {1: np.zeros(trajectory.dof), 2: np.zeros(trajectory.dof), 3: np.zeros(trajectory.dof)}
+        usage = {
+            1: np.zeros(trajectory.dof),
+            2: np.zeros(trajectory.dof),
+            3: np.zeros(trajectory.dof),
+        }
         for order, limit in self.for_dof(trajectory.dof):
             usage[order] = peak_abs(trajectory, order) / limit
         return LimitUsage(usage[1], usage[2], usage[3])
@@ -100,8 +112,13 @@ class Limits:
         trajectory does not move.
         """
         usage = self.usage(trajectory)
-        return float(max(np.max(usage.velocity), np.sqrt(np.max(usage.acceleration)),
-                         np.cbrt(np.max(usage.jerk))))
+        return float(
+            max(
+                np.max(usage.velocity),
+                np.sqrt(np.max(usage.acceleration)),
+                np.cbrt(np.max(usage.jerk)),
+            )
+        )
 
     def assign_times(self, positions):
         """Waypoint times from the limits, before exact scaling.
@@ -123,8 +140,10 @@ class Limits:
         """
         limits = self.for_dof(positions.shape[1])
         if not limits:
-            raise ValueError("times=None needs at least one limit to assign times from, got Limits() with none")
-        steps = np.abs(np.diff(positions, axis=0))                        # (n - 1, dof)
+            raise ValueError(
+                "times=None needs at least one limit to assign times from, got Limits() with none"
+            )
+        steps = np.abs(np.diff(positions, axis=0))  # (n - 1, dof)
         intervals = np.full(steps.shape[0], _MIN_INTERVAL)
         for order, limit in limits:
             needed = (_REST_TO_REST_PEAKS[order - 1] * steps / limit) ** (1.0 / order)
@@ -173,4 +192,5 @@ def plan_within_limits(build, times, positions, limits):
         trajectory = build(times[0] + (times - times[0]) * total_scale)
     raise PlanningError(
         f"time scaling did not converge: after {_SCALING_ATTEMPTS} attempts the peaks are still "
-        f"{limits.scale_factor(trajectory):.6g} times the limits")
+        f"{limits.scale_factor(trajectory):.6g} times the limits"
+    )

@@ -1,4 +1,5 @@
 """What a trajectory costs the robot: peaks, boundary states, jerk energy, jumps and waypoint error."""
+
 from dataclasses import dataclass
 from typing import Optional
 
@@ -37,7 +38,7 @@ def peak_abs(trajectory, nu):
     count too, since acceleration and jerk may jump there.
     """
     times = dense_times(trajectory)
-    values = np.abs(trajectory(times, nu))                       # (m, dof)
+    values = np.abs(trajectory(times, nu))  # (m, dof)
     peaks = values.max(axis=0)
     interior = trajectory.breakpoints[1:-1]
     if interior.size:
@@ -48,11 +49,16 @@ def peak_abs(trajectory, nu):
     a = times[np.maximum(best - 1, 0)]
     b = times[best]
     c = times[np.minimum(best + 1, len(times) - 1)]
-    fa, fb, fc = (values[np.maximum(best - 1, 0), joints], values[best, joints],
-                  values[np.minimum(best + 1, len(times) - 1), joints])
+    fa, fb, fc = (
+        values[np.maximum(best - 1, 0), joints],
+        values[best, joints],
+        values[np.minimum(best + 1, len(times) - 1), joints],
+    )
 
     def value(t):
-        return np.abs(trajectory.evaluate_inside(t, nu)[joints, joints])   # joint j at its own time t[j]
+        return np.abs(
+            trajectory.evaluate_inside(t, nu)[joints, joints]
+        )  # joint j at its own time t[j]
 
     for _ in range(_PARABOLIC_STEPS):
         # Vertex of the parabola through the bracket (a, b, c) around the best point b so far.
@@ -72,7 +78,8 @@ def peak_abs(trajectory, nu):
             np.where(better, np.where(left, b, c), np.where(left, c, x)),
             np.where(better, np.where(left, fa, fb), np.where(left, fx, fa)),
             np.where(better, fx, fb),
-            np.where(better, np.where(left, fb, fc), np.where(left, fc, fx)))
+            np.where(better, np.where(left, fb, fc), np.where(left, fc, fx)),
+        )
     return np.maximum(peaks, fb)
 
 
@@ -148,8 +155,10 @@ class Metrics:
 
     def as_dict(self):
         """Plain Python types (lists and floats), ready for JSON."""
-        return {name: (value.tolist() if isinstance(value, np.ndarray) else value)
-                for name, value in self.__dict__.items()}
+        return {
+            name: (value.tolist() if isinstance(value, np.ndarray) else value)
+            for name, value in self.__dict__.items()
+        }
 
 
 def metrics(trajectory, waypoints=None):
@@ -171,7 +180,9 @@ def metrics(trajectory, waypoints=None):
     def largest_jump(nu):
         if interior.size == 0:
             return 0.0
-        jump = trajectory.one_sided(interior, nu, 'right') - trajectory.one_sided(interior, nu, 'left')
+        jump = trajectory.one_sided(interior, nu, 'right') - trajectory.one_sided(
+            interior, nu, 'left'
+        )
         return float(np.max(np.abs(jump)))
 
     waypoint_error = None
@@ -179,7 +190,8 @@ def metrics(trajectory, waypoints=None):
         times, positions = check_waypoints(*waypoints)
         if positions.shape[1] != trajectory.dof:
             raise ValueError(
-                f"waypoint positions have {positions.shape[1]} joints but the trajectory has {trajectory.dof}")
+                f"waypoint positions have {positions.shape[1]} joints but the trajectory has {trajectory.dof}"
+            )
         waypoint_error = float(np.max(np.abs(trajectory(times) - positions)))
     return Metrics(
         boundary_velocity=np.abs(trajectory(ends, 1)),

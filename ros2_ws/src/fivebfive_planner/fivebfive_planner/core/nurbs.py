@@ -16,6 +16,7 @@ References
        their derivatives), A4.2 (rational derivatives), section 4.5 (modification of weights),
        section 9.2 and eq. 9.8 (global interpolation, knot averaging).
 """
+
 from functools import lru_cache
 from math import comb
 
@@ -59,24 +60,33 @@ class NurbsCurve:
         if np.any(steps < 0):
             i = int(np.argmax(steps < 0))
             raise ValueError(
-                f"knots must be non-decreasing, got knots[{i}]={knots[i]} > knots[{i + 1}]={knots[i + 1]}")
+                f"knots must be non-decreasing, got knots[{i}]={knots[i]} > knots[{i + 1}]={knots[i + 1]}"
+            )
         control_points = finite_array('control_points', control_points, ndim=2)
         n, dim = control_points.shape
         if dim < 1:
-            raise ValueError(f"control_points must have at least one coordinate, got shape {control_points.shape}")
+            raise ValueError(
+                f"control_points must have at least one coordinate, got shape {control_points.shape}"
+            )
         if n < degree + 1:
-            raise ValueError(f"degree {degree} needs at least {degree + 1} control points, got n={n}")
+            raise ValueError(
+                f"degree {degree} needs at least {degree + 1} control points, got n={n}"
+            )
         if knots.shape[0] != n + degree + 1:
             raise ValueError(
                 f"knots must have n + degree + 1 = {n + degree + 1} entries for n={n} control points, "
-                f"got {knots.shape[0]}")
+                f"got {knots.shape[0]}"
+            )
         if not knots[degree] < knots[n]:
             raise ValueError(
                 f"knots must give a non-empty domain, got knots[{degree}]={knots[degree]} "
-                f"== knots[{n}]={knots[n]}")
+                f"== knots[{n}]={knots[n]}"
+            )
         weights = finite_array('weights', weights, ndim=1)
         if weights.shape != (n,):
-            raise ValueError(f"weights must have shape ({n},) like the control points, got {weights.shape}")
+            raise ValueError(
+                f"weights must have shape ({n},) like the control points, got {weights.shape}"
+            )
         _check_positive_weights(weights)
         self._set(degree, knots.copy(), control_points.copy(), weights.copy())
 
@@ -127,7 +137,7 @@ class NurbsCurve:
 
     @property
     def domain(self):
-        """tuple of float: ``(knots[p], knots[n])``, the parameter range of the curve."""
+        """Tuple of float: ``(knots[p], knots[n])``, the parameter range of the curve."""
         return float(self._knots[self._degree]), float(self._knots[-self._degree - 1])
 
     # -- evaluation ------------------------------------------------------------------------------
@@ -152,7 +162,11 @@ class NurbsCurve:
         rounding error of the previous ones by about ``k |w'/w|``: weights that change by a large
         factor over a short knot interval cost accuracy in the higher derivatives.
         """
-        if isinstance(nu, bool) or not isinstance(nu, (int, np.integer)) or not 0 <= nu <= MAX_DERIVATIVE:
+        if (
+            isinstance(nu, bool)
+            or not isinstance(nu, (int, np.integer))
+            or not 0 <= nu <= MAX_DERIVATIVE
+        ):
             raise ValueError(f"nu must be one of 0..{MAX_DERIVATIVE}, got {nu!r}")
         u = np.asarray(u, dtype=float)
         flat = u.reshape(-1)
@@ -180,8 +194,12 @@ class NurbsCurve:
         if np.all(self._weights == self._weights[0]):
             # Equal weights cancel (the basis functions sum to one): the curve is polynomial, and a
             # polynomial trajectory evaluates faster.
-            return Trajectory.assemble(coefficients[:, :, :-1] / self._weights[0], ppoly.x, info=info)
-        return Trajectory.assemble(coefficients[:, :, :-1], ppoly.x, coefficients[:, :, -1], info=info)
+            return Trajectory.assemble(
+                coefficients[:, :, :-1] / self._weights[0], ppoly.x, info=info
+            )
+        return Trajectory.assemble(
+            coefficients[:, :, :-1], ppoly.x, coefficients[:, :, -1], info=info
+        )
 
     # -- the weight factor -----------------------------------------------------------------------
     def with_weight(self, j, weight):
@@ -255,19 +273,22 @@ class NurbsCurve:
         if basis_j == 0:
             raise ValueError(
                 f"u={float(u)!r} is outside the support [{self._knots[j]}, {self._knots[j + self._degree + 1]}] "
-                f"of control point j={j}: N_j(u)=0, so w_j cannot move C(u)")
+                f"of control point j={j}: N_j(u)=0, so w_j cannot move C(u)"
+            )
         ratio = basis_j * self._weights[j] / weight_sum
         point = self(float(u))
         offset = float(np.linalg.norm(self._control_points[j] - point))
         scale = max(1.0, float(np.max(np.abs(self._control_points))))
         if offset <= 1e-14 * scale:
             raise ValueError(
-                f"C(u={float(u)!r}) coincides with control point j={j}, so w_j cannot move it along a line")
+                f"C(u={float(u)!r}) coincides with control point j={j}, so w_j cannot move it along a line"
+            )
         old = float(self._weights[j])
         if distance >= 0:
             if distance >= offset:
                 raise ValueError(
-                    f"distance={distance!r} pulls C(u) to or past P_{j}, which is only {offset} away")
+                    f"distance={distance!r} pulls C(u) to or past P_{j}, which is only {offset} away"
+                )
             new = old * (1 + distance / (ratio * (offset - distance)))
         else:
             new = old * (1 - (-distance) / (ratio * (offset - distance)))
@@ -275,7 +296,8 @@ class NurbsCurve:
                 limit = offset * ratio / (1 - ratio)
                 raise ValueError(
                     f"distance={distance!r} pushes C(u) to or past R = C(u; w_{j}=0), which is only "
-                    f"{limit} away: the weight would be {new} <= 0")
+                    f"{limit} away: the weight would be {new} <= 0"
+                )
         if not np.isfinite(new):
             raise ValueError(f"distance={distance!r} needs a weight w_{j} that is not finite")
         return float(new)
@@ -287,7 +309,7 @@ class NurbsCurve:
     # -- internals -------------------------------------------------------------------------------
     def _check_in_domain(self, flat, scalar):
         start, end = self.domain
-        outside = ~((flat >= start) & (flat <= end))   # NaN is outside too
+        outside = ~((flat >= start) & (flat <= end))  # NaN is outside too
         if np.any(outside):
             i = int(np.argmax(outside))
             where = 'u' if scalar else f'u[{i}]'
@@ -304,7 +326,7 @@ class NurbsCurve:
         span = _spans(self._knots, self._degree, np.array([u]))
         basis = _basis_functions(self._knots, self._degree, np.array([u]), span)[0][0]
         first = int(span[0]) - self._degree
-        weight_sum = float(basis @ self._weights[first:first + self._degree + 1])
+        weight_sum = float(basis @ self._weights[first : first + self._degree + 1])
         local = j - first
         return (float(basis[local]) if 0 <= local <= self._degree else 0.0), weight_sum
 
@@ -314,8 +336,10 @@ class NurbsCurve:
 
     def __repr__(self):
         start, end = self.domain
-        return (f"NurbsCurve(degree={self._degree}, n={len(self._weights)}, dim={self.dim}, "
-                f"domain=[{start:g}, {end:g}])")
+        return (
+            f"NurbsCurve(degree={self._degree}, n={len(self._weights)}, dim={self.dim}, "
+            f"domain=[{start:g}, {end:g}])"
+        )
 
 
 def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
@@ -389,17 +413,20 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
         if end_derivatives.shape[0] != 2 or end_derivatives.shape[2] != dim:
             raise ValueError(
                 f"end_derivatives must have shape (2, r, {dim}) for points of dim {dim}, "
-                f"got {end_derivatives.shape}")
+                f"got {end_derivatives.shape}"
+            )
         orders = end_derivatives.shape[1]
         if not 1 <= orders <= degree - 1:
             raise ValueError(
                 f"end_derivatives must prescribe r = 1..degree-1 = 1..{degree - 1} orders for degree "
-                f"{degree}, got r={orders}")
+                f"{degree}, got r={orders}"
+            )
     n = m + 2 * orders
     if n < degree + 1:
         raise ValueError(
             f"degree {degree} needs at least {degree + 1} control points, but m={m} points with r={orders} "
-            f"end derivatives give n={n}")
+            f"end derivatives give n={n}"
+        )
     if weights is None:
         weights = np.ones(n)
     else:
@@ -407,7 +434,8 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
         if weights.shape != (n,):
             raise ValueError(
                 f"weights must have shape ({n},): one per control point, n = m + 2r = {m} + 2*{orders}, "
-                f"got {weights.shape}")
+                f"got {weights.shape}"
+            )
         _check_positive_weights(weights)
         weights = weights.copy()
 
@@ -416,8 +444,8 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
     ends = [0, m - 1]
     basis, end_derivatives_of_basis = _basis_functions(knots, degree, u, spans, orders, ends)
     local_weights = _local(weights, spans, degree)
-    weighted = basis * local_weights                                 # N_i(u_k) w_i, (m, p + 1)
-    weight_values = weighted.sum(axis=1)                             # w(u_k)
+    weighted = basis * local_weights  # N_i(u_k) w_i, (m, p + 1)
+    weight_values = weighted.sum(axis=1)  # w(u_k)
     # Row layout (as make_interp_spline): first point, start orders 1..r, interior points,
     # end orders r..1, last point. Row i holds the coefficients of P_{first[i]}..P_{first[i]+p}.
     point_rows = np.arange(m) + orders
@@ -430,17 +458,26 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
     first[point_rows] = spans - degree
     if orders:
         # A^(k) = sum_{i=0..k} binom(k, i) w^(i) C^(k-i) at both ends, with C^(0) = Q.
-        weighted_derivatives = end_derivatives_of_basis * local_weights[ends][:, None, :]   # (2, r, p + 1)
-        weight_derivatives = np.empty((2, orders + 1))                  # w^(0..r) at both ends
+        weighted_derivatives = (
+            end_derivatives_of_basis * local_weights[ends][:, None, :]
+        )  # (2, r, p + 1)
+        weight_derivatives = np.empty((2, orders + 1))  # w^(0..r) at both ends
         weight_derivatives[:, 0] = weight_values[ends]
         weight_derivatives[:, 1:] = weighted_derivatives.sum(axis=2)
-        states = np.concatenate([points[ends][:, None, :], end_derivatives], axis=1)        # (2, r + 1, dim)
+        states = np.concatenate(
+            [points[ends][:, None, :], end_derivatives], axis=1
+        )  # (2, r + 1, dim)
         derivative_rhs = np.empty((2, orders, dim))
         for k in range(1, orders + 1):
             derivative_rhs[:, k - 1] = sum(
-                comb(k, i) * weight_derivatives[:, i, None] * states[:, k - i] for i in range(k + 1))
+                comb(k, i) * weight_derivatives[:, i, None] * states[:, k - i]
+                for i in range(k + 1)
+            )
         start, end = slice(1, orders + 1), slice(n - 1 - orders, n - 1)
-        coefficients[start], coefficients[end] = weighted_derivatives[0], weighted_derivatives[1, ::-1]
+        coefficients[start], coefficients[end] = (
+            weighted_derivatives[0],
+            weighted_derivatives[1, ::-1],
+        )
         rhs[start], rhs[end] = derivative_rhs[0], derivative_rhs[1, ::-1]
         first[start], first[end] = first[0], first[n - 1]
     control_points = _solve_banded_rows(coefficients, first, rhs)
@@ -469,7 +506,7 @@ def _interpolation_knots(u, degree, orders):
         padded = np.concatenate([np.full(orders, u[0]), u, np.full(orders, u[-1])])
         # Windows of p consecutive parameters; a sliding mean, not cumsum differences, keeps full
         # precision for long parameter lists.
-        windows = np.lib.stride_tricks.sliding_window_view(padded, degree)[1:n - degree]
+        windows = np.lib.stride_tricks.sliding_window_view(padded, degree)[1 : n - degree]
         interior = windows.sum(axis=1) / degree
     return np.concatenate([np.full(degree + 1, u[0]), interior, np.full(degree + 1, u[-1])])
 
@@ -520,9 +557,9 @@ def _basis_functions(knots, degree, u, spans, order=0, rows=()):
     m = len(u)
     # Points on the last axis keeps every slice below contiguous.
     offsets, left_ends, right_ends, stage_slices = _stage_indices(p)
-    window = knots[spans + offsets]                                  # t_{s-p+1} .. t_{s+p}, (2p, m)
-    above = u - window[:p]                                           # u - t_{s-p+1..s}
-    below = window[p:] - u                                           # t_{s+1..s+p} - u
+    window = knots[spans + offsets]  # t_{s-p+1} .. t_{s+p}, (2p, m)
+    above = u - window[:p]  # u - t_{s-p+1..s}
+    below = window[p:] - u  # t_{s+1..s+p} - u
     # 1 / (t_{s+a+1} - t_{s-q+a}) for every stage q and a = 0..q at once: one division.
     inverse_lengths = 1.0 / (window[right_ends] - window[left_ends])
     stages = [np.ones((1, m))]
@@ -531,8 +568,8 @@ def _basis_functions(knots, degree, u, spans, order=0, rows=()):
         scaled = stages[q] * inverse_lengths[stage_slices[q]]
         raised = np.empty((q + 2, m))
         raised[0] = 0.0
-        np.multiply(above[p - 1 - q:], scaled, out=raised[1:])
-        raised[:-1] += below[:q + 1] * scaled
+        np.multiply(above[p - 1 - q :], scaled, out=raised[1:])
+        raised[:-1] += below[: q + 1] * scaled
         stages.append(raised)
     rows = list(rows)
     derivatives = np.zeros((len(rows), order, p + 1))
@@ -550,12 +587,13 @@ def _basis_functions(knots, degree, u, spans, order=0, rows=()):
 @lru_cache(maxsize=None)
 def _stage_indices(degree):
     """Offsets of the knot window ``t_{s-p+1} .. t_{s+p}`` from the span, and for each Cox-de Boor
-    stage q the window rows bounding the supports of its functions (``t_{s-q+a}``, ``t_{s+a+1}``)."""
+    stage q the window rows bounding the supports of its functions (``t_{s-q+a}``, ``t_{s+a+1}``).
+    """
     left, right, slices = [], [], []
     for q in range(degree):
         slices.append(slice(len(left), len(left) + q + 1))
-        left.extend(degree - 1 - q + a for a in range(q + 1))       # t_{s-q+a}
-        right.extend(degree + a for a in range(q + 1))              # t_{s+a+1}
+        left.extend(degree - 1 - q + a for a in range(q + 1))  # t_{s-q+a}
+        right.extend(degree + a for a in range(q + 1))  # t_{s+a+1}
     offsets = np.arange(-degree + 1, degree + 1)[:, None]
     return offsets, np.array(left, dtype=np.intp), np.array(right, dtype=np.intp), tuple(slices)
 
@@ -574,7 +612,7 @@ def _solve_banded_rows(coefficients, first, rhs):
     ndarray, shape (n, dim)
     """
     n, width = coefficients.shape
-    offsets = (first - np.arange(n))[:, None] + np.arange(width)     # column - row of every entry
+    offsets = (first - np.arange(n))[:, None] + np.arange(width)  # column - row of every entry
     # The band is what the non-zeros need: rows at clamped ends (the first point touches P_0 only)
     # and data at knots carry structural zeros, which would otherwise double the bandwidth.
     nonzero_offsets = np.where(coefficients != 0, offsets, 0)
@@ -586,10 +624,14 @@ def _solve_banded_rows(coefficients, first, rhs):
     pad = int(offsets[:, -1].max()) - upper
     storage = np.zeros((n, pad + lower + upper - int(offsets[:, 0].min()) + 1))
     storage[first[:, None] + np.arange(width), pad + lower + upper - offsets] = coefficients
-    banded = storage[:, pad:pad + 2 * lower + upper + 1].T
+    banded = storage[:, pad : pad + 2 * lower + upper + 1].T
     _, _, solution, info = dgbsv(lower, upper, banded, rhs, overwrite_ab=True, overwrite_b=True)
     if info != 0:
-        reason = f"singular matrix (zero pivot {info})" if info > 0 else f"gbsv argument {-info} invalid"
+        reason = (
+            f"singular matrix (zero pivot {info})"
+            if info > 0
+            else f"gbsv argument {-info} invalid"
+        )
         raise PlanningError(f"the interpolation system could not be solved: {reason}")
     if not np.all(np.isfinite(solution)):
         raise PlanningError("the interpolation system gave non-finite control points")

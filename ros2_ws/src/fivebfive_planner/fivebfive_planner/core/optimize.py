@@ -30,6 +30,7 @@ envelope theorem for the junction states (they are optimal, so their own change 
 For degree 5 and unit weights the 5-B-5 family contains the min-jerk interpolant itself (its middle is
 then the complete quintic spline, its ends quintics), so the optimum is the min-jerk bound.
 """
+
 from math import comb
 
 import numpy as np
@@ -43,8 +44,8 @@ from .quintic import quintic_coefficients
 WEIGHT_BOUNDS = (0.2, 5.0)
 # Beyond this the weight search (O(n^3)) is skipped and only the junction states are optimised.
 WEIGHT_SEARCH_MAX_WAYPOINTS = 20
-_NURBS_NODES = 8       # Gauss-Legendre nodes per knot interval of the NURBS (rational: near-exact)
-_QUINTIC_NODES = 3     # exact for the square of a quintic's jerk (degree 4)
+_NURBS_NODES = 8  # Gauss-Legendre nodes per knot interval of the NURBS (rational: near-exact)
+_QUINTIC_NODES = 3  # exact for the square of a quintic's jerk (degree 4)
 
 
 class JerkProblem:
@@ -75,16 +76,22 @@ class JerkProblem:
         orders = (1, 2) if (degree == 5 or n == 3) else (1,)
         self.parameters = [(end, order) for end in ends for order in orders]
         columns = dof + len(self.parameters)
-        self.columns_positions = np.concatenate([positions, np.zeros((n, len(self.parameters)))], axis=1)
-        self.junction_inputs = np.zeros((2, 2, columns))          # (order - 1, end, column)
+        self.columns_positions = np.concatenate(
+            [positions, np.zeros((n, len(self.parameters)))], axis=1
+        )
+        self.junction_inputs = np.zeros((2, 2, columns))  # (order - 1, end, column)
         for k, (end, order) in enumerate(self.parameters):
             self.junction_inputs[order - 1, end, dof + k] = 1.0
             if n == 3:
                 self.junction_inputs[order - 1, 1, dof + k] = 1.0
         self.weight_count = n - 3 + degree if n >= 4 else 0
         self._quintic_nodes, quintic_quadrature = np.polynomial.legendre.leggauss(_QUINTIC_NODES)
-        self._quadrature = np.concatenate([(times[1] - times[0]) / 2 * quintic_quadrature,
-                                           (times[-1] - times[-2]) / 2 * quintic_quadrature])
+        self._quadrature = np.concatenate(
+            [
+                (times[1] - times[0]) / 2 * quintic_quadrature,
+                (times[-1] - times[-2]) / 2 * quintic_quadrature,
+            ]
+        )
         self._weight_map = None
 
     def solve_fixed(self, weights):
@@ -100,13 +107,21 @@ class JerkProblem:
         """
         # Imported here: planners imports this module for plan_5b5(optimize='jerk').
         from .planners import build_5b5
-        trajectory = build_5b5(self.times, self.columns_positions, self.degree, weights,
-                               junction_states=(self.junction_inputs[0], self.junction_inputs[1]))
+
+        trajectory = build_5b5(
+            self.times,
+            self.columns_positions,
+            self.degree,
+            weights,
+            junction_states=(self.junction_inputs[0], self.junction_inputs[1]),
+        )
         nodes, quadrature = np.polynomial.legendre.leggauss(_NURBS_NODES)
         x = trajectory.breakpoints
         half = np.diff(x)[:, None] / 2
         times = (x[:-1, None] + half * (nodes + 1)).reshape(-1)
-        return self._least_squares(trajectory.evaluate_inside(times, 3), (half * quadrature).reshape(-1))
+        return self._least_squares(
+            trajectory.evaluate_inside(times, 3), (half * quadrature).reshape(-1)
+        )
 
     def prepare_weight_search(self):
         """The linear map weights -> homogeneous control points, and basis matrices at the nodes.
@@ -116,26 +131,33 @@ class JerkProblem:
         """
         u = self.times[1:-1]
         orders = 1 if self.degree == 3 else 2
-        end_derivatives = np.moveaxis(self.junction_inputs[:orders], 0, 1)       # (2, r, columns)
+        end_derivatives = np.moveaxis(self.junction_inputs[:orders], 0, 1)  # (2, r, columns)
         count = self.weight_count
 
         def homogeneous(weights):
-            curve = make_interp_nurbs(u, self.columns_positions[1:-1], degree=self.degree,
-                                      weights=weights, end_derivatives=end_derivatives)
+            curve = make_interp_nurbs(
+                u,
+                self.columns_positions[1:-1],
+                degree=self.degree,
+                weights=weights,
+                end_derivatives=end_derivatives,
+            )
             return curve, curve.control_points * curve.weights[:, None]
 
         curve, at_ones = homogeneous(np.ones(count))
-        responses = np.stack([homogeneous(1.0 + np.eye(count)[k])[1] - at_ones for k in range(count)])
-        self._weight_map = responses                                 # (count, n_ctrl, columns)
+        responses = np.stack(
+            [homogeneous(1.0 + np.eye(count)[k])[1] - at_ones for k in range(count)]
+        )
+        self._weight_map = responses  # (count, n_ctrl, columns)
         knots = curve.knots
-        breaks = np.unique(knots[self.degree:len(knots) - self.degree])
+        breaks = np.unique(knots[self.degree : len(knots) - self.degree])
         nodes, quadrature = np.polynomial.legendre.leggauss(_NURBS_NODES)
         half = np.diff(breaks)[:, None] / 2
         self._nurbs_nodes = (breaks[:-1, None] + half * (nodes + 1)).reshape(-1)
         self._nurbs_quadrature = (half * quadrature).reshape(-1)
         basis = BSpline(knots, np.eye(count), self.degree, extrapolate=False)
-        self._node_basis = [basis(self._nurbs_nodes, nu) for nu in range(4)]          # (nodes, count)
-        self._end_basis = [basis(u[[0, -1]], nu) for nu in range(3)]                   # (2, count)
+        self._node_basis = [basis(self._nurbs_nodes, nu) for nu in range(4)]  # (nodes, count)
+        self._end_basis = [basis(u[[0, -1]], nu) for nu in range(3)]  # (2, count)
         self._quadrature = np.concatenate([self._quadrature, self._nurbs_quadrature])
 
     def _nurbs(self, weights, bases, nu):
@@ -147,17 +169,18 @@ class JerkProblem:
         tangents : list of ndarray, shape (weights, points, columns)
             ``d values[d] / d w_k``: A4.2 differentiated (homogeneous points are linear in ``w``).
         """
-        homogeneous = np.tensordot(weights, self._weight_map, axes=1)                 # (n_ctrl, columns)
+        homogeneous = np.tensordot(weights, self._weight_map, axes=1)  # (n_ctrl, columns)
         values, tangents = [], []
         for d in range(nu + 1):
             numerator = bases[d] @ homogeneous
-            numerator_tangent = np.matmul(bases[d][None], self._weight_map)           # (K, points, columns)
+            numerator_tangent = np.matmul(bases[d][None], self._weight_map)  # (K, points, columns)
             for i in range(1, d + 1):
                 weight_i = (bases[i] @ weights)[:, None]
                 weight_i_tangent = bases[i].T[:, :, None]
                 numerator = numerator - comb(d, i) * weight_i * values[d - i]
                 numerator_tangent = numerator_tangent - comb(d, i) * (
-                    weight_i_tangent * values[d - i] + weight_i * tangents[d - i])
+                    weight_i_tangent * values[d - i] + weight_i * tangents[d - i]
+                )
             weight = (bases[0] @ weights)[:, None]
             value = numerator / weight
             values.append(value)
@@ -171,22 +194,41 @@ class JerkProblem:
         """
         zeros = np.zeros_like(velocities[..., 0, :])
         t, q = self.times, self.columns_positions
-        linear = velocities.ndim == 3              # tangents: leading axis over weights, no positions
+        linear = velocities.ndim == 3  # tangents: leading axis over weights, no positions
         first_q = (zeros, zeros) if linear else (q[0], q[1])
         last_q = (zeros, zeros) if linear else (q[-2], q[-1])
         jerks = []
-        for (qa, va, aa, qb, vb, ab, duration) in (
-                (first_q[0], zeros, zeros, first_q[1], velocities[..., 0, :], accelerations[..., 0, :], t[1] - t[0]),
-                (last_q[0], velocities[..., 1, :], accelerations[..., 1, :], last_q[1], zeros, zeros,
-                 t[-1] - t[-2])):
+        for qa, va, aa, qb, vb, ab, duration in (
+            (
+                first_q[0],
+                zeros,
+                zeros,
+                first_q[1],
+                velocities[..., 0, :],
+                accelerations[..., 0, :],
+                t[1] - t[0],
+            ),
+            (
+                last_q[0],
+                velocities[..., 1, :],
+                accelerations[..., 1, :],
+                last_q[1],
+                zeros,
+                zeros,
+                t[-1] - t[-2],
+            ),
+        ):
             c5, c4, c3 = quintic_coefficients(qa, va, aa, qb, vb, ab, duration)[:3, 0]
             tau = (duration / 2 * (self._quintic_nodes + 1))[:, None]
-            jerks.append(6 * c3[..., None, :] + 24 * c4[..., None, :] * tau + 60 * c5[..., None, :] * tau ** 2)
+            jerks.append(
+                6 * c3[..., None, :] + 24 * c4[..., None, :] * tau + 60 * c5[..., None, :] * tau**2
+            )
         return jerks
 
     def _jerk(self, weights, gradient):
         """Jerk of every column at all quadrature nodes, shape (nodes, columns), its quadrature weights
-        (nodes,), and with ``gradient`` its tangents (weights, nodes, columns)."""
+        (nodes,), and with ``gradient`` its tangents (weights, nodes, columns).
+        """
         if not self.weight_count:
             jerks = self._quintic_jerks(self.junction_inputs[0], self.junction_inputs[1])
             return np.concatenate(jerks), self._quadrature, None
@@ -197,7 +239,11 @@ class JerkProblem:
         if not gradient:
             return jerk, self._quadrature, None
         quintic_tangents = self._quintic_jerks(end_tangents[1], end_tangents[2])
-        return jerk, self._quadrature, np.concatenate(quintic_tangents + [node_tangents[3]], axis=1)
+        return (
+            jerk,
+            self._quadrature,
+            np.concatenate(quintic_tangents + [node_tangents[3]], axis=1),
+        )
 
     def solve(self, weights, gradient=False):
         """Least cost over junction states for these weights.
@@ -219,9 +265,11 @@ class JerkProblem:
         if not gradient:
             return cost, parameters
         dof = self.dof
-        combination = np.concatenate([np.eye(dof), parameters])                        # (columns, dof)
-        joint_jerk = jerk @ combination                                                # (nodes, dof)
-        cost_gradient = 2 * np.einsum('n,nj,knj->k', quadrature, joint_jerk, tangents @ combination)
+        combination = np.concatenate([np.eye(dof), parameters])  # (columns, dof)
+        joint_jerk = jerk @ combination  # (nodes, dof)
+        cost_gradient = 2 * np.einsum(
+            'n,nj,knj->k', quadrature, joint_jerk, tangents @ combination
+        )
         return cost, parameters, cost_gradient
 
     def _least_squares(self, jerk, quadrature):
@@ -232,12 +280,14 @@ class JerkProblem:
         try:
             parameters = -np.linalg.solve(gram[dof:, dof:], coupling)
         except np.linalg.LinAlgError as error:
-            raise PlanningError(f"jerk optimisation: singular junction system ({error})") from error
+            raise PlanningError(
+                f"jerk optimisation: singular junction system ({error})"
+            ) from error
         return float(np.trace(gram[:dof, :dof]) + np.sum(coupling * parameters)), parameters
 
     def states(self, parameters):
         """Junction (velocities, accelerations), each shape (2, dof), from the least-squares parameters."""
-        states = np.zeros((2, 2, self.dof))                                   # (order - 1, end, joint)
+        states = np.zeros((2, 2, self.dof))  # (order - 1, end, joint)
         for k, (end, order) in enumerate(self.parameters):
             states[order - 1, end] = parameters[k]
             if len(self.times) == 3:
@@ -281,7 +331,9 @@ def optimize_jerk(times, positions, degree, initial_weights=None, bounds=WEIGHT_
     """
     problem = JerkProblem(times, positions, degree)
     n = positions.shape[0]
-    start = np.ones(problem.weight_count) if initial_weights is None else np.asarray(initial_weights)
+    start = (
+        np.ones(problem.weight_count) if initial_weights is None else np.asarray(initial_weights)
+    )
     if problem.weight_count:
         log_bounds = np.log(bounds)
         start = np.exp(np.clip(np.log(start), *log_bounds))
@@ -294,9 +346,18 @@ def optimize_jerk(times, positions, degree, initial_weights=None, bounds=WEIGHT_
         skip = f'too large: n = {n} > {WEIGHT_SEARCH_MAX_WAYPOINTS} waypoints'
     if skip is not None:
         cost, parameters = problem.solve_fixed(start if problem.weight_count else None)
-        return (start if problem.weight_count else None), problem.states(parameters), {
-            'jerk_integral': cost, 'initial_jerk_integral': cost, 'weight_search': f'skipped: {skip}',
-            'iterations': 0, 'evaluations': 1, 'converged': True}
+        return (
+            (start if problem.weight_count else None),
+            problem.states(parameters),
+            {
+                'jerk_integral': cost,
+                'initial_jerk_integral': cost,
+                'weight_search': f'skipped: {skip}',
+                'iterations': 0,
+                'evaluations': 1,
+                'converged': True,
+            },
+        )
     initial_cost, _ = problem.solve(start)
     scale = initial_cost if initial_cost > 0 else 1.0
 
@@ -307,13 +368,27 @@ def optimize_jerk(times, positions, degree, initial_weights=None, bounds=WEIGHT_
 
     # SLSQP: bounded quasi-Newton that needs the fewest cost evaluations here (measured against
     # L-BFGS-B and TNC on the benchmark's problems, same optimum to 1e-3).
-    result = minimize(objective, np.log(start), jac=True, method='SLSQP',
-                      bounds=[tuple(log_bounds)] * problem.weight_count,
-                      options={'ftol': 1e-10, 'maxiter': 200})
+    result = minimize(
+        objective,
+        np.log(start),
+        jac=True,
+        method='SLSQP',
+        bounds=[tuple(log_bounds)] * problem.weight_count,
+        options={'ftol': 1e-10, 'maxiter': 200},
+    )
     weights = np.exp(result.x)
     cost, parameters = problem.solve(weights)
-    if cost > initial_cost:       # never return worse than where the search started
+    if cost > initial_cost:  # never return worse than where the search started
         weights, (cost, parameters) = start, problem.solve(start)
-    return weights, problem.states(parameters), {
-        'jerk_integral': cost, 'initial_jerk_integral': initial_cost, 'weight_search': 'done',
-        'iterations': int(result.nit), 'evaluations': int(result.nfev), 'converged': bool(result.success)}
+    return (
+        weights,
+        problem.states(parameters),
+        {
+            'jerk_integral': cost,
+            'initial_jerk_integral': initial_cost,
+            'weight_search': 'done',
+            'iterations': int(result.nit),
+            'evaluations': int(result.nfev),
+            'converged': bool(result.success),
+        },
+    )

@@ -4,10 +4,12 @@ Every planner takes waypoint ``times`` (s, shape (n,), or None to assign them fr
 ``positions`` (rad, shape (n, dof)), and returns a :class:`Trajectory` that passes through every waypoint
 at its time. All are affine-invariant in time, so :func:`plan_within_limits` can slow them uniformly.
 """
+
 import numpy as np
 from scipy.interpolate import PPoly, make_interp_spline
 
-from ._checks import finite_array, waypoints as check_waypoints
+from ._checks import finite_array
+from ._checks import waypoints as check_waypoints
 from .errors import PlanningError
 from .limits import plan_within_limits
 from .nurbs import make_interp_nurbs
@@ -104,7 +106,8 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=
         if weights.shape[0] != expected:
             raise ValueError(
                 f"weights must have n - 3 + degree = {expected} entries for n={n}, degree={degree}, "
-                f"got {weights.shape[0]}")
+                f"got {weights.shape[0]}"
+            )
         if np.any(weights <= 0):
             raise ValueError(f"weights must be > 0, got {weights.tolist()}")
     if optimize not in OPTIMIZE_MODES:
@@ -115,7 +118,8 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=
             return build_5b5(t, positions, degree, weights)
         best_weights, states, report = optimize_jerk(t, positions, degree, initial_weights=weights)
         return build_5b5(t, positions, degree, best_weights, junction_states=states).with_info(
-            optimization=report)
+            optimization=report
+        )
 
     return plan_within_limits(_guarded(build, '5b5', positions), times, positions, limits)
 
@@ -141,9 +145,12 @@ def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
     info = {'method': '5b5', 'degree': degree, 'segment_times': np.unique(times[[0, 1, -2, -1]])}
     if n == 2:
         zeros = np.zeros_like(positions[0])
-        rest = quintic_segment(positions[0], zeros, zeros, positions[1], zeros, zeros, times[1] - times[0])
-        return rest.shifted(times[0]).with_info(**info, weights=None, nurbs=None,
-                                                 junction_velocities=None, junction_accelerations=None)
+        rest = quintic_segment(
+            positions[0], zeros, zeros, positions[1], zeros, zeros, times[1] - times[0]
+        )
+        return rest.shifted(times[0]).with_info(
+            **info, weights=None, nurbs=None, junction_velocities=None, junction_accelerations=None
+        )
     if junction_states is None:
         first = bessel_state(times[:3], positions[:3])
         last = bessel_state(times[-3:], positions[-3:])
@@ -153,21 +160,52 @@ def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
         nurbs = None
     else:
         orders = 1 if degree == 3 else 2
-        end_derivatives = np.stack([velocities, accelerations], axis=1)[:, :orders]   # (2, r, dof)
-        nurbs = make_interp_nurbs(times[1:-1], positions[1:-1], degree=degree, weights=weights,
-                                  end_derivatives=end_derivatives)
+        end_derivatives = np.stack([velocities, accelerations], axis=1)[:, :orders]  # (2, r, dof)
+        nurbs = make_interp_nurbs(
+            times[1:-1],
+            positions[1:-1],
+            degree=degree,
+            weights=weights,
+            end_derivatives=end_derivatives,
+        )
         ends = times[[1, -2]]
         velocities, accelerations = nurbs(ends, 1), nurbs(ends, 2)
     zeros = np.zeros_like(positions[0])
-    first = Trajectory(PPoly.construct_fast(
-        quintic_coefficients(positions[0], zeros, zeros, positions[1], velocities[0], accelerations[0],
-                             times[1] - times[0]), times[:2]))
-    last = Trajectory(PPoly.construct_fast(
-        quintic_coefficients(positions[-2], velocities[1], accelerations[1], positions[-1], zeros, zeros,
-                             times[-1] - times[-2]), times[-2:]))
+    first = Trajectory(
+        PPoly.construct_fast(
+            quintic_coefficients(
+                positions[0],
+                zeros,
+                zeros,
+                positions[1],
+                velocities[0],
+                accelerations[0],
+                times[1] - times[0],
+            ),
+            times[:2],
+        )
+    )
+    last = Trajectory(
+        PPoly.construct_fast(
+            quintic_coefficients(
+                positions[-2],
+                velocities[1],
+                accelerations[1],
+                positions[-1],
+                zeros,
+                zeros,
+                times[-1] - times[-2],
+            ),
+            times[-2:],
+        )
+    )
     middle = [] if nurbs is None else [nurbs.to_trajectory()]
-    info.update(weights=None if nurbs is None else nurbs.weights, nurbs=nurbs,
-                junction_velocities=velocities, junction_accelerations=accelerations)
+    info.update(
+        weights=None if nurbs is None else nurbs.weights,
+        nurbs=nurbs,
+        junction_velocities=velocities,
+        junction_accelerations=accelerations,
+    )
     return Trajectory.concatenate([first, *middle, last], info=info)
 
 
@@ -197,8 +235,9 @@ def plan_353(times, positions, *, limits=None):
     states), which is the count that makes the system square.
     """
     times, positions = check_waypoints(times, positions, min_points=4)
-    return plan_within_limits(_guarded(lambda t: _build_353(t, positions), '353', positions),
-                              times, positions, limits)
+    return plan_within_limits(
+        _guarded(lambda t: _build_353(t, positions), '353', positions), times, positions, limits
+    )
 
 
 def _build_353(times, positions):
@@ -208,13 +247,19 @@ def _build_353(times, positions):
     zeros = np.zeros_like(positions[0])
     # q0 + D (t/T)^3 and q_end + D' (1 - t/T)^3, in the power basis PPoly uses.
     first = np.stack([rise_first / h_first**3, zeros, zeros, positions[0]])[:, None, :]
-    last = np.stack([-fall_last / h_last**3, 3 * fall_last / h_last**2, -3 * fall_last / h_last,
-                     positions[-2]])[:, None, :]
+    last = np.stack(
+        [-fall_last / h_last**3, 3 * fall_last / h_last**2, -3 * fall_last / h_last, positions[-2]]
+    )[:, None, :]
     start_state = [(1, 3 * rise_first / h_first), (2, 6 * rise_first / h_first**2)]
     end_state = [(1, -3 * fall_last / h_last), (2, 6 * fall_last / h_last**2)]
-    middle = make_interp_spline(times[1:-1], positions[1:-1], k=5, bc_type=(start_state, end_state))
-    pieces = [Trajectory(PPoly.construct_fast(first, times[:2])), _spline_trajectory(middle),
-              Trajectory(PPoly.construct_fast(last, times[-2:]))]
+    middle = make_interp_spline(
+        times[1:-1], positions[1:-1], k=5, bc_type=(start_state, end_state)
+    )
+    pieces = [
+        Trajectory(PPoly.construct_fast(first, times[:2])),
+        _spline_trajectory(middle),
+        Trajectory(PPoly.construct_fast(last, times[-2:])),
+    ]
     return Trajectory.concatenate(pieces, info={'method': '353'})
 
 
@@ -240,7 +285,7 @@ def plan_bspline(times, positions, *, limits=None):
     times, positions = check_waypoints(times, positions)
 
     def build(t):
-        if positions.shape[0] == 2:   # a natural cubic through two points is the straight line
+        if positions.shape[0] == 2:  # a natural cubic through two points is the straight line
             spline = make_interp_spline(t, positions, k=1)
         else:
             spline = make_interp_spline(t, positions, k=3, bc_type='natural')
@@ -299,16 +344,21 @@ def _guarded(build, method, positions):
         try:
             trajectory = build(times)
         except np.linalg.LinAlgError as error:
-            raise PlanningError(f"{method}: the interpolation system is singular ({error})") from error
+            raise PlanningError(
+                f"{method}: the interpolation system is singular ({error})"
+            ) from error
         # Finite coefficients mean finite values: a NURBS denominator with weights > 0 never vanishes.
         if not np.all(np.isfinite(trajectory.coefficients)):
-            raise PlanningError(f"{method}: the solve produced a non-finite trajectory (ill-conditioned times)")
+            raise PlanningError(
+                f"{method}: the solve produced a non-finite trajectory (ill-conditioned times)"
+            )
         miss = np.abs(trajectory(times) - positions)
         if np.max(miss) > tolerance:
             i, j = np.unravel_index(np.argmax(miss), miss.shape)
             raise PlanningError(
                 f"{method}: the solve misses waypoint {i} (joint {j}) by {miss[i, j]:.3g} rad, more than "
-                f"{tolerance:.3g} (ill-conditioned times)")
+                f"{tolerance:.3g} (ill-conditioned times)"
+            )
         return trajectory
 
     return guarded_build

@@ -1,4 +1,5 @@
 """The quintic segment of 5-B-5 (the paper's eq. 10, with its typos corrected)."""
+
 import numpy as np
 from scipy.interpolate import PPoly
 
@@ -45,7 +46,10 @@ def quintic_segment(q0, v0, a0, q1, v1, a1, duration):
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
     names = ('q0', 'v0', 'a0', 'q1', 'v1', 'a1')
-    values = [np.atleast_1d(finite_array(name, value)) for name, value in zip(names, (q0, v0, a0, q1, v1, a1))]
+    values = [
+        np.atleast_1d(finite_array(name, value))
+        for name, value in zip(names, (q0, v0, a0, q1, v1, a1))
+    ]
     try:
         q0, v0, a0, q1, v1, a1 = np.broadcast_arrays(*values)
     except ValueError:
@@ -55,14 +59,20 @@ def quintic_segment(q0, v0, a0, q1, v1, a1, duration):
         raise ValueError(f"boundary values must be scalars or shape (dof,), got shape {q0.shape}")
     with np.errstate(over='ignore', under='ignore', divide='ignore', invalid='ignore'):
         coefficients = quintic_coefficients(q0, v0, a0, q1, v1, a1, np.float64(duration))
-    segment = Trajectory(PPoly.construct_fast(coefficients, np.array([0.0, duration])), info={'method': 'quintic'})
+    segment = Trajectory(
+        PPoly.construct_fast(coefficients, np.array([0.0, duration])), info={'method': 'quintic'}
+    )
     # Extreme durations overflow or underflow the powers of T: then the end state is missed.
     with np.errstate(over='ignore', invalid='ignore'):
         reached = np.stack([segment(duration, nu) for nu in range(3)])
     target = np.stack([q1, v1, a1])
     scale = 1.0 + np.abs(target) + np.abs(np.stack([q0, v0, a0]))
-    if not (np.all(np.isfinite(coefficients)) and np.all(np.abs(reached - target) <= 1e-6 * scale)):
-        raise PlanningError(f"quintic_segment: duration {duration!r} s is too extreme for this floating point")
+    if not (
+        np.all(np.isfinite(coefficients)) and np.all(np.abs(reached - target) <= 1e-6 * scale)
+    ):
+        raise PlanningError(
+            f"quintic_segment: duration {duration!r} s is too extreme for this floating point"
+        )
     return segment
 
 

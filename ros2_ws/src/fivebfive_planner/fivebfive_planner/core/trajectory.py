@@ -1,4 +1,5 @@
 """The one trajectory type every planner returns: immutable, piecewise (rational) polynomial in time."""
+
 from math import factorial
 from types import MappingProxyType
 from typing import NamedTuple
@@ -77,7 +78,9 @@ class Trajectory:
         self._ppoly = ppoly
         self._rational = bool(rational)
         self._dof = ppoly.c.shape[2] - (1 if rational else 0)
-        self._info = MappingProxyType({key: _read_only(value) for key, value in (info or {}).items()})
+        self._info = MappingProxyType(
+            {key: _read_only(value) for key, value in (info or {}).items()}
+        )
         self._breakpoints = ppoly.x.copy()
         self._breakpoints.setflags(write=False)
 
@@ -98,22 +101,29 @@ class Trajectory:
         if coefficients.ndim == 2:
             coefficients = coefficients[:, :, None]
         if coefficients.ndim != 3:
-            raise ValueError(f"ppoly coefficients must have shape (k, m, dof), got {coefficients.shape}")
+            raise ValueError(
+                f"ppoly coefficients must have shape (k, m, dof), got {coefficients.shape}"
+            )
         x = finite_array('ppoly breakpoints', ppoly.x, ndim=1)
         if np.any(np.diff(x) < 0) or x[-1] <= x[0]:
-            raise ValueError(f"ppoly breakpoints must be non-decreasing over a positive span, got {x}")
+            raise ValueError(
+                f"ppoly breakpoints must be non-decreasing over a positive span, got {x}"
+            )
         weight = None
         if denominator is not None:
             weight = finite_array('denominator coefficients', denominator.c)
             if weight.ndim != 2 or weight.shape[1] != coefficients.shape[1]:
                 raise ValueError(
-                    f"denominator coefficients must have shape (k, {coefficients.shape[1]}), got {weight.shape}")
+                    f"denominator coefficients must have shape (k, {coefficients.shape[1]}), got {weight.shape}"
+                )
             if not np.array_equal(np.asarray(denominator.x), x):
                 raise ValueError("denominator and numerator must share their breakpoints")
             sign_changes = denominator.roots(extrapolate=False)
             if np.any(denominator(x) <= 0) or sign_changes.size:
-                raise ValueError(f"denominator must stay > 0, but it reaches 0 near t = {sign_changes[:3]} "
-                                 f"or is <= 0 at a breakpoint")
+                raise ValueError(
+                    f"denominator must stay > 0, but it reaches 0 near t = {sign_changes[:3]} "
+                    f"or is <= 0 at a breakpoint"
+                )
         return cls.assemble(coefficients, x, weight, info)
 
     @classmethod
@@ -138,7 +148,8 @@ class Trajectory:
             return cls(PPoly.construct_fast(coefficients, x), info=info)
         order = max(coefficients.shape[0], weight.shape[0])
         stacked = np.concatenate(
-            [_pad_order(coefficients, order), _pad_order(weight[:, keep, None], order)], axis=2)
+            [_pad_order(coefficients, order), _pad_order(weight[:, keep, None], order)], axis=2
+        )
         return cls(PPoly.construct_fast(stacked, x), rational=True, info=info)
 
     @classmethod
@@ -161,15 +172,20 @@ class Trajectory:
             raise ValueError("pieces must hold at least one trajectory, got none")
         for i, (left, right) in enumerate(zip(pieces, pieces[1:])):
             if left.dof != right.dof:
-                raise ValueError(f"pieces[{i}] has dof {left.dof} but pieces[{i + 1}] has {right.dof}")
+                raise ValueError(
+                    f"pieces[{i}] has dof {left.dof} but pieces[{i + 1}] has {right.dof}"
+                )
             if abs(left.end_time - right.start_time) > 1e-12 * max(1.0, abs(left.end_time)):
                 raise ValueError(
-                    f"pieces[{i}] ends at {left.end_time} but pieces[{i + 1}] starts at {right.start_time}")
+                    f"pieces[{i}] ends at {left.end_time} but pieces[{i + 1}] starts at {right.start_time}"
+                )
         rational = any(p._rational for p in pieces)
         order = max(p._ppoly.c.shape[0] for p in pieces)
         blocks = [_pad_order(p._homogeneous() if rational else p._ppoly.c, order) for p in pieces]
         x = np.concatenate([pieces[0]._ppoly.x[:1]] + [p._ppoly.x[1:] for p in pieces])
-        return cls(PPoly.construct_fast(np.concatenate(blocks, axis=1), x), rational=rational, info=info)
+        return cls(
+            PPoly.construct_fast(np.concatenate(blocks, axis=1), x), rational=rational, info=info
+        )
 
     def with_info(self, **info):
         """The same trajectory with ``info`` entries added or replaced."""
@@ -265,7 +281,7 @@ class Trajectory:
         """
         if self._rational:
             return self._derivatives(t, nu)[nu]
-        return self._ppoly(t, nu)     # a polynomial needs only the derivative asked for
+        return self._ppoly(t, nu)  # a polynomial needs only the derivative asked for
 
     def sample(self, period):
         """Sample positions, velocities and accelerations every ``period`` seconds.
@@ -322,7 +338,7 @@ class Trajectory:
         else:
             interval = np.clip(np.searchsorted(x, t, side='left') - 1, 0, last)
         local = (t - x[interval])[:, None]
-        coefficients = self._ppoly.c[:, interval, :]          # (k, m, cols)
+        coefficients = self._ppoly.c[:, interval, :]  # (k, m, cols)
         orders = range(nu + 1) if self._rational else (nu,)
         values = {}
         for k in orders:
@@ -355,8 +371,10 @@ class Trajectory:
     def __repr__(self):
         kind = 'rational' if self._rational else 'polynomial'
         method = self._info.get('method', '?')
-        return (f"Trajectory(method={method!r}, dof={self._dof}, start_time={self.start_time:g}, "
-                f"duration={self.duration:g}, pieces={len(self._breakpoints) - 1}, {kind})")
+        return (
+            f"Trajectory(method={method!r}, dof={self._dof}, start_time={self.start_time:g}, "
+            f"duration={self.duration:g}, pieces={len(self._breakpoints) - 1}, {kind})"
+        )
 
 
 def spline_to_ppoly(spline):
@@ -379,7 +397,7 @@ def spline_to_ppoly(spline):
     right). Unlike ``PPoly.from_spline`` it accepts vector-valued splines.
     """
     k = spline.k
-    base = spline.t[k:len(spline.t) - k]
+    base = spline.t[k : len(spline.t) - k]
     x = np.unique(base)
     left = x[:-1]
     coefficients = np.stack([spline(left, nu=j) / factorial(j) for j in range(k, -1, -1)])
@@ -389,8 +407,10 @@ def spline_to_ppoly(spline):
 def _falling_factorials(order):
     """``table[k][i]``: the factor d^k/dt^k brings to the i-th PPoly coefficient (power order-1-i)."""
     powers = np.arange(order - 1, -1, -1)
-    return [np.prod(powers[:, None] - np.arange(k)[None, :], axis=1).astype(float)
-            for k in range(MAX_DERIVATIVE + 1)]
+    return [
+        np.prod(powers[:, None] - np.arange(k)[None, :], axis=1).astype(float)
+        for k in range(MAX_DERIVATIVE + 1)
+    ]
 
 
 _FALLING_FACTORIALS = {order: _falling_factorials(order) for order in range(1, 12)}
@@ -398,7 +418,11 @@ _FALLING_FACTORIALS = {order: _falling_factorials(order) for order in range(1, 1
 
 def _checked_order(nu):
     """``nu`` as an int in 0..MAX_DERIVATIVE (a float or bool order is a caller's mistake)."""
-    if isinstance(nu, bool) or not isinstance(nu, (int, np.integer)) or not 0 <= nu <= MAX_DERIVATIVE:
+    if (
+        isinstance(nu, bool)
+        or not isinstance(nu, (int, np.integer))
+        or not 0 <= nu <= MAX_DERIVATIVE
+    ):
         raise ValueError(f"nu must be one of 0..{MAX_DERIVATIVE} (an int), got {nu!r}")
     return int(nu)
 
