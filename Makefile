@@ -23,7 +23,7 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xm
 demo: setup
 	$(LOOPBACK) $(PY) -m fivebfive_sim_bridge.demo
 
-test: setup
+test: lint
 	$(LOOPBACK) $(PY) -m pytest
 
 # ament's flake8 settings (99 columns) and pep257 docstrings, by ruff (pinned in requirements.txt).

@@ -2,15 +2,17 @@
 
 A 10 s youBot plan sampled at 1 kHz, published three ways in the same run:
 
-* ``cdr`` — the node's default: samples encoded to CDR bytes with numpy (``fivebfive_planner.cdr``);
-* ``message`` — the node's message-object path (``to_joint_trajectory_msg``, ``publish_mode:=message``);
+* ``cdr`` — the node's default: samples encoded to CDR bytes with numpy
+  (``fivebfive_planner.cdr``);
+* ``message`` — the node's message-object path (``to_joint_trajectory_msg``,
+  ``publish_mode:=message``);
 * ``naive`` — the straightforward construction: one ``JointTrajectoryPoint`` per sample, fields
   assigned from numpy rows, ``Duration`` from float seconds.
 
 Each figure is the node's own measurement (``PlannerNode.last_publish_latency``) of a real callback
-(validation, planning, sampling, conversion, ``publish()``) with a raw subscriber in the same process;
-the conversion and ``publish()`` alone are timed separately. Goal: cdr <= 25 ms and >= 4x faster than
-naive.
+(validation, planning, sampling, conversion, ``publish()``) with a raw subscriber in the same
+process; the conversion and ``publish()`` alone are timed separately. Goal: cdr <= 25 ms and >= 4x
+faster than naive.
 """
 
 import time
@@ -95,7 +97,10 @@ def _median_ms(values):
 
 
 class _Bench:
-    """Three planner nodes (one per path, each in its own namespace) and a probe, on one executor."""
+    """Three planner nodes and a probe, on one executor.
+
+    One node per path, each in its own namespace.
+    """
 
     def __init__(self, context):
         overrides = [Parameter('sample_period', value=SAMPLE_PERIOD)]
@@ -254,7 +259,8 @@ def _print_table(results):
         f"median of {results['repeats']} runs (ms)"
     )
     print(
-        f"   {'path':<10}{'callback->publish':>19}{'of it: plan+sample':>20}{'build':>9}{'publish()':>11}"
+        f"   {'path':<10}{'callback->publish':>19}{'of it: plan+sample':>20}"
+        f"{'build':>9}{'publish()':>11}"
     )
     for mode in ('cdr', 'message', 'naive'):
         print(
@@ -264,8 +270,8 @@ def _print_table(results):
         )
     verdict = 'met' if results['goal_met'] else 'NOT met'
     print(
-        f"   cdr is {results['speedup_vs_naive']:.1f}x faster than naive; goal <= {GOAL_MS:.0f} ms and "
-        f">= {GOAL_SPEEDUP:.0f}x: {verdict}"
+        f"   cdr is {results['speedup_vs_naive']:.1f}x faster than naive; "
+        f"goal <= {GOAL_MS:.0f} ms and >= {GOAL_SPEEDUP:.0f}x: {verdict}"
     )
 
 

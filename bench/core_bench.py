@@ -1,8 +1,11 @@
-"""Benchmarks of the math core: smoothness against the min-jerk bound, speed against scipy, scaling.
+"""Benchmarks of the math core.
+
+Smoothness against the min-jerk bound, speed against scipy, scaling.
 
 Each ``*_table`` function measures, prints its table and returns a JSON-ready dict of every figure.
-Times are wall-clock ``time.perf_counter`` seconds with the garbage collector off during each call (as
-``timeit`` does); competitors are interleaved round by round so drifting machine load hits all alike.
+Times are wall-clock ``time.perf_counter`` seconds with the garbage collector off during each call
+(as ``timeit`` does); competitors are interleaved round by round so drifting machine load hits all
+alike.
 """
 
 import cProfile
@@ -30,10 +33,12 @@ SPEED_RATIO_GOAL = 1.0
 OPTIMISED_DEGREES = (3, 5)
 
 
-# -- problems ----------------------------------------------------------------------------------------
+# -- problems -------------------------------------------------------------------------------------
 def random_problem(rng, n):
-    """``n`` waypoints: times from 0 with intervals uniform in INTERVAL_RANGE, positions uniform in the
-    youBot's joint ranges. Returns ``times`` shape (n,) (s) and ``positions`` shape (n, 5) (rad).
+    """``n`` random waypoints of a youBot problem.
+
+    Times from 0 with intervals uniform in INTERVAL_RANGE, positions uniform in the youBot's joint
+    ranges. Returns ``times`` shape (n,) (s) and ``positions`` shape (n, 5) (rad).
     """
     times = np.concatenate([[0.0], np.cumsum(rng.uniform(*INTERVAL_RANGE, n - 1))])
     positions = rng.uniform(
@@ -57,7 +62,7 @@ def speed_problem(n, seed=PROBLEM_SEED):
     return times * (SPEED_DURATION / times[-1]), positions
 
 
-# -- timing ------------------------------------------------------------------------------------------
+# -- timing ---------------------------------------------------------------------------------------
 def summarise(seconds):
     """Median, min and max of a list of timings (s), and how many there were."""
     values = np.asarray(seconds, dtype=float)
@@ -99,12 +104,15 @@ def time_interleaved(calls, repeats):
 
 
 def repeats_for(calls, budget, bounds=(3, 200)):
-    """How many interleaved rounds of ``calls`` fit in ``budget`` seconds, judged from one round."""
+    """How many interleaved rounds of ``calls`` fit in ``budget`` seconds.
+
+    Judged from one round.
+    """
     round_seconds = sum(time_call(call) for call in calls.values())
     return int(np.clip(budget / max(round_seconds, 1e-9), *bounds))
 
 
-# -- the methods -------------------------------------------------------------------------------------
+# -- the methods ----------------------------------------------------------------------------------
 def default_degree():
     """The NURBS degree ``plan_5b5`` uses when none is given."""
     return inspect.signature(plan_5b5).parameters['degree'].default
@@ -139,26 +147,35 @@ def smoothness_methods():
 
 
 def plan_and_sample_5b5(times, positions, period):
-    """The planning pipeline of the speed table: fit 5-B-5, sample q, q', q'' every ``period`` s."""
+    """The planning pipeline of the speed table.
+
+    Fit 5-B-5, sample q, q', q'' every ``period`` s.
+    """
     return plan_5b5(times, positions).sample(period)
 
 
 def plan_and_sample_scipy(times, positions, grid):
-    """Scipy's counterpart: fit the quintic spline, evaluate nu = 0, 1, 2 on ``grid`` (s, shape (m,)).
+    """Scipy's counterpart of the planning pipeline.
 
-    The grid is the one ``Trajectory.sample`` makes, built outside the timed call (~10 µs for 10 001
-    samples, a gift to scipy).
+    Fit the quintic spline, evaluate nu = 0, 1, 2 on ``grid`` (s, shape (m,)).
+
+    The grid is the one ``Trajectory.sample`` makes, built outside the timed call (~10 µs for
+    10 001 samples, a gift to scipy).
     """
     return sample_spline(make_interp_spline(times, positions, k=SPLINE_DEGREE), grid)
 
 
 def sample_spline(spline, grid):
-    """Positions, velocities and accelerations of a scipy spline on ``grid``, each shape (m, dof)."""
+    """Positions, velocities and accelerations of a scipy spline on ``grid``.
+
+    Each has shape (m, dof).
+    """
     return spline(grid), spline(grid, 1), spline(grid, 2)
 
 
-# -- table 1: smoothness -----------------------------------------------------------------------------
-# Per problem, each figure is reduced to one number: the worst joint (and the worse end for boundaries).
+# -- table 1: smoothness --------------------------------------------------------------------------
+# Per problem, each figure is reduced to one number: the worst joint (and the worse end for
+# boundaries).
 _FIGURES = {
     'ratio': ('∫j² / ∫j²(min-jerk)', None),
     'peak_acceleration': ('peak |a| rad/s²', lambda m: float(np.max(m.peak_acceleration))),
@@ -227,13 +244,16 @@ def smoothness_table(problem_count, timing_problems, timing_repeats):
 
 
 def planning_times(methods, problem_count, repeats):
-    """Seconds per planning call at SPEED_WAYPOINTS waypoints, over several problems: label -> summary."""
+    """Seconds per planning call at SPEED_WAYPOINTS waypoints, over several problems.
+
+    Returns label -> summary.
+    """
     timings = {label: [] for label in methods}
     rng = np.random.default_rng(PROBLEM_SEED + 1)
     for _ in range(problem_count):
         times, positions = random_problem(rng, SPEED_WAYPOINTS)
         calls = {
-            label: (lambda plan=plan: plan(times, positions))
+            label: (lambda plan=plan, times=times, positions=positions: plan(times, positions))
             for label, (_, plan) in methods.items()
         }
         for label, summary in time_interleaved(calls, repeats).items():
@@ -253,12 +273,13 @@ def print_smoothness(results):
     shown = [figure for figure in _FIGURES if figure not in _CHECKS]
     print(
         f"\n1. Smoothness against the min-jerk bound: {results['problems']} problems "
-        f"(seed {results['seed']}), {WAYPOINT_COUNTS[0]}-{WAYPOINT_COUNTS[1]} waypoints, 5 youBot joints "
-        f"uniform in their ranges, intervals {INTERVAL_RANGE[0]}-{INTERVAL_RANGE[1]} s."
+        f"(seed {results['seed']}), {WAYPOINT_COUNTS[0]}-{WAYPOINT_COUNTS[1]} waypoints, "
+        f"5 youBot joints uniform in their ranges, "
+        f"intervals {INTERVAL_RANGE[0]}-{INTERVAL_RANGE[1]} s."
     )
     print(
-        "   Each cell: median / worst over the problems (per problem: the worst joint and end). Checks: worst "
-        "waypoint error (rad) and acceleration jump at a breakpoint (rad/s²)."
+        "   Each cell: median / worst over the problems (per problem: the worst joint and end). "
+        "Checks: worst waypoint error (rad) and acceleration jump at a breakpoint (rad/s²)."
     )
     print(
         f"   Planning time: one call, {SPEED_WAYPOINTS} waypoints, median (min-max) over problems."
@@ -280,7 +301,7 @@ def print_smoothness(results):
     )
 
 
-# -- tables 2 and 3: speed against scipy, scaling ---------------------------------------------------
+# -- tables 2 and 3: speed against scipy, scaling -------------------------------------------------
 PHASES = ('fit', 'sample', 'total')
 COMPETITORS = ('5-B-5', 'scipy')
 
@@ -329,11 +350,17 @@ def phase_timings(times, positions, period, repeats_of):
 def milliseconds(timing, scale=1.0):
     """``median (min-max)`` of a timing summary, in ms after dividing by ``scale``."""
     factor = 1e3 / scale
-    return f"{timing['median'] * factor:.3f} ({timing['min'] * factor:.3f}-{timing['max'] * factor:.3f})"
+    return (
+        f"{timing['median'] * factor:.3f} "
+        f"({timing['min'] * factor:.3f}-{timing['max'] * factor:.3f})"
+    )
 
 
 def speed_table(repeats):
-    """Table 2: fit + 1 kHz sampling of q, q', q'' over 10 s, 10 waypoints x 5 joints, 5-B-5 vs scipy."""
+    """Table 2: fit + 1 kHz sampling of q, q', q'' over 10 s, 5-B-5 vs scipy.
+
+    10 waypoints x 5 joints.
+    """
     times, positions = speed_problem(SPEED_WAYPOINTS)
     samples, timings = phase_timings(times, positions, SAMPLE_PERIOD, lambda calls: repeats)
     results = {
@@ -345,19 +372,22 @@ def speed_table(repeats):
         'repeats': repeats,
         'calls': {
             '5-B-5': "plan_5b5(t, q).sample(0.001)",
-            'scipy': f"make_interp_spline(t, q, k={SPLINE_DEGREE}); spline(ts, nu) for nu = 0, 1, 2",
+            'scipy': (
+                f"make_interp_spline(t, q, k={SPLINE_DEGREE}); spline(ts, nu) for nu = 0, 1, 2"
+            ),
         },
         'seconds': timings,
         'ratio': timings['total']['5-B-5']['median'] / timings['total']['scipy']['median'],
     }
     print(
-        f"\n2. Planning speed against scipy: fit + sampling of q, q', q'' at {1 / SAMPLE_PERIOD:.0f} Hz "
-        f"over {SPEED_DURATION:g} s ({samples} samples), {SPEED_WAYPOINTS} waypoints x "
-        f"{positions.shape[1]} joints; {repeats} interleaved repeats per phase."
+        f"\n2. Planning speed against scipy: fit + sampling of q, q', q'' "
+        f"at {1 / SAMPLE_PERIOD:.0f} Hz over {SPEED_DURATION:g} s ({samples} samples), "
+        f"{SPEED_WAYPOINTS} waypoints x {positions.shape[1]} joints; "
+        f"{repeats} interleaved repeats per phase."
     )
     print(
-        "   ms: median (min-max). 'total' is fit + sampling timed as one call (the goal's figure); "
-        "scipy gets the sample grid for free."
+        "   ms: median (min-max). 'total' is fit + sampling timed as one call "
+        "(the goal's figure); scipy gets the sample grid for free."
     )
     print_rows(
         ['method', 'call'] + [f"{phase} ms" for phase in PHASES],
@@ -421,12 +451,13 @@ def scaling_table(waypoint_counts, budget):
 
     print(
         f"\n3. Scaling with N waypoints (5 joints). Sampling of q, q', q'' at a FIXED "
-        f"{SCALING_SAMPLES_PER_INTERVAL} samples per waypoint interval (NOT 1 kHz), period = duration / "
-        f"({SCALING_SAMPLES_PER_INTERVAL} (N - 1))."
+        f"{SCALING_SAMPLES_PER_INTERVAL} samples per waypoint interval (NOT 1 kHz), "
+        f"period = duration / ({SCALING_SAMPLES_PER_INTERVAL} (N - 1))."
     )
     print(
-        "   Time per waypoint in µs: median (min-max) of repeated runs. Marginal: 5-B-5 total time per "
-        "waypoint added since the previous row (constant = linear scaling)."
+        "   Time per waypoint in µs: median (min-max) of repeated runs. "
+        "Marginal: 5-B-5 total time per waypoint added since the previous row "
+        "(constant = linear scaling)."
     )
 
     def per_waypoint(timing, n):
@@ -467,7 +498,8 @@ def profile_speed(repeats, top=20):
     -------
     dict
         ``split``: seconds per call in fit and in sampling; ``functions``: list of dicts with
-        ``function`` (file:line(name)), ``calls``, ``own_s`` and ``cumulative_s`` per pipeline call.
+        ``function`` (file:line(name)), ``calls``, ``own_s`` and ``cumulative_s`` per pipeline
+        call.
     """
     times, positions = speed_problem(SPEED_WAYPOINTS)
     profiler = cProfile.Profile()
@@ -514,7 +546,10 @@ def profile_speed(repeats, top=20):
 
 
 def short_path(filename):
-    """A profiled file name from its package down (``fivebfive_planner/core/...``, ``scipy/...``)."""
+    """A profiled file name from its package down.
+
+    For example ``fivebfive_planner/core/...`` or ``scipy/...``.
+    """
     parts = filename.replace('\\', '/').split('/')
     for anchor in ('fivebfive_planner', 'scipy', 'numpy'):
         if anchor in parts:
@@ -523,9 +558,11 @@ def short_path(filename):
     return filename
 
 
-# -- goals -------------------------------------------------------------------------------------------
+# -- goals ----------------------------------------------------------------------------------------
 def goals(smoothness, speed):
-    """The issue's goal lines: list of dicts with key, name, value, threshold, unit and status PASS or FAIL.
+    """The issue's goal lines.
+
+    Returns a list of dicts with key, name, value, threshold, unit and status PASS or FAIL.
 
     The optimised goals are stated for both NURBS degrees; the name marks the one
     ``plan_5b5(t, q, optimize='jerk')`` uses by default.
@@ -578,7 +615,7 @@ def _goal(key, name, value, threshold, unit):
     }
 
 
-# -- printing ----------------------------------------------------------------------------------------
+# -- printing -------------------------------------------------------------------------------------
 def print_rows(headers, rows):
     """Print a left-aligned text table with a rule under the headers."""
     widths = [max(len(str(cell)) for cell in column) for column in zip(headers, *rows)]

@@ -1,10 +1,10 @@
-"""``make bench``: print the benchmark tables and write every figure to ``bench_output/results.json``.
+"""``make bench``: print the benchmark tables, write every figure to bench_output/results.json.
 
-Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with the
-number of waypoints (``core_bench``); then the planner node's benchmark (``bench_node.py``) and the
-simulation bridge node's real-time factor in fast mode (with the simulator's alone beside it).
-``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses it),
-its figures mean nothing.
+Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with
+the number of waypoints (``core_bench``); then the planner node's benchmark (``bench_node.py``) and
+the simulation bridge node's real-time factor in fast mode (with the simulator's alone beside it).
+``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
+it), its figures mean nothing.
 
 Usage::
 
@@ -25,7 +25,8 @@ import scipy
 
 BENCH_DIR = Path(__file__).resolve().parent
 REPOSITORY = BENCH_DIR.parent
-# The bench modules sit beside this file; a test loads this file by path, so put them on the path here.
+# The bench modules sit beside this file; a test loads this file by path, so put them on the path
+# here.
 if str(BENCH_DIR) not in sys.path:
     sys.path.insert(0, str(BENCH_DIR))
 
@@ -85,7 +86,10 @@ def utc_now():
 
 
 def machine():
-    """CPU, operating system, library versions and the state of the checkout the figures come from."""
+    """CPU, operating system, library versions and the state of the checkout.
+
+    The checkout is the one the figures come from.
+    """
     model = next(
         (
             line.split(':', 1)[1].strip()
@@ -130,7 +134,10 @@ def _git(*args):
 
 
 def planner_node_benchmark(quick):
-    """The planner node's callback-to-publish benchmark (``bench_node.run``, prints its own table)."""
+    """The planner node's callback-to-publish benchmark.
+
+    Runs ``bench_node.run``, which prints its own table.
+    """
     print("\n4. Planner node")
     return bench_node.run(quick=quick)
 
@@ -145,11 +152,11 @@ def _real_time_factor(measure, size):
 
 
 def sim_bridge_benchmark(quick):
-    """The bridge node's real-time factor in fast mode (median of repeats), and the simulator's alone.
+    """The bridge node's real-time factor in fast mode, and the simulator's alone.
 
-    ``real_time_factor`` is the node's (``real_time_factor`` parameter 0, a trajectory sent over DDS,
-    ``joint_states`` delivered at 100 Hz of simulated time); ``simulator_only`` the simulator stepped
-    without ROS.
+    Each is the median of repeats. ``real_time_factor`` is the node's (``real_time_factor``
+    parameter 0, a trajectory sent over DDS, ``joint_states`` delivered at 100 Hz of simulated
+    time); ``simulator_only`` the simulator stepped without ROS.
     """
     size = SIZES['quick' if quick else 'full']
     node = _real_time_factor(bridge_node.measure_real_time_factor, size)
@@ -172,7 +179,10 @@ def sim_bridge_benchmark(quick):
 
 
 def json_ready(value):
-    """Numpy scalars and arrays as plain Python numbers and lists (for ``json.dump``'s ``default``)."""
+    """Numpy scalars and arrays as plain Python numbers and lists.
+
+    For ``json.dump``'s ``default``.
+    """
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
@@ -181,7 +191,10 @@ def json_ready(value):
 
 
 def main(argv=None):
-    """Run the benchmarks; returns the process exit status (0: ran; goals are reported, not enforced)."""
+    """Run the benchmarks; returns the process exit status.
+
+    The status is 0 when they ran; goals are reported, not enforced.
+    """
     args = parse_arguments(argv)
     mode = 'quick' if args.quick else 'full'
     size = SIZES[mode]
@@ -189,12 +202,14 @@ def main(argv=None):
     info = results['machine']
     print(
         f"fivebfive benchmark ({mode}) at {results['started']}: {info['cpu_count']} CPUs "
-        f"({info['cpu_model']}), Python {info['python']}, numpy {info['numpy']}, scipy {info['scipy']}, "
+        f"({info['cpu_model']}), Python {info['python']}, numpy {info['numpy']}, "
+        f"scipy {info['scipy']}, "
         f"commit {info['git_commit'][:12] or '?'}{' (modified)' if info['git_dirty'] else ''}"
     )
     if mode == 'quick':
         print(
-            "QUICK MODE: one pass on small sizes to prove the benchmark runs; the figures mean nothing."
+            "QUICK MODE: one pass on small sizes to prove the benchmark runs; "
+            "the figures mean nothing."
         )
 
     results['smoothness'] = core_bench.smoothness_table(

@@ -1,23 +1,24 @@
-"""End-to-end check of the containerised nodes: waypoints in, the simulated arm at the last waypoint out.
+"""End-to-end check of the containerised nodes: waypoints in, the arm at the last waypoint out.
 
-Run next to a planner node and a bridge node (``docker/test.sh`` starts it in a third container that
-shares their network and IPC namespaces)::
+Run next to a planner node and a bridge node (``docker/test.sh`` starts it in a third container
+that shares their network and IPC namespaces)::
 
     python check_client.py [--sample-period S] [--timeout S] [--tolerance RAD]
 
 Steps, each printed as it passes:
 
-1. the bridge's ``joint_states`` arrive and name every arm joint; the planner subscribes ``waypoints``
-   and the bridge ``planned_trajectory``;
+1. the bridge's ``joint_states`` arrive and name every arm joint; the planner subscribes
+   ``waypoints`` and the bridge ``planned_trajectory``;
 2. a malformed ``waypoints`` message (times not increasing) is published and must not be planned;
 3. waypoints from the arm's present pose through two via poses to a final pose (offsets from the
-   upright "candle" pose, well inside the joint ranges) are published; the ``planned_trajectory`` that
-   follows must start and end at the first and last waypoints, its times increasing in steps of
-   ``--sample-period`` when given (which proves a ROS argument reached the planner);
-4. the arm must start moving within ``MOVE_TIMEOUT_S`` (else the waypoints are published again: the
-   client cannot see whether the planner has matched the bridge yet, up to ``PLAN_ATTEMPTS`` times);
-5. ``joint_states`` must reach the last waypoint within ``--tolerance`` on every joint and stay there
-   for ``SETTLE_S`` seconds, before the planned duration plus ``--timeout`` has passed.
+   upright "candle" pose, well inside the joint ranges) are published; the ``planned_trajectory``
+   that follows must start and end at the first and last waypoints, its times increasing in steps
+   of ``--sample-period`` when given (which proves a ROS argument reached the planner);
+4. the arm must start moving within ``MOVE_TIMEOUT_S`` (else the waypoints are published again:
+   the client cannot see whether the planner has matched the bridge yet, up to ``PLAN_ATTEMPTS``
+   times);
+5. ``joint_states`` must reach the last waypoint within ``--tolerance`` on every joint and stay
+   there for ``SETTLE_S`` seconds, before the planned duration plus ``--timeout`` has passed.
 
 Exit status 0 when every step passed, 1 otherwise (with the reason on stderr).
 """
@@ -59,6 +60,7 @@ class CheckFailed(RuntimeError):
 
 
 def duration_s(duration):
+    """Seconds, as a float, of a ``builtin_interfaces`` Duration."""
     return duration.sec + 1e-9 * duration.nanosec
 
 
@@ -109,6 +111,7 @@ class Client:
         self.joint_state_count += 1
 
     def spin_until(self, condition, timeout_s, what):
+        """Spin until ``condition()`` holds; raise CheckFailed after ``timeout_s`` seconds."""
         deadline = time.monotonic() + timeout_s
         while not condition():
             if time.monotonic() > deadline:
@@ -116,6 +119,7 @@ class Client:
             rclpy.spin_once(self.node, timeout_sec=0.05)
 
     def spin_for(self, seconds):
+        """Spin the node for ``seconds`` seconds."""
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             rclpy.spin_once(self.node, timeout_sec=0.05)
@@ -132,8 +136,10 @@ class Client:
 
 
 def check_plan(plan, waypoints, sample_period):
-    """Raise CheckFailed unless plan starts and ends at the waypoints' ends, sampled every
-    sample_period seconds (the last step may be shorter); return its duration, s.
+    """Check a planned trajectory against the waypoints; return its duration, s.
+
+    Raise CheckFailed unless plan starts and ends at the waypoints' ends, sampled every
+    sample_period seconds (the last step may be shorter).
     """
     if tuple(plan.joint_names) != JOINT_NAMES:
         raise CheckFailed(
@@ -164,12 +170,14 @@ def check_plan(plan, waypoints, sample_period):
 
 
 def run(args):
+    """Run the check's steps against the running nodes, printing each as it passes."""
     client = Client()
     started = time.monotonic()
     client.spin_until(lambda: client.joint_state is not None, STARTUP_TIMEOUT_S, 'joint_states')
     start = client.arm_positions()
     print(
-        f'ok  joint_states arrive and name {list(JOINT_NAMES)}; arm at {np.round(start, 4).tolist()} rad'
+        f'ok  joint_states arrive and name {list(JOINT_NAMES)}; '
+        f'arm at {np.round(start, 4).tolist()} rad'
     )
     client.spin_until(
         lambda: client.waypoints.get_subscription_count() > 0,
@@ -186,9 +194,10 @@ def run(args):
         f'({time.monotonic() - started:.1f} s after start)'
     )
 
-    # This client sees the planner's and the bridge's endpoints, not whether the planner has matched
-    # the bridge's subscription yet. Seen to take over 1 s; Fast DDS re-announces a participant every
-    # 3 s (DISCOVERY_SETTLE_S), and a plan the bridge misses all the same is published again below.
+    # This client sees the planner's and the bridge's endpoints, not whether the planner has
+    # matched the bridge's subscription yet. Seen to take over 1 s; Fast DDS re-announces a
+    # participant every 3 s (DISCOVERY_SETTLE_S), and a plan the bridge misses all the same is
+    # published again below.
     client.spin_for(DISCOVERY_SETTLE_S)
 
     positions = np.vstack([start, CANDLE + VIA_OFFSETS])
@@ -201,16 +210,19 @@ def run(args):
     for attempt in range(1, PLAN_ATTEMPTS + 1):
         client.waypoints.publish(good)
         client.spin_until(
-            lambda: len(client.plans) >= attempt, args.plan_timeout, 'planned_trajectory'
+            lambda attempt=attempt: len(client.plans) >= attempt,
+            args.plan_timeout,
+            'planned_trajectory',
         )
         plan_duration = check_plan(client.plans[-1], good, args.sample_period)
         if attempt == 1:
             print(
-                f'ok  malformed waypoints (times {bad_times.tolist()} s) were not planned; the planner '
-                f'kept serving'
+                f'ok  malformed waypoints (times {bad_times.tolist()} s) were not planned; '
+                f'the planner kept serving'
             )
             print(
-                f'ok  planned_trajectory: {len(client.plans[0].points)} points over {plan_duration:.3f} s, '
+                f'ok  planned_trajectory: {len(client.plans[0].points)} points '
+                f'over {plan_duration:.3f} s, '
                 f'from the first to the last of {len(positions)} waypoints'
                 + ('' if args.sample_period is None else f', every {args.sample_period} s')
             )
@@ -227,10 +239,10 @@ def run(args):
                 raise CheckFailed(
                     f'the arm did not move within {MOVE_TIMEOUT_S} s of any of '
                     f'{PLAN_ATTEMPTS} plans: the bridge does not execute planned_trajectory'
-                )
+                ) from None
             print(
-                f'warn the arm did not move within {MOVE_TIMEOUT_S} s of plan {attempt} (the bridge had '
-                f'not matched the planner yet?): publishing the waypoints again'
+                f'warn the arm did not move within {MOVE_TIMEOUT_S} s of plan {attempt} '
+                f'(the bridge had not matched the planner yet?): publishing the waypoints again'
             )
     print(
         f'ok  the bridge executes the plan: the arm moved {MOVED_RAD} rad '
@@ -261,7 +273,8 @@ def run(args):
     rate = (client.joint_state_count - counted_from) / elapsed
     print(
         f'ok  joint_states reached the last waypoint {elapsed - SETTLE_S:.2f} s after the plan '
-        f'(planned {plan_duration:.2f} s) and held it {SETTLE_S} s: max error {error.max():.2e} rad '
+        f'(planned {plan_duration:.2f} s) and held it {SETTLE_S} s: '
+        f'max error {error.max():.2e} rad '
         f'(tolerance {args.tolerance}); joint_states at {rate:.0f} Hz'
     )
     if len(client.plans) != attempt:
@@ -271,6 +284,7 @@ def run(args):
 
 
 def main():
+    """Parse the arguments and run the check; return the exit status."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument(
         '--tolerance',

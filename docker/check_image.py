@@ -2,9 +2,9 @@
 
     python check_image.py REQUIREMENTS_TXT
 
-Passes when the process runs as a non-root user, DDS discovery defaults to LOCALHOST, no compiler is
-on PATH, and every distribution pip installed has exactly the version the lock file pins (the two
-project packages aside). Prints one line per check; exit status 1 on the first failure.
+Passes when the process runs as a non-root user, DDS discovery defaults to LOCALHOST, no compiler
+is on PATH, and every distribution pip installed has exactly the version the lock file pins (the
+two project packages aside). Prints one line per check; exit status 1 on the first failure.
 """
 
 import os
@@ -20,10 +20,12 @@ BOOTSTRAP = {'pip', 'setuptools', 'wheel'}
 
 
 def canonical(name):
+    """The normalised form of a distribution name: lower case, runs of ``-_.`` as one ``-``."""
     return re.sub(r'[-_.]+', '-', name).lower()
 
 
 def read_pins(path):
+    """The ``name==version`` pins of a requirements file: canonical name -> version."""
     pins = {}
     with open(path, encoding='utf-8') as lock:
         for line in lock:
@@ -35,6 +37,7 @@ def read_pins(path):
 
 
 def main():
+    """Run every check of the image; return the exit status (1 if any check failed)."""
     failures = []
 
     def check(ok, message):

@@ -1,10 +1,16 @@
-"""Helpers for launch-free node tests: drive an executor until something happens, clean up after."""
+"""Helpers for launch-free node tests.
+
+Drive an executor until something happens, clean up after.
+"""
 
 import time
 
 
 def spin_until(executor, predicate, timeout, step=0.01):
-    """Spin ``executor`` once at a time until ``predicate()`` holds; fail after ``timeout`` seconds."""
+    """Spin ``executor`` once at a time until ``predicate()`` holds.
+
+    Fail after ``timeout`` seconds.
+    """
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if predicate():

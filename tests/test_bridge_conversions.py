@@ -1,4 +1,7 @@
-"""``fivebfive_sim_bridge.conversions``: JointTrajectory -> arrays (validated), arrays -> messages."""
+"""``fivebfive_sim_bridge.conversions``.
+
+JointTrajectory -> arrays (validated), arrays -> messages.
+"""
 
 import numpy as np
 import pytest
@@ -77,7 +80,8 @@ def test_nanosecond_times():
     [
         (
             lambda m: setattr(m, 'joint_names', NAMES[1:] + ['gripper']),
-            r"are not the configured joints \[.*\]: missing \['arm_joint_1'\], unexpected \['gripper'\]",
+            r"are not the configured joints \[.*\]: "
+            r"missing \['arm_joint_1'\], unexpected \['gripper'\]",
         ),
         (lambda m: setattr(m, 'joint_names', NAMES[:4]), r"missing \['arm_joint_5'\]"),
         (
@@ -91,7 +95,8 @@ def test_nanosecond_times():
         ),
         (
             lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=0)),
-            r'points\[2\].time_from_start = 0.0 s is not after points\[1\].time_from_start = 1.0 s',
+            r'points\[2\].time_from_start = 0.0 s is not after '
+            r'points\[1\].time_from_start = 1.0 s',
         ),
         (
             lambda m: setattr(m.points[1], 'positions', [0.0] * 6),
@@ -99,7 +104,8 @@ def test_nanosecond_times():
         ),
         (
             lambda m: setattr(m.points[1], 'velocities', [0.0] * 5),
-            r'points\[0\].velocities is empty but other points give 5 values: give velocities in every point or in none',
+            r'points\[0\].velocities is empty but other points give 5 values: '
+            r'give velocities in every point or in none',
         ),
         (
             lambda m: m.points[2].positions.__setitem__(4, float('inf')),

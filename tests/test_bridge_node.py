@@ -1,5 +1,7 @@
-"""The simulation bridge node over DDS: in-process tests (own Context each, spin_once until a deadline),
-the planner + bridge + client chain in one process, and both console scripts as separate processes.
+"""The simulation bridge node over DDS.
+
+In-process tests (own Context each, spin_once until a deadline), the planner + bridge + client
+chain in one process, and both console scripts as separate processes.
 """
 
 import os
@@ -68,7 +70,10 @@ def trajectory_msg(times, positions, velocities=None, accelerations=None, names=
 
 
 def move_then_hold(start, goal, move=1.5, hold=120.0):
-    """Rest-to-rest move, then a long hold at ``goal``: a running trajectory that is easy to catch."""
+    """Rest-to-rest move, then a long hold at ``goal``.
+
+    A running trajectory that is easy to catch.
+    """
     times, positions, velocities, accelerations = rest_to_rest(start, goal, move)
     at_rest = np.zeros((1, len(goal)))
     return (
@@ -142,7 +147,10 @@ class Harness:
         ]
 
     def send(self, msg):
-        """Publish a trajectory; return the bridge's ``trajectory`` status (accepted or rejected)."""
+        """Publish a trajectory; return the bridge's ``trajectory`` status.
+
+        Accepted or rejected.
+        """
         seen = len(self.statuses('trajectory'))
         self.publisher.publish(msg)
         spin_until(self.executor, lambda: len(self.statuses('trajectory')) > seen)
@@ -197,8 +205,8 @@ def test_executes_a_trajectory_with_its_joints_in_any_order(harness_factory):
     assert report['completed']
     assert report['duration'] == pytest.approx(TAUGHT.times[-1], abs=0.01)
     assert np.all(report['rms_error'] <= RMS_GOAL) and np.all(report['final_error'] <= FINAL_GOAL)
-    # Within the effort limits: the clamp never acted (the applied peak_effort <= max_effort could not
-    # fail, it is clamped).
+    # Within the effort limits: the clamp never acted (the applied peak_effort <= max_effort could
+    # not fail, it is clamped).
     assert np.all(report['saturated_steps'] == 0)
     assert np.all(report['peak_effort'][1:4] > 0.5)
     spin_until(harness.executor, lambda: len(harness.states) > 0)
@@ -344,7 +352,10 @@ def test_bad_messages_never_stop_the_node(harness_factory, msg, reason):
 
 
 def test_the_reviewers_crash_message_leaves_the_node_serving(harness_factory):
-    """A last time_from_start of 2e9 s: rejected with the rule, then the next good trajectory runs."""
+    """A last time_from_start of 2e9 s.
+
+    Rejected with the rule, then the next good trajectory runs.
+    """
     harness = harness_factory()
     crash = JointTrajectory(
         joint_names=NAMES,
@@ -361,8 +372,8 @@ def test_the_reviewers_crash_message_leaves_the_node_serving(harness_factory):
         'points[1].time_from_start = 2000000000.0 s is beyond max_duration = 3600.0 s'
         in status.message
     )
-    # Raised limits: the same message passes the conversion, and the limit check costs 2 points, not
-    # 2e12 control steps.
+    # Raised limits: the same message passes the conversion, and the limit check costs 2 points,
+    # not 2e12 control steps.
     harness.node.set_parameters([Parameter('max_duration', value=1e6)])
     crash.points[1].time_from_start = Duration(sec=900_000)
     assert harness.send(crash).level == DiagnosticStatus.OK
@@ -403,7 +414,8 @@ def test_a_future_stamp_starts_the_trajectory_at_its_stamp(harness_factory):
     (status,) = harness.wait_for_reports(1)
     report = report_from_diagnostics(status)
     assert report['completed'] and report['duration'] == pytest.approx(1.0, abs=0.011)
-    # The report is stamped when the trajectory ended: one second after its stamp, in simulated time.
+    # The report is stamped when the trajectory ended: one second after its stamp, in simulated
+    # time.
     assert seconds(status_stamp(harness, status)) == pytest.approx(start + 1.0, abs=0.011)
     stamps = np.array([seconds(state.header.stamp) for state in harness.states])
     positions = np.array([state.position for state in harness.states])
@@ -599,8 +611,8 @@ def request_until_the_bridge_hears(executor, waypoints, bridge_statuses, attempt
     """Publish the waypoints until the bridge reports on the planned trajectory.
 
     The client sees the planner's and the bridge's endpoints, but not whether the planner's
-    ``planned_trajectory`` publisher has matched the bridge yet (volatile: a trajectory published before
-    that is lost), so an unheard request is repeated.
+    ``planned_trajectory`` publisher has matched the bridge yet (volatile: a trajectory published
+    before that is lost), so an unheard request is repeated.
     """
     for _ in range(attempts):
         waypoints.publish(waypoints_msg())

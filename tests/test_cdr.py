@@ -1,9 +1,9 @@
 """The hand-written CDR encoder against rclpy's own serializer and deserializer.
 
-rmw_fastrtps_cpp's ``serialize_message`` leaves alignment padding uninitialised and sizes its buffer by an
-upper-bound estimate, so the comparison is: every data byte equal, padding bytes (found by an independent
-scalar walk of the CDR rules below) zero in our output, and rclpy's deserializer reads our bytes back
-as exactly the same message.
+rmw_fastrtps_cpp's ``serialize_message`` leaves alignment padding uninitialised and sizes its
+buffer by an upper-bound estimate, so the comparison is: every data byte equal, padding bytes
+(found by an independent scalar walk of the CDR rules below) zero in our output, and rclpy's
+deserializer reads our bytes back as exactly the same message.
 """
 
 import numpy as np
@@ -17,7 +17,10 @@ FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
 
 
 def reference_padding_mask(message, size):
-    """Which of the first ``size`` bytes are alignment padding, walking the message field by field."""
+    """Which of the first ``size`` bytes are alignment padding.
+
+    Walking the message field by field.
+    """
     padding = np.zeros(size, dtype=bool)
     offset = 0  # relative to the end of the 4-byte encapsulation header
 

@@ -20,7 +20,8 @@ pytestmark = pytest.mark.slow
 
 START_INSTALLED_NODE = r'''
 source install/setup.bash
-prefix=$(python -c "from ament_index_python.packages import get_package_prefix as p; print(p('$0'))")
+prefix=$(python -c \
+  "from ament_index_python.packages import get_package_prefix as p; print(p('$0'))")
 python -c "import $0; print('module', $0.__file__)"
 "$prefix/lib/$0/$1" --ros-args "${@:2}" > "$1.log" 2>&1 &
 node=$!

@@ -1,4 +1,7 @@
-"""Message <-> numpy conversions of the planner node: one test per validation rule, and the outputs."""
+"""Message <-> numpy conversions of the planner node.
+
+One test per validation rule, and the outputs.
+"""
 
 import numpy as np
 import pytest
@@ -133,7 +136,8 @@ GOOD = [[0.1, 0.2, 0.3]] * 4
         ),
         (
             make_msg(times=[(0, 0), (0, 0), (1, 0), (2, 0)]),
-            r"points\[1\]\.time_from_start = 0 s but points\[2\]\.time_from_start = 1 s: .*zero in every point",
+            r"points\[1\]\.time_from_start = 0 s but points\[2\]\.time_from_start = 1 s: "
+            r".*zero in every point",
         ),
         (
             make_msg(times=[(1, 0), (2, 0), (0, 0), (0, 0)]),
@@ -141,11 +145,13 @@ GOOD = [[0.1, 0.2, 0.3]] * 4
         ),
         (
             make_msg(positions=POSITIONS[:1] + [[0.5, -2.5, 2.0]] + POSITIONS[2:]),
-            r"points\[1\]\.positions\[1\] = -2\.5 rad is outside the range \[-2, 2\] rad of joint 'b'",
+            r"points\[1\]\.positions\[1\] = -2\.5 rad is outside the range "
+            r"\[-2, 2\] rad of joint 'b'",
         ),
         (
             make_msg(names=['c', 'a', 'b'], positions=[[3.5, 0.0, 0.0]] + POSITIONS[1:]),
-            r"points\[0\]\.positions\[0\] = 3\.5 rad is outside the range \[-3, 3\] rad of joint 'c'",
+            r"points\[0\]\.positions\[0\] = 3\.5 rad is outside the range "
+            r"\[-3, 3\] rad of joint 'c'",
         ),
     ],
 )

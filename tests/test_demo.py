@@ -1,4 +1,7 @@
-"""``make demo`` in quick mode: real planner and bridge processes, real figures, the metrics document."""
+"""``make demo`` in quick mode.
+
+Real planner and bridge processes, real figures, the metrics document.
+"""
 
 import json
 import os
@@ -73,7 +76,10 @@ def _alive(pid):
 
 
 def table_rows(text):
-    """Header and rows of the metrics table in ``text``, as cells (Markdown's escaped pipes kept whole)."""
+    """Header and rows of the metrics table in ``text``, as cells.
+
+    Markdown's escaped pipes are kept whole.
+    """
     lines = text[text.index('| method ') :].split('\n\n')[0].splitlines()
     lines = [line for line in lines if line.startswith('| ')]
     return [[cell.strip() for cell in re.split(r'(?<!\\)\|', line)[1:-1]] for line in lines]
@@ -161,7 +167,8 @@ def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
     for name in document['figures'].values():
         assert f"]({name})" in report
     labels = [demo.METHODS[key].label for key in (*demo.QUICK_METHODS, 'minjerk')]
-    # Markdown: one cell per column (the |v| of the header escaped), a row per method and the bound.
+    # Markdown: one cell per column (the |v| of the header escaped), a row per method and the
+    # bound.
     report_rows = table_rows(report)
     assert len({len(row) for row in report_rows}) == 1 and len(report_rows[0]) == len(
         demo.TABLE_COLUMNS

@@ -19,6 +19,7 @@ A1, A2, A3 = 0.033, 0.155, 0.135
 # The ROS description's joint ranges (youbot_description limits.urdf.xacro), rad.
 ROS_LOWER = np.array([0.0, 0.0, -5.1836, 0.0, 0.0])
 ROS_UPPER = np.array([5.8992, 2.7053, 0.0, 3.5779, 5.8469])
+IDENTITY = np.eye(3)
 
 
 def rot_z(angle):
@@ -26,7 +27,7 @@ def rot_z(angle):
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def homogeneous(rotation=np.eye(3), translation=(0.0, 0.0, 0.0)):
+def homogeneous(rotation=IDENTITY, translation=(0.0, 0.0, 0.0)):
     transform = np.eye(4)
     transform[:3, :3] = rotation
     transform[:3, 3] = translation
@@ -34,7 +35,10 @@ def homogeneous(rotation=np.eye(3), translation=(0.0, 0.0, 0.0)):
 
 
 def elementary_fk(q):
-    """Tool transform as the literal product Rz(theta) Tz(d) Tx(a) Rx(alpha), one joint at a time."""
+    """Tool transform as the literal product Rz(theta) Tz(d) Tx(a) Rx(alpha).
+
+    One joint at a time.
+    """
     transform = np.eye(4)
     for theta, d, a, alpha in zip(q, YOUBOT.dh_d, YOUBOT.dh_a, YOUBOT.dh_alpha):
         c, s = np.cos(alpha), np.sin(alpha)
@@ -234,7 +238,8 @@ def test_centres_of_mass_lie_on_their_links():
     # Links 2 and 3: on the segment from the proximal joint (x = -a) to the distal frame (x = 0).
     assert np.all((coms[1:3, 0] > -distal) & (coms[1:3, 0] < 0))
     np.testing.assert_array_equal(coms[1:3, 1:], 0.0)
-    # Links 4 and 5: on the wrist axis between joint 4 (frame 4 origin) and the tool (frame 5 origin).
+    # Links 4 and 5: on the wrist axis between joint 4 (frame 4 origin) and the tool (frame 5
+    # origin).
     np.testing.assert_array_equal(coms[3:, :2], 0.0)
     assert 0 < coms[3, 2] < D5 and -D5 < coms[4, 2] < 0
     # Link 1: between the base axis (x1 = -a1) and the shoulder, below it.

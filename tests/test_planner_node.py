@@ -1,5 +1,7 @@
-"""The planner node over DDS: in-process tests (own Context each, spin_once until a deadline) and one
-two-process test against the installed ``planner_node`` console script.
+"""The planner node over DDS.
+
+In-process tests (own Context each, spin_once until a deadline) and one two-process test against
+the installed ``planner_node`` console script.
 """
 
 import os
@@ -28,7 +30,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NAMES = list(YOUBOT.joint_names)
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
-# Five taught waypoints 1.5 s apart around the middle of the ranges: well within every youBot limit.
+# Five taught waypoints 1.5 s apart around the middle of the ranges: well within every youBot
+# limit.
 WAYPOINTS = MIDDLE + 0.15 * np.array(
     [
         [0, 0, 0, 0, 0],
@@ -127,8 +130,8 @@ class Harness:
             return status, None
         self.planned += 1
         spin_until(self.executor, lambda: len(self.trajectories) >= self.planned)
-        # Every earlier reply was on the same reliable topic: a rejected request that had published a
-        # trajectory would show up here as one too many.
+        # Every earlier reply was on the same reliable topic: a rejected request that had published
+        # a trajectory would show up here as one too many.
         assert len(self.trajectories) == self.planned
         return status, self.trajectories[-1]
 
@@ -186,7 +189,10 @@ def test_good_plan_passes_the_waypoints_at_their_times_and_ends_at_rest(harness_
 
 
 def overshooting_waypoints():
-    """Two equal waypoints just under joint 2's upper limit: the spline bulges over it between them."""
+    """Two equal waypoints just under joint 2's upper limit.
+
+    The spline bulges over it between them.
+    """
     positions = WAYPOINTS.copy()
     positions[1:4, 1] = [YOUBOT.position_upper[1] - 0.01] * 3
     positions[2, 1] = YOUBOT.position_upper[1] - 0.3
@@ -290,7 +296,8 @@ BAD_REQUESTS = [
                 np.arange(25).reshape(5, 5) == 11, YOUBOT.position_lower[1] - 0.1, WAYPOINTS
             )
         ),
-        r"points\[2\]\.positions\[1\] = -0\.1 rad is outside the range \[0, 2\.70526\d*\] rad of joint 'arm_joint_2'",
+        r"points\[2\]\.positions\[1\] = -0\.1 rad is outside the range "
+        r"\[0, 2\.70526\d*\] rad of joint 'arm_joint_2'",
     ),
     (
         'too many waypoints',
@@ -302,7 +309,8 @@ BAD_REQUESTS = [
         'limit broken with reject',
         {'limit_policy': 'reject'},
         lambda h: waypoints_msg(times=too_fast()),
-        r"breaks max_(velocity|acceleration|jerk) of 'arm_joint_\d': peak .* and limit_policy is 'reject'",
+        r"breaks max_(velocity|acceleration|jerk) of 'arm_joint_\d': "
+        r"peak .* and limit_policy is 'reject'",
     ),
     (
         'stamp in the past',
@@ -314,7 +322,8 @@ BAD_REQUESTS = [
         'planned overshoot',
         {},
         lambda h: waypoints_msg(positions=overshooting_waypoints()),
-        r"the planned trajectory leaves the range of 'arm_joint_2' at t = .* beyond position_upper",
+        r"the planned trajectory leaves the range of 'arm_joint_2' at t = .* "
+        r"beyond position_upper",
     ),
     (
         'too many samples',

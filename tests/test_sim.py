@@ -1,4 +1,7 @@
-"""``fivebfive_sim_bridge.sim``: quintic Hermite follower, computed-torque tracking, idle hold, rejections."""
+"""``fivebfive_sim_bridge.sim``.
+
+Quintic Hermite follower, computed-torque tracking, idle hold, rejections.
+"""
 
 import numpy as np
 import pytest
@@ -16,7 +19,8 @@ from fivebfive_sim_bridge.sim import (
 )
 from motions import rest_to_rest
 
-# A youBot pick-and-place-like tour in DH angles (rad): candle, three poses across the ranges, back up.
+# A youBot pick-and-place-like tour in DH angles (rad): candle, three poses across the ranges,
+# back up.
 WAYPOINTS = np.array(
     [
         YOUBOT.candle_positions,
@@ -182,8 +186,8 @@ def test_tracks_the_5b5_plan_of_the_default_waypoints():
     assert np.all(report.rms_error <= RMS_GOAL), report.rms_error
     assert np.all(report.max_error <= RMS_GOAL), report.max_error
     assert np.all(report.final_error <= FINAL_GOAL), report.final_error
-    # The efforts stayed within the limits: the clamp never acted (peak_effort <= max_effort could not
-    # fail, the applied torque is clamped).
+    # The efforts stayed within the limits: the clamp never acted (peak_effort <= max_effort could
+    # not fail, the applied torque is clamped).
     np.testing.assert_array_equal(report.saturated_steps, 0)
     # Gravity and motion load joints 2-4 for real.
     assert np.all(report.peak_effort[1:4] > 0.5) and np.all(
@@ -381,7 +385,8 @@ def test_rejects_a_jump(running):
 
 @pytest.mark.parametrize('first_time', [0.1, 2.0])
 def test_rejects_a_jump_to_a_later_first_point(running, first_time):
-    # The reviewer's case: a 0.08 rad step reached in 0.1 s saturated the efforts when it was accepted.
+    # The reviewer's case: a 0.08 rad step reached in 0.1 s saturated the efforts when it was
+    # accepted.
     current = running.commanded_state().positions
     target = current + [0, 0.08, 0, 0, 0]
     with pytest.raises(
@@ -446,8 +451,8 @@ def test_rejects_a_trajectory_over_the_velocity_limit(running):
 
 
 def test_the_velocity_check_finds_a_peak_between_samples(sim):
-    # Two samples at rest 1.6 s apart: the quintic between them peaks at 15/8 * 1.35 / 1.6 = 1.58 rad/s,
-    # over joint 1's limit, though both samples are at rest.
+    # Two samples at rest 1.6 s apart: the quintic between them peaks at
+    # 15/8 * 1.35 / 1.6 = 1.58 rad/s, over joint 1's limit, though both samples are at rest.
     start = YOUBOT.candle_positions
     with pytest.raises(
         ValueError, match=r'velocity of arm_joint_1 reaches 1.5820 rad/s at t = 0.800 s'
@@ -553,8 +558,9 @@ def test_measure_real_time_factor_reports_a_positive_ratio():
 
 @pytest.mark.parametrize('margin', [0.0, 0.5])
 def test_extreme_times_hold_every_peak_of_the_interpolant(rng, margin):
-    # Random samples: the peaks lie between them. With bounds at (or inside) the samples' own range,
-    # pieces are searched for roots; the dense grid must find nothing beyond the values at the times.
+    # Random samples: the peaks lie between them. With bounds at (or inside) the samples' own
+    # range, pieces are searched for roots; the dense grid must find nothing beyond the values at
+    # the times.
     times = np.cumsum(rng.uniform(0.05, 0.5, 30))
     command = HermiteTrajectory.from_samples(times, *(rng.normal(size=(30, 5)) for _ in range(3)))
     for curve in (command.ppoly, command.ppoly.derivative()):
@@ -580,7 +586,8 @@ def test_extreme_times_search_only_pieces_that_may_leave_the_bounds():
     assert extra.size == 1 and 0.5 < extra[0] < 0.6
     # The root is the true peak: the 10 us grid can only come close from below.
     assert peak > 0.5 and peak <= command.ppoly(extra)[0, 0] <= peak + 1e-8
-    # Far enough above the peak, no piece's Bernstein hull reaches the bound: the breakpoints suffice.
+    # Far enough above the peak, no piece's Bernstein hull reaches the bound: the breakpoints
+    # suffice.
     np.testing.assert_array_equal(
         _extreme_times(command.ppoly, np.array([-2 * peak]), np.array([2 * peak])), times
     )

@@ -99,7 +99,8 @@ def test_pybullet_reads_the_masses_inertias_and_limits(bullet):
         )
         dynamics = client.getDynamicsInfo(body, index)
         assert dynamics[0] == YOUBOT.link_masses[index]
-        # PyBullet stores the principal moments in the URDF link frame; Rx(alpha) only permutes them.
+        # PyBullet stores the principal moments in the URDF link frame; Rx(alpha) only permutes
+        # them.
         _, inertia = urdf_gen.link_inertial(index)
         np.testing.assert_allclose(dynamics[2], np.diag(inertia), atol=1e-15)
         np.testing.assert_allclose(
@@ -122,7 +123,10 @@ def test_pybullet_tool_frame_equals_the_core_kinematics(bullet, rng):
 
 
 def gravity_torques(q):
-    """Static gravity torques from the core's DH frames and CoMs alone: tau_j = z_j . sum (p_i - o_j) x F_i."""
+    """Static gravity torques from the core's DH frames and CoMs alone.
+
+    tau_j = z_j . sum (p_i - o_j) x F_i.
+    """
     frames = youbot_link_frames(q)
     axes = np.vstack([[0.0, 0.0, 1.0], frames[:-1, :3, 2]])
     origins = np.vstack([np.zeros(3), frames[:-1, :3, 3]])
@@ -158,7 +162,10 @@ def test_holding_the_stretched_arm_needs_the_published_lever_arms(bullet):
 
 
 def test_default_acceleration_limits_fit_the_effort_limits(bullet, rng):
-    """Worst case: every joint at its velocity and acceleration limit at once, any signs, any pose."""
+    """Worst case: every joint at its velocity and acceleration limit at once.
+
+    Any signs, any pose.
+    """
     client, body = bullet
     stretched = [[0, 0, 0, 0, 0], [0, 0, 0, np.pi / 2, 0], [0, 0.2, -0.08, 1.3, 0]]
     poses = np.vstack(

@@ -1,4 +1,7 @@
-"""The demo's waypoint files: the packaged default, the format's rules, one error per rule with its line."""
+"""The demo's waypoint files.
+
+The packaged default, the format's rules, one error per rule with its line.
+"""
 
 import textwrap
 
@@ -199,7 +202,8 @@ def test_degrees_and_no_times():
         (
             edited("[0.5, 1.2, -0.8, 0.4, 0.2]", "[0.5, 3.0, -0.8, 0.4, 0.2]"),
             6,
-            r"waypoints\[1\].positions\[1\]: 3 rad is outside the range \[0, 2.70526\] rad of 'arm_joint_2'",
+            r"waypoints\[1\].positions\[1\]: 3 rad is outside the range "
+            r"\[0, 2.70526\] rad of 'arm_joint_2'",
         ),
         (
             edited("  - time: 1.5\n", "  - time: fast\n"),

@@ -1,5 +1,7 @@
-"""The math core stands alone: it imports and plans without rclpy, pybullet or matplotlib, and its
-modules import nothing but numpy, scipy, the standard library and each other.
+"""The math core stands alone, without rclpy, pybullet or matplotlib.
+
+It imports and plans without rclpy, pybullet or matplotlib, and its modules import nothing but
+numpy, scipy, the standard library and each other.
 """
 
 import ast
@@ -27,7 +29,9 @@ ISOLATED_RUN = textwrap.dedent(f"""
     class Unimportable(importlib.abc.MetaPathFinder):
         def find_spec(self, name, path=None, target=None):
             if blocked(name):
-                raise ModuleNotFoundError(f"{{name}} is made unimportable for this test", name=name)
+                raise ModuleNotFoundError(
+                    f"{{name}} is made unimportable for this test", name=name
+                )
             return None
 
     # Whatever site start-up loaded is forgotten, so a later import has to go through the finder.
@@ -45,16 +49,19 @@ ISOLATED_RUN = textwrap.dedent(f"""
     import numpy as np
     import fivebfive_planner.core as core
     from fivebfive_planner.core import (
-        NurbsCurve, make_interp_nurbs, quintic_segment, plan_5b5, plan_353, plan_bspline, plan_minjerk,
-        Trajectory, Limits, metrics, PlanningError)
+        NurbsCurve, make_interp_nurbs, quintic_segment, plan_5b5, plan_353, plan_bspline,
+        plan_minjerk, Trajectory, Limits, metrics, PlanningError)
     from fivebfive_planner.core.kinematics import youbot_forward_kinematics
 
     times = np.array([0.0, 1.0, 2.5, 3.5, 5.0])
-    positions = np.array([[0.0, 0.5, -0.5, 0.3, 0.0], [0.4, 0.9, -1.0, 0.6, 0.2], [0.8, 1.2, -1.3, 0.2, 0.5],
-                          [1.0, 0.9, -0.8, 0.1, 0.3], [1.2, 0.6, -0.4, 0.4, 0.0]])
+    positions = np.array([[0.0, 0.5, -0.5, 0.3, 0.0], [0.4, 0.9, -1.0, 0.6, 0.2],
+                          [0.8, 1.2, -1.3, 0.2, 0.5], [1.0, 0.9, -0.8, 0.1, 0.3],
+                          [1.2, 0.6, -0.4, 0.4, 0.0]])
     for planner in (plan_5b5, plan_353, plan_bspline, plan_minjerk):
         trajectory = planner(times, positions, limits=Limits(max_velocity=1.0))
-        error = metrics(trajectory, (times * trajectory.info['time_scale'], positions)).waypoint_error
+        error = metrics(
+            trajectory, (times * trajectory.info['time_scale'], positions)
+        ).waypoint_error
         if not error < 1e-9:
             sys.exit(f"{{planner.__name__}} misses its waypoints by {{error}}")
     tool = youbot_forward_kinematics(plan_5b5(times, positions).sample(0.1).positions)
@@ -87,9 +94,9 @@ def test_the_isolated_run_fails_when_the_core_needs_a_blocked_module():
     assert 'matplotlib is made unimportable' in result.stderr
 
 
-# -- static check of every import in core/ -----------------------------------------------------------
+# -- static check of every import in core/ --------------------------------------------------------
 def forbidden_imports(source, siblings):
-    """The imports of ``source`` that are not numpy, scipy, the standard library or a sibling module.
+    """Imports of ``source`` that are not numpy, scipy, the standard library or a sibling module.
 
     Parameters
     ----------

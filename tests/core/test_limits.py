@@ -37,8 +37,10 @@ LIMIT_SETS = {
 
 
 def sampled_usage(trajectory, limits):
-    """Peak |q^(nu)| / limit per limited derivative, on a dense uniform grid plus both sides of every
-    breakpoint (acceleration and jerk may jump there). Independent of the core's peak search.
+    """Peak |q^(nu)| / limit per limited derivative, on a dense grid and around every breakpoint.
+
+    The grid is uniform, plus both sides of every breakpoint (acceleration and jerk may jump
+    there). Independent of the core's peak search.
     """
     grid = np.linspace(trajectory.start_time, trajectory.end_time, DENSE_SAMPLES)
     usage = {}
@@ -80,7 +82,10 @@ def fast_waypoints(rng, n):
 
 
 def scale_needed(trajectory, limits):
-    """S = max(v / v_max, sqrt(a / a_max), cbrt(j / j_max)) of ``trajectory``, from dense samples."""
+    """S = max(v / v_max, sqrt(a / a_max), cbrt(j / j_max)) of ``trajectory``.
+
+    From dense samples.
+    """
     usage = sampled_usage(trajectory, limits)
     powers = {'max_velocity': 1, 'max_acceleration': 2, 'max_jerk': 3}
     return max(np.max(ratio) ** (1 / powers[name]) for name, ratio in usage.items())
@@ -142,7 +147,7 @@ def test_without_limits_the_time_scale_is_one(rng):
     assert plan_5b5(times, positions).info['time_scale'] == 1.0
 
 
-# -- times from limits -----------------------------------------------------------------------------
+# -- times from limits ----------------------------------------------------------------------------
 @pytest.mark.parametrize('limit_name', list(LIMIT_SETS))
 @pytest.mark.parametrize('planner_name', list(PLANNERS))
 def test_times_none_are_assigned_and_meet_the_tightest_limit(rng, planner_name, limit_name):
@@ -169,8 +174,8 @@ def test_times_none_copes_with_a_repeated_waypoint(rng):
 
 def test_assign_times_gives_each_interval_the_rest_to_rest_quintic_time():
     positions = np.array([[0.0, 0.0], [1.0, 1.0], [1.0, 5.0]])
-    # The rest-to-rest quintic over D in T peaks at 15/8 D/T, 10/sqrt(3) D/T^2 and 60 D/T^3 (derived in
-    # test_metrics); the joint that needs longest sets each interval.
+    # The rest-to-rest quintic over D in T peaks at 15/8 D/T, 10/sqrt(3) D/T^2 and 60 D/T^3
+    # (derived in test_metrics); the joint that needs longest sets each interval.
     by_velocity = Limits(max_velocity=[1.0, 2.0]).assign_times(positions)
     np.testing.assert_allclose(by_velocity, np.cumsum([0.0, 15 / 8, 15 / 8 * 4 / 2]))
     by_acceleration = Limits(max_acceleration=[1.0, 2.0]).assign_times(positions)
@@ -199,7 +204,7 @@ def test_scalar_limits_apply_to_every_joint(rng):
     assert scalar.info['time_scale'] == vector.info['time_scale']
 
 
-# -- Limits itself -----------------------------------------------------------------------------------
+# -- Limits itself --------------------------------------------------------------------------------
 def test_usage_is_peak_over_limit_per_joint(rng):
     times, positions = fast_waypoints(rng, 5)
     trajectory = plan_minjerk(times, positions)

@@ -1,4 +1,4 @@
-"""metrics: boundary states, peaks and jerk energy against analytic cases, jumps, waypoint error."""
+"""metrics: boundary states, peaks, jerk energy against analytic cases, jumps, waypoint error."""
 
 import json
 
@@ -101,8 +101,8 @@ def test_peaks_of_a_general_quintic_per_joint(rng):
 
 
 def test_a_peak_that_is_a_left_limit_counts():
-    # [0, 1]: q = t^4 (jerk 24 t, largest just before 1); [1, 2]: q = 1 (jerk 0). __call__(1) sees the
-    # right piece, so only the left limit shows the peak of 24.
+    # [0, 1]: q = t^4 (jerk 24 t, largest just before 1); [1, 2]: q = 1 (jerk 0). __call__(1) sees
+    # the right piece, so only the left limit shows the peak of 24.
     c = np.zeros((5, 2, 1))
     c[0, 0, 0] = 1.0
     c[4, 1, 0] = 1.0

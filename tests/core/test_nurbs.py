@@ -1,4 +1,4 @@
-"""NURBS core: evaluation against scipy and finite differences, the weight factor, interpolation."""
+"""NURBS core: evaluation against scipy and finite differences, weight factor, interpolation."""
 
 import pickle
 
@@ -25,7 +25,7 @@ def derivative_scale(values):
     return max(1.0, max(float(np.max(np.abs(v))) for v in values))
 
 
-# -- evaluation ------------------------------------------------------------------------------------
+# -- evaluation -----------------------------------------------------------------------------------
 @pytest.mark.parametrize('degree', [1, 2, 3, 4, 5])
 @pytest.mark.parametrize('nu', [0, 1, 2, 3])
 def test_unit_weights_agree_with_scipy_bspline(rng, degree, nu):
@@ -109,7 +109,7 @@ def test_to_trajectory_equals_the_curve(rng, degree):
         np.testing.assert_allclose(trajectory(u, nu), expected, rtol=0, atol=1e-10 * scale)
 
 
-# -- interpolation ---------------------------------------------------------------------------------
+# -- interpolation --------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     'degree, orders',
     [(1, 0), (2, 0), (3, 0), (4, 0), (5, 0), (3, 1), (5, 2), (5, 1), (2, 1), (3, 2), (4, 1)],
@@ -178,7 +178,7 @@ def test_interpolation_of_many_points_is_banded(rng, degree, orders):
     np.testing.assert_allclose(curve(u), points, rtol=0, atol=1e-10)
 
 
-# -- the weight factor (paper eq. 5-7, Fig. 1) -----------------------------------------------------
+# -- the weight factor (paper eq. 5-7, Fig. 1) ----------------------------------------------------
 def point_without(curve, u, j):
     """R = C(u; w_j = 0), computed independently of NurbsCurve with scipy."""
     weights = curve.weights.copy()
@@ -263,7 +263,10 @@ def test_with_weight_leaves_the_original_curve_alone(rng):
 
 @pytest.fixture
 def cubic(rng):
-    """A cubic with 8 control points on [0, 2] whose knots give control point 6 the support [t_6, 2]."""
+    """A cubic with 8 control points on [0, 2].
+
+    Its knots give control point 6 the support [t_6, 2].
+    """
     knots = np.array([0, 0, 0, 0, 0.4, 0.8, 1.2, 1.6, 2, 2, 2, 2.0])
     return NurbsCurve(3, knots, rng.normal(size=(8, 2)), rng.uniform(0.5, 2.0, 8))
 
@@ -315,7 +318,7 @@ def test_displacement_parameter_must_be_a_scalar_in_the_domain(cubic):
         cubic.weight_for_displacement(2.5, 3, 0.01)
 
 
-# -- bad input ---------------------------------------------------------------------------------------
+# -- bad input ------------------------------------------------------------------------------------
 GOOD_CURVE = dict(
     degree=2,
     knots=[0, 0, 0, 1, 2, 2, 2.0],
@@ -426,11 +429,13 @@ INTERPOLATION_RULES = [
     (dict(u=[0.0], points=[[1, 1.0]]), 'need at least 2 points, got m=1'),
     (
         dict(u=[0, 1, 2.0], points=[[0, 0], [1, 2], [2, 0]]),
-        'degree 3 needs at least 4 control points, but m=3 points with r=0 end derivatives give n=3',
+        'degree 3 needs at least 4 control points, '
+        'but m=3 points with r=0 end derivatives give n=3',
     ),
     (
         dict(weights=[1, 1, 1, 1.0]),
-        r'weights must have shape \(5,\): one per control point, n = m \+ 2r = 5 \+ 2\*0, got \(4,\)',
+        r'weights must have shape \(5,\): one per control point, '
+        r'n = m \+ 2r = 5 \+ 2\*0, got \(4,\)',
     ),
     (dict(weights=[1, 1, -1, 1, 1.0]), r'weights must be > 0, got weights\[2\]=-1.0'),
     (dict(weights=[1, 1, np.nan, 1, 1.0]), r'weights must be finite, got nan at index \(2,\)'),

@@ -1,4 +1,7 @@
-"""plan_5b5(optimize='jerk'): still 5-B-5, never worse than the default, at the bound for degree 5."""
+"""plan_5b5(optimize='jerk').
+
+Still 5-B-5, never worse than the default, at the bound for degree 5.
+"""
 
 import numpy as np
 import pytest
@@ -44,7 +47,8 @@ def test_predicted_cost_is_the_cost_of_the_returned_trajectory(rng, degree, n):
     times, positions = random_problem(rng, n)
     trajectory = plan_5b5(times, positions, degree=degree, optimize='jerk')
     report = trajectory.info['optimization']
-    # The optimiser integrates the rational piece with 8 Gauss nodes per knot interval; metrics adapts.
+    # The optimiser integrates the rational piece with 8 Gauss nodes per knot interval; metrics
+    # adapts.
     assert jerk_cost(trajectory) == pytest.approx(report["jerk_integral"], rel=1e-3)
     assert report['jerk_integral'] <= report['initial_jerk_integral'] * (1 + 1e-12)
 
@@ -70,7 +74,8 @@ def test_optimised_is_still_5b5(rng, degree, n):
         assert np.all(weights >= WEIGHT_BOUNDS[0] * (1 - 1e-12)) and np.all(
             weights <= WEIGHT_BOUNDS[1] * (1 + 1e-12)
         )
-    # The first and last segments are quintics from and to rest, so they start at waypoints 0 and 1.
+    # The first and last segments are quintics from and to rest, so they start at waypoints 0
+    # and 1.
     segment_times = trajectory.info['segment_times']
     assert (
         segment_times[0] == times[0]
@@ -114,7 +119,10 @@ def test_junction_states_are_the_least_squares_optimum(rng):
 
 
 def test_degree_3_weights_beat_unit_weights(rng):
-    """The weight search does real work for degree 3: better than the best junctions at unit weights."""
+    """The weight search does real work for degree 3.
+
+    Better than the best junctions at unit weights.
+    """
     times, positions = random_problem(rng, 10)
     _, _, report = optimize_jerk(times, positions, 3)
     assert report['jerk_integral'] < 0.99 * report['initial_jerk_integral']
@@ -142,7 +150,7 @@ def test_unknown_optimize_mode_is_rejected():
 
 @pytest.mark.parametrize('degree', [3, 5])
 def test_fixed_weight_path_agrees_with_the_search_path(rng, degree):
-    """The O(n) junction solve (trajectory + quadrature) and the dense one give the same optimum."""
+    """The O(n) junction solve (trajectory + quadrature) and the dense one agree on the optimum."""
     times, positions = random_problem(rng, 9)
     problem = JerkProblem(times, positions, degree)
     weights = rng.uniform(0.5, 2.0, problem.weight_count)
@@ -161,8 +169,9 @@ def test_weight_search_runs_where_it_pays_and_is_skipped_where_it_cannot(rng):
 
 
 def test_large_problems_still_get_the_best_junction_states(rng):
-    """Beyond WEIGHT_SEARCH_MAX_WAYPOINTS only the junctions are optimised, in O(n): still optimal for
-    the given weights, so never worse than the Bessel default.
+    """Beyond WEIGHT_SEARCH_MAX_WAYPOINTS only the junctions are optimised, in O(n).
+
+    Still optimal for the given weights, so never worse than the Bessel default.
     """
     n = WEIGHT_SEARCH_MAX_WAYPOINTS + 30
     times, positions = random_problem(rng, n)

@@ -1,4 +1,7 @@
-"""The planners: 5-B-5 (structure, interpolation, rest, C2), 3-5-3, natural B-spline, min-jerk; bad input."""
+"""The planners.
+
+5-B-5 (structure, interpolation, rest, C2), 3-5-3, natural B-spline, min-jerk; bad input.
+"""
 
 import numpy as np
 import pytest
@@ -56,7 +59,7 @@ def assert_5b5_properties(trajectory, times, positions):
     assert_continuous(trajectory, (0, 1, 2))
 
 
-# -- 5-B-5 -----------------------------------------------------------------------------------------
+# -- 5-B-5 ----------------------------------------------------------------------------------------
 @pytest.mark.parametrize('degree', [3, 5])
 @pytest.mark.parametrize('n', [2, 3, 4, 5, 8, 200])
 def test_5b5_interpolates_rests_and_is_c2(rng, degree, n):
@@ -87,7 +90,8 @@ def test_5b5_is_quintic_nurbs_quintic(rng, degree, n):
         np.testing.assert_allclose(
             trajectory(middle, nu), expected, rtol=0, atol=1e-10 * derivative_scale(trajectory, nu)
         )
-    # ... whose end derivatives follow the Bessel rule (degree 5: the parabola's acceleration too) ...
+    # ... whose end derivatives follow the Bessel rule (degree 5: the parabola's acceleration
+    # too) ...
     first, last = bessel_state(times[:3], positions[:3]), bessel_state(times[-3:], positions[-3:])
     np.testing.assert_allclose(nurbs(times[[1, -2]], 1), [first[0], last[0]], rtol=1e-9, atol=1e-9)
     if degree == 5:
@@ -204,10 +208,11 @@ def test_5b5_quintic_properties_hold_on_random_waypoint_sets(waypoints):
     assert_5b5_properties(plan_5b5(times, positions, degree=5), times, positions)
 
 
-# -- all planners ----------------------------------------------------------------------------------
+# -- all planners ---------------------------------------------------------------------------------
 @pytest.mark.parametrize('name', list(PLANNERS))
 def test_planners_are_invariant_under_affine_time_changes(rng, name):
-    # plan_within_limits relies on it: planning at times c + s t is the same motion, s times slower.
+    # plan_within_limits relies on it: planning at times c + s t is the same motion, s times
+    # slower.
     times, positions = random_waypoints(rng, 6)
     offset, stretch = 4.2, 1.7
     base = PLANNERS[name](times, positions)
@@ -224,8 +229,8 @@ def test_planners_are_invariant_under_affine_time_changes(rng, name):
 
 @pytest.mark.parametrize('name', list(PLANNERS))
 def test_planners_never_return_a_trajectory_that_misses_its_waypoints(name):
-    # Two waypoints 1e-15 s apart: numerically hopeless. The planner must say so (PlanningError) rather
-    # than return a motion that does not pass its waypoints.
+    # Two waypoints 1e-15 s apart: numerically hopeless. The planner must say so (PlanningError)
+    # rather than return a motion that does not pass its waypoints.
     times = np.array([0.0, 1.0, 1.0 + 1e-15, 2.0, 3.0])
     positions = np.array([[0.0], [1.0], [-1.0], [2.0], [0.5]])
     try:
@@ -235,7 +240,7 @@ def test_planners_never_return_a_trajectory_that_misses_its_waypoints(name):
     assert_interpolates(trajectory, times, positions)
 
 
-# -- 3-5-3 -----------------------------------------------------------------------------------------
+# -- 3-5-3 ----------------------------------------------------------------------------------------
 @pytest.mark.parametrize('n', [4, 5, 8, 40])
 def test_353_interpolates_rests_and_is_c2(rng, n):
     times, positions = random_waypoints(rng, n, start=0.7)
@@ -276,7 +281,7 @@ def test_353_needs_four_waypoints(rng):
         plan_353(times, positions)
 
 
-# -- natural cubic B-spline ------------------------------------------------------------------------
+# -- natural cubic B-spline -----------------------------------------------------------------------
 @pytest.mark.parametrize('n', [3, 4, 7, 25])
 def test_bspline_is_the_natural_cubic_spline(rng, n):
     times, positions = random_waypoints(rng, n)
@@ -314,7 +319,7 @@ def test_bspline_through_two_waypoints_is_the_straight_line(rng):
     np.testing.assert_allclose(trajectory(t, 2), 0.0, atol=1e-12)
 
 
-# -- min-jerk ----------------------------------------------------------------------------------------
+# -- min-jerk -------------------------------------------------------------------------------------
 @pytest.mark.parametrize('n', [2, 3, 4, 7, 30])
 def test_minjerk_interpolates_rests_and_is_c4(rng, n):
     times, positions = random_waypoints(rng, n)
@@ -386,20 +391,22 @@ def test_minjerk_bound_holds_on_random_waypoint_sets(waypoints):
 
 
 def bump_cost_change(trajectory, times, rng):
-    """How the jerk cost changes when one joint gets a bump that keeps the waypoints, the rest and C2.
+    """How the jerk cost changes when one joint gets a bump.
 
-    The bump spans the two intervals around an interior waypoint t_i: ``eps * u^3 (u - 1)^3 (u - u_i)
-    p(u)``, with u the fraction of [t_(i-1), t_(i+1)] and p a random quadratic. It vanishes at the three
-    waypoints, with its first two derivatives at the outer two, and is zero outside. (A bump inside
-    one interval would not do: on every planner's polynomial pieces the first variation vanishes
-    there; only across a waypoint does it see the jumps of jerk and snap that min-jerk has not.)
+    The bump keeps the waypoints, the rest and C2. It spans the two intervals around an interior
+    waypoint t_i: ``eps * u^3 (u - 1)^3 (u - u_i) p(u)``, with u the fraction of
+    [t_(i-1), t_(i+1)] and p a random quadratic. It vanishes at the three waypoints, with its first
+    two derivatives at the outer two, and is zero outside. (A bump inside one interval would not
+    do: on every planner's polynomial pieces the first variation vanishes there; only across a
+    waypoint does it see the jumps of jerk and snap that min-jerk has not.)
 
     Returns
     -------
     change : callable
         ``change(eps)``: the cost of the bumped motion minus that of ``trajectory``, by quadrature.
     first_variation, bump_cost, scale : float
-        ``change(eps) = 2 eps first_variation + eps^2 bump_cost``; ``scale = sqrt(J_local bump_cost)``.
+        ``change(eps) = 2 eps first_variation + eps^2 bump_cost``;
+        ``scale = sqrt(J_local bump_cost)``.
     """
     i = int(rng.integers(1, len(times) - 1))
     joint = int(rng.integers(0, trajectory.dof))
@@ -448,8 +455,9 @@ def test_minjerk_cost_grows_under_every_admissible_bump(rng):
 
 @pytest.mark.parametrize('name', ['5b5', '353'])
 def test_the_bump_lowers_the_cost_of_other_plans(rng, name):
-    # The same bumps find a cheaper motion near 5-B-5 and 3-5-3 (neither is the minimum), so the test
-    # above is not vacuous. 3-5-3 is C4 inside its quintic part: only bumps around t_1 and t_(n-2) see it.
+    # The same bumps find a cheaper motion near 5-B-5 and 3-5-3 (neither is the minimum), so the
+    # test above is not vacuous. 3-5-3 is C4 inside its quintic part: only bumps around t_1 and
+    # t_(n-2) see it.
     times, positions = random_waypoints(rng, 6)
     trajectory = PLANNERS[name](times, positions)
     lowered = 0
@@ -459,7 +467,7 @@ def test_the_bump_lowers_the_cost_of_other_plans(rng, name):
     assert lowered >= 3
 
 
-# -- bad input: one rule, one ValueError -------------------------------------------------------------
+# -- bad input: one rule, one ValueError ----------------------------------------------------------
 @pytest.fixture(params=list(PLANNERS))
 def planner(request):
     return PLANNERS[request.param]

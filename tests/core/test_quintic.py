@@ -13,9 +13,10 @@ def random_boundary(rng, dof):
 
 
 def derivative_scale(boundary, duration, nu):
-    """The size of the nu-th derivative's terms: positions / T^nu, velocities / T^(nu-1), accelerations T^(2-nu).
+    """The size of the nu-th derivative's terms.
 
-    Rounding errors scale with the largest term, not with the (possibly cancelling) result.
+    Positions / T^nu, velocities / T^(nu-1), accelerations T^(2-nu). Rounding errors scale with
+    the largest term, not with the (possibly cancelling) result.
     """
     q0, v0, a0, q1, v1, a1 = (np.abs(b) for b in boundary)
     return (
@@ -50,8 +51,8 @@ def test_six_boundary_conditions(rng, duration, dof):
 
 @pytest.mark.parametrize('duration', DURATIONS)
 def test_it_is_one_quintic_piece(rng, duration):
-    # Six conditions fix a quintic uniquely; being of degree <= 5 means its jerk is a quadratic, whose
-    # third differences vanish.
+    # Six conditions fix a quintic uniquely; being of degree <= 5 means its jerk is a quadratic,
+    # whose third differences vanish.
     boundary = random_boundary(rng, 4)
     segment = quintic_segment(*boundary, duration)
     np.testing.assert_array_equal(segment.breakpoints, [0.0, duration])
@@ -87,7 +88,7 @@ def test_rest_to_rest_is_the_textbook_polynomial(rng):
     )
 
 
-# -- the paper's eq. 10 as printed ---------------------------------------------------------------------
+# -- the paper's eq. 10 as printed ----------------------------------------------------------------
 def eq10_coefficients(q0, v0, a0, q1, v1, a1, T, t2_typo, t4_typo):
     """Coefficients c0..c5 of eq. 10, with or without each of its two printed typos."""
     c0, c1 = q0, v0
@@ -133,7 +134,8 @@ def test_printed_t2_coefficient_gives_the_wrong_start_acceleration(rng):
 
 
 def test_printed_t4_sign_breaks_the_end_conditions(rng):
-    # Only the t^4 velocity sign as printed (t^2 already corrected): q(T) misses q1 by -(14 v1 + 16 v0) T.
+    # Only the t^4 velocity sign as printed (t^2 already corrected): q(T) misses q1 by
+    # -(14 v1 + 16 v0) T.
     q0, v0, a0, q1, v1, a1 = rng.normal(size=6)
     T = 1.3
     coefficients = eq10_coefficients(q0, v0, a0, q1, v1, a1, T, t2_typo=False, t4_typo=True)
@@ -144,8 +146,8 @@ def test_printed_t4_sign_breaks_the_end_conditions(rng):
 
 
 def test_printed_eq10_is_right_only_from_rest_to_rest(rng):
-    # Why the typos hide in the paper's own examples: with v0 = v1 = a0 = a1 = 0 both misprints vanish.
-    # 5-B-5's quintics start or end at a NURBS junction, where the velocity is not zero.
+    # Why the typos hide in the paper's own examples: with v0 = v1 = a0 = a1 = 0 both misprints
+    # vanish. 5-B-5's quintics start or end at a NURBS junction, where the velocity is not zero.
     q0, q1, T = rng.normal(), rng.normal(), 2.0
     printed = eq10_coefficients(q0, 0.0, 0.0, q1, 0.0, 0.0, T, t2_typo=True, t4_typo=True)
     corrected = eq10_coefficients(q0, 0.0, 0.0, q1, 0.0, 0.0, T, t2_typo=False, t4_typo=False)

@@ -1,4 +1,7 @@
-"""Trajectory: immutability, evaluation (shapes, derivatives, outside the range), sampling, factories."""
+"""Trajectory.
+
+Immutability, evaluation (shapes, derivatives, outside the range), sampling, factories.
+"""
 
 from math import factorial
 
@@ -18,7 +21,10 @@ def random_ppoly(rng, breakpoints, dof, order=6):
 
 
 def positive_denominator(rng, breakpoints):
-    """A weight PPoly that is > 0 on every piece: positive coefficients in the local variable t - x_i >= 0."""
+    """A weight PPoly that is > 0 on every piece.
+
+    Positive coefficients in the local variable t - x_i >= 0.
+    """
     return PPoly(
         rng.uniform(0.2, 1.5, size=(3, len(breakpoints) - 1)), np.asarray(breakpoints, float)
     )
@@ -104,7 +110,7 @@ def test_with_info_and_shifted_leave_the_original_alone(polynomial):
     assert polynomial.start_time == 0.5
 
 
-# -- properties ------------------------------------------------------------------------------------
+# -- properties -----------------------------------------------------------------------------------
 def test_time_properties(polynomial):
     assert polynomial.start_time == 0.5
     assert polynomial.end_time == 3.0
@@ -148,7 +154,7 @@ def test_zero_length_pieces_are_dropped():
     np.testing.assert_allclose(trajectory(1.5), c[0, 2] * 0.5 + c[1, 2])
 
 
-# -- evaluation ------------------------------------------------------------------------------------
+# -- evaluation -----------------------------------------------------------------------------------
 @pytest.mark.parametrize('nu', [0, 1, 2, 3])
 def test_call_shapes(rational, nu):
     assert rational(1.2, nu).shape == (3,)
@@ -208,7 +214,7 @@ def test_bad_derivative_order(polynomial, nu):
         polynomial(1.0, nu)
 
 
-# -- sampling ----------------------------------------------------------------------------------------
+# -- sampling -------------------------------------------------------------------------------------
 @pytest.mark.parametrize(
     'start, duration, period',
     [(0.0, 1.0, 0.3), (0.5, 2.5, 0.01), (1.7, 0.3, 0.07), (0.0, 0.05, 0.2), (12.3, 7.77, 0.004)],
@@ -255,9 +261,10 @@ def test_sample_rejects_bad_period(polynomial, period):
         polynomial.sample(period)
 
 
-# -- one-sided limits ------------------------------------------------------------------------------
+# -- one-sided limits -----------------------------------------------------------------------------
 def test_one_sided_limits_at_a_jump():
-    # [0, 1]: q = t + t^3 ; [1, 2]: q = 5 + 2 (t - 1) - (t - 1)^2: both q and its derivatives jump at 1.
+    # [0, 1]: q = t + t^3 ; [1, 2]: q = 5 + 2 (t - 1) - (t - 1)^2: both q and its derivatives jump
+    # at 1.
     c = np.array([[1.0, 0.0], [0.0, -1.0], [1.0, 2.0], [0.0, 5.0]])[:, :, None]
     trajectory = Trajectory.from_ppoly(PPoly(c, [0.0, 1.0, 2.0]))
     left = [trajectory.one_sided([1.0], nu, 'left')[0, 0] for nu in range(4)]
@@ -319,7 +326,7 @@ def test_one_sided_rejects_bad_side(polynomial):
         polynomial.one_sided([1.0], 0, 'up')
 
 
-# -- factories -------------------------------------------------------------------------------------
+# -- factories ------------------------------------------------------------------------------------
 def test_concatenate_joins_pieces_and_keeps_their_values(rng):
     first = quintic_segment([0.0, 1.0], [0.5, 0.0], 0.0, [1.0, -1.0], 0.0, [0.2, 0.3], 1.5)
     x = [1.5, 2.0, 3.2]
@@ -434,7 +441,7 @@ def test_from_spline_matches_the_spline(rng):
         )
 
 
-# -- helpers ---------------------------------------------------------------------------------------
+# -- helpers --------------------------------------------------------------------------------------
 def test_spline_to_ppoly_handles_any_value_shape(rng):
     knots = np.concatenate([[0.0] * 4, [0.5, 0.5, 1.2], [2.0] * 4])  # a double interior knot
     spline = make_interp_spline(np.linspace(0, 2, 7), rng.normal(size=(7, 2, 3)), k=3, t=knots)

@@ -1,4 +1,7 @@
-"""Shared helpers of the core's planner tests: youBot-like waypoint sets and continuity measures."""
+"""Shared helpers of the core's planner tests.
+
+youBot-like waypoint sets and continuity measures.
+"""
 
 import numpy as np
 from fivebfive_planner.core.kinematics import YOUBOT
@@ -15,7 +18,11 @@ def joint_ranges(dof):
 
 
 def random_waypoints(rng, n, dof=5, start=0.0):
-    """``times`` shape (n,) with intervals in [0.5, 2] s and ``positions`` shape (n, dof) within the ranges."""
+    """Random waypoints within the ranges.
+
+    ``times`` shape (n,) with intervals in [0.5, 2] s and ``positions`` shape (n, dof) within the
+    ranges.
+    """
     times = start + np.concatenate(
         [[0.0], np.cumsum(rng.uniform(MIN_INTERVAL, MAX_INTERVAL, n - 1))]
     )
@@ -51,7 +58,10 @@ def derivative_scale(trajectory, nu):
 
 
 def relative_jumps(trajectory, nu, at=None):
-    """Largest |right - left| limit of q^(nu) at the interior breakpoints (or ``at``), over its scale."""
+    """Largest |right - left| limit of q^(nu), over its scale.
+
+    At the interior breakpoints (or ``at``).
+    """
     times = trajectory.breakpoints[1:-1] if at is None else np.asarray(at, dtype=float)
     if times.size == 0:
         return 0.0
@@ -60,10 +70,11 @@ def relative_jumps(trajectory, nu, at=None):
 
 
 def snap_jumps(trajectory, at):
-    """Largest jump of the 4th derivative at ``at``, over its scale, for polynomial pieces of degree <= 5.
+    """Largest jump of the 4th derivative at ``at``, over its scale.
 
-    The jerk of such a piece is a quadratic, so the three-point one-sided difference is exact: it gives
-    the left and right limits of the 4th derivative without evaluating it.
+    For polynomial pieces of degree <= 5. The jerk of such a piece is a quadratic, so the
+    three-point one-sided difference is exact: it gives the left and right limits of the 4th
+    derivative without evaluating it.
     """
     at = np.asarray(at, dtype=float)
     x = trajectory.breakpoints

@@ -1,3 +1,5 @@
+"""Setuptools packaging of the ``fivebfive_planner`` ROS 2 package."""
+
 from glob import glob
 
 from setuptools import find_packages, setup

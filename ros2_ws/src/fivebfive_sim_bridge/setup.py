@@ -1,3 +1,5 @@
+"""Setup script of the fivebfive_sim_bridge ROS 2 package (ament_python)."""
+
 from glob import glob
 
 from setuptools import find_packages, setup

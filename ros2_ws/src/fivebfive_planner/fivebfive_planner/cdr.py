@@ -1,12 +1,12 @@
 """CDR encoding of ``trajectory_msgs/msg/JointTrajectory`` straight from numpy arrays.
 
-Building a 10 001-point ``JointTrajectory`` from Python message objects costs ~100 ms, almost all of it
-creating the point objects. ``rclpy.Publisher.publish`` also accepts an already serialized message
-(``bytes``), so the planner encodes the CDR itself: a fixed, documented encoding (OMG DDS-XTypes,
-"XCDR version 1", little endian, as written by ``rmw_fastrtps_cpp`` and ``rmw_cyclonedds_cpp``): each
-point is a record of a numpy structured dtype whose field offsets follow the CDR alignment rules, so
-the whole trajectory is a handful of strided array assignments into one zeroed buffer. No private
-rosidl or rmw API is used.
+Building a 10 001-point ``JointTrajectory`` from Python message objects costs ~100 ms, almost all
+of it creating the point objects. ``rclpy.Publisher.publish`` also accepts an already serialized
+message (``bytes``), so the planner encodes the CDR itself: a fixed, documented encoding (OMG
+DDS-XTypes, "XCDR version 1", little endian, as written by ``rmw_fastrtps_cpp`` and
+``rmw_cyclonedds_cpp``): each point is a record of a numpy structured dtype whose field offsets
+follow the CDR alignment rules, so the whole trajectory is a handful of strided array assignments
+into one zeroed buffer. No private rosidl or rmw API is used.
 
 The encoding rules used here:
 
@@ -14,13 +14,14 @@ The encoding rules used here:
   counted from zero;
 * every primitive is aligned to its own size (``uint32`` to 4, ``float64`` to 8);
 * a string is ``uint32`` length (bytes including the terminating NUL), its bytes, then NUL;
-* a sequence is a ``uint32`` element count followed by the elements; an empty sequence of ``float64``
-  is not followed by alignment padding (Fast CDR aligns only before the first element).
+* a sequence is a ``uint32`` element count followed by the elements; an empty sequence of
+  ``float64`` is not followed by alignment padding (Fast CDR aligns only before the first element).
 
-Padding bytes are written as zeros. ``rclpy.serialization.serialize_message`` (rmw_fastrtps_cpp) leaves
-its padding bytes uninitialised and returns a buffer sized by an upper-bound estimate, so its output has
-arbitrary padding and trailing bytes; every byte that carries data is identical to the output of
-:func:`encode_joint_trajectory` (``tests/test_cdr.py`` proves it on random messages of many shapes).
+Padding bytes are written as zeros. ``rclpy.serialization.serialize_message`` (rmw_fastrtps_cpp)
+leaves its padding bytes uninitialised and returns a buffer sized by an upper-bound estimate, so
+its output has arbitrary padding and trailing bytes; every byte that carries data is identical to
+the output of :func:`encode_joint_trajectory` (``tests/test_cdr.py`` proves it on random messages
+of many shapes).
 """
 
 import struct
@@ -70,9 +71,9 @@ def _point_dtype(phase, lengths):
     Returns
     -------
     numpy.dtype
-        Fields ``<name>_count`` (uint32) and ``<name>`` (float64, shape (length,)) for each non-empty
-        array, then ``sec`` and ``nanosec``; ``itemsize`` is the distance to the next point. Bytes
-        not covered by a field are alignment padding.
+        Fields ``<name>_count`` (uint32) and ``<name>`` (float64, shape (length,)) for each
+        non-empty array, then ``sec`` and ``nanosec``; ``itemsize`` is the distance to the next
+        point. Bytes not covered by a field are alignment padding.
 
     Notes
     -----
@@ -142,7 +143,8 @@ def encode_joint_trajectory(
         ``header.frame_id``.
     joint_names : sequence of str, length dof
     times : ndarray, shape (m,)
-        ``time_from_start`` of each point, seconds, >= 0 (rounded to 1 ns as :func:`split_seconds`).
+        ``time_from_start`` of each point, seconds, >= 0 (rounded to 1 ns as
+        :func:`split_seconds`).
     positions : ndarray, shape (m, dof)
         rad (or m for prismatic joints).
     velocities, accelerations, effort : ndarray, shape (m, dof), optional

@@ -1,7 +1,10 @@
-"""Messages <-> numpy for the planner node: the only module that reads or writes message fields.
+"""Messages <-> numpy for the planner node.
 
-Incoming ``JointTrajectory`` waypoints are validated here, once, with errors that name the field, the
-point index and the value (``points[3].positions[1] = nan``); the core then receives plain arrays.
+This is the only module that reads or writes message fields.
+
+Incoming ``JointTrajectory`` waypoints are validated here, once, with errors that name the field,
+the point index and the value (``points[3].positions[1] = nan``); the core then receives plain
+arrays.
 Outgoing trajectories are built either as CDR bytes (:func:`to_joint_trajectory_cdr`, fast) or as a
 message object (:func:`to_joint_trajectory_msg`, for callers that need one).
 """
@@ -52,7 +55,9 @@ def seconds(stamp):
 
 
 def joint_order(names, expected):
-    """Index into ``names`` of each ``expected`` joint: the message's joints reordered to the node's.
+    """Index into ``names`` of each ``expected`` joint.
+
+    The message's joints reordered to the node's.
 
     Raises ``ValueError`` for empty, duplicate, missing or unexpected names, naming them.
     """
@@ -78,9 +83,12 @@ def joint_order(names, expected):
 
 
 def stacked_point_field(points, field, dof, allow_empty):
-    """One point field of every point as an array: shape (n, dof), or None when empty in all points.
+    """One point field of every point as an array.
 
-    Raises ``ValueError`` naming the first point whose size is wrong or whose values are not finite.
+    Shape (n, dof), or None when empty in all points.
+
+    Raises ``ValueError`` naming the first point whose size is wrong or whose values are not
+    finite.
     """
     sizes = np.fromiter(
         (len(getattr(point, field)) for point in points), dtype=np.int64, count=len(points)
@@ -111,7 +119,10 @@ def stacked_point_field(points, field, dof, allow_empty):
 
 
 def _times(points):
-    """``time_from_start`` of every point (s), or None when all are zero; checks the timing rules."""
+    """``time_from_start`` of every point (s), or None when all are zero.
+
+    Checks the timing rules.
+    """
     sec = np.fromiter(
         (point.time_from_start.sec for point in points), dtype=np.int64, count=len(points)
     )
@@ -130,9 +141,9 @@ def _times(points):
     if late_zeros.size:
         k, timed = int(late_zeros[0]), int(np.argmax(~zero))
         raise ValueError(
-            f"points[{k}].time_from_start = 0 s but points[{timed}].time_from_start = {times[timed]:.9g} s: "
-            "time_from_start must be zero in every point (times assigned from the limits) or in none "
-            "but the first"
+            f"points[{k}].time_from_start = 0 s but points[{timed}].time_from_start = "
+            f"{times[timed]:.9g} s: time_from_start must be zero in every point "
+            "(times assigned from the limits) or in none but the first"
         )
     steps = np.diff(times)
     stalled = np.flatnonzero(steps <= 0)
@@ -202,7 +213,9 @@ def waypoints_from_msg(msg, joint_names, position_lower, position_upper, max_way
 
 
 def joint_positions_from_msg(msg, joint_names):
-    """The configured joints' positions from a ``sensor_msgs/JointState`` (other joints are ignored).
+    """The configured joints' positions from a ``sensor_msgs/JointState``.
+
+    Other joints are ignored.
 
     Parameters
     ----------

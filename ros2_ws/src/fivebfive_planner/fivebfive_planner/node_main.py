@@ -18,7 +18,8 @@ def spin_node(node_factory, logger_name, args=None):
     Parameters
     ----------
     node_factory : callable
-        ``node_factory() -> rclpy.node.Node``, called after ``rclpy.init`` (so ``--ros-args`` apply).
+        ``node_factory() -> rclpy.node.Node``, called after ``rclpy.init`` (so ``--ros-args``
+        apply).
     logger_name : str
         Logger for a fatal start-up error (an invalid parameter override).
     args : list of str, optional

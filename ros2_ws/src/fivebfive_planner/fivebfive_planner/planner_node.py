@@ -1,8 +1,8 @@
 """The planner node: taught waypoints in, a sampled 5-B-5 trajectory out on ``planned_trajectory``.
 
-A thin adapter: message -> numpy (:mod:`fivebfive_planner.conversions`) -> core planner -> CDR bytes or
-message. Every request gets one status on ``/diagnostics``; a rejected request publishes no trajectory
-and the node keeps serving.
+A thin adapter: message -> numpy (:mod:`fivebfive_planner.conversions`) -> core planner -> CDR
+bytes or message. Every request gets one status on ``/diagnostics``; a rejected request publishes
+no trajectory and the node keeps serving.
 """
 
 import time
@@ -56,7 +56,8 @@ OPTIMIZE_CHOICES = ('none', 'jerk')
 LIMIT_POLICIES = ('scale', 'reject')
 PUBLISH_MODES = ('cdr', 'message')
 LIMIT_PARAMETERS = ('max_velocity', 'max_acceleration', 'max_jerk')
-# A plan may touch a limit to rounding error (the core scales onto it exactly); beyond this it breaks it.
+# A plan may touch a limit to rounding error (the core scales onto it exactly); beyond this it
+# breaks it.
 LIMIT_TOLERANCE = 1e-6
 POSITION_TOLERANCE = 1e-9  # rad; samples within this of a range end count as inside
 
@@ -123,7 +124,8 @@ def _limit(values, name, dof):
         _refuse(
             name,
             values[name],
-            f"{name} must be finite for every joint, or .inf for all (no limit), got {array.tolist()}",
+            f"{name} must be finite for every joint, or .inf for all (no limit), "
+            f"got {array.tolist()}",
         )
     return array
 
@@ -245,7 +247,8 @@ def _parameter_declarations():
             'method',
             '5b5',
             _descriptor(
-                "Planner: 5b5 (quintic-NURBS-quintic), 353, bspline (natural cubic B-spline) or minjerk.",
+                "Planner: 5b5 (quintic-NURBS-quintic), 353, bspline (natural cubic B-spline) "
+                "or minjerk.",
                 string,
                 constraints="one of 5b5, 353, bspline, minjerk (353 may be given as an integer)",
                 dynamic_typing=True,
@@ -255,7 +258,8 @@ def _parameter_declarations():
             'sample_period',
             0.01,
             _descriptor(
-                "Time between points of planned_trajectory (s); the last point is exactly at the end.",
+                "Time between points of planned_trajectory (s); "
+                "the last point is exactly at the end.",
                 double,
                 float_range=(1e-4, 1.0),
             ),
@@ -271,7 +275,8 @@ def _parameter_declarations():
             'optimize',
             'none',
             _descriptor(
-                "5-B-5 only: 'jerk' tunes the NURBS weights for the least integrated squared jerk.",
+                "5-B-5 only: 'jerk' tunes the NURBS weights "
+                "for the least integrated squared jerk.",
                 string,
                 constraints="one of none, jerk",
             ),
@@ -280,8 +285,8 @@ def _parameter_declarations():
             'joint_names',
             list(YOUBOT.joint_names),
             _descriptor(
-                "Joints of the arm, in the order of planned_trajectory and of the per-joint parameters; "
-                "waypoints must name exactly these (in any order).",
+                "Joints of the arm, in the order of planned_trajectory and of the per-joint "
+                "parameters; waypoints must name exactly these (in any order).",
                 ParameterType.PARAMETER_STRING_ARRAY,
                 read_only=True,
             ),
@@ -312,7 +317,8 @@ def _parameter_declarations():
             'position_lower',
             YOUBOT.position_lower.tolist(),
             _descriptor(
-                f"Lowest position per joint (rad); waypoints and planned samples must stay above. {per_joint}",
+                f"Lowest position per joint (rad); waypoints and planned samples "
+                f"must stay above. {per_joint}",
                 doubles,
             ),
         ),
@@ -320,7 +326,8 @@ def _parameter_declarations():
             'position_upper',
             YOUBOT.position_upper.tolist(),
             _descriptor(
-                f"Highest position per joint (rad); waypoints and planned samples must stay below. {per_joint}",
+                f"Highest position per joint (rad); waypoints and planned samples "
+                f"must stay below. {per_joint}",
                 doubles,
             ),
         ),
@@ -328,8 +335,8 @@ def _parameter_declarations():
             'limit_policy',
             'scale',
             _descriptor(
-                "When given times are too fast for the limits: 'scale' slows the whole plan uniformly, "
-                "'reject' refuses the request.",
+                "When given times are too fast for the limits: "
+                "'scale' slows the whole plan uniformly, 'reject' refuses the request.",
                 string,
                 constraints="one of scale, reject",
             ),
@@ -354,8 +361,8 @@ def _parameter_declarations():
             'joint_state_timeout',
             0.5,
             _descriptor(
-                "A joint_states message younger than this (s, by receipt on the node's clock) is the arm's "
-                "current position; 0 never starts from joint_states.",
+                "A joint_states message younger than this (s, by receipt on the node's clock) "
+                "is the arm's current position; 0 never starts from joint_states.",
                 double,
                 float_range=(0.0, 3600.0),
             ),
@@ -364,8 +371,9 @@ def _parameter_declarations():
             'publish_mode',
             'cdr',
             _descriptor(
-                "'cdr' publishes planned_trajectory as serialized bytes encoded with numpy (fast); "
-                "'message' builds a JointTrajectory object (slow for long plans, same content).",
+                "'cdr' publishes planned_trajectory as serialized bytes encoded with numpy "
+                "(fast); 'message' builds a JointTrajectory object "
+                "(slow for long plans, same content).",
                 string,
                 constraints="one of cdr, message",
             ),
@@ -397,7 +405,8 @@ class PlannerNode(Node):
     ----------
     node_name : str
     **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ``parameter_overrides``, ...).
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ``parameter_overrides``,
+        ...).
 
     Raises
     ------
@@ -519,8 +528,9 @@ class PlannerNode(Node):
                 )
         if positions.shape[0] < 2:
             raise ValueError(
-                "points has 1 waypoint and there is no current position to start from: need at least 2 "
-                "waypoints, or 1 with time_from_start > 0 and joint_states received within "
+                "points has 1 waypoint and there is no current position to start from: "
+                "need at least 2 waypoints, or 1 with time_from_start > 0 "
+                "and joint_states received within "
                 f"joint_state_timeout = {settings.joint_state_timeout} s"
             )
         self._report_ignored_fields(request, settings)
@@ -532,7 +542,8 @@ class PlannerNode(Node):
         if check_limits_after:
             self._check_limits(trajectory, settings)
         if trajectory.start_time > 0:
-            # No current state: hold the first waypoint from t = 0, so every waypoint keeps its time.
+            # No current state: hold the first waypoint from t = 0, so every waypoint keeps its
+            # time.
             hold = quintic_segment(
                 positions[0], 0.0, 0.0, positions[0], 0.0, 0.0, trajectory.start_time
             )
@@ -559,8 +570,9 @@ class PlannerNode(Node):
             j = int(outside[0])
             raise ValueError(
                 f"the current position from joint_states, {current[j]:.9g} rad for "
-                f"{settings.joint_names[j]!r}, is outside the range [{settings.position_lower[j]:.9g}, "
-                f"{settings.position_upper[j]:.9g}] rad: cannot start a plan there"
+                f"{settings.joint_names[j]!r}, is outside the range "
+                f"[{settings.position_lower[j]:.9g}, {settings.position_upper[j]:.9g}] rad: "
+                "cannot start a plan there"
             )
 
     @staticmethod
@@ -581,9 +593,10 @@ class PlannerNode(Node):
             if fractions[j] > 1 + LIMIT_TOLERANCE:
                 limit = getattr(settings.limits, f'max_{kind}')[j]
                 raise ValueError(
-                    f"the plan for the given times breaks max_{kind} of {settings.joint_names[j]!r}: "
-                    f"peak {fractions[j] * limit:.6g} > {limit:.6g} ({fractions[j]:.0%} of the limit) and "
-                    "limit_policy is 'reject' (use 'scale' to slow the plan, or give slower times)"
+                    f"the plan for the given times breaks max_{kind} of "
+                    f"{settings.joint_names[j]!r}: peak {fractions[j] * limit:.6g} > {limit:.6g} "
+                    f"({fractions[j]:.0%} of the limit) and limit_policy is 'reject' "
+                    "(use 'scale' to slow the plan, or give slower times)"
                 )
 
     def _check_stamp(self, request, trajectory):
@@ -611,9 +624,9 @@ class PlannerNode(Node):
             )
             raise ValueError(
                 f"the planned trajectory leaves the range of {settings.joint_names[j]!r} at "
-                f"t = {samples.times[k]:.6g} s: {samples.positions[k, j]:.6g} rad beyond {bound} = "
-                f"{value:.6g} rad (the spline overshoots between waypoints; move waypoints away from the "
-                "limit or add one where it overshoots)"
+                f"t = {samples.times[k]:.6g} s: {samples.positions[k, j]:.6g} rad "
+                f"beyond {bound} = {value:.6g} rad (the spline overshoots between waypoints; "
+                "move waypoints away from the limit or add one where it overshoots)"
             )
 
     # -- reporting -------------------------------------------------------------------------------
@@ -622,8 +635,8 @@ class PlannerNode(Node):
         if new:
             self._reported_ignored.update(new)
             self.get_logger().info(
-                f"waypoint {', '.join(new)} given: method {settings.method} plans through positions and "
-                "times only and does not use them (logged once)"
+                f"waypoint {', '.join(new)} given: method {settings.method} plans "
+                "through positions and times only and does not use them (logged once)"
             )
 
     def _status_name(self):
@@ -679,7 +692,10 @@ class PlannerNode(Node):
 
 
 def main(args=None):
-    """Entry point of the ``planner_node`` console script (``ros2 run fivebfive_planner planner_node``)."""
+    """Entry point of the ``planner_node`` console script.
+
+    Run it with ``ros2 run fivebfive_planner planner_node``.
+    """
     return spin_node(PlannerNode, 'fivebfive_planner', args)
 
 

@@ -1,12 +1,13 @@
 """Example: send taught waypoints to the planner node and print its reply.
 
-Start the planner (``ros2 run fivebfive_planner planner_node``, or ``.venv/bin/planner_node``), then::
+Start the planner (``ros2 run fivebfive_planner planner_node``, or ``.venv/bin/planner_node``),
+then::
 
     python -m fivebfive_planner.publish_waypoints_example [--ros-args -r __ns:=/arm]
 
 It publishes four youBot waypoints on ``waypoints``, waits for the planner's status on
-``/diagnostics`` and, when the plan was accepted, for the ``planned_trajectory``; exit status 0 when a
-trajectory arrived, 1 when the request was rejected or nothing came back within 10 s.
+``/diagnostics`` and, when the plan was accepted, for the ``planned_trajectory``; exit status 0
+when a trajectory arrived, 1 when the request was rejected or nothing came back within 10 s.
 """
 
 import sys
@@ -40,6 +41,7 @@ def taught_waypoints():
 
 
 def main(args=None):
+    """Publish the taught waypoints and print the planner's reply; return the exit status."""
     rclpy.init(args=args)
     node = rclpy.create_node('waypoint_teacher')
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # as the planner's topics

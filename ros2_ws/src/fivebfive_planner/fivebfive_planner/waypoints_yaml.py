@@ -10,11 +10,13 @@ The format (``fivebfive_planner/data/default_waypoints.yaml`` is an example)::
       - {time: 2.7, positions: [-0.9, 1.448, -1.06, 0.212, 0.4]}
       ...
 
-* ``joint_names``: every joint of the arm exactly once, in any order; ``positions`` follow this order.
-* ``waypoints``: at least 2; each a mapping with ``positions`` (one number per joint, inside the joint
-  ranges), optional ``time`` (s from the start of the motion) and optional ``name`` (a label).
-* ``time`` is given in every waypoint or in none (then times are assigned from the joint limits); the
-  first is 0 (the motion starts at the first waypoint) and they strictly increase.
+* ``joint_names``: every joint of the arm exactly once, in any order; ``positions`` follow this
+  order.
+* ``waypoints``: at least 2; each a mapping with ``positions`` (one number per joint, inside the
+  joint ranges), optional ``time`` (s from the start of the motion) and optional ``name`` (a
+  label).
+* ``time`` is given in every waypoint or in none (then times are assigned from the joint limits);
+  the first is 0 (the motion starts at the first waypoint) and they strictly increase.
 
 Angles are DH angles of :mod:`fivebfive_planner.core.kinematics` (the arm stretched horizontally at
 zero). Unknown keys are errors, so a typo never silently drops a setting.
@@ -92,7 +94,10 @@ class TaughtWaypoints:
 
 
 class _Document:
-    """The composed YAML node tree of one file, and the checks that read values with their lines."""
+    """The composed YAML node tree of one file, and the checks that read its values.
+
+    The checks read each value with its line.
+    """
 
     def __init__(self, text, source):
         self.source = source
@@ -125,7 +130,10 @@ class _Document:
         return self._loader.construct_object(node, deep=True)
 
     def mapping(self, node, field, allowed):
-        """A mapping node as ``{key: value node}``; rejects other kinds, duplicate and unknown keys."""
+        """A mapping node as ``{key: value node}``.
+
+        Rejects other kinds, duplicate and unknown keys.
+        """
         if not isinstance(node, yaml.MappingNode):
             self.fail(
                 node, field, f"must be a mapping with keys {list(allowed)}, got {self._kind(node)}"
@@ -151,7 +159,10 @@ class _Document:
         return node.value
 
     def number(self, node, field):
-        """A finite float from a scalar node that YAML reads as an int or a float (not a bool/string)."""
+        """A finite float from a scalar node that YAML reads as an int or a float.
+
+        A bool or a string is rejected.
+        """
         value = self.scalar(node) if isinstance(node, yaml.ScalarNode) else None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             shown = repr(value) if isinstance(node, yaml.ScalarNode) else self._kind(node)
@@ -201,7 +212,8 @@ def parse_waypoints(
     Raises
     ------
     WaypointFileError
-        (a ``ValueError``) for the first broken rule, naming ``source:line``, the field and the value.
+        (a ``ValueError``) for the first broken rule, naming ``source:line``, the field and the
+        value.
     """
     document = _Document(text, source)
     if document.root is None:
@@ -297,7 +309,10 @@ def _column_order(document, node, joint_names):
 
 
 def _checked_times(document, times, time_nodes, waypoint_nodes):
-    """The waypoint times as an array (None when none given), checked: complete, from 0, increasing."""
+    """The waypoint times as an array (None when none given).
+
+    Checked: complete, from 0, increasing.
+    """
     if not times:
         return None
     timed = {k for k, _ in time_nodes}

@@ -1,8 +1,8 @@
 """The simulation bridge node: ``planned_trajectory`` in, the simulated youBot's state out.
 
 A thin adapter around :class:`fivebfive_sim_bridge.sim.YoubotSim`: message -> numpy
-(:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages. A steady-clock timer advances the
-simulation one state period per tick and publishes the state after each.
+(:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages. A steady-clock timer advances
+the simulation one state period per tick and publishes the state after each.
 """
 
 import time
@@ -50,8 +50,8 @@ from .sim import (
 )
 
 # Commands (planned_trajectory) use the planner's COMMAND_QOS: reliable, keep last 10, volatile.
-# State streams: reliable so that reliable subscribers (robot_state_publisher, recorders) can connect;
-# best-effort subscribers (sensor-data QoS, like the planner's) are compatible too.
+# State streams: reliable so that reliable subscribers (robot_state_publisher, recorders) can
+# connect; best-effort subscribers (sensor-data QoS, like the planner's) are compatible too.
 STATE_QOS = COMMAND_QOS
 # /clock: only the newest time matters.
 CLOCK_QOS = QoSProfile(
@@ -61,8 +61,8 @@ CLOCK_QOS = QoSProfile(
     durability=DurabilityPolicy.VOLATILE,
 )
 DIAGNOSTICS_QOS = COMMAND_QOS
-# One trajectory message's cost is bounded by these (defaults: the planner's largest plan, max_samples
-# 100 000 points, fits; an hour is far beyond any single motion of the arm).
+# One trajectory message's cost is bounded by these (defaults: the planner's largest plan,
+# max_samples 100 000 points, fits; an hour is far beyond any single motion of the arm).
 DEFAULT_MAX_POINTS = 100_000
 DEFAULT_MAX_DURATION = 3600.0
 
@@ -133,7 +133,8 @@ def _parameter_declarations():
             'state_rate',
             100.0,
             _descriptor(
-                "joint_states, tool_position (and /clock) per simulated second (Hz); at most 1 / time_step.",
+                "joint_states, tool_position (and /clock) per simulated second (Hz); at most "
+                "1 / time_step.",
                 double,
                 read_only=True,
                 float_range=(1.0, 1000.0),
@@ -143,7 +144,8 @@ def _parameter_declarations():
             'initial_positions',
             YOUBOT.candle_positions.tolist(),
             _descriptor(
-                "Start pose: DH joint angles (rad), in arm_joint_1..5 order (default: the candle pose).",
+                "Start pose: DH joint angles (rad), in arm_joint_1..5 order "
+                "(default: the candle pose).",
                 ParameterType.PARAMETER_DOUBLE_ARRAY,
                 read_only=True,
             ),
@@ -166,8 +168,8 @@ def _parameter_declarations():
             'start_tolerance',
             DEFAULT_START_TOLERANCE,
             _descriptor(
-                "A trajectory's first point (at any time_from_start) must be this close (rad) to the "
-                "commanded position.",
+                "A trajectory's first point (at any time_from_start) must be this close (rad) "
+                "to the commanded position.",
                 double,
                 float_range=(1e-6, 1.0),
             ),
@@ -176,7 +178,8 @@ def _parameter_declarations():
             'start_velocity_tolerance',
             DEFAULT_START_VELOCITY_TOLERANCE,
             _descriptor(
-                "...and this close (rad/s) to the commanded velocity; also the largest final velocity.",
+                "...and this close (rad/s) to the commanded velocity; "
+                "also the largest final velocity.",
                 double,
                 float_range=(1e-6, 10.0),
             ),
@@ -194,8 +197,8 @@ def _parameter_declarations():
             'max_duration',
             DEFAULT_MAX_DURATION,
             _descriptor(
-                "Latest time_from_start (s) a planned_trajectory may reach, and farthest (s of simulated "
-                "time) its header.stamp may lie ahead.",
+                "Latest time_from_start (s) a planned_trajectory may reach, and farthest "
+                "(s of simulated time) its header.stamp may lie ahead.",
                 double,
                 float_range=(0.001, 1e6),
             ),
@@ -243,7 +246,10 @@ def settings_from_parameters(values):
 
 
 def _make_sim(settings):
-    """The simulator for ``settings``; a bad URDF or start pose raises InvalidParameterValueException."""
+    """The simulator for ``settings``.
+
+    A bad URDF or start pose raises InvalidParameterValueException.
+    """
     try:
         sim = YoubotSim(
             settings.urdf_path,
@@ -270,25 +276,27 @@ class SimBridgeNode(Node):
 
     Topics (relative names, so namespaces and remapping apply, except the global ones):
 
-    * ``planned_trajectory`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10): joints by name in
-      any order; velocities and accelerations optional; at most ``max_points`` points up to
+    * ``planned_trajectory`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10): joints by
+      name in any order; velocities and accelerations optional; at most ``max_points`` points up to
       ``max_duration``. ``time_from_start`` counts from ``header.stamp``, in the time base of the
-      bridge's own stamps (README, "Simulation bridge"): zero starts on receipt; a future stamp waits, at most
-      ``max_duration`` ahead, while the running trajectory carries on until then; a stamp more than one
-      state period past, or a trajectory already over, is rejected.
-    * ``joint_states`` (pub, sensor_msgs/JointState, reliable, depth 10): position, velocity, applied effort,
-      ``state_rate`` times per simulated second, also while idle.
+      bridge's own stamps (README, "Simulation bridge"): zero starts on receipt; a future stamp
+      waits, at most ``max_duration`` ahead, while the running trajectory carries on until then; a
+      stamp more than one state period past, or a trajectory already over, is rejected.
+    * ``joint_states`` (pub, sensor_msgs/JointState, reliable, depth 10): position, velocity,
+      applied effort, ``state_rate`` times per simulated second, also while idle.
     * ``tool_position`` (pub, geometry_msgs/PointStamped, same QoS and rate): tool in ``frame_id``.
     * ``/clock`` (pub, rosgraph_msgs/Clock, reliable, depth 1) when ``publish_clock``.
-    * ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray, reliable, depth 10): ``<node>: trajectory``
-      on acceptance (OK) or rejection (ERROR, with the reason); ``<node>: execution`` when a trajectory
-      ends (OK) or is preempted (WARN), with the execution report.
+    * ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray, reliable, depth 10):
+      ``<node>: trajectory`` on acceptance (OK) or rejection (ERROR, with the reason);
+      ``<node>: execution`` when a trajectory ends (OK) or is preempted (WARN), with the execution
+      report.
 
     Parameters
     ----------
     node_name : str
     **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ``parameter_overrides``, ...).
+        Passed to :class:`rclpy.node.Node` (``context``, ``namespace``, ``parameter_overrides``,
+        ...).
 
     Raises
     ------
@@ -370,7 +378,10 @@ class SimBridgeNode(Node):
 
     @property
     def achieved_real_time_factor(self):
-        """float: simulated seconds per wall second since the timer (re)started; nan before a tick."""
+        """float: simulated seconds per wall second since the timer (re)started.
+
+        nan before a tick.
+        """
         if self._wall_start is None:
             return float('nan')
         elapsed = time.perf_counter() - self._wall_start
@@ -382,7 +393,8 @@ class SimBridgeNode(Node):
             self.destroy_timer(self._timer)
         settings = self._settings
         state_period = settings.steps_per_state * settings.time_step
-        # Fast mode: a zero period fires on every executor turn, still serving subscriptions between.
+        # Fast mode: a zero period fires on every executor turn, still serving subscriptions
+        # between.
         period = (
             0.0 if settings.real_time_factor == 0 else state_period / settings.real_time_factor
         )
@@ -392,15 +404,16 @@ class SimBridgeNode(Node):
     def _on_tick(self):
         if self._wall_start is None:
             self._wall_start, self._sim_start = time.perf_counter(), self._sim.time
-        # One state period per tick, also in fast mode: rclpy takes one message per subscription per
-        # executor turn, so a burst of states would overrun an in-process subscriber's queue.
+        # One state period per tick, also in fast mode: rclpy takes one message per subscription
+        # per executor turn, so a burst of states would overrun an in-process subscriber's queue.
         self._sim.step(self._settings.steps_per_state)
         try:
             self._publish_state()
             self._publish_reports()
         except Exception:
-            # SIGINT shuts the context down from the signal handler, possibly in the middle of a tick
-            # (likely in fast mode); publishing then fails, and the executor stops right after.
+            # SIGINT shuts the context down from the signal handler, possibly in the middle of a
+            # tick (likely in fast mode); publishing then fails, and the executor stops right
+            # after.
             if self.context.ok():
                 raise
 
@@ -412,17 +425,18 @@ class SimBridgeNode(Node):
     def _start_time(self, stamp, duration):
         """Simulated time (s) at which a trajectory stamped ``stamp``, ``duration`` s long, starts.
 
-        ``stamp`` is in the base of the bridge's own stamps: simulated time with ``publish_clock``, else
-        the node's clock, whose seconds are ``real_time_factor`` simulated ones (the timer's pace). Zero
-        means now; a stamp within one state period in the past starts now too, since the trajectory
-        cannot start between two ticks.
+        ``stamp`` is in the base of the bridge's own stamps: simulated time with ``publish_clock``,
+        else the node's clock, whose seconds are ``real_time_factor`` simulated ones (the timer's
+        pace). Zero means now; a stamp within one state period in the past starts now too, since
+        the trajectory cannot start between two ticks.
 
         Raises
         ------
         ValueError
             The trajectory is already over; it started more than one state period ago (starting in
-            its middle would be a jump); it starts more than ``max_duration`` ahead; or a non-zero stamp
-            in fast mode without ``publish_clock``, where simulated time does not follow the clock.
+            its middle would be a jump); it starts more than ``max_duration`` ahead; or a non-zero
+            stamp in fast mode without ``publish_clock``, where simulated time does not follow the
+            clock.
         """
         settings, sim_now = self._settings, self._sim.time
         if stamp.sec == 0 and stamp.nanosec == 0:
@@ -434,12 +448,13 @@ class SimBridgeNode(Node):
             now_ns, sim_per_second = self.get_clock().now().nanoseconds, settings.real_time_factor
         else:
             raise ValueError(
-                f"header.stamp = {start:.9f} s cannot be honoured in fast mode (real_time_factor 0) without "
-                "publish_clock: simulated time does not follow the node's clock (send a zero stamp to start "
-                "on receipt)"
+                f"header.stamp = {start:.9f} s cannot be honoured in fast mode "
+                "(real_time_factor 0) without publish_clock: simulated time does not follow the "
+                "node's clock (send a zero stamp to start on receipt)"
             )
         now = now_ns * 1e-9
-        # Simulated seconds from now to the trajectory's t = 0 (integer nanoseconds: stamps are ~1e9 s).
+        # Simulated seconds from now to the trajectory's t = 0 (integer nanoseconds: stamps are
+        # ~1e9 s).
         lead = (stamp.sec * 1_000_000_000 + stamp.nanosec - now_ns) * 1e-9 * sim_per_second
         state_period = settings.steps_per_state * settings.time_step
         if lead + duration < 0:
@@ -522,13 +537,13 @@ class SimBridgeNode(Node):
 
 
 def measure_real_time_factor(sim_duration=5.0, domain_id=None):
-    """Simulated seconds per wall-clock second of the bridge node in fast mode (``real_time_factor`` 0).
+    """Simulated seconds per wall second of the bridge node in fast mode (``real_time_factor`` 0).
 
     Starts rclpy on a private Context, a :class:`SimBridgeNode` and a client node that sends
-    :func:`~fivebfive_sim_bridge.sim.benchmark_motion` over DDS and subscribes to ``joint_states``; the
-    clock runs from the trajectory's acceptance until its execution report arrives, so the figure
-    includes receiving, stepping, publishing at 100 Hz of simulated time and delivering the states.
-    Run it on loopback (``scripts/with-loopback``) like every rclpy process of the project.
+    :func:`~fivebfive_sim_bridge.sim.benchmark_motion` over DDS and subscribes to ``joint_states``;
+    the clock runs from the trajectory's acceptance until its execution report arrives, so the
+    figure includes receiving, stepping, publishing at 100 Hz of simulated time and delivering the
+    states. Run it on loopback (``scripts/with-loopback``) like every rclpy process of the project.
 
     Parameters
     ----------
@@ -544,8 +559,8 @@ def measure_real_time_factor(sim_duration=5.0, domain_id=None):
     Raises
     ------
     RuntimeError
-        When the client does not connect, the bridge rejects the motion or does not start or finish it
-        within ``30 + 10 * sim_duration`` s of wall time.
+        When the client does not connect, the bridge rejects the motion or does not start or finish
+        it within ``30 + 10 * sim_duration`` s of wall time.
     """
     from fivebfive_planner.conversions import to_joint_trajectory_msg
     from fivebfive_planner.core import Samples
@@ -608,7 +623,10 @@ def measure_real_time_factor(sim_duration=5.0, domain_id=None):
 
 
 def main(args=None):
-    """Entry point of the ``bridge_node`` console script (``ros2 run fivebfive_sim_bridge bridge_node``)."""
+    """Entry point of the ``bridge_node`` console script.
+
+    ``ros2 run fivebfive_sim_bridge bridge_node`` runs it.
+    """
     return spin_node(SimBridgeNode, 'fivebfive_sim_bridge', args)
 
 

@@ -1,11 +1,11 @@
-"""Messages <-> numpy for the simulation bridge: the only module of the bridge that touches message fields.
+"""Messages <-> numpy for the simulation bridge: its only module that touches message fields.
 
-An incoming ``trajectory_msgs/JointTrajectory`` is validated here, once, with errors that name the field,
-point index and value (``points[3].velocities[1] = nan``), and converted to arrays in the simulator's
-joint order. The joint-name and point-field rules are the planner's
-(:mod:`fivebfive_planner.conversions`); the bridge adds its own: a point field is given in every point or
-in none, and a message may hold at most ``max_points`` points lasting at most ``max_duration``.
-Trajectory messages for clients are the planner's ``to_joint_trajectory_msg``.
+An incoming ``trajectory_msgs/JointTrajectory`` is validated here, once, with errors that name the
+field, point index and value (``points[3].velocities[1] = nan``), and converted to arrays in the
+simulator's joint order. The joint-name and point-field rules are the planner's
+(:mod:`fivebfive_planner.conversions`); the bridge adds its own: a point field is given in every
+point or in none, and a message may hold at most ``max_points`` points lasting at most
+``max_duration``. Trajectory messages for clients are the planner's ``to_joint_trajectory_msg``.
 """
 
 from typing import NamedTuple
@@ -40,7 +40,10 @@ def time_msg(seconds):
 
 
 def _times(points, max_duration):
-    """``time_from_start`` of every point (s): >= 0, strictly increasing, the last <= ``max_duration``."""
+    """``time_from_start`` of every point (s).
+
+    The times are >= 0, strictly increasing, the last <= ``max_duration``.
+    """
     count = len(points)
     sec = np.fromiter((point.time_from_start.sec for point in points), dtype=np.int64, count=count)
     nanosec = np.fromiter(
@@ -65,7 +68,10 @@ def _times(points, max_duration):
 
 
 def _every_point_or_none(points, field, dof):
-    """``points[i].<field>`` as shape (m, dof), or None when empty in every point (not in some only)."""
+    """``points[i].<field>`` as shape (m, dof), or None when empty in every point.
+
+    Empty in some points only is an error.
+    """
     values = stacked_point_field(points, field, dof, allow_empty=True)
     if values is not None:
         empty = next((i for i, point in enumerate(points) if not len(getattr(point, field))), None)
@@ -78,7 +84,7 @@ def _every_point_or_none(points, field, dof):
 
 
 def trajectory_from_msg(msg, joint_names, max_points, max_duration):
-    """Validate a ``trajectory_msgs/JointTrajectory`` and convert it to arrays in ``joint_names`` order.
+    """Validate a ``JointTrajectory`` message and convert it to arrays in ``joint_names`` order.
 
     Parameters
     ----------
@@ -152,9 +158,10 @@ def _header(stamp, frame_id):
 def report_diagnostics(stamp, name, report):
     """``/diagnostics`` entry for an :class:`~fivebfive_sim_bridge.sim.ExecutionReport`.
 
-    Level OK for a completed trajectory, WARN for a preempted one. Keys: ``completed``, ``duration``
-    (s), and per joint ``<quantity>.<joint>`` for ``rms_error``, ``max_error``, ``final_error`` (rad),
-    ``peak_effort`` (N m), ``effort_squared_integral`` (N^2 m^2 s) and ``saturated_steps``.
+    Level OK for a completed trajectory, WARN for a preempted one. Keys: ``completed``,
+    ``duration`` (s), and per joint ``<quantity>.<joint>`` for ``rms_error``, ``max_error``,
+    ``final_error`` (rad), ``peak_effort`` (N m), ``effort_squared_integral`` (N^2 m^2 s) and
+    ``saturated_steps``.
     """
     values = {'completed': str(report.completed), 'duration': repr(report.duration)}
     for quantity in (
@@ -187,8 +194,10 @@ def report_diagnostics(stamp, name, report):
 
 
 def report_from_diagnostics(status):
-    """The per-joint figures of a :func:`report_diagnostics` status as ``{quantity: ndarray}``, plus
-    ``completed`` (bool) and ``duration`` (float) -- for clients and tests.
+    """The figures of a :func:`report_diagnostics` status, for clients and tests.
+
+    The per-joint figures as ``{quantity: ndarray}``, plus ``completed`` (bool) and ``duration``
+    (float).
     """
     values = {item.key: item.value for item in status.values}
     figures = {'completed': values['completed'] == 'True', 'duration': float(values['duration'])}

@@ -3,17 +3,18 @@
 Plans the taught waypoints with every method, executes each plan on the simulated arm, and writes
 ``report.md``, ``metrics.json`` and the figures to ``--out`` (default ``demo_output/``).
 
-The planner node and the simulation bridge run as separate processes (their console scripts) talking
-over DDS; this process is a client node: per method it sets the planner's parameters through its
-parameter service, publishes the waypoints, records ``planned_trajectory``, ``joint_states``,
-``tool_position`` and ``/diagnostics`` until the bridge reports the execution, and then brings the arm
-back to the first waypoint, so every method starts from the same state. Smoothness figures come from
-the core (the planner node's trajectory re-planned here with the same settings; the recorded plan is
-checked against it); tracking and torque figures from the recorded ``joint_states`` against the plan
-(the bridge's own execution report is kept in metrics.json too).
+The planner node and the simulation bridge run as separate processes (their console scripts)
+talking over DDS; this process is a client node: per method it sets the planner's parameters
+through its parameter service, publishes the waypoints, records ``planned_trajectory``,
+``joint_states``, ``tool_position`` and ``/diagnostics`` until the bridge reports the execution,
+and then brings the arm back to the first waypoint, so every method starts from the same state.
+Smoothness figures come from the core (the planner node's trajectory re-planned here with the same
+settings; the recorded plan is checked against it); tracking and torque figures from the recorded
+``joint_states`` against the plan (the bridge's own execution report is kept in metrics.json too).
 
-All methods use the same waypoint times: the file's, or times assigned from the joint limits, stretched
-uniformly when any method would break a limit at them (the report says by how much each needed).
+All methods use the same waypoint times: the file's, or times assigned from the joint limits,
+stretched uniformly when any method would break a limit at them (the report says by how much each
+needed).
 
 Usage::
 
@@ -71,14 +72,18 @@ from . import plots
 
 # The youBot's default limits: the planner node's defaults too, so both plan the same trajectories.
 LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
-# Stretch a hair beyond the exact factor, so rounding (e.g. times sent as nanoseconds) stays within limits.
+# Stretch a hair beyond the exact factor, so rounding (e.g. times sent as nanoseconds) stays within
+# limits.
 TIME_SCALE_MARGIN = 1e-6
 QUICK_WAYPOINTS = 4
 PLOT_SAMPLES = 2000
 
 
 class DemoError(RuntimeError):
-    """The demo cannot go on (a process died, a reply never came); the message says what and why."""
+    """The demo cannot go on (a process died, a reply never came).
+
+    The message says what and why.
+    """
 
 
 class ReplyTimeout(DemoError):
@@ -87,7 +92,9 @@ class ReplyTimeout(DemoError):
 
 @dataclass(frozen=True)
 class Method:
-    """One planner configuration of the comparison: how the planner node is set up, and the same in the core.
+    """One planner configuration of the comparison.
+
+    How the planner node is set up, and the same in the core.
 
     Attributes
     ----------
@@ -157,7 +164,7 @@ QUICK_METHODS = ('5b5', '353')
 BOUND = METHODS['minjerk']
 
 
-# -- waypoint times ----------------------------------------------------------------------------------
+# -- waypoint times ------------------------------------------------------------------------------
 def common_times(taught, methods, limits=LIMITS):
     """Waypoint times every method can keep within ``limits``, and what each method needed.
 
@@ -170,8 +177,9 @@ def common_times(taught, methods, limits=LIMITS):
     Returns
     -------
     times : ndarray, shape (n,)
-        s from 0: the file's times (or, when it has none, times assigned from the limits), stretched
-        uniformly by the largest factor any method needs to respect the limits (1 when none does).
+        s from 0: the file's times (or, when it has none, times assigned from the limits),
+        stretched uniformly by the largest factor any method needs to respect the limits (1 when
+        none does).
     needed : dict of str to float
         Method key -> the uniform stretch that method alone needs at the file's (assigned) times;
         <= 1 means it fits (for assigned times, < 1 means it could go faster).
@@ -189,7 +197,7 @@ def common_times(taught, methods, limits=LIMITS):
     return times * stretch, needed
 
 
-# -- measuring ---------------------------------------------------------------------------------------
+# -- measuring -----------------------------------------------------------------------------------
 def smoothness(trajectory, times, positions, bound_jerk):
     """The core's figures of one planned trajectory, JSON-ready.
 
@@ -205,9 +213,9 @@ def smoothness(trajectory, times, positions, bound_jerk):
     -------
     dict
         Per-joint lists (``peak_velocity`` ...; ``boundary_velocity`` rows start and end) and the
-        largest over joints (``*_max``), ``jerk_squared_integral`` and ``jerk_ratio_to_minjerk``, the
-        largest acceleration and jerk jumps, the waypoint error, the duration and the peak fraction of
-        each limit.
+        largest over joints (``*_max``), ``jerk_squared_integral`` and ``jerk_ratio_to_minjerk``,
+        the largest acceleration and jerk jumps, the waypoint error, the duration and the peak
+        fraction of each limit.
     """
     figures = metrics(trajectory, (times, positions)).as_dict()
     usage = LIMITS.usage(trajectory)
@@ -235,10 +243,11 @@ def timed_plan(method, times, positions):
     return trajectory, best
 
 
-# -- the simulated experiment -------------------------------------------------------------------------
+# -- the simulated experiment --------------------------------------------------------------------
 STARTUP_TIMEOUT = 60.0  # s of wall time for both child processes to come up on a loaded machine
 REPLY_TIMEOUT = 30.0  # s for a plan, a parameter change or a bridge decision
-# Wall seconds allowed per simulated second of execution, beyond REPLY_TIMEOUT (fast mode runs ~10x).
+# Wall seconds allowed per simulated second of execution, beyond REPLY_TIMEOUT (fast mode runs
+# ~10x).
 EXECUTION_SLOWDOWN = 2.0
 STOP_TIMEOUT = 5.0  # s a child gets to exit after SIGINT, then after SIGTERM
 AT_START_TOLERANCE = (
@@ -246,7 +255,8 @@ AT_START_TOLERANCE = (
 )
 # The bridge refuses a jump of more than this (its default start_velocity_tolerance, rad/s) ...
 BRIDGE_VELOCITY_TOLERANCE = 0.05
-# ... so for a plan that starts or stops moving (the B-spline) it is raised to this multiple of the jump.
+# ... so for a plan that starts or stops moving (the B-spline) it is raised to this multiple of the
+# jump.
 VELOCITY_TOLERANCE_HEADROOM = 1.25
 RETURN_SAMPLE_PERIOD = 0.01  # s
 SETTLE_TIME = 0.5  # s of simulated time recorded after a motion ends
@@ -258,7 +268,7 @@ LOG_TAIL_LINES = 15
 
 
 class ChildProcesses:
-    """The demo's child processes; :meth:`close` stops every one (SIGINT, then SIGTERM, then SIGKILL).
+    """The demo's child processes; :meth:`close` stops each (SIGINT, then SIGTERM, then SIGKILL).
 
     Parameters
     ----------
@@ -293,11 +303,13 @@ class ChildProcesses:
                 )
 
     def log_tail(self, name):
+        """The last LOG_TAIL_LINES lines of child ``name``'s log, indented for an error message."""
         path = self.log_dir / f"{name}.log"
         lines = path.read_text(errors='replace').splitlines() if path.exists() else []
         return '\n'.join(f"  | {line}" for line in lines[-LOG_TAIL_LINES:]) or '  | (no output)'
 
     def close(self):
+        """Stop every running child: SIGINT, then SIGTERM, then SIGKILL, STOP_TIMEOUT s apart."""
         running = [process for process in self._children.values() if process.poll() is None]
         for stop in (
             lambda p: p.send_signal(signal.SIGINT),
@@ -319,7 +331,10 @@ class ChildProcesses:
 
 
 def _node_command(script, module):
-    """The venv's console script ``script`` (next to this Python), or ``python -m module`` without it."""
+    """The command that runs a node: the venv's console script ``script`` (next to this Python).
+
+    Without that script, ``python -m module``.
+    """
     path = Path(sys.executable).parent / script
     return [str(path)] if path.exists() else [sys.executable, '-m', module]
 
@@ -355,14 +370,18 @@ class Recording:
 
 
 class _Client:
-    """The demo's ROS side: a node in its own context that drives the planner and bridge processes."""
+    """The demo's ROS side.
+
+    A node in its own context that drives the planner and bridge processes.
+    """
 
     def __init__(self, namespace, children):
         self._children = children
         self._namespace = namespace
         self._context = Context()
-        # The demo's own SIGTERM handler (and Python's SIGINT) must stay in charge of stopping: rclpy's
-        # handlers would shut this context down under the running client and swallow the signal.
+        # The demo's own SIGTERM handler (and Python's SIGINT) must stay in charge of stopping:
+        # rclpy's handlers would shut this context down under the running client and swallow the
+        # signal.
         rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
         self.node = Node('fivebfive_demo', namespace=namespace, context=self._context)
         self._executor = SingleThreadedExecutor(context=self._context)
@@ -386,8 +405,8 @@ class _Client:
         )
         self._parameter_clients = {}
         self.status_names = set()
-        # The bridge stamps in simulated time: the newest stamp received from it (states, tools, the
-        # statuses named here). Its answer to a request sent now is stamped at or after it.
+        # The bridge stamps in simulated time: the newest stamp received from it (states, tools,
+        # the statuses named here). Its answer to a request sent now is stamped at or after it.
         self.simulated_status_names = set()
         self.simulated_time = 0.0
 
@@ -411,7 +430,10 @@ class _Client:
                     self.simulated_time = max(self.simulated_time, stamp)
 
     def wait_for(self, predicate, timeout, what):
-        """Spin until ``predicate()`` is true; DemoError after ``timeout`` s or when a child dies."""
+        """Spin until ``predicate()`` is true.
+
+        Raises DemoError after ``timeout`` s or when a child dies.
+        """
         deadline = time.monotonic() + timeout
         while not predicate():
             if time.monotonic() > deadline:
@@ -420,10 +442,11 @@ class _Client:
             self._executor.spin_once(timeout_sec=0.02)
 
     def take_status(self, name, since, timeout=REPLY_TIMEOUT, what=None):
-        """Spin until a status named ``name`` stamped at or after ``since`` arrives; remove and return it.
+        """Spin until a status named ``name`` stamped at or after ``since`` arrives.
 
-        Returns the oldest such ``(stamp, status)``. Statuses of other names stay (topics from different
-        nodes may arrive in any order); older ones of this name are answers to earlier requests.
+        Removes and returns the oldest such ``(stamp, status)``. Statuses of other names stay
+        (topics from different nodes may arrive in any order); older ones of this name are answers
+        to earlier requests.
         """
 
         def found():
@@ -442,11 +465,17 @@ class _Client:
         return self.statuses.pop(found())
 
     def now(self):
-        """The client's ROS time (s): the planner stamps its statuses on the same (system) clock."""
+        """The client's ROS time (s).
+
+        The planner stamps its statuses on the same (system) clock.
+        """
         return self.node.get_clock().now().nanoseconds * 1e-9
 
     def wait_past(self, stamp):
-        """Spin until joint_states and tool_position stamped after ``stamp`` arrive: all earlier ones are in."""
+        """Spin until joint_states and tool_position stamped after ``stamp`` arrive.
+
+        Then all earlier ones are in.
+        """
         self.wait_for(
             lambda: (
                 self.states
@@ -460,7 +489,10 @@ class _Client:
 
     # -- commanding ------------------------------------------------------------------------------
     def set_parameters(self, node_name, values):
-        """Set parameters of ``node_name`` (in the demo's namespace) atomically; DemoError on refusal."""
+        """Set parameters of ``node_name`` (in the demo's namespace) atomically.
+
+        Raises DemoError on refusal.
+        """
         client = self._parameter_clients.get(node_name)
         if client is None:
             client = self.node.create_client(
@@ -486,7 +518,10 @@ class _Client:
 
 
 def _waypoints_msg(joint_names, times, positions):
-    """The taught waypoints as the planner's request: ``time_from_start`` set, no header stamp (start now)."""
+    """The taught waypoints as the planner's request.
+
+    ``time_from_start`` set, no header stamp (start now).
+    """
     sec, nanosec = split_seconds(times)
     return JointTrajectory(
         joint_names=list(joint_names),
@@ -498,7 +533,10 @@ def _waypoints_msg(joint_names, times, positions):
 
 
 def _plan_arrays(msg, joint_names):
-    """A received JointTrajectory as ``times`` (m,) and positions (m, dof) in ``joint_names`` order."""
+    """A received JointTrajectory as ``times`` (m,) and positions (m, dof).
+
+    Positions are in ``joint_names`` order.
+    """
     columns = [list(msg.joint_names).index(name) for name in joint_names]
     times = np.array([seconds(point.time_from_start) for point in msg.points])
     positions = np.array([point.positions for point in msg.points])[:, columns]
@@ -506,10 +544,11 @@ def _plan_arrays(msg, joint_names):
 
 
 def _report_figures(status, joint_names):
-    """The bridge's execution report as lists per joint (keys ``<quantity>.<joint>``, see its conversions).
+    """The bridge's execution report as lists per joint.
 
-    Its errors are against the bridge's command, which blends a start jump away; :func:`measured_execution`
-    measures against the plan itself.
+    Keys are ``<quantity>.<joint>`` (see its conversions). Its errors are against the bridge's
+    command, which blends a start jump away; :func:`measured_execution` measures against the plan
+    itself.
     """
     values = {item.key: item.value for item in status.values}
     figures = {
@@ -529,12 +568,13 @@ def _report_figures(status, joint_names):
 
 
 def measured_execution(recording, trajectory):
-    """Tracking and torque figures of one execution from the recorded joint_states, against the plan.
+    """Tracking and torque figures of one execution from recorded joint_states, against the plan.
 
     Parameters
     ----------
     recording : Recording
-        joint_states of the motion and the SETTLE_TIME after it (the plan holds its end position then).
+        joint_states of the motion and the SETTLE_TIME after it (the plan holds its end position
+        then).
     trajectory : Trajectory
         The plan, time from the start of the motion.
 
@@ -543,8 +583,9 @@ def measured_execution(recording, trajectory):
     dict
         Per joint: ``rms_error``, ``max_error`` (rad, planned - measured), ``peak_effort`` (N m),
         ``effort_squared_integral`` (N^2 m^2 s, trapezoidal over the samples), ``peak_effort_rate``
-        (N m/s, between samples); their largest (or total) over joints, ``peak_effort_rate_joint`` (its
-        index); ``peak_effort_fraction`` (of the joint's effort limit), ``samples``, ``window_s``.
+        (N m/s, between samples); their largest (or total) over joints, ``peak_effort_rate_joint``
+        (its index); ``peak_effort_fraction`` (of the joint's effort limit), ``samples``,
+        ``window_s``.
     """
     times, efforts = recording.state_times, recording.state_efforts
     if times.size < 2:
@@ -581,7 +622,8 @@ class Experiment:
     """
 
     def __init__(self, out_dir, first_positions):
-        # DDS stays on this machine for the client and every child (scripts/with-loopback sets it too).
+        # DDS stays on this machine for the client and every child (scripts/with-loopback sets it
+        # too).
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
         self._namespace = f"/fivebfive_demo_{os.getpid()}"
         self._children = ChildProcesses(Path(out_dir) / 'logs')
@@ -589,8 +631,8 @@ class Experiment:
         self._client = None
         self.joint_names = YOUBOT.joint_names
         self._planner_status = f"{self._namespace}/{PLANNER_NODE}: trajectory planning"
-        # The bridge names its statuses by its node name alone: a name of this run's own keeps another
-        # demo's bridge on the same domain from answering for it.
+        # The bridge names its statuses by its node name alone: a name of this run's own keeps
+        # another demo's bridge on the same domain from answering for it.
         self._bridge_node = f"{BRIDGE_NODE}_{os.getpid()}"
         self._bridge_trajectory = f"{self._bridge_node}: trajectory"
         self._bridge_execution = f"{self._bridge_node}: execution"
@@ -608,6 +650,7 @@ class Experiment:
         self.close()
 
     def close(self):
+        """Close the client node, then stop the child processes."""
         try:
             if self._client is not None:
                 self._client.close()
@@ -645,8 +688,8 @@ class Experiment:
         client.simulated_status_names.update((self._bridge_trajectory, self._bridge_execution))
 
         def ready():
-            # The client's own endpoints count too: it subscribes to planned_trajectory (the plans) and
-            # publishes on it (the return moves).
+            # The client's own endpoints count too: it subscribes to planned_trajectory (the plans)
+            # and publishes on it (the return moves).
             return (
                 client.waypoints.get_subscription_count() >= 1  # planner
                 and client.trajectory.get_subscription_count() >= 2  # bridge, client
@@ -666,8 +709,9 @@ class Experiment:
         """Plan and execute a hold at the first waypoint until it works end to end.
 
         The client sees its own endpoints match, not whether the planner's publisher has found the
-        bridge's subscription (discovery runs per pair): a plan sent before that is lost. A hold at the
-        start pose is harmless, so it is simply requested again until the bridge reports executing one.
+        bridge's subscription (discovery runs per pair): a plan sent before that is lost. A hold at
+        the start pose is harmless, so it is simply requested again until the bridge reports
+        executing one.
         """
         client = self._client
         client.set_parameters(PLANNER_NODE, METHODS['5b5'].parameters())  # plans any n >= 2
@@ -707,8 +751,8 @@ class Experiment:
         Returns
         -------
         outcome : dict
-            ``planner`` (the planner's diagnostics values), ``bridge`` (the execution report's figures)
-            or ``rejected`` (who and why), and ``bridge_start_velocity_tolerance``.
+            ``planner`` (the planner's diagnostics values), ``bridge`` (the execution report's
+            figures) or ``rejected`` (who and why), and ``bridge_start_velocity_tolerance``.
         recording : Recording or None
         """
         client = self._client
@@ -741,9 +785,10 @@ class Experiment:
             self._velocity_tolerance = tolerance
 
     def _run_on_bridge(self, sample_times, since, outcome):
-        """Wait for the bridge to accept and finish the trajectory sent at simulated time ``since``.
+        """Wait for the bridge to accept and finish the trajectory sent at ``since``.
 
-        ``sample_times`` (s, shape (m,)) are the trajectory's; the acceptance must name as many points.
+        ``since`` is simulated time; ``sample_times`` (s, shape (m,)) are the trajectory's; the
+        acceptance must name as many points.
         """
         client = self._client
         duration = float(sample_times[-1])
@@ -767,7 +812,8 @@ class Experiment:
             f"the bridge's execution report ({duration:.3g} s of motion)",
         )
         outcome['bridge'] = _report_figures(status, self.joint_names)
-        # Keep recording while the arm settles: a plan that ends moving is stopped by the bridge then.
+        # Keep recording while the arm settles: a plan that ends moving is stopped by the bridge
+        # then.
         window_end = max(end, start + duration) + SETTLE_TIME
         client.wait_past(window_end)
         return self._recording(start, window_end)
@@ -816,7 +862,7 @@ class Experiment:
         return move.duration
 
 
-# -- the report --------------------------------------------------------------------------------------
+# -- the report ----------------------------------------------------------------------------------
 TABLE_COLUMNS = (
     ('method', ''),
     ('start/end |v|', 'rad/s'),
@@ -879,8 +925,8 @@ def metrics_table(records, markdown=True):
     ----------
     records : list of dict
     markdown : bool
-        Escape the header's ``|`` (as in ``|v|``) so Markdown renders one cell per column; False for
-        the terminal.
+        Escape the header's ``|`` (as in ``|v|``) so Markdown renders one cell per column; False
+        for the terminal.
 
     Returns
     -------
@@ -922,18 +968,20 @@ def method_record(method, trajectory, planning_seconds, times, positions, bound_
     }
 
 
-# -- the command line --------------------------------------------------------------------------------
+# -- the command line ----------------------------------------------------------------------------
 def _method_list(text):
     keys = [key.strip() for key in text.split(',') if key.strip()]
     unknown = [key for key in keys if key not in METHODS]
     if unknown or not keys:
         raise argparse.ArgumentTypeError(
-            f"unknown method(s) {unknown or [text]}; choose from {', '.join(METHODS)} (comma-separated)"
+            f"unknown method(s) {unknown or [text]}; choose from {', '.join(METHODS)} "
+            "(comma-separated)"
         )
     return tuple(dict.fromkeys(keys))
 
 
 def parse_arguments(argv):
+    """The command line ``argv`` (without the program name) as an argparse namespace."""
     parser = argparse.ArgumentParser(
         prog='fivebfive_demo',
         description=__doc__.split('\n\n')[0],
@@ -990,7 +1038,9 @@ def _quick_waypoints(taught):
 
 
 def execute(experiment, methods, trajectories, records, times, positions):
-    """Run every method on the simulated arm; fills each record's ``execution`` (and more) in place.
+    """Run every method on the simulated arm.
+
+    Fills each record's ``execution`` (and more) in place.
 
     Returns
     -------
@@ -1022,8 +1072,10 @@ def execute(experiment, methods, trajectories, records, times, positions):
         recordings[method.key] = recording
         _progress(
             f"  done: tracking RMS {1e3 * figures['rms_error_max']:.3g} mrad, max "
-            f"{1e3 * figures['max_error_max']:.3g} mrad, peak torque {figures['peak_effort_max']:.3g} "
-            f"N·m ({figures['peak_effort_fraction']:.0%} of a limit), {figures['samples']} states"
+            f"{1e3 * figures['max_error_max']:.3g} mrad, peak torque "
+            f"{figures['peak_effort_max']:.3g} N·m "
+            f"({figures['peak_effort_fraction']:.0%} of a limit), "
+            f"{figures['samples']} states"
         )
         back = experiment.return_to_start(recording.plan_positions[-1])
         if back:
@@ -1032,7 +1084,10 @@ def execute(experiment, methods, trajectories, records, times, positions):
 
 
 def write_figures(out, taught, times, trajectories, bound, recordings, labels):
-    """The PNG figures of the paper's Fig. 5-10 (and the tracking error); returns ``{name: path}``."""
+    """The PNG figures of the paper's Fig. 5-10 (and the tracking error).
+
+    Returns ``{name: path}``.
+    """
     grid = np.linspace(times[0], times[-1], PLOT_SAMPLES)
     shown = dict(trajectories)
     shown.setdefault(BOUND.key, bound)
@@ -1121,16 +1176,19 @@ def reading(records):
 
         (calm, hard), (tight, loose) = extremes('peak_effort_max'), extremes('rms_error_max')
         sentences.append(
-            f"On the simulated arm the peak torque ranges from {calm['execution']['peak_effort_max']:.3g} N·m "
-            f"({calm['label']}) to {hard['execution']['peak_effort_max']:.3g} N·m ({hard['label']}), and the "
-            f"RMS tracking error from {1e3 * tight['execution']['rms_error_max']:.3g} mrad ({tight['label']}) "
-            f"to {1e3 * loose['execution']['rms_error_max']:.3g} mrad ({loose['label']})."
+            f"On the simulated arm the peak torque ranges from "
+            f"{calm['execution']['peak_effort_max']:.3g} N·m ({calm['label']}) to "
+            f"{hard['execution']['peak_effort_max']:.3g} N·m ({hard['label']}), and the "
+            f"RMS tracking error from {1e3 * tight['execution']['rms_error_max']:.3g} mrad "
+            f"({tight['label']}) to {1e3 * loose['execution']['rms_error_max']:.3g} mrad "
+            f"({loose['label']})."
         )
         calm, shock = extremes('peak_effort_rate_max')
         joint = shock['execution']['peak_effort_rate_joint']
         sentences.append(
             f"The fastest torque change, a shock, is {shock['label']}'s: "
-            f"{shock['execution']['peak_effort_rate_max']:.3g} N·m/s on {YOUBOT.joint_names[joint]}, where "
+            f"{shock['execution']['peak_effort_rate_max']:.3g} N·m/s on "
+            f"{YOUBOT.joint_names[joint]}, where "
             f"{calm['label']} needs {calm['execution']['peak_effort_rate'][joint]:.3g} N·m/s."
         )
     return ' '.join(sentences)
@@ -1141,12 +1199,13 @@ def _names(records):
 
 
 MEASUREMENT_NOTES = (
-    "Plan columns come from the core (`fivebfive_planner.core.metrics`) on the plan the planner node "
-    "published (re-planned here with the same settings; the two agree to `plan_match_rad` in metrics.json). "
-    "Tracking and torque columns come from the recorded `joint_states` (100 Hz of simulated time) over "
-    "the motion and the {settle:g} s after it, tracking error against the plan itself; the bridge's own "
-    "execution report (errors against its command, every 1 ms step) is in metrics.json as `bridge_report`. "
-    "`plan`: the planner node's planning_time_ms (from its diagnostics)."
+    "Plan columns come from the core (`fivebfive_planner.core.metrics`) on the plan the planner "
+    "node published (re-planned here with the same settings; the two agree to `plan_match_rad` in "
+    "metrics.json). Tracking and torque columns come from the recorded `joint_states` (100 Hz of "
+    "simulated time) over the motion and the {settle:g} s after it, tracking error against the "
+    "plan itself; the bridge's own execution report (errors against its command, every 1 ms step) "
+    "is in metrics.json as `bridge_report`. `plan`: the planner node's planning_time_ms (from its "
+    "diagnostics)."
 )
 
 
@@ -1156,7 +1215,8 @@ def write_report(out, document, files, table):
     records = document['methods']
     tool = youbot_forward_kinematics(np.array(waypoints['positions'])).positions
     how = (
-        "Executed on the simulated youBot: planner node and PyBullet bridge as separate ROS processes."
+        "Executed on the simulated youBot: planner node and PyBullet bridge as separate ROS "
+        "processes."
         if document['simulated']
         else "Planned with the core only (`--plan-only`): no execution figures."
     )
@@ -1208,8 +1268,9 @@ def write_report(out, document, files, table):
         if record.get('bridge_start_velocity_tolerance', 0) > BRIDGE_VELOCITY_TOLERANCE:
             lines.append(
                 f"- {record['label']}: the bridge refuses to start or stop faster than "
-                f"{BRIDGE_VELOCITY_TOLERANCE} rad/s (a jump); for this method its start_velocity_tolerance was "
-                f"raised to {record['bridge_start_velocity_tolerance']:.3g} rad/s so the jump could be "
+                f"{BRIDGE_VELOCITY_TOLERANCE} rad/s (a jump); for this method its "
+                f"start_velocity_tolerance was raised to "
+                f"{record['bridge_start_velocity_tolerance']:.3g} rad/s so the jump could be "
                 "executed and measured."
             )
     lines += ['', '## Figures', '']
@@ -1231,7 +1292,8 @@ def run(args):
     for key, scale in needed.items():
         if scale > 1.0:
             _progress(
-                f"{METHODS[key].label} needs the times stretched {scale:.3g}x to stay within the limits"
+                f"{METHODS[key].label} needs the times stretched {scale:.3g}x to stay within "
+                "the limits"
             )
     if taught.times is None or not np.array_equal(times, taught.times):
         _progress(f"every method uses the same times: {np.array2string(times, precision=3)} s")
@@ -1305,7 +1367,10 @@ def _exit_on_sigterm(signum, frame):
 
 
 def main(argv=None):
-    """Entry point of ``python -m fivebfive_sim_bridge.demo`` and the ``fivebfive_demo`` console script."""
+    """Entry point of ``python -m fivebfive_sim_bridge.demo``.
+
+    Also of the ``fivebfive_demo`` console script.
+    """
     args = parse_arguments(sys.argv[1:] if argv is None else argv)
     previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:

@@ -1,8 +1,8 @@
-"""The demo's figures (the paper's Fig. 5-10), drawn with matplotlib's object API on the Agg canvas.
+"""The demo's figures (the paper's Fig. 5-10), with matplotlib's object API on the Agg canvas.
 
-No pyplot: every figure is a standalone :class:`matplotlib.figure.Figure` (no global state, no display
-needed). The functions take plain numpy arrays, so they know nothing of ROS or the planners; the core
-never imports this module.
+No pyplot: every figure is a standalone :class:`matplotlib.figure.Figure` (no global state, no
+display needed). The functions take plain numpy arrays, so they know nothing of ROS or the
+planners; the core never imports this module.
 """
 
 from pathlib import Path
@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-# Methods in distinguishable styles (colour and dash both differ, so the figures survive grey print).
+# Methods in distinguishable styles (colour and dash both differ, so the figures survive grey
+# print).
 _STYLES = {
     '5b5': dict(color='tab:blue', linestyle='-', linewidth=2.0),
     '5b5-opt5': dict(color='tab:green', linestyle='-', linewidth=1.4),
@@ -100,13 +101,14 @@ def plot_joint_quantity(
 def plot_tool_paths(
     path, paths, labels, waypoint_tool_positions, waypoint_labels, executed=None, title=''
 ):
-    """The tool's path for each method, in 3-D and seen from above, with the waypoints (Fig. 8 and 10).
+    """The tool's path for each method, in 3-D and from above, with the waypoints (Fig. 8 and 10).
 
     Parameters
     ----------
     path : str or Path
     paths : dict of str to ndarray
-        Method key -> planned tool positions, shape (m, 3), metres (forward kinematics of the plan).
+        Method key -> planned tool positions, shape (m, 3), metres (forward kinematics of the
+        plan).
     labels : dict of str to str
     waypoint_tool_positions : ndarray, shape (n, 3)
         m.
@@ -158,13 +160,16 @@ def plot_tool_paths(
 
 
 def plot_joint_series(path, series, labels, joint_names, waypoint_times, quantity, unit, title=''):
-    """A measured quantity of every joint against time, the methods overlaid (torques, tracking error).
+    """A measured quantity of every joint against time, the methods overlaid.
+
+    For the torques and the tracking error.
 
     Parameters
     ----------
     path : str or Path
     series : dict of str to (ndarray, ndarray)
-        Method key -> ``times`` shape (m,) (s, from the start of the motion) and values shape (m, dof).
+        Method key -> ``times`` shape (m,) (s, from the start of the motion) and values shape (m,
+        dof).
     labels : dict of str to str
     joint_names : sequence of str, length dof
     waypoint_times : ndarray, shape (n,)

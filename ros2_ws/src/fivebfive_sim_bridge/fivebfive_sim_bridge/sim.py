@@ -1,12 +1,12 @@
-"""The youBot arm in headless PyBullet, following sampled joint trajectories (no ROS in this module).
+"""The youBot arm in headless PyBullet, following sampled joint trajectories (no ROS here).
 
-:class:`YoubotSim` owns one PyBullet physics server (DIRECT mode, its own client id, so several can run
-in one process), loads the project's URDF with a fixed base, gravity on and a fixed time step, and runs
-a joint-space controller at every step.
+:class:`YoubotSim` owns one PyBullet physics server (DIRECT mode, its own client id, so several can
+run in one process), loads the project's URDF with a fixed base, gravity on and a fixed time step,
+and runs a joint-space controller at every step.
 
-Trajectory input is sample based -- ``times`` (m,) and positions, velocities, accelerations (m, 5) --
-and interpolated between samples by quintic Hermite polynomials (:class:`HermiteTrajectory`), so the
-command matches every sample's position, velocity and acceleration and is C2 in between.
+Trajectory input is sample based -- ``times`` (m,) and positions, velocities, accelerations (m, 5)
+-- and interpolated between samples by quintic Hermite polynomials (:class:`HermiteTrajectory`), so
+the command matches every sample's position, velocity and acceleration and is C2 in between.
 
 Controller
 ----------
@@ -15,40 +15,42 @@ Computed torque (inverse dynamics with PD in the acceleration)::
     a_cmd = a_d + kp (q_d - q) + kd (v_d - v),   kp = wn^2,  kd = 2 zeta wn
     tau   = clip(ID(q, v, a_cmd), -max_effort, max_effort)
 
-``ID`` is ``pybullet.calculateInverseDynamics`` of the same model (M(q) a + C(q, v) v + g(q)), applied
-in torque mode with the motors' default velocity control disabled and PyBullet's default link damping
-removed, so the model is exact and the closed loop is ``e'' + kd e' + kp e = 0`` until an effort limit
-clips. Default ``wn = 50 rad/s``, ``zeta = 1`` (critically damped; ``wn * time_step = 0.05`` keeps the
-1 ms discrete loop far from instability). Measured on the 5-B-5 plan of the default youBot waypoints
-(20 s): RMS tracking error <= 6e-6 rad per joint, maximum 2e-5 rad, final error <= 3e-6 rad, no effort
-saturation (``tests/test_sim.py`` keeps the issue's goals, 0.005 and 0.002 rad).
+``ID`` is ``pybullet.calculateInverseDynamics`` of the same model (M(q) a + C(q, v) v + g(q)),
+applied in torque mode with the motors' default velocity control disabled and PyBullet's default
+link damping removed, so the model is exact and the closed loop is ``e'' + kd e' + kp e = 0`` until
+an effort limit clips. Default ``wn = 50 rad/s``, ``zeta = 1`` (critically damped;
+``wn * time_step = 0.05`` keeps the 1 ms discrete loop far from instability). Measured on the 5-B-5
+plan of the default youBot waypoints (20 s): RMS tracking error <= 6e-6 rad per joint, maximum 2e-5
+rad, final error <= 3e-6 rad, no effort saturation (``tests/test_sim.py`` keeps the issue's goals,
+0.005 and 0.002 rad).
 
-The alternative, PyBullet's POSITION_CONTROL with velocity feed-forward (position gain 0.1-1, velocity
-gain 1, force = effort limit), tracked the same plan as closely (RMS 1e-6 to 3e-6 rad), because it is a
-constraint solved inside the physics step rather than a controller with physical gains. Computed torque
-was chosen because its torques are explicit: the reported efforts are exactly what the arm received, the
-clamp to the effort limits is ours and visible (``saturated_steps``), ``integral tau^2 dt`` means what it
-says, and the error obeys a known second-order law.
+The alternative, PyBullet's POSITION_CONTROL with velocity feed-forward (position gain 0.1-1,
+velocity gain 1, force = effort limit), tracked the same plan as closely (RMS 1e-6 to 3e-6 rad),
+because it is a constraint solved inside the physics step rather than a controller with physical
+gains. Computed torque was chosen because its torques are explicit: the reported efforts are
+exactly what the arm received, the clamp to the effort limits is ours and visible
+(``saturated_steps``), ``integral tau^2 dt`` means what it says, and the error obeys a known
+second-order law.
 
 Semantics
 ---------
 * Idle: the controller holds the last commanded position against gravity.
 * A new trajectory starts now or at its ``start_time`` (below); its ``times`` count from there. Its
   first sample, whatever its time, must lie within ``start_tolerance`` (position) and
-  ``start_velocity_tolerance`` of the commanded state: a jump is a mechanical shock. At t = 0 the small
-  remaining offset is blended out over ``BLEND_TIME`` by a quintic, so the command stays C2; a first
-  sample later than 0 is reached from the commanded state by the quintic Hermite connection over
-  ``[0, times[0]]``, which must also be within the effort limits (inverse dynamics of the commanded
-  motion at ``CONNECTION_EFFORT_SAMPLES`` times), so a short ``times[0]`` cannot turn the small offset
-  into a shock.
-* A trajectory whose interpolated command (connection or blend included) leaves the position range or
-  exceeds the velocity limit anywhere is rejected, as is one that does not end at rest. The check is
-  exact and costs O(samples), not O(duration / time_step): each quintic piece's extremes are at its
-  ends or at the real roots of its derivative.
-* A trajectory may start later (``follow(..., start_time=...)``, on the control-step grid): until then
-  the running trajectory (or the hold) carries on, and the checks above use the state commanded at the
-  start -- the command is a function of time, so it is known at acceptance. At most one trajectory
-  waits; accepting another replaces it (reported as preempted after 0 s).
+  ``start_velocity_tolerance`` of the commanded state: a jump is a mechanical shock. At t = 0 the
+  small remaining offset is blended out over ``BLEND_TIME`` by a quintic, so the command stays C2;
+  a first sample later than 0 is reached from the commanded state by the quintic Hermite connection
+  over ``[0, times[0]]``, which must also be within the effort limits (inverse dynamics of the
+  commanded motion at ``CONNECTION_EFFORT_SAMPLES`` times), so a short ``times[0]`` cannot turn the
+  small offset into a shock.
+* A trajectory whose interpolated command (connection or blend included) leaves the position range
+  or exceeds the velocity limit anywhere is rejected, as is one that does not end at rest. The
+  check is exact and costs O(samples), not O(duration / time_step): each quintic piece's extremes
+  are at its ends or at the real roots of its derivative.
+* A trajectory may start later (``follow(..., start_time=...)``, on the control-step grid): until
+  then the running trajectory (or the hold) carries on, and the checks above use the state
+  commanded at the start -- the command is a function of time, so it is known at acceptance. At
+  most one trajectory waits; accepting another replaces it (reported as preempted after 0 s).
 * A trajectory preempts the running one when it starts; the preempted one's report says
   ``completed=False``.
 """
@@ -78,9 +80,11 @@ DEFAULT_DAMPING_RATIO = 1.0
 DEFAULT_START_TOLERANCE = 0.02
 DEFAULT_START_VELOCITY_TOLERANCE = 0.05
 BLEND_TIME = 0.25
-# A sample this close to BLEND_TIME ends the blend itself: a tiny extra piece would be ill-conditioned.
+# A sample this close to BLEND_TIME ends the blend itself: a tiny extra piece would be
+# ill-conditioned.
 BLEND_SNAP = 0.1 * BLEND_TIME
-# Times at which the connection to a first sample later than t = 0 is checked against the effort limits.
+# Times at which the connection to a first sample later than t = 0 is checked against the effort
+# limits.
 CONNECTION_EFFORT_SAMPLES = 33
 # Interpolating between samples may overshoot a limit the samples touch by a hair.
 POSITION_SLACK = 1e-6
@@ -90,7 +94,9 @@ STEP_BLOCK = 200
 
 
 def default_urdf_path():
-    """The package's URDF: next to the sources (editable install) or in ``share/`` (colcon install).
+    """The package's URDF.
+
+    Next to the sources (editable install) or in ``share/`` (colcon install).
 
     Returns
     -------
@@ -120,7 +126,10 @@ def default_urdf_path():
 
 
 def _bernstein_matrix(degree):
-    """``B[i, j] = C(i, j) / C(degree, j)``: power-basis coefficients on [0, 1] to Bernstein ones."""
+    """Power-basis coefficients on [0, 1] to Bernstein ones.
+
+    ``B[i, j] = C(i, j) / C(degree, j)``.
+    """
     return np.array(
         [
             [math.comb(i, j) / math.comb(degree, j) if j <= i else 0.0 for j in range(degree + 1)]
@@ -130,7 +139,7 @@ def _bernstein_matrix(degree):
 
 
 def _extreme_times(curve, lower, upper):
-    """Times at which a piecewise polynomial takes its extreme values, where they could leave bounds.
+    """Times at which a piecewise polynomial takes its extremes, where they could leave bounds.
 
     Parameters
     ----------
@@ -141,20 +150,21 @@ def _extreme_times(curve, lower, upper):
     Returns
     -------
     ndarray, shape (n,)
-        The breakpoints and, on every piece that could leave ``[lower, upper]``, the real roots of the
-        derivative (s), sorted.
+        The breakpoints and, on every piece that could leave ``[lower, upper]``, the real roots of
+        the derivative (s), sorted.
 
     Notes
     -----
-    A piece's extremes are at its ends or where its derivative is zero. Roots are costly (an eigenvalue
-    problem per piece and joint), so they are sought only on pieces whose Bernstein coefficients (on
-    the piece, a polynomial lies between its smallest and largest one) leave the bounds: O(m) work, and
-    root finding on the few pieces near a limit.
+    A piece's extremes are at its ends or where its derivative is zero. Roots are costly (an
+    eigenvalue problem per piece and joint), so they are sought only on pieces whose Bernstein
+    coefficients (on the piece, a polynomial lies between its smallest and largest one) leave the
+    bounds: O(m) work, and root finding on the few pieces near a limit.
     """
     coefficients, x = curve.c, curve.x
     lengths = np.diff(x)
     degree = coefficients.shape[0] - 1
-    # Power-basis coefficients in s = (t - x_i) / h_i, lowest power first: shape (degree + 1, m, dof).
+    # Power-basis coefficients in s = (t - x_i) / h_i, lowest power first: shape (degree + 1, m,
+    # dof).
     scaled = coefficients[::-1] * lengths[None, :, None] ** np.arange(degree + 1)[:, None, None]
     bernstein = np.tensordot(_bernstein_matrix(degree), scaled, axes=1)
     suspect = np.flatnonzero(
@@ -162,7 +172,8 @@ def _extreme_times(curve, lower, upper):
     )
     if suspect.size == 0:
         return x
-    # The suspect pieces side by side (coefficients are local to each piece, so only the breakpoints move).
+    # The suspect pieces side by side (coefficients are local to each piece, so only the
+    # breakpoints move).
     packed_x = np.concatenate([[0.0], np.cumsum(lengths[suspect])])
     packed = PPoly.construct_fast(coefficients[:, suspect], packed_x)
     roots = np.concatenate(list(packed.derivative().roots(extrapolate=False)))
@@ -180,7 +191,7 @@ class CommandState(NamedTuple):
 
 
 class HermiteTrajectory:
-    """Quintic Hermite interpolation through samples (position, velocity, acceleration at each time).
+    """Quintic Hermite interpolation of samples (position, velocity, acceleration at each time).
 
     Construct with :meth:`from_samples` (validated); the constructor takes a checked piecewise
     polynomial.
@@ -192,9 +203,9 @@ class HermiteTrajectory:
 
     Notes
     -----
-    Each piece is the core's quintic with the samples' position, velocity and acceleration at both ends
-    (:func:`fivebfive_planner.core.quintic.quintic_coefficients`); outside the sample times the
-    nearer end's position is held with zero velocity and acceleration
+    Each piece is the core's quintic with the samples' position, velocity and acceleration at both
+    ends (:func:`fivebfive_planner.core.quintic.quintic_coefficients`); outside the sample times
+    the nearer end's position is held with zero velocity and acceleration
     (:class:`fivebfive_planner.core.Trajectory`).
     """
 
@@ -247,12 +258,18 @@ class HermiteTrajectory:
         return self.trajectory.end_time
 
     def __call__(self, t):
-        """Commanded state at time(s) ``t`` (s): fields shape (dof,) for a scalar, (k, dof) for (k,)."""
+        """Commanded state at time(s) ``t`` (s).
+
+        Fields of shape (dof,) for a scalar, (k, dof) for (k,).
+        """
         return CommandState(*(self.trajectory(t, nu) for nu in range(3)))
 
 
 class JointStates(NamedTuple):
-    """Measured joint state, each shape (5,): rad, rad/s, and the applied (clamped) torque in N m."""
+    """Measured joint state, each field shape (5,).
+
+    In rad, rad/s, and the applied (clamped) torque in N m.
+    """
 
     positions: np.ndarray
     velocities: np.ndarray
@@ -279,8 +296,8 @@ class ExecutionReport:
     duration : float
         Executed time (s).
     completed : bool
-        False when a newer trajectory preempted this one (``duration`` 0 and zero errors when it was
-        replaced while waiting for its start).
+        False when a newer trajectory preempted this one (``duration`` 0 and zero errors when it
+        was replaced while waiting for its start).
     """
 
     joint_names: tuple
@@ -317,7 +334,10 @@ class _Execution:
         return self.command(now - self.start_time)
 
     def desired_at_step(self, step, time_step):
-        """The command at the ``step``-th control step since the start, evaluated in blocks (fast)."""
+        """The command at the ``step``-th control step since the start.
+
+        Evaluated in blocks (fast).
+        """
         offset = step - self._block_start
         if self._block is None or offset >= len(self._block.positions):
             self._block_start, offset = step, 0
@@ -474,7 +494,8 @@ class YoubotSim:
         if np.any(outside):
             j = int(np.argmax(outside))
             raise ValueError(
-                f"initial_positions[{j}] = {float(positions[j])!r} rad is outside the range of {self.joint_names[j]} "
+                f"initial_positions[{j}] = {float(positions[j])!r} rad is outside the range of "
+                f"{self.joint_names[j]} "
                 f"[{self.position_lower[j]:.4f}, {self.position_upper[j]:.4f}]"
             )
         for joint, angle in zip(self._joints, positions):
@@ -510,7 +531,10 @@ class YoubotSim:
         return self._execution is not None
 
     def joint_states(self):
-        """Measured positions (rad), velocities (rad/s) and the torques applied in the last step (N m)."""
+        """Measured positions (rad), velocities (rad/s) and applied torques (N m).
+
+        The torques are those applied in the last step.
+        """
         states = self._client.getJointStates(self._body, self._joints)
         return JointStates(
             np.array([s[0] for s in states]),
@@ -525,7 +549,10 @@ class YoubotSim:
 
     @property
     def pending_start_time(self):
-        """float: simulated time (s) at which the waiting trajectory starts; nan when none waits."""
+        """float: simulated time (s) at which the waiting trajectory starts.
+
+        nan when none waits.
+        """
         return float('nan') if self._pending is None else self._pending.start_time
 
     def commanded_state(self):
@@ -533,7 +560,10 @@ class YoubotSim:
         return self._command_at(self.time)
 
     def _command_at(self, at):
-        """The state commanded at simulated time ``at`` >= now (s) by the running trajectory or the hold."""
+        """The state commanded at simulated time ``at`` >= now (s).
+
+        Commanded by the running trajectory or the hold.
+        """
         execution = self._execution
         if execution is None:
             return self._hold
@@ -551,7 +581,9 @@ class YoubotSim:
 
     # -- commanding ------------------------------------------------------------------------------
     def follow(self, times, positions, velocities=None, accelerations=None, start_time=None):
-        """Execute a sampled trajectory from now or from ``start_time``, replacing the running one then.
+        """Execute a sampled trajectory from now or from ``start_time``.
+
+        It replaces the running one then.
 
         Parameters
         ----------
@@ -631,7 +663,10 @@ class YoubotSim:
         self._start_if_due()
 
     def _start_step(self, start_time):
-        """The control step at which a trajectory starting at ``start_time`` (s, None: now) begins."""
+        """The control step at which a trajectory starting at ``start_time`` begins.
+
+        ``start_time`` in s; None: now.
+        """
         if start_time is None:
             return self._steps
         start_time = float(start_time)
@@ -657,18 +692,19 @@ class YoubotSim:
             worst = int(np.argmax(np.abs(value)))
             if abs(value[worst]) > tolerance:
                 raise ValueError(
-                    f"first point's {name} of {self.joint_names[worst]} is {-value[worst]:+.4f} {unit} away "
-                    f"from the commanded state (tolerance {tolerance} {unit}): a jump is a mechanical shock"
+                    f"first point's {name} of {self.joint_names[worst]} is "
+                    f"{-value[worst]:+.4f} {unit} away from the commanded state "
+                    f"(tolerance {tolerance} {unit}): a jump is a mechanical shock"
                 )
 
     @staticmethod
     def _blended(command, current):
         """``command`` plus a quintic that takes the offset ``current - command(0)`` to zero.
 
-        The blend lasts ``BLEND_TIME`` (or ends at a sample within ``BLEND_SNAP`` of it), also past the
-        end of a shorter command. The sum is quintic on every piece between the sample times and the
-        blend's end, so it is the Hermite interpolant of its own states there (exact, one piecewise
-        polynomial for the controller and the limit check).
+        The blend lasts ``BLEND_TIME`` (or ends at a sample within ``BLEND_SNAP`` of it), also past
+        the end of a shorter command. The sum is quintic on every piece between the sample times
+        and the blend's end, so it is the Hermite interpolant of its own states there (exact, one
+        piecewise polynomial for the controller and the limit check).
         """
         offset = CommandState(*(c - f for c, f in zip(current, command(0.0))))
         if not any(np.any(value != 0) for value in offset):
@@ -691,9 +727,9 @@ class YoubotSim:
     def _check_connection_effort(self, command, duration):
         """Reject a connection to a later first sample that needs more than the effort limits.
 
-        The torque is the inverse dynamics of the commanded motion (what the controller feeds forward
-        with zero tracking error), at ``CONNECTION_EFFORT_SAMPLES`` evenly spaced times of ``[0,
-        duration]``.
+        The torque is the inverse dynamics of the commanded motion (what the controller feeds
+        forward with zero tracking error), at ``CONNECTION_EFFORT_SAMPLES`` evenly spaced times of
+        ``[0, duration]``.
         """
         sample_times = np.linspace(0.0, duration, CONNECTION_EFFORT_SAMPLES)
         state = command(sample_times)
@@ -710,23 +746,26 @@ class YoubotSim:
             k, j = (int(i) for i in np.argwhere(beyond)[0])
             raise ValueError(
                 f"reaching the first point at t = {duration:.3f} s from the commanded state needs "
-                f"{torques[k, j]:+.2f} N m on {self.joint_names[j]} at t = {sample_times[k]:.3f} s, beyond its "
-                f"effort limit {self.max_effort[j]:g} N m: give the first point a later time_from_start"
+                f"{torques[k, j]:+.2f} N m on {self.joint_names[j]} at "
+                f"t = {sample_times[k]:.3f} s, beyond its effort limit {self.max_effort[j]:g} "
+                "N m: give the first point a later time_from_start"
             )
 
     def _check_final_rest(self, final_velocity):
         worst = int(np.argmax(np.abs(final_velocity)))
         if abs(final_velocity[worst]) > self.start_velocity_tolerance:
             raise ValueError(
-                f"last point's velocity of {self.joint_names[worst]} is {float(final_velocity[worst])!r} rad/s: a "
+                f"last point's velocity of {self.joint_names[worst]} is "
+                f"{float(final_velocity[worst])!r} rad/s: a "
                 f"trajectory must end at rest (tolerance {self.start_velocity_tolerance} rad/s)"
             )
 
     def _check_limits(self, command):
         """Reject a command that leaves the range or breaks the velocity limit anywhere (exact).
 
-        Position is checked at the sample times and where the velocity is zero, velocity at the sample
-        times and where the acceleration is zero (:func:`_extreme_times`). Reports the worst excess.
+        Position is checked at the sample times and where the velocity is zero, velocity at the
+        sample times and where the acceleration is zero (:func:`_extreme_times`). Reports the worst
+        excess.
         """
         position = command.ppoly
         for name, curve, lower, upper, unit in (
@@ -751,7 +790,8 @@ class YoubotSim:
             if np.any(excess > 0):
                 k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
                 raise ValueError(
-                    f"{name} of {self.joint_names[j]} reaches {values[k, j]:.4f} {unit} at t = {times[k]:.3f} s,"
+                    f"{name} of {self.joint_names[j]} reaches {values[k, j]:.4f} {unit} "
+                    f"at t = {times[k]:.3f} s,"
                     f" outside its limits [{lower[j]:.4f}, {upper[j]:.4f}] {unit}"
                 )
 
@@ -770,7 +810,10 @@ class YoubotSim:
             self._finish(completed=True)
 
     def _start_if_due(self):
-        """Retire a finished trajectory; start the waiting one at its time, preempting the running one."""
+        """Retire a finished trajectory; start the waiting one at its time.
+
+        The waiting one preempts the running one.
+        """
         self._retire_if_done()
         if self._pending is None or self.time < self._pending.start_time:
             return
@@ -828,8 +871,9 @@ def benchmark_motion(sim_duration, period=0.01):
     """A smooth out-and-back motion from the candle pose, sampled like the planner's output.
 
     ``q(t) = candle + rise * 64 s^3 (1 - s)^3`` with ``s = t / sim_duration``: at rest at both ends
-    (zero velocity and acceleration), the farthest out at mid-time, where ``rise`` heads 30 % of the way
-    to the middle of every joint range (scaled down for motions shorter than 5 s, to stay in the limits).
+    (zero velocity and acceleration), the farthest out at mid-time, where ``rise`` heads 30 % of
+    the way to the middle of every joint range (scaled down for motions shorter than 5 s, to stay
+    in the limits).
 
     Parameters
     ----------
@@ -857,9 +901,10 @@ def benchmark_motion(sim_duration, period=0.01):
 
 
 def measure_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
-    """Simulated seconds per wall-clock second of :class:`YoubotSim` executing :func:`benchmark_motion`.
+    """Simulated seconds per wall second of :class:`YoubotSim` executing :func:`benchmark_motion`.
 
-    The simulator alone, stepped flat out; ``bridge_node.measure_real_time_factor`` measures the node.
+    The simulator alone, stepped flat out; ``bridge_node.measure_real_time_factor`` measures the
+    node.
 
     Parameters
     ----------

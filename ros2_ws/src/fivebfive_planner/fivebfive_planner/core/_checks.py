@@ -1,4 +1,7 @@
-"""Input checks shared by the core's public factories: one rule, one ``ValueError``, values named."""
+"""Input checks shared by the core's public factories.
+
+One rule, one ``ValueError``, values named.
+"""
 
 import numpy as np
 
@@ -46,7 +49,8 @@ def waypoints(times, positions, min_points=2):
     times = finite_array('times', times, ndim=1)
     if times.shape[0] != n:
         raise ValueError(
-            f"times {times.shape} and positions {positions.shape} disagree on the number of waypoints"
+            f"times {times.shape} "
+            f"and positions {positions.shape} disagree on the number of waypoints"
         )
     strictly_increasing('times', times)
     return times, positions

@@ -1,75 +1,78 @@
-"""The KUKA youBot arm: forward kinematics of the paper's Table 1 and the one source of its model numbers.
+"""The KUKA youBot arm: forward kinematics of the paper's Table 1 and its model numbers.
 
-Everything that needs a youBot number -- the planner's default limits, the simulation bridge's URDF
-(generated from this module) and the tests -- reads it from here.
+This module is the one source of the arm's model numbers. Everything that needs a youBot number --
+the planner's default limits, the simulation bridge's URDF (generated from this module) and the
+tests -- reads it from here.
 
 Conventions
 -----------
 Joint angles are **DH angles** of the paper's Table 1 (standard Denavit-Hartenberg,
-``A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``), in radians; lengths in metres. Frame 0 is the arm's
-base with z up; the tool frame is DH frame 5, ``d5`` beyond the wrist.
+``A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``), in radians; lengths in metres. Frame 0 is the
+arm's base with z up; the tool frame is DH frame 5, ``d5`` beyond the wrist.
 
 The DH zero ``q = 0`` is the arm stretched out horizontally along the base's x axis (links 2 and 3
-horizontal) with the last link hanging straight down. The upright "candle" pose (every link vertical,
-tool straight above the shoulder) is ``CANDLE_POSITIONS = (0, pi/2, 0, pi/2, 0)``:
-link 2 points along ``x1`` rotated by ``theta2`` about ``z1 = -y0``, so ``theta2 = pi/2`` raises it to
+horizontal) with the last link hanging straight down. The upright "candle" pose (every link
+vertical, tool straight above the shoulder) is ``CANDLE_POSITIONS = (0, pi/2, 0, pi/2, 0)``: link 2
+points along ``x1`` rotated by ``theta2`` about ``z1 = -y0``, so ``theta2 = pi/2`` raises it to
 vertical; link 3 continues it for ``theta3 = 0``; the last link points along ``z4``, at angle
 ``theta2 + theta3 + theta4 - pi/2`` above the horizontal, vertical for ``theta4 = pi/2``.
 
 Joint ranges
 ------------
 KUKA's data sheet gives the ranges about the candle pose: A1 +-169 deg, A2 +90/-65 deg,
-A3 +146/-151 deg, A4 +-102.5 deg, A5 +-167.5 deg. The ROS description ``youbot_description`` uses the
-same sense for every joint, shifted so its (hardware) zero is one end stop:
-``q_ros = ROS_CANDLE_POSITIONS + a_datasheet``. Its axes are ``-z`` for joints 1 and 5 and, for joints
-2-4, the (parallel) axis about which a positive angle tilts the arm towards the shoulder's offset side
-(the side of ``a1``). Both senses are opposite to the DH axes here (``z0`` up, ``z4`` towards the tool,
-and ``z1 = z2 = z3`` about which a positive angle lifts the arm from the offset side), so every joint has
-``DATASHEET_SIGNS = -1`` and::
+A3 +146/-151 deg, A4 +-102.5 deg, A5 +-167.5 deg. The ROS description ``youbot_description`` uses
+the same sense for every joint, shifted so its (hardware) zero is one end stop:
+``q_ros = ROS_CANDLE_POSITIONS + a_datasheet``. Its axes are ``-z`` for joints 1 and 5 and, for
+joints 2-4, the (parallel) axis about which a positive angle tilts the arm towards the shoulder's
+offset side (the side of ``a1``). Both senses are opposite to the DH axes here (``z0`` up, ``z4``
+towards the tool, and ``z1 = z2 = z3`` about which a positive angle lifts the arm from the offset
+side), so every joint has ``DATASHEET_SIGNS = -1`` and::
 
     q_dh = CANDLE_POSITIONS + DATASHEET_SIGNS * a_datasheet
          = CANDLE_POSITIONS + DATASHEET_SIGNS * (q_ros - ROS_CANDLE_POSITIONS)
 
 which gives the DH ranges theta1 in [-169, 169] deg, theta2 in [0, 155], theta3 in [-146, 151],
-theta4 in [-12.5, 192.5], theta5 in [-167.5, 167.5]. Check: A2 = +90 deg (arm bent 90 deg towards the
-offset side) is theta2 = 0, the horizontal DH zero; the ROS description's zero (the folded rest pose at
-the end stops, link 2 leaning 65 deg away from the offset side) is theta = (169, 155, -146, 192.5, 167.5)
-deg. For the symmetric joints 1, 4 and 5 the sign changes no range, only the direction of motion.
+theta4 in [-12.5, 192.5], theta5 in [-167.5, 167.5]. Check: A2 = +90 deg (arm bent 90 deg towards
+the offset side) is theta2 = 0, the horizontal DH zero; the ROS description's zero (the folded rest
+pose at the end stops, link 2 leaning 65 deg away from the offset side) is
+theta = (169, 155, -146, 192.5, 167.5) deg. For the symmetric joints 1, 4 and 5 the sign changes no
+range, only the direction of motion.
 
 Mass properties
 ---------------
 Masses and principal moments are KUKA's data sheet values. Centres of mass are published in the ROS
-description's link frames, which are not the DH frames; each is placed on its DH link at the published
-distance from the joint that moves it, dropping the lateral offsets (<= 31 mm, mostly along the joint
-axes, where they do not change the gravity torques of the pitch joints):
+description's link frames, which are not the DH frames; each is placed on its DH link at the
+published distance from the joint that moves it, dropping the lateral offsets (<= 31 mm, mostly
+along the joint axes, where they do not change the gravity torques of the pitch joints):
 
-* link 1 (base column, joint 1 -> joint 2): 14.89 mm out towards the shoulder, 16.87 mm below it (the
-  description's link-1 frame is 19 mm below the shoulder and the CoM 2.13 mm above that frame);
+* link 1 (base column, joint 1 -> joint 2): 14.89 mm out towards the shoulder, 16.87 mm below it
+  (the description's link-1 frame is 19 mm below the shoulder and the CoM 2.13 mm above that
+  frame);
 * link 2: 85.97 mm from joint 2 along the 155 mm upper arm;
 * link 3: 71.07 mm from joint 3 along the 135 mm forearm;
 * link 4: 50.19 mm from joint 4 along the wrist axis ``z4``;
-* link 5: 130 mm (the description's joint-5 flange, ``arm_joint_5`` origin) - 16.83 mm = 113.17 mm from
-  joint 4 along ``z4``.
+* link 5: 130 mm (the description's joint-5 flange, ``arm_joint_5`` origin) - 16.83 mm = 113.17 mm
+  from joint 4 along ``z4``.
 
 ``LINK_COMS[i]`` is the CoM of link i+1 in **DH frame i+1** (the frame at the link's distal end,
-rigidly attached to link i+1). The data sheet does not say which principal axis is which in DH terms; the
-rule used is that the smallest principal moment is about the link's long axis (``y1`` vertical for link 1,
-``x2``/``x3`` for links 2 and 3, ``z4``/``z5`` for links 4 and 5 -- slender aluminium links), and the two
-others go, in published order, to the remaining DH axes in x, y, z order. ``LINK_INERTIAS[i]`` holds the
-resulting diagonal (Ixx, Iyy, Izz) about the CoM in DH frame i+1. For links 4 and 5 this is the
-published order itself.
+rigidly attached to link i+1). The data sheet does not say which principal axis is which in DH
+terms; the rule used is that the smallest principal moment is about the link's long axis (``y1``
+vertical for link 1, ``x2``/``x3`` for links 2 and 3, ``z4``/``z5`` for links 4 and 5 -- slender
+aluminium links), and the two others go, in published order, to the remaining DH axes in x, y, z
+order. ``LINK_INERTIAS[i]`` holds the resulting diagonal (Ixx, Iyy, Izz) about the CoM in DH frame
+i+1. For links 4 and 5 this is the published order itself.
 
 Acceleration and jerk limits
 ----------------------------
-None are published. The defaults are the largest round values for which the data-sheet efforts cover
-the worst case found by PyBullet's inverse dynamics of the generated URDF: any pose in the ranges
-(the arm stretched horizontally is the worst), every joint at its velocity and acceleration limit at
-once, in any combination of signs. Joint 2 carries the load: gravity alone takes 8.2 of its 9.5 N m with
-the arm stretched, and its inertia row there is (0.26, 0.13, 0.05) kg m^2 for joints 2, 3, 4, so
-accelerations (4, 1, 2, 3, 4) rad/s^2 use at most 95 % of joint 2's effort (67 % of joints 3 and 4,
-20 % of joint 1). The jerk limits let each joint reach its acceleration limit in 0.2 s.
-``tests/test_urdf_model.py`` keeps this margin. They are defaults only: planners take limits as
-parameters, and a folded arm can take far more.
+None are published. The defaults are the largest round values for which the data-sheet efforts
+cover the worst case found by PyBullet's inverse dynamics of the generated URDF: any pose in the
+ranges (the arm stretched horizontally is the worst), every joint at its velocity and acceleration
+limit at once, in any combination of signs. Joint 2 carries the load: gravity alone takes 8.2 of
+its 9.5 N m with the arm stretched, and its inertia row there is (0.26, 0.13, 0.05) kg m^2 for
+joints 2, 3, 4, so accelerations (4, 1, 2, 3, 4) rad/s^2 use at most 95 % of joint 2's effort (67 %
+of joints 3 and 4, 20 % of joint 1). The jerk limits let each joint reach its acceleration limit in
+0.2 s. ``tests/test_urdf_model.py`` keeps this margin. They are defaults only: planners take limits
+as parameters, and a folded arm can take far more.
 
 References
 ----------
@@ -175,8 +178,8 @@ def youbot_forward_kinematics(q):
     Returns
     -------
     ForwardKinematics
-        ``positions`` shape (3,) or (m, 3), metres; ``rotations`` shape (3, 3) or (m, 3, 3): the tool
-        frame (DH frame 5) in the base frame.
+        ``positions`` shape (3,) or (m, 3), metres; ``rotations`` shape (3, 3) or (m, 3, 3): the
+        tool frame (DH frame 5) in the base frame.
 
     Raises
     ------
@@ -185,8 +188,8 @@ def youbot_forward_kinematics(q):
 
     Notes
     -----
-    ``T = A_1 ... A_5`` with ``A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``; d = (75, 0, 0, 0, 218) mm,
-    a = (33, 155, 135, 0, 0) mm, alpha = (90, 0, 0, 90, 0) deg.
+    ``T = A_1 ... A_5`` with ``A_i = Rz(theta_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``;
+    d = (75, 0, 0, 0, 218) mm, a = (33, 155, 135, 0, 0) mm, alpha = (90, 0, 0, 90, 0) deg.
     """
     tool = youbot_link_frames(q)[..., DOF - 1, :, :]
     return ForwardKinematics(tool[..., :3, 3].copy(), tool[..., :3, :3].copy())
@@ -209,7 +212,9 @@ def datasheet_to_dh(angles):
 
 
 def ros_description_to_dh(positions):
-    """DH angles from joint positions of the ROS description / youBot driver (zero at the end stops).
+    """DH angles from joint positions of the ROS description / youBot driver.
+
+    Those joint positions are zero at the end stops.
 
     Parameters
     ----------
@@ -256,7 +261,9 @@ def _frozen(values):
 
 @dataclass(frozen=True, eq=False)
 class YoubotModel:
-    """The youBot arm's model numbers, per joint in the order of ``joint_names``; arrays are read-only.
+    """The youBot arm's model numbers, per joint in the order of ``joint_names``.
+
+    Arrays are read-only.
 
     Attributes
     ----------
@@ -312,8 +319,9 @@ class YoubotModel:
     link_masses: np.ndarray = field(
         default_factory=lambda: _frozen([1.390, 1.318, 0.821, 0.769, 0.687])
     )
-    # Frame 1 sits at the shoulder (x1 radial, y1 up, z1 = -y0); frames 2 and 3 at the distal joint with
-    # x along the link; frames 4 and 5 on the wrist axis z4 = z5, frame 4 at joint 4, frame 5 at the tool.
+    # Frame 1 sits at the shoulder (x1 radial, y1 up, z1 = -y0); frames 2 and 3 at the distal joint
+    # with x along the link; frames 4 and 5 on the wrist axis z4 = z5, frame 4 at joint 4, frame 5
+    # at the tool.
     link_coms: np.ndarray = field(
         default_factory=lambda: _frozen(
             [

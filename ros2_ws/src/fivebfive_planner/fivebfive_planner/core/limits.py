@@ -1,4 +1,4 @@
-"""Kinematic limits and the uniform time scaling that makes any planned trajectory respect them."""
+"""Kinematic limits and uniform time scaling that makes any planned trajectory respect them."""
 
 from dataclasses import dataclass
 from typing import NamedTuple, Optional
@@ -11,8 +11,9 @@ from .metrics import peak_abs
 
 # The derivative order of each limit, and the power by which a uniform time scaling s divides it.
 _ORDERS = (('max_velocity', 1), ('max_acceleration', 2), ('max_jerk', 3))
-# Peak |v|, |a|, |j| of the rest-to-rest quintic over distance D in time T: 15/8 D/T, 10/sqrt(3) D/T^2,
-# 60 D/T^3. They give each interval a duration before the exact scaling (Notes of assign_times).
+# Peak |v|, |a|, |j| of the rest-to-rest quintic over distance D in time T:
+# 15/8 D/T, 10/sqrt(3) D/T^2, 60 D/T^3. They give each interval a duration before the exact
+# scaling (Notes of assign_times).
 _REST_TO_REST_PEAKS = (15 / 8, 10 / np.sqrt(3), 60.0)
 _MIN_INTERVAL = 1e-3
 _SCALING_ATTEMPTS = 4
@@ -74,7 +75,10 @@ class Limits:
     __hash__ = None
 
     def for_dof(self, dof):
-        """The limits as ``[(order, array shape (dof,)), ...]`` for the set ones; checks their size."""
+        """The limits as ``[(order, array shape (dof,)), ...]`` for the set ones.
+
+        Checks their size.
+        """
         result = []
         for name, order in _ORDERS:
             value = getattr(self, name)
@@ -82,7 +86,8 @@ class Limits:
                 continue
             if value.shape[0] not in (1, dof):
                 raise ValueError(
-                    f"limits.{name} has {value.shape[0]} entries but the waypoints have {dof} joints"
+                    f"limits.{name} has {value.shape[0]} entries "
+                    f"but the waypoints have {dof} joints"
                 )
             result.append((order, np.broadcast_to(value, (dof,))))
         return result
@@ -108,8 +113,8 @@ class Limits:
         """The uniform time scaling s that brings the largest peak exactly onto its limit.
 
         ``s = max(v / v_max, sqrt(a / a_max), cbrt(j / j_max))`` over joints: stretching time by s
-        divides velocity by s, acceleration by s^2 and jerk by s^3. 0 when nothing is limited or the
-        trajectory does not move.
+        divides velocity by s, acceleration by s^2 and jerk by s^3. 0 when nothing is limited or
+        the trajectory does not move.
         """
         usage = self.usage(trajectory)
         return float(
@@ -134,9 +139,9 @@ class Limits:
 
         Notes
         -----
-        Each interval gets the time a rest-to-rest quintic over the largest joint step would need to
-        stay within every limit (at least 1 ms, so repeated waypoints keep strictly increasing times).
-        The planner then scales the whole trajectory so its tightest limit is met exactly.
+        Each interval gets the time a rest-to-rest quintic over the largest joint step would need
+        to stay within every limit (at least 1 ms, so repeated waypoints keep strictly increasing
+        times). The planner then scales the whole trajectory so its tightest limit is met exactly.
         """
         limits = self.for_dof(positions.shape[1])
         if not limits:
@@ -157,11 +162,11 @@ def plan_within_limits(build, times, positions, limits):
     Parameters
     ----------
     build : callable
-        ``build(times) -> Trajectory`` for validated ``positions``; its result must stretch uniformly
-        when ``times`` do (true of every planner here: each is affine-invariant in time).
+        ``build(times) -> Trajectory`` for validated ``positions``; its result must stretch
+        uniformly when ``times`` do (true of every planner here: each is affine-invariant in time).
     times : ndarray, shape (n,) or None
-        Given times are only ever slowed down; None means assign them from the limits and then scale
-        them so the tightest limit is met exactly (faster or slower).
+        Given times are only ever slowed down; None means assign them from the limits and then
+        scale them so the tightest limit is met exactly (faster or slower).
     positions : ndarray, shape (n, dof)
     limits : Limits or None
 

@@ -1,4 +1,7 @@
-"""What a trajectory costs the robot: peaks, boundary states, jerk energy, jumps and waypoint error."""
+"""What a trajectory costs the robot.
+
+Peaks, boundary states, jerk energy, jumps and waypoint error.
+"""
 
 from dataclasses import dataclass
 from typing import Optional
@@ -9,20 +12,23 @@ from ._checks import waypoints as check_waypoints
 
 # Samples per piece for peak search: dense enough to bracket every local extremum of a quintic.
 _SAMPLES_PER_PIECE = 24
-# Successive parabolic interpolation steps inside the best sample's bracket (superlinear near a smooth
-# maximum: a handful reach rounding error).
+# Successive parabolic interpolation steps inside the best sample's bracket (superlinear near a
+# smooth maximum: a handful reach rounding error).
 _PARABOLIC_STEPS = 10
 # Gauss-Legendre nodes per interval: exact for the jerk^2 of polynomial pieces up to degree 10.
 _QUADRATURE_NODES = 8
-# Rational (NURBS) pieces are bisected until halving changes no interval's integral by more than this
-# fraction of the total: their jerk can be sharply peaked (with weights in 0.2..5 one 8-node rule per
-# piece was up to 35 % off).
+# Rational (NURBS) pieces are bisected until halving changes no interval's integral by more than
+# this fraction of the total: their jerk can be sharply peaked (with weights in 0.2..5 one 8-node
+# rule per piece was up to 35 % off).
 _QUADRATURE_RTOL = 1e-12
 _MAX_BISECTIONS = 30
 
 
 def dense_times(trajectory):
-    """A time grid with ``_SAMPLES_PER_PIECE`` samples in every piece and every breakpoint, shape (m,)."""
+    """A time grid with ``_SAMPLES_PER_PIECE`` samples in every piece and every breakpoint.
+
+    Shape (m,).
+    """
     x = trajectory.breakpoints
     fractions = np.linspace(0.0, 1.0, _SAMPLES_PER_PIECE, endpoint=False)
     grid = x[:-1, None] + np.diff(x)[:, None] * fractions[None, :]
@@ -33,9 +39,9 @@ def peak_abs(trajectory, nu):
     """The largest ``|q^(nu)(t)|`` per joint over the trajectory, shape (dof,).
 
     Dense samples bracket each joint's largest value; successive parabolic interpolation inside the
-    bracket then finds the true maximum (a sampled peak underestimates it); only evaluated values are
-    kept, so the result never exceeds the truth. One-sided limits at breakpoints
-    count too, since acceleration and jerk may jump there.
+    bracket then finds the true maximum (a sampled peak underestimates it); only evaluated values
+    are kept, so the result never exceeds the truth. One-sided limits at breakpoints count too,
+    since acceleration and jerk may jump there.
     """
     times = dense_times(trajectory)
     values = np.abs(trajectory(times, nu))  # (m, dof)
@@ -87,8 +93,8 @@ def jerk_squared_integral(trajectory):
     """``∫ ||q'''(t)||^2 dt`` over the trajectory (rad^2/s^5).
 
     Gauss-Legendre quadrature per piece, exact for polynomial pieces. For a rational trajectory the
-    intervals are bisected (all at once, level by level) until the two halves of each agree with the
-    whole to ``_QUADRATURE_RTOL`` of the total.
+    intervals are bisected (all at once, level by level) until the two halves of each agree with
+    the whole to ``_QUADRATURE_RTOL`` of the total.
     """
     x = trajectory.breakpoints
     starts, ends = x[:-1], x[1:]
@@ -109,12 +115,16 @@ def jerk_squared_integral(trajectory):
         starts = np.concatenate([starts[refine], middles[refine]])
         ends = np.concatenate([middles[refine], ends[refine]])
         whole = np.concatenate([left[refine], right[refine]])
-    # A positive denominator makes every piece analytic, so the bisection converges long before this.
+    # A positive denominator makes every piece analytic, so the bisection converges long before
+    # this.
     return accepted + float(np.sum(whole))
 
 
 def _gauss_jerk_squared(trajectory, starts, ends):
-    """``∫ ||q'''||^2`` over each ``[starts[i], ends[i]]`` by one Gauss-Legendre rule, shape (m,)."""
+    """``∫ ||q'''||^2`` over each ``[starts[i], ends[i]]`` by one Gauss-Legendre rule.
+
+    Shape (m,).
+    """
     nodes, weights = np.polynomial.legendre.leggauss(_QUADRATURE_NODES)
     half = ((ends - starts) / 2)[:, None]
     times = (starts[:, None] + half * (nodes[None, :] + 1)).reshape(-1)
@@ -135,7 +145,8 @@ class Metrics:
     jerk_squared_integral : float
         ``∫ ||q'''||^2 dt`` (rad^2/s^5): the smoothness cost min-jerk minimises.
     max_acceleration_jump, max_jerk_jump : float
-        Largest difference of left and right limits at a breakpoint, over joints (rad/s^2, rad/s^3).
+        Largest difference of left and right limits at a breakpoint, over joints
+        (rad/s^2, rad/s^3).
     waypoint_error : float or None
         Largest ``|q(t_i) - q_i|`` (rad) over the waypoints given to :func:`metrics`, else None.
     duration : float
@@ -190,7 +201,8 @@ def metrics(trajectory, waypoints=None):
         times, positions = check_waypoints(*waypoints)
         if positions.shape[1] != trajectory.dof:
             raise ValueError(
-                f"waypoint positions have {positions.shape[1]} joints but the trajectory has {trajectory.dof}"
+                f"waypoint positions have {positions.shape[1]} joints "
+                f"but the trajectory has {trajectory.dof}"
             )
         waypoint_error = float(np.max(np.abs(trajectory(times) - positions)))
     return Metrics(

@@ -1,19 +1,21 @@
-"""NURBS curves: exact rational derivatives, the paper's weight factor, banded global interpolation.
+"""NURBS curves.
+
+Exact rational derivatives, the paper's weight factor, banded global interpolation.
 
 A NURBS curve of degree ``p`` with knots ``t``, control points ``P_i`` and weights ``w_i`` is
 
     C(u) = A(u) / w(u),   A(u) = sum_i N_{i,p}(u) w_i P_i,   w(u) = sum_i N_{i,p}(u) w_i,
 
 the perspective image of the polynomial B-spline ``(A, w)`` in homogeneous coordinates (the paper's
-eq. 1-4). Evaluation uses that B-spline (``scipy.interpolate.BSpline``, compiled) and Piegl & Tiller's
-algorithm A4.2 for the derivatives of the quotient.
+eq. 1-4). Evaluation uses that B-spline (``scipy.interpolate.BSpline``, compiled) and Piegl &
+Tiller's algorithm A4.2 for the derivatives of the quotient.
 
 References
 ----------
 .. [1] The 5-B-5 paper, ``shared/seed``: eq. 1-4 (NURBS), eq. 5-7 and Fig. 1 (weight factor),
        eq. 8-9 (interpolation through the data points).
-.. [2] L. Piegl, W. Tiller, *The NURBS Book*, 2nd ed., Springer 1997: A2.2/A2.3 (basis functions and
-       their derivatives), A4.2 (rational derivatives), section 4.5 (modification of weights),
+.. [2] L. Piegl, W. Tiller, *The NURBS Book*, 2nd ed., Springer 1997: A2.2/A2.3 (basis functions
+       and their derivatives), A4.2 (rational derivatives), section 4.5 (modification of weights),
        section 9.2 and eq. 9.8 (global interpolation, knot averaging).
 """
 
@@ -48,7 +50,8 @@ class NurbsCurve:
     Notes
     -----
     All arrays are copied and read-only. The knots need not be clamped, but interpolation
-    (:func:`make_interp_nurbs`) produces clamped curves, which start at ``P_0`` and end at ``P_{n-1}``.
+    (:func:`make_interp_nurbs`) produces clamped curves, which start at ``P_0`` and end at
+    ``P_{n-1}``.
     """
 
     __slots__ = ('_degree', '_knots', '_control_points', '_weights', '_homogeneous')
@@ -60,13 +63,15 @@ class NurbsCurve:
         if np.any(steps < 0):
             i = int(np.argmax(steps < 0))
             raise ValueError(
-                f"knots must be non-decreasing, got knots[{i}]={knots[i]} > knots[{i + 1}]={knots[i + 1]}"
+                f"knots must be non-decreasing, got knots[{i}]={knots[i]} "
+                f"> knots[{i + 1}]={knots[i + 1]}"
             )
         control_points = finite_array('control_points', control_points, ndim=2)
         n, dim = control_points.shape
         if dim < 1:
             raise ValueError(
-                f"control_points must have at least one coordinate, got shape {control_points.shape}"
+                f"control_points must have at least one coordinate, "
+                f"got shape {control_points.shape}"
             )
         if n < degree + 1:
             raise ValueError(
@@ -74,8 +79,8 @@ class NurbsCurve:
             )
         if knots.shape[0] != n + degree + 1:
             raise ValueError(
-                f"knots must have n + degree + 1 = {n + degree + 1} entries for n={n} control points, "
-                f"got {knots.shape[0]}"
+                f"knots must have n + degree + 1 = {n + degree + 1} entries "
+                f"for n={n} control points, got {knots.shape[0]}"
             )
         if not knots[degree] < knots[n]:
             raise ValueError(
@@ -157,10 +162,11 @@ class NurbsCurve:
 
         Notes
         -----
-        With ``A^(k)`` and ``w^(k)`` the derivatives of the homogeneous B-spline (P&T A4.2, eq. 4.8):
-        ``C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w``. Each order multiplies the
-        rounding error of the previous ones by about ``k |w'/w|``: weights that change by a large
-        factor over a short knot interval cost accuracy in the higher derivatives.
+        With ``A^(k)`` and ``w^(k)`` the derivatives of the homogeneous B-spline
+        (P&T A4.2, eq. 4.8): ``C^(k) = (A^(k) - sum_{i=1..k} binom(k, i) w^(i) C^(k-i)) / w``. Each
+        order multiplies the rounding error of the previous ones by about ``k |w'/w|``: weights
+        that change by a large factor over a short knot interval cost accuracy in the higher
+        derivatives.
         """
         if (
             isinstance(nu, bool)
@@ -186,8 +192,8 @@ class NurbsCurve:
         -------
         Trajectory
             On ``domain``; breakpoints are the distinct knots within it (repeated knots give no
-            zero-length pieces). ``trajectory(u, nu) == curve(u, nu)`` on the domain. Rational unless
-            all weights are equal (then the weights cancel and the pieces are polynomials).
+            zero-length pieces). ``trajectory(u, nu) == curve(u, nu)`` on the domain. Rational
+            unless all weights are equal (then the weights cancel and the pieces are polynomials).
         """
         ppoly = spline_to_ppoly(self._homogeneous)
         coefficients = ppoly.c
@@ -225,7 +231,9 @@ class NurbsCurve:
         return NurbsCurve._construct_fast(self._degree, self._knots, self._control_points, weights)
 
     def weight_for_displacement(self, u, j, distance):
-        """The weight ``w_j`` that moves the point ``C(u)`` by ``distance`` along the line to ``P_j``.
+        """The weight ``w_j`` that moves the point ``C(u)`` by ``distance``.
+
+        The point moves along the line to ``P_j``.
 
         Parameters
         ----------
@@ -245,15 +253,15 @@ class NurbsCurve:
         Raises
         ------
         ValueError
-            ``N_j(u) = 0`` (changing ``w_j`` cannot move ``C(u)``); ``C(u)`` coincides with ``P_j``;
-            pulling by at least ``|P_j C(u)|`` (the point would pass ``P_j``); pushing by at least
-            ``|R C(u)|`` (the weight would have to be <= 0).
+            ``N_j(u) = 0`` (changing ``w_j`` cannot move ``C(u)``); ``C(u)`` coincides with
+            ``P_j``; pulling by at least ``|P_j C(u)|`` (the point would pass ``P_j``); pushing by
+            at least ``|R C(u)|`` (the weight would have to be <= 0).
 
         Notes
         -----
         ``C(u; w_j)`` moves on the line through ``R`` and ``P_j``: ``C = (1 - t) R + t P_j`` with
-        ``t = R_j(u) = N_j w_j / sum_i N_i w_i`` (paper eq. 5). The cross ratio (eq. 6) fixes the new
-        weight; written with ``a = |P_j C(u)|`` and ``d = |distance|`` the paper's eq. 7 is
+        ``t = R_j(u) = N_j w_j / sum_i N_i w_i`` (paper eq. 5). The cross ratio (eq. 6) fixes the
+        new weight; written with ``a = |P_j C(u)|`` and ``d = |distance|`` the paper's eq. 7 is
 
             pull:  w_new = w_j [1 + d / (t (a - d))]
             push:  w_new = w_j [1 - d / (t (a + d))]
@@ -272,7 +280,8 @@ class NurbsCurve:
         basis_j, weight_sum = self._basis_function_and_weight(float(u), j)
         if basis_j == 0:
             raise ValueError(
-                f"u={float(u)!r} is outside the support [{self._knots[j]}, {self._knots[j + self._degree + 1]}] "
+                f"u={float(u)!r} is outside the support "
+                f"[{self._knots[j]}, {self._knots[j + self._degree + 1]}] "
                 f"of control point j={j}: N_j(u)=0, so w_j cannot move C(u)"
             )
         ratio = basis_j * self._weights[j] / weight_sum
@@ -281,13 +290,15 @@ class NurbsCurve:
         scale = max(1.0, float(np.max(np.abs(self._control_points))))
         if offset <= 1e-14 * scale:
             raise ValueError(
-                f"C(u={float(u)!r}) coincides with control point j={j}, so w_j cannot move it along a line"
+                f"C(u={float(u)!r}) coincides with control point j={j}, "
+                f"so w_j cannot move it along a line"
             )
         old = float(self._weights[j])
         if distance >= 0:
             if distance >= offset:
                 raise ValueError(
-                    f"distance={distance!r} pulls C(u) to or past P_{j}, which is only {offset} away"
+                    f"distance={distance!r} pulls C(u) to or past P_{j}, "
+                    f"which is only {offset} away"
                 )
             new = old * (1 + distance / (ratio * (offset - distance)))
         else:
@@ -295,15 +306,18 @@ class NurbsCurve:
             if not new > 0:
                 limit = offset * ratio / (1 - ratio)
                 raise ValueError(
-                    f"distance={distance!r} pushes C(u) to or past R = C(u; w_{j}=0), which is only "
-                    f"{limit} away: the weight would be {new} <= 0"
+                    f"distance={distance!r} pushes C(u) to or past R = C(u; w_{j}=0), "
+                    f"which is only {limit} away: the weight would be {new} <= 0"
                 )
         if not np.isfinite(new):
             raise ValueError(f"distance={distance!r} needs a weight w_{j} that is not finite")
         return float(new)
 
     def pulled_toward(self, u, j, distance):
-        """``with_weight(j, weight_for_displacement(u, j, distance))``: C(u) moved by ``distance``."""
+        """``with_weight(j, weight_for_displacement(u, j, distance))``.
+
+        C(u) moved by ``distance``.
+        """
         return self.with_weight(j, self.weight_for_displacement(u, j, distance))
 
     # -- internals -------------------------------------------------------------------------------
@@ -343,7 +357,9 @@ class NurbsCurve:
 
 
 def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
-    """The NURBS curve through ``points`` at parameters ``u`` for given weights (global interpolation).
+    """The NURBS curve through ``points`` at parameters ``u`` for given weights.
+
+    Global interpolation.
 
     Parameters
     ----------
@@ -356,8 +372,9 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
     weights : array_like, shape (n,), optional
         Weights of the ``n = m + 2 r`` control points, > 0; default all ones (a plain B-spline).
     end_derivatives : array_like, shape (2, r, dim), optional
-        ``end_derivatives[0, k - 1]`` is ``d^k C / du^k`` at ``u[0]``, ``end_derivatives[1, k - 1]`` at
-        ``u[-1]``, for the orders k = 1..r with 1 <= r <= p - 1. Default: none (r = 0).
+        ``end_derivatives[0, k - 1]`` is ``d^k C / du^k`` at ``u[0]``,
+        ``end_derivatives[1, k - 1]`` at ``u[-1]``, for the orders k = 1..r with 1 <= r <= p - 1.
+        Default: none (r = 0).
 
     Returns
     -------
@@ -377,23 +394,23 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
     **Equations** (the paper's eq. 8-9, for any degree and any weights). ``C(u_k) = Q_k`` is
     ``sum_i N_i(u_k) w_i P_i = w(u_k) Q_k`` and an end derivative of order k is
     ``A^(k) = sum_{i=0..k} binom(k, i) w^(i) C^(k-i)`` (from A4.2), e.g.
-    ``sum_i N_i'(u_0) w_i P_i = w(u_0) D_1 + w'(u_0) Q_0``: every row is linear in the control points
-    and touches at most p + 1 neighbouring ones. Rows are ordered as in
-    ``scipy.interpolate.make_interp_spline`` -- first point, start derivatives of order 1..r, interior
-    points, end derivatives of order r..1, last point -- which keeps the matrix banded; it is solved
-    with LAPACK's banded gbsv (``scipy.linalg.lapack.dgbsv``, what ``solve_banded`` calls; partial
-    pivoting). Cost O(m p^2 dim).
+    ``sum_i N_i'(u_0) w_i P_i = w(u_0) D_1 + w'(u_0) Q_0``: every row is linear in the control
+    points and touches at most p + 1 neighbouring ones. Rows are ordered as in
+    ``scipy.interpolate.make_interp_spline`` -- first point, start derivatives of order 1..r,
+    interior points, end derivatives of order r..1, last point -- which keeps the matrix banded; it
+    is solved with LAPACK's banded gbsv (``scipy.linalg.lapack.dgbsv``, what ``solve_banded``
+    calls; partial pivoting). Cost O(m p^2 dim).
 
-    **Knot vector.** Clamped: ``p + 1`` copies of ``u[0]`` and of ``u[-1]``, with ``n - p - 1`` interior
-    knots:
+    **Knot vector.** Clamped: ``p + 1`` copies of ``u[0]`` and of ``u[-1]``, with ``n - p - 1``
+    interior knots:
 
-    - odd p with r = (p - 1) / 2 (cubic with first derivatives, quintic with first and second):
-      the interior data parameters ``u[1], ..., u[m - 2]`` -- the classical complete spline, the knots
+    - odd p with r = (p - 1) / 2 (cubic with first derivatives, quintic with first and second): the
+      interior data parameters ``u[1], ..., u[m - 2]`` -- the classical complete spline, the knots
       ``make_interp_spline(u, points, p, bc_type=...)`` uses for that case;
     - otherwise knot averaging (P&T eq. 9.8) on the parameters padded with r copies of each end
       parameter, ``v = (u_0 [r times], u_0..u_{m-1}, u_{m-1} [r times])``:
-      ``knot_{j+p} = (v_j + ... + v_{j+p-1}) / p`` for j = 1..n-p-1 (Schoenberg-Whitney holds, so the
-      system is non-singular).
+      ``knot_{j+p} = (v_j + ... + v_{j+p-1}) / p`` for j = 1..n-p-1 (Schoenberg-Whitney holds, so
+      the system is non-singular).
     """
     degree = _checked_degree(degree)
     u = finite_array('u', u, ndim=1)
@@ -418,14 +435,14 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
         orders = end_derivatives.shape[1]
         if not 1 <= orders <= degree - 1:
             raise ValueError(
-                f"end_derivatives must prescribe r = 1..degree-1 = 1..{degree - 1} orders for degree "
-                f"{degree}, got r={orders}"
+                f"end_derivatives must prescribe r = 1..degree-1 = 1..{degree - 1} orders "
+                f"for degree {degree}, got r={orders}"
             )
     n = m + 2 * orders
     if n < degree + 1:
         raise ValueError(
-            f"degree {degree} needs at least {degree + 1} control points, but m={m} points with r={orders} "
-            f"end derivatives give n={n}"
+            f"degree {degree} needs at least {degree + 1} control points, "
+            f"but m={m} points with r={orders} end derivatives give n={n}"
         )
     if weights is None:
         weights = np.ones(n)
@@ -433,8 +450,8 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
         weights = finite_array('weights', weights, ndim=1)
         if weights.shape != (n,):
             raise ValueError(
-                f"weights must have shape ({n},): one per control point, n = m + 2r = {m} + 2*{orders}, "
-                f"got {weights.shape}"
+                f"weights must have shape ({n},): one per control point, "
+                f"n = m + 2r = {m} + 2*{orders}, got {weights.shape}"
             )
         _check_positive_weights(weights)
         weights = weights.copy()
@@ -512,7 +529,10 @@ def _interpolation_knots(u, degree, orders):
 
 
 def _spans(knots, degree, u):
-    """Index s of the non-empty knot interval [t_s, t_{s+1}) holding each u (the last one at the end)."""
+    """Index s of the non-empty knot interval [t_s, t_{s+1}) holding each u.
+
+    The last one at the end.
+    """
     n = len(knots) - degree - 1
     last = np.searchsorted(knots, knots[n], side='left') - 1
     return np.minimum(np.searchsorted(knots, u, side='right') - 1, last)
@@ -524,7 +544,9 @@ def _local(values, spans, degree):
 
 
 def _basis_functions(knots, degree, u, spans, order=0, rows=()):
-    """The p + 1 basis functions ``N_{s-p..s, p}`` non-zero at each u, and derivatives at some of them.
+    """The p + 1 basis functions ``N_{s-p..s, p}`` non-zero at each u.
+
+    Also their derivatives at some of the u.
 
     Parameters
     ----------
@@ -536,7 +558,8 @@ def _basis_functions(knots, degree, u, spans, order=0, rows=()):
     order : int, optional
         Highest derivative order wanted.
     rows : sequence of int, optional
-        Indices into ``u`` where derivatives are wanted (the interpolation needs them at the ends only).
+        Indices into ``u`` where derivatives are wanted (the interpolation needs them at the ends
+        only).
 
     Returns
     -------
@@ -548,9 +571,9 @@ def _basis_functions(knots, degree, u, spans, order=0, rows=()):
     Notes
     -----
     Cox-de Boor (P&T A2.2) vectorised over the points: stage q holds the degree-q functions. The
-    a-th derivative of the degree-p functions follows from the degree-(p-a) ones by applying a times
-    ``D N_{i,q+1} = (q+1) [N_{i,q} / (t_{i+q+1} - t_i) - N_{i+1,q} / (t_{i+q+2} - t_{i+1})]`` (P&T
-    eq. 2.9, the recursion A2.3 evaluates). The interval [t_s, t_{s+1}) is not empty, so no
+    a-th derivative of the degree-p functions follows from the degree-(p-a) ones by applying a
+    times ``D N_{i,q+1} = (q+1) [N_{i,q} / (t_{i+q+1} - t_i) - N_{i+1,q} / (t_{i+q+2} - t_{i+1})]``
+    (P&T eq. 2.9, the recursion A2.3 evaluates). The interval [t_s, t_{s+1}) is not empty, so no
     denominator vanishes.
     """
     p = degree
@@ -586,8 +609,10 @@ def _basis_functions(knots, degree, u, spans, order=0, rows=()):
 
 @lru_cache(maxsize=None)
 def _stage_indices(degree):
-    """Offsets of the knot window ``t_{s-p+1} .. t_{s+p}`` from the span, and for each Cox-de Boor
-    stage q the window rows bounding the supports of its functions (``t_{s-q+a}``, ``t_{s+a+1}``).
+    """Offsets of the knot window ``t_{s-p+1} .. t_{s+p}`` from the span, and stage bounds.
+
+    For each Cox-de Boor stage q: the window rows bounding the supports of its functions
+    (``t_{s-q+a}``, ``t_{s+a+1}``).
     """
     left, right, slices = [], [], []
     for q in range(degree):
@@ -617,10 +642,10 @@ def _solve_banded_rows(coefficients, first, rhs):
     # and data at knots carry structural zeros, which would otherwise double the bandwidth.
     nonzero_offsets = np.where(coefficients != 0, offsets, 0)
     lower, upper = -int(nonzero_offsets.min()), int(nonzero_offsets.max())
-    # LAPACK band storage (A[i, j] at row lower + upper + i - j; the top ``lower`` rows are room for
-    # pivoting fill-in), built transposed and padded so the structural zeros outside the band have
-    # somewhere to go; then the band is a slice. dgbsv is what scipy.linalg.solve_banded calls, at
-    # 2 us instead of 30 us of overhead per call.
+    # LAPACK band storage (A[i, j] at row lower + upper + i - j; the top ``lower`` rows are room
+    # for pivoting fill-in), built transposed and padded so the structural zeros outside the band
+    # have somewhere to go; then the band is a slice. dgbsv is what scipy.linalg.solve_banded
+    # calls, at 2 us instead of 30 us of overhead per call.
     pad = int(offsets[:, -1].max()) - upper
     storage = np.zeros((n, pad + lower + upper - int(offsets[:, 0].min()) + 1))
     storage[first[:, None] + np.arange(width), pad + lower + upper - offsets] = coefficients

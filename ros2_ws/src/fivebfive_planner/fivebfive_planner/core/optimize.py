@@ -1,7 +1,7 @@
 """Minimum-jerk choice of 5-B-5's free parameters: the junction states and the NURBS weights.
 
-5-B-5 stays 5-B-5 here: every waypoint is met at its time, the ends are at rest, the trajectory is C2,
-the end segments are quintics and the middle is one NURBS. What is free is
+5-B-5 stays 5-B-5 here: every waypoint is met at its time, the ends are at rest, the trajectory is
+C2, the end segments are quintics and the middle is one NURBS. What is free is
 
 * the junction states at t1 and t_{n-2} (velocity, and for degree 5 also acceleration), which the
   default plan takes from the Bessel rule, and
@@ -11,24 +11,25 @@ Notes
 -----
 **Why the junction states have a closed form.** For fixed weights, the homogeneous control points
 ``w_i P_i`` solve a linear system whose matrix holds only basis-function values (independent of the
-weights and of the data) and whose right-hand side is linear in the data, the end derivatives and the
-weights (see :func:`make_interp_nurbs`). So the whole trajectory is linear in the junction states and
-``∫||q'''||^2 dt`` is a quadratic in them: each joint's best states solve a small least-squares
-problem (a ``r x r`` system, r = 2 or 4). With shared weights the problems of the joints share one
-matrix and are solved together.
+weights and of the data) and whose right-hand side is linear in the data, the end derivatives and
+the weights (see :func:`make_interp_nurbs`). So the whole trajectory is linear in the junction
+states and ``∫||q'''||^2 dt`` is a quadratic in them: each joint's best states solve a small
+least-squares problem (a ``r x r`` system, r = 2 or 4). With shared weights the problems of the
+joints share one matrix and are solved together.
 
 **Why the weights are shared.** The paper's curve is one NURBS in joint space (one weight per
 control point acting on every joint, its eq. 3 and Fig. 1); per-joint weights would make it ``dof``
 unrelated rational curves. Shared weights also keep the search small (n - 3 + degree parameters).
 
 **The search over weights.** ``log w`` within the bounds, by SLSQP with the analytic gradient.
-Because ``w -> w P`` is linear, the map from weights to homogeneous control points is assembled once
-from n - 2 + degree interpolations; after that one evaluation of the cost and its gradient is a few
-small matrix products. The gradient differentiates A4.2 (forward mode over the weights) and uses the
-envelope theorem for the junction states (they are optimal, so their own change does not count).
+Because ``w -> w P`` is linear, the map from weights to homogeneous control points is assembled
+once from n - 2 + degree interpolations; after that one evaluation of the cost and its gradient is
+a few small matrix products. The gradient differentiates A4.2 (forward mode over the weights) and
+uses the envelope theorem for the junction states (they are optimal, so their own change does not
+count).
 
-For degree 5 and unit weights the 5-B-5 family contains the min-jerk interpolant itself (its middle is
-then the complete quintic spline, its ends quintics), so the optimum is the min-jerk bound.
+For degree 5 and unit weights the 5-B-5 family contains the min-jerk interpolant itself (its middle
+is then the complete quintic spline, its ends quintics), so the optimum is the min-jerk bound.
 """
 
 from math import comb
@@ -59,10 +60,11 @@ class JerkProblem:
 
     Notes
     -----
-    The trajectory is evaluated for ``dof + r`` columns at once: the joints with zero junction states
-    and ``r`` unit responses (zero waypoints, one junction state set to 1). Its jerk at quadrature nodes
-    gives the Gram matrix ``G`` of those columns; joint j's least cost is
-    ``G_jj - g_j^T H^-1 g_j`` with ``H`` the responses' block and ``g_j`` their coupling to joint j.
+    The trajectory is evaluated for ``dof + r`` columns at once: the joints with zero junction
+    states and ``r`` unit responses (zero waypoints, one junction state set to 1). Its jerk at
+    quadrature nodes gives the Gram matrix ``G`` of those columns; joint j's least cost is
+    ``G_jj - g_j^T H^-1 g_j`` with ``H`` the responses' block and ``g_j`` their coupling to joint
+    j.
     """
 
     def __init__(self, times, positions, degree):
@@ -97,8 +99,9 @@ class JerkProblem:
     def solve_fixed(self, weights):
         """Least cost over junction states for fixed weights, in O(n) time and memory.
 
-        Builds the 5-B-5 trajectory of every column once (banded solves) and integrates its jerk with
-        Gauss-Legendre nodes per piece: exact for polynomial pieces, near-exact for rational ones.
+        Builds the 5-B-5 trajectory of every column once (banded solves) and integrates its jerk
+        with Gauss-Legendre nodes per piece: exact for polynomial pieces, near-exact for rational
+        ones.
 
         Returns
         -------
@@ -161,7 +164,9 @@ class JerkProblem:
         self._quadrature = np.concatenate([self._quadrature, self._nurbs_quadrature])
 
     def _nurbs(self, weights, bases, nu):
-        """Derivatives 0..nu of the NURBS columns at the points of ``bases``, with their weight tangents.
+        """Derivatives 0..nu of the NURBS columns at the points of ``bases``.
+
+        With their weight tangents.
 
         Returns
         -------
@@ -188,9 +193,10 @@ class JerkProblem:
         return values, tangents
 
     def _quintic_jerks(self, velocities, accelerations):
-        """Jerk of the two end quintics at their quadrature nodes, each shape (..., nodes, columns).
+        """Jerk of the two end quintics at their quadrature nodes.
 
-        Linear in the junction states, so the same call with zero positions gives the tangents.
+        Each shape (..., nodes, columns). Linear in the junction states, so the same call with zero
+        positions gives the tangents.
         """
         zeros = np.zeros_like(velocities[..., 0, :])
         t, q = self.times, self.columns_positions
@@ -226,8 +232,10 @@ class JerkProblem:
         return jerks
 
     def _jerk(self, weights, gradient):
-        """Jerk of every column at all quadrature nodes, shape (nodes, columns), its quadrature weights
-        (nodes,), and with ``gradient`` its tangents (weights, nodes, columns).
+        """Jerk of every column at all quadrature nodes, its quadrature weights and tangents.
+
+        The jerk has shape (nodes, columns), its quadrature weights (nodes,), and with ``gradient``
+        its tangents (weights, nodes, columns).
         """
         if not self.weight_count:
             jerks = self._quintic_jerks(self.junction_inputs[0], self.junction_inputs[1])
@@ -255,8 +263,8 @@ class JerkProblem:
         parameters : ndarray, shape (r, dof)
             The best junction parameters of each joint, in the order of ``self.parameters``.
         cost_gradient : ndarray, shape (weights,)
-            Only with ``gradient``: d cost / d w, by the envelope theorem (the parameters are optimal,
-            so only the explicit dependence on the weights counts).
+            Only with ``gradient``: d cost / d w, by the envelope theorem (the parameters are
+            optimal, so only the explicit dependence on the weights counts).
         """
         if self.weight_count and self._weight_map is None:
             self.prepare_weight_search()
@@ -286,7 +294,10 @@ class JerkProblem:
         return float(np.trace(gram[:dof, :dof]) + np.sum(coupling * parameters)), parameters
 
     def states(self, parameters):
-        """Junction (velocities, accelerations), each shape (2, dof), from the least-squares parameters."""
+        """Junction (velocities, accelerations) from the least-squares parameters.
+
+        Each shape (2, dof).
+        """
         states = np.zeros((2, 2, self.dof))  # (order - 1, end, joint)
         for k, (end, order) in enumerate(self.parameters):
             states[order - 1, end] = parameters[k]
@@ -314,9 +325,9 @@ def optimize_jerk(times, positions, degree, initial_weights=None, bounds=WEIGHT_
         None for n = 3 (no NURBS).
     junction_states : (velocities, accelerations), each ndarray shape (2, dof)
     report : dict
-        ``jerk_integral``, ``initial_jerk_integral`` (the best junction states at the initial weights),
-        ``weight_search`` (``'done'`` or why it was skipped), ``iterations``, ``evaluations``,
-        ``converged``.
+        ``jerk_integral``, ``initial_jerk_integral`` (the best junction states at the initial
+        weights), ``weight_search`` (``'done'`` or why it was skipped), ``iterations``,
+        ``evaluations``, ``converged``.
 
     Notes
     -----

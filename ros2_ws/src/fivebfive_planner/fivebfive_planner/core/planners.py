@@ -1,8 +1,9 @@
 """5-B-5 and the methods it is measured against: 3-5-3, the cubic B-spline and the min-jerk bound.
 
 Every planner takes waypoint ``times`` (s, shape (n,), or None to assign them from ``limits``) and
-``positions`` (rad, shape (n, dof)), and returns a :class:`Trajectory` that passes through every waypoint
-at its time. All are affine-invariant in time, so :func:`plan_within_limits` can slow them uniformly.
+``positions`` (rad, shape (n, dof)), and returns a :class:`Trajectory` that passes through every
+waypoint at its time. All are affine-invariant in time, so :func:`plan_within_limits` can slow them
+uniformly.
 """
 
 import numpy as np
@@ -42,7 +43,10 @@ def bessel_state(times, positions):
 
 
 def nurbs_weight_count(n, degree):
-    """Number of NURBS control points (and weights) 5-B-5 uses for ``n`` waypoints: ``n - 3 + degree``."""
+    """Number of NURBS control points (and weights) 5-B-5 uses for ``n`` waypoints.
+
+    ``n - 3 + degree``.
+    """
     return n - 3 + degree
 
 
@@ -66,33 +70,34 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=
     limits : Limits, optional
         When given, the result never exceeds them (see :func:`plan_within_limits`).
     optimize : {None, 'jerk'}
-        None: junction states from the Bessel rule, ``weights`` as given. ``'jerk'``: junction states
-        and weights (within 0.2..5, starting from ``weights``) that minimise ``∫||q'''||^2 dt``, see
-        :mod:`fivebfive_planner.core.optimize`. With ``degree=5`` this reaches the min-jerk bound.
+        None: junction states from the Bessel rule, ``weights`` as given. ``'jerk'``: junction
+        states and weights (within 0.2..5, starting from ``weights``) that minimise
+        ``∫||q'''||^2 dt``, see :mod:`fivebfive_planner.core.optimize`. With ``degree=5`` this
+        reaches the min-jerk bound.
 
     Returns
     -------
     Trajectory
-        ``info`` holds ``method='5b5'``, ``degree``, ``weights``, ``segment_times`` (t0, t1, t_{n-2},
-        t_{n-1}), ``junction_velocities`` and ``junction_accelerations`` (shape (2, dof), at t1 and
-        t_{n-2}), ``nurbs`` (the middle :class:`NurbsCurve`, None for n < 4) and, when optimised,
-        ``optimization`` (cost before and after, iterations).
+        ``info`` holds ``method='5b5'``, ``degree``, ``weights``, ``segment_times`` (t0, t1,
+        t_{n-2}, t_{n-1}), ``junction_velocities`` and ``junction_accelerations`` (shape (2, dof),
+        at t1 and t_{n-2}), ``nurbs`` (the middle :class:`NurbsCurve`, None for n < 4) and, when
+        optimised, ``optimization`` (cost before and after, iterations).
 
     Notes
     -----
     For n >= 4 (the paper's steps 1-5 of section 3.2):
 
     1. The NURBS (time is its parameter) interpolates waypoints 1..n-2. Its end derivatives are
-       those of the parabola through the waypoint and its two neighbours: the Bessel tangent, and for
-       degree 5 also the parabola's acceleration (a quintic NURBS needs both, see
+       those of the parabola through the waypoint and its two neighbours: the Bessel tangent, and
+       for degree 5 also the parabola's acceleration (a quintic NURBS needs both, see
        :func:`make_interp_nurbs`).
     2. The first quintic goes from rest at waypoint 0 to the NURBS's position, velocity and
        acceleration at t1; the last from the NURBS's state at t_{n-2} to rest at waypoint n-1.
 
     The result is C2 everywhere, at rest (zero velocity and acceleration) at both ends.
 
-    n = 3: the NURBS shrinks to the single inner waypoint, so two quintics meet there with the Bessel
-    velocity and parabola acceleration. n = 2: one rest-to-rest quintic.
+    n = 3: the NURBS shrinks to the single inner waypoint, so two quintics meet there with the
+    Bessel velocity and parabola acceleration. n = 2: one rest-to-rest quintic.
     """
     times, positions = check_waypoints(times, positions)
     if degree not in NURBS_DEGREES:
@@ -105,8 +110,8 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=
         expected = nurbs_weight_count(n, degree)
         if weights.shape[0] != expected:
             raise ValueError(
-                f"weights must have n - 3 + degree = {expected} entries for n={n}, degree={degree}, "
-                f"got {weights.shape[0]}"
+                f"weights must have n - 3 + degree = {expected} entries "
+                f"for n={n}, degree={degree}, got {weights.shape[0]}"
             )
         if np.any(weights <= 0):
             raise ValueError(f"weights must be > 0, got {weights.tolist()}")
@@ -134,8 +139,8 @@ def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
     degree : {3, 5}
     weights : ndarray, shape (n - 3 + degree,) or None
     junction_states : tuple of ndarray, optional
-        ``(velocities, accelerations)``, each shape (2, dof): the states at t1 and t_{n-2}, given to
-        the NURBS as end derivatives (accelerations only for degree 5). Default: Bessel rule.
+        ``(velocities, accelerations)``, each shape (2, dof): the states at t1 and t_{n-2}, given
+        to the NURBS as end derivatives (accelerations only for degree 5). Default: Bessel rule.
 
     Returns
     -------
@@ -227,12 +232,12 @@ def plan_353(times, positions, *, limits=None):
 
     Notes
     -----
-    A cubic from rest at waypoint 0 to waypoint 1, a cubic from waypoint n-2 to rest at waypoint n-1,
-    and quintics in between. For n = 4 this is the textbook 3-5-3 (14 conditions: positions, rest at
-    both ends, C2 at the two junctions). Each end cubic is fixed by its three rest conditions and its
-    far waypoint; its velocity and acceleration at the junction are then imposed on the quintic part.
-    For n > 4 the quintic pieces are joined with C4 continuity (the quintic spline with those end
-    states), which is the count that makes the system square.
+    A cubic from rest at waypoint 0 to waypoint 1, a cubic from waypoint n-2 to rest at waypoint
+    n-1, and quintics in between. For n = 4 this is the textbook 3-5-3 (14 conditions: positions,
+    rest at both ends, C2 at the two junctions). Each end cubic is fixed by its three rest
+    conditions and its far waypoint; its velocity and acceleration at the junction are then imposed
+    on the quintic part. For n > 4 the quintic pieces are joined with C4 continuity (the quintic
+    spline with those end states), which is the count that makes the system square.
     """
     times, positions = check_waypoints(times, positions, min_points=4)
     return plan_within_limits(
@@ -310,11 +315,11 @@ def plan_minjerk(times, positions, *, limits=None):
 
     Notes
     -----
-    Among all C2 functions through the waypoints at their times with zero velocity and acceleration at
-    both ends, ``∫ ||q'''||^2 dt`` is least for the quintic spline with knots at the waypoints and C4
-    continuity there (its Euler-Lagrange equation is q^(6) = 0 on each interval; the natural interior
-    conditions give C4). That is scipy's ``make_interp_spline(k=5)`` with first and second derivatives
-    zero at both ends.
+    Among all C2 functions through the waypoints at their times with zero velocity and acceleration
+    at both ends, ``∫ ||q'''||^2 dt`` is least for the quintic spline with knots at the waypoints
+    and C4 continuity there (its Euler-Lagrange equation is q^(6) = 0 on each interval; the natural
+    interior conditions give C4). That is scipy's ``make_interp_spline(k=5)`` with first and second
+    derivatives zero at both ends.
     """
     times, positions = check_waypoints(times, positions)
     rest = [(1, np.zeros(positions.shape[1])), (2, np.zeros(positions.shape[1]))]
@@ -333,10 +338,11 @@ def _spline_trajectory(spline, info=None):
 
 
 def _guarded(build, method, positions):
-    """``build`` that reports a failed solve, a non-finite result or a missed waypoint as PlanningError.
+    """``build`` that reports a failed solve, a non-finite result or a missed waypoint.
 
-    An ill-conditioned solve (waypoint times far closer than their spread) can return finite numbers
-    that no longer pass the waypoints; such a result is never returned.
+    Each is reported as PlanningError. An ill-conditioned solve (waypoint times far closer than
+    their spread) can return finite numbers that no longer pass the waypoints; such a result is
+    never returned.
     """
     tolerance = WAYPOINT_TOLERANCE * max(1.0, float(np.max(np.abs(positions))))
 
@@ -347,7 +353,8 @@ def _guarded(build, method, positions):
             raise PlanningError(
                 f"{method}: the interpolation system is singular ({error})"
             ) from error
-        # Finite coefficients mean finite values: a NURBS denominator with weights > 0 never vanishes.
+        # Finite coefficients mean finite values: a NURBS denominator with weights > 0 never
+        # vanishes.
         if not np.all(np.isfinite(trajectory.coefficients)):
             raise PlanningError(
                 f"{method}: the solve produced a non-finite trajectory (ill-conditioned times)"
@@ -356,8 +363,8 @@ def _guarded(build, method, positions):
         if np.max(miss) > tolerance:
             i, j = np.unravel_index(np.argmax(miss), miss.shape)
             raise PlanningError(
-                f"{method}: the solve misses waypoint {i} (joint {j}) by {miss[i, j]:.3g} rad, more than "
-                f"{tolerance:.3g} (ill-conditioned times)"
+                f"{method}: the solve misses waypoint {i} (joint {j}) by {miss[i, j]:.3g} rad, "
+                f"more than {tolerance:.3g} (ill-conditioned times)"
             )
         return trajectory
 

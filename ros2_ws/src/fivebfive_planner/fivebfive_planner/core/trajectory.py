@@ -1,4 +1,7 @@
-"""The one trajectory type every planner returns: immutable, piecewise (rational) polynomial in time."""
+"""The one trajectory type every planner returns.
+
+Immutable, piecewise (rational) polynomial in time.
+"""
 
 from math import factorial
 from types import MappingProxyType
@@ -54,11 +57,11 @@ def rational_derivatives(values, nu):
 class Trajectory:
     """An immutable joint trajectory ``q(t)`` on ``[start_time, end_time]``.
 
-    Every planner of the core returns one. It is piecewise polynomial, or piecewise rational (a NURBS
-    piece) in which case each piece is ``A(t) / w(t)`` with polynomial ``A`` and ``w``.
+    Every planner of the core returns one. It is piecewise polynomial, or piecewise rational
+    (a NURBS piece) in which case each piece is ``A(t) / w(t)`` with polynomial ``A`` and ``w``.
 
-    Use the factories :meth:`from_ppoly`, :meth:`from_spline` and :meth:`concatenate`; the constructor
-    takes an already checked :class:`scipy.interpolate.PPoly`.
+    Use the factories :meth:`from_ppoly`, :meth:`from_spline` and :meth:`concatenate`; the
+    constructor takes an already checked :class:`scipy.interpolate.PPoly`.
 
     Parameters
     ----------
@@ -70,8 +73,9 @@ class Trajectory:
 
     Notes
     -----
-    Outside ``[start_time, end_time]`` the trajectory holds its end state: the position at the nearer
-    end, with every derivative zero (as ruckig does; a robot at rest before and after the motion).
+    Outside ``[start_time, end_time]`` the trajectory holds its end state: the position at the
+    nearer end, with every derivative zero (as ruckig does; a robot at rest before and after the
+    motion).
     """
 
     def __init__(self, ppoly, rational=False, info=None):
@@ -114,7 +118,8 @@ class Trajectory:
             weight = finite_array('denominator coefficients', denominator.c)
             if weight.ndim != 2 or weight.shape[1] != coefficients.shape[1]:
                 raise ValueError(
-                    f"denominator coefficients must have shape (k, {coefficients.shape[1]}), got {weight.shape}"
+                    f"denominator coefficients must have shape (k, {coefficients.shape[1]}), "
+                    f"got {weight.shape}"
                 )
             if not np.array_equal(np.asarray(denominator.x), x):
                 raise ValueError("denominator and numerator must share their breakpoints")
@@ -140,7 +145,8 @@ class Trajectory:
             Denominator coefficients for a rational trajectory.
         info : mapping, optional
         """
-        # Repeated knots give zero-length intervals: they carry no motion, only confuse breakpoints.
+        # Repeated knots give zero-length intervals: they carry no motion, only confuse
+        # breakpoints.
         keep = np.diff(x) > 0
         x = np.append(x[:-1][keep], x[-1])
         coefficients = coefficients[:, keep]
@@ -177,7 +183,8 @@ class Trajectory:
                 )
             if abs(left.end_time - right.start_time) > 1e-12 * max(1.0, abs(left.end_time)):
                 raise ValueError(
-                    f"pieces[{i}] ends at {left.end_time} but pieces[{i + 1}] starts at {right.start_time}"
+                    f"pieces[{i}] ends at {left.end_time} "
+                    f"but pieces[{i + 1}] starts at {right.start_time}"
                 )
         rational = any(p._rational for p in pieces)
         order = max(p._ppoly.c.shape[0] for p in pieces)
@@ -314,7 +321,9 @@ class Trajectory:
         return times
 
     def one_sided(self, t, nu, side):
-        """Left or right limit of the ``nu``-th derivative at times ``t`` (for jumps at breakpoints).
+        """Left or right limit of the ``nu``-th derivative at times ``t``.
+
+        For jumps at breakpoints.
 
         Parameters
         ----------
@@ -393,8 +402,8 @@ def spline_to_ppoly(spline):
     Notes
     -----
     Taylor expansion at each interval's left end: the coefficient of ``(t - x_i)^j`` is
-    ``s^(j)(x_i) / j!``, the right-hand derivative (``BSpline`` evaluates a knot in the interval to its
-    right). Unlike ``PPoly.from_spline`` it accepts vector-valued splines.
+    ``s^(j)(x_i) / j!``, the right-hand derivative (``BSpline`` evaluates a knot in the interval to
+    its right). Unlike ``PPoly.from_spline`` it accepts vector-valued splines.
     """
     k = spline.k
     base = spline.t[k : len(spline.t) - k]
@@ -405,7 +414,10 @@ def spline_to_ppoly(spline):
 
 
 def _falling_factorials(order):
-    """``table[k][i]``: the factor d^k/dt^k brings to the i-th PPoly coefficient (power order-1-i)."""
+    """``table[k][i]``: the factor d^k/dt^k brings to the i-th PPoly coefficient.
+
+    That coefficient is of power order-1-i.
+    """
     powers = np.arange(order - 1, -1, -1)
     return [
         np.prod(powers[:, None] - np.arange(k)[None, :], axis=1).astype(float)
@@ -428,7 +440,10 @@ def _checked_order(nu):
 
 
 def _read_only(value):
-    """An ``info`` value as stored: arrays as read-only copies (the caller's array stays writable)."""
+    """An ``info`` value as stored: arrays as read-only copies.
+
+    The caller's array stays writable.
+    """
     if isinstance(value, np.ndarray) and value.flags.writeable:
         value = value.copy()
         value.setflags(write=False)
