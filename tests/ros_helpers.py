@@ -1,22 +1,6 @@
-"""Helpers for launch-free node tests.
+"""Helpers for launch-free node tests: the package's spin loop, and clean-up after a test."""
 
-Drive an executor until something happens, clean up after.
-"""
-
-import time
-
-
-def spin_until(executor, predicate, timeout, step=0.01):
-    """Spin ``executor`` once at a time until ``predicate()`` holds.
-
-    Fail after ``timeout`` seconds.
-    """
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return
-        executor.spin_once(timeout_sec=step)
-    raise AssertionError(f"condition not met within {timeout} s")
+from fivebfive_planner.spinning import WaitTimeout, spin_until  # noqa: F401 - the one wait loop
 
 
 class Closing:

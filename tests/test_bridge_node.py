@@ -16,7 +16,7 @@ import rclpy
 import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.core import Limits, plan_5b5
+from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.bridge_node import COMMAND_QOS, SimBridgeNode, measure_real_time_factor
@@ -35,7 +35,7 @@ NAMES = list(YOUBOT.joint_names)
 TAUGHT = load_waypoints(default_waypoints_path())
 HOME = TAUGHT.positions[0]
 ABOVE_PICK, PICK = TAUGHT.positions[1], TAUGHT.positions[2]
-LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
+LIMITS = YOUBOT.limits
 RMS_GOAL, FINAL_GOAL = 0.005, 0.002
 DEADLINE = 20.0  # s of wall time to wait for any expected message
 
@@ -619,7 +619,7 @@ def request_until_the_bridge_hears(executor, waypoints, bridge_statuses, attempt
         try:
             spin_until(executor, bridge_statuses, timeout=5.0)
             return
-        except AssertionError:
+        except ros_helpers.WaitTimeout:
             continue
     raise AssertionError(f"the bridge heard no planned trajectory after {attempts} requests")
 
@@ -706,7 +706,7 @@ def test_planner_and_bridge_as_separate_processes(ros_context):
             executor,
             lambda: np.allclose(states[-1].position, TAUGHT.positions[-1], atol=FINAL_GOAL),
         )
-    except AssertionError as error:
+    except (AssertionError, ros_helpers.WaitTimeout) as error:
         outputs = []
         for process in processes:
             process.kill()

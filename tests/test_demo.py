@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fivebfive_planner.core import Limits
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge import demo
@@ -277,7 +276,7 @@ def test_common_times_stretch_every_method_to_the_slowest():
     times, needed = demo.common_times(fast, methods)
     assert needed['353'] == max(needed.values()) > 1
     np.testing.assert_allclose(times, fast.times * needed['353'], rtol=1e-5)
-    limits = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
+    limits = YOUBOT.limits
     for method in methods:
         usage = limits.usage(method.plan(times, taught.positions, limits=None))
         assert max(np.max(fraction) for fraction in usage) <= 1 + 1e-9

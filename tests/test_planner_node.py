@@ -606,7 +606,7 @@ def test_planner_node_console_script_plans_over_dds(ros_context):
         spin_until(executor, connected, timeout=20.0)
         publisher.publish(waypoints_msg())
         spin_until(executor, lambda: trajectories and diagnostics)
-    except AssertionError as error:
+    except (AssertionError, ros_helpers.WaitTimeout) as error:
         process.kill()
         raise AssertionError(
             f"{error}; planner_node printed:\n{process.communicate()[0]}"

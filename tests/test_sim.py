@@ -5,7 +5,7 @@ Quintic Hermite follower, computed-torque tracking, idle hold, rejections.
 
 import numpy as np
 import pytest
-from fivebfive_planner.core import Limits, plan_5b5
+from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.sim import (
@@ -30,7 +30,7 @@ WAYPOINTS = np.array(
         YOUBOT.candle_positions + [0.3, -0.3, 0.4, -0.2, 0.1],
     ]
 )
-LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
+LIMITS = YOUBOT.limits
 SAMPLE_PERIOD = 0.01
 # Accuracy goals of issue 5.
 RMS_GOAL = 0.005

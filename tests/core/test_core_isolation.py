@@ -213,3 +213,73 @@ def test_the_static_check_accepts_what_the_core_may_import():
         from fivebfive_planner.core.nurbs import NurbsCurve
     """)
     assert forbidden_imports(source, {'nurbs', 'trajectory'}) == []
+
+
+# -- the core's import graph runs one way ---------------------------------------------------------
+def sibling_imports(source, siblings):
+    """The core modules ``source`` imports, deferred (in-function) imports included, as a set."""
+    imported = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom) and node.level == 1:
+            if node.module:
+                imported.add(node.module.partition('.')[0])
+            else:
+                imported.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and (node.module or '').startswith(
+            'fivebfive_planner.core.'
+        ):
+            imported.add(node.module.split('.')[2])
+        elif isinstance(node, ast.Import):
+            imported.update(
+                alias.name.split('.')[2]
+                for alias in node.names
+                if alias.name.startswith('fivebfive_planner.core.')
+            )
+    return imported & siblings
+
+
+def import_cycle(graph):
+    """One cycle of ``graph`` (module -> imported modules) as a list of names, or None."""
+    state = {}
+
+    def visit(module, path):
+        state[module] = 'open'
+        for imported in sorted(graph.get(module, ())):
+            if state.get(imported) == 'open':
+                return path[path.index(imported) :] + [imported]
+            if imported not in state:
+                found = visit(imported, path + [imported])
+                if found:
+                    return found
+        state[module] = 'done'
+        return None
+
+    for module in sorted(graph):
+        if module not in state:
+            found = visit(module, [module])
+            if found:
+                return found
+    return None
+
+
+def test_the_core_import_graph_has_no_cycle_even_through_deferred_imports():
+    siblings = sibling_names()
+    graph = {
+        path.stem: sibling_imports(path.read_text(encoding='utf-8'), siblings) - {path.stem}
+        for path in CORE.glob('*.py')
+        if path.stem != '__init__'
+    }
+    assert graph['planners'] >= {'fivebfive', 'optimize'}
+    assert import_cycle(graph) is None
+
+
+def test_the_cycle_check_finds_a_deferred_import_cycle():
+    siblings = {'planners', 'optimize', 'nurbs'}
+    graph = {
+        'planners': sibling_imports('from .optimize import optimize_jerk', siblings),
+        'optimize': sibling_imports(
+            'def solve():\n    from .planners import build_5b5\n', siblings
+        ),
+        'nurbs': set(),
+    }
+    assert import_cycle(graph) == ['optimize', 'planners', 'optimize']

@@ -6,13 +6,13 @@ Still 5-B-5, never worse than the default, at the bound for degree 5.
 import numpy as np
 import pytest
 from fivebfive_planner.core import Limits, metrics, plan_5b5, plan_minjerk
+from fivebfive_planner.core.fivebfive import build_5b5
 from fivebfive_planner.core.optimize import (
     WEIGHT_BOUNDS,
     WEIGHT_SEARCH_MAX_WAYPOINTS,
     JerkProblem,
     optimize_jerk,
 )
-from fivebfive_planner.core.planners import build_5b5
 
 
 def random_problem(rng, n, dof=5):

@@ -15,8 +15,8 @@ from fivebfive_planner.core import (
     plan_minjerk,
     quintic_segment,
 )
+from fivebfive_planner.core.fivebfive import bessel_state
 from fivebfive_planner.core.metrics import jerk_squared_integral
-from fivebfive_planner.core.planners import bessel_state
 from hypothesis import given, settings
 from scipy.interpolate import CubicSpline
 from waypoint_sets import (

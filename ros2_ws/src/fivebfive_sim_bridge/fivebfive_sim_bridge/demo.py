@@ -41,7 +41,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.cdr import split_seconds
 from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg
 from fivebfive_planner.core import (
-    Limits,
     PlanningError,
     metrics,
     plan_5b5,
@@ -71,7 +70,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from . import plots
 
 # The youBot's default limits: the planner node's defaults too, so both plan the same trajectories.
-LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
+LIMITS = YOUBOT.limits
 # Stretch a hair beyond the exact factor, so rounding (e.g. times sent as nanoseconds) stays within
 # limits.
 TIME_SCALE_MARGIN = 1e-6

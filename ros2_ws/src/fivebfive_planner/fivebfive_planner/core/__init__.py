@@ -8,7 +8,7 @@ from .errors import PlanningError
 from .limits import Limits, LimitUsage
 from .metrics import Metrics, metrics
 from .nurbs import NurbsCurve, make_interp_nurbs
-from .planners import plan_5b5, plan_353, plan_bspline, plan_minjerk
+from .planners import METHODS, plan, plan_5b5, plan_353, plan_bspline, plan_minjerk
 from .quintic import quintic_segment
 from .trajectory import Samples, Trajectory
 
@@ -16,6 +16,8 @@ __all__ = [
     'NurbsCurve',
     'make_interp_nurbs',
     'quintic_segment',
+    'plan',
+    'METHODS',
     'plan_5b5',
     'plan_353',
     'plan_bspline',

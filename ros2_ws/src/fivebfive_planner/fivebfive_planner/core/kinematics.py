@@ -86,6 +86,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ._checks import finite_array
+from .limits import Limits
 
 DOF = 5
 JOINT_NAMES = tuple(f'arm_joint_{i}' for i in range(1, DOF + 1))
@@ -344,6 +345,11 @@ class YoubotModel:
             ]
         )
     )
+
+    @property
+    def limits(self):
+        """Limits: every kinematic limit of the arm in one object (the planner node's defaults)."""
+        return Limits(self.max_velocity, self.max_acceleration, self.max_jerk)
 
     def __post_init__(self):
         for item in fields(self):

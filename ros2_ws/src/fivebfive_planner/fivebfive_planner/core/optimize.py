@@ -39,6 +39,7 @@ from scipy.interpolate import BSpline
 from scipy.optimize import minimize
 
 from .errors import PlanningError
+from .fivebfive import build_5b5
 from .nurbs import make_interp_nurbs
 from .quintic import quintic_coefficients
 
@@ -108,9 +109,6 @@ class JerkProblem:
         cost : float
         parameters : ndarray, shape (r, dof)
         """
-        # Imported here: planners imports this module for plan_5b5(optimize='jerk').
-        from .planners import build_5b5
-
         trajectory = build_5b5(
             self.times,
             self.columns_positions,

@@ -12,45 +12,15 @@ from scipy.interpolate import PPoly, make_interp_spline
 from ._checks import finite_array
 from ._checks import waypoints as check_waypoints
 from .errors import PlanningError
+from .fivebfive import build_5b5, nurbs_weight_count
 from .limits import plan_within_limits
-from .nurbs import make_interp_nurbs
 from .optimize import optimize_jerk
-from .quintic import quintic_coefficients, quintic_segment
 from .trajectory import Trajectory, spline_to_ppoly
 
 NURBS_DEGREES = (3, 5)
+OPTIMIZE_MODES = (None, 'jerk')
 # Largest accepted waypoint miss of a solve, relative to max(1, largest |position|).
 WAYPOINT_TOLERANCE = 1e-9
-
-
-def bessel_state(times, positions):
-    """Velocity and acceleration at the middle of three waypoints, from the parabola through them.
-
-    Parameters
-    ----------
-    times : ndarray, shape (3,)
-    positions : ndarray, shape (3, dof)
-
-    Returns
-    -------
-    velocity, acceleration : ndarray, shape (dof,)
-        The Bessel tangent ``(h1 d0 + h0 d1) / (h0 + h1)`` and ``2 (d1 - d0) / (h0 + h1)``, with
-        ``h`` the interval lengths and ``d`` the chord slopes.
-    """
-    h0, h1 = np.diff(times)
-    d0, d1 = np.diff(positions, axis=0) / np.array([[h0], [h1]])
-    return (h1 * d0 + h0 * d1) / (h0 + h1), 2 * (d1 - d0) / (h0 + h1)
-
-
-def nurbs_weight_count(n, degree):
-    """Number of NURBS control points (and weights) 5-B-5 uses for ``n`` waypoints.
-
-    ``n - 3 + degree``.
-    """
-    return n - 3 + degree
-
-
-OPTIMIZE_MODES = (None, 'jerk')
 
 
 def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=None):
@@ -127,91 +97,6 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=
         )
 
     return plan_within_limits(_guarded(build, '5b5', positions), times, positions, limits)
-
-
-def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
-    """5-B-5 on validated input, optionally with chosen junction states (no checks: internal).
-
-    Parameters
-    ----------
-    times : ndarray, shape (n,)
-    positions : ndarray, shape (n, dof)
-    degree : {3, 5}
-    weights : ndarray, shape (n - 3 + degree,) or None
-    junction_states : tuple of ndarray, optional
-        ``(velocities, accelerations)``, each shape (2, dof): the states at t1 and t_{n-2}, given
-        to the NURBS as end derivatives (accelerations only for degree 5). Default: Bessel rule.
-
-    Returns
-    -------
-    Trajectory
-    """
-    n = positions.shape[0]
-    info = {'method': '5b5', 'degree': degree, 'segment_times': np.unique(times[[0, 1, -2, -1]])}
-    if n == 2:
-        zeros = np.zeros_like(positions[0])
-        rest = quintic_segment(
-            positions[0], zeros, zeros, positions[1], zeros, zeros, times[1] - times[0]
-        )
-        return rest.shifted(times[0]).with_info(
-            **info, weights=None, nurbs=None, junction_velocities=None, junction_accelerations=None
-        )
-    if junction_states is None:
-        first = bessel_state(times[:3], positions[:3])
-        last = bessel_state(times[-3:], positions[-3:])
-        junction_states = (np.stack([first[0], last[0]]), np.stack([first[1], last[1]]))
-    velocities, accelerations = junction_states
-    if n == 3:
-        nurbs = None
-    else:
-        orders = 1 if degree == 3 else 2
-        end_derivatives = np.stack([velocities, accelerations], axis=1)[:, :orders]  # (2, r, dof)
-        nurbs = make_interp_nurbs(
-            times[1:-1],
-            positions[1:-1],
-            degree=degree,
-            weights=weights,
-            end_derivatives=end_derivatives,
-        )
-        ends = times[[1, -2]]
-        velocities, accelerations = nurbs(ends, 1), nurbs(ends, 2)
-    zeros = np.zeros_like(positions[0])
-    first = Trajectory(
-        PPoly.construct_fast(
-            quintic_coefficients(
-                positions[0],
-                zeros,
-                zeros,
-                positions[1],
-                velocities[0],
-                accelerations[0],
-                times[1] - times[0],
-            ),
-            times[:2],
-        )
-    )
-    last = Trajectory(
-        PPoly.construct_fast(
-            quintic_coefficients(
-                positions[-2],
-                velocities[1],
-                accelerations[1],
-                positions[-1],
-                zeros,
-                zeros,
-                times[-1] - times[-2],
-            ),
-            times[-2:],
-        )
-    )
-    middle = [] if nurbs is None else [nurbs.to_trajectory()]
-    info.update(
-        weights=None if nurbs is None else nurbs.weights,
-        nurbs=nurbs,
-        junction_velocities=velocities,
-        junction_accelerations=accelerations,
-    )
-    return Trajectory.concatenate([first, *middle, last], info=info)
 
 
 def plan_353(times, positions, *, limits=None):
@@ -329,6 +214,51 @@ def plan_minjerk(times, positions, *, limits=None):
         return _spline_trajectory(spline, {'method': 'minjerk'})
 
     return plan_within_limits(_guarded(build, 'minjerk', positions), times, positions, limits)
+
+
+# The planners by method name (what the node's ``method`` parameter and the demo choose from), and
+# the keyword options each accepts besides ``limits``.
+METHODS = {
+    '5b5': plan_5b5,
+    '353': plan_353,
+    'bspline': plan_bspline,
+    'minjerk': plan_minjerk,
+}
+METHOD_OPTIONS = {
+    '5b5': ('degree', 'weights', 'optimize'),
+    '353': (),
+    'bspline': (),
+    'minjerk': (),
+}
+
+
+def plan(method, times, positions, *, limits=None, **options):
+    """Plan with the planner registered as ``method``: one entry point for nodes and the demo.
+
+    Parameters
+    ----------
+    method : str
+        A key of :data:`METHODS`: ``'5b5'``, ``'353'``, ``'bspline'`` or ``'minjerk'``.
+    times : array_like, shape (n,), or None
+    positions : array_like, shape (n, dof)
+    limits : Limits, optional
+    **options
+        The method's own options (:data:`METHOD_OPTIONS`), e.g. ``degree`` and ``optimize`` of
+        :func:`plan_5b5`.
+
+    Returns
+    -------
+    Trajectory
+    """
+    if method not in METHODS:
+        raise ValueError(f"method must be one of {list(METHODS)}, got {method!r}")
+    unknown = sorted(set(options) - set(METHOD_OPTIONS[method]))
+    if unknown:
+        raise ValueError(
+            f"method {method!r} has no option {unknown[0]!r} "
+            f"(its options: {list(METHOD_OPTIONS[method])})"
+        )
+    return METHODS[method](times, positions, limits=limits, **options)
 
 
 def _spline_trajectory(spline, info=None):
