@@ -28,7 +28,8 @@ from fivebfive_planner.conversions import (
 )
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_node import COMMAND_QOS, PlannerNode
+from fivebfive_planner.planner_node import PlannerNode
+from fivebfive_planner.qos import COMMAND_QOS
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter

@@ -30,9 +30,9 @@ REPOSITORY = BENCH_DIR.parent
 if str(BENCH_DIR) not in sys.path:
     sys.path.insert(0, str(BENCH_DIR))
 
+import bench_bridge  # noqa: E402
 import bench_node  # noqa: E402
 import core_bench  # noqa: E402
-from fivebfive_sim_bridge import bridge_node, sim  # noqa: E402
 
 SIZES = {
     'full': {
@@ -159,8 +159,8 @@ def sim_bridge_benchmark(quick):
     time); ``simulator_only`` the simulator stepped without ROS.
     """
     size = SIZES['quick' if quick else 'full']
-    node = _real_time_factor(bridge_node.measure_real_time_factor, size)
-    simulator = _real_time_factor(sim.measure_real_time_factor, size)
+    node = _real_time_factor(bench_bridge.node_real_time_factor, size)
+    simulator = _real_time_factor(bench_bridge.simulator_real_time_factor, size)
     result = {
         'call': node[0],
         'real_time_factor': node[1],

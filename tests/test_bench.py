@@ -9,7 +9,9 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
+from fivebfive_planner.core.kinematics import YOUBOT
 
 BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
 
@@ -130,3 +132,25 @@ def test_node_and_bridge_benchmarks_report_figures(quick_results):
     assert results['planner_node']
     assert results['sim_bridge']['real_time_factor']['median'] > 0
     assert results['sim_bridge']['simulator_only']['real_time_factor']['median'] > 0
+
+
+@pytest.mark.parametrize('seconds', [0.2, 5.0, 30.0])
+def test_benchmark_motion_is_smooth_at_rest_and_within_limits(seconds):
+    benchmark_motion = load_run_bench().bench_bridge.benchmark_motion
+    times, positions, velocities, accelerations = benchmark_motion(seconds)
+    assert times[0] == 0.0 and times[-1] == seconds
+    for values in (velocities, accelerations):
+        np.testing.assert_allclose(values[[0, -1]], 0.0, atol=1e-12)
+    np.testing.assert_allclose(
+        positions[[0, -1]], np.tile(YOUBOT.candle_positions, (2, 1)), atol=1e-12
+    )
+    # Central differences on a fine grid: a wrong derivative would be off by its own size.
+    fine_times, *fine = benchmark_motion(seconds, period=seconds / 2000)
+    for values, derivative in zip(fine[:2], fine[1:]):
+        np.testing.assert_allclose(
+            np.gradient(values, fine_times, axis=0)[1:-1],
+            derivative[1:-1],
+            atol=1e-3 * np.abs(derivative).max(),
+        )
+    assert np.all(np.abs(velocities) <= YOUBOT.max_velocity)
+    assert np.all((positions >= YOUBOT.position_lower) & (positions <= YOUBOT.position_upper))

@@ -18,8 +18,9 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_planner.qos import COMMAND_QOS
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
-from fivebfive_sim_bridge.bridge_node import COMMAND_QOS, SimBridgeNode, measure_real_time_factor
+from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
 from geometry_msgs.msg import PointStamped
 from motions import rest_to_rest
@@ -596,11 +597,6 @@ def test_invalid_overrides_are_refused(ros_context, overrides, match):
 def test_out_of_range_override_is_refused(ros_context):
     with pytest.raises(ParameterException):
         SimBridgeNode(context=ros_context, parameter_overrides=[Parameter('time_step', value=1.0)])
-
-
-def test_measure_real_time_factor_of_the_node(ros_context):
-    factor = measure_real_time_factor(sim_duration=0.5, domain_id=ros_context.get_domain_id())
-    assert np.isfinite(factor) and factor > 0
 
 
 def waypoints_msg():

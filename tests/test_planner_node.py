@@ -17,10 +17,11 @@ import rclpy
 import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner import planner_node
 from fivebfive_planner.conversions import seconds
+from fivebfive_planner.core import planners
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_node import COMMAND_QOS, PlannerNode
+from fivebfive_planner.planner_node import PlannerNode
+from fivebfive_planner.qos import COMMAND_QOS
 from rclpy.duration import Duration as RosDuration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
@@ -543,7 +544,7 @@ def test_an_internal_error_is_reported_and_the_node_keeps_serving(harness_factor
     def broken_planner(times, positions, *, limits=None):
         raise ZeroDivisionError("a bug in a planner")
 
-    monkeypatch.setitem(planner_node.PLANNERS, 'bspline', broken_planner)
+    monkeypatch.setitem(planners.METHODS, 'bspline', broken_planner)
     harness = harness_factory(overrides={'method': 'bspline'})
     status, trajectory = harness.request(waypoints_msg())
     assert status.level == DiagnosticStatus.ERROR and trajectory is None

@@ -6,16 +6,13 @@ Quintic Hermite follower, computed-torque tracking, idle hold, rejections.
 import numpy as np
 import pytest
 from fivebfive_planner.core import plan_5b5
+from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.sim import (
     BLEND_TIME,
-    HermiteTrajectory,
     YoubotSim,
-    _extreme_times,
-    benchmark_motion,
     default_urdf_path,
-    measure_real_time_factor,
 )
 from motions import rest_to_rest
 
@@ -53,89 +50,6 @@ def default_plan_samples():
     """The 5-B-5 plan of the project's default youBot waypoint set (the demo's pick-and-place)."""
     taught = load_waypoints(default_waypoints_path())
     return planned_samples(taught.times, taught.positions), taught.positions
-
-
-# --- quintic Hermite interpolation ---
-
-
-def test_hermite_matches_every_sample_from_both_sides(rng):
-    times = np.cumsum(rng.uniform(0.05, 0.3, 8))
-    samples = [rng.normal(size=(8, 3)) for _ in range(3)]
-    trajectory = HermiteTrajectory.from_samples(times, *samples)
-    # From the right: each interval starts at its sample.
-    for got, expected in zip(trajectory(times), samples):
-        np.testing.assert_allclose(got, expected, atol=1e-12)
-    # From the left: each interval's polynomial ends at the next sample.
-    for nu, expected in enumerate(samples):
-        np.testing.assert_allclose(
-            trajectory.trajectory.one_sided(times[1:], nu, 'left'), expected[1:], atol=1e-9
-        )
-
-
-def test_hermite_reproduces_a_quintic_exactly(rng):
-    coefficients = rng.normal(size=(6, 2))
-    poly = [np.polynomial.Polynomial(coefficients[:, j]) for j in range(2)]
-
-    def derivative(t, nu):
-        return np.stack([p.deriv(nu)(t) if nu else p(t) for p in poly], axis=-1)
-
-    times = np.array([0.0, 0.4, 1.1, 1.5])
-    trajectory = HermiteTrajectory.from_samples(
-        times, derivative(times, 0), derivative(times, 1), derivative(times, 2)
-    )
-    query = np.linspace(0, 1.5, 101)
-    state = trajectory(query)
-    for nu, values in enumerate(state):
-        np.testing.assert_allclose(values, derivative(query, nu), atol=1e-9)
-
-
-def test_hermite_velocity_and_acceleration_are_its_derivatives(rng):
-    times = np.array([0.0, 0.3, 0.8])
-    trajectory = HermiteTrajectory.from_samples(
-        times, *(rng.normal(size=(3, 2)) for _ in range(3))
-    )
-    t, h = np.linspace(0.01, 0.79, 40), 1e-6
-    state = trajectory(t)
-    np.testing.assert_allclose(
-        (trajectory(t + h).positions - trajectory(t - h).positions) / (2 * h),
-        state.velocities,
-        atol=1e-5,
-    )
-    np.testing.assert_allclose(
-        (trajectory(t + h).velocities - trajectory(t - h).velocities) / (2 * h),
-        state.accelerations,
-        atol=1e-4,
-    )
-
-
-def test_hermite_holds_the_final_position_at_rest():
-    trajectory = HermiteTrajectory.from_samples(
-        [0.0, 1.0], [[0.0], [2.0]], [[0.0], [0.5]], [[0.0], [1.0]]
-    )
-    state = trajectory(5.0)
-    assert state.positions.tolist() == [2.0] and state.velocities.tolist() == [0.0]
-    assert state.accelerations.tolist() == [0.0]
-
-
-@pytest.mark.parametrize(
-    'times, match',
-    [
-        ([0.0], r'at least 2 samples, got 1'),
-        ([0.0, 0.0], r'strictly increasing, got times\[0\]=0.0 and times\[1\]=0.0'),
-        ([0.0, np.nan], r'times must be finite, got nan at index \(1,\)'),
-    ],
-)
-def test_hermite_rejects_bad_times(times, match):
-    values = np.zeros((len(times), 2))
-    with pytest.raises(ValueError, match=match):
-        HermiteTrajectory.from_samples(times, values, values, values)
-
-
-def test_hermite_rejects_mismatched_samples():
-    with pytest.raises(ValueError, match=r'velocities has shape \(3, 2\), expected \(2, dof\)'):
-        HermiteTrajectory.from_samples(
-            [0, 1], np.zeros((2, 2)), np.zeros((3, 2)), np.zeros((2, 2))
-        )
 
 
 # --- the simulated arm ---
@@ -218,14 +132,14 @@ def test_preemption_by_a_continuous_trajectory(sim):
     current = sim.commanded_state()
     # The replacement starts exactly where the running command is, moving, and ends at rest.
     goal = WAYPOINTS[2]
-    bridge = HermiteTrajectory.from_samples(
+    bridge = make_hermite(
         [0.0, 2.0],
         [current.positions, goal],
         [current.velocities, np.zeros(5)],
         [current.accelerations, np.zeros(5)],
     )
     new_times = np.arange(0.0, 2.0 + 1e-9, SAMPLE_PERIOD)
-    sim.follow(new_times, *bridge(new_times))
+    sim.follow(new_times, *bridge.state(new_times))
     (preempted,) = sim.take_reports()
     assert not preempted.completed and preempted.duration == pytest.approx(1.2)
     assert np.all(preempted.rms_error < RMS_GOAL)
@@ -241,25 +155,25 @@ def test_a_later_start_waits_and_is_checked_against_the_state_commanded_then(sim
     sim.follow(times, *states)
     sim.run(0.5)
     start = 1.2
-    running = HermiteTrajectory.from_samples(times, *states)
-    then, now = running(start), sim.commanded_state()
+    running = make_hermite(times, *states)
+    then, now = running.state(start), sim.commanded_state()
     new_times = np.arange(0.0, 2.0 + 1e-9, SAMPLE_PERIOD)
     rest = np.zeros(5)
-    from_now = HermiteTrajectory.from_samples(
+    from_now = make_hermite(
         [0.0, 2.0],
         [now.positions, WAYPOINTS[2]],
         [now.velocities, rest],
         [now.accelerations, rest],
     )
     with pytest.raises(ValueError, match="away from the commanded state"):
-        sim.follow(new_times, *from_now(new_times), start_time=start)
-    from_then = HermiteTrajectory.from_samples(
+        sim.follow(new_times, *from_now.state(new_times), start_time=start)
+    from_then = make_hermite(
         [0.0, 2.0],
         [then.positions, WAYPOINTS[2]],
         [then.velocities, rest],
         [then.accelerations, rest],
     )
-    sim.follow(new_times, *from_then(new_times), start_time=start)
+    sim.follow(new_times, *from_then.state(new_times), start_time=start)
     assert sim.pending_start_time == pytest.approx(start)
     sim.run(start - 0.5)
     # Until its start the running trajectory carries on; the new one takes over with the next step.
@@ -269,7 +183,7 @@ def test_a_later_start_waits_and_is_checked_against_the_state_commanded_then(sim
     (preempted,) = sim.take_reports()
     assert not preempted.completed and preempted.duration == pytest.approx(start)
     assert np.isnan(sim.pending_start_time)
-    np.testing.assert_allclose(sim.commanded_state().positions, from_then(sim.time_step).positions)
+    np.testing.assert_allclose(sim.commanded_state().positions, from_then(sim.time_step))
     sim.run(2.5)
     (finished,) = sim.take_reports()
     assert finished.completed and finished.duration == pytest.approx(2.0, abs=2 * sim.time_step)
@@ -312,7 +226,7 @@ def test_small_start_offset_is_blended_out_without_a_jump(sim):
     sim.run(BLEND_TIME + sim.time_step)
     np.testing.assert_allclose(
         sim.commanded_state().positions,
-        HermiteTrajectory.from_samples(times, *states)(sim.time).positions,
+        make_hermite(times, *states).state(sim.time).positions,
         atol=1e-12,
     )
 
@@ -528,66 +442,3 @@ def test_simulations_in_one_process_are_independent():
         assert still.time == 0.0
         np.testing.assert_allclose(still.joint_states().positions, WAYPOINTS[1])
         np.testing.assert_allclose(moving.joint_states().positions, WAYPOINTS[2], atol=FINAL_GOAL)
-
-
-@pytest.mark.parametrize('seconds', [0.2, 5.0, 30.0])
-def test_benchmark_motion_is_smooth_at_rest_and_within_limits(seconds):
-    times, positions, velocities, accelerations = benchmark_motion(seconds)
-    assert times[0] == 0.0 and times[-1] == seconds
-    for values in (velocities, accelerations):
-        np.testing.assert_allclose(values[[0, -1]], 0.0, atol=1e-12)
-    np.testing.assert_allclose(
-        positions[[0, -1]], np.tile(YOUBOT.candle_positions, (2, 1)), atol=1e-12
-    )
-    # Central differences on a fine grid: a wrong derivative would be off by its own size.
-    fine_times, *fine = benchmark_motion(seconds, period=seconds / 2000)
-    for values, derivative in zip(fine[:2], fine[1:]):
-        np.testing.assert_allclose(
-            np.gradient(values, fine_times, axis=0)[1:-1],
-            derivative[1:-1],
-            atol=1e-3 * np.abs(derivative).max(),
-        )
-    assert np.all(np.abs(velocities) <= YOUBOT.max_velocity)
-    assert np.all((positions >= YOUBOT.position_lower) & (positions <= YOUBOT.position_upper))
-
-
-def test_measure_real_time_factor_reports_a_positive_ratio():
-    factor = measure_real_time_factor(sim_duration=0.2)
-    assert np.isfinite(factor) and factor > 0
-
-
-@pytest.mark.parametrize('margin', [0.0, 0.5])
-def test_extreme_times_hold_every_peak_of_the_interpolant(rng, margin):
-    # Random samples: the peaks lie between them. With bounds at (or inside) the samples' own
-    # range, pieces are searched for roots; the dense grid must find nothing beyond the values at
-    # the times.
-    times = np.cumsum(rng.uniform(0.05, 0.5, 30))
-    command = HermiteTrajectory.from_samples(times, *(rng.normal(size=(30, 5)) for _ in range(3)))
-    for curve in (command.ppoly, command.ppoly.derivative()):
-        dense = curve(np.linspace(times[0], times[-1], 200_001))
-        middle = (dense.max(axis=0) + dense.min(axis=0)) / 2
-        half = (dense.max(axis=0) - dense.min(axis=0)) / 2 * (1 - margin)
-        found = curve(_extreme_times(curve, middle - half, middle + half))
-        assert np.all(found.max(axis=0) >= dense.max(axis=0) - 1e-12)
-        assert np.all(found.min(axis=0) <= dense.min(axis=0) + 1e-12)
-
-
-def test_extreme_times_search_only_pieces_that_may_leave_the_bounds():
-    times = np.linspace(0.0, 1.0, 11)
-    positions, velocities = np.zeros((11, 1)), np.zeros((11, 1))
-    positions[5], velocities[5] = (
-        0.5,
-        1.0,
-    )  # still rising at t = 0.5: the peak is inside (0.5, 0.6)
-    command = HermiteTrajectory.from_samples(times, positions, velocities, np.zeros((11, 1)))
-    dense = np.linspace(0.0, 1.0, 100_001)
-    peak = command.ppoly(dense).max()
-    extra = np.setdiff1d(_extreme_times(command.ppoly, np.array([-0.4]), np.array([0.4])), times)
-    assert extra.size == 1 and 0.5 < extra[0] < 0.6
-    # The root is the true peak: the 10 us grid can only come close from below.
-    assert peak > 0.5 and peak <= command.ppoly(extra)[0, 0] <= peak + 1e-8
-    # Far enough above the peak, no piece's Bernstein hull reaches the bound: the breakpoints
-    # suffice.
-    np.testing.assert_array_equal(
-        _extreme_times(command.ppoly, np.array([-2 * peak]), np.array([2 * peak])), times
-    )

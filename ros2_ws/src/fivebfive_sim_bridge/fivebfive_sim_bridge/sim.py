@@ -5,8 +5,9 @@ run in one process), loads the project's URDF with a fixed base, gravity on and 
 and runs a joint-space controller at every step.
 
 Trajectory input is sample based -- ``times`` (m,) and positions, velocities, accelerations (m, 5)
--- and interpolated between samples by quintic Hermite polynomials (:class:`HermiteTrajectory`), so
-the command matches every sample's position, velocity and acceleration and is C2 in between.
+-- and interpolated between samples by the core's quintic Hermite interpolant
+(:func:`~fivebfive_planner.core.hermite.make_hermite`), so the command matches every sample's
+position, velocity and acceleration and is C2 in between.
 
 Controller
 ----------
@@ -56,19 +57,18 @@ Semantics
 """
 
 import math
-import time as _time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import pybullet
-from fivebfive_planner.core import Trajectory
-from fivebfive_planner.core._checks import finite_array, strictly_increasing
+from fivebfive_planner.core import State
+from fivebfive_planner.core.extremes import extreme_times
+from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.core.quintic import quintic_coefficients
+from fivebfive_planner.core.validation import finite_array
 from pybullet_utils.bullet_client import BulletClient
-from scipy.interpolate import PPoly
 
 PACKAGE_NAME = 'fivebfive_sim_bridge'
 URDF_NAME = 'youbot_arm.urdf'
@@ -123,146 +123,6 @@ def default_urdf_path():
     if not installed.is_file():
         raise FileNotFoundError(f"{URDF_NAME} is neither at {source} nor at {installed}")
     return installed
-
-
-def _bernstein_matrix(degree):
-    """Power-basis coefficients on [0, 1] to Bernstein ones.
-
-    ``B[i, j] = C(i, j) / C(degree, j)``.
-    """
-    return np.array(
-        [
-            [math.comb(i, j) / math.comb(degree, j) if j <= i else 0.0 for j in range(degree + 1)]
-            for i in range(degree + 1)
-        ]
-    )
-
-
-def _extreme_times(curve, lower, upper):
-    """Times at which a piecewise polynomial takes its extremes, where they could leave bounds.
-
-    Parameters
-    ----------
-    curve : scipy.interpolate.PPoly
-        Coefficients shape (k, m, dof).
-    lower, upper : ndarray, shape (dof,)
-
-    Returns
-    -------
-    ndarray, shape (n,)
-        The breakpoints and, on every piece that could leave ``[lower, upper]``, the real roots of
-        the derivative (s), sorted.
-
-    Notes
-    -----
-    A piece's extremes are at its ends or where its derivative is zero. Roots are costly (an
-    eigenvalue problem per piece and joint), so they are sought only on pieces whose Bernstein
-    coefficients (on the piece, a polynomial lies between its smallest and largest one) leave the
-    bounds: O(m) work, and root finding on the few pieces near a limit.
-    """
-    coefficients, x = curve.c, curve.x
-    lengths = np.diff(x)
-    degree = coefficients.shape[0] - 1
-    # Power-basis coefficients in s = (t - x_i) / h_i, lowest power first: shape (degree + 1, m,
-    # dof).
-    scaled = coefficients[::-1] * lengths[None, :, None] ** np.arange(degree + 1)[:, None, None]
-    bernstein = np.tensordot(_bernstein_matrix(degree), scaled, axes=1)
-    suspect = np.flatnonzero(
-        ((bernstein.max(axis=0) > upper) | (bernstein.min(axis=0) < lower)).any(axis=1)
-    )
-    if suspect.size == 0:
-        return x
-    # The suspect pieces side by side (coefficients are local to each piece, so only the
-    # breakpoints move).
-    packed_x = np.concatenate([[0.0], np.cumsum(lengths[suspect])])
-    packed = PPoly.construct_fast(coefficients[:, suspect], packed_x)
-    roots = np.concatenate(list(packed.derivative().roots(extrapolate=False)))
-    roots = roots[np.isfinite(roots)]
-    piece = np.clip(np.searchsorted(packed_x, roots, side='right') - 1, 0, suspect.size - 1)
-    return np.unique(np.concatenate([x, x[suspect[piece]] + roots - packed_x[piece]]))
-
-
-class CommandState(NamedTuple):
-    """Commanded joint state: each field shape (dof,) or (k, dof)."""
-
-    positions: np.ndarray
-    velocities: np.ndarray
-    accelerations: np.ndarray
-
-
-class HermiteTrajectory:
-    """Quintic Hermite interpolation of samples (position, velocity, acceleration at each time).
-
-    Construct with :meth:`from_samples` (validated); the constructor takes a checked piecewise
-    polynomial.
-
-    Parameters
-    ----------
-    ppoly : scipy.interpolate.PPoly
-        Quintic pieces between the sample times, coefficients shape (6, m - 1, dof).
-
-    Notes
-    -----
-    Each piece is the core's quintic with the samples' position, velocity and acceleration at both
-    ends (:func:`fivebfive_planner.core.quintic.quintic_coefficients`); outside the sample times
-    the nearer end's position is held with zero velocity and acceleration
-    (:class:`fivebfive_planner.core.Trajectory`).
-    """
-
-    def __init__(self, ppoly):
-        self.ppoly = ppoly
-        self.trajectory = Trajectory(ppoly)
-
-    @classmethod
-    def from_samples(cls, times, positions, velocities, accelerations):
-        """Validate samples and build the interpolant.
-
-        Parameters
-        ----------
-        times : array_like, shape (m,)
-            Strictly increasing (s), m >= 2.
-        positions, velocities, accelerations : array_like, shape (m, dof)
-        """
-        times = finite_array('times', times, ndim=1)
-        if times.shape[0] < 2:
-            raise ValueError(f"times must hold at least 2 samples, got {times.shape[0]}")
-        strictly_increasing('times', times)
-        arrays = [
-            finite_array(name, value, ndim=2)
-            for name, value in (
-                ('positions', positions),
-                ('velocities', velocities),
-                ('accelerations', accelerations),
-            )
-        ]
-        for name, array in zip(('positions', 'velocities', 'accelerations'), arrays):
-            if array.shape != arrays[0].shape or array.shape[0] != times.shape[0]:
-                raise ValueError(
-                    f"{name} has shape {array.shape}, expected ({times.shape[0]}, dof) like "
-                    f"positions {arrays[0].shape} and times {times.shape}"
-                )
-        q, v, a = arrays
-        coefficients = quintic_coefficients(
-            q[:-1], v[:-1], a[:-1], q[1:], v[1:], a[1:], np.diff(times)[:, None]
-        )
-        return cls(PPoly.construct_fast(coefficients[:, 0], times))
-
-    @property
-    def times(self):
-        """ndarray, shape (m,): the sample times (s)."""
-        return self.trajectory.breakpoints
-
-    @property
-    def end_time(self):
-        """float: time of the last sample (s)."""
-        return self.trajectory.end_time
-
-    def __call__(self, t):
-        """Commanded state at time(s) ``t`` (s).
-
-        Fields of shape (dof,) for a scalar, (k, dof) for (k,).
-        """
-        return CommandState(*(self.trajectory(t, nu) for nu in range(3)))
 
 
 class JointStates(NamedTuple):
@@ -331,7 +191,7 @@ class _Execution:
         return self.start_time + self.command.end_time
 
     def desired(self, now):
-        return self.command(now - self.start_time)
+        return self.command.state(now - self.start_time)
 
     def desired_at_step(self, step, time_step):
         """The command at the ``step``-th control step since the start.
@@ -344,7 +204,7 @@ class _Execution:
             self._block = self.desired(
                 self.start_time + time_step * np.arange(step, step + STEP_BLOCK)
             )
-        return CommandState(*(values[offset] for values in self._block))
+        return State(*(values[offset] for values in self._block))
 
     def record(self, error, effort, saturated, time_step):
         magnitude = np.abs(error)
@@ -422,6 +282,7 @@ class YoubotSim:
         self._kp = natural_frequency**2
         self._kd = 2 * damping_ratio * natural_frequency
         path = Path(urdf_path) if urdf_path is not None else default_urdf_path()
+        self.urdf_path = path
         if not path.is_file():
             raise ValueError(f"urdf_path {str(path)!r} is not a file")
         self._client = BulletClient(connection_mode=pybullet.DIRECT)
@@ -501,7 +362,7 @@ class YoubotSim:
         for joint, angle in zip(self._joints, positions):
             self._client.resetJointState(self._body, joint, float(angle), 0.0)
         zeros = np.zeros_like(positions)
-        self._hold = CommandState(positions.copy(), zeros, zeros)
+        self._hold = State(positions.copy(), zeros, zeros)
         self._efforts = zeros.copy()
         self._execution = None
         self._pending = None
@@ -556,7 +417,7 @@ class YoubotSim:
         return float('nan') if self._pending is None else self._pending.start_time
 
     def commanded_state(self):
-        """CommandState, fields shape (5,): what the controller tracks now."""
+        """State, fields shape (5,): what the controller tracks now."""
         return self._command_at(self.time)
 
     def _command_at(self, at):
@@ -572,7 +433,7 @@ class YoubotSim:
             return desired
         # What _finish will hold once the trajectory is over.
         zeros = np.zeros_like(desired.positions)
-        return CommandState(desired.positions, zeros, zeros)
+        return State(desired.positions, zeros, zeros)
 
     def take_reports(self):
         """Reports of the trajectories finished or preempted since the last call, oldest first."""
@@ -637,11 +498,11 @@ class YoubotSim:
         self._check_start(positions[0], velocities[0], current)
         if times[0] == 0:
             command = self._blended(
-                HermiteTrajectory.from_samples(times, positions, velocities, accelerations),
+                make_hermite(times, positions, velocities, accelerations),
                 current,
             )
         else:
-            command = HermiteTrajectory.from_samples(
+            command = make_hermite(
                 np.concatenate([[0.0], times]),
                 np.vstack([current.positions, positions]),
                 np.vstack([current.velocities, velocities]),
@@ -706,22 +567,22 @@ class YoubotSim:
         and the blend's end, so it is the Hermite interpolant of its own states there (exact, one
         piecewise polynomial for the controller and the limit check).
         """
-        offset = CommandState(*(c - f for c, f in zip(current, command(0.0))))
+        offset = State(*(c - f for c, f in zip(current, command.state(0.0))))
         if not any(np.any(value != 0) for value in offset):
             return command
-        times = command.times
+        times = command.breakpoints
         nearest = times[int(np.argmin(np.abs(times - BLEND_TIME)))]
         duration = nearest if abs(nearest - BLEND_TIME) < BLEND_SNAP else BLEND_TIME
         zeros = np.zeros_like(offset.positions)
-        blend = HermiteTrajectory.from_samples(
+        blend = make_hermite(
             [0.0, duration],
             [offset.positions, zeros],
             [offset.velocities, zeros],
             [offset.accelerations, zeros],
         )
         knots = np.union1d(times, [duration])
-        return HermiteTrajectory.from_samples(
-            knots, *(c + b for c, b in zip(command(knots), blend(knots)))
+        return make_hermite(
+            knots, *(c + b for c, b in zip(command.state(knots), blend.state(knots)))
         )
 
     def _check_connection_effort(self, command, duration):
@@ -732,7 +593,7 @@ class YoubotSim:
         ``[0, duration]``.
         """
         sample_times = np.linspace(0.0, duration, CONNECTION_EFFORT_SAMPLES)
-        state = command(sample_times)
+        state = command.state(sample_times)
         torques = np.array(
             [
                 self._client.calculateInverseDynamics(
@@ -764,28 +625,27 @@ class YoubotSim:
         """Reject a command that leaves the range or breaks the velocity limit anywhere (exact).
 
         Position is checked at the sample times and where the velocity is zero, velocity at the
-        sample times and where the acceleration is zero (:func:`_extreme_times`). Reports the worst
+        sample times and where the acceleration is zero (core ``extreme_times``). Reports the worst
         excess.
         """
-        position = command.ppoly
-        for name, curve, lower, upper, unit in (
+        for name, nu, lower, upper, unit in (
             (
                 'position',
-                position,
+                0,
                 self.position_lower - POSITION_SLACK,
                 self.position_upper + POSITION_SLACK,
                 'rad',
             ),
             (
                 'velocity',
-                position.derivative(),
+                1,
                 -self.max_velocity * (1 + VELOCITY_SLACK),
                 self.max_velocity * (1 + VELOCITY_SLACK),
                 'rad/s',
             ),
         ):
-            times = _extreme_times(curve, lower, upper)
-            values = curve(times)
+            times = extreme_times(command, nu, lower, upper)
+            values = command(times, nu)
             excess = np.maximum(values - upper, lower - values)
             if np.any(excess > 0):
                 k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
@@ -861,67 +721,7 @@ class YoubotSim:
         )
         if completed:
             zeros = np.zeros_like(desired.positions)
-            self._hold = CommandState(desired.positions, zeros, zeros)
+            self._hold = State(desired.positions, zeros, zeros)
         else:
             self._hold = desired
         self._execution = None
-
-
-def benchmark_motion(sim_duration, period=0.01):
-    """A smooth out-and-back motion from the candle pose, sampled like the planner's output.
-
-    ``q(t) = candle + rise * 64 s^3 (1 - s)^3`` with ``s = t / sim_duration``: at rest at both ends
-    (zero velocity and acceleration), the farthest out at mid-time, where ``rise`` heads 30 % of
-    the way to the middle of every joint range (scaled down for motions shorter than 5 s, to stay
-    in the limits).
-
-    Parameters
-    ----------
-    sim_duration : float
-        Duration (s), > 0.
-    period : float
-        Sample spacing (s); the last sample is at ``sim_duration``.
-
-    Returns
-    -------
-    times, positions, velocities, accelerations : ndarray
-        Shapes (m,) and (m, 5): s, rad, rad/s, rad/s^2.
-    """
-    sim_duration = float(sim_duration)
-    if not (np.isfinite(sim_duration) and sim_duration > 0):
-        raise ValueError(f"sim_duration must be > 0 s, got {sim_duration!r}")
-    times = np.append(np.arange(0.0, sim_duration, period), sim_duration)
-    s = (times / sim_duration)[:, None]
-    middle = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
-    rise = 0.3 * min(1.0, sim_duration / 5.0) * (middle - YOUBOT.candle_positions)
-    bump = 64 * s**3 * (1 - s) ** 3
-    rate = 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s) / sim_duration
-    curvature = 384 * s * (1 - s) * (5 * s**2 - 5 * s + 1) / sim_duration**2
-    return times, YOUBOT.candle_positions + bump * rise, rate * rise, curvature * rise
-
-
-def measure_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
-    """Simulated seconds per wall second of :class:`YoubotSim` executing :func:`benchmark_motion`.
-
-    The simulator alone, stepped flat out; ``bridge_node.measure_real_time_factor`` measures the
-    node.
-
-    Parameters
-    ----------
-    sim_duration : float
-        Simulated time to run (s), > 0.
-    time_step : float
-        Physics step (s).
-
-    Returns
-    -------
-    float
-        Real-time factor (> 1: faster than real time).
-    """
-    motion = benchmark_motion(sim_duration)
-    with YoubotSim(time_step=time_step) as sim:
-        start = _time.perf_counter()
-        sim.follow(*motion)
-        sim.run(sim_duration)
-        elapsed = _time.perf_counter() - start
-        return sim.time / elapsed

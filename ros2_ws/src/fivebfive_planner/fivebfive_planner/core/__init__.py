@@ -10,7 +10,7 @@ from .metrics import Metrics, metrics
 from .nurbs import NurbsCurve, make_interp_nurbs
 from .planners import METHODS, plan, plan_5b5, plan_353, plan_bspline, plan_minjerk
 from .quintic import quintic_segment
-from .trajectory import Samples, Trajectory
+from .trajectory import Samples, State, Trajectory
 
 __all__ = [
     'NurbsCurve',
@@ -24,6 +24,7 @@ __all__ = [
     'plan_minjerk',
     'Trajectory',
     'Samples',
+    'State',
     'Limits',
     'LimitUsage',
     'metrics',

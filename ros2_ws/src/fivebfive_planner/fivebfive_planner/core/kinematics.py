@@ -85,8 +85,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ._checks import finite_array
 from .limits import Limits
+from .validation import finite_array
 
 DOF = 5
 JOINT_NAMES = tuple(f'arm_joint_{i}' for i in range(1, DOF + 1))

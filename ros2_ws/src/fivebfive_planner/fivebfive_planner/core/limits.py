@@ -5,9 +5,9 @@ from typing import NamedTuple, Optional
 
 import numpy as np
 
-from ._checks import finite_array
 from .errors import PlanningError
 from .metrics import peak_abs
+from .validation import finite_array
 
 # The derivative order of each limit, and the power by which a uniform time scaling s divides it.
 _ORDERS = (('max_velocity', 1), ('max_acceleration', 2), ('max_jerk', 3))

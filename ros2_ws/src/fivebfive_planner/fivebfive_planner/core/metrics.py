@@ -8,7 +8,7 @@ from typing import Optional
 
 import numpy as np
 
-from ._checks import waypoints as check_waypoints
+from .validation import waypoints as check_waypoints
 
 # Samples per piece for peak search: dense enough to bracket every local extremum of a quintic.
 _SAMPLES_PER_PIECE = 24

@@ -26,9 +26,9 @@ import numpy as np
 from scipy.interpolate import BSpline
 from scipy.linalg.lapack import dgbsv
 
-from ._checks import finite_array, strictly_increasing
 from .errors import PlanningError
 from .trajectory import MAX_DERIVATIVE, Trajectory, rational_derivatives, spline_to_ppoly
+from .validation import finite_array, strictly_increasing
 
 __all__ = ['NurbsCurve', 'make_interp_nurbs']
 

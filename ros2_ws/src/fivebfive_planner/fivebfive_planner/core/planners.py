@@ -9,13 +9,13 @@ uniformly.
 import numpy as np
 from scipy.interpolate import PPoly, make_interp_spline
 
-from ._checks import finite_array
-from ._checks import waypoints as check_waypoints
 from .errors import PlanningError
 from .fivebfive import build_5b5, nurbs_weight_count
 from .limits import plan_within_limits
 from .optimize import optimize_jerk
 from .trajectory import Trajectory, spline_to_ppoly
+from .validation import finite_array
+from .validation import waypoints as check_waypoints
 
 NURBS_DEGREES = (3, 5)
 OPTIMIZE_MODES = (None, 'jerk')

@@ -3,9 +3,9 @@
 import numpy as np
 from scipy.interpolate import PPoly
 
-from ._checks import finite_array
 from .errors import PlanningError
 from .trajectory import Trajectory
+from .validation import finite_array
 
 
 def quintic_segment(q0, v0, a0, q1, v1, a1, duration):

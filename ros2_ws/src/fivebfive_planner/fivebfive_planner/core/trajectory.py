@@ -10,15 +10,27 @@ from typing import NamedTuple
 import numpy as np
 from scipy.interpolate import PPoly
 
-from ._checks import finite_array
+from .validation import finite_array
 
 MAX_DERIVATIVE = 3
 
 
 class Samples(NamedTuple):
-    """A trajectory sampled on a time grid: ``times`` shape (m,), the rest shape (m, dof)."""
+    """A trajectory sampled on a time grid: ``times`` shape (m,), the rest shape (m, dof).
+
+    Units s, rad, rad/s, rad/s^2. A received trajectory may leave ``velocities`` and
+    ``accelerations`` None (not given).
+    """
 
     times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+
+
+class State(NamedTuple):
+    """Position, velocity and acceleration (rad, rad/s, rad/s^2): each shape (dof,) or (m, dof)."""
+
     positions: np.ndarray
     velocities: np.ndarray
     accelerations: np.ndarray
@@ -272,6 +284,21 @@ class Trajectory:
         if nu > 0:
             values[flat != clipped] = 0.0
         return values.reshape(t.shape + (self._dof,))
+
+    def state(self, t):
+        """Position, velocity and acceleration at ``t``, held outside the range like ``__call__``.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (m,)
+            Times (s).
+
+        Returns
+        -------
+        State
+            Fields shape (dof,) for a scalar ``t``, (m, dof) for an array.
+        """
+        return State(*(self(t, nu) for nu in range(3)))
 
     def evaluate_inside(self, t, nu):
         """The ``nu``-th derivative at times known to lie in the range: no checks, no clipping.

@@ -1,0 +1,33 @@
+"""The QoS of every topic the project's nodes use, in one place, with the reason for each."""
+
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+# Commands (waypoints, planned_trajectory): every message matters, a short queue is enough (the
+# ROS convention for commands).
+COMMAND_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+# One status per request: reliable like the commands.
+DIAGNOSTICS_QOS = COMMAND_QOS
+# State streams the bridge publishes (joint_states, tool_position): reliable, so that reliable
+# subscribers (robot_state_publisher, recorders) can connect; best-effort subscribers are
+# compatible too.
+STATE_QOS = COMMAND_QOS
+# The planner only needs the newest joint state: loss is fine.
+JOINT_STATE_INPUT_QOS = qos_profile_sensor_data
+# /clock: only the newest time matters.
+CLOCK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
