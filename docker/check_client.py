@@ -29,14 +29,17 @@ import time
 
 import numpy as np
 import rclpy
-from builtin_interfaces.msg import Duration
+from fivebfive_planner.conversions import seconds, to_waypoints_msg
+from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.spinning import WaitTimeout, spin_for, spin_until
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
-JOINT_NAMES = tuple(f'arm_joint_{i}' for i in range(1, 6))
+JOINT_NAMES = YOUBOT.joint_names
 # DH angles (rad) of the upright pose; the waypoints are offsets from it.
-CANDLE = np.array([0.0, np.pi / 2, 0.0, np.pi / 2, 0.0])
+CANDLE = YOUBOT.candle_positions
 VIA_OFFSETS = np.array(
     [
         [0.5, -0.3, 0.4, -0.3, 0.6],
@@ -59,30 +62,13 @@ class CheckFailed(RuntimeError):
     """A step of the check did not pass."""
 
 
-def duration_s(duration):
-    """Seconds, as a float, of a ``builtin_interfaces`` Duration."""
-    return duration.sec + 1e-9 * duration.nanosec
-
-
-def make_waypoints(positions, times_s):
-    """JointTrajectory for the arm joints from positions (n, 5), rad, and times (n,), s."""
-    msg = JointTrajectory(joint_names=list(JOINT_NAMES))
-    for q, t in zip(positions, times_s):
-        sec = int(t)
-        msg.points.append(
-            JointTrajectoryPoint(
-                positions=[float(v) for v in q],
-                time_from_start=Duration(sec=sec, nanosec=int(round((t - sec) * 1e9))),
-            )
-        )
-    return msg
-
-
 class Client:
     """Keeps the latest joint state and every planned trajectory, spinning one node."""
 
     def __init__(self):
         self.node = rclpy.create_node('fivebfive_container_check')
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
         self.joint_state = None
         self.joint_state_count = 0
         self.plans = []
@@ -112,17 +98,14 @@ class Client:
 
     def spin_until(self, condition, timeout_s, what):
         """Spin until ``condition()`` holds; raise CheckFailed after ``timeout_s`` seconds."""
-        deadline = time.monotonic() + timeout_s
-        while not condition():
-            if time.monotonic() > deadline:
-                raise CheckFailed(f'timed out after {timeout_s:.1f} s waiting for {what}')
-            rclpy.spin_once(self.node, timeout_sec=0.05)
+        try:
+            spin_until(self.executor, condition, timeout_s, what=what, step=0.05)
+        except WaitTimeout as error:
+            raise CheckFailed(str(error)) from None
 
     def spin_for(self, seconds):
         """Spin the node for ``seconds`` seconds."""
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            rclpy.spin_once(self.node, timeout_sec=0.05)
+        spin_for(self.executor, seconds, step=0.05)
 
     def arm_positions(self):
         """Arm joint positions (5,), rad, from the latest joint state, in JOINT_NAMES order."""
@@ -147,7 +130,7 @@ def check_plan(plan, waypoints, sample_period):
         )
     if len(plan.points) < 2:
         raise CheckFailed(f'planned_trajectory has {len(plan.points)} points')
-    times = np.array([duration_s(p.time_from_start) for p in plan.points])
+    times = np.array([seconds(p.time_from_start) for p in plan.points])
     steps = np.diff(times)
     if np.any(steps <= 0):
         raise CheckFailed(f'planned_trajectory times not increasing: {times}')
@@ -205,8 +188,10 @@ def run(args):
     # Ends elsewhere than the good request, so a plan made from it would fail check_plan.
     bad_times = times.copy()
     bad_times[[1, 2]] = bad_times[[2, 1]]
-    client.waypoints.publish(make_waypoints(np.vstack([positions[:-1], start]), bad_times))
-    good = make_waypoints(positions, times)
+    client.waypoints.publish(
+        to_waypoints_msg(JOINT_NAMES, bad_times, np.vstack([positions[:-1], start]))
+    )
+    good = to_waypoints_msg(JOINT_NAMES, times, positions)
     for attempt in range(1, PLAN_ATTEMPTS + 1):
         client.waypoints.publish(good)
         client.spin_until(

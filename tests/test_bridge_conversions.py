@@ -91,12 +91,22 @@ def test_nanosecond_times():
         (lambda m: setattr(m, 'points', []), r'points is empty'),
         (
             lambda m: setattr(m.points[0], 'time_from_start', Duration(sec=-1)),
-            r'points\[0\].time_from_start = -1.0 s is negative',
+            r'points\[0\].time_from_start = -1 s is negative',
+        ),
+        (
+            lambda m: setattr(
+                m.points[1], 'time_from_start', Duration(sec=1, nanosec=2_500_000_000)
+            ),
+            r'points\[1\].time_from_start.nanosec = 2500000000 is not below 1e9',
+        ),
+        (
+            lambda m: setattr(m.header, 'stamp', Time(sec=1, nanosec=1_000_000_000)),
+            r'header.stamp.nanosec = 1000000000 is not below 1e9',
         ),
         (
             lambda m: setattr(m.points[2], 'time_from_start', Duration(sec=0)),
-            r'points\[2\].time_from_start = 0.0 s is not after '
-            r'points\[1\].time_from_start = 1.0 s',
+            r'points\[2\].time_from_start = 0 s is not after '
+            r'points\[1\].time_from_start = 1 s',
         ),
         (
             lambda m: setattr(m.points[1], 'positions', [0.0] * 6),

@@ -16,6 +16,7 @@ import rclpy
 import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from fivebfive_planner.conversions import seconds
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.qos import COMMAND_QOS
@@ -43,10 +44,6 @@ DEADLINE = 20.0  # s of wall time to wait for any expected message
 
 def spin_until(executor, predicate, timeout=DEADLINE):
     ros_helpers.spin_until(executor, predicate, timeout, step=0.01)
-
-
-def seconds(stamp):
-    return stamp.sec + stamp.nanosec * 1e-9
 
 
 def duration(t):

@@ -126,6 +126,15 @@ GOOD = [[0.1, 0.2, 0.3]] * 4
             make_msg(times=[(0, 0), (-1, 0), (1, 0), (2, 0)]),
             r"points\[1\]\.time_from_start = -1 s is negative",
         ),
+        # builtin_interfaces defines nanosec < 1e9: (1 s, 2.5e9 ns) is not 3.5 s but an error.
+        (
+            make_msg(times=[(0, 0), (1, 2_500_000_000), (4, 0), (5, 0)]),
+            r"points\[1\]\.time_from_start\.nanosec = 2500000000 is not below 1e9 .*sec = 1",
+        ),
+        (
+            make_msg(times=[(0, 0), (-1, 1_500_000_000), (4, 0), (5, 0)]),
+            r"points\[1\]\.time_from_start\.nanosec = 1500000000 is not below 1e9 .*sec = -1",
+        ),
         (
             make_msg(times=[(0, 0), (1, 0), (1, 0), (2, 0)]),
             r"points\[2\]\.time_from_start = 1 s is not after points\[1\]\.time_from_start = 1 s",
@@ -227,3 +236,10 @@ def test_diagnostic_array_holds_one_status_with_string_values():
         'bad',
     )
     assert [(v.key, v.value) for v in status.values] == [('points', '7')]
+
+
+def test_an_unnormalised_header_stamp_is_rejected_naming_it():
+    msg = make_msg()
+    msg.header.stamp = Time(sec=5, nanosec=3_500_000_000)
+    with pytest.raises(ValueError, match=r"header\.stamp\.nanosec = 3500000000 is not below 1e9"):
+        convert(msg)

@@ -19,6 +19,8 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .cdr import encode_joint_trajectory, split_seconds
 
+_NANOSECONDS = 1_000_000_000
+
 _POINT_ARRAYS = ('positions', 'velocities', 'accelerations', 'effort')
 
 
@@ -118,22 +120,61 @@ def stacked_point_field(points, field, dof, allow_empty):
     return full
 
 
-def _times(points):
-    """``time_from_start`` of every point (s), or None when all are zero.
+def point_times(points):
+    """``time_from_start`` of every point (s), as ``builtin_interfaces/Duration`` defines it.
 
-    Checks the timing rules.
+    Raises ``ValueError`` naming the point and the value when a ``nanosec`` is not below 1e9 (an
+    un-normalised duration) or a time is negative.
+
+    Returns
+    -------
+    ndarray, shape (len(points),)
     """
-    sec = np.fromiter(
-        (point.time_from_start.sec for point in points), dtype=np.int64, count=len(points)
-    )
+    count = len(points)
+    sec = np.fromiter((point.time_from_start.sec for point in points), dtype=np.int64, count=count)
     nanosec = np.fromiter(
-        (point.time_from_start.nanosec for point in points), dtype=np.int64, count=len(points)
+        (point.time_from_start.nanosec for point in points), dtype=np.int64, count=count
     )
+    unnormalised = np.flatnonzero(nanosec >= _NANOSECONDS)
+    if unnormalised.size:
+        k = int(unnormalised[0])
+        raise ValueError(
+            f"points[{k}].time_from_start.nanosec = {nanosec[k]} is not below 1e9 "
+            f"(builtin_interfaces/Duration; sec = {sec[k]})"
+        )
     times = sec + nanosec * 1e-9
     negative = np.flatnonzero(times < 0)
     if negative.size:
         k = int(negative[0])
         raise ValueError(f"points[{k}].time_from_start = {times[k]:.9g} s is negative")
+    return times
+
+
+def check_strictly_increasing(times):
+    """Raise ``ValueError`` naming the first point whose time is not after the one before."""
+    stalled = np.flatnonzero(np.diff(times) <= 0)
+    if stalled.size:
+        k = int(stalled[0]) + 1
+        raise ValueError(
+            f"points[{k}].time_from_start = {times[k]:.9g} s is not after "
+            f"points[{k - 1}].time_from_start = {times[k - 1]:.9g} s (must strictly increase)"
+        )
+
+
+def stamp_from_header(header):
+    """``header.stamp`` as ``(sec, nanosec)``, refusing an un-normalised ``nanosec`` (>= 1e9)."""
+    sec, nanosec = header.stamp.sec, header.stamp.nanosec
+    if nanosec >= _NANOSECONDS:
+        raise ValueError(
+            f"header.stamp.nanosec = {nanosec} is not below 1e9 "
+            f"(builtin_interfaces/Time; sec = {sec})"
+        )
+    return sec, nanosec
+
+
+def _waypoint_times(points):
+    """``time_from_start`` of every waypoint (s), or None when all are zero (assigned later)."""
+    times = point_times(points)
     zero = times == 0
     if zero.all():
         return None
@@ -142,17 +183,10 @@ def _times(points):
         k, timed = int(late_zeros[0]), int(np.argmax(~zero))
         raise ValueError(
             f"points[{k}].time_from_start = 0 s but points[{timed}].time_from_start = "
-            f"{times[timed]:.9g} s: time_from_start must be zero in every point "
-            "(times assigned from the limits) or in none but the first"
+            f"{times[timed]:.9g} s: time_from_start must be zero in every point (times assigned "
+            "from the limits) or in none but the first"
         )
-    steps = np.diff(times)
-    stalled = np.flatnonzero(steps <= 0)
-    if stalled.size:
-        k = int(stalled[0]) + 1
-        raise ValueError(
-            f"points[{k}].time_from_start = {times[k]:.9g} s is not after "
-            f"points[{k - 1}].time_from_start = {times[k - 1]:.9g} s (must strictly increase)"
-        )
+    check_strictly_increasing(times)
     return times
 
 
@@ -191,7 +225,7 @@ def waypoints_from_msg(msg, joint_names, position_lower, position_upper, max_way
         field: stacked_point_field(points, field, dof, allow_empty=field != 'positions')
         for field in _POINT_ARRAYS
     }
-    times = _times(points)
+    times = _waypoint_times(points)
     positions = stacked['positions'][:, order]
     outside = (positions < position_lower) | (positions > position_upper)
     if outside.any():
@@ -206,7 +240,7 @@ def waypoints_from_msg(msg, joint_names, position_lower, position_upper, max_way
     return Waypoints(
         times,
         positions,
-        (msg.header.stamp.sec, msg.header.stamp.nanosec),
+        stamp_from_header(msg.header),
         msg.header.frame_id,
         ignored,
     )
@@ -300,6 +334,39 @@ def to_joint_trajectory_msg(stamp, frame_id, joint_names, samples):
             samples.accelerations.tolist(),
             sec.tolist(),
             nanosec.tolist(),
+        )
+    ]
+    return msg
+
+
+def to_waypoints_msg(joint_names, times, positions, stamp=(0, 0), frame_id=''):
+    """A ``trajectory_msgs/JointTrajectory`` of waypoints, as clients send them to the planner.
+
+    Parameters
+    ----------
+    joint_names : sequence of str, length dof
+    times : array_like, shape (n,)
+        ``time_from_start`` of each waypoint (s), >= 0; all zero to let the planner assign them.
+    positions : array_like, shape (n, dof)
+        rad, columns in ``joint_names`` order.
+    stamp : tuple of int
+        ``header.stamp`` as ``(sec, nanosec)``; ``(0, 0)`` means "start on receipt".
+    frame_id : str
+
+    Returns
+    -------
+    trajectory_msgs.msg.JointTrajectory
+        Velocities and accelerations empty: the planner chooses them.
+    """
+    msg = JointTrajectory()
+    msg.header.stamp = Time(sec=int(stamp[0]), nanosec=int(stamp[1]))
+    msg.header.frame_id = frame_id
+    msg.joint_names = list(joint_names)
+    sec, nanosec = split_seconds(times)
+    msg.points = [
+        JointTrajectoryPoint(positions=q, time_from_start=Duration(sec=s, nanosec=ns))
+        for q, s, ns in zip(
+            np.asarray(positions, dtype=float).tolist(), sec.tolist(), nanosec.tolist()
         )
     ]
     return msg

@@ -13,12 +13,13 @@ when a trajectory arrived, 1 when the request was rejected or nothing came back 
 import sys
 import time
 
+import numpy as np
 import rclpy
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+from trajectory_msgs.msg import JointTrajectory
 
+from fivebfive_planner.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.core.kinematics import YOUBOT
 
 REPLY_TIMEOUT = 10.0  # s
@@ -27,17 +28,9 @@ REPLY_TIMEOUT = 10.0  # s
 def taught_waypoints():
     """Four waypoints (rad) around the middle of the youBot's ranges, 2 s apart, from rest."""
     middle = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
-    msg = JointTrajectory()
-    msg.joint_names = list(YOUBOT.joint_names)
-    for seconds, offset in ((0, 0.0), (2, 0.3), (4, -0.2), (6, 0.1)):
-        msg.points.append(
-            JointTrajectoryPoint(
-                positions=(middle + offset).tolist(),  # velocities/accelerations may stay empty
-                time_from_start=Duration(sec=seconds),
-            )
-        )
+    offsets = np.array([0.0, 0.3, -0.2, 0.1])[:, None]
     # header.stamp left zero: "start on receipt", as in ros2_control.
-    return msg
+    return to_waypoints_msg(YOUBOT.joint_names, [0.0, 2.0, 4.0, 6.0], middle + offsets)
 
 
 def main(args=None):
@@ -83,7 +76,7 @@ def main(args=None):
         print(f"planned: {status.message}")
         print(
             f"received {len(trajectory.points)} points, the last at "
-            f"{last.time_from_start.sec + last.time_from_start.nanosec * 1e-9:.3f} s: "
+            f"{seconds(last.time_from_start):.3f} s: "
             f"{[round(q, 4) for q in last.positions]} rad"
         )
         return 0

@@ -10,6 +10,7 @@ import traceback
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
+from fivebfive_planner.conversions import seconds
 from fivebfive_planner.node_main import spin_node
 from fivebfive_planner.parameters import NodeParameters
 from fivebfive_planner.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
@@ -212,7 +213,7 @@ class SimBridgeNode(Node):
         settings, sim_now = self.settings, self._sim.time
         if stamp.sec == 0 and stamp.nanosec == 0:
             return sim_now
-        start = stamp.sec + stamp.nanosec * 1e-9
+        start = seconds(stamp)
         if settings.publish_clock:
             now_ns, sim_per_second = round(sim_now * 1e9), 1.0
         elif settings.real_time_factor > 0:

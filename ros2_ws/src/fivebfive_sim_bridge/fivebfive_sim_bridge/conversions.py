@@ -8,29 +8,23 @@ point or in none, and a message may hold at most ``max_points`` points lasting a
 ``max_duration``. Trajectory messages for clients are the planner's ``to_joint_trajectory_msg``.
 """
 
-from typing import NamedTuple
-
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.cdr import split_seconds
-from fivebfive_planner.conversions import diagnostic_array, joint_order, stacked_point_field
+from fivebfive_planner.conversions import (
+    check_strictly_increasing,
+    diagnostic_array,
+    joint_order,
+    point_times,
+    stacked_point_field,
+    stamp_from_header,
+)
+from fivebfive_planner.core import Samples
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
-
-
-class TrajectorySamples(NamedTuple):
-    """A received trajectory: ``times`` (m,) relative to its start (s); the rest (m, dof), or None.
-
-    ``velocities`` / ``accelerations`` are None when the message carried none (every point empty).
-    """
-
-    times: np.ndarray
-    positions: np.ndarray
-    velocities: object
-    accelerations: object
 
 
 def time_msg(seconds):
@@ -40,28 +34,12 @@ def time_msg(seconds):
 
 
 def _times(points, max_duration):
-    """``time_from_start`` of every point (s).
-
-    The times are >= 0, strictly increasing, the last <= ``max_duration``.
-    """
-    count = len(points)
-    sec = np.fromiter((point.time_from_start.sec for point in points), dtype=np.int64, count=count)
-    nanosec = np.fromiter(
-        (point.time_from_start.nanosec for point in points), dtype=np.int64, count=count
-    )
-    times = sec + nanosec * 1e-9
-    if times[0] < 0:
-        raise ValueError(f"points[0].time_from_start = {float(times[0])} s is negative")
-    steps = np.diff(times)
-    if np.any(steps <= 0):
-        i = int(np.argmax(steps <= 0)) + 1
-        raise ValueError(
-            f"points[{i}].time_from_start = {float(times[i])} s is not after "
-            f"points[{i - 1}].time_from_start = {float(times[i - 1])} s"
-        )
+    """``time_from_start`` of every point (s): >= 0, increasing, at most ``max_duration``."""
+    times = point_times(points)
+    check_strictly_increasing(times)
     if times[-1] > max_duration:
         raise ValueError(
-            f"points[{count - 1}].time_from_start = {float(times[-1])} s is beyond "
+            f"points[{len(points) - 1}].time_from_start = {float(times[-1])} s is beyond "
             f"max_duration = {max_duration} s"
         )
     return times
@@ -98,7 +76,9 @@ def trajectory_from_msg(msg, joint_names, max_points, max_duration):
 
     Returns
     -------
-    TrajectorySamples
+    fivebfive_planner.core.Samples
+        ``times`` (m,) relative to the trajectory's start (s); the rest (m, dof), velocities and
+        accelerations None when the message carried none (every point empty).
 
     Raises
     ------
@@ -108,6 +88,7 @@ def trajectory_from_msg(msg, joint_names, max_points, max_duration):
         ``max_duration``.
     """
     order = joint_order(list(msg.joint_names), list(joint_names))
+    stamp_from_header(msg.header)
     points = msg.points
     if not points:
         raise ValueError("points is empty: nothing to execute")
@@ -119,7 +100,7 @@ def trajectory_from_msg(msg, joint_names, max_points, max_duration):
     velocities, accelerations = (
         _every_point_or_none(points, field, dof) for field in ('velocities', 'accelerations')
     )
-    return TrajectorySamples(
+    return Samples(
         times,
         *(
             None if values is None else values[:, order]
