@@ -70,7 +70,7 @@ class SimBridgeNode(Node):
     * ``planned_trajectory`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10): joints by
       name in any order; velocities and accelerations optional; at most ``max_points`` points up to
       ``max_duration``. ``time_from_start`` counts from ``header.stamp``, in the time base of the
-      bridge's own stamps (README, "Simulation bridge"): zero starts on receipt; a future stamp
+      bridge's own stamps (docs/bridge.md): zero starts on receipt; a future stamp
       waits, at most ``max_duration`` ahead, while the running trajectory carries on until then; a
       stamp more than one state period past, or a trajectory already over, is rejected.
     * ``joint_states`` (pub, sensor_msgs/JointState, reliable, depth 10): position, velocity,
