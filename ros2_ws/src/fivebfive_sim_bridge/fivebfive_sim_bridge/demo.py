@@ -40,15 +40,10 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.cdr import split_seconds
 from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg
-from fivebfive_planner.core import (
-    PlanningError,
-    metrics,
-    plan_5b5,
-    plan_353,
-    plan_bspline,
-    plan_minjerk,
-)
+from fivebfive_planner.core import PlanningError, metrics, plan_5b5
+from fivebfive_planner.core import plan as core_plan
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_planner.core.planners import METHOD_OPTIONS
 from fivebfive_planner.planner_node import COMMAND_QOS
 from fivebfive_planner.waypoints_yaml import (
     TaughtWaypoints,
@@ -91,9 +86,10 @@ class ReplyTimeout(DemoError):
 
 @dataclass(frozen=True)
 class Method:
-    """One planner configuration of the comparison.
+    """One planner configuration of the comparison: the core's planner and its settings.
 
-    How the planner node is set up, and the same in the core.
+    The core's options (:meth:`options`) and the planner node's parameters (:meth:`parameters`)
+    both come from these fields.
 
     Attributes
     ----------
@@ -102,25 +98,37 @@ class Method:
     label : str
         For tables and legends.
     planner : str
-        The planner node's ``method`` parameter.
-    nurbs_degree : int
-        Its ``nurbs_degree`` parameter (5-B-5 only).
-    optimize : str
-        Its ``optimize`` parameter: ``'none'`` or ``'jerk'`` (5-B-5 only).
+        The core's method name (``fivebfive_planner.core.plan``), also the planner node's
+        ``method`` parameter.
+    degree : int
+        The NURBS degree: the core's ``degree`` option, the node's ``nurbs_degree`` (5-B-5 only).
+    optimize : str or None
+        None or ``'jerk'``: the core's ``optimize`` option, the node's ``optimize`` parameter
+        (``'none'`` for None) (5-B-5 only).
     """
 
     key: str
     label: str
     planner: str
-    nurbs_degree: int = 3
-    optimize: str = 'none'
+    degree: int = 3
+    optimize: str | None = None
+
+    def options(self):
+        """The core planner's options for this method: those of its settings the planner takes."""
+        settings = {'degree': self.degree, 'optimize': self.optimize}
+        return {
+            name: value for name, value in settings.items() if name in METHOD_OPTIONS[self.planner]
+        }
 
     def parameters(self):
-        """The planner node's parameters for this method, name -> value."""
+        """The planner node's parameters for this method, name -> value.
+
+        All of them for every method, so none is left over from the method before.
+        """
         return {
             'method': self.planner,
-            'nurbs_degree': self.nurbs_degree,
-            'optimize': self.optimize,
+            'nurbs_degree': self.degree,
+            'optimize': 'none' if self.optimize is None else self.optimize,
         }
 
     def plan(self, times, positions, limits=LIMITS):
@@ -132,28 +140,19 @@ class Method:
             When the method cannot plan these waypoints (e.g. 3-5-3 needs at least 4), saying so.
         """
         try:
-            if self.planner == '5b5':
-                return plan_5b5(
-                    times,
-                    positions,
-                    degree=self.nurbs_degree,
-                    limits=limits,
-                    optimize=None if self.optimize == 'none' else self.optimize,
-                )
-            return _BASELINES[self.planner](times, positions, limits=limits)
+            return core_plan(self.planner, times, positions, limits=limits, **self.options())
         except (ValueError, PlanningError) as error:
             raise DemoError(
                 f"{self.label} cannot plan these waypoints: {error} (leave it out with --methods)"
             ) from error
 
 
-_BASELINES = {'353': plan_353, 'bspline': plan_bspline, 'minjerk': plan_minjerk}
 METHODS = {
     method.key: method
     for method in (
         Method('5b5', '5-B-5', '5b5'),
-        Method('5b5-opt5', '5-B-5 opt. (quintic)', '5b5', nurbs_degree=5, optimize='jerk'),
-        Method('5b5-opt3', '5-B-5 opt. (cubic)', '5b5', nurbs_degree=3, optimize='jerk'),
+        Method('5b5-opt5', '5-B-5 opt. (quintic)', '5b5', degree=5, optimize='jerk'),
+        Method('5b5-opt3', '5-B-5 opt. (cubic)', '5b5', degree=3, optimize='jerk'),
         Method('353', '3-5-3', '353'),
         Method('bspline', 'B-spline', 'bspline'),
         Method('minjerk', 'min-jerk (bound)', 'minjerk'),
