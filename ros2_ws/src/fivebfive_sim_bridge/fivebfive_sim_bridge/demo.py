@@ -45,6 +45,7 @@ from fivebfive_planner.core import plan as core_plan
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.core.planners import METHOD_OPTIONS
 from fivebfive_planner.planner_node import COMMAND_QOS
+from fivebfive_planner.spinning import WaitTimeout, spin_until
 from fivebfive_planner.waypoints_yaml import (
     TaughtWaypoints,
     WaypointFileError,
@@ -262,6 +263,7 @@ HANDSHAKE_HOLD = 0.2  # s: the hold at the first waypoint that proves planner ->
 HANDSHAKE_RETRY = 3.0  # s before the hold is requested again
 SAMPLE_PERIOD = 0.01  # s: the planner's sample_period, the bridge interpolates between samples
 PLANNER_NODE, BRIDGE_NODE = 'fivebfive_planner', 'fivebfive_sim_bridge'
+SPIN_STEP = 0.02  # s: the longest the client waits for one callback
 LOG_TAIL_LINES = 15
 
 
@@ -430,14 +432,19 @@ class _Client:
     def wait_for(self, predicate, timeout, what):
         """Spin until ``predicate()`` is true.
 
-        Raises DemoError after ``timeout`` s or when a child dies.
+        Raises ReplyTimeout after ``timeout`` s, DemoError when a child dies.
         """
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise ReplyTimeout(f"timed out after {timeout:.0f} s waiting for {what}")
-            self._children.check_alive()
-            self._executor.spin_once(timeout_sec=0.02)
+        try:
+            spin_until(
+                self._executor,
+                predicate,
+                timeout,
+                what=what,
+                step=SPIN_STEP,
+                check=self._children.check_alive,
+            )
+        except WaitTimeout:
+            raise ReplyTimeout(f"timed out after {timeout:.0f} s waiting for {what}") from None
 
     def take_status(self, name, since, timeout=REPLY_TIMEOUT, what=None):
         """Spin until a status named ``name`` stamped at or after ``since`` arrives.
