@@ -17,7 +17,10 @@ import numpy as np
 import pytest
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
-from fivebfive_sim_bridge import demo
+from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, main, parse_arguments
+from fivebfive_sim_bridge.demo.experiment import Experiment
+from fivebfive_sim_bridge.demo.methods import METHODS, QUICK_METHODS, common_times
+from fivebfive_sim_bridge.demo.report import TABLE_COLUMNS
 from PIL import Image
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
@@ -105,7 +108,7 @@ def quick_run(tmp_path_factory):
 
     printed = StringIO()
     with redirect_stdout(printed), redirect_stderr(printed):
-        status = demo.main(['--quick', '--out', str(out)])
+        status = main(['--quick', '--out', str(out)])
     return {
         'status': status,
         'out': out,
@@ -122,10 +125,10 @@ def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_run):
     document = json.loads((quick_run['out'] / 'metrics.json').read_text())
     assert document['simulated'] is True
     records = {record['key']: record for record in document['methods']}
-    assert set(records) == {*demo.QUICK_METHODS, 'minjerk'}
+    assert set(records) == {*QUICK_METHODS, 'minjerk'}
     times = np.array(document['waypoints']['times'])
-    assert times.size == demo.QUICK_WAYPOINTS and times[0] == 0
-    for key in demo.QUICK_METHODS:
+    assert times.size == QUICK_WAYPOINTS and times[0] == 0
+    for key in QUICK_METHODS:
         record = records[key]
         assert PLAN_KEYS <= set(record['plan'])
         assert record['plan']['duration'] == pytest.approx(times[-1], rel=1e-12)
@@ -136,7 +139,7 @@ def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_run):
         assert record['bridge_report']['completed'] is True
         # What came over DDS is the plan the core makes with the same settings.
         assert record['plan_match_rad'] < 1e-9
-        assert record['planner_node']['method'] == demo.METHODS[key].planner
+        assert record['planner_node']['method'] == METHODS[key].planner
         assert float(record['planner_node']['time_scale']) == pytest.approx(1.0, abs=1e-6)
         # The simulated arm follows a rest-to-rest plan closely and within its efforts.
         assert record['execution']['max_error_max'] < 0.005
@@ -165,12 +168,12 @@ def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
     report = (out / 'report.md').read_text()
     for name in document['figures'].values():
         assert f"]({name})" in report
-    labels = [demo.METHODS[key].label for key in (*demo.QUICK_METHODS, 'minjerk')]
+    labels = [METHODS[key].label for key in (*QUICK_METHODS, 'minjerk')]
     # Markdown: one cell per column (the |v| of the header escaped), a row per method and the
     # bound.
     report_rows = table_rows(report)
     assert len({len(row) for row in report_rows}) == 1 and len(report_rows[0]) == len(
-        demo.TABLE_COLUMNS
+        TABLE_COLUMNS
     )
     assert [row[0] for row in report_rows[1:]] == labels
     # The same table reaches the terminal.
@@ -233,7 +236,7 @@ def test_plan_only_with_a_users_file_without_times(tmp_path, capsys):
     )
     out = tmp_path / 'out'
     assert (
-        demo.main(
+        main(
             [
                 '--plan-only',
                 '--waypoints',
@@ -272,8 +275,8 @@ def test_common_times_stretch_every_method_to_the_slowest():
     fast = taught.__class__(
         taught.joint_names, taught.times / 2, taught.positions, taught.labels, 'fast', 'test'
     )
-    methods = [demo.METHODS[key] for key in ('5b5', '353', 'bspline')]
-    times, needed = demo.common_times(fast, methods)
+    methods = [METHODS[key] for key in ('5b5', '353', 'bspline')]
+    times, needed = common_times(fast, methods)
     assert needed['353'] == max(needed.values()) > 1
     np.testing.assert_allclose(times, fast.times * needed['353'], rtol=1e-5)
     limits = YOUBOT.limits
@@ -288,9 +291,7 @@ def test_bad_waypoint_file_exits_2_naming_the_line(tmp_path, capsys):
         "joint_names: [arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4, arm_joint_5]\n"
         "waypoints:\n  - positions: [0, 1, x, 0, 0]\n  - positions: [0, 1, 0, 0, 0]\n"
     )
-    assert (
-        demo.main(['--plan-only', '--waypoints', str(path), '--out', str(tmp_path / 'out')]) == 2
-    )
+    assert main(['--plan-only', '--waypoints', str(path), '--out', str(tmp_path / 'out')]) == 2
     assert (
         f"{path}:3: waypoints[0].positions[2]: must be a number, got 'x'"
         in capsys.readouterr().err
@@ -299,7 +300,7 @@ def test_bad_waypoint_file_exits_2_naming_the_line(tmp_path, capsys):
 
 def test_unknown_method_is_a_usage_error(capsys):
     with pytest.raises(SystemExit) as exit_info:
-        demo.parse_arguments(['--methods', '5b5,quadratic'])
+        parse_arguments(['--methods', '5b5,quadratic'])
     assert exit_info.value.code == 2
     assert "unknown method(s) ['quadratic']" in capsys.readouterr().err
 
@@ -313,22 +314,22 @@ def test_a_method_that_cannot_plan_the_waypoints_is_named(tmp_path, capsys):
         "  - positions: [-0.9, 1.5, -1.7, 0.8, 0.4]\n"
     )
     arguments = ['--plan-only', '--waypoints', str(path), '--out', str(tmp_path / 'out')]
-    assert demo.main(arguments) == 1
+    assert main(arguments) == 1
     assert (
         "3-5-3 cannot plan these waypoints: need at least 4 waypoints, got n=3"
         in capsys.readouterr().err
     )
-    assert demo.main(arguments + ['--methods', '5b5,bspline,minjerk']) == 0
+    assert main(arguments + ['--methods', '5b5,bspline,minjerk']) == 0
 
 
 def test_children_get_localhost_discovery_when_it_is_missing(monkeypatch, tmp_path):
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
     before = dict(os.environ)
-    demo.Experiment(tmp_path, YOUBOT.candle_positions)  # nothing started until entered
+    Experiment(tmp_path, YOUBOT.candle_positions)  # nothing started until entered
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     assert {
         key: value for key, value in os.environ.items() if key != 'ROS_AUTOMATIC_DISCOVERY_RANGE'
     } == before
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')  # a stricter choice is kept
-    demo.Experiment(tmp_path, YOUBOT.candle_positions)
+    Experiment(tmp_path, YOUBOT.candle_positions)
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'OFF'

@@ -24,7 +24,7 @@ setup(
     entry_points={
         'console_scripts': [
             'bridge_node = fivebfive_sim_bridge.bridge_node:main',
-            'fivebfive_demo = fivebfive_sim_bridge.demo:main',
+            'fivebfive_demo = fivebfive_sim_bridge.demo.cli:main',
         ],
     },
 )

@@ -1,0 +1,246 @@
+"""The demo's command line: arguments, the run from waypoints to report, exit status, SIGTERM.
+
+:func:`main` is ``python -m fivebfive_sim_bridge.demo`` and the ``fivebfive_demo`` console script.
+:func:`run` plans every method (:mod:`.methods`), executes the plans on the simulated arm
+(:mod:`.experiment`) unless ``--plan-only``, and writes the report (:mod:`.report`).
+"""
+
+import argparse
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from fivebfive_planner.core import metrics
+from fivebfive_planner.waypoints_yaml import (
+    TaughtWaypoints,
+    WaypointFileError,
+    default_waypoints_path,
+    load_waypoints,
+)
+
+# The package's docstring says what the demo is: its first paragraph describes it in --help.
+from . import __doc__ as DEMO_DOCUMENTATION
+from .errors import DemoError
+from .experiment import Experiment, measured_execution
+from .methods import BOUND, METHODS, QUICK_METHODS, common_times, timed_plan
+from .report import (
+    method_record,
+    metrics_document,
+    metrics_table,
+    reading,
+    write_figures,
+    write_metrics,
+    write_report,
+)
+
+QUICK_WAYPOINTS = 4
+
+
+def _method_list(text):
+    keys = [key.strip() for key in text.split(',') if key.strip()]
+    unknown = [key for key in keys if key not in METHODS]
+    if unknown or not keys:
+        raise argparse.ArgumentTypeError(
+            f"unknown method(s) {unknown or [text]}; choose from {', '.join(METHODS)} "
+            "(comma-separated)"
+        )
+    return tuple(dict.fromkeys(keys))
+
+
+def parse_arguments(argv):
+    """The command line ``argv`` (without the program name) as an argparse namespace."""
+    parser = argparse.ArgumentParser(
+        prog='fivebfive_demo',
+        description=DEMO_DOCUMENTATION.split('\n\n')[0],
+        epilog="Waypoint file format: see fivebfive_planner/waypoints_yaml.py or README, 'Demo'.",
+    )
+    parser.add_argument(
+        '--waypoints',
+        type=Path,
+        default=None,
+        help="YAML waypoint file (default: the packaged youBot pick-and-place, "
+        f"{default_waypoints_path().name})",
+    )
+    parser.add_argument(
+        '--methods',
+        type=_method_list,
+        default=tuple(METHODS),
+        help=f"comma-separated, from {', '.join(METHODS)} (default: all; min-jerk is "
+        "always computed as the bound)",
+    )
+    parser.add_argument(
+        '--out',
+        type=Path,
+        default=Path('demo_output'),
+        help="output directory (default: %(default)s)",
+    )
+    parser.add_argument(
+        '--quick',
+        action='store_true',
+        help=f"the methods {', '.join(QUICK_METHODS)} on the first {QUICK_WAYPOINTS} "
+        "waypoints only (for tests: real processes and figures, shorter run)",
+    )
+    parser.add_argument(
+        '--plan-only',
+        action='store_true',
+        help="plan and measure with the core only: no ROS processes, no simulation",
+    )
+    return parser.parse_args(argv)
+
+
+def _progress(message):
+    print(f"[demo] {message}", flush=True)
+
+
+def _quick_waypoints(taught):
+    count = min(QUICK_WAYPOINTS, taught.positions.shape[0])
+    return TaughtWaypoints(
+        taught.joint_names,
+        None if taught.times is None else taught.times[:count].copy(),
+        taught.positions[:count].copy(),
+        taught.labels[:count],
+        f"{taught.name} (first {count} waypoints)",
+        taught.source,
+    )
+
+
+def execute(experiment, methods, trajectories, records, times, positions):
+    """Run every method on the simulated arm.
+
+    Fills each record's ``execution`` (and more) in place.
+
+    Returns
+    -------
+    dict of str to Recording
+        The methods that were executed.
+    """
+    recordings = {}
+    for method, record in zip(methods, records):
+        boundary = max(record['plan']['boundary_velocity_max'])
+        _progress(f"executing {method.label} ...")
+        outcome, recording = experiment.execute_plan(method, times, positions, boundary)
+        record['bridge_start_velocity_tolerance'] = outcome['bridge_start_velocity_tolerance']
+        if 'planner' in outcome:
+            record['planner_node'] = outcome['planner']
+            record['planning_time_ms'] = float(outcome['planner']['planning_time_ms'])
+            record['planning_time_source'] = 'planner node diagnostics (planning_time_ms)'
+        if 'rejected' in outcome:
+            record['rejected'] = outcome['rejected']
+            _progress(
+                f"  rejected by the {outcome['rejected']['by']}: {outcome['rejected']['reason']}"
+            )
+            continue
+        trajectory = trajectories[method.key]
+        record['bridge_report'] = outcome['bridge']
+        record['execution'] = figures = measured_execution(recording, trajectory)
+        record['plan_match_rad'] = float(
+            np.max(np.abs(recording.plan_positions - trajectory(recording.plan_times)))
+        )
+        recordings[method.key] = recording
+        _progress(
+            f"  done: tracking RMS {1e3 * figures['rms_error_max']:.3g} mrad, max "
+            f"{1e3 * figures['max_error_max']:.3g} mrad, peak torque "
+            f"{figures['peak_effort_max']:.3g} N·m "
+            f"({figures['peak_effort_fraction']:.0%} of a limit), "
+            f"{figures['samples']} states"
+        )
+        back = experiment.return_to_start(recording.plan_positions[-1])
+        if back:
+            _progress(f"  returned to the first waypoint ({back:.2f} s)")
+    return recordings
+
+
+def run(args):
+    """The demo; returns the metrics document (also written to ``args.out``)."""
+    started = time.monotonic()
+    taught = load_waypoints(args.waypoints or default_waypoints_path())
+    methods = [METHODS[key] for key in args.methods]
+    if args.quick:
+        taught = _quick_waypoints(taught)
+        methods = [METHODS[key] for key in QUICK_METHODS]
+    _progress(f"waypoints: {taught.name} ({taught.positions.shape[0]} waypoints, {taught.source})")
+    times, needed = common_times(taught, [*methods, BOUND])
+    for key, scale in needed.items():
+        if scale > 1.0:
+            _progress(
+                f"{METHODS[key].label} needs the times stretched {scale:.3g}x to stay within "
+                "the limits"
+            )
+    if taught.times is None or not np.array_equal(times, taught.times):
+        _progress(f"every method uses the same times: {np.array2string(times, precision=3)} s")
+    positions = taught.positions
+
+    bound_trajectory = BOUND.plan(times, positions)
+    bound_jerk = metrics(bound_trajectory).jerk_squared_integral
+    trajectories, records = {}, []
+    for method in methods:
+        trajectory, planning_seconds = timed_plan(method, times, positions)
+        trajectories[method.key] = trajectory
+        records.append(
+            method_record(method, trajectory, planning_seconds, times, positions, bound_jerk)
+        )
+        _progress(
+            f"planned {method.label}: {trajectory.duration:.3g} s, ∫jerk² "
+            f"{records[-1]['plan']['jerk_ratio_to_minjerk']:.3g}x the min-jerk bound"
+        )
+
+    recordings = {}
+    args.out.mkdir(parents=True, exist_ok=True)
+    if not args.plan_only:
+        with Experiment(args.out, positions[0]) as experiment:
+            _progress(
+                f"planner and bridge processes up in {experiment.startup_seconds:.1f} s "
+                f"(namespace {experiment.namespace}, logs in {experiment.log_dir})"
+            )
+            recordings = execute(experiment, methods, trajectories, records, times, positions)
+    if BOUND.key not in trajectories:
+        records.append(
+            method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
+            | {'planning_time_ms': None, 'role': 'bound only (not executed)'}
+        )
+
+    document = metrics_document(taught, times, needed, records, simulated=not args.plan_only)
+    _progress("drawing the figures ...")
+    labels = {method.key: method.label for method in METHODS.values()}
+    files = write_figures(
+        args.out, taught, times, trajectories, bound_trajectory, recordings, labels
+    )
+    document['figures'] = {name: Path(path).name for name, path in files.items()}
+    document['wall_time_s'] = time.monotonic() - started
+    write_metrics(args.out, document)
+    write_report(args.out, document, files, metrics_table(records))
+    print(f"\n{metrics_table(records, markdown=False)}\n\n{reading(records)}\n", flush=True)
+    _progress(
+        f"wrote {args.out / 'report.md'}, metrics.json and {len(files)} figures in "
+        f"{document['wall_time_s']:.1f} s"
+    )
+    return document
+
+
+def _exit_on_sigterm(signum, frame):
+    raise SystemExit(128 + signum)  # runs every finally: the child processes are stopped
+
+
+def main(argv=None):
+    """Entry point of ``python -m fivebfive_sim_bridge.demo``.
+
+    Also of the ``fivebfive_demo`` console script.
+    """
+    args = parse_arguments(sys.argv[1:] if argv is None else argv)
+    previous = signal.signal(signal.SIGTERM, _exit_on_sigterm)
+    try:
+        run(args)
+    except WaypointFileError as error:
+        print(f"fivebfive_demo: bad waypoint file: {error}", file=sys.stderr)
+        return 2
+    except DemoError as error:
+        print(f"fivebfive_demo: {error}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("fivebfive_demo: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return 0

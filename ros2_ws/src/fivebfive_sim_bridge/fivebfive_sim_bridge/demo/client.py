@@ -1,0 +1,198 @@
+"""The demo's ROS side: a client node that records what the nodes publish and sets parameters.
+
+:class:`Client` is a node in its own rclpy context. It records ``planned_trajectory``,
+``joint_states``, ``tool_position`` and the ``/diagnostics`` statuses it is told to watch, waits
+for them (:func:`fivebfive_planner.spinning.spin_until`, checking the child processes are alive)
+and sets parameters through the nodes' parameter services. A :class:`Recording` is what it saw
+during one execution.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from fivebfive_planner.conversions import seconds
+from fivebfive_planner.planner_node import COMMAND_QOS
+from fivebfive_planner.spinning import WaitTimeout, spin_until
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.srv import SetParametersAtomically
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from .errors import DemoError, ReplyTimeout
+
+REPLY_TIMEOUT = 30.0  # s for a plan, a parameter change or a bridge decision
+SPIN_STEP = 0.02  # s: the longest the client waits for one callback
+
+
+@dataclass
+class Recording:
+    """What the client saw during one execution; times are simulated seconds from its start."""
+
+    plan_times: np.ndarray = None
+    plan_positions: np.ndarray = None
+    state_times: np.ndarray = None
+    state_positions: np.ndarray = None
+    state_efforts: np.ndarray = None
+    tool_positions: np.ndarray = None
+
+
+class Client:
+    """The demo's ROS side.
+
+    A node in its own context that drives the planner and bridge processes.
+    """
+
+    def __init__(self, namespace, children):
+        self._children = children
+        self._namespace = namespace
+        self._context = Context()
+        # The demo's own SIGTERM handler (and Python's SIGINT) must stay in charge of stopping:
+        # rclpy's handlers would shut this context down under the running client and swallow the
+        # signal.
+        rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node('fivebfive_demo', namespace=namespace, context=self._context)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self.node)
+        # State streams arrive ~10x faster than real time: a deep queue keeps every sample.
+        stream_qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE
+        )
+        self.waypoints = self.node.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
+        self.trajectory = self.node.create_publisher(
+            JointTrajectory, 'planned_trajectory', COMMAND_QOS
+        )
+        self.plans, self.states, self.tools, self.statuses = [], [], [], []
+        self.node.create_subscription(
+            JointTrajectory, 'planned_trajectory', self.plans.append, COMMAND_QOS
+        )
+        self.node.create_subscription(JointState, 'joint_states', self._on_state, stream_qos)
+        self.node.create_subscription(PointStamped, 'tool_position', self._on_tool, stream_qos)
+        self.node.create_subscription(
+            DiagnosticArray, '/diagnostics', self._on_diagnostics, COMMAND_QOS
+        )
+        self._parameter_clients = {}
+        self.status_names = set()
+        # The bridge stamps in simulated time: the newest stamp received from it (states, tools,
+        # the statuses named here). Its answer to a request sent now is stamped at or after it.
+        self.simulated_status_names = set()
+        self.simulated_time = 0.0
+
+    # -- receiving -------------------------------------------------------------------------------
+    def _on_state(self, msg):
+        stamp = seconds(msg.header.stamp)
+        self.states.append((stamp, list(msg.name), np.array(msg.position), np.array(msg.effort)))
+        self.simulated_time = max(self.simulated_time, stamp)
+
+    def _on_tool(self, msg):
+        stamp = seconds(msg.header.stamp)
+        self.tools.append((stamp, (msg.point.x, msg.point.y, msg.point.z)))
+        self.simulated_time = max(self.simulated_time, stamp)
+
+    def _on_diagnostics(self, msg):
+        stamp = seconds(msg.header.stamp)
+        for status in msg.status:
+            if status.name in self.status_names:
+                self.statuses.append((stamp, status))
+                if status.name in self.simulated_status_names:
+                    self.simulated_time = max(self.simulated_time, stamp)
+
+    def wait_for(self, predicate, timeout, what):
+        """Spin until ``predicate()`` is true.
+
+        Raises ReplyTimeout after ``timeout`` s, DemoError when a child dies.
+        """
+        try:
+            spin_until(
+                self._executor,
+                predicate,
+                timeout,
+                what=what,
+                step=SPIN_STEP,
+                check=self._children.check_alive,
+            )
+        except WaitTimeout:
+            raise ReplyTimeout(f"timed out after {timeout:.0f} s waiting for {what}") from None
+
+    def take_status(self, name, since, timeout=REPLY_TIMEOUT, what=None):
+        """Spin until a status named ``name`` stamped at or after ``since`` arrives.
+
+        Removes and returns the oldest such ``(stamp, status)``. Statuses of other names stay
+        (topics from different nodes may arrive in any order); older ones of this name are answers
+        to earlier requests.
+        """
+
+        def found():
+            return next(
+                (
+                    i
+                    for i, (stamp, status) in enumerate(self.statuses)
+                    if status.name == name and stamp >= since
+                ),
+                None,
+            )
+
+        self.wait_for(
+            lambda: found() is not None, timeout, what or f"a /diagnostics status {name!r}"
+        )
+        return self.statuses.pop(found())
+
+    def now(self):
+        """The client's ROS time (s).
+
+        The planner stamps its statuses on the same (system) clock.
+        """
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def wait_past(self, stamp):
+        """Spin until joint_states and tool_position stamped after ``stamp`` arrive.
+
+        Then all earlier ones are in.
+        """
+        self.wait_for(
+            lambda: (
+                self.states
+                and self.states[-1][0] > stamp
+                and self.tools
+                and self.tools[-1][0] > stamp
+            ),
+            REPLY_TIMEOUT,
+            "the bridge's state after the motion",
+        )
+
+    # -- commanding ------------------------------------------------------------------------------
+    def set_parameters(self, node_name, values):
+        """Set parameters of ``node_name`` (in the demo's namespace) atomically.
+
+        Raises DemoError on refusal.
+        """
+        client = self._parameter_clients.get(node_name)
+        if client is None:
+            client = self.node.create_client(
+                SetParametersAtomically, f"{self._namespace}/{node_name}/set_parameters_atomically"
+            )
+            self._parameter_clients[node_name] = client
+        self.wait_for(client.service_is_ready, REPLY_TIMEOUT, f"{node_name}'s parameter service")
+        request = SetParametersAtomically.Request(
+            parameters=[
+                Parameter(name, value=value).to_parameter_msg() for name, value in values.items()
+            ]
+        )
+        future = client.call_async(request)
+        self.wait_for(future.done, REPLY_TIMEOUT, f"{node_name} to set {values}")
+        result = future.result().result
+        if not result.successful:
+            raise DemoError(f"{node_name} refused the parameters {values}: {result.reason}")
+
+    def close(self):
+        """Shut the executor, the node and the client's context down."""
+        self._executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self._context)
