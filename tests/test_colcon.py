@@ -1,8 +1,9 @@
-"""``colcon build`` of ros2_ws works, and both installed nodes start from a sourced install.
+"""``colcon build`` of ros2_ws works; the installed nodes start and the installed demo plans.
 
-One build serves both checks; each node is started as ``ros2 run <package> <node>`` would: find the
+One build serves every check; each node is started as ``ros2 run <package> <node>`` would: find the
 package's prefix in the ament index of the sourced install, start ``lib/<package>/<node>``, stop it
-with SIGINT once it is ready, and expect a clean exit.
+with SIGINT once it is ready, and expect a clean exit. The demo (a subpackage, which an install
+without it would silently drop) plans from the install in ``--plan-only`` mode.
 """
 
 import os
@@ -36,6 +37,16 @@ status=$?
 echo "prefix $prefix"
 cat "$1.log"
 exit $status
+'''
+
+# The demo is a subpackage of fivebfive_sim_bridge: its console script runs from the install too.
+RUN_INSTALLED_DEMO = r'''
+source install/setup.bash
+prefix=$(python -c \
+  "from ament_index_python.packages import get_package_prefix as p; print(p('$0'))")
+python -c "import $0.demo.cli as cli; print('module', cli.__file__)"
+echo "prefix $prefix"
+"$prefix/lib/$0/fivebfive_demo" --plan-only --quick --out demo_output
 '''
 
 
@@ -97,3 +108,19 @@ def test_installed_bridge_node_loads_the_installed_urdf(workspace):
         workspace / 'install' / 'fivebfive_sim_bridge' / 'share' / 'fivebfive_sim_bridge' / 'urdf'
     )
     assert f"ready: {installed_urdf / 'youbot_arm.urdf'}" in output, output
+
+
+def test_installed_demo_plans_from_the_install(workspace):
+    run = subprocess.run(
+        ['bash', '-c', RUN_INSTALLED_DEMO, 'fivebfive_sim_bridge'],
+        cwd=workspace,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert f"prefix {workspace / 'install' / 'fivebfive_sim_bridge'}" in run.stdout, run.stdout
+    assert f"module {workspace / 'install'}" in run.stdout, run.stdout
+    for name in ('report.md', 'metrics.json', 'tool_path.png'):
+        assert (workspace / 'demo_output' / name).is_file(), run.stdout

@@ -218,6 +218,18 @@ def test_sigterm_stops_the_children(tmp_path):
     assert not any(_alive(pid) for pid in children)
 
 
+def test_python_m_runs_the_command_line():
+    run = subprocess.run(
+        [sys.executable, '-m', 'fivebfive_sim_bridge.demo', '--help'],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert run.stdout.startswith('usage: fivebfive_demo '), run.stdout
+    assert "the paper's experiment" in run.stdout, run.stdout
+
+
 def test_plan_only_with_a_users_file_without_times(tmp_path, capsys):
     path = tmp_path / 'mine.yaml'
     path.write_text(
