@@ -54,7 +54,7 @@ def parse_arguments(argv):
     parser = argparse.ArgumentParser(
         prog='fivebfive_demo',
         description=DEMO_DOCUMENTATION.split('\n\n')[0],
-        epilog="Waypoint file format: see fivebfive_planner/waypoints_yaml.py or README, 'Demo'.",
+        epilog="Waypoint file format: see fivebfive_planner/waypoints_yaml.py or docs/demo.md.",
     )
     parser.add_argument(
         '--waypoints',

@@ -13,7 +13,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from fivebfive_planner.conversions import seconds
-from fivebfive_planner.planner_node import COMMAND_QOS
+from fivebfive_planner.qos import COMMAND_QOS
 from fivebfive_planner.spinning import WaitTimeout, spin_until
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.srv import SetParametersAtomically

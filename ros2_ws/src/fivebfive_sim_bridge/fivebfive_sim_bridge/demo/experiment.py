@@ -12,13 +12,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.cdr import split_seconds
-from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg
+from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg, to_waypoints_msg
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT
-from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .client import REPLY_TIMEOUT, Client, Recording
 from .errors import DemoError, ReplyTimeout
@@ -42,21 +39,6 @@ HANDSHAKE_HOLD = 0.2  # s: the hold at the first waypoint that proves planner ->
 HANDSHAKE_RETRY = 3.0  # s before the hold is requested again
 SAMPLE_PERIOD = 0.01  # s: the planner's sample_period, the bridge interpolates between samples
 PLANNER_NODE, BRIDGE_NODE = 'fivebfive_planner', 'fivebfive_sim_bridge'
-
-
-def _waypoints_msg(joint_names, times, positions):
-    """The taught waypoints as the planner's request.
-
-    ``time_from_start`` set, no header stamp (start now).
-    """
-    sec, nanosec = split_seconds(times)
-    return JointTrajectory(
-        joint_names=list(joint_names),
-        points=[
-            JointTrajectoryPoint(positions=q, time_from_start=Duration(sec=s, nanosec=ns))
-            for q, s, ns in zip(positions.tolist(), sec.tolist(), nanosec.tolist())
-        ],
-    )
 
 
 def _plan_arrays(msg, joint_names):
@@ -250,7 +232,7 @@ class Experiment:
         """
         client = self._client
         client.set_parameters(PLANNER_NODE, METHODS['5b5'].parameters())  # plans any n >= 2
-        hold = _waypoints_msg(
+        hold = to_waypoints_msg(
             self.joint_names, [0.0, HANDSHAKE_HOLD], np.stack([self._first, self._first])
         )
         while True:
@@ -297,7 +279,7 @@ class Experiment:
         outcome = {'bridge_start_velocity_tolerance': tolerance}
         client.plans.clear()
         planner_since, bridge_since = client.now(), client.simulated_time
-        client.waypoints.publish(_waypoints_msg(self.joint_names, times, positions))
+        client.waypoints.publish(to_waypoints_msg(self.joint_names, times, positions))
         _, status = client.take_status(self._planner_status, planner_since)
         values = {item.key: item.value for item in status.values}
         if status.level != DiagnosticStatus.OK:

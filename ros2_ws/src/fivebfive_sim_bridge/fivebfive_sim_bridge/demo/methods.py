@@ -13,7 +13,7 @@ import numpy as np
 from fivebfive_planner.core import PlanningError, metrics
 from fivebfive_planner.core import plan as core_plan
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.core.planners import METHOD_OPTIONS
+from fivebfive_planner.planner_settings import PLANNER_PARAMETERS, settings_from_parameters
 
 from .errors import DemoError
 
@@ -24,12 +24,22 @@ LIMITS = YOUBOT.limits
 TIME_SCALE_MARGIN = 1e-6
 
 
+# The node parameters a method sets, at the node's defaults: every method sets all of them, so none
+# is left over from the method before.
+_METHOD_PARAMETERS = {
+    spec.name: spec.default
+    for spec in PLANNER_PARAMETERS
+    if spec.name in ('method', 'nurbs_degree', 'optimize')
+}
+_DEFAULTS = {spec.name: spec.default for spec in PLANNER_PARAMETERS}
+
+
 @dataclass(frozen=True)
 class Method:
-    """One planner configuration of the comparison: the core's planner and its settings.
+    """One planner configuration of the comparison: node parameters, and the same in the core.
 
-    The core's options (:meth:`options`) and the planner node's parameters (:meth:`parameters`)
-    both come from these fields.
+    The node's own settings code turns the parameters into the core's options, so the demo's plans
+    and the node's are made with the same settings by construction.
 
     Attributes
     ----------
@@ -38,38 +48,24 @@ class Method:
     label : str
         For tables and legends.
     planner : str
-        The core's method name (``fivebfive_planner.core.plan``), also the planner node's
-        ``method`` parameter.
-    degree : int
-        The NURBS degree: the core's ``degree`` option, the node's ``nurbs_degree`` (5-B-5 only).
-    optimize : str or None
-        None or ``'jerk'``: the core's ``optimize`` option, the node's ``optimize`` parameter
-        (``'none'`` for None) (5-B-5 only).
+        The planner node's ``method`` parameter (the core's method name).
+    overrides : tuple of (str, value)
+        Further node parameters, e.g. ``(('nurbs_degree', 3), ('optimize', 'jerk'))``; the others
+        stay at the node's defaults.
     """
 
     key: str
     label: str
     planner: str
-    degree: int = 3
-    optimize: str | None = None
-
-    def options(self):
-        """The core planner's options for this method: those of its settings the planner takes."""
-        settings = {'degree': self.degree, 'optimize': self.optimize}
-        return {
-            name: value for name, value in settings.items() if name in METHOD_OPTIONS[self.planner]
-        }
+    overrides: tuple = ()
 
     def parameters(self):
-        """The planner node's parameters for this method, name -> value.
+        """The planner node's parameters for this method, name -> value."""
+        return {**_METHOD_PARAMETERS, 'method': self.planner, **dict(self.overrides)}
 
-        All of them for every method, so none is left over from the method before.
-        """
-        return {
-            'method': self.planner,
-            'nurbs_degree': self.degree,
-            'optimize': 'none' if self.optimize is None else self.optimize,
-        }
+    def options(self):
+        """The core planner's options for this method, as the node derives them."""
+        return settings_from_parameters({**_DEFAULTS, **self.parameters()}).method_options()
 
     def plan(self, times, positions, limits=LIMITS):
         """The core's plan with the planner node's settings: a Trajectory (see the planners' docs).
@@ -91,8 +87,12 @@ METHODS = {
     method.key: method
     for method in (
         Method('5b5', '5-B-5', '5b5'),
-        Method('5b5-opt5', '5-B-5 opt. (quintic)', '5b5', degree=5, optimize='jerk'),
-        Method('5b5-opt3', '5-B-5 opt. (cubic)', '5b5', degree=3, optimize='jerk'),
+        Method(
+            '5b5-opt5', '5-B-5 opt. (quintic)', '5b5', (('nurbs_degree', 5), ('optimize', 'jerk'))
+        ),
+        Method(
+            '5b5-opt3', '5-B-5 opt. (cubic)', '5b5', (('nurbs_degree', 3), ('optimize', 'jerk'))
+        ),
         Method('353', '3-5-3', '353'),
         Method('bspline', 'B-spline', 'bspline'),
         Method('minjerk', 'min-jerk (bound)', 'minjerk'),
