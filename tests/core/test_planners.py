@@ -9,6 +9,8 @@ from fivebfive_planner.core import (
     Limits,
     NurbsCurve,
     PlanningError,
+    metrics,
+    plan,
     plan_5b5,
     plan_353,
     plan_bspline,
@@ -616,3 +618,87 @@ def test_an_ill_conditioned_solve_is_a_planning_error():
         PlanningError, match=r'minjerk: the solve misses waypoint \d \(joint 0\) by'
     ):
         plan_minjerk(times, positions)
+
+
+# -- a start from a moving state (replanning) ---------------------------------------------------
+MOVING_TIMES = np.array([0.0, 1.0, 2.2, 3.0, 4.5])
+MOVING_POSITIONS = np.array(
+    [[0.0, 0.2], [0.4, 0.5], [0.1, 0.9], [-0.3, 0.6], [0.0, 0.1]], dtype=float
+)
+START_STATE = (np.array([0.3, -0.2]), np.array([-0.5, 0.4]))
+
+
+@pytest.mark.parametrize('method', ['5b5', 'minjerk'])
+@pytest.mark.parametrize('n', [2, 3, 5])
+def test_a_plan_from_a_moving_state_starts_there_and_ends_at_rest(method, n):
+    times, positions = MOVING_TIMES[:n], MOVING_POSITIONS[:n]
+    trajectory = plan(method, times, positions, start_state=START_STATE)
+    np.testing.assert_allclose(trajectory(times), positions, atol=1e-9)
+    for nu, expected in ((1, START_STATE[0]), (2, START_STATE[1])):
+        np.testing.assert_allclose(trajectory.one_sided([times[0]], nu, 'right')[0], expected)
+        np.testing.assert_allclose(
+            trajectory.one_sided([times[-1]], nu, 'left')[0], 0.0, atol=1e-9
+        )
+    figures = metrics(trajectory)
+    assert figures.max_acceleration_jump < 1e-7
+
+
+@pytest.mark.parametrize('method', ['5b5', 'minjerk'])
+def test_a_moving_start_keeps_its_state_when_the_times_are_stretched_for_the_limits(method):
+    limits = Limits(max_velocity=0.6, max_acceleration=1.5, max_jerk=8.0)
+    trajectory = plan(
+        method, MOVING_TIMES * 0.3, MOVING_POSITIONS, start_state=START_STATE, limits=limits
+    )
+    assert trajectory.info['time_scale'] > 1
+    usage = limits.usage(trajectory)
+    assert max(float(np.max(fraction)) for fraction in usage) <= 1 + 1e-6
+    np.testing.assert_allclose(trajectory(0.0, 1), START_STATE[0])
+    np.testing.assert_allclose(trajectory(0.0, 2), START_STATE[1])
+
+
+def test_a_start_state_that_breaks_a_limit_cannot_be_planned():
+    with pytest.raises(PlanningError, match=r"the start state itself breaks them"):
+        plan_5b5(
+            MOVING_TIMES,
+            MOVING_POSITIONS,
+            start_state=START_STATE,
+            limits=Limits(max_velocity=0.1),
+        )
+
+
+@pytest.mark.parametrize(
+    'call, match',
+    [
+        (
+            lambda: plan_5b5(
+                MOVING_TIMES, MOVING_POSITIONS, start_state=START_STATE, optimize='jerk'
+            ),
+            r"optimize='jerk' plans from rest",
+        ),
+        (
+            lambda: plan('353', MOVING_TIMES, MOVING_POSITIONS, start_state=START_STATE),
+            r"method '353' has no option 'start_state'",
+        ),
+        (
+            lambda: plan_5b5(MOVING_TIMES, MOVING_POSITIONS, start_state=(np.zeros(3), 0.0)),
+            r"start_state velocity",
+        ),
+        (
+            lambda: plan_5b5(MOVING_TIMES, MOVING_POSITIONS, start_state=(np.nan, 0.0)),
+            r"start_state velocity must be finite, got nan",
+        ),
+        (
+            lambda: plan_5b5(MOVING_TIMES, MOVING_POSITIONS, start_state=(1.0, 2.0, 3.0)),
+            r"start_state must be \(velocity, acceleration\)",
+        ),
+    ],
+)
+def test_bad_start_states_are_rejected_naming_them(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_a_start_state_at_rest_is_the_plan_from_rest():
+    from_rest = plan_5b5(MOVING_TIMES, MOVING_POSITIONS)
+    at_rest = plan_5b5(MOVING_TIMES, MOVING_POSITIONS, start_state=(0.0, np.zeros(2)))
+    np.testing.assert_array_equal(at_rest.coefficients, from_rest.coefficients)

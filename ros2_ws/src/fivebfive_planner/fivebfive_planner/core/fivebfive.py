@@ -40,7 +40,7 @@ def nurbs_weight_count(n, degree):
     return n - 3 + degree
 
 
-def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
+def build_5b5(times, positions, degree=3, weights=None, junction_states=None, start_state=None):
     """5-B-5 on validated input, optionally with chosen junction states (no checks: internal).
 
     Parameters
@@ -52,6 +52,9 @@ def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
     junction_states : tuple of ndarray, optional
         ``(velocities, accelerations)``, each shape (2, dof): the states at t1 and t_{n-2}, given
         to the NURBS as end derivatives (accelerations only for degree 5). Default: Bessel rule.
+    start_state : tuple of ndarray, optional
+        ``(velocity, acceleration)`` at ``times[0]``, each shape (dof,): the first quintic starts
+        there instead of at rest (a plan that takes over a moving arm).
 
     Returns
     -------
@@ -59,10 +62,17 @@ def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
     """
     n = positions.shape[0]
     info = {'method': '5b5', 'degree': degree, 'segment_times': np.unique(times[[0, 1, -2, -1]])}
+    zeros = np.zeros_like(positions[0])
+    start_velocity, start_acceleration = (zeros, zeros) if start_state is None else start_state
     if n == 2:
-        zeros = np.zeros_like(positions[0])
         rest = quintic_segment(
-            positions[0], zeros, zeros, positions[1], zeros, zeros, times[1] - times[0]
+            positions[0],
+            start_velocity,
+            start_acceleration,
+            positions[1],
+            zeros,
+            zeros,
+            times[1] - times[0],
         )
         return rest.shifted(times[0]).with_info(
             **info, weights=None, nurbs=None, junction_velocities=None, junction_accelerations=None
@@ -86,13 +96,12 @@ def build_5b5(times, positions, degree=3, weights=None, junction_states=None):
         )
         ends = times[[1, -2]]
         velocities, accelerations = nurbs(ends, 1), nurbs(ends, 2)
-    zeros = np.zeros_like(positions[0])
     first = Trajectory(
         PPoly.construct_fast(
             quintic_coefficients(
                 positions[0],
-                zeros,
-                zeros,
+                start_velocity,
+                start_acceleration,
                 positions[1],
                 velocities[0],
                 accelerations[0],

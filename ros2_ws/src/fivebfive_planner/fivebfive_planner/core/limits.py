@@ -17,6 +17,9 @@ _ORDERS = (('max_velocity', 1), ('max_acceleration', 2), ('max_jerk', 3))
 _REST_TO_REST_PEAKS = (15 / 8, 10 / np.sqrt(3), 60.0)
 _MIN_INTERVAL = 1e-3
 _SCALING_ATTEMPTS = 4
+# Bisection of a non-uniform stretch: doublings to bracket it, and the relative width to stop at.
+_BRACKET_STEPS = 60
+_STRETCH_RTOL = 1e-6
 
 
 class LimitUsage(NamedTuple):
@@ -156,19 +159,22 @@ class Limits:
         return np.concatenate([[0.0], np.cumsum(intervals)])
 
 
-def plan_within_limits(build, times, positions, limits):
+def plan_within_limits(build, times, positions, limits, affine=True):
     """Run a planner's ``build(times)`` so the result honours ``limits``.
 
     Parameters
     ----------
     build : callable
-        ``build(times) -> Trajectory`` for validated ``positions``; its result must stretch
-        uniformly when ``times`` do (true of every planner here: each is affine-invariant in time).
+        ``build(times) -> Trajectory`` for validated ``positions``.
     times : ndarray, shape (n,) or None
         Given times are only ever slowed down; None means assign them from the limits and then
         scale them so the tightest limit is met exactly (faster or slower).
     positions : ndarray, shape (n, dof)
     limits : Limits or None
+    affine : bool
+        True when ``build``'s result stretches uniformly with its ``times`` (every planner from
+        rest): the exact factor then follows from the peaks. False (a plan from a moving start,
+        whose start velocity does not stretch): the smallest factor is found by bisection.
 
     Returns
     -------
@@ -185,6 +191,8 @@ def plan_within_limits(build, times, positions, limits):
     if assigned:
         times = limits.assign_times(positions)
     limits.for_dof(positions.shape[1])
+    if not affine:
+        return _smallest_feasible_stretch(build, times, limits, assigned)
     trajectory = build(times)
     total_scale = 1.0
     for _ in range(_SCALING_ATTEMPTS):
@@ -199,3 +207,43 @@ def plan_within_limits(build, times, positions, limits):
         f"time scaling did not converge: after {_SCALING_ATTEMPTS} attempts the peaks are still "
         f"{limits.scale_factor(trajectory):.6g} times the limits"
     )
+
+
+def _smallest_feasible_stretch(build, times, limits, assigned):
+    """The plan at the smallest uniform stretch of ``times`` that meets ``limits`` (bisection).
+
+    Given times are only slowed down; assigned times may also be sped up. A stretch far beyond
+    any motion's need (2^60) still breaking a limit means the fixed start state breaks it.
+    """
+    start = times[0]
+
+    def plan_at(scale):
+        trajectory = build(start + (times - start) * scale)
+        return trajectory, limits.scale_factor(trajectory) <= 1.0
+
+    trajectory, feasible = plan_at(1.0)
+    if feasible and not assigned:
+        return trajectory.with_info(time_scale=1.0)
+    slow, fast = (1.0, None) if feasible else (None, 1.0)
+    for _ in range(_BRACKET_STEPS):
+        if slow is not None and fast is not None:
+            break
+        scale = fast * 2.0 if slow is None else slow / 2.0
+        candidate, feasible = plan_at(scale)
+        if feasible:
+            slow, trajectory = scale, candidate
+        else:
+            fast = scale
+    if slow is None:
+        raise PlanningError(
+            f"no uniform stretch up to 2^{_BRACKET_STEPS} meets the limits: the start state "
+            f"itself breaks them (peaks {limits.scale_factor(trajectory):.6g} times the limits)"
+        )
+    while fast is not None and slow / fast - 1.0 > _STRETCH_RTOL:
+        scale = np.sqrt(slow * fast)
+        candidate, feasible = plan_at(scale)
+        if feasible:
+            slow, trajectory = scale, candidate
+        else:
+            fast = scale
+    return trajectory.with_info(time_scale=slow)

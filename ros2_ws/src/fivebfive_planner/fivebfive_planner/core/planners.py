@@ -15,6 +15,7 @@ from .limits import plan_within_limits
 from .optimize import optimize_jerk
 from .trajectory import Trajectory, spline_to_ppoly
 from .validation import finite_array
+from .validation import start_state as check_start_state
 from .validation import waypoints as check_waypoints
 
 NURBS_DEGREES = (3, 5)
@@ -23,7 +24,9 @@ OPTIMIZE_MODES = (None, 'jerk')
 WAYPOINT_TOLERANCE = 1e-9
 
 
-def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=None):
+def plan_5b5(
+    times, positions, *, degree=3, weights=None, limits=None, optimize=None, start_state=None
+):
     """Plan the 5-B-5 trajectory: quintic, NURBS through the inner waypoints, quintic.
 
     Parameters
@@ -44,6 +47,12 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=
         states and weights (within 0.2..5, starting from ``weights``) that minimise
         ``∫||q'''||^2 dt``, see :mod:`fivebfive_planner.core.optimize`. With ``degree=5`` this
         reaches the min-jerk bound.
+    start_state : (velocity, acceleration), optional
+        rad/s and rad/s^2 at the first waypoint, each shape (dof,): a plan that takes over a
+        moving arm (the first quintic starts from this state; default: rest). Not with
+        ``optimize='jerk'``. With ``limits`` the times are stretched by bisection (a moving start
+        does not stretch with them) and a start state that itself breaks a limit is a
+        PlanningError.
 
     Returns
     -------
@@ -87,16 +96,23 @@ def plan_5b5(times, positions, *, degree=3, weights=None, limits=None, optimize=
             raise ValueError(f"weights must be > 0, got {weights.tolist()}")
     if optimize not in OPTIMIZE_MODES:
         raise ValueError(f"optimize must be one of {OPTIMIZE_MODES}, got {optimize!r}")
+    start_state = check_start_state(start_state, positions.shape[1])
+    if start_state is not None and optimize is not None:
+        raise ValueError(
+            f"optimize={optimize!r} plans from rest: it takes no start_state (use optimize=None)"
+        )
 
     def build(t):
         if optimize is None or n == 2:
-            return build_5b5(t, positions, degree, weights)
+            return build_5b5(t, positions, degree, weights, start_state=start_state)
         best_weights, states, report = optimize_jerk(t, positions, degree, initial_weights=weights)
         return build_5b5(t, positions, degree, best_weights, junction_states=states).with_info(
             optimization=report
         )
 
-    return plan_within_limits(_guarded(build, '5b5', positions), times, positions, limits)
+    return plan_within_limits(
+        _guarded(build, '5b5', positions), times, positions, limits, affine=start_state is None
+    )
 
 
 def plan_353(times, positions, *, limits=None):
@@ -184,7 +200,7 @@ def plan_bspline(times, positions, *, limits=None):
     return plan_within_limits(_guarded(build, 'bspline', positions), times, positions, limits)
 
 
-def plan_minjerk(times, positions, *, limits=None):
+def plan_minjerk(times, positions, *, limits=None, start_state=None):
     """Plan the minimum-jerk interpolant: the lower bound for every rest-to-rest method.
 
     Parameters
@@ -192,6 +208,8 @@ def plan_minjerk(times, positions, *, limits=None):
     times : array_like, shape (n,), or None
     positions : array_like, shape (n, dof), n >= 2
     limits : Limits, optional
+    start_state : (velocity, acceleration), optional
+        The state at the first waypoint, as in :func:`plan_5b5` (default: rest).
 
     Returns
     -------
@@ -207,13 +225,17 @@ def plan_minjerk(times, positions, *, limits=None):
     derivatives zero at both ends.
     """
     times, positions = check_waypoints(times, positions)
+    start_state = check_start_state(start_state, positions.shape[1])
     rest = [(1, np.zeros(positions.shape[1])), (2, np.zeros(positions.shape[1]))]
+    start = rest if start_state is None else [(1, start_state[0]), (2, start_state[1])]
 
     def build(t):
-        spline = make_interp_spline(t, positions, k=5, bc_type=(rest, rest))
+        spline = make_interp_spline(t, positions, k=5, bc_type=(start, rest))
         return _spline_trajectory(spline, {'method': 'minjerk'})
 
-    return plan_within_limits(_guarded(build, 'minjerk', positions), times, positions, limits)
+    return plan_within_limits(
+        _guarded(build, 'minjerk', positions), times, positions, limits, affine=start_state is None
+    )
 
 
 # The planners by method name (what the node's ``method`` parameter and the demo choose from), and
@@ -225,10 +247,10 @@ METHODS = {
     'minjerk': plan_minjerk,
 }
 METHOD_OPTIONS = {
-    '5b5': ('degree', 'weights', 'optimize'),
+    '5b5': ('degree', 'weights', 'optimize', 'start_state'),
     '353': (),
     'bspline': (),
-    'minjerk': (),
+    'minjerk': ('start_state',),
 }
 
 

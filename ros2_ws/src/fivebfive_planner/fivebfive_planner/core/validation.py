@@ -54,3 +54,30 @@ def waypoints(times, positions, min_points=2):
         )
     strictly_increasing('times', times)
     return times, positions
+
+
+def start_state(value, dof):
+    """A planner's ``start_state``: ``(velocity, acceleration)``, each shape (dof,), or None.
+
+    Returns
+    -------
+    tuple of ndarray or None
+        None when ``value`` is None or both are zero (a start at rest).
+    """
+    if value is None:
+        return None
+    try:
+        velocity, acceleration = value
+    except (TypeError, ValueError):
+        raise ValueError(f"start_state must be (velocity, acceleration), got {value!r}") from None
+    arrays = []
+    for name, array in (('velocity', velocity), ('acceleration', acceleration)):
+        array = finite_array(f'start_state {name}', array)
+        if array.shape not in ((), (1,), (dof,)):
+            raise ValueError(
+                f"start_state {name} must be a scalar or shape ({dof},), got shape {array.shape}"
+            )
+        arrays.append(np.broadcast_to(array, (dof,)).copy())
+    if not any(np.any(array) for array in arrays):
+        return None
+    return tuple(arrays)
