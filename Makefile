@@ -7,7 +7,7 @@ PACKAGES := ros2_ws/src/fivebfive_planner ros2_ws/src/fivebfive_sim_bridge
 # Every process that may start an rclpy context stays on loopback in a private domain.
 LOOPBACK := scripts/with-loopback
 
-.PHONY: setup demo test lint bench container-test lock clean
+.PHONY: setup demo test test-fast lint bench container-test lock clean
 
 setup: $(STAMP)
 
@@ -25,6 +25,10 @@ demo: setup
 
 test: lint
 	$(LOOPBACK) $(PY) -m pytest
+
+# The in-process tiers only (core, conversions, nodes on executors): the quick loop while working.
+test-fast: setup
+	$(LOOPBACK) $(PY) -m pytest -m 'not slow'
 
 # ament's flake8 settings (99 columns) and pep257 docstrings, by ruff (pinned in requirements.txt).
 lint: setup

@@ -13,6 +13,9 @@ import numpy as np
 import pytest
 from fivebfive_planner.core.kinematics import YOUBOT
 
+# The quick benchmark pass takes seconds: part of make test, left out by make test-fast.
+pytestmark = pytest.mark.slow
+
 BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
 
 

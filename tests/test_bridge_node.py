@@ -638,6 +638,7 @@ def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
     assert np.all(np.abs(report['peak_effort'][1:4]) > 0.5)
 
 
+@pytest.mark.slow
 def test_planner_and_bridge_as_separate_processes(ros_context):
     """Both console scripts as subprocesses on this test's domain; this process is the client."""
     bin_dir = Path(sys.executable).parent

@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
 from fivebfive_planner.cdr import encode_joint_trajectory, split_seconds
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -81,20 +83,25 @@ def random_message(rng, dof, count, frame_id, present):
     return message, times, arrays
 
 
-@pytest.mark.parametrize('dof', [1, 2, 3, 5, 6, 7])
-@pytest.mark.parametrize('count', [0, 1, 2, 3, 17, 300])
-@pytest.mark.parametrize('frame_id', ['', 'a', 'ab', 'abc', 'arm_link_0_with_a_long_name'])
-@pytest.mark.parametrize(
-    'present',
-    [
-        ('positions',),
-        ('positions', 'velocities', 'accelerations'),
-        ('positions', 'velocities', 'accelerations', 'effort'),
-        ('positions', 'accelerations', 'effort'),
-    ],
+# Shapes that move every later offset: joint count, point count (0 included), frame_id length
+# (each residue mod 4 and 8), and which point fields are present (an empty float64 sequence has
+# no alignment padding after it).
+MESSAGE_SHAPES = st.tuples(
+    st.integers(1, 8),
+    st.sampled_from([0, 1, 2, 3]) | st.integers(4, 300),
+    st.text(alphabet='abcdefgh_0123456789', max_size=40),
+    st.sets(st.sampled_from(FIELDS[1:])).map(lambda extra: ('positions', *sorted(extra))),
+    st.integers(0, 2**32 - 1),
 )
-def test_encoding_matches_rclpy_serializer(rng, dof, count, frame_id, present):
-    message, times, arrays = random_message(rng, dof, count, frame_id, present)
+
+
+@settings(max_examples=150, deadline=None)
+@given(MESSAGE_SHAPES)
+def test_encoding_matches_rclpy_serializer(shape):
+    dof, count, frame_id, present, seed = shape
+    message, times, arrays = random_message(
+        np.random.default_rng(seed), dof, count, frame_id, present
+    )
     encoded = encode_joint_trajectory(
         (message.header.stamp.sec, message.header.stamp.nanosec),
         frame_id,

@@ -150,6 +150,7 @@ def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_run):
     assert bound['execution'] is None
 
 
+@pytest.mark.slow
 def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
     out = quick_run['out']
     document = json.loads((out / 'metrics.json').read_text())
@@ -181,6 +182,7 @@ def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
     assert '[demo] executing 5-B-5' in quick_run['stdout']
 
 
+@pytest.mark.slow
 def test_quick_demo_leaves_no_child_process(quick_run):
     assert quick_run['children_after'] <= quick_run['children_before']
     logs = quick_run['out'] / 'logs'
@@ -218,6 +220,7 @@ def test_sigterm_stops_the_children(tmp_path):
     assert not any(_alive(pid) for pid in children)
 
 
+@pytest.mark.slow
 def test_python_m_runs_the_command_line():
     run = subprocess.run(
         [sys.executable, '-m', 'fivebfive_sim_bridge.demo', '--help'],

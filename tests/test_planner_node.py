@@ -561,6 +561,7 @@ def test_message_publish_mode_sends_the_same_trajectory_as_cdr(harness_factory):
     assert from_message == from_cdr
 
 
+@pytest.mark.slow
 def test_planner_node_console_script_plans_over_dds(ros_context):
     """Two processes: the installed ``planner_node`` with --ros-args, and this test's probe."""
     script = Path(sys.executable).with_name('planner_node')
@@ -628,6 +629,7 @@ def test_planner_node_console_script_plans_over_dds(ros_context):
     np.testing.assert_allclose(positions[np.searchsorted(times, TIMES)], WAYPOINTS, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_publish_waypoints_example_gets_a_plan(harness_factory, ros_context):
     harness = harness_factory()
     env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
