@@ -30,6 +30,7 @@ from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.planner_node import PlannerNode
 from fivebfive_planner.qos import COMMAND_QOS
+from fivebfive_planner.spinning import spin_until
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -158,11 +159,7 @@ class _Bench:
         )
 
     def _spin_until(self, predicate, timeout=30.0):
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise RuntimeError(f"benchmark: no reply within {timeout} s")
-            self.executor.spin_once(timeout_sec=0.01)
+        spin_until(self.executor, predicate, timeout, what="the benchmark's reply")
 
     def callback(self, mode, msg):
         """One request through DDS: (entry-to-publish s, planning ms from the diagnostics)."""
