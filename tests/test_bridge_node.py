@@ -676,7 +676,7 @@ def test_planner_and_bridge_as_separate_processes(ros_context):
 
     def statuses(task):
         return [
-            s for a in diagnostics for s in a.status if s.name == f'fivebfive_sim_bridge: {task}'
+            s for a in diagnostics for s in a.status if s.name == f'/fivebfive_sim_bridge: {task}'
         ]
 
     def reports():

@@ -9,10 +9,8 @@ serving.
 import time
 import traceback
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
 
 from .conversions import (
     diagnostic_array,
@@ -25,21 +23,17 @@ from .core import PlanningError
 from .node_main import spin_node
 from .parameters import NodeParameters
 from .planner_settings import PLANNER_PARAMETERS, settings_from_parameters
+from .planner_topics import DIAGNOSTICS, JOINT_STATES, PLANNED_TRAJECTORY, WAYPOINTS
 from .planning import plan_request, planned_summary
-from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, JOINT_STATE_INPUT_QOS
 
 
 class PlannerNode(Node):
     """Plans a 5-B-5 (or baseline) joint trajectory for every ``JointTrajectory`` on ``waypoints``.
 
-    Topics (relative, so namespaces and remapping apply; QoS in :mod:`fivebfive_planner.qos`):
-
-    * ``waypoints`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10)
-    * ``joint_states`` (sub, sensor_msgs/JointState, sensor-data QoS: best effort, depth 5)
-    * ``planned_trajectory`` (pub, trajectory_msgs/JointTrajectory, reliable, depth 10)
-    * ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray, reliable, depth 10)
-
-    Parameters: :data:`fivebfive_planner.planner_settings.PLANNER_PARAMETERS`.
+    Topics: :data:`fivebfive_planner.planner_topics.PLANNER_TOPICS` (relative names, so
+    namespaces and remapping apply, except ``/diagnostics``). Parameters:
+    :data:`fivebfive_planner.planner_settings.PLANNER_PARAMETERS`. Both tables are in
+    docs/planner.md.
 
     Parameters
     ----------
@@ -61,18 +55,10 @@ class PlannerNode(Node):
         )
         self._joint_state = None  # (positions shape (dof,), receipt Time)
         self._reported_ignored = set()
-        self._trajectory_publisher = self.create_publisher(
-            JointTrajectory, 'planned_trajectory', COMMAND_QOS
-        )
-        self._diagnostics_publisher = self.create_publisher(
-            DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS
-        )
-        waypoints = self.create_subscription(
-            JointTrajectory, 'waypoints', self._on_waypoints, COMMAND_QOS
-        )
-        self.create_subscription(
-            JointState, 'joint_states', self._on_joint_state, JOINT_STATE_INPUT_QOS
-        )
+        self._trajectory_publisher = PLANNED_TRAJECTORY.create(self)
+        self._diagnostics_publisher = DIAGNOSTICS.create(self)
+        waypoints = WAYPOINTS.create(self, self._on_waypoints)
+        JOINT_STATES.create(self, self._on_joint_state)
         self.last_publish_latency = None  # s, from waypoint callback entry to publish() return
         settings = self.settings
         self.get_logger().info(

@@ -9,20 +9,15 @@ import time
 import traceback
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
 from fivebfive_planner.conversions import seconds
 from fivebfive_planner.node_main import spin_node
 from fivebfive_planner.parameters import NodeParameters
-from fivebfive_planner.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
-from geometry_msgs.msg import PointStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
 
 from .bridge_settings import BRIDGE_PARAMETERS, settings_from_parameters
+from .bridge_topics import CLOCK, DIAGNOSTICS, JOINT_STATES, PLANNED_TRAJECTORY, TOOL_POSITION
 from .conversions import (
     accepted_diagnostics,
     clock_msg,
@@ -65,22 +60,13 @@ def _make_sim(settings):
 class SimBridgeNode(Node):
     """Executes ``planned_trajectory`` on the simulated youBot arm and publishes its state.
 
-    Topics (relative names, so namespaces and remapping apply, except the global ones):
-
-    * ``planned_trajectory`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10): joints by
-      name in any order; velocities and accelerations optional; at most ``max_points`` points up to
-      ``max_duration``. ``time_from_start`` counts from ``header.stamp``, in the time base of the
-      bridge's own stamps (docs/bridge.md): zero starts on receipt; a future stamp
-      waits, at most ``max_duration`` ahead, while the running trajectory carries on until then; a
-      stamp more than one state period past, or a trajectory already over, is rejected.
-    * ``joint_states`` (pub, sensor_msgs/JointState, reliable, depth 10): position, velocity,
-      applied effort, ``state_rate`` times per simulated second, also while idle.
-    * ``tool_position`` (pub, geometry_msgs/PointStamped, same QoS and rate): tool in ``frame_id``.
-    * ``/clock`` (pub, rosgraph_msgs/Clock, reliable, depth 1) when ``publish_clock``.
-    * ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray, reliable, depth 10):
-      ``<node>: trajectory`` on acceptance (OK) or rejection (ERROR, with the reason);
-      ``<node>: execution`` when a trajectory ends (OK) or is preempted (WARN), with the execution
-      report.
+    Topics: :data:`fivebfive_sim_bridge.bridge_topics.BRIDGE_TOPICS` (relative names, so
+    namespaces and remapping apply, except the global ones). Parameters:
+    :data:`fivebfive_sim_bridge.bridge_settings.BRIDGE_PARAMETERS`. Both tables are in
+    docs/bridge.md. ``time_from_start`` counts from ``header.stamp``, in the time base of the
+    bridge's own stamps (docs/bridge.md): zero starts on receipt; a future stamp waits, at most
+    ``max_duration`` ahead, while the running trajectory carries on until then; a stamp more than
+    one state period past, or a trajectory already over, is rejected.
 
     Parameters
     ----------
@@ -106,20 +92,13 @@ class SimBridgeNode(Node):
             super().destroy_node()
             raise
         settings = self.settings
-        self._status_prefix = self.get_name()
-        self._joint_state_publisher = self.create_publisher(JointState, 'joint_states', STATE_QOS)
-        self._tool_publisher = self.create_publisher(PointStamped, 'tool_position', STATE_QOS)
-        self._diagnostics_publisher = self.create_publisher(
-            DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS
-        )
-        self._clock_publisher = (
-            self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-            if settings.publish_clock
-            else None
-        )
-        self.create_subscription(
-            JointTrajectory, 'planned_trajectory', self._on_trajectory, COMMAND_QOS
-        )
+        # The full name: several bridges (one per arm, in namespaces) share /diagnostics.
+        self._status_prefix = self.get_fully_qualified_name()
+        self._joint_state_publisher = JOINT_STATES.create(self)
+        self._tool_publisher = TOOL_POSITION.create(self)
+        self._diagnostics_publisher = DIAGNOSTICS.create(self)
+        self._clock_publisher = CLOCK.create(self) if settings.publish_clock else None
+        PLANNED_TRAJECTORY.create(self, self._on_trajectory)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
         self._wall_start = None

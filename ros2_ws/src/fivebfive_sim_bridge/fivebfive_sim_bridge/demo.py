@@ -630,11 +630,11 @@ class Experiment:
         self._client = None
         self.joint_names = YOUBOT.joint_names
         self._planner_status = f"{self._namespace}/{PLANNER_NODE}: trajectory planning"
-        # The bridge names its statuses by its node name alone: a name of this run's own keeps
-        # another demo's bridge on the same domain from answering for it.
-        self._bridge_node = f"{BRIDGE_NODE}_{os.getpid()}"
-        self._bridge_trajectory = f"{self._bridge_node}: trajectory"
-        self._bridge_execution = f"{self._bridge_node}: execution"
+        # Both nodes name their statuses by their full names: this run's namespace keeps another
+        # demo's nodes on the same domain from answering for them.
+        self._bridge_node = BRIDGE_NODE
+        self._bridge_trajectory = f"{self._namespace}/{BRIDGE_NODE}: trajectory"
+        self._bridge_execution = f"{self._namespace}/{BRIDGE_NODE}: execution"
         self._velocity_tolerance = BRIDGE_VELOCITY_TOLERANCE
 
     def __enter__(self):

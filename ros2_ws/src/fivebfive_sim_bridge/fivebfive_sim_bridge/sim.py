@@ -68,6 +68,7 @@ from fivebfive_planner.core.extremes import extreme_times
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.validation import finite_array
+from fivebfive_planner.share import share_file
 from pybullet_utils.bullet_client import BulletClient
 
 PACKAGE_NAME = 'fivebfive_sim_bridge'
@@ -94,9 +95,10 @@ STEP_BLOCK = 200
 
 
 def default_urdf_path():
-    """The package's URDF.
+    """The package's URDF, ``share/fivebfive_sim_bridge/urdf/youbot_arm.urdf``.
 
-    Next to the sources (editable install) or in ``share/`` (colcon install).
+    Next to the sources (editable install) or in ``share/`` (colcon install): see
+    :func:`fivebfive_planner.share.share_file`.
 
     Returns
     -------
@@ -107,22 +109,7 @@ def default_urdf_path():
     FileNotFoundError
         If neither place holds it.
     """
-    source = Path(__file__).resolve().parent.parent / 'urdf' / URDF_NAME
-    if source.is_file():
-        return source
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        installed = Path(get_package_share_directory(PACKAGE_NAME)) / 'urdf' / URDF_NAME
-    except (ImportError, LookupError, OSError) as error:
-        # OSError: no AMENT_PREFIX_PATH; LookupError: the package is not in the index.
-        raise FileNotFoundError(
-            f"{URDF_NAME} is not at {source} and the ament index cannot say where "
-            f"{PACKAGE_NAME} is installed ({error})"
-        ) from error
-    if not installed.is_file():
-        raise FileNotFoundError(f"{URDF_NAME} is neither at {source} nor at {installed}")
-    return installed
+    return share_file(PACKAGE_NAME, f'urdf/{URDF_NAME}')
 
 
 class JointStates(NamedTuple):

@@ -1,0 +1,52 @@
+"""The bridge node's topics: the node makes its endpoints from these rows, the docs show them."""
+
+from diagnostic_msgs.msg import DiagnosticArray
+from fivebfive_planner.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
+from fivebfive_planner.topics import PUBLISH, SUBSCRIBE, TopicSpec
+from geometry_msgs.msg import PointStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+PLANNED_TRAJECTORY = TopicSpec(
+    'planned_trajectory',
+    JointTrajectory,
+    SUBSCRIBE,
+    COMMAND_QOS,
+    "The trajectory to execute: joints by name in any order, velocities and accelerations "
+    "optional, at most max_points points up to max_duration; time_from_start counts from "
+    "header.stamp (zero: on receipt).",
+)
+JOINT_STATES = TopicSpec(
+    'joint_states',
+    JointState,
+    PUBLISH,
+    STATE_QOS,
+    "Position (rad), velocity (rad/s) and applied effort (N m) of arm_joint_1..5, state_rate "
+    "times per simulated second, also while idle; best-effort subscribers match too.",
+)
+TOOL_POSITION = TopicSpec(
+    'tool_position',
+    PointStamped,
+    PUBLISH,
+    STATE_QOS,
+    "The tool's position (m) in frame_id, with every joint_states.",
+)
+CLOCK = TopicSpec(
+    '/clock',
+    Clock,
+    PUBLISH,
+    CLOCK_QOS,
+    "Simulated time, with every joint_states, when publish_clock is on.",
+)
+DIAGNOSTICS = TopicSpec(
+    '/diagnostics',
+    DiagnosticArray,
+    PUBLISH,
+    DIAGNOSTICS_QOS,
+    "'<node's full name>: trajectory' on acceptance (OK) or rejection (ERROR, the reason); "
+    "'<node's full name>: execution' when a trajectory ends (OK) or is preempted (WARN), with "
+    "the execution report.",
+)
+
+BRIDGE_TOPICS = (PLANNED_TRAJECTORY, JOINT_STATES, TOOL_POSITION, CLOCK, DIAGNOSTICS)
