@@ -7,7 +7,7 @@ PACKAGES := ros2_ws/src/fivebfive_planner ros2_ws/src/fivebfive_sim_bridge
 # Every process that may start an rclpy context stays on loopback in a private domain.
 LOOPBACK := scripts/with-loopback
 
-.PHONY: setup demo test lint bench container-test lock clean
+.PHONY: setup demo test lint reference bench container-test lock clean
 
 setup: $(STAMP)
 
@@ -30,6 +30,11 @@ test: lint
 lint: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+
+# Each package's config/*.yaml and the parameter and topic tables of docs/planner.md and
+# docs/bridge.md, from the nodes' declarations (a test fails when they are stale).
+reference: setup
+	$(PY) scripts/generate_reference.py
 
 bench: setup
 	$(LOOPBACK) $(PY) bench/run_bench.py

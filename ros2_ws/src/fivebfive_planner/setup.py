@@ -13,7 +13,11 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('fivebfive_planner/data/*.yaml')),
+        # The parameter file (make reference) and the default waypoints.
+        (
+            'share/' + package_name + '/config',
+            sorted(glob('config/*.yaml') + glob('fivebfive_planner/data/*.yaml')),
+        ),
     ],
     package_data={package_name: ['data/*.yaml']},
     install_requires=['setuptools', 'numpy', 'scipy'],
