@@ -89,6 +89,45 @@ def test_installed_planner_node_starts(workspace):
     assert 'ready: method 5b5' in output, output
 
 
+FIND_INSTALLED_CONFIG = r'''
+source install/setup.bash
+python -c "
+from ament_index_python.packages import get_package_share_directory
+from fivebfive_planner.share import share_file
+print('index', get_package_share_directory('$0'))
+print('share_file', share_file('$0', 'config/$1.yaml'))
+"
+'''
+
+
+@pytest.mark.parametrize(
+    'package, executable',
+    [('fivebfive_planner', 'planner_node'), ('fivebfive_sim_bridge', 'bridge_node')],
+)
+def test_the_parameter_file_is_installed_and_the_node_reads_it(workspace, package, executable):
+    """share/<package>/config/<node>.yaml: in the ament index, found by share_file, readable."""
+    run = subprocess.run(
+        ['bash', '-c', FIND_INSTALLED_CONFIG, package, executable],
+        cwd=workspace,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    share = workspace / 'install' / package / 'share' / package
+    installed = share / 'config' / f'{executable}.yaml'
+    assert f"index {share}\n" in run.stdout and f"share_file {installed}\n" in run.stdout, (
+        run.stdout
+    )
+    source = REPOSITORY / 'ros2_ws' / 'src' / package / 'config' / f'{executable}.yaml'
+    assert installed.read_text() == source.read_text()
+    output = start_installed(
+        workspace, package, executable, '--params-file', str(installed), '-r', '__ns:=/left'
+    )
+    assert 'ready:' in output and '/left/' in output, output
+
+
 def test_installed_bridge_node_loads_the_installed_urdf(workspace):
     output = start_installed(
         workspace, 'fivebfive_sim_bridge', 'bridge_node', '-p', 'real_time_factor:=0.0'
