@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.conversions import to_joint_trajectory_msg
+from fivebfive_planner.conversions import command_timeline_from_msg, to_joint_trajectory_msg
 from fivebfive_planner.core import Samples
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_sim_bridge.conversions import (
     accepted_diagnostics,
     clock_msg,
+    command_timeline_cdr,
     joint_state_msg,
     point_stamped_msg,
     rejected_diagnostics,
@@ -21,7 +22,9 @@ from fivebfive_sim_bridge.conversions import (
     time_msg,
     trajectory_from_msg,
 )
-from fivebfive_sim_bridge.sim import ExecutionReport
+from fivebfive_sim_bridge.sim import ExecutionReport, YoubotSim
+from motions import rest_to_rest
+from rclpy.serialization import deserialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NAMES = list(YOUBOT.joint_names)
@@ -162,9 +165,14 @@ def test_state_messages():
 
 
 @pytest.mark.parametrize(
-    'completed, level', [(True, DiagnosticStatus.OK), (False, DiagnosticStatus.WARN)]
+    'outcome, level',
+    [
+        ('completed', DiagnosticStatus.OK),
+        ('preempted', DiagnosticStatus.WARN),
+        ('aborted', DiagnosticStatus.ERROR),
+    ],
 )
-def test_report_round_trip(rng, completed, level):
+def test_report_round_trip(rng, outcome, level):
     figures = {
         name: rng.uniform(size=5)
         for name in (
@@ -176,12 +184,14 @@ def test_report_round_trip(rng, completed, level):
         )
     }
     report = ExecutionReport(
-        tuple(NAMES), saturated_steps=np.arange(5), duration=4.25, completed=completed, **figures
+        tuple(NAMES), saturated_steps=np.arange(5), duration=4.25, outcome=outcome, **figures
     )
-    (status,) = report_diagnostics(time_msg(1.0), 'bridge: execution', report).status
+    (status,) = report_diagnostics(time_msg(1.0), 'bridge: execution', report, 'why').status
     assert status.level == level and status.name == 'bridge: execution'
+    assert status.message.endswith('why') == (outcome != 'completed')
     parsed = report_from_diagnostics(status)
-    assert parsed['completed'] is completed and parsed['duration'] == 4.25
+    assert parsed['outcome'] == outcome and parsed['duration'] == 4.25
+    assert parsed['completed'] is (outcome == 'completed')
     for name, values in figures.items():
         np.testing.assert_array_equal(parsed[name], values)
     np.testing.assert_array_equal(parsed['saturated_steps'], np.arange(5))
@@ -214,3 +224,30 @@ def test_the_planners_trajectory_message_round_trips(rng):
 def test_limits_are_inclusive():
     msg = msg_of([0.0, 1.0, 60.0], np.zeros((3, 5)))
     assert convert(msg, max_points=3, max_duration=60.0).times[-1] == 60.0
+
+
+def test_the_command_timeline_message_reads_back_as_the_simulators_command():
+    """Sim timeline -> CDR -> message -> the planner's reader: the same command, stamp exact."""
+    with YoubotSim() as sim:
+        times, *states = rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.2, 2.0)
+        sim.follow(times, *states)
+        sim.run(0.7)
+        sim.follow(
+            *rest_to_rest(YOUBOT.candle_positions + 0.2, YOUBOT.candle_positions, 1.5),
+            start_time=2.5,
+        )
+        samples = sim.command_timeline()
+        stamp = time_msg(1_700_000_000.123456789)
+        msg = deserialize_message(command_timeline_cdr(stamp, NAMES, samples), JointTrajectory)
+        timeline = command_timeline_from_msg(msg, NAMES)
+        assert timeline.stamp == (stamp.sec, stamp.nanosec) and msg.header.frame_id == ''
+        assert list(msg.joint_names) == NAMES and len(msg.points) == len(samples.times)
+        t = np.arange(0.0, 3.5, sim.time_step)
+        commanded = []
+        for _ in t:
+            commanded.append(sim.commanded_state())
+            sim.step()
+        for nu, tolerance in enumerate((1e-9, 1e-7, 1e-5)):
+            np.testing.assert_allclose(
+                timeline.trajectory(t, nu), [state[nu] for state in commanded], atol=tolerance
+            )

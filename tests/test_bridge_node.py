@@ -16,10 +16,10 @@ import rclpy
 import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.conversions import seconds
+from fivebfive_planner.conversions import command_timeline_from_msg, seconds
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
-from fivebfive_planner.qos import COMMAND_QOS
+from fivebfive_planner.qos import COMMAND_QOS, COMMANDED_TRAJECTORY_QOS
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
@@ -498,6 +498,42 @@ def test_an_unexpected_error_is_reported_and_the_node_keeps_serving(harness_fact
     assert harness.send(good).level == DiagnosticStatus.OK
     (report,) = harness.wait_for_reports(1)
     assert report_from_diagnostics(report)['completed']
+
+
+def test_commanded_trajectory_is_the_command_in_the_stamp_time_base(harness_factory):
+    harness = harness_factory(overrides={'publish_clock': True})
+    # Subscribed after the start: transient local delivers the start-up hold all the same.
+    timelines = []
+    harness.client.create_subscription(
+        JointTrajectory, 'commanded_trajectory', timelines.append, COMMANDED_TRAJECTORY_QOS
+    )
+    spin_until(harness.executor, lambda: timelines)
+    (hold,) = timelines
+    assert len(hold.points) == 1 and list(hold.joint_names) == NAMES
+    np.testing.assert_allclose(hold.points[0].positions, YOUBOT.candle_positions)
+    assert seconds(hold.header.stamp) == 0.0  # simulated time of the start
+    goal = YOUBOT.candle_positions + [0.3, -0.2, 0.2, 0.1, 0.4]
+    harness.send(trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, goal, 1.5)))
+    spin_until(harness.executor, lambda: len(timelines) >= 2)
+    moving = command_timeline_from_msg(timelines[1], NAMES)
+    (report,) = harness.wait_for_reports(1)
+    spin_until(harness.executor, lambda: len(timelines) >= 3)
+    # Every measured state is where the timeline says the command was, within tracking error.
+    during = [
+        state
+        for state in harness.states
+        if 0 <= moving.seconds_after_stamp(state.header.stamp) <= 1.6
+    ]
+    assert len(during) > 150
+    commanded = np.array([moving.state_at(state.header.stamp).positions for state in during])
+    measured = np.array([state.position for state in during])
+    assert np.abs(commanded - measured).max() < 1e-4
+    assert np.ptp(commanded, axis=0).max() > 0.3
+    # Finished: holding at the goal, from the report's stamp.
+    rest = command_timeline_from_msg(timelines[2], NAMES)
+    assert len(timelines[2].points) == 1
+    np.testing.assert_allclose(rest.trajectory(0.0), goal, atol=1e-9)
+    assert timelines[2].header.stamp == status_stamp(harness, report)
 
 
 def test_idle_arm_holds_against_gravity_with_sim_time(harness_factory):

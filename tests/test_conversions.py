@@ -8,6 +8,7 @@ import pytest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.conversions import (
+    command_timeline_from_msg,
     diagnostic_array,
     joint_positions_from_msg,
     seconds,
@@ -16,6 +17,7 @@ from fivebfive_planner.conversions import (
     waypoints_from_msg,
 )
 from fivebfive_planner.core import Samples
+from fivebfive_planner.core.hermite import make_hermite
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -243,3 +245,106 @@ def test_an_unnormalised_header_stamp_is_rejected_naming_it():
     msg.header.stamp = Time(sec=5, nanosec=3_500_000_000)
     with pytest.raises(ValueError, match=r"header\.stamp\.nanosec = 3500000000 is not below 1e9"):
         convert(msg)
+
+
+# --- the bridge's command timeline (commanded_trajectory) ---
+
+
+def timeline_msg(rng, count=6, names=NAMES, stamp=(100, 999_999_999)):
+    # Whole nanoseconds, as the bridge's times are (its steps and the messages' times).
+    times = np.round(np.concatenate([[0.0], np.cumsum(rng.uniform(0.01, 0.4, count - 1))]), 9)
+    samples = Samples(times, *(rng.normal(size=(count, 3)) for _ in range(3)))
+    columns = [NAMES.index(name) for name in names]
+    msg = to_joint_trajectory_msg(
+        stamp,
+        '',
+        names,
+        samples._replace(
+            **{
+                f: getattr(samples, f)[:, columns]
+                for f in ('positions', 'velocities', 'accelerations')
+            }
+        ),
+    )
+    return msg, samples
+
+
+def test_a_command_timeline_is_the_hermite_interpolant_of_its_points(rng):
+    msg, samples = timeline_msg(rng, names=('c', 'a', 'b'))
+    timeline = command_timeline_from_msg(msg, NAMES)
+    assert timeline.stamp == (100, 999_999_999)
+    expected = make_hermite(*samples)
+    t = np.linspace(0.0, samples.times[-1], 400)
+    for nu in range(3):
+        np.testing.assert_allclose(timeline.trajectory(t, nu), expected(t, nu), atol=1e-9)
+    # After the last point: its position, at rest.
+    end = timeline.trajectory.state(samples.times[-1] + 5.0)
+    np.testing.assert_allclose(end.positions, samples.positions[-1], rtol=1e-9)
+    assert not end.velocities.any() and not end.accelerations.any()
+
+
+def test_a_command_timeline_state_at_a_stamp_counts_whole_nanoseconds(rng):
+    msg, samples = timeline_msg(rng)
+    timeline = command_timeline_from_msg(msg, NAMES)
+    # 1 ns after the stamp crosses a second: exact integer arithmetic, not float seconds.
+    assert timeline.seconds_after_stamp(Time(sec=101, nanosec=0)) == pytest.approx(1e-9)
+    state = timeline.state_at((101, 250_000_000))
+    np.testing.assert_allclose(state.positions, make_hermite(*samples)(0.250000001), rtol=1e-9)
+    with pytest.raises(ValueError, match=r"is 1e-09 s before the command timeline's stamp"):
+        timeline.state_at((100, 999_999_998))
+
+
+def test_a_one_point_command_timeline_holds_still(rng):
+    msg, _ = timeline_msg(rng, count=1)
+    msg.points[0].velocities = [0.0] * 3
+    msg.points[0].accelerations = [0.0] * 3
+    timeline = command_timeline_from_msg(msg, NAMES)
+    for t in (0.0, 0.5, 1e4):
+        state = timeline.trajectory.state(t)
+        np.testing.assert_array_equal(state.positions, msg.points[0].positions)
+        assert not state.velocities.any()
+
+
+def edit_timeline(edit):
+    def make(rng):
+        msg, _ = timeline_msg(rng)
+        edit(msg)
+        return msg
+
+    return make
+
+
+@pytest.mark.parametrize(
+    'edit, match',
+    [
+        (lambda m: setattr(m, 'joint_names', ['a', 'b', 'x']), r"missing \['c'\], unexpected"),
+        (lambda m: setattr(m, 'points', []), 'points is empty: a command timeline has at least'),
+        (
+            lambda m: setattr(m.points[2], 'accelerations', []),
+            r'points\[2\].accelerations has 0 values, expected 3',
+        ),
+        (
+            lambda m: m.points[4].velocities.__setitem__(1, np.nan),
+            r'points\[4\].velocities\[1\] = nan',
+        ),
+        (
+            lambda m: setattr(m.points[3], 'time_from_start', m.points[2].time_from_start),
+            r'points\[3\].time_from_start = .* is not after points\[2\]',
+        ),
+        (
+            lambda m: setattr(m.points[1].time_from_start, 'nanosec', 1_500_000_000),
+            r'points\[1\].time_from_start.nanosec = 1500000000 is not below 1e9',
+        ),
+        (
+            lambda m: setattr(m.header.stamp, 'nanosec', 2_000_000_000),
+            r'header.stamp.nanosec = 2000000000 is not below 1e9',
+        ),
+        (
+            lambda m: setattr(m, 'points', m.points[:1]),
+            r'points\[0\] is the only point \(holding still\) but its velocities\[0\]',
+        ),
+    ],
+)
+def test_a_bad_command_timeline_is_refused_naming_field_and_value(rng, edit, match):
+    with pytest.raises(ValueError, match=match):
+        command_timeline_from_msg(edit_timeline(edit)(rng), NAMES)

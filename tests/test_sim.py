@@ -5,15 +5,14 @@ Quintic Hermite follower, computed-torque tracking, idle hold, rejections.
 
 import numpy as np
 import pytest
-from fivebfive_planner.core import plan_5b5
+from fivebfive_planner.core import State, plan_5b5
+from fivebfive_planner.core.acceptance import BLEND_TIME
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
-from fivebfive_sim_bridge.sim import (
-    BLEND_TIME,
-    YoubotSim,
-    default_urdf_path,
-)
+from fivebfive_sim_bridge.sim import YoubotSim, default_urdf_path
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from motions import rest_to_rest
 
 # A youBot pick-and-place-like tour in DH angles (rad): candle, three poses across the ranges,
@@ -175,14 +174,15 @@ def test_a_later_start_waits_and_is_checked_against_the_state_commanded_then(sim
     )
     sim.follow(new_times, *from_then.state(new_times), start_time=start)
     assert sim.pending_start_time == pytest.approx(start)
-    sim.run(start - 0.5)
-    # Until its start the running trajectory carries on; the new one takes over with the next step.
-    assert not sim.take_reports()
-    np.testing.assert_allclose(sim.commanded_state().positions, then.positions)
+    sim.run(start - 0.5 - sim.time_step)
+    # Until its start the running trajectory carries on; the new one takes over at its start.
+    assert not sim.take_reports() and sim.is_executing
     sim.step()
+    np.testing.assert_allclose(sim.commanded_state().positions, then.positions)
     (preempted,) = sim.take_reports()
     assert not preempted.completed and preempted.duration == pytest.approx(start)
     assert np.isnan(sim.pending_start_time)
+    sim.step()
     np.testing.assert_allclose(sim.commanded_state().positions, from_then(sim.time_step))
     sim.run(2.5)
     (finished,) = sim.take_reports()
@@ -198,7 +198,7 @@ def test_a_waiting_trajectory_is_replaced_by_the_next_one(sim):
     (replaced,) = sim.take_reports()
     assert not replaced.completed and replaced.duration == 0.0
     assert sim.pending_start_time == pytest.approx(0.5)
-    sim.run(0.5)
+    sim.run(0.5 - sim.time_step)
     assert not sim.is_executing
     sim.step()
     assert sim.is_executing
@@ -377,6 +377,9 @@ def test_the_velocity_check_finds_a_peak_between_samples(sim):
 def test_the_limit_check_costs_points_not_duration(sim):
     # A day-long hold: a control-grid check would evaluate 86.4 million steps.
     start = YOUBOT.candle_positions
+    with pytest.raises(ValueError, match=r"times\[1\] = 86400.0 s is beyond max_duration = 3600"):
+        sim.follow([0.0, 86_400.0], [start, start])
+    sim.update_rules(max_duration=1e6)
     sim.follow([0.0, 86_400.0], [start, start])
     assert sim.is_executing
 
@@ -393,7 +396,7 @@ def test_rejects_a_trajectory_that_does_not_end_at_rest(sim):
         (
             [-1.0, 0.0],
             np.zeros((2, 5)),
-            r'times must be >= 0 \(relative to now\), got times\[0\]=-1.0',
+            r'times must be >= 0 \(relative to the start\), got times\[0\]=-1.0',
         ),
         (
             [0.0, 1.0],
@@ -442,3 +445,127 @@ def test_simulations_in_one_process_are_independent():
         assert still.time == 0.0
         np.testing.assert_allclose(still.joint_states().positions, WAYPOINTS[1])
         np.testing.assert_allclose(moving.joint_states().positions, WAYPOINTS[2], atol=FINAL_GOAL)
+
+
+# --- the command timeline ---
+
+
+def timeline_interpolant(samples):
+    """The follower's command described by a timeline: Hermite, or a hold for one sample."""
+    if len(samples.times) == 1:
+        return lambda t: State(
+            np.broadcast_to(samples.positions[0], (len(t), 5)),
+            np.zeros((len(t), 5)),
+            np.zeros((len(t), 5)),
+        )
+    return make_hermite(*samples).state
+
+
+def assert_timeline_is_the_command(sim, steps):
+    """Step ``sim`` and compare what it commands at each step with its timeline from before."""
+    version, start = sim.timeline_version, sim.time
+    timeline = sim.command_timeline()
+    assert timeline.times[0] == 0.0 and np.all(np.diff(timeline.times) > 0)
+    interpolant = timeline_interpolant(timeline)
+    commanded = []
+    for _ in range(steps):
+        commanded.append(sim.commanded_state())
+        sim.step()
+    offsets = np.arange(steps) * sim.time_step
+    expected = interpolant(offsets)
+    for nu, tolerance in enumerate((1e-9, 1e-7, 1e-5)):
+        got = np.array([state[nu] for state in commanded])
+        np.testing.assert_allclose(got, expected[nu], atol=tolerance, err_msg=f"derivative {nu}")
+    return version, start
+
+
+def motion_from(state, goal, duration, offset=0.0, delay=0.0, period=0.01):
+    """Samples from ``state`` (moving or not) to rest at ``goal``; first time ``delay``."""
+    segment = make_hermite(
+        [0.0, duration],
+        [state.positions + offset, goal],
+        [state.velocities, np.zeros(5)],
+        [state.accelerations, np.zeros(5)],
+    )
+    samples = segment.sample(period)
+    return (samples.times + delay, *samples[1:])
+
+
+actions = st.lists(
+    st.tuples(
+        st.sampled_from(['now', 'blend', 'later', 'connection', 'abort']),
+        st.floats(0.0, 1.5),  # simulated s to run before the action
+        st.floats(0.05, 1.0),  # s ahead for 'later', delay for 'connection'
+        st.integers(0, 3),  # which goal
+        st.floats(1.0, 3.0),  # motion duration
+    ),
+    min_size=1,
+    max_size=4,
+)
+
+
+@settings(max_examples=15, deadline=None)
+@given(script=actions)
+def test_the_command_timeline_is_the_command_after_any_changes(script):
+    """Whatever was accepted, running or waiting, the timeline's interpolant is the command."""
+    with YoubotSim() as sim:
+        assert len(sim.command_timeline().times) == 1
+        for kind, before, ahead, goal_index, duration in script:
+            sim.run(before)
+            goal = WAYPOINTS[1 + goal_index]
+            now = sim.time
+            start = round(now + ahead, 3) if kind == 'later' else now
+            current = sim._command_at(start)
+            version = sim.timeline_version
+            if kind == 'abort':
+                sim.abort()
+            else:
+                motion = motion_from(
+                    current,
+                    goal,
+                    duration,
+                    offset=0.01 if kind == 'blend' else 0.0,
+                    delay=ahead if kind == 'connection' else 0.0,
+                )
+                try:
+                    sim.follow(*motion, start_time=start)
+                except ValueError:
+                    assert sim.timeline_version == version  # nothing changed
+            assert_timeline_is_the_command(sim, 300)
+        # Through the end of everything: the hold.
+        sim.run(10.0)
+        assert len(sim.command_timeline().times) == 1
+        assert_timeline_is_the_command(sim, 50)
+
+
+def test_the_timeline_holds_a_waiting_trajectory_after_the_running_one(sim):
+    times, *states = rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[1], 2.0)
+    sim.follow(times, *states)
+    sim.run(0.5)
+    later = sim.time + 2.5  # the first trajectory is over by then: a hold in between
+    sim.follow(*rest_to_rest(WAYPOINTS[1], WAYPOINTS[2], 2.0), start_time=later)
+    timeline = sim.command_timeline()
+    assert timeline.times[-1] == pytest.approx(2.5 + 2.0)
+    # The first trajectory's end (at rest) and the waiting one's start (same position, at rest).
+    ends = np.isin(np.round(timeline.times, 9), [1.5, 2.5])
+    np.testing.assert_allclose(timeline.positions[ends], [WAYPOINTS[1]] * 2, atol=1e-12)
+    np.testing.assert_allclose(timeline.velocities[ends], 0.0, atol=1e-15)
+    assert_timeline_is_the_command(sim, 4600)
+
+
+def test_abort_reports_the_figures_so_far_and_holds(sim):
+    times, *states = rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[1], 2.0)
+    sim.follow(times, *states)
+    sim.follow(*rest_to_rest(WAYPOINTS[1], WAYPOINTS[2], 2.0), start_time=5.0)
+    sim.run(1.0)
+    commanded = sim.commanded_state().positions
+    sim.abort()
+    waiting, running = sim.take_reports()
+    assert waiting.outcome == 'aborted' and waiting.duration == 0.0
+    assert running.outcome == 'aborted' and running.duration == pytest.approx(1.0)
+    assert np.all(running.rms_error > 0) and np.all(running.peak_effort > 0)
+    assert not sim.is_executing and np.isnan(sim.pending_start_time)
+    (held,) = sim.command_timeline().positions
+    np.testing.assert_array_equal(held, commanded)
+    sim.abort()  # nothing left: nothing happens
+    assert not sim.take_reports()

@@ -18,6 +18,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .cdr import encode_joint_trajectory, split_seconds
+from .core import Trajectory
+from .core.hermite import make_hermite
 
 _NANOSECONDS = 1_000_000_000
 
@@ -244,6 +246,96 @@ def waypoints_from_msg(msg, joint_names, position_lower, position_upper, max_way
         msg.header.frame_id,
         ignored,
     )
+
+
+@dataclass(frozen=True)
+class CommandTimeline:
+    """A trajectory follower's command from ``stamp`` on (the bridge's ``commanded_trajectory``).
+
+    Attributes
+    ----------
+    stamp : tuple of int
+        ``header.stamp`` as ``(sec, nanosec)``: the time of ``trajectory``'s t = 0, in the
+        follower's stamp time base.
+    trajectory : Trajectory
+        The command, t in s from ``stamp``: the quintic Hermite interpolant of the message's points
+        (the follower's command exactly), holding the last position at rest after them (and the
+        first one before them).
+    """
+
+    stamp: tuple
+    trajectory: Trajectory
+
+    def seconds_after_stamp(self, stamp):
+        """Seconds from :attr:`stamp` to ``stamp`` (``(sec, nanosec)`` or a Time), exact in ns."""
+        sec, nanosec = (stamp.sec, stamp.nanosec) if hasattr(stamp, 'sec') else stamp
+        nanoseconds = (sec - self.stamp[0]) * _NANOSECONDS + (nanosec - self.stamp[1])
+        return nanoseconds * 1e-9
+
+    def state_at(self, stamp):
+        """The commanded State (fields shape (dof,)) at ``stamp``, ``(sec, nanosec)`` or a Time.
+
+        Before :attr:`stamp` the message says nothing: raises ValueError.
+        """
+        offset = self.seconds_after_stamp(stamp)
+        if offset < 0:
+            raise ValueError(
+                f"stamp {seconds(stamp):.9f} s is {-offset:.9g} s before the command timeline's "
+                f"stamp {seconds(self.stamp):.9f} s: the timeline does not reach back there"
+            )
+        return self.trajectory.state(offset)
+
+
+def command_timeline_from_msg(msg, joint_names):
+    """Read a ``commanded_trajectory`` message (``trajectory_msgs/JointTrajectory``).
+
+    The bridge publishes its command from ``header.stamp`` on as points whose quintic Hermite
+    interpolant (:func:`~fivebfive_planner.core.hermite.make_hermite`) is that command; one point
+    means holding still there.
+
+    Parameters
+    ----------
+    msg : trajectory_msgs.msg.JointTrajectory
+        Positions, velocities and accelerations in every point.
+    joint_names : sequence of str, length dof
+        The configured joints; ``msg.joint_names`` must be exactly these, in any order.
+
+    Returns
+    -------
+    CommandTimeline
+        Columns in ``joint_names`` order.
+
+    Raises
+    ------
+    ValueError
+        Naming the field, point and value: joint names, no points, a missing or non-finite field,
+        un-normalised or decreasing times, a single point that is not at rest.
+    """
+    order = joint_order(list(msg.joint_names), list(joint_names))
+    stamp = stamp_from_header(msg.header)
+    points = msg.points
+    if not points:
+        raise ValueError("points is empty: a command timeline has at least one point")
+    times = point_times(points)
+    check_strictly_increasing(times)
+    dof = len(order)
+    q, v, a = (
+        stacked_point_field(points, field, dof, allow_empty=False)[:, order]
+        for field in ('positions', 'velocities', 'accelerations')
+    )
+    if len(points) == 1:
+        moving = np.flatnonzero((v[0] != 0) | (a[0] != 0))
+        if moving.size:
+            j = order[int(moving[0])]
+            raise ValueError(
+                f"points[0] is the only point (holding still) but its velocities[{j}] = "
+                f"{points[0].velocities[j]} and accelerations[{j}] = "
+                f"{points[0].accelerations[j]} are not both zero"
+            )
+        # Held: any span with the same state at rest at both ends is the constant.
+        times, q, v, a = (np.concatenate([x, x]) for x in (times, q, v, a))
+        times[1] += 1.0
+    return CommandTimeline(stamp, make_hermite(times, q, v, a))
 
 
 def joint_positions_from_msg(msg, joint_names):

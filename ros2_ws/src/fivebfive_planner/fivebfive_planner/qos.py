@@ -31,3 +31,12 @@ CLOCK_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
+# commanded_trajectory (the bridge's command from its stamp on): only the newest matters, and a
+# planner that starts (or restarts) later must still get it: the publisher keeps the last one for
+# late joiners.
+COMMANDED_TRAJECTORY_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)

@@ -13,7 +13,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from fivebfive_planner.conversions import seconds
 from fivebfive_planner.node_main import spin_node
 from fivebfive_planner.parameters import NodeParameters
-from fivebfive_planner.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
+from fivebfive_planner.qos import (
+    CLOCK_QOS,
+    COMMAND_QOS,
+    COMMANDED_TRAJECTORY_QOS,
+    DIAGNOSTICS_QOS,
+    STATE_QOS,
+)
 from geometry_msgs.msg import PointStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
@@ -26,6 +32,7 @@ from .bridge_settings import BRIDGE_PARAMETERS, settings_from_parameters
 from .conversions import (
     accepted_diagnostics,
     clock_msg,
+    command_timeline_cdr,
     joint_state_msg,
     point_stamped_msg,
     rejected_diagnostics,
@@ -42,16 +49,12 @@ def _make_sim(settings):
     A bad URDF or start pose raises InvalidParameterValueException.
     """
     try:
-        sim = YoubotSim(
-            settings.urdf_path,
-            settings.time_step,
-            start_tolerance=settings.start_tolerance,
-            start_velocity_tolerance=settings.start_velocity_tolerance,
-        )
+        sim = YoubotSim(settings.urdf_path, settings.time_step)
     except (ValueError, OSError) as error:
         raise InvalidParameterValueException(
             'urdf_path', settings.urdf_path or '', str(error)
         ) from error
+    _apply_rules(sim, settings)
     try:
         sim.reset(settings.initial_positions)
     except ValueError as error:
@@ -60,6 +63,16 @@ def _make_sim(settings):
             'initial_positions', list(settings.initial_positions), str(error)
         ) from error
     return sim
+
+
+def _apply_rules(sim, settings):
+    """The acceptance rules the parameters set (the ranges and velocities are the URDF's)."""
+    sim.update_rules(
+        start_tolerance=settings.start_tolerance,
+        start_velocity_tolerance=settings.start_velocity_tolerance,
+        max_points=settings.max_points,
+        max_duration=settings.max_duration,
+    )
 
 
 class SimBridgeNode(Node):
@@ -117,6 +130,10 @@ class SimBridgeNode(Node):
             if settings.publish_clock
             else None
         )
+        self._timeline_publisher = self.create_publisher(
+            JointTrajectory, 'commanded_trajectory', COMMANDED_TRAJECTORY_QOS
+        )
+        self._published_timeline = None
         self.create_subscription(
             JointTrajectory, 'planned_trajectory', self._on_trajectory, COMMAND_QOS
         )
@@ -126,6 +143,7 @@ class SimBridgeNode(Node):
         self._sim_start = 0.0
         self._start_timer()
         self._publish_state()
+        self._publish_timeline()
         self.get_logger().info(
             f"ready: {self._sim.urdf_path}, step {settings.time_step} s, real-time factor "
             f"{settings.real_time_factor}, {self.resolve_topic_name('planned_trajectory')} -> "
@@ -133,8 +151,7 @@ class SimBridgeNode(Node):
         )
 
     def _on_settings_changed(self, previous, settings):
-        self._sim.start_tolerance = settings.start_tolerance
-        self._sim.start_velocity_tolerance = settings.start_velocity_tolerance
+        _apply_rules(self._sim, settings)
         if settings.real_time_factor != previous.real_time_factor:
             self._start_timer()
 
@@ -182,6 +199,7 @@ class SimBridgeNode(Node):
         try:
             self._publish_state()
             self._publish_reports()
+            self._publish_timeline()
         except Exception:
             # SIGINT shuts the context down from the signal handler, possibly in the middle of a
             # tick (likely in fast mode); publishing then fails, and the executor stops right
@@ -257,6 +275,18 @@ class SimBridgeNode(Node):
             point_stamped_msg(stamp, self.settings.frame_id, self._sim.tool_position())
         )
 
+    def _publish_timeline(self):
+        """Publish the command from now on when it changed since the last publication."""
+        version = self._sim.timeline_version
+        if version == self._published_timeline:
+            return
+        self._timeline_publisher.publish(
+            command_timeline_cdr(
+                self._stamp(), self._sim.joint_names, self._sim.command_timeline()
+            )
+        )
+        self._published_timeline = version
+
     def _publish_reports(self):
         for report in self._sim.take_reports():
             self._diagnostics_publisher.publish(
@@ -293,6 +323,7 @@ class SimBridgeNode(Node):
             self._diagnostics_publisher.publish(rejected_diagnostics(self._stamp(), name, reason))
             return
         self._publish_reports()
+        self._publish_timeline()
         duration = float(samples.times[-1])
         self._diagnostics_publisher.publish(
             accepted_diagnostics(self._stamp(), name, len(samples.times), duration)

@@ -8,17 +8,18 @@ or refuses them naming the parameter, the value and the rule.
 from dataclasses import dataclass
 
 import numpy as np
+from fivebfive_planner.core.acceptance import (
+    DEFAULT_MAX_DURATION,
+    DEFAULT_MAX_POINTS,
+    DEFAULT_START_TOLERANCE,
+    DEFAULT_START_VELOCITY_TOLERANCE,
+)
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.parameters import ParameterSpec
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 
-from .sim import DEFAULT_START_TOLERANCE, DEFAULT_START_VELOCITY_TOLERANCE, DEFAULT_TIME_STEP
-
-# One trajectory message's cost is bounded by these (defaults: the planner's largest plan,
-# max_samples 100 000 points, fits; an hour is far beyond any single motion of the arm).
-DEFAULT_MAX_POINTS = 100_000
-DEFAULT_MAX_DURATION = 3600.0
+from .sim import DEFAULT_TIME_STEP
 
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
 _STRING = ParameterType.PARAMETER_STRING

@@ -5,7 +5,8 @@ field, point index and value (``points[3].velocities[1] = nan``), and converted 
 simulator's joint order. The joint-name and point-field rules are the planner's
 (:mod:`fivebfive_planner.conversions`); the bridge adds its own: a point field is given in every
 point or in none, and a message may hold at most ``max_points`` points lasting at most
-``max_duration``. Trajectory messages for clients are the planner's ``to_joint_trajectory_msg``.
+``max_duration``. Trajectory messages for clients are the planner's ``to_joint_trajectory_msg``;
+the bridge's own command timeline (``commanded_trajectory``) is :func:`command_timeline_cdr`.
 """
 
 import numpy as np
@@ -19,8 +20,10 @@ from fivebfive_planner.conversions import (
     point_times,
     stacked_point_field,
     stamp_from_header,
+    to_joint_trajectory_cdr,
 )
 from fivebfive_planner.core import Samples
+from fivebfive_planner.core.acceptance import check_duration, check_sample_count
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -37,11 +40,7 @@ def _times(points, max_duration):
     """``time_from_start`` of every point (s): >= 0, increasing, at most ``max_duration``."""
     times = point_times(points)
     check_strictly_increasing(times)
-    if times[-1] > max_duration:
-        raise ValueError(
-            f"points[{len(points) - 1}].time_from_start = {float(times[-1])} s is beyond "
-            f"max_duration = {max_duration} s"
-        )
+    check_duration(times, max_duration, 'points[{}].time_from_start')
     return times
 
 
@@ -92,8 +91,7 @@ def trajectory_from_msg(msg, joint_names, max_points, max_duration):
     points = msg.points
     if not points:
         raise ValueError("points is empty: nothing to execute")
-    if len(points) > max_points:
-        raise ValueError(f"points has {len(points)} points, more than max_points = {max_points}")
+    check_sample_count(len(points), max_points, 'points')
     times = _times(points, max_duration)
     dof = len(order)
     positions = stacked_point_field(points, 'positions', dof, allow_empty=False)
@@ -107,6 +105,28 @@ def trajectory_from_msg(msg, joint_names, max_points, max_duration):
             for values in (positions, velocities, accelerations)
         ),
     )
+
+
+def command_timeline_cdr(stamp, joint_names, samples):
+    """The ``commanded_trajectory`` message, serialized: the command from ``stamp`` on.
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time
+        When the timeline's t = 0 is, in the bridge's stamp time base.
+    joint_names : sequence of str, length dof
+        The simulator's joints, in its order.
+    samples : fivebfive_planner.core.Samples
+        From :meth:`~fivebfive_sim_bridge.sim.YoubotSim.command_timeline`: ``times`` (m,) from 0
+        (s), the states (m, dof); their quintic Hermite interpolant is the command.
+
+    Returns
+    -------
+    bytes
+        CDR of a ``trajectory_msgs/JointTrajectory`` (empty ``frame_id``) for ``publish``; read it
+        with :func:`fivebfive_planner.conversions.command_timeline_from_msg`.
+    """
+    return to_joint_trajectory_cdr((stamp.sec, stamp.nanosec), '', joint_names, samples)
 
 
 def joint_state_msg(stamp, joint_names, positions, velocities, efforts):
@@ -136,61 +156,66 @@ def _header(stamp, frame_id):
     return Header(stamp=stamp, frame_id=frame_id)
 
 
-def report_diagnostics(stamp, name, report):
+_REPORT_QUANTITIES = (
+    'rms_error',
+    'max_error',
+    'final_error',
+    'peak_effort',
+    'effort_squared_integral',
+    'saturated_steps',
+)
+_REPORT_LEVELS = {
+    'completed': DiagnosticStatus.OK,
+    'preempted': DiagnosticStatus.WARN,
+    'aborted': DiagnosticStatus.ERROR,
+}
+
+
+def report_diagnostics(stamp, name, report, reason=''):
     """``/diagnostics`` entry for an :class:`~fivebfive_sim_bridge.sim.ExecutionReport`.
 
-    Level OK for a completed trajectory, WARN for a preempted one. Keys: ``completed``,
-    ``duration`` (s), and per joint ``<quantity>.<joint>`` for ``rms_error``, ``max_error``,
-    ``final_error`` (rad), ``peak_effort`` (N m), ``effort_squared_integral`` (N^2 m^2 s) and
-    ``saturated_steps``.
+    Level OK for a completed trajectory, WARN for a preempted one, ERROR for an aborted one (with
+    ``reason``, e.g. the bridge shutting down). Keys: ``outcome``, ``completed``, ``duration`` (s),
+    and per joint ``<quantity>.<joint>`` for ``rms_error``, ``max_error``, ``final_error`` (rad),
+    ``peak_effort`` (N m), ``effort_squared_integral`` (N^2 m^2 s) and ``saturated_steps``.
     """
-    values = {'completed': str(report.completed), 'duration': repr(report.duration)}
-    for quantity in (
-        'rms_error',
-        'max_error',
-        'final_error',
-        'peak_effort',
-        'effort_squared_integral',
-        'saturated_steps',
-    ):
+    values = {
+        'outcome': report.outcome,
+        'completed': str(report.completed),
+        'duration': repr(report.duration),
+    }
+    for quantity in _REPORT_QUANTITIES:
         array = getattr(report, quantity)
         values.update(
             (f'{quantity}.{joint}', repr(value))
             for joint, value in zip(report.joint_names, array.tolist())
         )
     if report.completed:
-        level, message = (
-            DiagnosticStatus.OK,
-            (
-                f"trajectory completed in {report.duration:.3f} s, worst RMS tracking error "
-                f"{float(report.rms_error.max()):.2e} rad"
-            ),
+        message = (
+            f"trajectory completed in {report.duration:.3f} s, worst RMS tracking error "
+            f"{float(report.rms_error.max()):.2e} rad"
         )
     else:
-        level, message = (
-            DiagnosticStatus.WARN,
-            f"trajectory preempted after {report.duration:.3f} s",
-        )
-    return diagnostic_array(stamp, name, level, message, values)
+        message = f"trajectory {report.outcome} after {report.duration:.3f} s"
+        if reason:
+            message += f": {reason}"
+    return diagnostic_array(stamp, name, _REPORT_LEVELS[report.outcome], message, values)
 
 
 def report_from_diagnostics(status):
     """The figures of a :func:`report_diagnostics` status, for clients and tests.
 
-    The per-joint figures as ``{quantity: ndarray}``, plus ``completed`` (bool) and ``duration``
-    (float).
+    The per-joint figures as ``{quantity: ndarray}``, plus ``outcome`` (str), ``completed``
+    (bool) and ``duration`` (float).
     """
     values = {item.key: item.value for item in status.values}
-    figures = {'completed': values['completed'] == 'True', 'duration': float(values['duration'])}
+    figures = {
+        'outcome': values['outcome'],
+        'completed': values['completed'] == 'True',
+        'duration': float(values['duration']),
+    }
     joints = [key.split('.', 1)[1] for key in values if key.startswith('rms_error.')]
-    for quantity in (
-        'rms_error',
-        'max_error',
-        'final_error',
-        'peak_effort',
-        'effort_squared_integral',
-        'saturated_steps',
-    ):
+    for quantity in _REPORT_QUANTITIES:
         figures[quantity] = np.array([float(values[f'{quantity}.{joint}']) for joint in joints])
     return figures
 

@@ -5,9 +5,12 @@ run in one process), loads the project's URDF with a fixed base, gravity on and 
 and runs a joint-space controller at every step.
 
 Trajectory input is sample based -- ``times`` (m,) and positions, velocities, accelerations (m, 5)
--- and interpolated between samples by the core's quintic Hermite interpolant
-(:func:`~fivebfive_planner.core.hermite.make_hermite`), so the command matches every sample's
-position, velocity and acceleration and is C2 in between.
+-- and becomes a command by the core's acceptance rules
+(:func:`~fivebfive_planner.core.acceptance.accepted_command`): the quintic Hermite interpolant of
+the samples (:func:`~fivebfive_planner.core.hermite.make_hermite`), which matches every sample's
+position, velocity and acceleration and is C2 in between, started from the commanded state by a
+blend or a connection and brought to rest at the last sample. A planner can call the same function
+to know that the simulator will accept its plan.
 
 Controller
 ----------
@@ -33,39 +36,50 @@ exactly what the arm received, the clamp to the effort limits is ours and visibl
 (``saturated_steps``), ``integral tau^2 dt`` means what it says, and the error obeys a known
 second-order law.
 
+Speed: the step loop calls PyBullet directly (no ``BulletClient`` attribute look-up), works on
+Python lists of five floats, takes the command for ``STEP_BLOCK`` steps at once from one
+vectorised evaluation, and reduces the tracking statistics per block with numpy; about 75 % of a
+step is then PyBullet's own (stepSimulation, joint states, inverse dynamics, torques).
+
 Semantics
 ---------
-* Idle: the controller holds the last commanded position against gravity.
-* A new trajectory starts now or at its ``start_time`` (below); its ``times`` count from there. Its
-  first sample, whatever its time, must lie within ``start_tolerance`` (position) and
-  ``start_velocity_tolerance`` of the commanded state: a jump is a mechanical shock. At t = 0 the
-  small remaining offset is blended out over ``BLEND_TIME`` by a quintic, so the command stays C2;
-  a first sample later than 0 is reached from the commanded state by the quintic Hermite connection
-  over ``[0, times[0]]``, which must also be within the effort limits (inverse dynamics of the
-  commanded motion at ``CONNECTION_EFFORT_SAMPLES`` times), so a short ``times[0]`` cannot turn the
-  small offset into a shock.
-* A trajectory whose interpolated command (connection or blend included) leaves the position range
-  or exceeds the velocity limit anywhere is rejected, as is one that does not end at rest. The
-  check is exact and costs O(samples), not O(duration / time_step): each quintic piece's extremes
-  are at its ends or at the real roots of its derivative.
+* Idle: the controller holds the last commanded position against gravity, at rest.
+* A new trajectory starts now or at its ``start_time`` (below); its ``times`` count from there. The
+  rules of :mod:`fivebfive_planner.core.acceptance` apply against the state commanded at the start
+  (start tolerances, exact range and velocity check of the command, end at rest, at most
+  ``max_points`` samples up to ``max_duration``), plus one that needs the arm's dynamics: a
+  connection to a first sample later than 0 must be within the effort limits (inverse dynamics of
+  the commanded motion at ``CONNECTION_EFFORT_SAMPLES`` times), so a short ``times[0]`` cannot turn
+  the small offset into a shock.
 * A trajectory may start later (``follow(..., start_time=...)``, on the control-step grid): until
   then the running trajectory (or the hold) carries on, and the checks above use the state
   commanded at the start -- the command is a function of time, so it is known at acceptance. At
   most one trajectory waits; accepting another replaces it (reported as preempted after 0 s).
-* A trajectory preempts the running one when it starts; the preempted one's report says
-  ``completed=False``.
+* A trajectory preempts the running one when it starts; the preempted one's report has outcome
+  ``'preempted'``. :meth:`YoubotSim.abort` ends the running one (outcome ``'aborted'``, with the
+  errors so far), drops a waiting one, and holds the commanded position at rest.
+* :meth:`YoubotSim.command_timeline` gives the whole command from now on as samples whose quintic
+  Hermite interpolant it is, exactly: the rest of the running trajectory (blend or connection
+  included), the hold or the running one until a waiting trajectory starts, and that one.
+  :attr:`YoubotSim.timeline_version` changes whenever that timeline does (acceptance, start,
+  end, preemption, abort, reset).
 """
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import pybullet
-from fivebfive_planner.core import State
-from fivebfive_planner.core.extremes import extreme_times
-from fivebfive_planner.core.hermite import make_hermite
+from fivebfive_planner.core import Samples, State
+from fivebfive_planner.core.acceptance import (
+    DEFAULT_START_TOLERANCE,
+    DEFAULT_START_VELOCITY_TOLERANCE,
+    AcceptanceRules,
+    accepted_command,
+)
+from fivebfive_planner.core.hermite import MIN_KNOT_GAP, knot_samples
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.validation import finite_array
 from pybullet_utils.bullet_client import BulletClient
@@ -77,20 +91,12 @@ GRAVITY = 9.81
 DEFAULT_TIME_STEP = 1e-3
 DEFAULT_NATURAL_FREQUENCY = 50.0
 DEFAULT_DAMPING_RATIO = 1.0
-DEFAULT_START_TOLERANCE = 0.02
-DEFAULT_START_VELOCITY_TOLERANCE = 0.05
-BLEND_TIME = 0.25
-# A sample this close to BLEND_TIME ends the blend itself: a tiny extra piece would be
-# ill-conditioned.
-BLEND_SNAP = 0.1 * BLEND_TIME
 # Times at which the connection to a first sample later than t = 0 is checked against the effort
 # limits.
 CONNECTION_EFFORT_SAMPLES = 33
-# Interpolating between samples may overshoot a limit the samples touch by a hair.
-POSITION_SLACK = 1e-6
-VELOCITY_SLACK = 1e-3
 # Control steps whose command is interpolated at once.
 STEP_BLOCK = 200
+OUTCOMES = ('completed', 'preempted', 'aborted')
 
 
 def default_urdf_path():
@@ -146,7 +152,7 @@ class ExecutionReport:
     rms_error, max_error : ndarray
         RMS and maximum |commanded - measured| position over the control steps executed (rad).
     final_error : ndarray
-        |commanded - measured| position when the trajectory ended or was preempted (rad).
+        |commanded - measured| position when the trajectory ended, was preempted or aborted (rad).
     peak_effort : ndarray
         Maximum |applied torque| (N m).
     effort_squared_integral : ndarray
@@ -155,9 +161,10 @@ class ExecutionReport:
         Control steps in which the effort limit clipped the controller's torque.
     duration : float
         Executed time (s).
-    completed : bool
-        False when a newer trajectory preempted this one (``duration`` 0 and zero errors when it
-        was replaced while waiting for its start).
+    outcome : str
+        ``'completed'``; ``'preempted'`` when a newer trajectory took over (``duration`` 0 and zero
+        errors when it was replaced while waiting for its start); ``'aborted'`` when
+        :meth:`YoubotSim.abort` stopped it (the figures so far).
     """
 
     joint_names: tuple
@@ -168,16 +175,24 @@ class ExecutionReport:
     effort_squared_integral: np.ndarray
     saturated_steps: np.ndarray
     duration: float
-    completed: bool
+    outcome: str
+
+    @property
+    def completed(self):
+        """bool: the trajectory ran to its end."""
+        return self.outcome == 'completed'
 
 
 class _Execution:
-    """Running totals of one trajectory's execution."""
+    """One accepted trajectory: its command, its start and end step, and its running totals."""
 
-    def __init__(self, command, start_time, dof):
+    def __init__(self, command, start_step, time_step, dof):
         self.command = command
-        self.start_time = start_time
-        self._block_start = 0
+        self.start_step = start_step
+        self.time_step = time_step
+        # The first step at which the command is over (it holds its end from then on).
+        self.end_step = start_step + math.ceil(command.end_time / time_step - 1e-9)
+        self._block_start = None
         self._block = None
         self.squared_error = np.zeros(dof)
         self.max_error = np.zeros(dof)
@@ -187,35 +202,43 @@ class _Execution:
         self.steps = 0
 
     @property
+    def start_time(self):
+        return self.start_step * self.time_step
+
+    @property
     def end_time(self):
         return self.start_time + self.command.end_time
 
-    def desired(self, now):
-        return self.command.state(now - self.start_time)
+    def desired(self, at):
+        """The commanded state at simulated time ``at`` (s); held after the end."""
+        return self.command.state(at - self.start_time)
 
-    def desired_at_step(self, step, time_step):
-        """The command at the ``step``-th control step since the start.
+    def desired_rows(self, step, count):
+        """The command at steps ``step .. step + count - 1`` as three lists of ``count`` rows.
 
-        Evaluated in blocks (fast).
+        Interpolated ``STEP_BLOCK`` steps at a time (one vectorised evaluation per block).
         """
-        offset = step - self._block_start
-        if self._block is None or offset >= len(self._block.positions):
-            self._block_start, offset = step, 0
-            self._block = self.desired(
-                self.start_time + time_step * np.arange(step, step + STEP_BLOCK)
-            )
-        return State(*(values[offset] for values in self._block))
+        start = self._block_start
+        if start is None or step < start or step + count > start + STEP_BLOCK:
+            start = self._block_start = step
+            times = (step - self.start_step + np.arange(STEP_BLOCK)) * self.time_step
+            self._block = [values.tolist() for values in self.command.state(times)]
+        offset = step - start
+        return [rows[offset : offset + count] for rows in self._block]
 
-    def record(self, error, effort, saturated, time_step):
-        magnitude = np.abs(error)
-        self.squared_error += magnitude**2
-        np.maximum(self.max_error, magnitude, out=self.max_error)
-        np.maximum(self.peak_effort, np.abs(effort), out=self.peak_effort)
-        self.effort_squared_integral += effort**2 * time_step
-        self.saturated_steps += saturated
-        self.steps += 1
+    def record(self, desired_positions, measured, torques, max_effort):
+        """Add a block of steps to the totals: commanded and measured rows, unclipped torques."""
+        error = np.abs(np.array(desired_positions) - np.array(measured))
+        torques = np.array(torques)
+        efforts = np.clip(torques, -max_effort, max_effort)
+        self.squared_error += (error**2).sum(axis=0)
+        np.maximum(self.max_error, error.max(axis=0), out=self.max_error)
+        np.maximum(self.peak_effort, np.abs(efforts).max(axis=0), out=self.peak_effort)
+        self.effort_squared_integral += (efforts**2).sum(axis=0) * self.time_step
+        self.saturated_steps += (np.abs(torques) > max_effort).sum(axis=0)
+        self.steps += len(measured)
 
-    def report(self, joint_names, final_error, now, completed):
+    def report(self, joint_names, final_error, now, outcome):
         rms = np.sqrt(self.squared_error / max(self.steps, 1))
         return ExecutionReport(
             tuple(joint_names),
@@ -225,8 +248,8 @@ class _Execution:
             self.peak_effort.copy(),
             self.effort_squared_integral.copy(),
             self.saturated_steps.copy(),
-            float(now - self.start_time),
-            completed,
+            float(max(now - self.start_time, 0.0)),
+            outcome,
         )
 
 
@@ -253,7 +276,8 @@ class YoubotSim:
 
     Notes
     -----
-    Use as a context manager or call :meth:`close`; each instance has its own physics client.
+    Use as a context manager or call :meth:`close`; each instance has its own physics client. Not
+    thread-safe: one thread at a time (the bridge node holds a lock).
     """
 
     def __init__(
@@ -275,8 +299,6 @@ class YoubotSim:
         ):
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be > 0, got {value!r}")
-        self.start_tolerance = start_tolerance
-        self.start_velocity_tolerance = start_velocity_tolerance
         self.time_step = time_step
         self.joint_names = tuple(YOUBOT.joint_names)
         self._kp = natural_frequency**2
@@ -287,14 +309,22 @@ class YoubotSim:
             raise ValueError(f"urdf_path {str(path)!r} is not a file")
         self._client = BulletClient(connection_mode=pybullet.DIRECT)
         self._steps = 0
+        self._timeline_version = 0
         try:
             self._load(path)
+            self._rules = AcceptanceRules(
+                self.position_lower,
+                self.position_upper,
+                self.max_velocity,
+                start_tolerance,
+                start_velocity_tolerance,
+                joint_names=self.joint_names,
+            )
             self.reset(initial_positions)
         except Exception:
             self._client.disconnect()
             raise
 
-    # -- set-up ----------------------------------------------------------------------------------
     def _load(self, path):
         client = self._client
         client.setGravity(0, 0, -GRAVITY)
@@ -316,12 +346,17 @@ class YoubotSim:
         if not tools:
             raise ValueError(f"urdf_path {str(path)!r} has no link named {TOOL_LINK!r}")
         self._tool = tools[0]
+        self._id = client._client
         self._joints = [by_name[name][0] for name in self.joint_names]
         joint_infos = [by_name[name] for name in self.joint_names]
         self.position_lower = np.array([info[8] for info in joint_infos])
         self.position_upper = np.array([info[9] for info in joint_infos])
         self.max_effort = np.array([info[10] for info in joint_infos])
         self.max_velocity = np.array([info[11] for info in joint_infos])
+        self._effort_lower, self._effort_upper = (
+            (-self.max_effort).tolist(),
+            self.max_effort.tolist(),
+        )
         for link in range(-1, client.getNumJoints(self._body)):
             # PyBullet damps every link by default; the inverse dynamics knows nothing of that.
             client.changeDynamics(
@@ -363,10 +398,11 @@ class YoubotSim:
             self._client.resetJointState(self._body, joint, float(angle), 0.0)
         zeros = np.zeros_like(positions)
         self._hold = State(positions.copy(), zeros, zeros)
-        self._efforts = zeros.copy()
+        self._efforts = zeros.tolist()
         self._execution = None
         self._pending = None
         self._reports = []
+        self._timeline_version += 1
 
     def close(self):
         """Disconnect the physics client (idempotent)."""
@@ -380,6 +416,26 @@ class YoubotSim:
     def __exit__(self, *exc):
         self.close()
 
+    # -- rules -----------------------------------------------------------------------------------
+    @property
+    def rules(self):
+        """AcceptanceRules: what a trajectory must satisfy (the URDF's ranges and velocities)."""
+        return self._rules
+
+    def update_rules(self, **changes):
+        """Change tolerances or bounds of :attr:`rules` (``AcceptanceRules`` field names)."""
+        self._rules = replace(self._rules, **changes)
+
+    @property
+    def start_tolerance(self):
+        """float: largest start position offset (rad); see :attr:`rules`."""
+        return self._rules.start_tolerance
+
+    @property
+    def start_velocity_tolerance(self):
+        """float: largest start velocity offset and final velocity (rad/s); see :attr:`rules`."""
+        return self._rules.start_velocity_tolerance
+
     # -- reading ---------------------------------------------------------------------------------
     @property
     def time(self):
@@ -391,21 +447,28 @@ class YoubotSim:
         """bool: a trajectory is running."""
         return self._execution is not None
 
+    @property
+    def timeline_version(self):
+        """int: changes whenever :meth:`command_timeline` does (not only its starting time)."""
+        return self._timeline_version
+
     def joint_states(self):
         """Measured positions (rad), velocities (rad/s) and applied torques (N m).
 
         The torques are those applied in the last step.
         """
-        states = self._client.getJointStates(self._body, self._joints)
+        states = pybullet.getJointStates(self._body, self._joints, physicsClientId=self._id)
         return JointStates(
             np.array([s[0] for s in states]),
             np.array([s[1] for s in states]),
-            self._efforts.copy(),
+            np.array(self._efforts),
         )
 
     def tool_position(self):
         """ndarray, shape (3,): the tool frame's origin in the base frame (m)."""
-        state = self._client.getLinkState(self._body, self._tool, computeForwardKinematics=True)
+        state = pybullet.getLinkState(
+            self._body, self._tool, computeForwardKinematics=True, physicsClientId=self._id
+        )
         return np.array(state[4])
 
     @property
@@ -423,17 +486,50 @@ class YoubotSim:
     def _command_at(self, at):
         """The state commanded at simulated time ``at`` >= now (s).
 
-        Commanded by the running trajectory or the hold.
+        Commanded by the running trajectory or the hold (what runs now carries on until ``at``).
         """
         execution = self._execution
         if execution is None:
             return self._hold
-        desired = execution.desired(at)
-        if at < execution.end_time:
-            return desired
-        # What _finish will hold once the trajectory is over.
-        zeros = np.zeros_like(desired.positions)
-        return State(desired.positions, zeros, zeros)
+        return execution.desired(at)
+
+    def command_timeline(self):
+        """The command from now on, as samples whose quintic Hermite interpolant it is.
+
+        Returns
+        -------
+        Samples
+            ``times`` shape (m,) from 0 (now) in s, strictly increasing; positions, velocities,
+            accelerations shape (m, 5). The interpolant (``make_hermite``) equals the command on
+            ``[0, times[-1]]``; after the last sample the command holds its position at rest. One
+            sample: the arm holds still there.
+
+        Notes
+        -----
+        The running command's remaining breakpoints (its samples, the blend's end or the
+        connection) and a waiting trajectory's, each command's states there: a quintic piece is
+        the Hermite interpolant of its own end states. A waiting trajectory's command starts from
+        the state commanded at its start (acceptance built it so), so the junction is exact.
+        """
+        now = self.time
+        running, waiting = self._execution, self._pending
+        switch = math.inf if waiting is None else waiting.start_time
+        if running is not None:
+            head = knot_samples(
+                running.command, now - running.start_time, switch - running.start_time
+            )
+            head = head._replace(times=head.times + (running.start_time - now))
+        else:
+            hold = self._hold
+            head = Samples(np.zeros(1), *(np.atleast_2d(value) for value in hold))
+        if waiting is None:
+            return head
+        tail = knot_samples(waiting.command, 0.0)
+        tail = tail._replace(times=tail.times + (switch - now))
+        # The head ends at the switch (or holds its end until then): its sample there is the
+        # waiting command's first one.
+        keep = head.times < tail.times[0] - MIN_KNOT_GAP
+        return Samples(*(np.concatenate([h[keep], t]) for h, t in zip(head, tail)))
 
     def take_reports(self):
         """Reports of the trajectories finished or preempted since the last call, oldest first."""
@@ -449,7 +545,7 @@ class YoubotSim:
         Parameters
         ----------
         times : array_like, shape (m,)
-            Sample times relative to now (s), >= 0, strictly increasing.
+            Sample times relative to the start (s), >= 0, strictly increasing.
         positions : array_like, shape (m, 5)
             DH joint angles (rad), joints in ``joint_names`` order.
         velocities, accelerations : array_like, shape (m, 5), optional
@@ -461,67 +557,54 @@ class YoubotSim:
         Raises
         ------
         ValueError
-            Bad shapes or values; a ``start_time`` before now; a first sample away from the state
-            commanded at the start (at any time); a connection to a later first sample beyond the
-            effort limits; a command outside the position range or over the velocity limit; a final
-            velocity that is not zero. The running and the waiting trajectory then carry on.
+            Bad shapes or values; a ``start_time`` before now; a broken acceptance rule
+            (:func:`~fivebfive_planner.core.acceptance.accepted_command`); a connection to a later
+            first sample beyond the effort limits. The running and the waiting trajectory then
+            carry on.
         """
-        dof = len(self.joint_names)
-        times = finite_array('times', times, ndim=1)
-        if times.size == 0:
-            raise ValueError("times must hold at least one sample, got none")
-        if times[0] < 0:
-            raise ValueError(
-                f"times must be >= 0 (relative to now), got times[0]={float(times[0])!r}"
-            )
-        positions = finite_array('positions', positions, ndim=2)
-        if positions.shape != (times.size, dof):
-            raise ValueError(
-                f"positions must have shape ({times.size}, {dof}) for {times.size} times, "
-                f"got shape {positions.shape}"
-            )
-        derivatives = []
-        for name, value in (('velocities', velocities), ('accelerations', accelerations)):
-            array = (
-                np.zeros_like(positions) if value is None else finite_array(name, value, ndim=2)
-            )
-            if array.shape != positions.shape:
-                raise ValueError(
-                    f"{name} must have shape {positions.shape} like positions, "
-                    f"got shape {array.shape}"
-                )
-            derivatives.append(array)
-        velocities, accelerations = derivatives
-        self._check_final_rest(velocities[-1])
+        samples = Samples(
+            finite_array('times', times, ndim=1),
+            positions,
+            velocities,
+            accelerations,
+        )
         start_step = self._start_step(start_time)
         current = self._command_at(start_step * self.time_step)
-        self._check_start(positions[0], velocities[0], current)
-        if times[0] == 0:
-            command = self._blended(
-                make_hermite(times, positions, velocities, accelerations),
-                current,
-            )
-        else:
-            command = make_hermite(
-                np.concatenate([[0.0], times]),
-                np.vstack([current.positions, positions]),
-                np.vstack([current.velocities, velocities]),
-                np.vstack([current.accelerations, accelerations]),
-            )
-            self._check_connection_effort(command, float(times[0]))
-        self._check_limits(command)
+        command = accepted_command(samples, current, self._rules)
+        if samples.times[0] > 0:
+            self._check_connection_effort(command, float(samples.times[0]))
+        dof = len(self.joint_names)
         waiting, self._pending = (
             self._pending,
-            _Execution(command, start_step * self.time_step, dof),
+            _Execution(command, start_step, self.time_step, dof),
         )
         if waiting is not None:
             # Replaced before its start: nothing executed.
             self._reports.append(
+                waiting.report(self.joint_names, np.zeros(dof), waiting.start_time, 'preempted')
+            )
+        self._timeline_version += 1
+        self._start_if_due()
+
+    def abort(self):
+        """Stop the running trajectory and drop a waiting one; hold the commanded position at rest.
+
+        The running one is reported with outcome ``'aborted'`` and its figures so far, a waiting
+        one as aborted after 0 s. Nothing to abort: nothing happens.
+        """
+        if self._pending is not None:
+            waiting, self._pending = self._pending, None
+            self._reports.append(
                 waiting.report(
-                    self.joint_names, np.zeros(dof), waiting.start_time, completed=False
+                    self.joint_names,
+                    np.zeros(len(self.joint_names)),
+                    waiting.start_time,
+                    'aborted',
                 )
             )
-        self._start_if_due()
+            self._timeline_version += 1
+        if self._execution is not None:
+            self._finish('aborted')
 
     def _start_step(self, start_time):
         """The control step at which a trajectory starting at ``start_time`` begins.
@@ -539,52 +622,6 @@ class YoubotSim:
             )
         return step
 
-    def _check_start(self, first_positions, first_velocities, current):
-        """The first sample must be within tolerance of the commanded state, whatever its time."""
-        for name, value, tolerance, unit in (
-            ('position', current.positions - first_positions, self.start_tolerance, 'rad'),
-            (
-                'velocity',
-                current.velocities - first_velocities,
-                self.start_velocity_tolerance,
-                'rad/s',
-            ),
-        ):
-            worst = int(np.argmax(np.abs(value)))
-            if abs(value[worst]) > tolerance:
-                raise ValueError(
-                    f"first point's {name} of {self.joint_names[worst]} is "
-                    f"{-value[worst]:+.4f} {unit} away from the commanded state "
-                    f"(tolerance {tolerance} {unit}): a jump is a mechanical shock"
-                )
-
-    @staticmethod
-    def _blended(command, current):
-        """``command`` plus a quintic that takes the offset ``current - command(0)`` to zero.
-
-        The blend lasts ``BLEND_TIME`` (or ends at a sample within ``BLEND_SNAP`` of it), also past
-        the end of a shorter command. The sum is quintic on every piece between the sample times
-        and the blend's end, so it is the Hermite interpolant of its own states there (exact, one
-        piecewise polynomial for the controller and the limit check).
-        """
-        offset = State(*(c - f for c, f in zip(current, command.state(0.0))))
-        if not any(np.any(value != 0) for value in offset):
-            return command
-        times = command.breakpoints
-        nearest = times[int(np.argmin(np.abs(times - BLEND_TIME)))]
-        duration = nearest if abs(nearest - BLEND_TIME) < BLEND_SNAP else BLEND_TIME
-        zeros = np.zeros_like(offset.positions)
-        blend = make_hermite(
-            [0.0, duration],
-            [offset.positions, zeros],
-            [offset.velocities, zeros],
-            [offset.accelerations, zeros],
-        )
-        knots = np.union1d(times, [duration])
-        return make_hermite(
-            knots, *(c + b for c, b in zip(command.state(knots), blend.state(knots)))
-        )
-
     def _check_connection_effort(self, command, duration):
         """Reject a connection to a later first sample that needs more than the effort limits.
 
@@ -596,8 +633,8 @@ class YoubotSim:
         state = command.state(sample_times)
         torques = np.array(
             [
-                self._client.calculateInverseDynamics(
-                    self._body, q.tolist(), v.tolist(), a.tolist()
+                pybullet.calculateInverseDynamics(
+                    self._body, q.tolist(), v.tolist(), a.tolist(), physicsClientId=self._id
                 )
                 for q, v, a in zip(*state)
             ]
@@ -612,116 +649,91 @@ class YoubotSim:
                 "N m: give the first point a later time_from_start"
             )
 
-    def _check_final_rest(self, final_velocity):
-        worst = int(np.argmax(np.abs(final_velocity)))
-        if abs(final_velocity[worst]) > self.start_velocity_tolerance:
-            raise ValueError(
-                f"last point's velocity of {self.joint_names[worst]} is "
-                f"{float(final_velocity[worst])!r} rad/s: a "
-                f"trajectory must end at rest (tolerance {self.start_velocity_tolerance} rad/s)"
-            )
-
-    def _check_limits(self, command):
-        """Reject a command that leaves the range or breaks the velocity limit anywhere (exact).
-
-        Position is checked at the sample times and where the velocity is zero, velocity at the
-        sample times and where the acceleration is zero (core ``extreme_times``). Reports the worst
-        excess.
-        """
-        for name, nu, lower, upper, unit in (
-            (
-                'position',
-                0,
-                self.position_lower - POSITION_SLACK,
-                self.position_upper + POSITION_SLACK,
-                'rad',
-            ),
-            (
-                'velocity',
-                1,
-                -self.max_velocity * (1 + VELOCITY_SLACK),
-                self.max_velocity * (1 + VELOCITY_SLACK),
-                'rad/s',
-            ),
-        ):
-            times = extreme_times(command, nu, lower, upper)
-            values = command(times, nu)
-            excess = np.maximum(values - upper, lower - values)
-            if np.any(excess > 0):
-                k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
-                raise ValueError(
-                    f"{name} of {self.joint_names[j]} reaches {values[k, j]:.4f} {unit} "
-                    f"at t = {times[k]:.3f} s,"
-                    f" outside its limits [{lower[j]:.4f}, {upper[j]:.4f}] {unit}"
-                )
-
     # -- running ---------------------------------------------------------------------------------
     def step(self, steps=1):
         """Advance ``steps`` control and physics steps of ``time_step`` each."""
-        for _ in range(int(steps)):
-            self._step_once()
+        remaining = int(steps)
+        while remaining > 0:
+            self._start_if_due()
+            count = min(remaining, STEP_BLOCK, self._steps_to_next_event())
+            self._run(count)
+            remaining -= count
+        self._start_if_due()
 
     def run(self, duration):
         """Advance by ``duration`` seconds (rounded to whole steps)."""
         self.step(int(round(float(duration) / self.time_step)))
 
-    def _retire_if_done(self):
-        if self._execution is not None and self.time >= self._execution.end_time:
-            self._finish(completed=True)
+    def _steps_to_next_event(self):
+        """Steps until the running trajectory ends or the waiting one starts (>= 1)."""
+        events = [math.inf]
+        if self._execution is not None:
+            events.append(self._execution.end_step)
+        if self._pending is not None:
+            events.append(self._pending.start_step)
+        return max(1, min(events) - self._steps)
 
     def _start_if_due(self):
-        """Retire a finished trajectory; start the waiting one at its time.
+        """Retire a finished trajectory; start the waiting one at its step.
 
         The waiting one preempts the running one.
         """
-        self._retire_if_done()
-        if self._pending is None or self.time < self._pending.start_time:
+        if self._execution is not None and self._steps >= self._execution.end_step:
+            self._finish('completed')
+        if self._pending is None or self._steps < self._pending.start_step:
             return
         if self._execution is not None:
-            self._finish(completed=False)
+            self._finish('preempted')
         self._execution, self._pending = self._pending, None
+        self._timeline_version += 1
 
-    def _step_once(self):
-        self._start_if_due()
+    def _run(self, count):
+        """``count`` control and physics steps, with no trajectory starting or ending between."""
         execution = self._execution
         if execution is None:
-            desired = self._hold
+            rows = [[values.tolist()] * count for values in self._hold]
         else:
-            desired = execution.desired_at_step(execution.steps, self.time_step)
-        measured = self._client.getJointStates(self._body, self._joints)
-        positions = np.array([s[0] for s in measured])
-        velocities = np.array([s[1] for s in measured])
-        error = desired.positions - positions
-        acceleration = (
-            desired.accelerations + self._kp * error + self._kd * (desired.velocities - velocities)
-        )
-        torques = np.array(
-            self._client.calculateInverseDynamics(
-                self._body, positions.tolist(), velocities.tolist(), acceleration.tolist()
-            )
-        )
-        efforts = np.minimum(np.maximum(torques, -self.max_effort), self.max_effort)
-        self._client.setJointMotorControlArray(
-            self._body, self._joints, pybullet.TORQUE_CONTROL, forces=efforts.tolist()
-        )
-        self._client.stepSimulation()
+            rows = execution.desired_rows(self._steps, count)
+        body, joints, client = self._body, self._joints, self._id
+        kp, kd = self._kp, self._kd
+        lower, upper = self._effort_lower, self._effort_upper
+        get_states = pybullet.getJointStates
+        inverse_dynamics = pybullet.calculateInverseDynamics
+        apply = pybullet.setJointMotorControlArray
+        step = pybullet.stepSimulation
+        measured, torques_applied = [], []
+        efforts = self._efforts
+        for q_d, v_d, a_d in zip(*rows):
+            states = get_states(body, joints, physicsClientId=client)
+            q = [s[0] for s in states]
+            v = [s[1] for s in states]
+            command = [
+                a + kp * (qd - qi) + kd * (vd - vi)
+                for a, qd, qi, vd, vi in zip(a_d, q_d, q, v_d, v)
+            ]
+            torques = inverse_dynamics(body, q, v, command, physicsClientId=client)
+            efforts = [min(max(t, lo), hi) for t, lo, hi in zip(torques, lower, upper)]
+            apply(body, joints, pybullet.TORQUE_CONTROL, forces=efforts, physicsClientId=client)
+            step(physicsClientId=client)
+            measured.append(q)
+            torques_applied.append(torques)
         self._efforts = efforts
+        self._steps += count
         if execution is not None:
-            execution.record(error, efforts, efforts != torques, self.time_step)
-        self._steps += 1
+            execution.record(rows[0], measured, torques_applied, self.max_effort)
 
-    def _finish(self, completed):
+    def _finish(self, outcome):
         """Close the running execution: report it and hold where it was commanded to be now."""
         execution = self._execution
         now = self.time
         desired = execution.desired(now)
         measured = self.joint_states().positions
         self._reports.append(
-            execution.report(self.joint_names, desired.positions - measured, now, completed)
+            execution.report(self.joint_names, desired.positions - measured, now, outcome)
         )
-        if completed:
-            zeros = np.zeros_like(desired.positions)
-            self._hold = State(desired.positions, zeros, zeros)
-        else:
-            self._hold = desired
+        # Completed: the command is at rest at its end. Preempted: the waiting trajectory takes
+        # over from this very state. Aborted: the arm is stopped where it was commanded to be.
+        zeros = np.zeros_like(desired.positions)
+        self._hold = desired if outcome == 'preempted' else State(desired.positions, zeros, zeros)
         self._execution = None
+        self._timeline_version += 1

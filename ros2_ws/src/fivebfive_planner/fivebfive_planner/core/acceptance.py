@@ -1,0 +1,341 @@
+"""The simulation bridge's acceptance rules for a sampled trajectory, as pure functions.
+
+A trajectory follower receives samples (``times``, positions, velocities, accelerations) and must
+decide what it will command and whether it may: :func:`accepted_command` does both, for the bridge
+(``fivebfive_sim_bridge.sim``) and for a planner that wants to know, before it says OK, that the
+bridge will take its plan. One function, so the two cannot disagree.
+
+The command
+-----------
+Between samples the command is their quintic Hermite interpolant
+(:func:`~fivebfive_planner.core.hermite.make_hermite`). It starts from the state the follower
+commands at the trajectory's start (``current``):
+
+* first sample at t = 0: the small remaining offset ``current - sample`` (within the start
+  tolerances) is blended out by a rest-ending quintic over ``BLEND_TIME`` (or up to a sample within
+  ``BLEND_SNAP`` of it), so the command is C2 from ``current`` on;
+* first sample later: the quintic Hermite connection from ``current`` over ``[0, times[0]]``.
+
+The last sample's velocity (within ``start_velocity_tolerance``) and acceleration are taken as
+zero: the command comes to rest at the last sample and holds its position from then on, with no
+velocity or acceleration step (the :class:`Trajectory` convention).
+
+The rules (one ``ValueError`` each, naming the joint and value)
+----------------------------------------------------------------
+* at most ``max_points`` samples, the last at most ``max_duration`` s;
+* the last sample at rest within ``start_velocity_tolerance``;
+* the first sample, whatever its time, within ``start_tolerance`` and ``start_velocity_tolerance``
+  of ``current``: a jump is a mechanical shock;
+* the command (blend or connection included) inside the position range and within the velocity
+  limit everywhere, exactly: each quintic piece's extremes are at its ends or at the real roots of
+  its derivative (:func:`~fivebfive_planner.core.extremes.extreme_times`), O(samples) work.
+
+Not here: the bridge also checks that a connection to a later first sample is within the effort
+limits, which needs the arm's dynamics (the simulator's inverse dynamics).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .extremes import extreme_times
+from .hermite import make_hermite
+from .trajectory import State
+from .validation import finite_array
+
+DEFAULT_START_TOLERANCE = 0.02
+DEFAULT_START_VELOCITY_TOLERANCE = 0.05
+# One message's cost is bounded by these (the planner's largest plan, max_samples 100 000 points,
+# fits; an hour is far beyond any single motion of the arm).
+DEFAULT_MAX_POINTS = 100_000
+DEFAULT_MAX_DURATION = 3600.0
+BLEND_TIME = 0.25
+# A sample this close to BLEND_TIME ends the blend itself: a tiny extra piece would be
+# ill-conditioned.
+BLEND_SNAP = 0.1 * BLEND_TIME
+# Interpolating between samples may overshoot a limit the samples touch by a hair.
+POSITION_SLACK = 1e-6
+VELOCITY_SLACK = 1e-3
+
+
+@dataclass(frozen=True, eq=False)
+class AcceptanceRules:
+    """What a sampled trajectory must satisfy to be executed.
+
+    Parameters
+    ----------
+    position_lower, position_upper : array_like, shape (dof,)
+        Joint ranges (rad).
+    max_velocity : array_like, shape (dof,)
+        rad/s, > 0.
+    start_tolerance : float
+        Largest position offset (rad) of the first sample from the commanded state.
+    start_velocity_tolerance : float
+        Largest velocity offset (rad/s) there, and largest final velocity.
+    max_points : int
+        Largest number of samples.
+    max_duration : float
+        Latest sample time (s).
+    joint_names : sequence of str, optional
+        For the error messages; default ``joint 0``, ``joint 1``, ...
+    """
+
+    position_lower: np.ndarray
+    position_upper: np.ndarray
+    max_velocity: np.ndarray
+    start_tolerance: float = DEFAULT_START_TOLERANCE
+    start_velocity_tolerance: float = DEFAULT_START_VELOCITY_TOLERANCE
+    max_points: int = DEFAULT_MAX_POINTS
+    max_duration: float = DEFAULT_MAX_DURATION
+    joint_names: tuple = ()
+
+    def __post_init__(self):
+        arrays = [
+            finite_array(name, getattr(self, name), ndim=1)
+            for name in ('position_lower', 'position_upper', 'max_velocity')
+        ]
+        if not arrays[0].shape == arrays[1].shape == arrays[2].shape:
+            raise ValueError(
+                f"position_lower {arrays[0].shape}, position_upper {arrays[1].shape} and "
+                f"max_velocity {arrays[2].shape} must have one shape (dof,)"
+            )
+        if np.any(arrays[0] > arrays[1]):
+            j = int(np.argmax(arrays[0] > arrays[1]))
+            raise ValueError(
+                f"position_lower[{j}] = {arrays[0][j]!r} is above position_upper[{j}] = "
+                f"{arrays[1][j]!r}"
+            )
+        if np.any(arrays[2] <= 0):
+            raise ValueError(f"max_velocity must be > 0, got {arrays[2].tolist()}")
+        for name in ('start_tolerance', 'start_velocity_tolerance', 'max_duration'):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if int(self.max_points) < 1:
+            raise ValueError(f"max_points must be >= 1, got {self.max_points!r}")
+        dof = arrays[0].shape[0]
+        names = tuple(self.joint_names) or tuple(f'joint {j}' for j in range(dof))
+        if len(names) != dof:
+            raise ValueError(f"joint_names has {len(names)} names for {dof} joints: {names}")
+        for name, array in zip(('position_lower', 'position_upper', 'max_velocity'), arrays):
+            array = array.copy()
+            array.setflags(write=False)
+            object.__setattr__(self, name, array)
+        object.__setattr__(self, 'joint_names', names)
+
+    @property
+    def dof(self):
+        """int: number of joints."""
+        return self.position_lower.shape[0]
+
+
+def check_sample_count(count, max_points, name='times'):
+    """Raise ``ValueError`` when ``count`` samples exceed ``max_points`` (before reading any)."""
+    if count > max_points:
+        raise ValueError(f"{name} has {count} points, more than max_points = {max_points}")
+
+
+def check_duration(times, max_duration, name='times[{}]'):
+    """Raise ``ValueError`` when the last of ``times`` (s) is beyond ``max_duration``.
+
+    ``name`` formats the offending sample's index into its name in the message.
+    """
+    if times[-1] > max_duration:
+        raise ValueError(
+            f"{name.format(len(times) - 1)} = {float(times[-1])} s is beyond "
+            f"max_duration = {max_duration} s"
+        )
+
+
+def accepted_command(samples, current, rules):
+    """The command a follower makes of ``samples`` from the state ``current``, or why it refuses.
+
+    Parameters
+    ----------
+    samples : Samples
+        ``times`` shape (m,), >= 0, strictly increasing, relative to the trajectory's start (s);
+        positions shape (m, dof) (rad); velocities and accelerations shape (m, dof) or None (zero:
+        at rest at every sample).
+    current : State
+        Fields shape (dof,): the state commanded at the trajectory's start (rad, rad/s, rad/s^2).
+    rules : AcceptanceRules
+
+    Returns
+    -------
+    Trajectory
+        The command from t = 0 (the trajectory's start) on: quintic Hermite pieces, at rest at its
+        end and held there after it (``command.state(t)`` for any t >= 0).
+
+    Raises
+    ------
+    ValueError
+        Bad shapes or values, or a broken rule (module notes); the message names the rule, the
+        joint and the value.
+    """
+    times, positions, velocities, accelerations = _checked_samples(samples, rules)
+    _check_final_rest(velocities[-1], rules)
+    # The command comes to rest at the last sample (its velocity is within tolerance of zero).
+    velocities[-1] = accelerations[-1] = 0.0
+    current = _checked_current(current, rules)
+    _check_start(positions[0], velocities[0], current, rules)
+    if times[0] == 0:
+        command = _blended(_interpolant(times, positions, velocities, accelerations), current)
+    else:
+        command = make_hermite(
+            np.concatenate([[0.0], times]),
+            np.vstack([current.positions, positions]),
+            np.vstack([current.velocities, velocities]),
+            np.vstack([current.accelerations, accelerations]),
+        )
+    check_limits(command, rules)
+    return command
+
+
+def check_limits(command, rules):
+    """Raise ``ValueError`` when ``command`` leaves the range or breaks the velocity limit (exact).
+
+    Position is checked at the breakpoints and where the velocity is zero, velocity at the
+    breakpoints and where the acceleration is zero (:func:`extreme_times`). The message names the
+    worst excess.
+    """
+    for name, nu, lower, upper, unit in (
+        (
+            'position',
+            0,
+            rules.position_lower - POSITION_SLACK,
+            rules.position_upper + POSITION_SLACK,
+            'rad',
+        ),
+        (
+            'velocity',
+            1,
+            -rules.max_velocity * (1 + VELOCITY_SLACK),
+            rules.max_velocity * (1 + VELOCITY_SLACK),
+            'rad/s',
+        ),
+    ):
+        times = extreme_times(command, nu, lower, upper)
+        values = command(times, nu)
+        excess = np.maximum(values - upper, lower - values)
+        if np.any(excess > 0):
+            k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
+            raise ValueError(
+                f"{name} of {rules.joint_names[j]} reaches {values[k, j]:.4f} {unit} "
+                f"at t = {times[k]:.3f} s,"
+                f" outside its limits [{lower[j]:.4f}, {upper[j]:.4f}] {unit}"
+            )
+
+
+def _checked_samples(samples, rules):
+    """``samples`` as float arrays (copies), velocities and accelerations zero when None."""
+    times = finite_array('times', samples.times, ndim=1)
+    if times.size == 0:
+        raise ValueError("times must hold at least one sample, got none")
+    check_sample_count(times.size, rules.max_points)
+    if times[0] < 0:
+        raise ValueError(
+            f"times must be >= 0 (relative to the start), got times[0]={float(times[0])!r}"
+        )
+    steps = np.diff(times)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0)) + 1
+        raise ValueError(
+            f"times must be strictly increasing, got times[{k - 1}]={float(times[k - 1])!r} and "
+            f"times[{k}]={float(times[k])!r}"
+        )
+    check_duration(times, rules.max_duration)
+    positions = finite_array('positions', samples.positions, ndim=2)
+    if positions.shape != (times.size, rules.dof):
+        raise ValueError(
+            f"positions must have shape ({times.size}, {rules.dof}) for {times.size} times, "
+            f"got shape {positions.shape}"
+        )
+    derivatives = []
+    for name in ('velocities', 'accelerations'):
+        value = getattr(samples, name)
+        array = np.zeros_like(positions) if value is None else finite_array(name, value, ndim=2)
+        if array.shape != positions.shape:
+            raise ValueError(
+                f"{name} must have shape {positions.shape} like positions, got shape {array.shape}"
+            )
+        derivatives.append(np.array(array, dtype=float))
+    return times, positions, *derivatives
+
+
+def _checked_current(current, rules):
+    fields = []
+    for name, value in zip(State._fields, current):
+        array = finite_array(f'current.{name}', value, ndim=1)
+        if array.shape != (rules.dof,):
+            raise ValueError(
+                f"current.{name} has shape {array.shape}, expected ({rules.dof},) (one per joint)"
+            )
+        fields.append(array)
+    return State(*fields)
+
+
+def _check_final_rest(final_velocity, rules):
+    worst = int(np.argmax(np.abs(final_velocity)))
+    if abs(final_velocity[worst]) > rules.start_velocity_tolerance:
+        raise ValueError(
+            f"last point's velocity of {rules.joint_names[worst]} is "
+            f"{float(final_velocity[worst])!r} rad/s: a trajectory must end at rest (tolerance "
+            f"{rules.start_velocity_tolerance} rad/s)"
+        )
+
+
+def _check_start(first_positions, first_velocities, current, rules):
+    """The first sample must be within tolerance of the commanded state, whatever its time."""
+    for name, value, tolerance, unit in (
+        ('position', current.positions - first_positions, rules.start_tolerance, 'rad'),
+        (
+            'velocity',
+            current.velocities - first_velocities,
+            rules.start_velocity_tolerance,
+            'rad/s',
+        ),
+    ):
+        worst = int(np.argmax(np.abs(value)))
+        if abs(value[worst]) > tolerance:
+            raise ValueError(
+                f"first point's {name} of {rules.joint_names[worst]} is "
+                f"{-value[worst]:+.4f} {unit} away from the commanded state "
+                f"(tolerance {tolerance} {unit}): a jump is a mechanical shock"
+            )
+
+
+def _interpolant(times, positions, velocities, accelerations):
+    """The Hermite interpolant of the samples; a single sample (at rest) is held from its time."""
+    if times.size == 1:
+        return make_hermite(
+            [times[0], times[0] + BLEND_TIME],
+            np.vstack([positions, positions]),
+            np.zeros((2, positions.shape[1])),
+            np.zeros((2, positions.shape[1])),
+        )
+    return make_hermite(times, positions, velocities, accelerations)
+
+
+def _blended(command, current):
+    """``command`` plus a quintic that takes the offset ``current - command(0)`` to zero.
+
+    The blend lasts ``BLEND_TIME`` (or ends at a sample within ``BLEND_SNAP`` of it), also past the
+    end of a shorter command. The sum is quintic on every piece between the sample times and the
+    blend's end, so it is the Hermite interpolant of its own states there (exact, one piecewise
+    polynomial for the controller and the limit check).
+    """
+    offset = State(*(c - f for c, f in zip(current, command.state(0.0))))
+    if not any(np.any(value != 0) for value in offset):
+        return command
+    times = command.breakpoints
+    nearest = times[int(np.argmin(np.abs(times - BLEND_TIME)))]
+    duration = nearest if abs(nearest - BLEND_TIME) < BLEND_SNAP else BLEND_TIME
+    zeros = np.zeros_like(offset.positions)
+    blend = make_hermite(
+        [0.0, duration],
+        [offset.positions, zeros],
+        [offset.velocities, zeros],
+        [offset.accelerations, zeros],
+    )
+    knots = np.union1d(times, [duration])
+    return make_hermite(knots, *(c + b for c, b in zip(command.state(knots), blend.state(knots))))

@@ -1,0 +1,155 @@
+"""The bridge's acceptance rules as a pure function: the command, and one rejection per rule."""
+
+import numpy as np
+import pytest
+from fivebfive_planner.core import Samples, State, quintic_segment
+from fivebfive_planner.core.acceptance import (
+    BLEND_TIME,
+    AcceptanceRules,
+    accepted_command,
+    check_limits,
+)
+from fivebfive_planner.core.kinematics import YOUBOT
+
+RULES = AcceptanceRules(
+    YOUBOT.position_lower,
+    YOUBOT.position_upper,
+    YOUBOT.max_velocity,
+    joint_names=YOUBOT.joint_names,
+)
+CANDLE = YOUBOT.candle_positions
+AT_REST = State(CANDLE, np.zeros(5), np.zeros(5))
+
+
+def move(start, goal, duration, period=0.01):
+    return quintic_segment(start, 0.0, 0.0, goal, 0.0, 0.0, duration).sample(period)
+
+
+def test_a_continuous_trajectory_is_its_own_hermite_interpolant():
+    samples = move(CANDLE, CANDLE + 0.3, 2.0)
+    command = accepted_command(samples, AT_REST, RULES)
+    t = np.linspace(0.0, 2.0, 777)
+    exact = quintic_segment(CANDLE, 0.0, 0.0, CANDLE + 0.3, 0.0, 0.0, 2.0)
+    for nu in range(3):
+        np.testing.assert_allclose(command(t, nu), exact(t, nu), atol=1e-9)
+
+
+def test_a_moving_start_is_taken_over_without_a_jump():
+    """The planner's replanning case: the first sample is the commanded state, moving."""
+    running = quintic_segment(CANDLE, 0.0, 0.0, CANDLE + 0.6, 0.0, 0.0, 3.0)
+    current = running.state(1.4)
+    assert np.abs(current.velocities).max() > 0.2
+    replan = quintic_segment(*current, CANDLE - 0.2, 0.0, 0.0, 4.0).sample(0.01)
+    command = accepted_command(replan, current, RULES)
+    for got, expected in zip(command.state(0.0), current):
+        np.testing.assert_allclose(got, expected, atol=1e-12)
+
+
+def test_the_command_comes_to_rest_at_the_last_sample():
+    samples = move(CANDLE, CANDLE + 0.3, 2.0)
+    samples.velocities[-1] = 0.04  # within start_velocity_tolerance
+    samples.accelerations[-1] = 3.0
+    command = accepted_command(samples, AT_REST, RULES)
+    end = command.state(command.end_time)
+    np.testing.assert_allclose(end.velocities, 0.0, atol=1e-12)
+    np.testing.assert_allclose(end.accelerations, 0.0, atol=1e-9)
+
+
+def test_a_small_offset_is_blended_out():
+    samples = move(CANDLE + 0.01, CANDLE + 0.3, 2.0)
+    command = accepted_command(samples, AT_REST, RULES)
+    np.testing.assert_allclose(command(0.0), CANDLE, atol=1e-12)
+    np.testing.assert_allclose(command(BLEND_TIME), samples.positions[25], atol=1e-12)
+
+
+def test_a_single_sample_is_reached_and_held():
+    target = Samples(np.array([0.0]), (CANDLE + 0.01)[None], None, None)
+    command = accepted_command(target, AT_REST, RULES)
+    np.testing.assert_allclose(command(0.0), CANDLE, atol=1e-12)
+    np.testing.assert_allclose(command(100.0), CANDLE + 0.01, atol=1e-12)
+    later = target._replace(times=np.array([0.5]))
+    np.testing.assert_allclose(accepted_command(later, AT_REST, RULES)(0.5), CANDLE + 0.01)
+
+
+def rejected(samples, match, current=AT_REST, rules=RULES):
+    with pytest.raises(ValueError, match=match):
+        accepted_command(samples, current, rules)
+
+
+def test_one_rejection_per_rule():
+    good = move(CANDLE, CANDLE + 0.3, 2.0)
+    rejected(good._replace(times=good.times[:0]), 'times must hold at least one sample')
+    rejected(
+        good,
+        'times has 201 points, more than max_points = 100',
+        rules=AcceptanceRules(**{**vars(RULES), 'max_points': 100}),
+    )
+    rejected(good._replace(times=good.times - 0.5), r'times must be >= 0 .* times\[0\]=-0.5')
+    reversed_times = good.times.copy()
+    reversed_times[3] = reversed_times[2]
+    rejected(good._replace(times=reversed_times), r'strictly increasing, got times\[2\]')
+    rejected(
+        good._replace(times=good.times * 2000), r'times\[200\] = 4000.0 s is beyond max_duration'
+    )
+    rejected(
+        good._replace(positions=good.positions[:, :4]), r'positions must have shape \(201, 5\)'
+    )
+    rejected(good._replace(velocities=good.velocities[:3]), 'velocities must have shape')
+    moving_end = good.velocities.copy()
+    moving_end[-1, 2] = 0.5
+    rejected(good._replace(velocities=moving_end), "last point's velocity of arm_joint_3 is 0.5")
+    rejected(
+        good,
+        r"first point's position of arm_joint_2 is -0.1000 rad away",
+        current=AT_REST._replace(positions=CANDLE + [0, 0.1, 0, 0, 0]),
+    )
+    rejected(
+        good,
+        r"first point's velocity of arm_joint_1 is -0.2000 rad/s away",
+        current=AT_REST._replace(velocities=np.array([0.2, 0, 0, 0, 0])),
+    )
+    rejected(
+        good,
+        r'current.velocities has shape \(3,\), expected \(5,\)',
+        current=AT_REST._replace(velocities=np.zeros(3)),
+    )
+    beyond = CANDLE.copy()
+    beyond[3] = YOUBOT.position_upper[3] + 0.05
+    rejected(move(CANDLE, beyond, 4.0), 'position of arm_joint_4 reaches .* outside its limits')
+    rejected(move(CANDLE, CANDLE + [1.0, 0, 0, 0, 0], 0.5), 'velocity of arm_joint_1 reaches')
+
+
+def test_the_limit_check_finds_a_peak_between_samples():
+    # Two samples, the quintic between them peaks at 15/8 D/T = 1.875 rad/s.
+    samples = Samples(
+        np.array([0.0, 1.0]), np.stack([CANDLE, CANDLE + [1.0, 0, 0, 0, 0]]), None, None
+    )
+    with pytest.raises(
+        ValueError, match=r'velocity of arm_joint_1 reaches 1.8750 rad/s at t = 0.500'
+    ):
+        accepted_command(samples, AT_REST, RULES)
+    check_limits(quintic_segment(CANDLE, 0, 0, CANDLE + 0.1, 0, 0, 1.0), RULES)
+
+
+@pytest.mark.parametrize(
+    'changes, match',
+    [
+        ({'position_lower': [0.0] * 4}, r'must have one shape \(dof,\)'),
+        ({'position_lower': YOUBOT.position_upper + 1}, r'position_lower\[0\] = .* is above'),
+        ({'max_velocity': [0.0] * 5}, 'max_velocity must be > 0'),
+        ({'start_tolerance': np.nan}, 'start_tolerance must be finite and > 0'),
+        ({'max_duration': 0.0}, 'max_duration must be finite and > 0'),
+        ({'max_points': 0}, 'max_points must be >= 1'),
+        ({'joint_names': ('a', 'b')}, 'joint_names has 2 names for 5 joints'),
+    ],
+)
+def test_rules_are_checked(changes, match):
+    with pytest.raises(ValueError, match=match):
+        AcceptanceRules(**{**vars(RULES), **changes})
+
+
+def test_rules_are_read_only_and_default_their_names():
+    rules = AcceptanceRules([0.0, -1.0], [1.0, 1.0], [2.0, 2.0])
+    assert rules.joint_names == ('joint 0', 'joint 1') and rules.dof == 2
+    with pytest.raises(ValueError):
+        rules.max_velocity[0] = 5.0
