@@ -17,10 +17,18 @@ from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
 
 from .bridge_settings import BRIDGE_PARAMETERS, settings_from_parameters
-from .bridge_topics import CLOCK, DIAGNOSTICS, JOINT_STATES, PLANNED_TRAJECTORY, TOOL_POSITION
+from .bridge_topics import (
+    CLOCK,
+    COMMANDED_TRAJECTORY,
+    DIAGNOSTICS,
+    JOINT_STATES,
+    PLANNED_TRAJECTORY,
+    TOOL_POSITION,
+)
 from .conversions import (
     accepted_diagnostics,
     clock_msg,
+    command_timeline_cdr,
     joint_state_msg,
     point_stamped_msg,
     rejected_diagnostics,
@@ -37,16 +45,12 @@ def _make_sim(settings):
     A bad URDF or start pose raises InvalidParameterValueException.
     """
     try:
-        sim = YoubotSim(
-            settings.urdf_path,
-            settings.time_step,
-            start_tolerance=settings.start_tolerance,
-            start_velocity_tolerance=settings.start_velocity_tolerance,
-        )
+        sim = YoubotSim(settings.urdf_path, settings.time_step)
     except (ValueError, OSError) as error:
         raise InvalidParameterValueException(
             'urdf_path', settings.urdf_path or '', str(error)
         ) from error
+    _apply_rules(sim, settings)
     try:
         sim.reset(settings.initial_positions)
     except ValueError as error:
@@ -55,6 +59,16 @@ def _make_sim(settings):
             'initial_positions', list(settings.initial_positions), str(error)
         ) from error
     return sim
+
+
+def _apply_rules(sim, settings):
+    """The acceptance rules the parameters set (the ranges and velocities are the URDF's)."""
+    sim.update_rules(
+        start_tolerance=settings.start_tolerance,
+        start_velocity_tolerance=settings.start_velocity_tolerance,
+        max_points=settings.max_points,
+        max_duration=settings.max_duration,
+    )
 
 
 class SimBridgeNode(Node):
@@ -99,12 +113,15 @@ class SimBridgeNode(Node):
         self._diagnostics_publisher = DIAGNOSTICS.create(self)
         self._clock_publisher = CLOCK.create(self) if settings.publish_clock else None
         PLANNED_TRAJECTORY.create(self, self._on_trajectory)
+        self._timeline_publisher = COMMANDED_TRAJECTORY.create(self)
+        self._published_timeline = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
         self._wall_start = None
         self._sim_start = 0.0
         self._start_timer()
         self._publish_state()
+        self._publish_timeline()
         self.get_logger().info(
             f"ready: {self._sim.urdf_path}, step {settings.time_step} s, real-time factor "
             f"{settings.real_time_factor}, {self.resolve_topic_name('planned_trajectory')} -> "
@@ -112,8 +129,7 @@ class SimBridgeNode(Node):
         )
 
     def _on_settings_changed(self, previous, settings):
-        self._sim.start_tolerance = settings.start_tolerance
-        self._sim.start_velocity_tolerance = settings.start_velocity_tolerance
+        _apply_rules(self._sim, settings)
         if settings.real_time_factor != previous.real_time_factor:
             self._start_timer()
 
@@ -161,6 +177,7 @@ class SimBridgeNode(Node):
         try:
             self._publish_state()
             self._publish_reports()
+            self._publish_timeline()
         except Exception:
             # SIGINT shuts the context down from the signal handler, possibly in the middle of a
             # tick (likely in fast mode); publishing then fails, and the executor stops right
@@ -236,6 +253,18 @@ class SimBridgeNode(Node):
             point_stamped_msg(stamp, self.settings.frame_id, self._sim.tool_position())
         )
 
+    def _publish_timeline(self):
+        """Publish the command from now on when it changed since the last publication."""
+        version = self._sim.timeline_version
+        if version == self._published_timeline:
+            return
+        self._timeline_publisher.publish(
+            command_timeline_cdr(
+                self._stamp(), self._sim.joint_names, self._sim.command_timeline()
+            )
+        )
+        self._published_timeline = version
+
     def _publish_reports(self):
         for report in self._sim.take_reports():
             self._diagnostics_publisher.publish(
@@ -272,6 +301,7 @@ class SimBridgeNode(Node):
             self._diagnostics_publisher.publish(rejected_diagnostics(self._stamp(), name, reason))
             return
         self._publish_reports()
+        self._publish_timeline()
         duration = float(samples.times[-1])
         self._diagnostics_publisher.publish(
             accepted_diagnostics(self._stamp(), name, len(samples.times), duration)

@@ -1,7 +1,13 @@
 """The bridge node's topics: the node makes its endpoints from these rows, the docs show them."""
 
 from diagnostic_msgs.msg import DiagnosticArray
-from fivebfive_planner.qos import CLOCK_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
+from fivebfive_planner.qos import (
+    CLOCK_QOS,
+    COMMAND_QOS,
+    COMMANDED_TRAJECTORY_QOS,
+    DIAGNOSTICS_QOS,
+    STATE_QOS,
+)
 from fivebfive_planner.topics import PUBLISH, SUBSCRIBE, TopicSpec
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
@@ -39,6 +45,14 @@ CLOCK = TopicSpec(
     CLOCK_QOS,
     "Simulated time, with every joint_states, when publish_clock is on.",
 )
+COMMANDED_TRAJECTORY = TopicSpec(
+    'commanded_trajectory',
+    JointTrajectory,
+    PUBLISH,
+    COMMANDED_TRAJECTORY_QOS,
+    "The command from header.stamp on, whenever it changes: points whose quintic Hermite "
+    "interpolant is the command (one point: holding still); late joiners get the newest.",
+)
 DIAGNOSTICS = TopicSpec(
     '/diagnostics',
     DiagnosticArray,
@@ -49,4 +63,11 @@ DIAGNOSTICS = TopicSpec(
     "the execution report.",
 )
 
-BRIDGE_TOPICS = (PLANNED_TRAJECTORY, JOINT_STATES, TOOL_POSITION, CLOCK, DIAGNOSTICS)
+BRIDGE_TOPICS = (
+    PLANNED_TRAJECTORY,
+    JOINT_STATES,
+    TOOL_POSITION,
+    CLOCK,
+    COMMANDED_TRAJECTORY,
+    DIAGNOSTICS,
+)
