@@ -10,7 +10,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.conversions import (
     command_timeline_from_msg,
     diagnostic_array,
-    joint_positions_from_msg,
+    joint_state_from_msg,
     seconds,
     to_joint_trajectory_cdr,
     to_joint_trajectory_msg,
@@ -176,9 +176,14 @@ def test_more_points_than_max_waypoints_are_rejected():
         convert(make_msg(), max_waypoints=3)
 
 
-def test_joint_state_positions_in_configured_order_ignoring_other_joints():
+def test_joint_state_in_configured_order_ignoring_other_joints():
     msg = JointState(name=['wheel', 'c', 'a', 'b'], position=[9.0, 3.0, 1.0, 2.0])
-    np.testing.assert_array_equal(joint_positions_from_msg(msg, NAMES), [1.0, 2.0, 3.0])
+    state = joint_state_from_msg(msg, NAMES)
+    np.testing.assert_array_equal(state.positions, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(state.velocities, 0.0)
+    np.testing.assert_array_equal(state.accelerations, 0.0)
+    msg.velocity = [0.0, -0.3, 0.1, 0.2]
+    np.testing.assert_array_equal(joint_state_from_msg(msg, NAMES).velocities, [0.1, 0.2, -0.3])
 
 
 @pytest.mark.parametrize(
@@ -186,7 +191,7 @@ def test_joint_state_positions_in_configured_order_ignoring_other_joints():
     [
         (
             JointState(name=['a', 'b', 'c'], position=[1.0, 2.0]),
-            r"joint_states has 3 names but 2 positions",
+            r"joint_states has 3 names but 2 values in position",
         ),
         (
             JointState(name=['a', 'c'], position=[1.0, 2.0]),
@@ -196,11 +201,19 @@ def test_joint_state_positions_in_configured_order_ignoring_other_joints():
             JointState(name=['c', 'b', 'a'], position=[1.0, NAN, 2.0]),
             r"joint_states position\[1\] = nan \('b'\)",
         ),
+        (
+            JointState(name=['a', 'b', 'c'], position=[1.0, 2.0, 3.0], velocity=[0.0]),
+            r"joint_states has 3 names but 1 values in velocity",
+        ),
+        (
+            JointState(name=['c', 'b', 'a'], position=[1.0, 2.0, 3.0], velocity=[0.0, 0.0, INF]),
+            r"joint_states velocity\[2\] = inf \('a'\)",
+        ),
     ],
 )
 def test_bad_joint_states_are_rejected(msg, match):
     with pytest.raises(ValueError, match=match):
-        joint_positions_from_msg(msg, NAMES)
+        joint_state_from_msg(msg, NAMES)
 
 
 def random_samples(rng, count, dof=3):

@@ -20,6 +20,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.conversions import seconds
 from fivebfive_planner.core import planners
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.planner_client import PlannerClient
 from fivebfive_planner.planner_node import PlannerNode
 from fivebfive_planner.qos import COMMAND_QOS
 from rclpy.duration import Duration as RosDuration
@@ -77,7 +78,7 @@ def spin_until(executor, predicate, timeout=DEADLINE):
 
 
 class Harness:
-    """A planner node and a probe node that talks to it, on one executor."""
+    """A planner node and a probe node that talks to it (a PlannerClient), on one executor."""
 
     def __init__(self, context, overrides=None, namespace=None, cli_args=None, topics=None):
         overrides = [Parameter(name, value=value) for name, value in (overrides or {}).items()]
@@ -91,16 +92,13 @@ class Harness:
             **(topics or {}),
         }
         self.probe = rclpy.create_node('probe', context=context)
-        self.trajectories, self.diagnostics = [], []
-        self.probe.create_subscription(
-            JointTrajectory, topics['planned_trajectory'], self.trajectories.append, COMMAND_QOS
+        self.client = PlannerClient(
+            self.probe,
+            self.node.get_fully_qualified_name(),
+            topics['waypoints'],
+            topics['planned_trajectory'],
         )
-        self.probe.create_subscription(
-            DiagnosticArray, '/diagnostics', self.diagnostics.append, COMMAND_QOS
-        )
-        self.waypoints = self.probe.create_publisher(
-            JointTrajectory, topics['waypoints'], COMMAND_QOS
-        )
+        self.trajectories = self.client.plans
         self.joint_states = self.probe.create_publisher(JointState, topics['joint_states'], 10)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
@@ -109,7 +107,7 @@ class Harness:
         spin_until(
             self.executor,
             lambda: (
-                self.waypoints.get_subscription_count()
+                self.client.publisher.get_subscription_count()
                 and self.joint_states.get_subscription_count()
                 and self.probe.count_publishers(topics['planned_trajectory'])
                 and self.probe.count_publishers('/diagnostics')
@@ -123,10 +121,9 @@ class Harness:
 
     def request(self, msg):
         """Publish waypoints; return (status, trajectory or None) of the node's reply."""
-        seen = len(self.diagnostics)
-        self.waypoints.publish(msg)
-        spin_until(self.executor, lambda: len(self.diagnostics) > seen)
-        (status,) = self.diagnostics[seen].status
+        number = self.client.send(msg)
+        spin_until(self.executor, lambda: self.client.answered(number))
+        status = self.client.status(number)
         if status.level != DiagnosticStatus.OK:
             return status, None
         self.planned += 1
@@ -134,6 +131,7 @@ class Harness:
         # Every earlier reply was on the same reliable topic: a rejected request that had published
         # a trajectory would show up here as one too many.
         assert len(self.trajectories) == self.planned
+        assert not self.client.extra_statuses
         return status, self.trajectories[-1]
 
     def plan(self, msg):
@@ -142,9 +140,9 @@ class Harness:
         return status, trajectory
 
     def set_joint_state(self, names, positions):
-        received = self.node._joint_state
+        received = self.node._measured
         self.joint_states.publish(JointState(name=list(names), position=list(positions)))
-        spin_until(self.executor, lambda: self.node._joint_state is not received)
+        spin_until(self.executor, lambda: self.node._measured is not received)
 
     def now(self):
         return self.node.get_clock().now()
@@ -161,7 +159,7 @@ def values_of(status):
 
 def test_good_plan_passes_the_waypoints_at_their_times_and_ends_at_rest(harness_factory):
     harness = harness_factory()
-    stamp = harness.now().to_msg()
+    stamp = (harness.now() + RosDuration(seconds=2)).to_msg()
     status, trajectory = harness.plan(waypoints_msg(stamp=stamp))
     times, positions, velocities, accelerations = trajectory_arrays(trajectory)
 
@@ -181,6 +179,7 @@ def test_good_plan_passes_the_waypoints_at_their_times_and_ends_at_rest(harness_
 
     values = values_of(status)
     assert values['method'] == '5b5'
+    assert values['request'] == values['publication_sequence_number'] == '1'
     assert int(values['points']) == len(times) == POINTS
     assert float(values['duration_s']) == pytest.approx(6.0)
     assert values['start'] == 'first waypoint'
@@ -317,7 +316,8 @@ BAD_REQUESTS = [
         'stamp in the past',
         {},
         lambda h: waypoints_msg(stamp=(h.now() - RosDuration(seconds=60)).to_msg()),
-        r"header\.stamp = .* plus the plan's 6 s ends 5\d\.\d* s in the past",
+        r"header\.stamp = .* plus the last waypoint's time_from_start 6 s ends 5\d\.\d* s in "
+        r"the past",
     ),
     (
         'planned overshoot',
@@ -503,7 +503,41 @@ def test_a_current_position_outside_the_range_is_rejected(harness_factory):
         r"the current position from joint_states, 2\.68\d* rad for 'arm_joint_3', is outside",
         status.message,
     ), status.message
+    # Back inside, the same request is planned from there.
+    harness.set_joint_state(NAMES, MIDDLE)
+    harness.plan(waypoints_msg(times=np.add(TIMES, 1.0)))
+
+
+def test_a_plan_that_would_jump_from_the_measured_position_is_rejected(harness_factory):
+    harness = harness_factory()
+    harness.set_joint_state(NAMES, WAYPOINTS[0] + 0.05)
+    # The first waypoint at t = 0 is the start: 0.05 rad away from where the arm is.
+    status, trajectory = harness.request(waypoints_msg())
+    assert status.level == DiagnosticStatus.ERROR and trajectory is None
+    assert re.search(
+        r"the trajectory follower would reject the plan: first point's position of arm_joint_\d "
+        r"is -0\.0500 rad away from the commanded state \(tolerance 0\.02 rad\)",
+        status.message,
+    ), status.message
+    harness.set_joint_state(NAMES, WAYPOINTS[0] + 0.005)
     harness.plan(waypoints_msg())
+
+
+def test_a_moving_arm_seen_only_in_joint_states_is_not_taken_over(harness_factory):
+    harness = harness_factory()
+    velocity = np.array([0.0, 0.3, 0.0, 0.0, 0.0])
+    received = harness.node._measured
+    harness.joint_states.publish(
+        JointState(name=NAMES, position=MIDDLE.tolist(), velocity=velocity.tolist())
+    )
+    spin_until(harness.executor, lambda: harness.node._measured is not received)
+    # From joint_states a plan starts at rest: a follower moving at 0.3 rad/s refuses that.
+    status, trajectory = harness.request(waypoints_msg(times=np.add(TIMES, 1.0)))
+    assert status.level == DiagnosticStatus.ERROR and trajectory is None
+    assert re.search(
+        r"would reject the plan: first point's velocity of arm_joint_2 is -0\.3000 rad/s away",
+        status.message,
+    ), status.message
 
 
 def test_without_joint_state_the_first_waypoint_is_held_until_its_time(harness_factory):

@@ -1,15 +1,27 @@
-"""The planner node's request policy, called without a node: start, hold, limits, budgets."""
+"""The planner node's request policy, called without a node: start, takeover, limits, budgets."""
 
 import numpy as np
 import pytest
-from fivebfive_planner.conversions import Waypoints
+from fivebfive_planner.conversions import CommandTimeline, Waypoints
+from fivebfive_planner.core import State, plan_5b5
+from fivebfive_planner.core.acceptance import accepted_command
+from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.planner_settings import PLANNER_PARAMETERS, settings_from_parameters
-from fivebfive_planner.planning import plan_request, planned_summary
+from fivebfive_planner.planning import (
+    NANOSECONDS,
+    ArmState,
+    newest_valid,
+    plan_request,
+    planned_summary,
+)
 
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
 POSITIONS = MIDDLE + 0.15 * np.array([[0, 0, 0, 0, 0], [1, -1, 1, 0.5, -1], [0, 0, 0, 0, 0.0]])
 TIMES = np.array([1.0, 2.5, 4.0])
+NOW = 1_000 * NANOSECONDS  # the node's clock in the tests (ns)
+LEAD = 0.25
+NOTHING_KNOWN = ArmState()
 
 
 def settings(**changes):
@@ -22,51 +34,186 @@ def request(times=TIMES, positions=POSITIONS, stamp=(0, 0)):
     return Waypoints(times, positions, stamp, '', ())
 
 
-def test_a_recent_current_position_becomes_the_start_at_time_zero():
+def measured(positions, velocities=None):
+    zeros = np.zeros_like(positions)
+    return ArmState(measured=State(positions, zeros if velocities is None else velocities, zeros))
+
+
+def moving_timeline(start=NOW - NANOSECONDS):
+    """The follower's command: a 6 s motion at full speed that began 1 s before NOW."""
+    low, high = MIDDLE - 0.6, MIDDLE + 0.6
+    command = plan_5b5(None, np.array([low, high]), limits=YOUBOT.limits)
+    samples = command.sample(0.05)
+    timeline = make_hermite(*samples)
+    return CommandTimeline(divmod(start, NANOSECONDS), timeline)
+
+
+def holding_timeline(positions):
+    zeros = np.zeros((2, positions.size))
+    hold = make_hermite([0.0, 1.0], np.vstack([positions, positions]), zeros, zeros)
+    return CommandTimeline(divmod(NOW - 5 * NANOSECONDS, NANOSECONDS), hold)
+
+
+def test_newest_valid_request_is_chosen_and_exceptions_are_skipped():
+    assert newest_valid([ValueError('a'), 'first', 'second', ValueError('b')]) == 2
+    assert newest_valid([ValueError('a')]) is None
+    assert newest_valid([]) is None
+
+
+def test_a_recent_joint_state_becomes_the_start_at_time_zero():
     current = MIDDLE - 0.05
-    plan = plan_request(request(), settings(), current, now=0.0)
-    assert plan.start == 'joint_states' and plan.waypoint_count == 4
-    np.testing.assert_allclose(plan.trajectory(0.0), current, atol=1e-12)
-    np.testing.assert_allclose(plan.trajectory(TIMES), POSITIONS, atol=1e-9)
+    planned = plan_request(request(), settings(), measured(current), NOW, LEAD)
+    assert planned.start == 'joint_states' and planned.waypoint_count == 4
+    assert planned.stamp == (0, 0) and planned.start_time is None
+    np.testing.assert_allclose(planned.trajectory(0.0), current, atol=1e-12)
+    np.testing.assert_allclose(planned.trajectory(TIMES), POSITIONS, atol=1e-9)
 
 
-def test_without_a_current_position_the_first_waypoint_is_held_until_its_time():
-    plan = plan_request(request(), settings(), None, now=0.0)
-    assert plan.start.startswith('first waypoint (no joint_states')
-    held = plan.trajectory(np.linspace(0.0, TIMES[0], 11))
+def test_without_any_state_the_first_waypoint_is_held_until_its_time():
+    planned = plan_request(request(), settings(), NOTHING_KNOWN, NOW, LEAD)
+    assert planned.start.startswith('first waypoint (no commanded_trajectory, no joint_states')
+    held = planned.trajectory(np.linspace(0.0, TIMES[0], 11))
     np.testing.assert_allclose(held, np.broadcast_to(POSITIONS[0], held.shape), atol=1e-12)
-    np.testing.assert_allclose(plan.trajectory(TIMES), POSITIONS, atol=1e-9)
+    np.testing.assert_allclose(planned.trajectory(TIMES), POSITIONS, atol=1e-9)
+
+
+def test_a_moving_arm_is_taken_over_in_its_commanded_state_at_the_takeover_time():
+    arm = ArmState(timeline=moving_timeline())
+    planned = plan_request(request(), settings(), arm, NOW, LEAD)
+    takeover = NOW + round(LEAD * NANOSECONDS)
+    assert planned.start_time == takeover
+    assert planned.stamp == divmod(takeover, NANOSECONDS)
+    assert planned.start == 'commanded_trajectory (moving)'
+    commanded = arm.timeline.trajectory.state(1.0 + LEAD)
+    assert np.min(np.abs(commanded.velocities)) > 0.5  # every joint really moving
+    start = planned.trajectory.state(0.0)
+    for got, want in zip(start, commanded):
+        np.testing.assert_allclose(got, want, atol=1e-9)
+    # Waypoint times count from the takeover (a zero stamp).
+    np.testing.assert_allclose(
+        planned.trajectory(TIMES * planned.trajectory.info['time_scale']), POSITIONS, atol=1e-9
+    )
+    # The follower takes it with no blend: its command is the plan from its own state.
+    command = accepted_command(planned.samples, commanded, settings().acceptance_rules)
+    np.testing.assert_allclose(command.state(0.0).velocities, commanded.velocities, atol=1e-9)
+
+
+def test_a_stamp_keeps_the_waypoints_absolute_times_when_the_takeover_is_later():
+    arm = ArmState(timeline=moving_timeline())
+    stamp = NOW - NANOSECONDS // 10  # 0.1 s ago: too soon to meet
+    planned = plan_request(request(stamp=divmod(stamp, NANOSECONDS)), settings(), arm, NOW, LEAD)
+    takeover = NOW + round(LEAD * NANOSECONDS)
+    assert planned.start_time == takeover
+    shift = (takeover - stamp) / NANOSECONDS
+    scale = planned.trajectory.info['time_scale']
+    np.testing.assert_allclose(planned.trajectory((TIMES - shift) * scale), POSITIONS, atol=1e-9)
+
+
+def test_a_first_waypoint_due_before_the_takeover_is_refused():
+    arm = ArmState(timeline=moving_timeline())
+    stamp = divmod(NOW - NANOSECONDS, NANOSECONDS)  # waypoint 0 due at NOW, before NOW + LEAD
+    with pytest.raises(
+        ValueError,
+        match=r"points\[0\] is due at header\.stamp \+ 1 s = "
+        r"1000\.0+ s, before the plan can start at 1000\.25",
+    ):
+        plan_request(request(stamp=stamp), settings(), arm, NOW, LEAD)
+
+
+def test_a_holding_arm_is_started_on_receipt_from_where_it_holds():
+    held = MIDDLE + 0.1
+    planned = plan_request(
+        request(), settings(), ArmState(timeline=holding_timeline(held)), NOW, LEAD
+    )
+    assert planned.stamp == (0, 0) and planned.start == 'commanded_trajectory (at rest)'
+    np.testing.assert_allclose(planned.trajectory(0.0), held, atol=1e-12)
+    np.testing.assert_allclose(planned.trajectory(0.0, nu=1), 0.0, atol=1e-12)
+
+
+def test_a_plan_starting_at_its_first_waypoint_while_the_arm_moves_is_refused():
+    arm = ArmState(timeline=moving_timeline())
+    with pytest.raises(
+        ValueError,
+        match=r"follower would reject the plan: first point's "
+        r"(position|velocity) of arm_joint_\d is .* away from the commanded state",
+    ):
+        plan_request(request(times=TIMES - 1.0), settings(), arm, NOW, LEAD)
+
+
+@pytest.mark.parametrize('method, option', [('353', 'start_state'), ('bspline', 'start_state')])
+def test_methods_without_a_moving_start_refuse_a_takeover(method, option):
+    positions = np.vstack([POSITIONS, POSITIONS[1]])
+    times = np.append(TIMES, 5.5)
+    arm = ArmState(timeline=moving_timeline())
+    with pytest.raises(ValueError, match=option):
+        plan_request(request(times, positions), settings(method=method), arm, NOW, LEAD)
+
+
+def test_a_stamp_too_soon_delays_a_plan_that_starts_at_its_first_waypoint():
+    stamp = NOW + NANOSECONDS // 10
+    planned = plan_request(
+        request(times=TIMES - 1.0, stamp=divmod(stamp, NANOSECONDS)),
+        settings(),
+        NOTHING_KNOWN,
+        NOW,
+        LEAD,
+    )
+    assert planned.start_time == NOW + round(LEAD * NANOSECONDS)
+    assert planned.start.startswith('first waypoint, 0.15 s after header.stamp')
+    far = NOW + 5 * NANOSECONDS
+    planned = plan_request(
+        request(times=TIMES - 1.0, stamp=divmod(far, NANOSECONDS)),
+        settings(),
+        NOTHING_KNOWN,
+        NOW,
+        LEAD,
+    )
+    assert planned.start_time == far and planned.start == 'first waypoint'
 
 
 def test_too_fast_times_are_scaled_or_rejected_by_the_limit_policy():
     fast = request(times=TIMES * 0.05)
-    scaled = plan_request(fast, settings(), None, now=0.0)
+    scaled = plan_request(fast, settings(), NOTHING_KNOWN, NOW, LEAD)
     assert scaled.trajectory.info['time_scale'] > 1
     usage = settings().limits.usage(scaled.trajectory)
     assert max(float(np.max(fraction)) for fraction in usage) <= 1 + 1e-6
     with pytest.raises(ValueError, match=r"breaks max_\w+ of 'arm_joint_\d'.*'reject'"):
-        plan_request(fast, settings(limit_policy='reject'), None, now=0.0)
+        plan_request(fast, settings(limit_policy='reject'), NOTHING_KNOWN, NOW, LEAD)
+
+
+def test_a_moving_takeover_is_slowed_to_the_limits_too():
+    arm = ArmState(timeline=moving_timeline())
+    planned = plan_request(request(times=TIMES * 0.2), settings(), arm, NOW, LEAD)
+    assert planned.trajectory.info['time_scale'] > 1
+    usage = settings().limits.usage(planned.trajectory)
+    assert max(float(np.max(fraction)) for fraction in usage) <= 1 + 1e-6
 
 
 def test_the_sample_budget_is_checked_before_sampling():
     with pytest.raises(ValueError, match=r"needs 401 points .* more than max_samples = 100"):
-        plan_request(request(), settings(max_samples=100), None, now=0.0)
+        plan_request(request(), settings(max_samples=100), NOTHING_KNOWN, NOW, LEAD)
 
 
 def test_a_stamp_whose_plan_is_over_is_refused():
-    with pytest.raises(ValueError, match=r"header\.stamp = 10\.0+ s plus the plan's 4 s ends"):
-        plan_request(request(stamp=(10, 0)), settings(), None, now=20.0)
-    plan_request(request(stamp=(10, 0)), settings(), None, now=12.0)
+    with pytest.raises(
+        ValueError,
+        match=r"header\.stamp = 10\.0+ s plus the last waypoint's "
+        r"time_from_start 4 s ends 6 s in the past",
+    ):
+        plan_request(request(stamp=(10, 0)), settings(), NOTHING_KNOWN, 20 * NANOSECONDS, LEAD)
 
 
 def test_the_summary_names_the_method_and_every_peak_fraction():
-    plan = plan_request(request(), settings(method='353'), MIDDLE, now=0.0)
-    message, values = planned_summary(plan, request(), settings(method='353'), {'planning': 0.002})
-    duration, points = plan.trajectory.end_time, len(plan.samples.times)
+    planned = plan_request(request(), settings(method='353'), measured(MIDDLE), NOW, LEAD)
+    message, values = planned_summary(
+        planned, request(), settings(method='353'), {'planning': 0.002}
+    )
+    duration, points = planned.trajectory.end_time, len(planned.samples.times)
     assert message.startswith(
         f'353: 4 waypoints, {duration:.3f} s, {points} points; peak of limit v '
     )
     assert values['planning_ms'] == '2.000' and values['start'] == 'joint_states'
+    assert values['stamp'] == '0.000000000'
     assert 'nurbs_degree' not in values
     for kind in ('velocity', 'acceleration', 'jerk'):
         assert 0 < float(values[f'peak_{kind}_fraction']) <= 1

@@ -18,7 +18,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .cdr import encode_joint_trajectory, split_seconds
-from .core import Trajectory
+from .core import State, Trajectory
 from .core.hermite import make_hermite
 
 _NANOSECONDS = 1_000_000_000
@@ -338,8 +338,8 @@ def command_timeline_from_msg(msg, joint_names):
     return CommandTimeline(stamp, make_hermite(times, q, v, a))
 
 
-def joint_positions_from_msg(msg, joint_names):
-    """The configured joints' positions from a ``sensor_msgs/JointState``.
+def joint_state_from_msg(msg, joint_names):
+    """The configured joints' measured state from a ``sensor_msgs/JointState``.
 
     Other joints are ignored.
 
@@ -350,31 +350,41 @@ def joint_positions_from_msg(msg, joint_names):
 
     Returns
     -------
-    ndarray, shape (dof,)
-        rad, in ``joint_names`` order.
+    State
+        Positions (rad) and velocities (rad/s; zero when the message has none), in
+        ``joint_names`` order, each shape (dof,); accelerations zero (a measurement has none).
 
     Raises
     ------
     ValueError
-        When ``name`` and ``position`` differ in size, a configured joint is missing, or a position
-        is not finite.
+        When ``position`` (or a non-empty ``velocity``) and ``name`` differ in size, a configured
+        joint is missing, or a value is not finite.
     """
     names = list(msg.name)
-    if len(msg.position) != len(names):
-        raise ValueError(f"joint_states has {len(names)} names but {len(msg.position)} positions")
     index = {name: i for i, name in enumerate(names)}
     missing = [name for name in joint_names if name not in index]
     if missing:
         raise ValueError(f"joint_states has no position for {missing}")
     columns = [index[name] for name in joint_names]
-    positions = np.asarray(msg.position, dtype=float)[columns]
-    bad = np.flatnonzero(~np.isfinite(positions))
-    if bad.size:
-        raise ValueError(
-            f"joint_states position[{columns[bad[0]]}] = {positions[bad[0]]} "
-            f"({joint_names[bad[0]]!r})"
-        )
-    return positions
+    fields = []
+    for field in ('position', 'velocity'):
+        values = getattr(msg, field)
+        if field == 'velocity' and not len(values):
+            fields.append(np.zeros(len(columns)))
+            continue
+        if len(values) != len(names):
+            raise ValueError(
+                f"joint_states has {len(names)} names but {len(values)} values in {field}"
+            )
+        selected = np.asarray(values, dtype=float)[columns]
+        bad = np.flatnonzero(~np.isfinite(selected))
+        if bad.size:
+            raise ValueError(
+                f"joint_states {field}[{columns[bad[0]]}] = {selected[bad[0]]} "
+                f"({joint_names[bad[0]]!r})"
+            )
+        fields.append(selected)
+    return State(*fields, np.zeros(len(columns)))
 
 
 def to_joint_trajectory_cdr(stamp, frame_id, joint_names, samples):

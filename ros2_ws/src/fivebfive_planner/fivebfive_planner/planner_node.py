@@ -1,11 +1,20 @@
 """The planner node: taught waypoints in, a sampled 5-B-5 trajectory out on ``planned_trajectory``.
 
 A thin adapter: message -> numpy (:mod:`~fivebfive_planner.conversions`) -> the request policy
-(:mod:`~fivebfive_planner.planning`, which calls the core) -> CDR bytes or message. Every request
-gets one status on ``/diagnostics``; a rejected request publishes no trajectory and the node keeps
-serving.
+(:mod:`~fivebfive_planner.planning`, which calls the core) -> CDR bytes or message.
+
+Executor callbacks only store what arrives: a request (numbered, in a
+:class:`~fivebfive_planner.request_queue.RequestQueue`), the follower's command timeline, a joint
+state. One planning thread owned by the node answers the requests: it takes everything that
+arrived while it was busy, rejects the invalid ones, answers all valid ones but the newest as
+superseded and plans that one. So no request waits in DDS (where a queue overflows silently), and
+the node behaves the same under any executor arrangement. Every request gets exactly one status on
+``/diagnostics``; a rejected request publishes no trajectory and the node keeps serving. A timer
+publishes the node's readiness every ``heartbeat_period``, so clients can tell a live planner from
+a dead one.
 """
 
+import threading
 import time
 import traceback
 
@@ -13,8 +22,9 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
 
 from .conversions import (
+    command_timeline_from_msg,
     diagnostic_array,
-    joint_positions_from_msg,
+    joint_state_from_msg,
     to_joint_trajectory_cdr,
     to_joint_trajectory_msg,
     waypoints_from_msg,
@@ -23,8 +33,26 @@ from .core import PlanningError
 from .node_main import spin_node
 from .parameters import NodeParameters
 from .planner_settings import PLANNER_PARAMETERS, settings_from_parameters
-from .planner_topics import DIAGNOSTICS, JOINT_STATES, PLANNED_TRAJECTORY, WAYPOINTS
-from .planning import plan_request, planned_summary
+from .planner_topics import (
+    COMMANDED_TRAJECTORY,
+    DIAGNOSTICS,
+    JOINT_STATES,
+    PLANNED_TRAJECTORY,
+    WAYPOINTS,
+)
+from .planning import NANOSECONDS, ArmState, newest_valid, plan_request, planned_summary
+from .request_queue import RequestQueue
+
+# A plan with a stamp must be published at least this long before it starts, for delivery and
+# the follower's checks; otherwise it is made again with a longer lead (at most this often).
+DELIVERY_MARGIN = 0.05  # s
+PLANNING_ATTEMPTS = 3
+# How long the next plan waits for the follower's commanded_trajectory to show the last plan
+# (planning from an older timeline would start from a state the arm will not be in).
+CONFIRMATION_TIMEOUT = 1.0  # s
+# A plan shows in the timeline when the timeline ends where it ends, to this tolerance (rad).
+CONFIRMATION_TOLERANCE = 1e-9
+WORKER_JOIN_TIMEOUT = 10.0  # s
 
 
 class PlannerNode(Node):
@@ -53,14 +81,29 @@ class PlannerNode(Node):
         self._declared_parameters = NodeParameters(
             self, PLANNER_PARAMETERS, settings_from_parameters
         )
-        self._joint_state = None  # (positions shape (dof,), receipt Time)
+        settings = self.settings
+        self._status_name = f"{self.get_fully_qualified_name()}: trajectory planning"
+        self._readiness_name = f"{self.get_fully_qualified_name()}: readiness"
         self._reported_ignored = set()
+        self._queue = RequestQueue()
+        self._timeline = None  # CommandTimeline, the follower's newest
+        self._measured = None  # (State, receipt ns) of the newest joint_states
+        # (publication ns, final positions) of the last plan until the follower's timeline shows it
+        self._unconfirmed = None
+        self._answers = {'planned': 0, 'superseded': 0, 'rejected': 0}
+        self.last_publish_latency = None  # s, from a request's receipt to publish() return
         self._trajectory_publisher = PLANNED_TRAJECTORY.create(self)
         self._diagnostics_publisher = DIAGNOSTICS.create(self)
         waypoints = WAYPOINTS.create(self, self._on_waypoints)
+        self._timeline_subscription = COMMANDED_TRAJECTORY.create(
+            self, self._on_commanded_trajectory
+        )
         JOINT_STATES.create(self, self._on_joint_state)
-        self.last_publish_latency = None  # s, from waypoint callback entry to publish() return
-        settings = self.settings
+        self.create_timer(settings.heartbeat_period, self._publish_readiness)
+        self._worker = threading.Thread(
+            target=self._answer_requests, name=f"{self.get_name()} planning", daemon=True
+        )
+        self._worker.start()
         self.get_logger().info(
             f"ready: method {settings.method}, joints {list(settings.joint_names)}, "
             f"{waypoints.topic_name} -> {self._trajectory_publisher.topic_name}"
@@ -71,18 +114,99 @@ class PlannerNode(Node):
         """PlannerSettings: the parameters the next request is planned with."""
         return self._declared_parameters.settings
 
-    # -- callbacks -------------------------------------------------------------------------------
+    def destroy_node(self):
+        """Stop the planning thread (after the request in hand), then the node."""
+        self._queue.close()
+        if self._worker is not threading.current_thread():
+            self._worker.join(WORKER_JOIN_TIMEOUT)
+        return super().destroy_node()
+
+    # -- executor callbacks: store and return ----------------------------------------------------
+    def _on_waypoints(self, msg, info):
+        self._queue.put(
+            msg, self._now(), time.perf_counter(), info.get('publication_sequence_number')
+        )
+
+    def _on_commanded_trajectory(self, msg):
+        try:
+            timeline = command_timeline_from_msg(msg, self.settings.joint_names)
+        except ValueError as error:
+            self.get_logger().warning(
+                f"ignoring commanded_trajectory: {error}", throttle_duration_sec=5.0
+            )
+            return
+        self._timeline = timeline
+        unconfirmed = self._unconfirmed
+        if unconfirmed is not None and _shows(timeline, *unconfirmed):
+            self._unconfirmed = None
+        self._queue.notify()
+
     def _on_joint_state(self, msg):
         try:
-            positions = joint_positions_from_msg(msg, self.settings.joint_names)
+            state = joint_state_from_msg(msg, self.settings.joint_names)
         except ValueError as error:
             self.get_logger().warning(f"ignoring joint_states: {error}", throttle_duration_sec=5.0)
             return
-        self._joint_state = (positions, self.get_clock().now())
+        self._measured = (state, self._now())
 
-    def _on_waypoints(self, msg):
-        entry = time.perf_counter()
+    def _publish_readiness(self):
+        alive = self._worker.is_alive()
+        waiting = len(self._queue)
+        source = self._arm_state(self.settings, self._now()).source
+        values = {
+            'heartbeat_period_s': self.settings.heartbeat_period,
+            'waiting': waiting,
+            'received': self._queue.received,
+            **self._answers,
+            'start_state_source': source,
+        }
+        if alive:
+            level = DiagnosticStatus.OK
+            message = f"ready: {waiting} requests waiting, start state from {source}"
+        else:
+            level, message = DiagnosticStatus.ERROR, "the planning thread has stopped"
+        self._diagnostics_publisher.publish(
+            diagnostic_array(self._stamp(), self._readiness_name, level, message, values)
+        )
+
+    # -- the planning thread ---------------------------------------------------------------------
+    def _answer_requests(self):
+        try:
+            while self._queue.wait_for_requests():
+                self._await_confirmation()
+                self._answer(self._queue.take_all())
+        except Exception:  # noqa: BLE001 - reported, and the readiness status says so
+            if self._queue.closed or not self.context.ok():
+                return  # the node is going away: publishing had to fail
+            self.get_logger().error(f"the planning thread stopped:\n{traceback.format_exc()}")
+
+    def _await_confirmation(self):
+        """Let the follower's timeline show the last plan before planning from it (bounded)."""
+        if self._unconfirmed is None:
+            return
+        self._queue.wait(lambda: self._unconfirmed is None, CONFIRMATION_TIMEOUT)
+        if self._unconfirmed is not None:
+            self._unconfirmed = None
+            self.get_logger().warning(
+                f"commanded_trajectory did not show the last plan within {CONFIRMATION_TIMEOUT} "
+                "s (did the follower refuse it?): planning from its newest timeline"
+            )
+
+    def _answer(self, batch):
+        """One status for every request of ``batch``: plan the newest valid one."""
         settings = self.settings
+        outcomes = [self._validated(item.msg, settings) for item in batch]
+        chosen = newest_valid(outcomes)
+        for k, (item, outcome) in enumerate(zip(batch, outcomes)):
+            if isinstance(outcome, Exception):
+                self._reject(item, outcome)
+            elif k != chosen:
+                self._supersede(item, batch[chosen])
+        if chosen is not None:
+            self._plan_and_publish(batch[chosen], outcomes[chosen], settings)
+
+    def _validated(self, msg, settings):
+        """The request as arrays, or the exception that rejects it."""
         try:
             request = waypoints_from_msg(
                 msg,
@@ -91,43 +215,68 @@ class PlannerNode(Node):
                 settings.position_upper,
                 settings.max_waypoints,
             )
-            self._report_ignored_fields(request, settings)
-            plan = plan_request(
-                request,
-                settings,
-                self._recent_joint_positions(settings),
-                self.get_clock().now().nanoseconds * 1e-9,
-            )
-            planning_seconds = time.perf_counter() - entry
-        except (ValueError, PlanningError) as error:
-            self._reject(str(error))
+        except Exception as error:  # noqa: BLE001 - every request gets its status
+            return error
+        self._report_ignored_fields(request, settings)
+        return request
+
+    def _plan_and_publish(self, item, request, settings):
+        entry = time.perf_counter()
+        try:
+            planned = self._planned(request, settings)
+        except Exception as error:  # noqa: BLE001 - every request gets its status
+            self._reject(item, error)
             return
-        except Exception as error:  # noqa: BLE001 - a bug must not take the node down with it
-            self.get_logger().error(f"internal error while planning:\n{traceback.format_exc()}")
-            self._reject(f"internal error while planning: {type(error).__name__}: {error}")
-            return
+        planning_seconds = time.perf_counter() - entry
+        payload = self._trajectory_payload(planned, request, settings)
+        if self._timeline_subscription.get_publisher_count():
+            # Before publishing: the follower's answer may come back before publish() returns.
+            self._unconfirmed = (self._now(), planned.samples.positions[-1])
+        self._trajectory_publisher.publish(payload)
+        self.last_publish_latency = time.perf_counter() - item.perf
+        timings = {
+            'planning_time': planning_seconds,
+            'receipt_to_publish': self.last_publish_latency,
+        }
+        message, values = planned_summary(planned, request, settings, timings)
+        if planned.start_time is not None:
+            values['start_delay_s'] = f"{(planned.start_time - item.received) / NANOSECONDS:.6g}"
+        self._answers['planned'] += 1
+        self.get_logger().info(f"planned request {item.sequence}: {message}")
+        self._publish_status(DiagnosticStatus.OK, message, {**_identity(item), **values})
+
+    def _planned(self, request, settings):
+        """The plan, made again with a longer lead while it would reach the follower too late."""
+        lead = settings.takeover_lead
+        for _ in range(PLANNING_ATTEMPTS):
+            now = self._now()
+            planned = plan_request(request, settings, self._arm_state(settings, now), now, lead)
+            ready = self._now()
+            if planned.start_time is None or ready <= planned.start_time - DELIVERY_MARGIN * 1e9:
+                return planned
+            lead = settings.takeover_lead + 2 * (ready - now) / NANOSECONDS
+        raise PlanningError(
+            f"planning took {(ready - now) / NANOSECONDS:.3f} s, too long to publish the plan "
+            f"{DELIVERY_MARGIN} s before its start even with a lead of {lead:.3f} s"
+        )
+
+    def _arm_state(self, settings, now):
+        """The follower's command while a follower publishes it, else a recent joint state."""
+        timeline = self._timeline if self._timeline_subscription.get_publisher_count() else None
+        measured = None
+        if self._measured is not None and settings.joint_state_timeout > 0:
+            state, received = self._measured
+            if (now - received) / NANOSECONDS <= settings.joint_state_timeout:
+                measured = state
+        return ArmState(timeline, measured)
+
+    @staticmethod
+    def _trajectory_payload(planned, request, settings):
+        """The planned trajectory as ``publish()`` takes it: CDR bytes or a message object."""
         convert = (
             to_joint_trajectory_cdr if settings.publish_mode == 'cdr' else to_joint_trajectory_msg
         )
-        self._trajectory_publisher.publish(
-            convert(request.stamp, request.frame_id, settings.joint_names, plan.samples)
-        )
-        self.last_publish_latency = time.perf_counter() - entry
-        message, values = planned_summary(
-            plan,
-            request,
-            settings,
-            {'planning_time': planning_seconds, 'callback_to_publish': self.last_publish_latency},
-        )
-        self.get_logger().info(f"planned {message}")
-        self._publish_status(DiagnosticStatus.OK, message, values)
-
-    def _recent_joint_positions(self, settings):
-        if self._joint_state is None or settings.joint_state_timeout == 0:
-            return None
-        positions, received = self._joint_state
-        age = (self.get_clock().now() - received).nanoseconds * 1e-9
-        return positions if age <= settings.joint_state_timeout else None
+        return convert(planned.stamp, request.frame_id, settings.joint_names, planned.samples)
 
     # -- reporting -------------------------------------------------------------------------------
     def _report_ignored_fields(self, request, settings):
@@ -139,15 +288,58 @@ class PlannerNode(Node):
                 "through positions and times only and does not use them (logged once)"
             )
 
-    def _reject(self, reason):
-        self.get_logger().error(f"rejected waypoints: {reason}")
-        self._publish_status(DiagnosticStatus.ERROR, reason, {})
+    def _reject(self, item, error):
+        if isinstance(error, (ValueError, PlanningError)):
+            reason = str(error)
+        else:
+            self.get_logger().error(
+                "internal error while planning:\n"
+                + ''.join(traceback.format_exception(type(error), error, error.__traceback__))
+            )
+            reason = f"internal error while planning: {type(error).__name__}: {error}"
+        self._answers['rejected'] += 1
+        self.get_logger().error(f"rejected request {item.sequence}: {reason}")
+        self._publish_status(DiagnosticStatus.ERROR, reason, _identity(item))
+
+    def _supersede(self, item, newer):
+        later = (newer.received - item.received) / NANOSECONDS
+        self._answers['superseded'] += 1
+        self._publish_status(
+            DiagnosticStatus.WARN,
+            f"superseded by request {newer.sequence} (received {later * 1e3:.1f} ms later) before "
+            "it was planned: of the requests that arrive while a plan is made, only the newest "
+            "is planned",
+            {**_identity(item), 'superseded_by': newer.sequence},
+        )
 
     def _publish_status(self, level, message, values):
-        name = f"{self.get_fully_qualified_name()}: trajectory planning"
         self._diagnostics_publisher.publish(
-            diagnostic_array(self.get_clock().now().to_msg(), name, level, message, values)
+            diagnostic_array(self._stamp(), self._status_name, level, message, values)
         )
+
+    def _now(self):
+        return self.get_clock().now().nanoseconds
+
+    def _stamp(self):
+        return self.get_clock().now().to_msg()
+
+
+def _identity(item):
+    """The status values that say which request it answers.
+
+    ``request``: the node's receipt number; ``publication_sequence_number``: the sender's own
+    count of its publications on its writer (1, 2, ...; empty when the RMW does not tell), by
+    which a client matches statuses to what it sent.
+    """
+    number = '' if item.publication is None else item.publication
+    return {'request': item.sequence, 'publication_sequence_number': number}
+
+
+def _shows(timeline, published, final_positions):
+    """Whether ``timeline`` came after a plan published at ``published`` (ns) and ends with it."""
+    after = timeline.seconds_after_stamp(divmod(published, NANOSECONDS)) <= 0
+    ends = timeline.trajectory(timeline.trajectory.end_time)
+    return after and bool(abs(ends - final_positions).max() <= CONFIRMATION_TOLERANCE)
 
 
 def main(args=None):

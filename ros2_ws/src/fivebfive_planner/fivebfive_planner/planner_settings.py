@@ -6,12 +6,14 @@ and :func:`settings_from_parameters` turns their values into one immutable
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 
 from .core import METHODS, Limits
+from .core.acceptance import AcceptanceRules
 from .core.kinematics import YOUBOT
 from .parameters import ParameterSpec
 
@@ -127,6 +129,24 @@ PLANNER_PARAMETERS = (
         float_range=(0.0, 3600.0),
     ),
     ParameterSpec(
+        'takeover_lead',
+        0.25,
+        "Least time (s) from a request to the start of its plan when the plan has a header.stamp "
+        "(it takes over the moving arm then, or the request's stamp was sooner): time to plan and "
+        "deliver. A plan not ready in time is made again with a longer lead.",
+        _DOUBLE,
+        float_range=(0.01, 60.0),
+    ),
+    ParameterSpec(
+        'heartbeat_period',
+        1.0,
+        "Period (s) of the node's readiness status on /diagnostics ('<node>: readiness'): a "
+        "client that hears none for 2.5 periods knows the planner is gone.",
+        _DOUBLE,
+        read_only=True,
+        float_range=(0.05, 60.0),
+    ),
+    ParameterSpec(
         'publish_mode',
         'cdr',
         "'cdr' publishes planned_trajectory as serialized bytes encoded with numpy (fast); "
@@ -153,6 +173,8 @@ class PlannerSettings:
     max_waypoints: int
     max_samples: int
     joint_state_timeout: float
+    takeover_lead: float
+    heartbeat_period: float
     publish_mode: str
 
     def method_options(self):
@@ -163,6 +185,23 @@ class PlannerSettings:
             'degree': self.nurbs_degree,
             'optimize': None if self.optimize == 'none' else self.optimize,
         }
+
+    @cached_property
+    def acceptance_rules(self):
+        """AcceptanceRules: what the trajectory follower checks, as far as the planner knows it.
+
+        The joint ranges and velocity limit are the planner's own (the bridge's come from the
+        same youBot model), the tolerances, point and duration budgets the bridge's defaults.
+        """
+        dof = len(self.joint_names)
+        velocity = self.limits.max_velocity
+        return AcceptanceRules(
+            self.position_lower,
+            self.position_upper,
+            # No velocity limit configured: the check cannot fail on velocity.
+            np.full(dof, np.finfo(float).max) if velocity is None else velocity,
+            joint_names=self.joint_names,
+        )
 
 
 def _refuse(name, value, reason):
@@ -260,6 +299,10 @@ def settings_from_parameters(values):
         _refuse(
             'joint_state_timeout', timeout, f"joint_state_timeout must be >= 0 s, got {timeout}"
         )
+    for name in ('takeover_lead', 'heartbeat_period'):
+        value = float(values[name])
+        if not (np.isfinite(value) and value > 0):
+            _refuse(name, value, f"{name} must be > 0 s, got {value}")
     limits = Limits(*(_limit(values, name, dof) for name in LIMIT_PARAMETERS))
     return PlannerSettings(
         method=_choice(values, 'method', METHODS),
@@ -274,5 +317,7 @@ def settings_from_parameters(values):
         max_waypoints=int(values['max_waypoints']),
         max_samples=int(values['max_samples']),
         joint_state_timeout=timeout,
+        takeover_lead=float(values['takeover_lead']),
+        heartbeat_period=float(values['heartbeat_period']),
         publish_mode=_choice(values, 'publish_mode', PUBLISH_MODES),
     )

@@ -4,39 +4,57 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from .qos import COMMAND_QOS, DIAGNOSTICS_QOS, JOINT_STATE_INPUT_QOS
+from .qos import (
+    COMMAND_QOS,
+    COMMANDED_TRAJECTORY_QOS,
+    JOINT_STATE_INPUT_QOS,
+    REQUEST_QOS,
+    STATUS_QOS,
+)
 from .topics import PUBLISH, SUBSCRIBE, TopicSpec
 
 WAYPOINTS = TopicSpec(
     'waypoints',
     JointTrajectory,
     SUBSCRIBE,
-    COMMAND_QOS,
-    "One request: the taught waypoints (positions, time_from_start all zero or increasing).",
+    REQUEST_QOS,
+    "One request: the taught waypoints (positions, time_from_start all zero or increasing). "
+    "Keep all: publish with fivebfive_planner.qos.REQUEST_QOS so no burst loses a request.",
+)
+COMMANDED_TRAJECTORY = TopicSpec(
+    'commanded_trajectory',
+    JointTrajectory,
+    SUBSCRIBE,
+    COMMANDED_TRAJECTORY_QOS,
+    "The trajectory follower's command from header.stamp on (the bridge publishes it): the "
+    "state a plan whose first waypoint is at t > 0 starts from, position, velocity and "
+    "acceleration at the takeover time.",
 )
 JOINT_STATES = TopicSpec(
     'joint_states',
     JointState,
     SUBSCRIBE,
     JOINT_STATE_INPUT_QOS,
-    "The arm's current position, where a plan whose first waypoint is at t > 0 starts; other "
-    "joints are ignored. Sensor-data QoS: matches reliable publishers too.",
+    "The fallback when no follower publishes commanded_trajectory (a hardware driver): the "
+    "measured position a plan whose first waypoint is at t > 0 starts from; other joints are "
+    "ignored. Sensor-data QoS: matches reliable publishers too.",
 )
 PLANNED_TRAJECTORY = TopicSpec(
     'planned_trajectory',
     JointTrajectory,
     PUBLISH,
     COMMAND_QOS,
-    "One reply per accepted request: a point every sample_period with positions, velocities and "
-    "accelerations.",
+    "One reply per planned request: a point every sample_period with positions, velocities and "
+    "accelerations; header.stamp is when it starts (zero: on receipt).",
 )
 DIAGNOSTICS = TopicSpec(
     '/diagnostics',
     DiagnosticArray,
     PUBLISH,
-    DIAGNOSTICS_QOS,
-    "One status per request, named '<node's full name>: trajectory planning': OK with the plan's "
-    "figures, or ERROR with the reason.",
+    STATUS_QOS,
+    "Exactly one status per request, '<node's full name>: trajectory planning': OK with the "
+    "plan's figures, WARN superseded by a newer request, or ERROR with the reason; and every "
+    "heartbeat_period '<node's full name>: readiness'.",
 )
 
-PLANNER_TOPICS = (WAYPOINTS, JOINT_STATES, PLANNED_TRAJECTORY, DIAGNOSTICS)
+PLANNER_TOPICS = (WAYPOINTS, COMMANDED_TRAJECTORY, JOINT_STATES, PLANNED_TRAJECTORY, DIAGNOSTICS)

@@ -1,4 +1,12 @@
-"""The QoS of every topic the project's nodes use, in one place, with the reason for each."""
+"""The QoS of every topic the project's nodes use, in one place, with the reason for each.
+
+Where every message must arrive (requests, statuses) both ends keep all: a reliable KEEP_LAST
+reader overwrites samples its application has not taken yet, and a reliable KEEP_LAST writer
+overwrites samples its readers have not acknowledged yet, so either loses messages silently in a
+burst. KEEP_ALL on both ends loses nothing: a full reader stops acknowledging, and the writer then
+keeps the samples (bounded by memory) until it can deliver them (docs/planner.md, "Requests and
+statuses").
+"""
 
 from rclpy.qos import (
     DurabilityPolicy,
@@ -8,16 +16,28 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-# Commands (waypoints, planned_trajectory): every message matters, a short queue is enough (the
-# ROS convention for commands).
+# Commands the receiver acts on the newest of (planned_trajectory: a new plan preempts the running
+# one): every message matters, a short queue is enough (the ROS convention for commands).
 COMMAND_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-# One status per request: reliable like the commands.
-DIAGNOSTICS_QOS = COMMAND_QOS
+# Every message arrives, at any burst: reliable, keep all (both ends).
+LOSSLESS_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_ALL,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+# Requests that each need an answer: the planner's waypoints reader, and what a client must
+# publish them with, so no burst loses one before the node has seen it.
+REQUEST_QOS = LOSSLESS_QOS
+# One status per request on /diagnostics (and the nodes' heartbeats): the writers keep them all,
+# and so must a client that counts them. Compatible with the usual KEEP_LAST readers (diagnostic
+# aggregators): history is not part of QoS matching.
+STATUS_QOS = LOSSLESS_QOS
+DIAGNOSTICS_QOS = STATUS_QOS
 # State streams the bridge publishes (joint_states, tool_position): reliable, so that reliable
 # subscribers (robot_state_publisher, recorders) can connect; best-effort subscribers are
 # compatible too.

@@ -1,0 +1,104 @@
+"""Requests received and not yet answered, handed from executor callbacks to the planning thread.
+
+The node's ``waypoints`` callback only numbers and stores a request (microseconds, whatever the
+executor), so DDS never holds a backlog; the planning thread takes everything that arrived while it
+was busy, answers the older requests as superseded and plans the newest
+(:func:`~fivebfive_planner.planning.newest_valid`). Nothing here knows about ROS.
+"""
+
+import threading
+from dataclasses import dataclass
+from typing import Optional
+
+
+@dataclass(frozen=True)
+class Received:
+    """One request as it arrived.
+
+    Attributes
+    ----------
+    sequence : int
+        1 for the node's first request, then counting up in order of receipt (the order of one
+        writer's messages, which DDS keeps).
+    msg : object
+        The message (a ``trajectory_msgs/JointTrajectory``).
+    received : int
+        The node's clock at receipt (ns).
+    perf : float
+        ``time.perf_counter()`` at receipt (s), for latencies.
+    publication : int or None
+        The sender's publication sequence number on its writer (1, 2, ...), when the RMW says.
+    """
+
+    sequence: int
+    msg: object
+    received: int
+    perf: float
+    publication: Optional[int] = None
+
+
+class RequestQueue:
+    """A thread-safe queue of :class:`Received` requests with a way to wait for them or for news.
+
+    Producers (executor callbacks) call :meth:`put`; other callbacks whose data the consumer may
+    be waiting for call :meth:`notify`; the one consumer calls :meth:`wait` and :meth:`take_all`.
+    """
+
+    def __init__(self):
+        self._condition = threading.Condition()
+        self._items = []
+        self._count = 0
+        self._closed = False
+
+    @property
+    def received(self):
+        """int: requests put so far."""
+        return self._count
+
+    @property
+    def closed(self):
+        """bool: :meth:`close` was called."""
+        return self._closed
+
+    def __len__(self):
+        with self._condition:
+            return len(self._items)
+
+    def put(self, msg, received, perf, publication=None):
+        """Store a request (fields of :class:`Received`), wake the consumer; return its number."""
+        with self._condition:
+            self._count += 1
+            self._items.append(Received(self._count, msg, received, perf, publication))
+            self._condition.notify_all()
+            return self._count
+
+    def notify(self):
+        """Wake the consumer to re-check what it waits for (e.g. a new state of the arm)."""
+        with self._condition:
+            self._condition.notify_all()
+
+    def wait(self, predicate, timeout=None):
+        """Block until ``predicate()`` holds or the queue is closed, at most ``timeout`` s.
+
+        ``predicate`` is called with the queue's lock held, after every :meth:`put` and
+        :meth:`notify`. Returns False when the queue was closed.
+        """
+        with self._condition:
+            self._condition.wait_for(lambda: self._closed or predicate(), timeout)
+            return not self._closed
+
+    def wait_for_requests(self):
+        """Block until a request is queued; False when the queue was closed."""
+        return self.wait(lambda: bool(self._items))
+
+    def take_all(self):
+        """Every queued request, oldest first, leaving the queue empty."""
+        with self._condition:
+            items, self._items = self._items, []
+            return items
+
+    def close(self):
+        """Wake the consumer for good: :meth:`wait` returns False from now on."""
+        with self._condition:
+            self._closed = True
+            self._condition.notify_all()
