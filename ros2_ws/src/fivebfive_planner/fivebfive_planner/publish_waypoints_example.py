@@ -5,24 +5,27 @@ then::
 
     python -m fivebfive_planner.publish_waypoints_example [--ros-args -r __ns:=/arm]
 
-It publishes four youBot waypoints on ``waypoints``, waits for the planner's status on
-``/diagnostics`` and, when the plan was accepted, for the ``planned_trajectory``; exit status 0
-when a trajectory arrived, 1 when the request was rejected or nothing came back within 10 s.
+It waits for the planner's readiness heartbeat (a planner that was killed still looks subscribed to
+``waypoints`` for ~20 s; its heartbeat stops at once), publishes four youBot waypoints on
+``waypoints`` (keep-all, as the planner asks) and waits for the status answering them and, when
+the plan was accepted, for the ``planned_trajectory``. Exit status 0 when a trajectory arrived, 1
+when the request was rejected or superseded, no planner was alive, or it stopped answering.
 """
 
 import sys
-import time
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from trajectory_msgs.msg import JointTrajectory
+from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.executors import SingleThreadedExecutor
 
 from fivebfive_planner.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.planner_client import PlannerClient
+from fivebfive_planner.spinning import WaitTimeout, spin_until
 
-REPLY_TIMEOUT = 10.0  # s
+READY_TIMEOUT = 10.0  # s to wait for a live planner
+REPLY_TIMEOUT = 10.0  # s to wait for the answer
 
 
 def taught_waypoints():
@@ -37,41 +40,34 @@ def main(args=None):
     """Publish the taught waypoints and print the planner's reply; return the exit status."""
     rclpy.init(args=args)
     node = rclpy.create_node('waypoint_teacher')
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # as the planner's topics
-    replies = {'status': None, 'trajectory': None}
-
-    def on_status(msg):
-        for status in msg.status:
-            if status.name.endswith(': trajectory planning'):
-                replies['status'] = status
-
-    def on_trajectory(msg):
-        replies['trajectory'] = msg
-
-    publisher = node.create_publisher(JointTrajectory, 'waypoints', qos)
-    node.create_subscription(DiagnosticArray, '/diagnostics', on_status, qos)
-    node.create_subscription(JointTrajectory, 'planned_trajectory', on_trajectory, qos)
+    planner = node.get_namespace().rstrip('/') + '/fivebfive_planner'
+    client = PlannerClient(node, planner)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
     try:
-        deadline = time.monotonic() + REPLY_TIMEOUT
-        while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        publisher.publish(taught_waypoints())
+        try:
+            spin_until(executor, client.alive, READY_TIMEOUT, what=f"{planner}'s readiness")
+        except WaitTimeout as error:
+            print(f"no live planner: {error}")
+            return 1
+        number = client.send(taught_waypoints())
 
         def answered():
-            status = replies['status']
-            return status is not None and (
-                status.level != DiagnosticStatus.OK or replies['trajectory']
-            )
+            if not client.alive():
+                raise WaitTimeout(f"{planner} stopped: no readiness for {client.silence():.1f} s")
+            status = client.status(number)
+            return status is not None and (status.level != DiagnosticStatus.OK or client.plans)
 
-        while not answered() and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.1)
-        status, trajectory = replies['status'], replies['trajectory']
-        if status is None:
-            print(f"no reply from a planner on {publisher.topic_name} within {REPLY_TIMEOUT} s")
+        try:
+            spin_until(executor, answered, REPLY_TIMEOUT, what=f"{planner}'s answer")
+        except WaitTimeout as error:
+            print(f"no answer: {error}")
             return 1
-        if trajectory is None:
-            print(f"rejected: {status.message}")
+        status = client.status(number)
+        if status.level != DiagnosticStatus.OK:
+            print(f"not planned: {status.message}")
             return 1
+        trajectory = client.plans[-1]
         last = trajectory.points[-1]
         print(f"planned: {status.message}")
         print(
@@ -81,6 +77,7 @@ def main(args=None):
         )
         return 0
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
 

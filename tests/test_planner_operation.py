@@ -1,0 +1,201 @@
+"""The planner node in operation: bursts under every executor arrangement, superseding, liveness.
+
+In-process tests spin the planner and a client (:class:`PlannerClient`) in a
+SingleThreadedExecutor, a MultiThreadedExecutor, or separate executors in separate threads; one
+subprocess test kills a planner with SIGKILL and shows that its client tells within seconds.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus
+from fivebfive_planner import planner_node
+from fivebfive_planner.conversions import seconds, to_waypoints_msg
+from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.planner_client import LIVENESS_PERIODS, PlannerClient
+from fivebfive_planner.planner_node import PlannerNode
+from fivebfive_planner.spinning import spin_for, spin_until
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.parameter import Parameter
+
+NAMES = list(YOUBOT.joint_names)
+MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
+BURST = 200
+DEADLINE = 120.0  # s for a whole burst to be answered on a loaded machine
+
+
+def ten_waypoints(k):
+    """The k-th request of a burst: 10 waypoints 1.5 s apart, a different motion each time."""
+    rng = np.random.default_rng(k)
+    positions = MIDDLE + rng.uniform(-0.3, 0.3, (10, len(NAMES)))
+    return to_waypoints_msg(NAMES, 1.5 * np.arange(10), positions)
+
+
+class Arrangement:
+    """A planner node and a client node spun as users arrange them.
+
+    ``single``: both in one SingleThreadedExecutor; ``multi``: both in one
+    MultiThreadedExecutor(num_threads=4); ``separate``: the planner in its own executor spinning
+    in a thread, the client in another. :meth:`spin_until` drives the client's executor.
+    """
+
+    def __init__(self, context, kind, overrides=None):
+        overrides = [Parameter(name, value=value) for name, value in (overrides or {}).items()]
+        self.planner = PlannerNode(context=context, parameter_overrides=overrides)
+        self.node = rclpy.create_node('client', context=context)
+        self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
+        self._thread = None
+        if kind == 'single':
+            self.executor = SingleThreadedExecutor(context=context)
+        elif kind == 'multi':
+            self.executor = MultiThreadedExecutor(num_threads=4, context=context)
+        else:
+            self.executor = SingleThreadedExecutor(context=context)
+            self._planner_executor = SingleThreadedExecutor(context=context)
+            self._planner_executor.add_node(self.planner)
+            self._thread = threading.Thread(target=self._planner_executor.spin, daemon=True)
+            self._thread.start()
+        if self._thread is None:
+            self.executor.add_node(self.planner)
+        self.executor.add_node(self.node)
+        self.spin_until(
+            lambda: self.client.alive() and self.client.publisher.get_subscription_count(),
+            what="the planner's readiness",
+        )
+
+    def spin_until(self, predicate, timeout=DEADLINE, what='the condition'):
+        spin_until(self.executor, predicate, timeout, what=what, step=0.02)
+
+    def close(self):
+        self.executor.shutdown()
+        if self._thread is not None:
+            self._planner_executor.shutdown()
+            self._thread.join()
+        self.planner.destroy_node()
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def arrangement(ros_context, closing):
+    return lambda kind, **overrides: closing(Arrangement(ros_context, kind, overrides))
+
+
+@pytest.mark.parametrize('sample_period', [0.01, 0.001])
+@pytest.mark.parametrize('kind', ['single', 'multi', 'separate'])
+def test_every_request_of_a_burst_gets_exactly_one_status(arrangement, kind, sample_period):
+    setup = arrangement(kind, sample_period=sample_period)
+    client = setup.client
+    for k in range(BURST):
+        client.send(ten_waypoints(k))
+    setup.spin_until(client.answered, what=f"statuses of {BURST} requests")
+    levels = {number: status.level for number, status in client.statuses.items()}
+    assert sorted(levels) == list(range(1, BURST + 1)) and not client.extra_statuses
+    planned = [number for number, level in levels.items() if level == DiagnosticStatus.OK]
+    superseded = [number for number, level in levels.items() if level == DiagnosticStatus.WARN]
+    assert len(planned) + len(superseded) == BURST, [
+        client.statuses[n].message for n in levels if n not in planned + superseded
+    ]
+    # Nothing arrives after the newest request, so it is always planned.
+    assert BURST in planned
+    for number in superseded:
+        values = {pair.key: pair.value for pair in client.statuses[number].values}
+        assert int(values['superseded_by']) > number
+        assert int(values['request']) == number
+    # One plan per OK, in order, none for a superseded request.
+    setup.spin_until(lambda: len(client.plans) >= len(planned), what='the plans')
+    spin_for(setup.executor, 0.3)
+    assert len(client.plans) == len(planned)
+    last = client.plans[-1]
+    np.testing.assert_allclose(
+        last.points[-1].positions, ten_waypoints(BURST - 1).points[-1].positions, atol=1e-9
+    )
+    assert seconds(last.points[1].time_from_start) == pytest.approx(sample_period)
+
+
+def test_requests_that_arrive_while_a_plan_is_made_are_superseded_by_the_newest(
+    arrangement, monkeypatch
+):
+    entered, release = threading.Event(), threading.Event()
+    real = planner_node.plan_request
+
+    def held_first_time(*args):
+        if not entered.is_set():
+            entered.set()
+            release.wait(30.0)
+        return real(*args)
+
+    monkeypatch.setattr(planner_node, 'plan_request', held_first_time)
+    setup = arrangement('single')
+    client = setup.client
+    client.send(ten_waypoints(1))
+    setup.spin_until(entered.is_set, what='the first plan to begin')
+    for k in (2, 3, 4):
+        client.send(ten_waypoints(k))
+    client.send(to_waypoints_msg(NAMES[:4], [0.0, 1.0], np.zeros((2, 4))))  # invalid: 4 joints
+    setup.spin_until(lambda: setup.planner._queue.received == 5, what='five requests received')
+    release.set()
+    setup.spin_until(client.answered, what='five statuses')
+    levels = [client.status(n).level for n in range(1, 6)]
+    assert levels == [
+        DiagnosticStatus.OK,
+        DiagnosticStatus.WARN,
+        DiagnosticStatus.WARN,
+        DiagnosticStatus.OK,
+        DiagnosticStatus.ERROR,
+    ], [client.status(n).message for n in range(1, 6)]
+    assert client.status(2).message.startswith('superseded by request 4 (received ')
+    assert "joint_names" in client.status(5).message
+    setup.spin_until(lambda: len(client.plans) == 2, what='two plans')
+
+
+def test_readiness_reports_the_counts_and_the_start_state_source(arrangement):
+    setup = arrangement('single', heartbeat_period=0.2)
+    client = setup.client
+    client.send(ten_waypoints(0))
+    client.send(to_waypoints_msg(NAMES, [0.0], [[np.nan] * 5]))
+    setup.spin_until(client.answered)
+    before = client.readiness
+    setup.spin_until(lambda: client.readiness is not before, what='the next heartbeat')
+    values = {pair.key: pair.value for pair in client.readiness.values}
+    assert client.readiness.level == DiagnosticStatus.OK
+    assert client.readiness.message == 'ready: 0 requests waiting, start state from none'
+    assert values['received'] == '2' and values['planned'] == '1' and values['rejected'] == '1'
+    assert values['heartbeat_period_s'] == '0.2'
+
+
+def test_a_killed_planner_is_told_from_a_live_one_within_seconds(ros_context):
+    """SIGKILL: no goodbye, the DDS reader stays matched; the heartbeat stops at once."""
+    period = 0.5
+    script = Path(sys.executable).with_name('planner_node')
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
+    process = subprocess.Popen(
+        [str(script), '--ros-args', '-p', f'heartbeat_period:={period}'],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    node = rclpy.create_node('client', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    client = PlannerClient(node)
+    try:
+        spin_until(executor, client.alive, 30.0, what="the planner's first heartbeat")
+        spin_until(executor, client.publisher.get_subscription_count, 10.0, what='the match')
+        process.send_signal(signal.SIGKILL)
+        process.wait(10.0)
+        # Told by the missing heartbeats, after LIVENESS_PERIODS of them: not by DDS, whose
+        # participant lease (~20 s) keeps the dead reader matched meanwhile.
+        spin_until(executor, lambda: not client.alive(), 5.0, what='the client to notice')
+        assert client.silence() > LIVENESS_PERIODS * period
+    finally:
+        process.kill()
+        process.wait()
+        executor.shutdown()
+        node.destroy_node()
