@@ -16,7 +16,7 @@ from typing import Optional
 
 import numpy as np
 
-from .core import Samples, State, Trajectory, plan, quintic_segment
+from .core import Samples, State, Trajectory, plan
 from .core.acceptance import accepted_command
 
 # A plan may touch a limit to rounding error (the core scales onto it exactly); beyond this it
@@ -178,9 +178,7 @@ def plan_request(request, settings, arm, now, lead):
     trajectory = _planned(times, positions, settings, start_state)
     if trajectory.start_time > 0:
         # No current state: hold the first waypoint from t = 0, so every waypoint keeps its time.
-        hold = quintic_segment(
-            positions[0], 0.0, 0.0, positions[0], 0.0, 0.0, trajectory.start_time
-        )
+        hold = Trajectory.assemble(positions[:1, None, :], np.array([0.0, trajectory.start_time]))
         trajectory = Trajectory.concatenate([hold, trajectory], info=trajectory.info)
     # Checked before sampling, so a huge plan is refused without allocating it.
     sample_count = int(np.ceil(trajectory.end_time / settings.sample_period - 1e-9)) + 1
