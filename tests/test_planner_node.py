@@ -364,7 +364,8 @@ def test_too_fast_times_are_slowed_uniformly_with_limit_policy_scale(harness_fac
     values = values_of(status)
     scale = float(values['time_scale'])
     assert scale > 1
-    assert times[-1] == pytest.approx(too_fast()[-1] * scale, rel=1e-6)
+    # The status gives time_scale to 6 significant digits.
+    assert times[-1] == pytest.approx(too_fast()[-1] * scale, rel=1e-5)
     # Slowed by the smallest factor: the tightest limit is reached, none is exceeded.
     fractions = [
         float(values[f'peak_{kind}_fraction']) for kind in ('velocity', 'acceleration', 'jerk')

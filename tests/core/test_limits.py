@@ -21,9 +21,10 @@ RESPECTED = 1e-6  # a peak may exceed its limit by this much, relative
 REACHED = 1e-4  # the tightest limit is met to within this, relative (sampled peaks sit just below)
 
 PLANNERS = {
-    '5b5 degree 3': plan_5b5,
-    '5b5 degree 5': partial(plan_5b5, degree=5),
-    '5b5 weighted': partial(plan_5b5, weights=[0.5, 2.0, 1.0, 3.0, 0.4, 1.5]),  # for 6 waypoints
+    '5b5 degree 3': partial(plan_5b5, degree=3),
+    '5b5 degree 5': plan_5b5,
+    # For 6 waypoints: n - 3 + degree weights.
+    '5b5 weighted': partial(plan_5b5, weights=[0.5, 2.0, 1.0, 3.0, 0.4, 1.5, 0.8, 2.5]),
     '353': plan_353,
     'bspline': plan_bspline,
     'minjerk': plan_minjerk,

@@ -156,7 +156,7 @@ def test_boundary_states_tell_rest_from_the_bspline_defect(rng):
 
 def test_jerk_integral_of_a_rational_trajectory_matches_adaptive_quadrature(rng):
     times, positions = random_waypoints(rng, 6)
-    trajectory = plan_5b5(times, positions, weights=rng.uniform(0.2, 5.0, 6))
+    trajectory = plan_5b5(times, positions, weights=rng.uniform(0.2, 5.0, 8))
     assert trajectory.is_rational
     x = trajectory.breakpoints
     reference = sum(

@@ -162,7 +162,7 @@ def test_fixed_weight_path_agrees_with_the_search_path(rng, degree):
 
 def test_weight_search_runs_where_it_pays_and_is_skipped_where_it_cannot(rng):
     times, positions = random_problem(rng, 10)
-    searched = plan_5b5(times, positions, optimize='jerk').info['optimization']
+    searched = plan_5b5(times, positions, degree=3, optimize='jerk').info['optimization']
     assert searched['weight_search'] == 'done' and searched['iterations'] > 0
     quintic = plan_5b5(times, positions, degree=5, optimize='jerk').info['optimization']
     assert quintic['weight_search'].startswith('skipped: not needed')
@@ -175,11 +175,11 @@ def test_large_problems_still_get_the_best_junction_states(rng):
     """
     n = WEIGHT_SEARCH_MAX_WAYPOINTS + 30
     times, positions = random_problem(rng, n)
-    trajectory = plan_5b5(times, positions, optimize='jerk')
+    trajectory = plan_5b5(times, positions, degree=3, optimize='jerk')
     report = trajectory.info['optimization']
     assert report['weight_search'].startswith('skipped: too large')
     assert np.all(trajectory.info['weights'] == 1.0)
-    assert jerk_cost(trajectory) <= jerk_cost(plan_5b5(times, positions)) * (1 + 1e-12)
+    assert jerk_cost(trajectory) <= jerk_cost(plan_5b5(times, positions, degree=3)) * (1 + 1e-12)
     velocities = trajectory.info['junction_velocities']
     nudged = (
         velocities + 1e-3 * rng.standard_normal(velocities.shape),

@@ -568,7 +568,7 @@ def test_5b5_rejects_wrong_number_of_weights(degree, count):
 
 @pytest.mark.parametrize('bad', [0.0, -1.0])
 def test_5b5_rejects_non_positive_weights(bad):
-    weights = np.ones(5)
+    weights = np.ones(7)
     weights[3] = bad
     with pytest.raises(ValueError, match=r'weights must be > 0, got \[1.0, 1.0, 1.0, ' + f'{bad}'):
         plan_5b5(GOOD_TIMES, GOOD_POSITIONS, weights=weights)
@@ -576,14 +576,14 @@ def test_5b5_rejects_non_positive_weights(bad):
 
 def test_5b5_rejects_non_finite_weights():
     with pytest.raises(ValueError, match=r'weights must be finite, got nan at index \(1,\)'):
-        plan_5b5(GOOD_TIMES, GOOD_POSITIONS, weights=[1.0, np.nan, 1.0, 1.0, 1.0])
+        plan_5b5(GOOD_TIMES, GOOD_POSITIONS, weights=[1.0, np.nan, 1.0, 1.0, 1.0, 1.0, 1.0])
 
 
 def test_5b5_rejects_weights_that_are_not_a_vector():
     with pytest.raises(
-        ValueError, match=r'weights must have 1 dimension\(s\), got shape \(5, 1\)'
+        ValueError, match=r'weights must have 1 dimension\(s\), got shape \(7, 1\)'
     ):
-        plan_5b5(GOOD_TIMES, GOOD_POSITIONS, weights=np.ones((5, 1)))
+        plan_5b5(GOOD_TIMES, GOOD_POSITIONS, weights=np.ones((7, 1)))
 
 
 @pytest.mark.parametrize('n', [2, 3])

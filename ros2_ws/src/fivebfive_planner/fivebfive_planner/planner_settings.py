@@ -44,8 +44,8 @@ PLANNER_PARAMETERS = (
     ),
     ParameterSpec(
         'nurbs_degree',
-        3,
-        "Degree of the 5-B-5 NURBS middle segment.",
+        5,
+        "Degree of the 5-B-5 NURBS middle segment: 5 (the paper's quintic NURBS) or 3.",
         _INTEGER,
         integer_range=(3, 5, 2),
     ),

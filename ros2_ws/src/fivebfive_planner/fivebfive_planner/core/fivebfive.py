@@ -40,7 +40,7 @@ def nurbs_weight_count(n, degree):
     return n - 3 + degree
 
 
-def build_5b5(times, positions, degree=3, weights=None, junction_states=None, start_state=None):
+def build_5b5(times, positions, degree=5, weights=None, junction_states=None, start_state=None):
     """5-B-5 on validated input, optionally with chosen junction states (no checks: internal).
 
     Parameters

@@ -25,7 +25,7 @@ WAYPOINT_TOLERANCE = 1e-9
 
 
 def plan_5b5(
-    times, positions, *, degree=3, weights=None, limits=None, optimize=None, start_state=None
+    times, positions, *, degree=5, weights=None, limits=None, optimize=None, start_state=None
 ):
     """Plan the 5-B-5 trajectory: quintic, NURBS through the inner waypoints, quintic.
 
@@ -36,7 +36,8 @@ def plan_5b5(
     positions : array_like, shape (n, dof)
         Waypoints (rad), n >= 2.
     degree : {3, 5}
-        Degree of the NURBS middle segment.
+        Degree of the NURBS middle segment: 5 (default) is the paper's quintic NURBS (its abstract
+        and keywords); 3 the cubic one.
     weights : array_like, shape (n - 3 + degree,), optional
         NURBS weights (> 0), one per control point, shared by all joints (the curve is one NURBS in
         joint space, as in the paper). Default: all ones. Only for n >= 4.
