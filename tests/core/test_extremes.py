@@ -1,9 +1,75 @@
-"""Exact extremes of polynomial trajectories: roots of the derivative where a bound is near."""
+"""Exact extremes of polynomial and rational trajectories: roots where a bound is near.
+
+The references here are independent of the root finder: dense grids, then a bounded scalar
+maximisation (scipy's ``minimize_scalar``) of the trajectory's own evaluation around the best
+grid point.
+"""
 
 import numpy as np
 import pytest
-from fivebfive_planner.core.extremes import extreme_times
+from fivebfive_planner.core import Limits, plan, plan_5b5
+from fivebfive_planner.core.extremes import extreme_times, peak_abs
 from fivebfive_planner.core.hermite import make_hermite
+from fivebfive_planner.core.kinematics import YOUBOT
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy.optimize import minimize, minimize_scalar
+from waypoint_sets import random_waypoints, waypoint_sets
+
+# The issue's reproduction: problem 1 of the peer problem set, times that put two near-equal
+# velocity peaks of joint 5 where the old sampled search saw the smaller one.
+ISSUE_SEED = 5055
+ISSUE_TIMES = np.array(
+    [
+        0.0,
+        3.1935145243271905,
+        7.760619024579781,
+        12.382028190184139,
+        16.622397468312055,
+        21.183884485951747,
+        22.244870162187823,
+    ]
+)
+EXACT = 1e-9  # relative: what "never beyond the limit" allows for rounding
+
+
+def issue_problem(index):
+    rng = np.random.default_rng(ISSUE_SEED)
+    for _ in range(index + 1):
+        n = rng.integers(5, 16)
+        positions = rng.uniform(YOUBOT.position_lower, YOUBOT.position_upper, (n, 5))
+    return positions
+
+
+def true_peaks(trajectory, nu, samples=20_001):
+    """Per joint: the largest |q^(nu)| by a grid, each joint's best point then maximised locally.
+
+    Also both one-sided values at every breakpoint.
+    """
+    grid = np.linspace(trajectory.start_time, trajectory.end_time, samples)
+    values = np.abs(trajectory(grid, nu))
+    x = trajectory.breakpoints
+    ends = np.abs(np.concatenate([trajectory(x, nu), trajectory.one_sided(x, nu, 'left')])).max(
+        axis=0
+    )
+    step = grid[1] - grid[0]
+    peaks = []
+    for joint in range(trajectory.dof):
+        best = grid[int(np.argmax(values[:, joint]))]
+        found = minimize_scalar(
+            lambda t, joint=joint: -abs(trajectory(t, nu)[joint]),
+            bounds=(max(best - step, grid[0]), min(best + step, grid[-1])),
+            method='bounded',
+            options={'xatol': 1e-13},
+        )
+        peaks.append(max(values[:, joint].max(), -found.fun, ends[joint]))
+    return np.array(peaks)
+
+
+def rational_plan(rng, n, degree):
+    times, positions = random_waypoints(rng, n)
+    weights = rng.uniform(0.2, 5.0, n - 3 + degree)
+    return plan_5b5(times, positions, degree=degree, weights=weights)
 
 
 @pytest.mark.parametrize('margin', [0.0, 0.5])
@@ -41,3 +107,119 @@ def test_extreme_times_search_only_pieces_that_may_leave_the_bounds():
     np.testing.assert_array_equal(
         extreme_times(command, 0, np.array([-2 * peak]), np.array([2 * peak])), times
     )
+
+
+@pytest.mark.parametrize('degree', [3, 5])
+def test_extreme_times_of_a_rational_trajectory_hold_its_extremes(rng, degree):
+    trajectory = rational_plan(rng, 8, degree)
+    assert trajectory.is_rational
+    for nu in range(4):
+        dense = trajectory(np.linspace(trajectory.start_time, trajectory.end_time, 100_001), nu)
+        found = trajectory(extreme_times(trajectory, nu), nu)
+        scale = np.abs(dense).max()
+        assert np.all(found.max(axis=0) >= dense.max(axis=0) - 1e-10 * scale)
+        assert np.all(found.min(axis=0) <= dense.min(axis=0) + 1e-10 * scale)
+
+
+def test_the_issues_near_equal_velocity_peaks_are_told_apart():
+    """The issue's case: velocity of joint 5 at 1.0014x its limit with time_scale 1.0.
+
+    Two near-equal peaks; the exact search finds the larger, so the plan is slowed.
+    """
+    limits = YOUBOT.limits
+    positions = issue_problem(1)
+    unlimited = plan_5b5(ISSUE_TIMES, positions, degree=3)
+    usage = peak_abs(unlimited, 1) / limits.max_velocity
+    assert usage[4] == pytest.approx(1.0014369, abs=1e-6)
+    assert usage[4] == pytest.approx(true_peaks(unlimited, 1)[4] / limits.max_velocity, rel=EXACT)
+    planned = plan_5b5(ISSUE_TIMES, positions, degree=3, limits=limits)
+    assert planned.info['time_scale'] == pytest.approx(1.0014369, abs=1e-6)
+    assert np.all(true_peaks(planned, 1) <= limits.max_velocity * (1 + EXACT))
+
+
+@pytest.mark.parametrize('nu', [0, 1, 2, 3])
+@pytest.mark.parametrize('kind', ['polynomial', 'rational degree 3', 'rational degree 5'])
+def test_peak_abs_is_the_true_peak(rng, kind, nu):
+    if kind == 'polynomial':
+        times, positions = random_waypoints(rng, 9)
+        trajectory = plan_5b5(times, positions)
+    else:
+        trajectory = rational_plan(rng, 9, int(kind[-1]))
+    reference = true_peaks(trajectory, nu)
+    found = peak_abs(trajectory, nu)
+    np.testing.assert_allclose(found, reference, rtol=EXACT)
+    per_piece = peak_abs(trajectory, nu, per_piece=True)
+    assert per_piece.shape == (len(trajectory.breakpoints) - 1, trajectory.dof)
+    np.testing.assert_array_equal(per_piece.max(axis=0), found)
+
+
+def test_per_piece_peaks_are_each_pieces_own(rng):
+    trajectory = rational_plan(rng, 6, 5)
+    per_piece = peak_abs(trajectory, 1, per_piece=True)
+    x = trajectory.breakpoints
+    for i in range(len(x) - 1):
+        grid = np.linspace(x[i], x[i + 1], 20_001)
+        # A grid inside the piece can only come close from below.
+        sampled = np.abs(trajectory(grid, 1)).max(axis=0)
+        assert np.all(sampled <= per_piece[i] * (1 + EXACT))
+        np.testing.assert_allclose(sampled, per_piece[i], rtol=1e-6)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    waypoints=waypoint_sets(min_points=4, max_points=9),
+    degree=st.sampled_from([3, 5]),
+    log_weights=st.lists(st.floats(-1.6, 1.6), min_size=12, max_size=12),
+    nu=st.integers(0, 3),
+)
+def test_peak_abs_never_misses_a_peak(waypoints, degree, log_weights, nu):
+    times, positions = waypoints
+    weights = np.exp(log_weights[: positions.shape[0] - 3 + degree])
+    trajectory = plan_5b5(times, positions, degree=degree, weights=weights)
+    assert np.all(
+        true_peaks(trajectory, nu, samples=4001) <= peak_abs(trajectory, nu) * (1 + EXACT)
+    )
+
+
+def excess_over_limits(trajectory, limits):
+    """Largest true peak over its limit, minus 1, over the limited derivatives."""
+    return max(
+        float(np.max(true_peaks(trajectory, order, samples=2001) / limit)) - 1
+        for order, limit in limits.for_dof(trajectory.dof)
+    )
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    problem=st.integers(0, 29),
+    method=st.sampled_from(['5b5 degree 3', '5b5 degree 5', '353', 'minjerk']),
+)
+def test_adversarial_times_never_break_a_limit(problem, method):
+    """An optimiser pushes the waypoint times to maximise the sampled excess after scaling.
+
+    ``plan_within_limits`` scales onto the exact peaks, so no choice of times may leave a limit
+    broken by more than rounding.
+    """
+    positions = issue_problem(problem)
+    n = positions.shape[0]
+    limits = YOUBOT.limits
+    options = {'degree': int(method[-1])} if method.startswith('5b5') else {}
+    name = method.split()[0]
+
+    def excess(log_intervals):
+        times = np.concatenate([[0.0], np.cumsum(np.exp(log_intervals))])
+        trajectory = plan(name, times, positions, limits=limits, **options)
+        return excess_over_limits(trajectory, limits)
+
+    start = np.log(np.random.default_rng(problem).uniform(0.5, 3.0, n - 1))
+    result = minimize(lambda x: -excess(x), start, method='Nelder-Mead', options={'maxfev': 30})
+    assert -result.fun <= EXACT
+    assert excess(start) <= EXACT
+
+
+def test_limits_usage_uses_the_exact_peaks(rng):
+    trajectory = rational_plan(rng, 7, 3)
+    limits = Limits(max_velocity=2.0, max_acceleration=3.0, max_jerk=5.0)
+    usage = limits.usage(trajectory)
+    for nu, fraction, limit in zip((1, 2, 3), usage, (2.0, 3.0, 5.0)):
+        np.testing.assert_array_equal(fraction, peak_abs(trajectory, nu) / limit)

@@ -1,6 +1,7 @@
 """What a trajectory costs the robot.
 
-Peaks, boundary states, jerk energy, jumps and waypoint error.
+Peaks (exact, from :mod:`~fivebfive_planner.core.extremes`), boundary states, jerk energy, jumps
+and waypoint error.
 """
 
 from dataclasses import dataclass
@@ -8,13 +9,9 @@ from typing import Optional
 
 import numpy as np
 
+from .extremes import peak_abs
 from .validation import waypoints as check_waypoints
 
-# Samples per piece for peak search: dense enough to bracket every local extremum of a quintic.
-_SAMPLES_PER_PIECE = 24
-# Successive parabolic interpolation steps inside the best sample's bracket (superlinear near a
-# smooth maximum: a handful reach rounding error).
-_PARABOLIC_STEPS = 10
 # Gauss-Legendre nodes per interval: exact for the jerk^2 of polynomial pieces up to degree 10.
 _QUADRATURE_NODES = 8
 # Rational (NURBS) pieces are bisected until halving changes no interval's integral by more than
@@ -22,71 +19,6 @@ _QUADRATURE_NODES = 8
 # rule per piece was up to 35 % off).
 _QUADRATURE_RTOL = 1e-12
 _MAX_BISECTIONS = 30
-
-
-def dense_times(trajectory):
-    """A time grid with ``_SAMPLES_PER_PIECE`` samples in every piece and every breakpoint.
-
-    Shape (m,).
-    """
-    x = trajectory.breakpoints
-    fractions = np.linspace(0.0, 1.0, _SAMPLES_PER_PIECE, endpoint=False)
-    grid = x[:-1, None] + np.diff(x)[:, None] * fractions[None, :]
-    return np.append(grid.reshape(-1), x[-1])
-
-
-def peak_abs(trajectory, nu):
-    """The largest ``|q^(nu)(t)|`` per joint over the trajectory, shape (dof,).
-
-    Dense samples bracket each joint's largest value; successive parabolic interpolation inside the
-    bracket then finds the true maximum (a sampled peak underestimates it); only evaluated values
-    are kept, so the result never exceeds the truth. One-sided limits at breakpoints count too,
-    since acceleration and jerk may jump there.
-    """
-    times = dense_times(trajectory)
-    values = np.abs(trajectory(times, nu))  # (m, dof)
-    peaks = values.max(axis=0)
-    interior = trajectory.breakpoints[1:-1]
-    if interior.size:
-        left = np.abs(trajectory.one_sided(interior, nu, 'left')).max(axis=0)
-        peaks = np.maximum(peaks, left)
-    best = values.argmax(axis=0)
-    joints = np.arange(trajectory.dof)
-    a = times[np.maximum(best - 1, 0)]
-    b = times[best]
-    c = times[np.minimum(best + 1, len(times) - 1)]
-    fa, fb, fc = (
-        values[np.maximum(best - 1, 0), joints],
-        values[best, joints],
-        values[np.minimum(best + 1, len(times) - 1), joints],
-    )
-
-    def value(t):
-        return np.abs(
-            trajectory.evaluate_inside(t, nu)[joints, joints]
-        )  # joint j at its own time t[j]
-
-    for _ in range(_PARABOLIC_STEPS):
-        # Vertex of the parabola through the bracket (a, b, c) around the best point b so far.
-        p = (b - a) * (fb - fc)
-        q = (b - c) * (fb - fa)
-        denominator = 2 * (p - q)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            x = b - ((b - a) * p - (b - c) * q) / denominator
-        # Keep the probe strictly inside the bracket; fall back to bisecting the wider side.
-        wider = np.where(c - b > b - a, (b + c) / 2, (a + b) / 2)
-        x = np.where(np.isfinite(x) & (x > a) & (x < c) & (x != b), x, wider)
-        fx = value(x)
-        better, left = fx > fb, x < b
-        a, b, c, fa, fb, fc = (
-            np.where(better, np.where(left, a, b), np.where(left, x, a)),
-            np.where(better, x, b),
-            np.where(better, np.where(left, b, c), np.where(left, c, x)),
-            np.where(better, np.where(left, fa, fb), np.where(left, fx, fa)),
-            np.where(better, fx, fb),
-            np.where(better, np.where(left, fb, fc), np.where(left, fc, fx)),
-        )
-    return np.maximum(peaks, fb)
 
 
 def jerk_squared_integral(trajectory):
