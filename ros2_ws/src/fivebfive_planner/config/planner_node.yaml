@@ -11,8 +11,8 @@
     method: '5b5'
     # Time between points of planned_trajectory (s); the last point is exactly at the end. [double; 0.0001 … 1]
     sample_period: 0.01
-    # Degree of the 5-B-5 NURBS middle segment. [integer; 3 … 5, step 2]
-    nurbs_degree: 3
+    # Degree of the 5-B-5 NURBS middle segment: 5 (the paper's quintic NURBS) or 3. [integer; 3 … 5, step 2]
+    nurbs_degree: 5
     # 5-B-5 only: 'jerk' tunes the NURBS weights for the least integrated squared jerk. [string; one of none, jerk]
     optimize: 'none'
     # Joints of the arm, in the order of planned_trajectory and of the per-joint parameters; waypoints must name exactly these (in any order). [string[]; read-only]
