@@ -11,11 +11,9 @@ from fivebfive_planner.conversions import command_timeline_from_msg, to_joint_tr
 from fivebfive_planner.core import Samples
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_sim_bridge.conversions import (
+    StateEncoder,
     accepted_diagnostics,
-    clock_msg,
     command_timeline_cdr,
-    joint_state_msg,
-    point_stamped_msg,
     rejected_diagnostics,
     report_diagnostics,
     report_from_diagnostics,
@@ -23,8 +21,11 @@ from fivebfive_sim_bridge.conversions import (
     trajectory_from_msg,
 )
 from fivebfive_sim_bridge.sim import ExecutionReport, YoubotSim
+from geometry_msgs.msg import PointStamped
 from motions import rest_to_rest
 from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NAMES = list(YOUBOT.joint_names)
@@ -148,20 +149,27 @@ def test_rejects_bad_messages(edit, match):
 def test_time_msg_rounds_to_nanoseconds():
     assert time_msg(1.5) == Time(sec=1, nanosec=500_000_000)
     assert time_msg(2.9999999999) == Time(sec=3, nanosec=0)
-    assert clock_msg(time_msg(0.25)).clock == Time(sec=0, nanosec=250_000_000)
 
 
-def test_state_messages():
-    stamp = time_msg(3.0)
-    state = joint_state_msg(stamp, NAMES, np.arange(5.0), -np.arange(5.0), np.full(5, 0.5))
-    assert state.header.stamp == stamp and list(state.name) == NAMES
-    assert list(state.position) == [0, 1, 2, 3, 4] and list(state.effort) == [0.5] * 5
-    point = point_stamped_msg(stamp, 'arm_base', np.array([0.1, 0.2, 0.3]))
-    assert point.header.frame_id == 'arm_base' and (
-        point.point.x,
-        point.point.y,
-        point.point.z,
-    ) == (0.1, 0.2, 0.3)
+@pytest.mark.parametrize(
+    'names, frame_id',
+    [(NAMES, 'arm_base'), (['j'], ''), (['a' * k for k in range(1, 9)], 'frame_with_7')],
+)
+def test_state_messages_read_back_as_rclpy_deserializes_them(rng, names, frame_id):
+    """Every alignment case of the names and frame: the CDR bytes are the messages."""
+    encoder = StateEncoder(names, frame_id)
+    stamp = (1_700_000_123, 999_999_999)
+    values = [rng.normal(size=len(names)).tolist() for _ in range(3)]
+    state = deserialize_message(encoder.joint_state(stamp, *values), JointState)
+    assert (state.header.stamp.sec, state.header.stamp.nanosec) == stamp
+    assert state.header.frame_id == '' and list(state.name) == list(names)
+    assert [list(state.position), list(state.velocity), list(state.effort)] == values
+    point = deserialize_message(encoder.tool_position(stamp, [0.1, -0.2, 0.3]), PointStamped)
+    assert point.header.frame_id == frame_id
+    assert (point.header.stamp.sec, point.header.stamp.nanosec) == stamp
+    assert (point.point.x, point.point.y, point.point.z) == (0.1, -0.2, 0.3)
+    clock = deserialize_message(encoder.clock((3, 250_000_000)), Clock)
+    assert clock.clock == Time(sec=3, nanosec=250_000_000)
 
 
 @pytest.mark.parametrize(
@@ -238,7 +246,9 @@ def test_the_command_timeline_message_reads_back_as_the_simulators_command():
         )
         samples = sim.command_timeline()
         stamp = time_msg(1_700_000_000.123456789)
-        msg = deserialize_message(command_timeline_cdr(stamp, NAMES, samples), JointTrajectory)
+        msg = deserialize_message(
+            command_timeline_cdr((stamp.sec, stamp.nanosec), NAMES, samples), JointTrajectory
+        )
         timeline = command_timeline_from_msg(msg, NAMES)
         assert timeline.stamp == (stamp.sec, stamp.nanosec) and msg.header.frame_id == ''
         assert list(msg.joint_names) == NAMES and len(msg.points) == len(samples.times)

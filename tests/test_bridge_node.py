@@ -19,7 +19,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.conversions import command_timeline_from_msg, seconds
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
-from fivebfive_planner.qos import COMMAND_QOS, COMMANDED_TRAJECTORY_QOS
+from fivebfive_planner.qos import COMMAND_QOS, STATE_CLIENT_QOS
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
@@ -28,7 +28,7 @@ from motions import rest_to_rest
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -106,10 +106,14 @@ class Harness:
         )
         self.client = rclpy.create_node('bridge_client', context=context)
         self.states, self.tools, self.diagnostics, self.clocks = [], [], [], []
-        # Deep client queues: the test counts every state, and a loaded machine delivers in bursts.
+        # Every state (keep all: in fast mode the bridge then waits for this client).
+        self.client.create_subscription(
+            JointState, 'joint_states', self.states.append, STATE_CLIENT_QOS
+        )
+        self.client.create_subscription(
+            PointStamped, 'tool_position', self.tools.append, STATE_CLIENT_QOS
+        )
         streams = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-        self.client.create_subscription(JointState, 'joint_states', self.states.append, streams)
-        self.client.create_subscription(PointStamped, 'tool_position', self.tools.append, streams)
         self.client.create_subscription(
             DiagnosticArray, '/diagnostics', self.diagnostics.append, streams
         )
@@ -161,6 +165,12 @@ class Harness:
     def positions(self):
         return np.array(self.states[-1].position)
 
+    def wait_for_state_after(self, stamp):
+        """The first received state stamped at or after ``stamp`` (the bridge runs on its own)."""
+        after = seconds(stamp)
+        spin_until(self.executor, lambda: seconds(self.states[-1].header.stamp) >= after)
+        return next(state for state in self.states if seconds(state.header.stamp) >= after)
+
     def wait_until_at(self, goal, tolerance=1e-3):
         spin_until(
             self.executor,
@@ -207,9 +217,9 @@ def test_executes_a_trajectory_with_its_joints_in_any_order(harness_factory):
     # not fail, it is clamped).
     assert np.all(report['saturated_steps'] == 0)
     assert np.all(report['peak_effort'][1:4] > 0.5)
-    spin_until(harness.executor, lambda: len(harness.states) > 0)
-    np.testing.assert_allclose(harness.positions(), TAUGHT.positions[-1], atol=FINAL_GOAL)
-    assert np.any(np.abs(harness.states[-1].effort) > 0.1)
+    final = harness.wait_for_state_after(status_stamp(harness, status))
+    np.testing.assert_allclose(final.position, TAUGHT.positions[-1], atol=FINAL_GOAL)
+    assert np.any(np.abs(final.effort) > 0.1)
 
 
 def test_preemption_by_a_continuous_trajectory(harness_factory):
@@ -401,7 +411,8 @@ def stamped(msg, seconds_):
 
 
 def test_a_future_stamp_starts_the_trajectory_at_its_stamp(harness_factory):
-    harness = harness_factory(overrides={'publish_clock': True})
+    # Paced (4 simulated s per s), so the 2 s lead is not over before the message arrives.
+    harness = harness_factory(overrides={'publish_clock': True, 'real_time_factor': 4.0})
     spin_until(harness.executor, lambda: seconds(harness.states[-1].header.stamp) >= 0.5)
     start = seconds(harness.states[-1].header.stamp) + 2.0
     goal = YOUBOT.candle_positions + [0.3, 0, 0, 0, 0]
@@ -432,6 +443,9 @@ def status_stamp(harness, status):
 def test_stale_and_far_stamps_are_rejected_and_the_node_keeps_serving(harness_factory):
     harness = harness_factory(overrides={'publish_clock': True})
     spin_until(harness.executor, lambda: seconds(harness.states[-1].header.stamp) >= 3.0)
+    # Real time from here on: the simulated now moves little while a message travels.
+    harness.node.set_parameters([Parameter('real_time_factor', value=1.0)])
+    harness.wait_for_state_after(time_msg(harness.node.sim.time + 0.02))
     now = seconds(harness.states[-1].header.stamp)
     move = rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)
     over = harness.send(stamped(trajectory_msg(*move), 1.0))
@@ -501,11 +515,18 @@ def test_an_unexpected_error_is_reported_and_the_node_keeps_serving(harness_fact
 
 
 def test_commanded_trajectory_is_the_command_in_the_stamp_time_base(harness_factory):
-    harness = harness_factory(overrides={'publish_clock': True})
+    # Paced: the accepted timeline reaches the client before the next one replaces it (keep last
+    # 1 at the bridge: only the newest matters).
+    harness = harness_factory(overrides={'publish_clock': True, 'real_time_factor': 2.0})
     # Subscribed after the start: transient local delivers the start-up hold all the same.
     timelines = []
+    every_timeline = QoSProfile(
+        depth=10,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
     harness.client.create_subscription(
-        JointTrajectory, 'commanded_trajectory', timelines.append, COMMANDED_TRAJECTORY_QOS
+        JointTrajectory, 'commanded_trajectory', timelines.append, every_timeline
     )
     spin_until(harness.executor, lambda: timelines)
     (hold,) = timelines
@@ -556,7 +577,9 @@ def test_tool_position_is_the_kinematics_of_the_joint_states(harness_factory):
         overrides={'initial_positions': HOME.tolist(), 'publish_clock': True}
     )
     harness.send(default_plan_msg())
-    spin_until(harness.executor, lambda: len(harness.tools) > 300)
+    (report,) = harness.wait_for_reports(1)
+    ended = seconds(status_stamp(harness, report))
+    spin_until(harness.executor, lambda: seconds(harness.tools[-1].header.stamp) >= ended)
     tools = {seconds(t.header.stamp): [t.point.x, t.point.y, t.point.z] for t in harness.tools}
     pairs = [
         (s.position, tools[seconds(s.header.stamp)])
@@ -670,7 +693,8 @@ def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
     assert report['completed'] and np.all(report['rms_error'] <= RMS_GOAL)
     assert np.all(report['final_error'] <= FINAL_GOAL)
     assert report['duration'] == pytest.approx(TAUGHT.times[-1], abs=0.02)
-    np.testing.assert_allclose(harness.positions(), TAUGHT.positions[-1], atol=FINAL_GOAL)
+    final = harness.wait_for_state_after(status_stamp(harness, status))
+    np.testing.assert_allclose(final.position, TAUGHT.positions[-1], atol=FINAL_GOAL)
     assert np.all(np.abs(report['peak_effort'][1:4]) > 0.5)
 
 

@@ -1,16 +1,22 @@
 """The simulation bridge node: ``planned_trajectory`` in, the simulated youBot's state out.
 
 A thin adapter around :class:`fivebfive_sim_bridge.sim.YoubotSim`: message -> numpy
-(:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages. A steady-clock timer advances
-the simulation one state period per tick and publishes the state after each.
+(:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages. The node owns a simulation
+thread that steps the simulator one state period at a time and publishes after each (rclpy
+publishers may be used from any thread); subscriptions and parameter changes, in whatever
+executor the node is spun, hand their work over under one lock. The pace comes from a steady
+clock (:class:`~fivebfive_sim_bridge.pacing.Pacer`), never from an executor, so the bridge runs the
+same in a ``SingleThreadedExecutor``, a ``MultiThreadedExecutor`` of any size or its own executor
+thread; a zero-period timer would not (rclpy's ``MultiThreadedExecutor`` re-queues a due but
+unstarted timer task thousands of times a second while holding the GIL).
 """
 
-import time
+import threading
 import traceback
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
-from fivebfive_planner.conversions import seconds
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from fivebfive_planner.conversions import diagnostic_array, seconds
 from fivebfive_planner.node_main import spin_node
 from fivebfive_planner.parameters import NodeParameters
 from fivebfive_planner.qos import (
@@ -21,7 +27,7 @@ from fivebfive_planner.qos import (
     STATE_QOS,
 )
 from geometry_msgs.msg import PointStamped
-from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -30,17 +36,25 @@ from trajectory_msgs.msg import JointTrajectory
 
 from .bridge_settings import BRIDGE_PARAMETERS, settings_from_parameters
 from .conversions import (
+    StateEncoder,
     accepted_diagnostics,
-    clock_msg,
     command_timeline_cdr,
-    joint_state_msg,
-    point_stamped_msg,
     rejected_diagnostics,
     report_diagnostics,
-    time_msg,
+    stamp_msg,
     trajectory_from_msg,
 )
+from .pacing import Pacer
 from .sim import YoubotSim
+
+# How long a stopping bridge waits for its readers to acknowledge the abort report (s).
+SHUTDOWN_DELIVERY_TIMEOUT = 2.0
+# In fast mode, states published between waits for every reliable reader to acknowledge them: at
+# most this many are ever unacknowledged, well inside the writer's history (STATE_QOS depth), so a
+# reader that keeps the states (KEEP_ALL or that depth) loses none, however slow it is.
+STATES_PER_ACKNOWLEDGEMENT = 200
+# Longest wait for those acknowledgements (s) before stepping on (a reader that stopped reading).
+ACKNOWLEDGEMENT_TIMEOUT = 1.0
 
 
 def _make_sim(settings):
@@ -78,7 +92,8 @@ def _apply_rules(sim, settings):
 class SimBridgeNode(Node):
     """Executes ``planned_trajectory`` on the simulated youBot arm and publishes its state.
 
-    Topics (relative names, so namespaces and remapping apply, except the global ones):
+    Topics (relative names, so namespaces and remapping apply, except the global ones; QoS in
+    :mod:`fivebfive_planner.qos`):
 
     * ``planned_trajectory`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10): joints by
       name in any order; velocities and accelerations optional; at most ``max_points`` points up to
@@ -86,14 +101,16 @@ class SimBridgeNode(Node):
       bridge's own stamps (docs/bridge.md): zero starts on receipt; a future stamp
       waits, at most ``max_duration`` ahead, while the running trajectory carries on until then; a
       stamp more than one state period past, or a trajectory already over, is rejected.
-    * ``joint_states`` (pub, sensor_msgs/JointState, reliable, depth 10): position, velocity,
-      applied effort, ``state_rate`` times per simulated second, also while idle.
+    * ``joint_states`` (pub, sensor_msgs/JointState, reliable, keep last 1000): position,
+      velocity, applied effort, ``state_rate`` times per simulated second, also while idle.
     * ``tool_position`` (pub, geometry_msgs/PointStamped, same QoS and rate): tool in ``frame_id``.
+    * ``commanded_trajectory`` (pub, trajectory_msgs/JointTrajectory, reliable, transient local,
+      keep last 1): the command from ``header.stamp`` on, whenever it changes (docs/bridge.md).
     * ``/clock`` (pub, rosgraph_msgs/Clock, reliable, depth 1) when ``publish_clock``.
     * ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray, reliable, depth 10):
-      ``<node>: trajectory`` on acceptance (OK) or rejection (ERROR, with the reason);
-      ``<node>: execution`` when a trajectory ends (OK) or is preempted (WARN), with the execution
-      report.
+      ``<node>: start`` once, where the arm starts; ``<node>: trajectory`` on acceptance (OK) or
+      rejection (ERROR, with the reason); ``<node>: execution`` when a trajectory ends (OK), is
+      preempted (WARN) or aborted because the node stops (ERROR), with the execution report.
 
     Parameters
     ----------
@@ -110,6 +127,7 @@ class SimBridgeNode(Node):
 
     def __init__(self, node_name='fivebfive_sim_bridge', **kwargs):
         super().__init__(node_name, **kwargs)
+        self._lock = threading.Lock()  # the simulator and the order of what is published
         try:
             self._declared_parameters = NodeParameters(
                 self, BRIDGE_PARAMETERS, settings_from_parameters, self._on_settings_changed
@@ -120,6 +138,7 @@ class SimBridgeNode(Node):
             raise
         settings = self.settings
         self._status_prefix = self.get_name()
+        self._encoder = StateEncoder(self._sim.joint_names, settings.frame_id)
         self._joint_state_publisher = self.create_publisher(JointState, 'joint_states', STATE_QOS)
         self._tool_publisher = self.create_publisher(PointStamped, 'tool_position', STATE_QOS)
         self._diagnostics_publisher = self.create_publisher(
@@ -137,13 +156,18 @@ class SimBridgeNode(Node):
         self.create_subscription(
             JointTrajectory, 'planned_trajectory', self._on_trajectory, COMMAND_QOS
         )
-        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._timer = None
-        self._wall_start = None
-        self._sim_start = 0.0
-        self._start_timer()
-        self._publish_state()
-        self._publish_timeline()
+        self._pacer = Pacer()
+        self._stopping = threading.Event()
+        self._stopped = False  # the abort was published
+        self._unacknowledged_states = 0
+        with self._lock:
+            self._publish_state()
+            self._publish_timeline()
+            self._announce_start()
+        self._thread = threading.Thread(
+            target=self._simulate, name=f'{self.get_name()} simulation', daemon=True
+        )
+        self._thread.start()
         self.get_logger().info(
             f"ready: {self._sim.urdf_path}, step {settings.time_step} s, real-time factor "
             f"{settings.real_time_factor}, {self.resolve_topic_name('planned_trajectory')} -> "
@@ -151,9 +175,8 @@ class SimBridgeNode(Node):
         )
 
     def _on_settings_changed(self, previous, settings):
-        _apply_rules(self._sim, settings)
-        if settings.real_time_factor != previous.real_time_factor:
-            self._start_timer()
+        with self._lock:
+            _apply_rules(self._sim, settings)
 
     @property
     def settings(self):
@@ -162,63 +185,70 @@ class SimBridgeNode(Node):
 
     @property
     def sim(self):
-        """YoubotSim: the simulated arm (for in-process inspection)."""
+        """YoubotSim: the simulated arm (for in-process inspection; step it only when stopped)."""
         return self._sim
 
     @property
     def achieved_real_time_factor(self):
-        """float: simulated seconds per wall second since the timer (re)started.
-
-        nan before a tick.
-        """
-        if self._wall_start is None:
-            return float('nan')
-        elapsed = time.perf_counter() - self._wall_start
-        return (self._sim.time - self._sim_start) / elapsed if elapsed > 0 else float('nan')
+        """float: simulated seconds per wall second since the pace was (re)set; nan before."""
+        return self._pacer.achieved_factor(self._sim.time)
 
     # -- stepping --------------------------------------------------------------------------------
-    def _start_timer(self):
-        if self._timer is not None:
-            self.destroy_timer(self._timer)
-        settings = self.settings
-        state_period = settings.steps_per_state * settings.time_step
-        # Fast mode: a zero period fires on every executor turn, still serving subscriptions
-        # between.
-        period = (
-            0.0 if settings.real_time_factor == 0 else state_period / settings.real_time_factor
-        )
-        self._wall_start = None
-        self._timer = self.create_timer(period, self._on_tick, clock=self._steady)
-
-    def _on_tick(self):
-        if self._wall_start is None:
-            self._wall_start, self._sim_start = time.perf_counter(), self._sim.time
-        # One state period per tick, also in fast mode: rclpy takes one message per subscription
-        # per executor turn, so a burst of states would overrun an in-process subscriber's queue.
-        self._sim.step(self.settings.steps_per_state)
+    def _simulate(self):
+        """The simulation thread: step, publish, keep the pace, until the node stops."""
         try:
-            self._publish_state()
-            self._publish_reports()
-            self._publish_timeline()
-        except Exception:
-            # SIGINT shuts the context down from the signal handler, possibly in the middle of a
-            # tick (likely in fast mode); publishing then fails, and the executor stops right
-            # after.
-            if self.context.ok():
-                raise
+            pace = None
+            while not self._stopping.is_set():
+                settings = self.settings
+                if settings.real_time_factor != pace:
+                    pace = settings.real_time_factor
+                    self._pacer.restart(self._sim.time, pace)
+                with self._lock:
+                    self._sim.step(settings.steps_per_state)
+                    self._publish_state()
+                    self._publish_reports()
+                    self._publish_timeline()
+                if pace == 0:
+                    self._keep_readers_up()
+                else:
+                    self._stopping.wait(self._pacer.delay(self._sim.time))
+        except Exception as error:  # noqa: BLE001 - said on the log and /diagnostics
+            if self._stopping.is_set() or not self.context.ok():
+                return  # torn down under the thread: nothing to report to
+            self.get_logger().error(f"simulation stopped:\n{traceback.format_exc()}")
+            self._publish_status(
+                'simulation',
+                DiagnosticStatus.ERROR,
+                f"simulation stopped: {type(error).__name__}: {error}",
+                {},
+            )
+
+    def _keep_readers_up(self):
+        """Fast mode: let every reliable ``joint_states`` reader acknowledge what it was sent.
+
+        Without it a slow reader (or one in this process, sharing the GIL) falls ever further
+        behind and loses states once the writer's history wraps.
+        """
+        self._unacknowledged_states += 1
+        if self._unacknowledged_states >= STATES_PER_ACKNOWLEDGEMENT:
+            self._unacknowledged_states = 0
+            self._joint_state_publisher.wait_for_all_acked(
+                Duration(seconds=ACKNOWLEDGEMENT_TIMEOUT)
+            )
 
     def _stamp(self):
+        """``(sec, nanosec)`` of now in the bridge's stamp base: simulated time or the clock."""
         if self.settings.publish_clock:
-            return time_msg(self._sim.time)
-        return self.get_clock().now().to_msg()
+            return divmod(round(self._sim.time * 1e9), 1_000_000_000)
+        return self.get_clock().now().seconds_nanoseconds()
 
     def _start_time(self, stamp, duration):
         """Simulated time (s) at which a trajectory stamped ``stamp``, ``duration`` s long, starts.
 
         ``stamp`` is in the base of the bridge's own stamps: simulated time with ``publish_clock``,
-        else the node's clock, whose seconds are ``real_time_factor`` simulated ones (the timer's
-        pace). Zero means now; a stamp within one state period in the past starts now too, since
-        the trajectory cannot start between two ticks.
+        else the node's clock, whose seconds are ``real_time_factor`` simulated ones (the pace of
+        the simulation thread). Zero means now; a stamp within one state period in the past starts
+        now too, since the trajectory cannot start between two states.
 
         Raises
         ------
@@ -265,14 +295,19 @@ class SimBridgeNode(Node):
             )
         return sim_now + max(lead, 0.0)
 
+    # -- publishing (all under the lock, so the order of the messages is the order of events) ----
     def _publish_state(self):
         stamp = self._stamp()
         if self._clock_publisher is not None:
-            self._clock_publisher.publish(clock_msg(stamp))
-        states = self._sim.joint_states()
-        self._joint_state_publisher.publish(joint_state_msg(stamp, self._sim.joint_names, *states))
+            self._clock_publisher.publish(self._encoder.clock(stamp))
+        positions, velocities, efforts = self._sim.joint_states()
+        self._joint_state_publisher.publish(
+            self._encoder.joint_state(
+                stamp, positions.tolist(), velocities.tolist(), efforts.tolist()
+            )
+        )
         self._tool_publisher.publish(
-            point_stamped_msg(stamp, self.settings.frame_id, self._sim.tool_position())
+            self._encoder.tool_position(stamp, self._sim.tool_position().tolist())
         )
 
     def _publish_timeline(self):
@@ -287,62 +322,121 @@ class SimBridgeNode(Node):
         )
         self._published_timeline = version
 
-    def _publish_reports(self):
+    def _publish_reports(self, reason=''):
         for report in self._sim.take_reports():
             self._diagnostics_publisher.publish(
-                report_diagnostics(self._stamp(), f"{self._status_prefix}: execution", report)
+                report_diagnostics(
+                    stamp_msg(self._stamp()), f"{self._status_prefix}: execution", report, reason
+                )
             )
-            state = 'completed' if report.completed else 'preempted'
-            self.get_logger().info(
-                f"trajectory {state} after {report.duration:.3f} s, RMS error "
+            log = self.get_logger().info if report.completed else self.get_logger().warning
+            log(
+                f"trajectory {report.outcome} after {report.duration:.3f} s, RMS error "
                 f"{np.array2string(report.rms_error, precision=6)} rad"
+                + (f" ({reason})" if reason else '')
             )
+
+    def _publish_status(self, task, level, message, values):
+        self._diagnostics_publisher.publish(
+            diagnostic_array(
+                stamp_msg(self._stamp()), f"{self._status_prefix}: {task}", level, message, values
+            )
+        )
+
+    def _announce_start(self):
+        """Say where the arm starts (a restarted bridge starts afresh), on the log and a status."""
+        positions = self._sim.commanded_state().positions
+        where = np.array2string(positions, precision=4, separator=', ')
+        message = (
+            f"started at rest at {where} rad (initial_positions), simulated time "
+            f"{self._sim.time:.3f} s, holding it"
+        )
+        self.get_logger().info(message)
+        values = {
+            f'position.{name}': repr(float(q)) for name, q in zip(self._sim.joint_names, positions)
+        }
+        self._publish_status('start', DiagnosticStatus.OK, message, values)
 
     # -- commands --------------------------------------------------------------------------------
     def _on_trajectory(self, msg):
-        name = f"{self._status_prefix}: trajectory"
         settings = self.settings
         try:
             samples = trajectory_from_msg(
                 msg, self._sim.joint_names, settings.max_points, settings.max_duration
             )
-            start_time = self._start_time(msg.header.stamp, float(samples.times[-1]))
-            self._sim.follow(*samples, start_time=start_time)
+            with self._lock:
+                start_time = self._start_time(msg.header.stamp, float(samples.times[-1]))
+                self._sim.follow(*samples, start_time=start_time)
+                self._accepted(samples, start_time)
         except ValueError as error:
-            self._diagnostics_publisher.publish(
-                rejected_diagnostics(self._stamp(), name, str(error))
-            )
+            self._rejected(str(error))
             self.get_logger().warning(f"rejected planned_trajectory: {error}")
-            return
         except Exception as error:  # noqa: BLE001 - a bug must not take the node down with it
             # follow() changes nothing before it accepts, so the running trajectory carries on.
             self.get_logger().error(
                 f"internal error on planned_trajectory:\n{traceback.format_exc()}"
             )
-            reason = f"internal error: {type(error).__name__}: {error}"
-            self._diagnostics_publisher.publish(rejected_diagnostics(self._stamp(), name, reason))
-            return
+            self._rejected(f"internal error: {type(error).__name__}: {error}")
+
+    def _accepted(self, samples, start_time):
+        """Under the lock: report what the acceptance replaced, the new timeline, the OK."""
         self._publish_reports()
         self._publish_timeline()
-        duration = float(samples.times[-1])
+        points, duration = len(samples.times), float(samples.times[-1])
         self._diagnostics_publisher.publish(
-            accepted_diagnostics(self._stamp(), name, len(samples.times), duration)
+            accepted_diagnostics(
+                stamp_msg(self._stamp()), f"{self._status_prefix}: trajectory", points, duration
+            )
         )
         self.get_logger().info(
-            f"executing {len(samples.times)} points over {duration:.3f} s from simulated "
-            f"time {start_time:.3f} s"
+            f"executing {points} points over {duration:.3f} s from simulated time "
+            f"{start_time:.3f} s"
         )
 
+    def _rejected(self, reason):
+        with self._lock:
+            self._diagnostics_publisher.publish(
+                rejected_diagnostics(
+                    stamp_msg(self._stamp()), f"{self._status_prefix}: trajectory", reason
+                )
+            )
+
+    # -- stopping --------------------------------------------------------------------------------
+    def stop_simulation(self, reason='the bridge is stopping'):
+        """Stop the simulation thread; abort what runs or waits and make sure the report arrives.
+
+        The aborted execution reports (ERROR, outcome ``aborted``, with the figures so far) and
+        the hold that follows on ``commanded_trajectory`` are published, then the node waits up to
+        ``SHUTDOWN_DELIVERY_TIMEOUT`` s for every reliable reader to acknowledge them. Idempotent;
+        :meth:`destroy_node` calls it.
+        """
+        self._stopping.set()
+        if self._thread.is_alive() and self._thread is not threading.current_thread():
+            self._thread.join()
+        if self._stopped or not self.context.ok():
+            return
+        self._stopped = True
+        with self._lock:
+            self._sim.abort()
+            self._publish_reports(reason)
+            self._publish_timeline()
+        for publisher in (self._diagnostics_publisher, self._timeline_publisher):
+            publisher.wait_for_all_acked(Duration(seconds=SHUTDOWN_DELIVERY_TIMEOUT))
+
     def destroy_node(self):
-        """Release the physics server with the node."""
-        self._sim.close()
+        """Stop the simulation (aborting a running trajectory), then release the physics server."""
+        self.stop_simulation()
+        self._stopped = True
+        with self._lock:
+            self._sim.close()
         return super().destroy_node()
 
 
 def main(args=None):
     """Entry point of the ``bridge_node`` console script.
 
-    ``ros2 run fivebfive_sim_bridge bridge_node`` runs it.
+    ``ros2 run fivebfive_sim_bridge bridge_node`` runs it; SIGINT or SIGTERM aborts a running
+    trajectory with a delivered report, then the node exits 0.
     """
     return spin_node(SimBridgeNode, 'fivebfive_sim_bridge', args)
 

@@ -97,7 +97,8 @@ def knot_samples(trajectory, start, stop=np.inf):
         )
     if start < trajectory.start_time:
         raise ValueError(
-            f"start = {start!r} s is before the trajectory's start_time {trajectory.start_time!r} s"
+            f"start = {start!r} s is before the trajectory's start_time "
+            f"{trajectory.start_time!r} s"
         )
     end = min(stop, trajectory.end_time)
     if end - start <= MIN_KNOT_GAP:
