@@ -58,8 +58,9 @@ DIAGNOSTICS = TopicSpec(
     DiagnosticArray,
     PUBLISH,
     DIAGNOSTICS_QOS,
-    "'<node's full name>: trajectory' on acceptance (OK) or rejection (ERROR, the reason); "
-    "'<node's full name>: execution' when a trajectory ends (OK) or is preempted (WARN), with "
+    "'<node's full name>: start' once, where the arm starts; '<node's full name>: trajectory' on "
+    "acceptance (OK) or rejection (ERROR, the reason); '<node's full name>: execution' when a "
+    "trajectory ends (OK), is preempted (WARN) or aborted because the node stops (ERROR), with "
     "the execution report.",
 )
 
