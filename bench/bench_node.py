@@ -1,6 +1,7 @@
-"""The planner node's publish path: waypoint callback entry to ``publish()`` return, 10 001 points.
+"""The planner node's benchmarks: the publish path, bursts of requests, replanning at full speed.
 
-A 10 s youBot plan sampled at 1 kHz, published three ways in the same run:
+:func:`run` — the publish path, receipt of a request to ``publish()`` return, for a 10 s youBot
+plan sampled at 1 kHz (10 001 points), three ways in the same run:
 
 * ``cdr`` — the node's default: samples encoded to CDR bytes with numpy
   (``fivebfive_planner.cdr``);
@@ -9,10 +10,21 @@ A 10 s youBot plan sampled at 1 kHz, published three ways in the same run:
 * ``naive`` — the straightforward construction: one ``JointTrajectoryPoint`` per sample, fields
   assigned from numpy rows, ``Duration`` from float seconds.
 
-Each figure is the node's own measurement (``PlannerNode.last_publish_latency``) of a real callback
-(validation, planning, sampling, conversion, ``publish()``) with a raw subscriber in the same
-process; the conversion and ``publish()`` alone are timed separately. Goal: cdr <= 25 ms and >= 4x
-faster than naive.
+Each figure is the node's own measurement (``PlannerNode.last_publish_latency``) of a real request
+(validation, planning, sampling, the follower's acceptance check, conversion, ``publish()``) with
+a raw subscriber in the same process; the acceptance check, the conversion and ``publish()``
+alone are timed separately. Goal: cdr <= 25 ms and >= 4x faster than naive.
+
+:func:`run_burst` — 200 back-to-back 10-waypoint requests (``sample_period`` 0.01 and 0.001):
+requests sent, statuses received (planned, superseded, rejected), plans received, and the time
+from the first publish to the last status and the last plan; against the same requests answered
+one at a time (each awaited before the next: the median single request, times 200).
+
+:func:`run_replan` — a real-time bridge, the planner and a client in one process: a request sent
+while joint 1 moves at >= 1.45 rad/s (limit 1.57) takes the arm over. Figures: the takeover delay
+(request sent -> the plan's stamp), the largest velocity change between two joint_states around
+the switch as a fraction of what ``max_acceleration`` allows in a state period, and the same
+figure during the first motion away from the switch (the baseline).
 """
 
 import time
@@ -20,26 +32,37 @@ import time
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.conversions import (
     to_joint_trajectory_cdr,
     to_joint_trajectory_msg,
+    to_waypoints_msg,
     waypoints_from_msg,
 )
-from fivebfive_planner.core import plan_5b5
+from fivebfive_planner.core import State, plan_5b5
+from fivebfive_planner.core.acceptance import accepted_command
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.planner_client import PlannerClient
 from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.qos import COMMAND_QOS
+from fivebfive_planner.qos import COMMAND_QOS, STATE_CLIENT_QOS, STATUS_QOS
 from fivebfive_planner.spinning import spin_until
+from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 GOAL_MS = 25.0
 GOAL_SPEEDUP = 4.0
 REPEATS = {'full': 30, 'quick': 2}
+BURSTS = {'full': 200, 'quick': 20}
+SINGLE_REQUESTS = {'full': 20, 'quick': 2}
+REPLANS = {'full': 5, 'quick': 1}
 SAMPLE_PERIOD = 0.001
+BURST_SAMPLE_PERIODS = (0.01, 0.001)
+MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
+NAMES = list(YOUBOT.joint_names)
 # Six waypoints over 10 s, gentle enough for the youBot's limits that the plan keeps its times.
 WAYPOINT_TIMES = (0.0, 2.0, 4.0, 6.0, 8.0, 10.0)
 WAYPOINT_OFFSETS = (
@@ -55,6 +78,14 @@ WAYPOINT_OFFSETS = (
     )
     * 0.2
 )
+# The replanning motion: joint 1 sweeps 2.6 rad from the candle pose (velocity-limited in the
+# middle), then is sent back while at full speed.
+CANDLE = YOUBOT.candle_positions
+FAR = CANDLE + np.array([2.6, 0.3, 0.4, -0.3, 0.5])
+BACK = CANDLE + np.array([0.4, -0.2, 0.2, 0.2, -0.4])
+FULL_SPEED = 1.45  # rad/s of joint 1 at which the new request is sent
+STATE_PERIOD = 0.01  # s of simulated time between the bridge's joint_states
+DEADLINE = 60.0
 
 
 def naive_msg(stamp, frame_id, joint_names, samples):
@@ -78,30 +109,46 @@ class NaivePlannerNode(PlannerNode):
     """The planner node with the naive message construction in place of its payload step."""
 
     @staticmethod
-    def _trajectory_payload(request, samples, settings):
-        return naive_msg(request.stamp, request.frame_id, settings.joint_names, samples)
+    def _trajectory_payload(planned, request, settings):
+        return naive_msg(planned.stamp, request.frame_id, settings.joint_names, planned.samples)
 
 
 def waypoints():
-    middle = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
-    msg = JointTrajectory(joint_names=list(YOUBOT.joint_names))
+    msg = JointTrajectory(joint_names=NAMES)
     for t, offset in zip(WAYPOINT_TIMES, WAYPOINT_OFFSETS):
         msg.points.append(
             JointTrajectoryPoint(
-                positions=(middle + offset).tolist(), time_from_start=Duration(sec=int(t))
+                positions=(MIDDLE + offset).tolist(), time_from_start=Duration(sec=int(t))
             )
         )
     return msg
+
+
+def ten_waypoints(k):
+    """The k-th request of a burst: 10 waypoints 1.5 s apart, a different motion each time."""
+    rng = np.random.default_rng(k)
+    return to_waypoints_msg(
+        NAMES, 1.5 * np.arange(10), MIDDLE + rng.uniform(-0.3, 0.3, (10, len(NAMES)))
+    )
 
 
 def _median_ms(values):
     return float(np.median(values) * 1e3)
 
 
+def _values(status):
+    return {pair.key: pair.value for pair in status.values}
+
+
+def _quiet(*nodes):
+    for node in nodes:
+        node.get_logger().set_level(rclpy.logging.LoggingSeverity.WARN)
+
+
 class _Bench:
     """Three planner nodes and a probe, on one executor.
 
-    One node per path, each in its own namespace.
+    One node per path, each in its own namespace, each with its client (plans kept raw).
     """
 
     def __init__(self, context):
@@ -117,58 +164,52 @@ class _Bench:
                 context=context, namespace='naive', parameter_overrides=overrides
             ),
         }
-        for node in self.nodes.values():
-            node.get_logger().set_level(rclpy.logging.LoggingSeverity.WARN)
+        _quiet(*self.nodes.values())
         self.probe = rclpy.create_node('bench_probe', context=context)
-        self.received = {mode: [] for mode in (*self.nodes, 'direct')}
-        self.publishers = {}
-        for mode in self.nodes:
-            self.probe.create_subscription(
-                JointTrajectory,
+        self.clients = {
+            mode: PlannerClient(
+                self.probe,
+                node.get_fully_qualified_name(),
+                f'/{mode}/waypoints',
                 f'/{mode}/planned_trajectory',
-                self.received[mode].append,
-                COMMAND_QOS,
-                raw=True,
+                raw_plans=True,
             )
-            self.publishers[mode] = self.probe.create_publisher(
-                JointTrajectory, f'/{mode}/waypoints', COMMAND_QOS
-            )
+            for mode, node in self.nodes.items()
+        }
+        self.direct_received = []
         self.probe.create_subscription(
             JointTrajectory,
             '/direct/planned_trajectory',
-            self.received['direct'].append,
+            self.direct_received.append,
             COMMAND_QOS,
             raw=True,
         )
         self.direct = self.probe.create_publisher(
             JointTrajectory, '/direct/planned_trajectory', COMMAND_QOS
         )
-        self.diagnostics = []
-        self.probe.create_subscription(
-            DiagnosticArray, '/diagnostics', self.diagnostics.append, COMMAND_QOS
-        )
         self.executor = SingleThreadedExecutor(context=context)
         for node in (*self.nodes.values(), self.probe):
             self.executor.add_node(node)
         self._spin_until(
             lambda: (
-                all(p.get_subscription_count() for p in self.publishers.values())
+                all(
+                    c.alive() and c.publisher.get_subscription_count()
+                    for c in self.clients.values()
+                )
                 and self.direct.get_subscription_count()
-                and self.probe.count_publishers('/naive/planned_trajectory')
             )
         )
 
     def _spin_until(self, predicate, timeout=30.0):
         spin_until(self.executor, predicate, timeout, what="the benchmark's reply")
 
-    def callback(self, mode, msg):
-        """One request through DDS: (entry-to-publish s, planning ms from the diagnostics)."""
-        seen, reports = len(self.received[mode]), len(self.diagnostics)
-        self.publishers[mode].publish(msg)
-        self._spin_until(
-            lambda: len(self.received[mode]) > seen and len(self.diagnostics) > reports
-        )
-        values = {pair.key: pair.value for pair in self.diagnostics[-1].status[0].values}
+    def request(self, mode, msg):
+        """One request through DDS: (receipt-to-publish s, planning ms from the status, points)."""
+        client = self.clients[mode]
+        seen = len(client.plans)
+        number = client.send(msg)
+        self._spin_until(lambda: client.answered(number) and len(client.plans) > seen)
+        values = _values(client.status(number))
         return (
             self.nodes[mode].last_publish_latency,
             float(values['planning_time_ms']),
@@ -177,13 +218,13 @@ class _Bench:
 
     def build_and_publish(self, convert, samples):
         """Seconds to build the payload, and to publish it on a probe publisher."""
-        seen = len(self.received['direct'])
+        seen = len(self.direct_received)
         start = time.perf_counter()
         payload = convert((0, 0), '', YOUBOT.joint_names, samples)
         built = time.perf_counter()
         self.direct.publish(payload)
         published = time.perf_counter()
-        self._spin_until(lambda: len(self.received['direct']) > seen)
+        self._spin_until(lambda: len(self.direct_received) > seen)
         return built - start, published - built
 
     def close(self):
@@ -192,8 +233,18 @@ class _Bench:
             node.destroy_node()
 
 
+def _in_context(measure):
+    """``measure(context)`` with an initialised context of its own, shut down afterwards."""
+    context = Context()
+    rclpy.init(context=context)
+    try:
+        return measure(context)
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 def run(quick):
-    """Measure and print the table; return the figures (ms) for ``results.json``.
+    """Measure and print the publish-path table; return the figures (ms) for ``results.json``.
 
     Parameters
     ----------
@@ -205,44 +256,51 @@ def run(quick):
     dict
     """
     repeats = REPEATS['quick' if quick else 'full']
-    context = Context()
-    rclpy.init(context=context)
-    bench = _Bench(context)
-    msg = waypoints()
     results = {'repeats': repeats}
-    try:
-        for mode in bench.nodes:
-            runs = [bench.callback(mode, msg) for _ in range(repeats + 1)][
-                1:
-            ]  # the first warms up
-            results[f'callback_{mode}_ms'] = _median_ms([latency for latency, _, _ in runs])
-            results[f'plan_and_sample_{mode}_ms'] = float(
-                np.median([planning for _, planning, _ in runs])
-            )
-            results['points'] = runs[-1][2]
-        settings = bench.nodes['cdr'].settings
-        request = waypoints_from_msg(
-            msg,
-            settings.joint_names,
-            settings.position_lower,
-            settings.position_upper,
-            settings.max_waypoints,
-        )
-        samples = plan_5b5(request.times, request.positions, limits=settings.limits).sample(
-            SAMPLE_PERIOD
-        )
-        for mode, convert in (
-            ('cdr', to_joint_trajectory_cdr),
-            ('message', to_joint_trajectory_msg),
-            ('naive', naive_msg),
-        ):
-            runs = [bench.build_and_publish(convert, samples) for _ in range(repeats)]
-            results[f'build_{mode}_ms'] = _median_ms([build for build, _ in runs])
-            results[f'publish_{mode}_ms'] = _median_ms([publish for _, publish in runs])
-    finally:
-        bench.close()
-        rclpy.try_shutdown(context=context)
 
+    def measure(context):
+        bench = _Bench(context)
+        msg = waypoints()
+        try:
+            for mode in bench.nodes:
+                # The first request warms up.
+                runs = [bench.request(mode, msg) for _ in range(repeats + 1)][1:]
+                results[f'callback_{mode}_ms'] = _median_ms([latency for latency, _, _ in runs])
+                results[f'plan_and_sample_{mode}_ms'] = float(
+                    np.median([planning for _, planning, _ in runs])
+                )
+                results['points'] = runs[-1][2]
+            settings = bench.nodes['cdr'].settings
+            request = waypoints_from_msg(
+                msg,
+                settings.joint_names,
+                settings.position_lower,
+                settings.position_upper,
+                settings.max_waypoints,
+            )
+            samples = plan_5b5(request.times, request.positions, limits=settings.limits).sample(
+                SAMPLE_PERIOD
+            )
+            zeros = np.zeros_like(samples.positions[0])
+            start_state = State(samples.positions[0], zeros, zeros)
+            checks = []
+            for _ in range(repeats):
+                begin = time.perf_counter()
+                accepted_command(samples, start_state, settings.acceptance_rules)
+                checks.append(time.perf_counter() - begin)
+            results['acceptance_check_ms'] = _median_ms(checks)
+            for mode, convert in (
+                ('cdr', to_joint_trajectory_cdr),
+                ('message', to_joint_trajectory_msg),
+                ('naive', naive_msg),
+            ):
+                runs = [bench.build_and_publish(convert, samples) for _ in range(repeats)]
+                results[f'build_{mode}_ms'] = _median_ms([build for build, _ in runs])
+                results[f'publish_{mode}_ms'] = _median_ms([publish for _, publish in runs])
+        finally:
+            bench.close()
+
+    _in_context(measure)
     results['speedup_vs_naive'] = results['callback_naive_ms'] / results['callback_cdr_ms']
     results['goal_met'] = bool(
         results['callback_cdr_ms'] <= GOAL_MS and results['speedup_vs_naive'] >= GOAL_SPEEDUP
@@ -257,7 +315,7 @@ def _print_table(results):
         f"median of {results['repeats']} runs (ms)"
     )
     print(
-        f"   {'path':<10}{'callback->publish':>19}{'of it: plan+sample':>20}"
+        f"   {'path':<10}{'receipt->publish':>19}{'of it: plan+sample':>20}"
         f"{'build':>9}{'publish()':>11}"
     )
     for mode in ('cdr', 'message', 'naive'):
@@ -266,6 +324,10 @@ def _print_table(results):
             f"{results[f'plan_and_sample_{mode}_ms']:>20.2f}{results[f'build_{mode}_ms']:>9.2f}"
             f"{results[f'publish_{mode}_ms']:>11.2f}"
         )
+    print(
+        f"   of plan+sample, the follower's acceptance check (core.acceptance.accepted_command "
+        f"on the samples): {results['acceptance_check_ms']:.2f} ms"
+    )
     verdict = 'met' if results['goal_met'] else 'NOT met'
     print(
         f"   cdr is {results['speedup_vs_naive']:.1f}x faster than naive; "
@@ -273,5 +335,211 @@ def _print_table(results):
     )
 
 
+def _burst(context, sample_period, count, singles):
+    """One burst and the one-at-a-time baseline against a fresh planner."""
+    planner = PlannerNode(
+        context=context, parameter_overrides=[Parameter('sample_period', value=sample_period)]
+    )
+    _quiet(planner)
+    node = rclpy.create_node('burst_client', context=context)
+    client = PlannerClient(node, planner.get_fully_qualified_name(), raw_plans=True)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(planner)
+    executor.add_node(node)
+    try:
+        spin_until(
+            executor,
+            lambda: client.alive() and client.publisher.get_subscription_count(),
+            DEADLINE,
+            what='the planner',
+        )
+        single = []
+        for k in range(singles):
+            start = time.perf_counter()
+            client.send(ten_waypoints(k))
+            spin_until(
+                executor,
+                lambda: client.answered() and len(client.plans) == client.sent,
+                DEADLINE,
+                what='an answer',
+            )
+            single.append(time.perf_counter() - start)
+        first, plans_before = client.sent + 1, len(client.plans)
+        start = time.perf_counter()
+        for k in range(count):
+            client.send(ten_waypoints(singles + k))
+        last_status = last_plan = None
+        deadline = time.monotonic() + DEADLINE
+        while last_status is None or last_plan is None:
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"benchmark: the burst was not answered in {DEADLINE} s")
+            executor.spin_once(timeout_sec=0.01)
+            statuses = [client.status(n) for n in range(first, client.sent + 1)]
+            if last_status is None and all(statuses):
+                last_status = time.perf_counter() - start
+            planned = sum(s is not None and s.level == DiagnosticStatus.OK for s in statuses)
+            if last_status is not None and len(client.plans) - plans_before >= planned:
+                last_plan = time.perf_counter() - start
+        levels = [client.status(n).level for n in range(first, client.sent + 1)]
+        return {
+            'sent': count,
+            'statuses': len(levels),
+            'planned': levels.count(DiagnosticStatus.OK),
+            'superseded': levels.count(DiagnosticStatus.WARN),
+            'rejected': levels.count(DiagnosticStatus.ERROR),
+            'plans_received': len(client.plans) - plans_before,
+            'extra_statuses': len(client.extra_statuses),
+            'to_last_status_s': last_status,
+            'to_last_plan_s': last_plan,
+            'one_at_a_time_s': float(np.median(single)) * count,
+        }
+    finally:
+        executor.shutdown()
+        planner.destroy_node()
+        node.destroy_node()
+
+
+def run_burst(quick):
+    """Bursts of requests at both sample periods: print the table, return the figures."""
+    count = BURSTS['quick' if quick else 'full']
+    singles = SINGLE_REQUESTS['quick' if quick else 'full']
+    results = {
+        f'{period:g}': _in_context(lambda context, p=period: _burst(context, p, count, singles))
+        for period in BURST_SAMPLE_PERIODS
+    }
+    print(
+        f"   {count} back-to-back 10-waypoint requests (one planner, one client, one "
+        "SingleThreadedExecutor)"
+    )
+    print(
+        f"   {'sample_period':<15}{'sent':>6}{'statuses':>10}{'planned':>9}{'superseded':>12}"
+        f"{'rejected':>10}{'plans':>7}{'last status':>13}{'last plan':>11}{'one by one':>12}"
+    )
+    for period, row in results.items():
+        print(
+            f"   {period + ' s':<15}{row['sent']:>6}{row['statuses']:>10}{row['planned']:>9}"
+            f"{row['superseded']:>12}{row['rejected']:>10}{row['plans_received']:>7}"
+            f"{row['to_last_status_s']:>12.3f}s{row['to_last_plan_s']:>10.3f}s"
+            f"{row['one_at_a_time_s']:>11.2f}s"
+        )
+    return results
+
+
+class _Cell:
+    """A real-time bridge, a planner and a client, on one executor (how tests run them)."""
+
+    def __init__(self, context):
+        self.bridge = SimBridgeNode(context=context)
+        self.planner = PlannerNode(context=context)
+        _quiet(self.bridge, self.planner)
+        self.node = rclpy.create_node('replan_client', context=context)
+        self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
+        self.states, self.reports = [], []
+        self.node.create_subscription(
+            JointState, 'joint_states', self.states.append, STATE_CLIENT_QOS
+        )
+        self.node.create_subscription(
+            DiagnosticArray, '/diagnostics', self._on_diagnostics, STATUS_QOS
+        )
+        self.executor = SingleThreadedExecutor(context=context)
+        for node in (self.bridge, self.planner, self.node):
+            self.executor.add_node(node)
+        self.spin_until(
+            lambda: (
+                self.client.alive()
+                and self.client.publisher.get_subscription_count()
+                and self.planner._timeline is not None
+            )
+        )
+
+    def _on_diagnostics(self, msg):
+        self.reports.extend(s for s in msg.status if s.name.endswith(': execution'))
+
+    def spin_until(self, predicate):
+        spin_until(self.executor, predicate, DEADLINE, what='the replanning run', step=0.005)
+
+    def request(self, msg):
+        number = self.client.send(msg)
+        sent = self.planner.get_clock().now().nanoseconds
+        self.spin_until(lambda: self.client.answered(number))
+        return self.client.status(number), sent
+
+    def close(self):
+        self.executor.shutdown()
+        for node in (self.node, self.planner, self.bridge):
+            node.destroy_node()
+
+
+def _largest_steps(states, window):
+    """Largest velocity and position change between states in ``window``, as limit fractions."""
+    positions = np.array([s.position for s in states])[window]
+    velocities = np.array([s.velocity for s in states])[window]
+    velocity = np.abs(np.diff(velocities, axis=0)) / (YOUBOT.max_acceleration * STATE_PERIOD)
+    position = np.abs(np.diff(positions, axis=0)) / (YOUBOT.max_velocity * STATE_PERIOD)
+    return float(velocity.max()), float(position.max())
+
+
+def _replan_once(context):
+    cell = _Cell(context)
+    try:
+        first, _ = cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
+        if first.level != DiagnosticStatus.OK:
+            raise RuntimeError(f"benchmark: the first motion was refused: {first.message}")
+        cell.spin_until(lambda: cell.states and cell.states[-1].velocity[0] >= FULL_SPEED)
+        switch = len(cell.states)
+        speed = float(cell.states[-1].velocity[0])
+        second, sent = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
+        if second.level != DiagnosticStatus.OK:
+            raise RuntimeError(f"benchmark: the takeover was refused: {second.message}")
+        cell.spin_until(lambda: len(cell.reports) >= 2)
+        outcomes = [s.level for s in cell.reports[:2]]
+        sec, _, nanosec = _values(second)['stamp'].partition('.')
+        takeover = int(sec) * 1_000_000_000 + int(nanosec)
+        velocities = np.array([s.velocity[0] for s in cell.states])
+        turning = switch + int(np.argmax(velocities[switch:] < FULL_SPEED - 0.05))
+        at_switch = _largest_steps(cell.states, slice(max(turning - 50, 0), turning + 50))
+        before = _largest_steps(cell.states, slice(1, max(switch - 30, 2)))
+        return {
+            'speed_at_request': speed,
+            'takeover_delay_s': (takeover - sent) / 1e9,
+            'velocity_step_at_switch': at_switch[0],
+            'position_step_at_switch': at_switch[1],
+            'velocity_step_before': before[0],
+            'executed': outcomes == [DiagnosticStatus.WARN, DiagnosticStatus.OK],
+        }
+    finally:
+        cell.close()
+
+
+def run_replan(quick):
+    """Replanning at full speed, a few runs: print the table, return the figures."""
+    runs = [_in_context(_replan_once) for _ in range(REPLANS['quick' if quick else 'full'])]
+    results = {
+        'runs': runs,
+        **{
+            key: float(np.median([run[key] for run in runs]))
+            for key in runs[0]
+            if key != 'executed'
+        },
+        'worst_velocity_step_at_switch': max(run['velocity_step_at_switch'] for run in runs),
+        'all_executed': all(run['executed'] for run in runs),
+    }
+    print(
+        f"   a request while joint 1 moves at >= {FULL_SPEED} rad/s (limit 1.571), real-time "
+        f"bridge in process; median of {len(runs)} runs"
+    )
+    print(
+        f"   takeover delay (request sent -> plan's stamp) {results['takeover_delay_s']:.3f} s; "
+        f"largest velocity change per state at the switch {results['velocity_step_at_switch']:.2f}"
+        f" (worst {results['worst_velocity_step_at_switch']:.2f}) of max_acceleration x "
+        f"{STATE_PERIOD} s, during the first motion {results['velocity_step_before']:.2f}; "
+        f"largest position step {results['position_step_at_switch']:.2f} of max_velocity x "
+        f"{STATE_PERIOD} s; preempted then completed in every run: {results['all_executed']}"
+    )
+    return results
+
+
 if __name__ == '__main__':
     run(quick=False)
+    run_burst(quick=False)
+    run_replan(quick=False)

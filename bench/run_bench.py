@@ -1,8 +1,9 @@
 """``make bench``: print the benchmark tables, write every figure to bench_output/results.json.
 
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with
-the number of waypoints (``core_bench``); then the planner node's benchmark (``bench_node.py``) and
-the simulation bridge node's real-time factor in fast mode (with the simulator's alone beside it).
+the number of waypoints (``core_bench``); then the planner node's benchmarks (``bench_node.py``:
+publish path, bursts of requests, replanning at full speed) and the simulation bridge node's
+real-time factor in fast mode (with the simulator's alone beside it).
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
 it), its figures mean nothing.
 
@@ -134,12 +135,23 @@ def _git(*args):
 
 
 def planner_node_benchmark(quick):
-    """The planner node's callback-to-publish benchmark.
+    """The planner node's receipt-to-publish benchmark.
 
     Runs ``bench_node.run``, which prints its own table.
     """
     print("\n4. Planner node")
     return bench_node.run(quick=quick)
+
+
+def planner_operation_benchmarks(quick):
+    """The planner under bursts of requests, and replanning while the arm moves at full speed.
+
+    Runs ``bench_node.run_burst`` and ``bench_node.run_replan``, which print their own tables.
+    """
+    print("\n4b. Planner node: bursts of requests")
+    burst = bench_node.run_burst(quick=quick)
+    print("\n4c. Planner node and bridge: replanning at full speed")
+    return burst, bench_node.run_replan(quick=quick)
 
 
 def _real_time_factor(measure, size):
@@ -227,6 +239,7 @@ def main(argv=None):
         results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
 
     results['planner_node'] = planner_node_benchmark(args.quick)
+    results['planner_burst'], results['planner_replan'] = planner_operation_benchmarks(args.quick)
     results['sim_bridge'] = sim_bridge_benchmark(args.quick)
 
     results['finished'] = utc_now()

@@ -39,6 +39,8 @@ class PlannerClient:
         Topic names (relative ones resolve in ``node``'s namespace).
     clock : callable
         Seconds for the liveness rule; default ``time.monotonic``.
+    raw_plans : bool
+        Keep the plans as serialized bytes (no deserialization: fast for long plans).
     """
 
     def __init__(
@@ -48,10 +50,11 @@ class PlannerClient:
         waypoints='waypoints',
         planned_trajectory='planned_trajectory',
         clock=time.monotonic,
+        raw_plans=False,
     ):
         self.planner = planner
         self.statuses = {}  # publication number -> the DiagnosticStatus answering it
-        self.plans = []  # JointTrajectory messages as received
+        self.plans = []  # JointTrajectory messages (or their bytes) as received
         self.readiness = None  # the newest readiness DiagnosticStatus
         self.extra_statuses = []  # a second status for a request: must stay empty
         self.sent = 0
