@@ -79,12 +79,13 @@ def test_without_any_state_the_first_waypoint_is_held_until_its_time():
 
 def test_a_moving_arm_is_taken_over_in_its_commanded_state_at_the_takeover_time():
     arm = ArmState(timeline=moving_timeline())
-    planned = plan_request(request(), settings(), arm, NOW, LEAD)
-    takeover = NOW + round(LEAD * NANOSECONDS)
+    planned = plan_request(request(), settings(), arm, NOW + 1234, LEAD)
+    # The first whole millisecond of the follower's timeline from now + lead on.
+    takeover = NOW + round(LEAD * NANOSECONDS) + 1_000_000
     assert planned.start_time == takeover
     assert planned.stamp == divmod(takeover, NANOSECONDS)
     assert planned.start == 'commanded_trajectory (moving)'
-    commanded = arm.timeline.trajectory.state(1.0 + LEAD)
+    commanded = arm.timeline.trajectory.state(1.0 + LEAD + 0.001)
     assert np.min(np.abs(commanded.velocities)) > 0.5  # every joint really moving
     start = planned.trajectory.state(0.0)
     for got, want in zip(start, commanded):
@@ -95,6 +96,7 @@ def test_a_moving_arm_is_taken_over_in_its_commanded_state_at_the_takeover_time(
     )
     # The follower takes it with no blend: its command is the plan from its own state.
     command = accepted_command(planned.samples, commanded, settings().acceptance_rules)
+    assert command.breakpoints[1] == planned.samples.times[1]  # no blend knot
     np.testing.assert_allclose(command.state(0.0).velocities, commanded.velocities, atol=1e-9)
 
 

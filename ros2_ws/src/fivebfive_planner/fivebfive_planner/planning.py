@@ -25,6 +25,10 @@ LIMIT_TOLERANCE = 1e-6
 POSITION_TOLERANCE = 1e-9  # rad; samples within this of a range end count as inside
 LIMIT_KINDS = ('velocity', 'acceleration', 'jerk')
 NANOSECONDS = 1_000_000_000
+# A takeover of a moving arm starts a whole number of these after the follower's timeline stamp:
+# the bridge's control step (1 ms by default), on which its timeline starts and to which it rounds a
+# trajectory's start; off the grid the start would miss the planned state by up to half a step.
+TAKEOVER_GRID = 1_000_000  # ns
 
 
 @dataclass(frozen=True)
@@ -243,13 +247,15 @@ def _start_time(stamp, from_current, arm, now, lead):
 
     A non-zero stamp sooner than ``now + lead`` cannot be met: the plan starts then instead. A
     zero stamp starts on receipt, unless the plan starts from an arm that is moving: the state it
-    starts from must be the one at a known time.
+    starts from must be the one at a known time, the first :data:`TAKEOVER_GRID` step of the
+    follower's timeline from ``now + lead`` on.
     """
     earliest = now + round(lead * NANOSECONDS)
     if stamp:
         return max(stamp, earliest)
     if from_current and arm.timeline is not None and _moves_after(arm.timeline, now):
-        return earliest
+        origin = arm.timeline.stamp[0] * NANOSECONDS + arm.timeline.stamp[1]
+        return origin + -(-(earliest - origin) // TAKEOVER_GRID) * TAKEOVER_GRID
     return None
 
 
