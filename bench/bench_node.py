@@ -21,10 +21,12 @@ from the first publish to the last status and the last plan; against the same re
 one at a time (each awaited before the next: the median single request, times 200).
 
 :func:`run_replan` — a real-time bridge, the planner and a client in one process: a request sent
-while joint 1 moves at >= 1.45 rad/s (limit 1.57) takes the arm over. Figures: the takeover delay
-(request sent -> the plan's stamp), the largest velocity change between two joint_states around
-the switch as a fraction of what ``max_acceleration`` allows in a state period, and the same
-figure during the first motion away from the switch (the baseline).
+while joint 1 moves at >= 1.45 rad/s (limit 1.57) takes the arm over. Figures: how many takeovers
+the bridge accepted, the takeover delay (request sent -> the plan's stamp), the largest velocity
+change between two joint_states around the switch as a fraction of what ``max_acceleration`` allows
+in a state period, and the same figure during the first motion away from the switch (the
+baseline); with simulated-time stamps (``publish_clock``, ``use_sim_time``) and with node-clock
+stamps.
 """
 
 import time
@@ -426,15 +428,24 @@ def run_burst(quick):
 
 
 class _Cell:
-    """A real-time bridge, a planner and a client, on one executor (how tests run them)."""
+    """A real-time bridge, a planner and a client, on one executor (how tests run them).
 
-    def __init__(self, context):
-        self.bridge = SimBridgeNode(context=context)
-        self.planner = PlannerNode(context=context)
+    ``time_base`` 'sim': the bridge publishes /clock, the planner uses it (stamps are simulated
+    time); 'clock': both stamp with the node clock.
+    """
+
+    def __init__(self, context, time_base):
+        sim_time = time_base == 'sim'
+        self.bridge = SimBridgeNode(
+            context=context, parameter_overrides=[Parameter('publish_clock', value=sim_time)]
+        )
+        self.planner = PlannerNode(
+            context=context, parameter_overrides=[Parameter('use_sim_time', value=sim_time)]
+        )
         _quiet(self.bridge, self.planner)
         self.node = rclpy.create_node('replan_client', context=context)
         self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
-        self.states, self.reports = [], []
+        self.states, self.reports, self.refusals = [], [], []
         self.node.create_subscription(
             JointState, 'joint_states', self.states.append, STATE_CLIENT_QOS
         )
@@ -454,6 +465,11 @@ class _Cell:
 
     def _on_diagnostics(self, msg):
         self.reports.extend(s for s in msg.status if s.name.endswith(': execution'))
+        self.refusals.extend(
+            s.message
+            for s in msg.status
+            if s.name.endswith(': trajectory') and s.level != DiagnosticStatus.OK
+        )
 
     def spin_until(self, predicate):
         spin_until(self.executor, predicate, DEADLINE, what='the replanning run', step=0.005)
@@ -479,8 +495,9 @@ def _largest_steps(states, window):
     return float(velocity.max()), float(position.max())
 
 
-def _replan_once(context):
-    cell = _Cell(context)
+def _replan_once(context, time_base):
+    """One takeover at full speed: its figures, or ``accepted`` False and the bridge's reason."""
+    cell = _Cell(context, time_base)
     try:
         first, _ = cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
         if first.level != DiagnosticStatus.OK:
@@ -490,9 +507,10 @@ def _replan_once(context):
         speed = float(cell.states[-1].velocity[0])
         second, sent = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
         if second.level != DiagnosticStatus.OK:
-            raise RuntimeError(f"benchmark: the takeover was refused: {second.message}")
-        cell.spin_until(lambda: len(cell.reports) >= 2)
-        outcomes = [s.level for s in cell.reports[:2]]
+            raise RuntimeError(f"benchmark: the planner refused the takeover: {second.message}")
+        cell.spin_until(lambda: len(cell.reports) >= 2 or cell.refusals)
+        if cell.refusals:
+            return {'accepted': False, 'reason': cell.refusals[0]}
         sec, _, nanosec = _values(second)['stamp'].partition('.')
         takeover = int(sec) * 1_000_000_000 + int(nanosec)
         velocities = np.array([s.velocity[0] for s in cell.states])
@@ -500,42 +518,67 @@ def _replan_once(context):
         at_switch = _largest_steps(cell.states, slice(max(turning - 50, 0), turning + 50))
         before = _largest_steps(cell.states, slice(1, max(switch - 30, 2)))
         return {
+            'accepted': [s.level for s in cell.reports[:2]]
+            == [DiagnosticStatus.WARN, DiagnosticStatus.OK],
             'speed_at_request': speed,
             'takeover_delay_s': (takeover - sent) / 1e9,
             'velocity_step_at_switch': at_switch[0],
             'position_step_at_switch': at_switch[1],
             'velocity_step_before': before[0],
-            'executed': outcomes == [DiagnosticStatus.WARN, DiagnosticStatus.OK],
         }
     finally:
         cell.close()
 
 
+def _replan_summary(runs):
+    accepted = [run for run in runs if run['accepted']]
+    summary = {'runs': runs, 'accepted': len(accepted), 'count': len(runs)}
+    if accepted:
+        for key in (
+            'speed_at_request',
+            'takeover_delay_s',
+            'velocity_step_at_switch',
+            'position_step_at_switch',
+            'velocity_step_before',
+        ):
+            summary[key] = float(np.median([run[key] for run in accepted]))
+        summary['worst_velocity_step_at_switch'] = max(
+            run['velocity_step_at_switch'] for run in accepted
+        )
+    return summary
+
+
 def run_replan(quick):
-    """Replanning at full speed, a few runs: print the table, return the figures."""
-    runs = [_in_context(_replan_once) for _ in range(REPLANS['quick' if quick else 'full'])]
+    """Replanning at full speed, a few runs per time base: print the table, return the figures."""
+    count = REPLANS['quick' if quick else 'full']
     results = {
-        'runs': runs,
-        **{
-            key: float(np.median([run[key] for run in runs]))
-            for key in runs[0]
-            if key != 'executed'
-        },
-        'worst_velocity_step_at_switch': max(run['velocity_step_at_switch'] for run in runs),
-        'all_executed': all(run['executed'] for run in runs),
+        base: _replan_summary(
+            [_in_context(lambda context, b=base: _replan_once(context, b)) for _ in range(count)]
+        )
+        for base in ('sim', 'clock')
     }
     print(
         f"   a request while joint 1 moves at >= {FULL_SPEED} rad/s (limit 1.571), real-time "
-        f"bridge in process; median of {len(runs)} runs"
+        f"bridge in process, {count} runs per time base; velocity change per state as a fraction "
+        f"of max_acceleration x {STATE_PERIOD} s, position step of max_velocity x {STATE_PERIOD} s"
     )
     print(
-        f"   takeover delay (request sent -> plan's stamp) {results['takeover_delay_s']:.3f} s; "
-        f"largest velocity change per state at the switch {results['velocity_step_at_switch']:.2f}"
-        f" (worst {results['worst_velocity_step_at_switch']:.2f}) of max_acceleration x "
-        f"{STATE_PERIOD} s, during the first motion {results['velocity_step_before']:.2f}; "
-        f"largest position step {results['position_step_at_switch']:.2f} of max_velocity x "
-        f"{STATE_PERIOD} s; preempted then completed in every run: {results['all_executed']}"
+        f"   {'stamps':<24}{'taken over':>11}{'delay':>8}{'dv at switch':>14}{'worst':>7}"
+        f"{'dv before':>11}{'dq at switch':>14}"
     )
+    labels = {'sim': 'simulated (/clock)', 'clock': 'node clock'}
+    for base, row in results.items():
+        line = f"   {labels[base]:<24}{row['accepted']:>6} of {row['count']:<2}"
+        if row['accepted']:
+            line += (
+                f"{row['takeover_delay_s']:>7.3f}s{row['velocity_step_at_switch']:>14.2f}"
+                f"{row['worst_velocity_step_at_switch']:>7.2f}{row['velocity_step_before']:>11.2f}"
+                f"{row['position_step_at_switch']:>14.2f}"
+            )
+        print(line)
+        for run in row['runs']:
+            if not run['accepted']:
+                print(f"      refused by the bridge: {run.get('reason', 'no execution report')}")
     return results
 
 

@@ -138,8 +138,8 @@ def test_node_and_bridge_benchmarks_report_figures(quick_results):
         assert burst['statuses'] == burst['sent'] and burst['extra_statuses'] == 0, period
         assert burst['planned'] + burst['superseded'] + burst['rejected'] == burst['sent']
         assert burst['plans_received'] == burst['planned'] >= 1
-    replan = results['planner_replan']
-    assert replan['all_executed'] and replan['takeover_delay_s'] > 0
+    replan = results['planner_replan']['sim']
+    assert replan['accepted'] == replan['count'] and replan['takeover_delay_s'] > 0
     assert results['sim_bridge']['real_time_factor']['median'] > 0
     assert results['sim_bridge']['simulator_only']['real_time_factor']['median'] > 0
 

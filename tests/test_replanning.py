@@ -4,8 +4,10 @@ A request whose first waypoint is at t > 0 while a plan executes must start from
 bridge commands when the new plan takes over, and the bridge must take it over with no jump:
 measured in ``joint_states`` around the switch (every state one state period of simulated time
 apart): no position jump, and a velocity change per state within what ``max_acceleration``
-allows. The bridge runs in real time (``real_time_factor`` 1, stamps on the node clock, as on a
-robot).
+allows. The bridge runs in real time (``real_time_factor`` 1) with ``publish_clock``, and the
+planner on ``use_sim_time``: the stamps are simulated time, so "the commanded state at the takeover
+time" means the same instant to both. (On the node clock the in-process simulation's pacing lag
+between two stamps shifts that instant by tens of ms under load: docs/planner.md.)
 """
 
 import numpy as np
@@ -21,6 +23,7 @@ from fivebfive_planner.spinning import spin_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 NAMES = list(YOUBOT.joint_names)
@@ -41,8 +44,10 @@ class Cell:
 
     def __init__(self, context, executor_kind):
         self.context = context
-        self.bridge = SimBridgeNode(context=context)
-        self.planner = PlannerNode(context=context)
+        self.bridge = SimBridgeNode(
+            context=context, parameter_overrides=[Parameter('publish_clock', value=True)]
+        )
+        self.planner = self._new_planner()
         self.node = rclpy.create_node('client', context=context)
         self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
         self.states, self.reports, self.acceptances = [], [], []
@@ -66,6 +71,11 @@ class Cell:
                 and self.planner._timeline is not None
             ),
             what='planner, bridge and timeline',
+        )
+
+    def _new_planner(self):
+        return PlannerNode(
+            context=self.context, parameter_overrides=[Parameter('use_sim_time', value=True)]
         )
 
     def _on_diagnostics(self, msg):
@@ -95,7 +105,7 @@ class Cell:
         """Destroy the planner and start a new one: it knows nothing but what DDS gives it."""
         self.executor.remove_node(self.planner)
         self.planner.destroy_node()
-        self.planner = PlannerNode(context=self.context)
+        self.planner = self._new_planner()
         self.executor.add_node(self.planner)
         self.spin_until(
             lambda: (
