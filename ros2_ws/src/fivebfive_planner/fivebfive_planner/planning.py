@@ -26,8 +26,8 @@ POSITION_TOLERANCE = 1e-9  # rad; samples within this of a range end count as in
 LIMIT_KINDS = ('velocity', 'acceleration', 'jerk')
 NANOSECONDS = 1_000_000_000
 # A takeover of a moving arm starts a whole number of these after the follower's timeline stamp:
-# the bridge's control step (1 ms by default), on which its timeline starts and to which it rounds a
-# trajectory's start; off the grid the start would miss the planned state by up to half a step.
+# the bridge's control step (1 ms by default), on which its timeline starts and to which it rounds
+# a trajectory's start; off the grid the start would miss the planned state by up to half a step.
 TAKEOVER_GRID = 1_000_000  # ns
 
 
