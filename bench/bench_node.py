@@ -143,6 +143,7 @@ def _values(status):
 
 
 def _quiet(*nodes):
+    """Warnings only from ``nodes`` (logger levels are per name and process: use namespaces)."""
     for node in nodes:
         node.get_logger().set_level(rclpy.logging.LoggingSeverity.WARN)
 
@@ -340,10 +341,12 @@ def _print_table(results):
 def _burst(context, sample_period, count, singles):
     """One burst and the one-at-a-time baseline against a fresh planner."""
     planner = PlannerNode(
-        context=context, parameter_overrides=[Parameter('sample_period', value=sample_period)]
+        context=context,
+        namespace='burst',
+        parameter_overrides=[Parameter('sample_period', value=sample_period)],
     )
     _quiet(planner)
-    node = rclpy.create_node('burst_client', context=context)
+    node = rclpy.create_node('burst_client', context=context, namespace='burst')
     client = PlannerClient(node, planner.get_fully_qualified_name(), raw_plans=True)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(planner)
@@ -437,13 +440,17 @@ class _Cell:
     def __init__(self, context, time_base):
         sim_time = time_base == 'sim'
         self.bridge = SimBridgeNode(
-            context=context, parameter_overrides=[Parameter('publish_clock', value=sim_time)]
+            context=context,
+            namespace='replan',
+            parameter_overrides=[Parameter('publish_clock', value=sim_time)],
         )
         self.planner = PlannerNode(
-            context=context, parameter_overrides=[Parameter('use_sim_time', value=sim_time)]
+            context=context,
+            namespace='replan',
+            parameter_overrides=[Parameter('use_sim_time', value=sim_time)],
         )
         _quiet(self.bridge, self.planner)
-        self.node = rclpy.create_node('replan_client', context=context)
+        self.node = rclpy.create_node('replan_client', context=context, namespace='replan')
         self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
         self.states, self.reports, self.refusals = [], [], []
         self.node.create_subscription(

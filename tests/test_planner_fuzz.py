@@ -189,9 +189,11 @@ def moving_follower(node, now):
     return command_timeline_from_msg(msg, NAMES)
 
 
-@pytest.mark.parametrize('arm, count', [('unknown', MESSAGES), ('moving', 300)])
+@pytest.mark.parametrize(
+    'arm, count, examples', [('unknown', MESSAGES, MESSAGES // 3), ('moving', 300, 150)]
+)
 def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
-    ros_context, capfd, arm, count
+    ros_context, capfd, arm, count, examples
 ):
     planner = PlannerNode(
         context=ros_context, parameter_overrides=[Parameter('max_samples', value=MAX_SAMPLES)]
@@ -217,7 +219,7 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
         )
 
         @settings(
-            max_examples=count // 3,
+            max_examples=examples,
             deadline=None,
             derandomize=True,
             suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],

@@ -188,3 +188,24 @@ def test_a_restarted_planner_plans_from_the_bridge_s_current_state(cell):
     cell.spin_until(lambda: len(cell.reports) >= 2, what='both execution reports')
     assert report_from_diagnostics(cell.reports[1])['completed']
     check_smooth(cell.states, switch)
+
+
+def test_every_plan_of_a_burst_is_accepted_by_the_bridge(cell):
+    """A burst of requests from the current state: every OK plan is executed.
+
+    Right after a plan is published the bridge's timeline does not show it yet: the next plan must
+    wait for it, or it would start from a state the arm is no longer commanded to have.
+    """
+    cell = cell()
+    rng = np.random.default_rng(7)
+    for _ in range(30):
+        goal = CANDLE + rng.uniform(-0.3, 0.3, len(NAMES))
+        cell.client.send(to_waypoints_msg(NAMES, [0.5, 1.5], [goal + 0.05, goal]))
+    cell.spin_until(cell.client.answered, what='30 statuses')
+    levels = [status.level for status in cell.client.statuses.values()]
+    planned = levels.count(DiagnosticStatus.OK)
+    assert planned >= 2 and planned + levels.count(DiagnosticStatus.WARN) == 30
+    assert cell.client.status(30).level == DiagnosticStatus.OK
+    cell.executed(planned)  # every plan the planner reported OK, the bridge accepted
+    cell.spin_until(lambda: len(cell.reports) >= planned, what='every execution report')
+    assert report_from_diagnostics(cell.reports[planned - 1])['completed']
