@@ -33,7 +33,7 @@
     max_waypoints: 10000
     # Plans that need more points than this are rejected (bounds one reply's memory). [integer; 2 … 100000000]
     max_samples: 100000
-    # A joint_states message younger than this (s, by receipt on the node's clock) is the arm's current position; 0 never starts from joint_states. [double; 0 … 3600]
+    # When no follower publishes commanded_trajectory: a joint_states message younger than this (s, by receipt on the node's clock) is the arm's current position; 0 never starts from joint_states. [double; 0 … 3600]
     joint_state_timeout: 0.5
     # Least time (s) from a request to the start of its plan when the plan has a header.stamp (it takes over the moving arm then, or the request's stamp was sooner): time to plan and deliver. A plan not ready in time is made again with a longer lead. [double; 0.01 … 60]
     takeover_lead: 0.25

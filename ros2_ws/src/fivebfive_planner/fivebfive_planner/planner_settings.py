@@ -123,8 +123,9 @@ PLANNER_PARAMETERS = (
     ParameterSpec(
         'joint_state_timeout',
         0.5,
-        "A joint_states message younger than this (s, by receipt on the node's clock) is the "
-        "arm's current position; 0 never starts from joint_states.",
+        "When no follower publishes commanded_trajectory: a joint_states message younger than "
+        "this (s, by receipt on the node's clock) is the arm's current position; 0 never starts "
+        "from joint_states.",
         _DOUBLE,
         float_range=(0.0, 3600.0),
     ),
