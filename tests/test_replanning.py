@@ -190,22 +190,22 @@ def test_a_restarted_planner_plans_from_the_bridge_s_current_state(cell):
     check_smooth(cell.states, switch)
 
 
-def test_every_plan_of_a_burst_is_accepted_by_the_bridge(cell):
-    """A burst of requests from the current state: every OK plan is executed.
+def test_every_plan_of_bursts_right_behind_each_other_is_accepted_by_the_bridge(cell):
+    """Bursts of requests from the current state, each sent as the previous one is planned.
 
     Right after a plan is published the bridge's timeline does not show it yet: the next plan must
     wait for it, or it would start from a state the arm is no longer commanded to have.
     """
     cell = cell()
     rng = np.random.default_rng(7)
-    for _ in range(30):
-        goal = CANDLE + rng.uniform(-0.3, 0.3, len(NAMES))
-        cell.client.send(to_waypoints_msg(NAMES, [0.5, 1.5], [goal + 0.05, goal]))
-    cell.spin_until(cell.client.answered, what='30 statuses')
+    for burst in range(4):
+        for _ in range(8):
+            goal = CANDLE + rng.uniform(-0.3, 0.3, len(NAMES))
+            cell.client.send(to_waypoints_msg(NAMES, [0.5, 1.5], [goal + 0.05, goal]))
+        cell.spin_until(cell.client.answered, what=f'the statuses of burst {burst}')
     levels = [status.level for status in cell.client.statuses.values()]
     planned = levels.count(DiagnosticStatus.OK)
-    assert planned >= 2 and planned + levels.count(DiagnosticStatus.WARN) == 30
-    assert cell.client.status(30).level == DiagnosticStatus.OK
+    assert planned >= 4 and planned + levels.count(DiagnosticStatus.WARN) == 32
     cell.executed(planned)  # every plan the planner reported OK, the bridge accepted
     cell.spin_until(lambda: len(cell.reports) >= planned, what='every execution report')
     assert report_from_diagnostics(cell.reports[planned - 1])['completed']

@@ -50,9 +50,16 @@ PLANNING_ATTEMPTS = 3
 # How long the next plan waits for the follower's commanded_trajectory to show the last plan
 # (planning from an older timeline would start from a state the arm will not be in).
 CONFIRMATION_TIMEOUT = 1.0  # s
+# How often the planning thread looks at the node's clock while the last plan waits to start (s).
+START_POLL_PERIOD = 0.005
 # A plan shows in the timeline when the timeline ends where it ends, to this tolerance (rad).
 CONFIRMATION_TOLERANCE = 1e-9
 WORKER_JOIN_TIMEOUT = 10.0  # s
+# Requests that follow one another within BURST_GAP are one burst: the planning thread waits for
+# the gap (at most BURST_WAIT) before it takes the queue, so a burst is answered together (its
+# newest planned) rather than in as many pieces as the executor could take while a plan was made.
+BURST_GAP = 0.002  # s
+BURST_WAIT = 0.05  # s
 
 
 class PlannerNode(Node):
@@ -90,6 +97,7 @@ class PlannerNode(Node):
         self._measured = None  # (State, receipt ns) of the newest joint_states
         # (publication ns, final positions) of the last plan until the follower's timeline shows it
         self._unconfirmed = None
+        self._waiting_start = None  # ns at which the last stamped plan starts at the follower
         self._answers = {'planned': 0, 'superseded': 0, 'rejected': 0}
         self.last_publish_latency = None  # s, from a request's receipt to publish() return
         self._trajectory_publisher = PLANNED_TRAJECTORY.create(self)
@@ -173,24 +181,39 @@ class PlannerNode(Node):
     def _answer_requests(self):
         try:
             while self._queue.wait_for_requests():
-                self._await_confirmation()
+                self._queue.settle(BURST_GAP, BURST_WAIT)
+                self._await_follower()
                 self._answer(self._queue.take_all())
         except Exception:  # noqa: BLE001 - reported, and the readiness status says so
             if self._queue.closed or not self.context.ok():
                 return  # the node is going away: publishing had to fail
             self.get_logger().error(f"the planning thread stopped:\n{traceback.format_exc()}")
 
-    def _await_confirmation(self):
-        """Let the follower's timeline show the last plan before planning from it (bounded)."""
-        if self._unconfirmed is None:
-            return
-        self._queue.wait(lambda: self._unconfirmed is None, CONFIRMATION_TIMEOUT)
+    def _await_follower(self):
+        """Before planning from the follower's timeline: it shows the last plan, which has begun.
+
+        Both waits are bounded. Until the timeline shows the last plan, a plan from it would start
+        from a state the arm will not be in. Until the last plan has begun, it waits at the
+        follower, and a follower replaces a waiting trajectory with a newer one whatever their
+        start times (the bridge does): a takeover of it must wait for it to run.
+        """
         if self._unconfirmed is not None:
-            self._unconfirmed = None
-            self.get_logger().warning(
-                f"commanded_trajectory did not show the last plan within {CONFIRMATION_TIMEOUT} "
-                "s (did the follower refuse it?): planning from its newest timeline"
-            )
+            self._queue.wait(lambda: self._unconfirmed is None, CONFIRMATION_TIMEOUT)
+            if self._unconfirmed is not None:
+                self._unconfirmed = None
+                self.get_logger().warning(
+                    f"commanded_trajectory did not show the last plan within "
+                    f"{CONFIRMATION_TIMEOUT} s (did the follower refuse it?): planning from its "
+                    "newest timeline"
+                )
+        start, self._waiting_start = self._waiting_start, None
+        if start is None:
+            return
+        # The node's clock may be simulated time: look at it, and bound the wait in wall time.
+        deadline = time.monotonic() + (start - self._now()) / NANOSECONDS + CONFIRMATION_TIMEOUT
+        while self._now() < start and time.monotonic() < deadline:
+            if not self._queue.wait(lambda: False, START_POLL_PERIOD):
+                return
 
     def _answer(self, batch):
         """One status for every request of ``batch``: plan the newest valid one."""
@@ -232,6 +255,11 @@ class PlannerNode(Node):
         if self._timeline_subscription.get_publisher_count():
             # Before publishing: the follower's answer may come back before publish() returns.
             self._unconfirmed = (self._now(), planned.samples.positions[-1])
+            # Only this node's own takeovers are waited for (a client's stamp may be far ahead).
+            if planned.start_time is not None and planned.start_time != _nanoseconds(
+                request.stamp
+            ):
+                self._waiting_start = planned.start_time
         self._trajectory_publisher.publish(payload)
         self.last_publish_latency = time.perf_counter() - item.perf
         timings = {
@@ -333,6 +361,10 @@ def _identity(item):
     """
     number = '' if item.publication is None else item.publication
     return {'request': item.sequence, 'publication_sequence_number': number}
+
+
+def _nanoseconds(stamp):
+    return stamp[0] * NANOSECONDS + stamp[1]
 
 
 def _shows(timeline, published, final_positions):

@@ -7,6 +7,7 @@ was busy, answers the older requests as superseded and plans the newest
 """
 
 import threading
+import time
 from dataclasses import dataclass
 from typing import Optional
 
@@ -49,6 +50,7 @@ class RequestQueue:
         self._items = []
         self._count = 0
         self._closed = False
+        self._last_put = float('-inf')  # time.monotonic() of the newest put
 
     @property
     def received(self):
@@ -68,6 +70,7 @@ class RequestQueue:
         """Store a request (fields of :class:`Received`), wake the consumer; return its number."""
         with self._condition:
             self._count += 1
+            self._last_put = time.monotonic()
             self._items.append(Received(self._count, msg, received, perf, publication))
             self._condition.notify_all()
             return self._count
@@ -90,6 +93,21 @@ class RequestQueue:
     def wait_for_requests(self):
         """Block until a request is queued; False when the queue was closed."""
         return self.wait(lambda: bool(self._items))
+
+    def settle(self, quiet, longest):
+        """Block until no request was put for ``quiet`` s, or ``longest`` s have passed.
+
+        A burst still arriving is then taken whole. The consumer sleeps meanwhile, so the producers
+        (executor threads, which need the GIL for every message) run at full speed.
+        """
+        deadline = time.monotonic() + longest
+        with self._condition:
+            while not self._closed:
+                now = time.monotonic()
+                remaining = min(self._last_put + quiet, deadline) - now
+                if remaining <= 0:
+                    return
+                self._condition.wait(remaining)
 
     def take_all(self):
         """Every queued request, oldest first, leaving the queue empty."""
