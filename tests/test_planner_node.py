@@ -364,7 +364,8 @@ def test_too_fast_times_are_slowed_uniformly_with_limit_policy_scale(harness_fac
     values = values_of(status)
     scale = float(values['time_scale'])
     assert scale > 1
-    assert times[-1] == pytest.approx(too_fast()[-1] * scale, rel=1e-6)
+    # The status gives time_scale to 6 significant digits.
+    assert times[-1] == pytest.approx(too_fast()[-1] * scale, rel=1e-5)
     # Slowed by the smallest factor: the tightest limit is reached, none is exceeded.
     fractions = [
         float(values[f'peak_{kind}_fraction']) for kind in ('velocity', 'acceleration', 'jerk')
@@ -561,6 +562,7 @@ def test_message_publish_mode_sends_the_same_trajectory_as_cdr(harness_factory):
     assert from_message == from_cdr
 
 
+@pytest.mark.slow
 def test_planner_node_console_script_plans_over_dds(ros_context):
     """Two processes: the installed ``planner_node`` with --ros-args, and this test's probe."""
     script = Path(sys.executable).with_name('planner_node')
@@ -628,6 +630,7 @@ def test_planner_node_console_script_plans_over_dds(ros_context):
     np.testing.assert_allclose(positions[np.searchsorted(times, TIMES)], WAYPOINTS, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_publish_waypoints_example_gets_a_plan(harness_factory, ros_context):
     harness = harness_factory()
     env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
