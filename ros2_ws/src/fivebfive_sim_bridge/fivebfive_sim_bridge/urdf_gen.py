@@ -17,6 +17,7 @@ transform.
 """
 
 import sys
+from typing import NamedTuple
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
@@ -42,6 +43,16 @@ COM_NOTES = (
     "CoM 130 - 16.83 = 113.17 mm from joint 4 along the wrist axis "
     "(link 5 starts at the 130 mm flange)",
 )
+
+
+class UrdfJoint(NamedTuple):
+    """One joint of the URDF: names and its origin, ``Tz(d) Tx(a) Rx(alpha)`` of a DH step."""
+
+    name: str
+    parent: str
+    child: str
+    translation: np.ndarray  # shape (3,), m
+    rotation_x: float  # rad, the origin's only rotation
 
 
 def _rot_x(angle):
@@ -73,6 +84,59 @@ def link_inertial(i):
     com = translation + rotation @ YOUBOT.link_coms[i]
     inertia = rotation @ np.diag(YOUBOT.link_inertias[i]) @ rotation.T
     return com, inertia
+
+
+def arm_joints():
+    """The URDF's joints in chain order: ``arm_joint_1`` ... ``arm_joint_5``, then ``tool_joint``.
+
+    Each origin is the previous DH step's fixed part (the first is the identity); the revolute
+    joints turn about their child link's z axis.
+
+    Returns
+    -------
+    tuple of UrdfJoint
+    """
+    joints = []
+    parent, translation, rotation_x = BASE_LINK, np.zeros(3), 0.0
+    for i, (joint, link) in enumerate(zip(YOUBOT.joint_names, LINK_NAMES)):
+        joints.append(UrdfJoint(joint, parent, link, translation, rotation_x))
+        parent = link
+        translation, _ = dh_fixed_part(i)
+        rotation_x = float(YOUBOT.dh_alpha[i])
+    joints.append(UrdfJoint(TOOL_JOINT, parent, TOOL_LINK, translation, rotation_x))
+    return tuple(joints)
+
+
+def joint_transforms(positions):
+    """Parent-to-child transforms of the URDF's revolute joints, as ``/tf`` carries them.
+
+    Parameters
+    ----------
+    positions : array_like, shape (m, 5)
+        DH joint angles (rad), in ``arm_joint_1..5`` order.
+
+    Returns
+    -------
+    translations : ndarray, shape (5, 3)
+        Each joint's origin (m): fixed.
+    quaternions : ndarray, shape (m, 5, 4)
+        Each child link's orientation in its parent, ``(x, y, z, w)``.
+
+    Notes
+    -----
+    The origin turns by ``Rx(alpha)``, the joint by ``Rz(q)``; their product as a quaternion is
+    ``(sin(alpha/2) cos(q/2), -sin(alpha/2) sin(q/2), cos(alpha/2) sin(q/2),
+    cos(alpha/2) cos(q/2))``. The fixed ``tool_joint`` is the last of :func:`arm_joints`.
+    """
+    revolute = arm_joints()[:DOF]
+    positions = np.asarray(positions, dtype=float)
+    if positions.ndim != 2 or positions.shape[1] != DOF:
+        raise ValueError(f"positions must have shape (m, {DOF}), got {positions.shape}")
+    half_alpha = np.array([joint.rotation_x for joint in revolute]) / 2
+    sx, cx = np.sin(half_alpha), np.cos(half_alpha)
+    sz, cz = np.sin(positions / 2), np.cos(positions / 2)
+    quaternions = np.stack([sx * cz, -sx * sz, cx * sz, cx * cz], axis=-1)
+    return np.array([joint.translation for joint in revolute]), quaternions
 
 
 def _num(value):
@@ -138,7 +202,7 @@ def _link_shapes(i):
     return _cylinder((0, 0, JOINT_5_FLANGE), (0, 0, d[4]), LINK_RADIUS * 0.8, 'grey')
 
 
-def _joint(name, kind, parent, child, translation, rotation_x, limits=None):
+def _joint(name, parent, child, translation, rotation_x, kind, limits=None):
     text = (
         f'  <joint name="{name}" type="{kind}">\n'
         f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
@@ -183,27 +247,24 @@ def youbot_urdf():
         _shape('<box size="0.16 0.16 0.02"/>', (0.0, 0.0, -0.01), (0.0, 0.0, 0.0), 'black'),
         '  </link>\n',
     ]
-    parent, translation, rotation_x = BASE_LINK, np.zeros(3), 0.0
-    for i, (joint, link) in enumerate(zip(YOUBOT.joint_names, LINK_NAMES)):
+    *revolute, tool = arm_joints()
+    for i, joint in enumerate(revolute):
         limits = (
             YOUBOT.position_lower[i],
             YOUBOT.position_upper[i],
             YOUBOT.max_effort[i],
             YOUBOT.max_velocity[i],
         )
-        parts.append(_joint(joint, 'revolute', parent, link, translation, rotation_x, limits))
+        parts.append(_joint(*joint, kind='revolute', limits=limits))
         com, inertia = link_inertial(i)
         parts += [
-            f'  <link name="{link}">\n    <!-- {COM_NOTES[i]} -->\n',
+            f'  <link name="{joint.child}">\n    <!-- {COM_NOTES[i]} -->\n',
             _inertial(YOUBOT.link_masses[i], com, inertia),
             _link_shapes(i),
             '  </link>\n',
         ]
-        parent = link
-        translation, _ = dh_fixed_part(i)
-        rotation_x = YOUBOT.dh_alpha[i]
     parts += [
-        _joint(TOOL_JOINT, 'fixed', parent, TOOL_LINK, translation, rotation_x),
+        _joint(*tool, kind='fixed'),
         f'  <link name="{TOOL_LINK}">\n'
         '    <!-- DH frame 5; a token mass, PyBullet needs one -->\n',
         _inertial(TOOL_MASS, np.zeros(3), np.eye(3) * TOOL_INERTIA),
