@@ -16,7 +16,7 @@ setup(
         ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
         ('share/' + package_name + '/config', glob('config/*.yaml')),  # make reference
     ],
-    install_requires=['setuptools', 'numpy', 'pybullet'],
+    install_requires=['setuptools', 'numpy', 'pybullet', 'rosbags'],
     zip_safe=True,
     maintainer='fivebfive maintainers',
     maintainer_email='maintainers@fivebfive.invalid',

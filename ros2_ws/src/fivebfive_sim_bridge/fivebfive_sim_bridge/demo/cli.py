@@ -2,10 +2,12 @@
 
 :func:`main` is ``python -m fivebfive_sim_bridge.demo`` and the ``fivebfive_demo`` console script.
 :func:`run` plans every method (:mod:`.methods`), executes the plans on the simulated arm
-(:mod:`.experiment`) unless ``--plan-only``, and writes the report (:mod:`.report`).
+(:mod:`.experiment`) unless ``--plan-only``, and writes the report (:mod:`.report`) and, unless
+``--no-bag``, the run as a rosbag2 in ``OUT/bag`` (:mod:`.bag`).
 """
 
 import argparse
+import shutil
 import signal
 import sys
 import time
@@ -13,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from fivebfive_planner.core import metrics
+from fivebfive_planner.share import share_file
 from fivebfive_planner.waypoints_yaml import (
     TaughtWaypoints,
     WaypointFileError,
@@ -22,6 +25,7 @@ from fivebfive_planner.waypoints_yaml import (
 
 # The package's docstring says what the demo is: its first paragraph describes it in --help.
 from . import __doc__ as DEMO_DOCUMENTATION
+from .bag import BagRecorder, PlannedPath, write_bag
 from .errors import DemoError
 from .experiment import Experiment, measured_execution
 from .methods import BOUND, METHODS, QUICK_METHODS, common_times, timed_plan
@@ -36,6 +40,8 @@ from .report import (
 )
 
 QUICK_WAYPOINTS = 4
+# The URDF the bridge loads (its urdf_path is left at '', the package's): the bag's description.
+BRIDGE_URDF = ('fivebfive_sim_bridge', 'urdf/youbot_arm.urdf')
 
 
 def _method_list(text):
@@ -86,6 +92,11 @@ def parse_arguments(argv):
         '--plan-only',
         action='store_true',
         help="plan and measure with the core only: no ROS processes, no simulation",
+    )
+    parser.add_argument(
+        '--no-bag',
+        action='store_true',
+        help="do not write the run as a rosbag2 (MCAP) in OUT/bag (see docs/demo.md)",
     )
     return parser.parse_args(argv)
 
@@ -188,13 +199,15 @@ def run(args):
 
     recordings = {}
     args.out.mkdir(parents=True, exist_ok=True)
+    recorder = None if args.plan_only or args.no_bag else BagRecorder()
     if not args.plan_only:
-        with Experiment(args.out, positions[0]) as experiment:
+        with Experiment(args.out, positions[0], recorder) as experiment:
             _progress(
                 f"planner and bridge processes up in {experiment.startup_seconds:.1f} s "
                 f"(namespace {experiment.namespace}, logs in {experiment.log_dir})"
             )
             recordings = execute(experiment, methods, trajectories, records, times, positions)
+    bag = _write_bag(args.out / 'bag', recorder, taught, methods, recordings)
     if BOUND.key not in trajectories:
         records.append(
             method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
@@ -202,6 +215,8 @@ def run(args):
         )
 
     document = metrics_document(taught, times, needed, records, simulated=not args.plan_only)
+    if bag is not None:
+        document['bag'] = bag
     _progress("drawing the figures ...")
     labels = {method.key: method.label for method in METHODS.values()}
     files = write_figures(
@@ -217,6 +232,32 @@ def run(args):
         f"{document['wall_time_s']:.1f} s"
     )
     return document
+
+
+def _write_bag(path, recorder, taught, methods, recordings):
+    """Write the recorded run to ``path`` (None without a recorder: a bag of an earlier run goes).
+
+    Returns the bag's summary (:func:`.bag.write_bag`), or None.
+    """
+    if recorder is None:
+        if path.exists():
+            shutil.rmtree(path)
+            _progress(f"removed the bag of an earlier run, {path} (--no-bag)")
+        return None
+    started = time.monotonic()
+    paths = [
+        PlannedPath(method.key, method.label, recordings[method.key].plan_positions)
+        for method in methods
+        if method.key in recordings
+    ]
+    urdf = share_file(*BRIDGE_URDF).read_text(encoding='utf-8')
+    summary = write_bag(path, recorder, urdf, taught, paths)
+    _progress(
+        f"wrote the run as a rosbag2 (MCAP): {path}, {summary['bytes'] / 1e6:.2f} MB, "
+        f"{sum(summary['messages'].values())} messages over {summary['duration_s']:.1f} s of "
+        f"simulated time, in {time.monotonic() - started:.1f} s"
+    )
+    return summary
 
 
 def _exit_on_sigterm(signum, frame):

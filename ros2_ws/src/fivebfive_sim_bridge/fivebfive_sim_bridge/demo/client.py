@@ -4,7 +4,9 @@
 ``joint_states``, ``tool_position`` and the ``/diagnostics`` statuses it is told to watch, waits
 for them (:func:`fivebfive_planner.spinning.spin_until`, checking the child processes are alive)
 and sets parameters through the nodes' parameter services. A :class:`Recording` is what it saw
-during one execution.
+during one execution. Its subscriptions take the serialized bytes (``raw=True``) and deserialize
+them, so that a :class:`~.bag.BagRecorder`, when given, stores every message as it crossed DDS
+(``waypoints`` and ``/clock`` too).
 """
 
 from dataclasses import dataclass
@@ -22,7 +24,9 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -50,9 +54,10 @@ class Client:
     A node in its own context that drives the planner and bridge processes.
     """
 
-    def __init__(self, namespace, children):
+    def __init__(self, namespace, children, recorder=None):
         self._children = children
         self._namespace = namespace
+        self._recorder = recorder
         self._context = Context()
         # The demo's own SIGTERM handler (and Python's SIGINT) must stay in charge of stopping:
         # rclpy's handlers would shut this context down under the running client and swallow the
@@ -70,14 +75,19 @@ class Client:
             JointTrajectory, 'planned_trajectory', COMMAND_QOS
         )
         self.plans, self.states, self.tools, self.statuses = [], [], [], []
-        self.node.create_subscription(
-            JointTrajectory, 'planned_trajectory', self.plans.append, COMMAND_QOS
-        )
-        self.node.create_subscription(JointState, 'joint_states', self._on_state, stream_qos)
-        self.node.create_subscription(PointStamped, 'tool_position', self._on_tool, stream_qos)
-        self.node.create_subscription(
-            DiagnosticArray, '/diagnostics', self._on_diagnostics, COMMAND_QOS
-        )
+        for msg_type, topic, callback, qos in (
+            (JointTrajectory, 'planned_trajectory', self._on_plan, COMMAND_QOS),
+            (JointState, 'joint_states', self._on_state, stream_qos),
+            (PointStamped, 'tool_position', self._on_tool, stream_qos),
+            (DiagnosticArray, '/diagnostics', self._on_diagnostics, COMMAND_QOS),
+        ):
+            self.node.create_subscription(msg_type, topic, callback, qos, raw=True)
+        if recorder is not None:
+            # Only for the bag: what the client itself sent, and simulated time.
+            self.node.create_subscription(
+                JointTrajectory, 'waypoints', self._on_waypoints, COMMAND_QOS, raw=True
+            )
+            self.node.create_subscription(Clock, '/clock', self._on_clock, stream_qos, raw=True)
         self._parameter_clients = {}
         self.status_names = set()
         # The bridge stamps in simulated time: the newest stamp received from it (states, tools,
@@ -86,23 +96,47 @@ class Client:
         self.simulated_time = 0.0
 
     # -- receiving -------------------------------------------------------------------------------
-    def _on_state(self, msg):
+    def _record(self, topic, data):
+        if self._recorder is not None:
+            self._recorder.record(topic, data, self.simulated_time)
+
+    def _on_plan(self, data):
+        self.plans.append(deserialize_message(data, JointTrajectory))
+        self._record('planned_trajectory', data)
+
+    def _on_state(self, data):
+        msg = deserialize_message(data, JointState)
         stamp = seconds(msg.header.stamp)
         self.states.append((stamp, list(msg.name), np.array(msg.position), np.array(msg.effort)))
         self.simulated_time = max(self.simulated_time, stamp)
+        if self._recorder is not None:
+            self._recorder.record_joint_state(data, self.simulated_time, msg)
 
-    def _on_tool(self, msg):
+    def _on_tool(self, data):
+        msg = deserialize_message(data, PointStamped)
         stamp = seconds(msg.header.stamp)
         self.tools.append((stamp, (msg.point.x, msg.point.y, msg.point.z)))
         self.simulated_time = max(self.simulated_time, stamp)
+        self._record('tool_position', data)
 
-    def _on_diagnostics(self, msg):
+    def _on_diagnostics(self, data):
+        msg = deserialize_message(data, DiagnosticArray)
         stamp = seconds(msg.header.stamp)
         for status in msg.status:
             if status.name in self.status_names:
                 self.statuses.append((stamp, status))
                 if status.name in self.simulated_status_names:
                     self.simulated_time = max(self.simulated_time, stamp)
+        self._record('/diagnostics', data)
+
+    def _on_waypoints(self, data):
+        self._record('waypoints', data)
+
+    def _on_clock(self, data):
+        self.simulated_time = max(
+            self.simulated_time, seconds(deserialize_message(data, Clock).clock)
+        )
+        self._record('/clock', data)
 
     def wait_for(self, predicate, timeout, what):
         """Spin until ``predicate()`` is true.

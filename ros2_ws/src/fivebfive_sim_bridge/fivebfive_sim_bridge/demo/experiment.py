@@ -139,7 +139,7 @@ class Experiment:
         Wall time from starting the processes until a plan reached the bridge (once entered).
     """
 
-    def __init__(self, out_dir, first_positions):
+    def __init__(self, out_dir, first_positions, recorder=None):
         # DDS stays on this machine for the client and every child (scripts/with-loopback sets it
         # too).
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -149,6 +149,7 @@ class Experiment:
         self._children = ChildProcesses(self.log_dir)
         self._first = np.asarray(first_positions, dtype=float)
         self._client = None
+        self._recorder = recorder
         self.joint_names = YOUBOT.joint_names
         self._planner_status = f"{self.namespace}/{PLANNER_NODE}: trajectory planning"
         # Both nodes name their statuses by their full names: this run's namespace keeps another
@@ -200,7 +201,7 @@ class Experiment:
                 node_name=self._bridge_node,
             ),
         )
-        self._client = Client(self.namespace, self._children)
+        self._client = Client(self.namespace, self._children, self._recorder)
         client = self._client
         client.status_names.update(
             (self._planner_status, self._bridge_trajectory, self._bridge_execution)
