@@ -43,6 +43,10 @@ reference: setup
 bench: setup
 	$(LOOPBACK) $(PY) bench/run_bench.py
 
+# The demo with and without its rosbag2, alternating: wall times, their ratio, the bag's size.
+bench-bag: setup
+	$(LOOPBACK) $(PY) bench/bench_demo_bag.py
+
 # Build docker/Dockerfile with podman (installed when missing) and run the planner, the bridge and a
 # checking client in three containers, loopback and shared memory only (docker/test.sh).
 container-test: setup

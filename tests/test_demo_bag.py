@@ -5,6 +5,7 @@ message by the schema stored in the file, so the stored types must match the sto
 """
 
 import json
+import re
 import tempfile
 import xml.etree.ElementTree as ET
 from contextlib import redirect_stderr, redirect_stdout
@@ -41,6 +42,7 @@ TYPES = {
     '/planned_tool_paths': 'visualization_msgs/msg/MarkerArray',
 }
 FK_TOLERANCE = 1e-6  # m
+REPOSITORY = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope='module')
@@ -276,3 +278,30 @@ def test_recorded_topics_are_stored_without_the_demos_namespace():
     }
     recorder.record('/diagnostics', b'\x00\x01\x00\x00', 1.5)
     assert recorder.messages['/diagnostics'] == [(1_500_000_000, b'\x00\x01\x00\x00')]
+
+
+def test_the_foxglove_layout_shows_topics_and_frames_the_bag_has():
+    layout = json.loads((REPOSITORY / 'docs' / 'foxglove_layout.json').read_text())
+    panels = layout['configById']
+
+    def leaves(node):
+        if isinstance(node, str):
+            return [node]
+        return leaves(node['first']) + leaves(node['second'])
+
+    assert sorted(leaves(layout['layout'])) == sorted(panels)
+    three_d = panels['3D!arm']
+    assert three_d['followTf'] in {BASE_LINK, *LINK_NAMES, TOOL_LINK}
+    (urdf,) = [
+        layer for layer in three_d['layers'].values() if layer['layerId'] == 'foxglove.Urdf'
+    ]
+    used = {urdf['topic'], *three_d['topics']}
+    for panel, config in panels.items():
+        for path in config.get('paths', []):
+            topic, field = re.fullmatch(r"(/\w+)\.(\w+)\[(\d)\]", path['value']).group(1, 2)
+            assert field in ('position', 'velocity', 'effort'), panel
+            used.add(topic)
+        if 'topicToRender' in config:
+            used.add(config['topicToRender'])
+    assert used <= set(TYPES), used - set(TYPES)
+    assert {'/robot_description', '/joint_states', '/planned_tool_paths'} <= used

@@ -252,10 +252,11 @@ def _write_bag(path, recorder, taught, methods, recordings):
     ]
     urdf = share_file(*BRIDGE_URDF).read_text(encoding='utf-8')
     summary = write_bag(path, recorder, urdf, taught, paths)
+    summary['write_s'] = time.monotonic() - started
     _progress(
         f"wrote the run as a rosbag2 (MCAP): {path}, {summary['bytes'] / 1e6:.2f} MB, "
         f"{sum(summary['messages'].values())} messages over {summary['duration_s']:.1f} s of "
-        f"simulated time, in {time.monotonic() - started:.1f} s"
+        f"simulated time, in {summary['write_s']:.1f} s"
     )
     return summary
 
