@@ -127,7 +127,8 @@ def measured_execution(recording, trajectory):
 class Experiment:
     """Planner and bridge processes plus the client: executes plans and records what happens.
 
-    Use as a context manager: leaving it stops the processes, whatever happened.
+    Use as a context manager: leaving it stops the processes, whatever happened. A ``recorder``
+    (:class:`~.bag.BagRecorder`), when given, gets every message the client receives.
 
     Attributes
     ----------
