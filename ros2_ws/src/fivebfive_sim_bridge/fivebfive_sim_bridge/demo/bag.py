@@ -3,8 +3,8 @@
 While the demo runs, :class:`BagRecorder` keeps every message its client receives on
 ``waypoints``, ``planned_trajectory``, ``joint_states``, ``tool_position``, ``/diagnostics`` and
 ``/clock`` as the CDR bytes that crossed DDS (raw subscriptions), with its receive time in
-simulated time: the newest simulated stamp the client had seen (the bridge's states, statuses and
-``/clock``), so log times never decrease. :func:`write_bag` then writes them with ``rosbags``
+simulated time: the newest simulated stamp the client had seen on its own bridge's states and
+statuses, so log times never decrease. :func:`write_bag` then writes them with ``rosbags``
 (rosbag2 format 9, MCAP storage with zstd chunks, ``metadata.yaml``) and adds what a 3-D view
 needs:
 

@@ -133,9 +133,8 @@ class Client:
         self._record('waypoints', data)
 
     def _on_clock(self, data):
-        self.simulated_time = max(
-            self.simulated_time, seconds(deserialize_message(data, Clock).clock)
-        )
+        # Recorded only: /clock is global, another demo's bridge on the domain may publish it too,
+        # so simulated time comes from this run's own states and statuses alone.
         self._record('/clock', data)
 
     def wait_for(self, predicate, timeout, what):
