@@ -112,18 +112,36 @@ def test_counts_follow_the_run(run):
     methods = len(QUICK_METHODS)
     assert count['/robot_description'] == count['/tf_static'] == count['/planned_tool_paths'] == 1
     assert count['/joint_states'] == count['/tool_position'] == count['/tf'] > 500
-    # /clock comes with every state; the client's subscription may join one tick apart.
-    assert abs(count['/clock'] - count['/joint_states']) <= 2
-    # The start-up hold, then each method's waypoints; the hold, each plan and each return move.
-    assert count['/waypoints'] == 1 + methods
-    assert count['/planned_trajectory'] == 1 + 2 * methods
+    # The bridge publishes /clock with every state, keeping only the newest (CLOCK_QOS: keep last
+    # 1), so a loaded reader may miss some; and the client's two subscriptions matched the bridge
+    # at slightly different ticks (1-2 ms apart in fast mode). So: within the common span every
+    # /clock is the stamp of a state, in order, and nearly every state has its /clock.
+    clocks = [(msg.clock.sec, msg.clock.nanosec) for msg in decoded(run, '/clock')]
+    stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in decoded(run, '/joint_states')]
+    first, last = max(clocks[0], stamps[0]), min(clocks[-1], stamps[-1])
+    common_clocks = [c for c in clocks if first <= c <= last]
+    common_stamps = [t for t in stamps if first <= t <= last]
+    assert common_clocks == sorted(set(common_clocks)) and set(common_clocks) <= set(stamps)
+    assert len(common_clocks) > 0.95 * len(common_stamps)
+    assert len(common_stamps) > 0.95 * len(stamps)
+    # The start-up hold (requested again while the planner has not matched the bridge yet), then
+    # each method's waypoints; the planner answers each with a plan and a status; the demo's return
+    # moves are plans too. The bridge hears every plan made after it matched.
+    waypoints = decoded(run, '/waypoints')
+    holds = sum(len(msg.points) == 2 for msg in waypoints)
+    assert holds >= 1 and len(waypoints) == holds + methods
+    assert sum(len(msg.points) == QUICK_WAYPOINTS for msg in waypoints) == methods
+    returns = run['stdout'].count('returned to the first waypoint')
+    assert count['/planned_trajectory'] == len(waypoints) + returns
     statuses = [status.name for msg in decoded(run, '/diagnostics') for status in msg.status]
-    for task, expected in (
-        ('fivebfive_planner: trajectory planning', 1 + methods),
-        ('fivebfive_sim_bridge: trajectory', 1 + 2 * methods),
-        ('fivebfive_sim_bridge: execution', 1 + 2 * methods),
-    ):
-        assert sum(name.endswith(f'/{task}') for name in statuses) == expected, task
+
+    def named(task):
+        return sum(name.endswith(f'/{task}') for name in statuses)
+
+    assert named('fivebfive_planner: trajectory planning') == len(waypoints)
+    executed = named('fivebfive_sim_bridge: execution')
+    assert named('fivebfive_sim_bridge: trajectory') == executed
+    assert 1 + methods + returns <= executed <= count['/planned_trajectory']
 
 
 def test_log_times_never_decrease_and_are_simulated_time(run):
