@@ -111,7 +111,16 @@ def test_counts_follow_the_run(run):
     count = {topic: len(decoded(run, topic)) for topic in TYPES}
     methods = len(QUICK_METHODS)
     assert count['/robot_description'] == count['/tf_static'] == count['/planned_tool_paths'] == 1
-    assert count['/joint_states'] == count['/tool_position'] == count['/tf'] > 500
+    # /tf is made from the recorded joint_states; tool_position is a subscription of its own, which
+    # may match a tick later or hear one state more or less at the end: same stamps in between.
+    assert count['/joint_states'] == count['/tf'] > 500
+    tools = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in decoded(run, '/tool_position')]
+    states = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in decoded(run, '/joint_states')]
+    span = (max(tools[0], states[0]), min(tools[-1], states[-1]))
+    assert [t for t in tools if span[0] <= t <= span[1]] == [
+        t for t in states if span[0] <= t <= span[1]
+    ]
+    assert abs(len(tools) - len(states)) <= 0.01 * len(states)
     # The bridge publishes /clock with every state, keeping only the newest (CLOCK_QOS: keep last
     # 1), so a loaded reader may miss some; and the client's two subscriptions matched the bridge
     # at slightly different ticks (1-2 ms apart in fast mode). So: within the common span every
