@@ -1,23 +1,27 @@
-"""Bridge benchmarks: simulated seconds per wall second of the simulator alone and of the node.
+"""Bridge benchmarks: simulated seconds per wall second of the simulator and of the node.
 
-``make bench`` (``run_bench.py``) prints both; the node's figure includes receiving the trajectory
-over DDS, stepping, and publishing and delivering ``joint_states`` at 100 Hz of simulated time.
+``make bench`` (``run_bench.py``) prints them: the simulator alone; the node in fast mode in every
+executor arrangement of :data:`ARRANGEMENTS` (receiving the trajectory over DDS, stepping,
+publishing and delivering ``joint_states`` at 100 Hz of simulated time, with the states the client
+received); and the factor the node achieves over a real-time run.
 """
 
+import threading
 import time
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.conversions import to_joint_trajectory_msg
+from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg
 from fivebfive_planner.core import Samples
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_QOS
-from fivebfive_planner.spinning import spin_until
+from fivebfive_planner.planner_node import PlannerNode
+from fivebfive_planner.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.spinning import WaitTimeout, spin_for, spin_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.sim import DEFAULT_TIME_STEP, YoubotSim
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -83,25 +87,102 @@ def simulator_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
         return sim.time / elapsed
 
 
-def node_real_time_factor(sim_duration=5.0, domain_id=None):
+ARRANGEMENTS = {
+    'single': "one SingleThreadedExecutor (planner, bridge, client)",
+    'multi-2': "one MultiThreadedExecutor(num_threads=2)",
+    'multi-4': "one MultiThreadedExecutor(num_threads=4)",
+    'separate': "bridge, planner, client each in its own executor and thread",
+}
+
+
+class _Spinning:
+    """The benchmark's nodes spun in one of :data:`ARRANGEMENTS`; the client waits with it.
+
+    'single': spun by the waiting thread, one callback at a time (``spin_until``); the others spin
+    in threads (``executor.spin()``, as multi-threaded executors are used) while the waiting
+    thread polls.
+    """
+
+    def __init__(self, context, arrangement, bridge, planner, client):
+        if arrangement not in ARRANGEMENTS:
+            raise ValueError(
+                f"arrangement must be one of {list(ARRANGEMENTS)}, got {arrangement!r}"
+            )
+        self._threads, self._executors = [], []
+        if arrangement == 'single':
+            self.executor = SingleThreadedExecutor(context=context)
+            for node in (bridge, planner, client):
+                self.executor.add_node(node)
+            self._executors.append(self.executor)
+            return
+        self.executor = None
+        if arrangement == 'separate':
+            groups = [
+                (SingleThreadedExecutor(context=context), [node])
+                for node in (bridge, planner, client)
+            ]
+        else:
+            threads = int(arrangement.split('-')[1])
+            groups = [
+                (
+                    MultiThreadedExecutor(num_threads=threads, context=context),
+                    [bridge, planner, client],
+                )
+            ]
+        for executor, nodes in groups:
+            for node in nodes:
+                executor.add_node(node)
+            thread = threading.Thread(target=executor.spin, daemon=True)
+            thread.start()
+            self._executors.append(executor)
+            self._threads.append(thread)
+
+    def wait_until(self, predicate, timeout, what, check=None):
+        if self.executor is not None:
+            spin_until(self.executor, predicate, timeout, what=what, check=check)
+            return
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise WaitTimeout(f"timed out after {timeout:g} s waiting for {what}")
+            if check is not None:
+                check()
+            time.sleep(0.001)
+
+    def close(self):
+        for executor in self._executors:
+            executor.shutdown()
+        for thread in self._threads:
+            thread.join()
+
+
+def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None):
     """Simulated seconds per wall second of the bridge node in fast mode (``real_time_factor`` 0).
 
-    Starts rclpy on a private Context, a :class:`SimBridgeNode` and a client node that sends
-    :func:`benchmark_motion` over DDS and subscribes to ``joint_states``;
-    the clock runs from the trajectory's acceptance until its execution report arrives, so the
-    figure includes receiving, stepping, publishing at 100 Hz of simulated time and delivering the
-    states. Run it on loopback (``scripts/with-loopback``) like every rclpy process of the project.
+    Starts rclpy on a private Context, a :class:`SimBridgeNode` (``publish_clock``), a planner node
+    (it subscribes to ``joint_states``, as in a real launch) and a client node that sends
+    :func:`benchmark_motion` to ``planned_trajectory`` and subscribes to ``joint_states`` with
+    ``STATE_CLIENT_QOS`` (keep all), spun in ``arrangement``. The clock runs from the trajectory's
+    acceptance to its end, read from the bridge's simulated time against the wall clock while the
+    client spins, so the figure includes stepping, publishing at 100 Hz of simulated time and
+    delivering the states (the client may finish reading them later: ``client_lag_s``). Run it on
+    loopback (``scripts/with-loopback``) like every rclpy process of the project.
 
     Parameters
     ----------
     sim_duration : float
         Length of the executed motion (s of simulated time), > 0.
+    arrangement : str
+        A key of :data:`ARRANGEMENTS`.
     domain_id : int, optional
         ROS domain for the private context (default: ``ROS_DOMAIN_ID``).
 
     Returns
     -------
-    float
+    dict
+        ``real_time_factor`` (float), ``states_published`` (during the motion, from the simulated
+        times), ``states_received`` (of those, by the client) and ``client_lag_s`` (wall seconds
+        from the motion's end in the simulation to the client's receipt of its last state).
 
     Raises
     ------
@@ -114,56 +195,136 @@ def node_real_time_factor(sim_duration=5.0, domain_id=None):
     motion = Samples(*benchmark_motion(sim_duration))
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
-    nodes = []
+    nodes, spinning = [], None
     try:
+        # Paced until the motion is sent, so the client does not start with a backlog of idle
+        # states.
         bridge = SimBridgeNode(
-            context=context, parameter_overrides=[Parameter('real_time_factor', value=0.0)]
+            context=context, parameter_overrides=[Parameter('publish_clock', value=True)]
         )
+        nodes.append(bridge)
+        planner = PlannerNode(context=context)
+        nodes.append(planner)
         client = rclpy.create_node('bridge_benchmark_client', context=context)
-        nodes = [bridge, client]
-        reports, rejections, states = [], [], []
+        nodes.append(client)
+        reports, rejections, acceptances, stamps = [], [], [], []
 
         def on_diagnostics(msg):
-            reports.extend(s for s in msg.status if s.name.endswith(': execution'))
-            rejections.extend(
-                s.message
-                for s in msg.status
-                if s.name.endswith(': trajectory') and s.level == DiagnosticStatus.ERROR
-            )
+            for status in msg.status:
+                if status.name.endswith(': execution'):
+                    reports.append((status, msg.header.stamp))
+                elif status.name.endswith(': trajectory'):
+                    target = rejections if status.level == DiagnosticStatus.ERROR else acceptances
+                    target.append((status.message, msg.header.stamp))
 
         client.create_subscription(
             DiagnosticArray, '/diagnostics', on_diagnostics, DIAGNOSTICS_QOS
         )
-        client.create_subscription(JointState, 'joint_states', states.append, STATE_QOS)
+        client.create_subscription(
+            JointState,
+            'joint_states',
+            lambda m: stamps.append(seconds(m.header.stamp)),
+            STATE_CLIENT_QOS,
+        )
         publisher = client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
-        executor = SingleThreadedExecutor(context=context)
-        for node in nodes:
-            executor.add_node(node)
+        spinning = _Spinning(context, arrangement, bridge, planner, client)
         timeout = 30.0 + 10 * sim_duration
-        spin_until(
-            executor,
-            lambda: publisher.get_subscription_count() and states,
+        spinning.wait_until(
+            lambda: publisher.get_subscription_count() and stamps,
             timeout,
             what="the benchmark client to connect to the bridge",
         )
+        bridge.set_parameters([Parameter('real_time_factor', value=0.0)])
         publisher.publish(to_joint_trajectory_msg((0, 0), '', bridge.sim.joint_names, motion))
 
         def not_rejected():
             if rejections:
-                raise RuntimeError(f"the bridge rejected the benchmark motion: {rejections[0]}")
+                raise RuntimeError(f"the bridge rejected the benchmark motion: {rejections[0][0]}")
 
-        spin_until(
-            executor,
-            lambda: bridge.sim.is_executing,
+        # The bridge's simulated time against the wall clock, read as often as the client spins.
+        progress = []
+
+        def sample_progress():
+            progress.append((time.monotonic(), bridge.sim.time))
+            not_rejected()
+
+        spinning.wait_until(
+            lambda: reports,
             timeout,
-            what="the bridge to start the benchmark motion",
-            check=not_rejected,
+            what="the bridge to execute the benchmark motion",
+            check=sample_progress,
         )
-        start_wall, start_sim = time.perf_counter(), bridge.sim.time
-        spin_until(
-            executor, lambda: reports, timeout, what="the bridge to finish the benchmark motion"
+        start_sim, end_sim = seconds(acceptances[0][1]), seconds(reports[0][1])
+        walls, sims = np.array(progress).T
+        # Wall times at which the simulation passed the motion's start and end.
+        start_wall, end_wall = np.interp([start_sim, end_sim], sims, walls)
+        # Every state of the motion, delivered (the client may still be reading them).
+        period = 1.0 / bridge.settings.state_rate
+        published = int(round((end_sim - start_sim) / period)) + 1
+        spinning.wait_until(
+            lambda: stamps[-1] >= end_sim,
+            timeout,
+            what="the client to receive the states up to the motion's end",
         )
-        return (bridge.sim.time - start_sim) / (time.perf_counter() - start_wall)
+        received_stamps = np.array(stamps[:])
+        received = np.count_nonzero(
+            (received_stamps >= start_sim) & (received_stamps <= end_sim + 1e-9)
+        )
+        delivered = time.monotonic()
+        return {
+            'real_time_factor': (end_sim - start_sim) / (end_wall - start_wall),
+            'client_lag_s': delivered - end_wall,
+            'states_published': published,
+            'states_received': int(received),
+        }
+    finally:
+        if spinning is not None:
+            spinning.close()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def real_time_accuracy(wall_duration=60.0, domain_id=None):
+    """The bridge's achieved real-time factor at ``real_time_factor`` 1.0 over ``wall_duration``.
+
+    The bridge (``publish_clock``) and a client reading its ``joint_states`` in one
+    ``SingleThreadedExecutor``; simulated time elapsed between the first and the last state the
+    client received, over the steady-clock time between their receipts.
+
+    Returns
+    -------
+    dict
+        ``real_time_factor`` (float, 1.0 is exact), ``wall_s`` and ``simulated_s``.
+    """
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    nodes = []
+    try:
+        bridge = SimBridgeNode(
+            context=context, parameter_overrides=[Parameter('publish_clock', value=True)]
+        )
+        nodes.append(bridge)
+        client = rclpy.create_node('bridge_pace_client', context=context)
+        nodes.append(client)
+        received = []
+        client.create_subscription(
+            JointState,
+            'joint_states',
+            lambda m: received.append((time.monotonic(), seconds(m.header.stamp))),
+            STATE_CLIENT_QOS,
+        )
+        executor = SingleThreadedExecutor(context=context)
+        for node in nodes:
+            executor.add_node(node)
+        spin_until(executor, lambda: received, 30.0, what="the first state")
+        spin_for(executor, wall_duration)
+        (wall_0, sim_0), (wall_1, sim_1) = received[0], received[-1]
+        return {
+            'real_time_factor': (sim_1 - sim_0) / (wall_1 - wall_0),
+            'wall_s': wall_1 - wall_0,
+            'simulated_s': sim_1 - sim_0,
+        }
     finally:
         for node in nodes:
             node.destroy_node()

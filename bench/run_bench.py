@@ -2,7 +2,8 @@
 
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with
 the number of waypoints (``core_bench``); then the planner node's benchmark (``bench_node.py``) and
-the simulation bridge node's real-time factor in fast mode (with the simulator's alone beside it).
+the simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
+simulator's alone beside it) and its achieved factor in real time.
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
 it), its figures mean nothing.
 
@@ -43,8 +44,9 @@ SIZES = {
         'scaling_waypoints': (10, 100, 1_000, 10_000, 100_000),
         'scaling_budget_s': 1.5,
         'profile_repeats': 200,
-        'sim_duration_s': 5.0,
+        'sim_duration_s': 10.0,
         'sim_repeats': 3,
+        'pace_duration_s': 60.0,
     },
     'quick': {
         'problems': 3,
@@ -56,6 +58,7 @@ SIZES = {
         'profile_repeats': 2,
         'sim_duration_s': 0.2,
         'sim_repeats': 1,
+        'pace_duration_s': 1.0,
     },
 }
 
@@ -142,39 +145,60 @@ def planner_node_benchmark(quick):
     return bench_node.run(quick=quick)
 
 
-def _real_time_factor(measure, size):
-    """``measure(sim_duration=...)`` repeated: ``(call, summary)``."""
-    factors = [
-        float(measure(sim_duration=size['sim_duration_s'])) for _ in range(size['sim_repeats'])
-    ]
-    call = f"{measure.__module__}.{measure.__name__}(sim_duration={size['sim_duration_s']})"
-    return call, core_bench.summarise(factors)
-
-
 def sim_bridge_benchmark(quick):
-    """The bridge node's real-time factor in fast mode, and the simulator's alone.
+    """The bridge node's real-time factor in fast mode per executor arrangement, and more.
 
-    Each is the median of repeats. ``real_time_factor`` is the node's (``real_time_factor``
-    parameter 0, a trajectory sent over DDS, ``joint_states`` delivered at 100 Hz of simulated
-    time); ``simulator_only`` the simulator stepped without ROS.
+    Each figure is the median of repeats: the simulator alone (no ROS); the node in fast mode
+    (``real_time_factor`` 0, a 10 s motion sent over DDS, ``joint_states`` at 100 Hz of simulated
+    time to the planner and to a keep-all client) in each arrangement of
+    ``bench_bridge.ARRANGEMENTS``, with the states the client received and how long after the
+    motion's end it had them; and the factor achieved at ``real_time_factor`` 1.0.
     """
     size = SIZES['quick' if quick else 'full']
-    node = _real_time_factor(bench_bridge.node_real_time_factor, size)
-    simulator = _real_time_factor(bench_bridge.simulator_real_time_factor, size)
+    duration, repeats = size['sim_duration_s'], size['sim_repeats']
+    simulator = core_bench.summarise(
+        [bench_bridge.simulator_real_time_factor(sim_duration=duration) for _ in range(repeats)]
+    )
     result = {
-        'call': node[0],
-        'real_time_factor': node[1],
-        'simulator_only': {'call': simulator[0], 'real_time_factor': simulator[1]},
+        'simulator_only': {
+            'call': f"bench_bridge.simulator_real_time_factor(sim_duration={duration})",
+            'real_time_factor': simulator,
+        },
+        'arrangements': {},
     }
     print(
-        f"\n5. Simulation bridge node in fast mode (trajectory in, joint_states out over DDS): "
-        f"{result['call']}, {size['sim_repeats']} runs"
+        f"\n5. Simulation bridge node in fast mode (a {duration:g} s motion in, joint_states out "
+        f"over DDS to the planner and a keep-all client), {repeats} runs each"
     )
-    for label, factor in (('bridge node', node[1]), ('simulator alone, no ROS', simulator[1])):
+    print(f"   {'arrangement':<60} {'sim s / wall s':>16} {'states':>11} {'client lag':>11}")
+    print(
+        f"   {'simulator alone, no ROS':<60} {simulator['median']:>7.1f} "
+        f"({simulator['min']:.1f}-{simulator['max']:.1f})"
+    )
+    for arrangement, label in bench_bridge.ARRANGEMENTS.items():
+        runs = [
+            bench_bridge.node_real_time_factor(sim_duration=duration, arrangement=arrangement)
+            for _ in range(repeats)
+        ]
+        factor = core_bench.summarise([run['real_time_factor'] for run in runs])
+        figures = {
+            'real_time_factor': factor,
+            'states_published': min(run['states_published'] for run in runs),
+            'states_received_min': min(run['states_received'] for run in runs),
+            'client_lag_s_max': max(run['client_lag_s'] for run in runs),
+        }
+        result['arrangements'][arrangement] = figures
+        states = f"{figures['states_received_min']}/{figures['states_published']}"
         print(
-            f"   real-time factor (simulated s per wall-clock s), {label}: {factor['median']:.1f} "
-            f"({factor['min']:.1f}-{factor['max']:.1f})"
+            f"   {label:<60} {factor['median']:>7.1f} ({factor['min']:.1f}-{factor['max']:.1f})"
+            f" {states:>11} {figures['client_lag_s_max']:>9.2f} s"
         )
+    pace = bench_bridge.real_time_accuracy(wall_duration=size['pace_duration_s'])
+    result['real_time'] = pace
+    print(
+        f"   real_time_factor 1.0 over {pace['wall_s']:.1f} s of wall time: achieved "
+        f"{pace['real_time_factor']:.5f} ({(pace['real_time_factor'] - 1) * 100:+.3f} %)"
+    )
     return result
 
 

@@ -130,8 +130,14 @@ def test_goals_and_profile_are_reported(quick_results):
 def test_node_and_bridge_benchmarks_report_figures(quick_results):
     _, results = quick_results
     assert results['planner_node']
-    assert results['sim_bridge']['real_time_factor']['median'] > 0
-    assert results['sim_bridge']['simulator_only']['real_time_factor']['median'] > 0
+    bridge = results['sim_bridge']
+    assert bridge['simulator_only']['real_time_factor']['median'] > 0
+    assert set(bridge['arrangements']) == {'single', 'multi-2', 'multi-4', 'separate'}
+    for figures in bridge['arrangements'].values():
+        assert figures['real_time_factor']['median'] > 0
+        # A keep-all client gets every state of the motion, whatever the executors.
+        assert figures['states_received_min'] == figures['states_published'] > 0
+    assert bridge['real_time']['real_time_factor'] > 0 and bridge['real_time']['wall_s'] > 0
 
 
 @pytest.mark.parametrize('seconds', [0.2, 5.0, 30.0])

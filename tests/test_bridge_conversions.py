@@ -192,7 +192,12 @@ def test_report_round_trip(rng, outcome, level):
         )
     }
     report = ExecutionReport(
-        tuple(NAMES), saturated_steps=np.arange(5), duration=4.25, outcome=outcome, **figures
+        tuple(NAMES),
+        saturated_steps=np.arange(5),
+        duration=4.25,
+        end_time=9.0,
+        outcome=outcome,
+        **figures,
     )
     (status,) = report_diagnostics(time_msg(1.0), 'bridge: execution', report, 'why').status
     assert status.level == level and status.name == 'bridge: execution'

@@ -496,13 +496,15 @@ def test_a_stamp_in_fast_mode_without_sim_time_is_rejected(harness_factory):
 def test_an_unexpected_error_is_reported_and_the_node_keeps_serving(harness_factory, monkeypatch):
     harness = harness_factory()
     sim = harness.node.sim
-    real_follow = sim.follow
+    real_call = sim.call
 
-    def failing_once(*args, **kwargs):
-        monkeypatch.setattr(sim, 'follow', real_follow)
+    def failing_once(name, *args, **kwargs):
+        if name != 'follow':
+            return real_call(name, *args, **kwargs)
+        monkeypatch.setattr(sim, 'call', real_call)
         raise MemoryError("simulated allocation failure")
 
-    monkeypatch.setattr(sim, 'follow', failing_once)
+    monkeypatch.setattr(sim, 'call', failing_once)
     good = trajectory_msg(
         *rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0)
     )

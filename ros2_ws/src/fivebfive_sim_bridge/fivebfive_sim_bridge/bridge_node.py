@@ -1,14 +1,16 @@
 """The simulation bridge node: ``planned_trajectory`` in, the simulated youBot's state out.
 
 A thin adapter around :class:`fivebfive_sim_bridge.sim.YoubotSim`: message -> numpy
-(:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages. The node owns a simulation
-thread that steps the simulator one state period at a time and publishes after each (rclpy
-publishers may be used from any thread); subscriptions and parameter changes, in whatever
-executor the node is spun, hand their work over under one lock. The pace comes from a steady
-clock (:class:`~fivebfive_sim_bridge.pacing.Pacer`), never from an executor, so the bridge runs the
-same in a ``SingleThreadedExecutor``, a ``MultiThreadedExecutor`` of any size or its own executor
-thread; a zero-period timer would not (rclpy's ``MultiThreadedExecutor`` re-queues a due but
-unstarted timer task thousands of times a second while holding the GIL).
+(:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages. The simulator runs in a worker
+process (:class:`~fivebfive_sim_bridge.sim_worker.SimWorker`), so the physics takes no GIL from
+the executors of this process. The node owns a simulation thread that asks the worker for the next
+states and publishes them (rclpy publishers may be used from any thread); subscriptions and
+parameter changes, in whatever executor the node is spun, hand their work over under one lock. The
+pace comes from a steady clock (:class:`~fivebfive_sim_bridge.pacing.Pacer`), never from an
+executor, so the bridge runs the same in a ``SingleThreadedExecutor``, a ``MultiThreadedExecutor``
+of any size or its own executor thread; a zero-period timer would not (rclpy's
+``MultiThreadedExecutor`` re-queues a due but unstarted timer task thousands of times a second
+while holding the GIL).
 """
 
 import threading
@@ -16,7 +18,7 @@ import traceback
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.conversions import diagnostic_array, seconds
+from fivebfive_planner.conversions import diagnostic_array
 from fivebfive_planner.node_main import spin_node
 from fivebfive_planner.parameters import NodeParameters
 from fivebfive_planner.qos import (
@@ -44,49 +46,49 @@ from .conversions import (
     stamp_msg,
     trajectory_from_msg,
 )
-from .pacing import Pacer
-from .sim import YoubotSim
+from .sim_worker import SetupError, SimulatorError, SimWorker
 
 # How long a stopping bridge waits for its readers to acknowledge the abort report (s).
 SHUTDOWN_DELIVERY_TIMEOUT = 2.0
 # In fast mode, states published between waits for every reliable reader to acknowledge them: at
 # most this many are ever unacknowledged, well inside the writer's history (STATE_QOS depth), so a
-# reader that keeps the states (KEEP_ALL or that depth) loses none, however slow it is.
+# reader that keeps the states (KEEP_ALL, whose history holds 5000) loses none, however slow it is.
 STATES_PER_ACKNOWLEDGEMENT = 200
-# Longest wait for those acknowledgements (s) before stepping on (a reader that stopped reading).
+# Longest wait for those acknowledgements (s) before stepping on: a reader whose history is full
+# and which does not read (possibly in an executor that waits for this bridge) must not stop it.
 ACKNOWLEDGEMENT_TIMEOUT = 1.0
 
 
-def _make_sim(settings):
-    """The simulator for ``settings``.
+def _make_sim(settings, on_states):
+    """The simulator for ``settings``, in its worker process.
 
     A bad URDF or start pose raises InvalidParameterValueException.
     """
     try:
-        sim = YoubotSim(settings.urdf_path, settings.time_step)
-    except (ValueError, OSError) as error:
-        raise InvalidParameterValueException(
-            'urdf_path', settings.urdf_path or '', str(error)
-        ) from error
-    _apply_rules(sim, settings)
-    try:
-        sim.reset(settings.initial_positions)
-    except ValueError as error:
-        sim.close()
-        raise InvalidParameterValueException(
-            'initial_positions', list(settings.initial_positions), str(error)
-        ) from error
-    return sim
+        return SimWorker(
+            on_states,
+            settings.urdf_path,
+            settings.time_step,
+            settings.initial_positions,
+            _rules(settings),
+        )
+    except SetupError as error:
+        value = (
+            settings.urdf_path or ''
+            if error.argument == 'urdf_path'
+            else list(settings.initial_positions)
+        )
+        raise InvalidParameterValueException(error.argument, value, str(error)) from error
 
 
-def _apply_rules(sim, settings):
+def _rules(settings):
     """The acceptance rules the parameters set (the ranges and velocities are the URDF's)."""
-    sim.update_rules(
-        start_tolerance=settings.start_tolerance,
-        start_velocity_tolerance=settings.start_velocity_tolerance,
-        max_points=settings.max_points,
-        max_duration=settings.max_duration,
-    )
+    return {
+        'start_tolerance': settings.start_tolerance,
+        'start_velocity_tolerance': settings.start_velocity_tolerance,
+        'max_points': settings.max_points,
+        'max_duration': settings.max_duration,
+    }
 
 
 class SimBridgeNode(Node):
@@ -127,16 +129,15 @@ class SimBridgeNode(Node):
 
     def __init__(self, node_name='fivebfive_sim_bridge', **kwargs):
         super().__init__(node_name, **kwargs)
-        self._lock = threading.Lock()  # the simulator and the order of what is published
         try:
             self._declared_parameters = NodeParameters(
                 self, BRIDGE_PARAMETERS, settings_from_parameters, self._on_settings_changed
             )
-            self._sim = _make_sim(self.settings)
+            settings = self.settings
+            self._sim = _make_sim(settings, self._on_states)
         except ParameterException:
             super().destroy_node()
             raise
-        settings = self.settings
         self._status_prefix = self.get_name()
         self._encoder = StateEncoder(self._sim.joint_names, settings.frame_id)
         self._joint_state_publisher = self.create_publisher(JointState, 'joint_states', STATE_QOS)
@@ -153,21 +154,14 @@ class SimBridgeNode(Node):
             JointTrajectory, 'commanded_trajectory', COMMANDED_TRAJECTORY_QOS
         )
         self._published_timeline = None
+        self._unacknowledged_states = 0
+        self._stopping = threading.Event()
+        self._stopped = False  # the abort was published
         self.create_subscription(
             JointTrajectory, 'planned_trajectory', self._on_trajectory, COMMAND_QOS
         )
-        self._pacer = Pacer()
-        self._stopping = threading.Event()
-        self._stopped = False  # the abort was published
-        self._unacknowledged_states = 0
-        with self._lock:
-            self._publish_state()
-            self._publish_timeline()
-            self._announce_start()
-        self._thread = threading.Thread(
-            target=self._simulate, name=f'{self.get_name()} simulation', daemon=True
-        )
-        self._thread.start()
+        self._sim.call('states', then=lambda *_: self._announce_start())
+        self._sim.configure(settings.real_time_factor, settings.steps_per_state)
         self.get_logger().info(
             f"ready: {self._sim.urdf_path}, step {settings.time_step} s, real-time factor "
             f"{settings.real_time_factor}, {self.resolve_topic_name('planned_trajectory')} -> "
@@ -175,8 +169,9 @@ class SimBridgeNode(Node):
         )
 
     def _on_settings_changed(self, previous, settings):
-        with self._lock:
-            _apply_rules(self._sim, settings)
+        self._sim.update_rules(**_rules(settings))
+        if settings.real_time_factor != previous.real_time_factor:
+            self._sim.configure(settings.real_time_factor, settings.steps_per_state)
 
     @property
     def settings(self):
@@ -185,148 +180,91 @@ class SimBridgeNode(Node):
 
     @property
     def sim(self):
-        """YoubotSim: the simulated arm (for in-process inspection; step it only when stopped)."""
+        """SimWorker: the simulated arm in its worker process (for in-process inspection)."""
         return self._sim
 
     @property
     def achieved_real_time_factor(self):
         """float: simulated seconds per wall second since the pace was (re)set; nan before."""
-        return self._pacer.achieved_factor(self._sim.time)
+        return self._sim.achieved_factor
 
-    # -- stepping --------------------------------------------------------------------------------
-    def _simulate(self):
-        """The simulation thread: step, publish, keep the pace, until the node stops."""
+    # -- publishing: the worker's reader thread, in the order of events ---------------------------
+    def _on_states(self, batch, snapshot):
+        """Publish a batch of states, then what happened by its end (reports, a new timeline)."""
         try:
-            pace = None
-            while not self._stopping.is_set():
-                settings = self.settings
-                if settings.real_time_factor != pace:
-                    pace = settings.real_time_factor
-                    self._pacer.restart(self._sim.time, pace)
-                with self._lock:
-                    self._sim.step(settings.steps_per_state)
-                    self._publish_state()
-                    self._publish_reports()
-                    self._publish_timeline()
-                if pace == 0:
-                    self._keep_readers_up()
-                else:
-                    self._stopping.wait(self._pacer.delay(self._sim.time))
-        except Exception as error:  # noqa: BLE001 - said on the log and /diagnostics
+            publish_clock = self.settings.publish_clock
+            encoder = self._encoder
+            for time, clock_ns, positions, velocities, efforts, tool in zip(
+                *(values.tolist() for values in batch)
+            ):
+                stamp = _stamp_of(time) if publish_clock else divmod(clock_ns, 10**9)
+                if self._clock_publisher is not None:
+                    self._clock_publisher.publish(encoder.clock(stamp))
+                self._joint_state_publisher.publish(
+                    encoder.joint_state(stamp, positions, velocities, efforts)
+                )
+                self._tool_publisher.publish(encoder.tool_position(stamp, tool))
+            self._publish_reports(snapshot)
+            self._publish_timeline(snapshot)
+            if self.settings.real_time_factor == 0:
+                self._keep_readers_up(len(batch.times))
+        except Exception:  # noqa: BLE001 - the reader thread must live on
             if self._stopping.is_set() or not self.context.ok():
-                return  # torn down under the thread: nothing to report to
-            self.get_logger().error(f"simulation stopped:\n{traceback.format_exc()}")
-            self._publish_status(
-                'simulation',
-                DiagnosticStatus.ERROR,
-                f"simulation stopped: {type(error).__name__}: {error}",
-                {},
+                return  # torn down under the thread: nothing to publish to
+            self.get_logger().error(
+                f"publishing the simulation failed:\n{traceback.format_exc()}",
+                throttle_duration_sec=10.0,
             )
 
-    def _keep_readers_up(self):
+    def _keep_readers_up(self, count):
         """Fast mode: let every reliable ``joint_states`` reader acknowledge what it was sent.
 
-        Without it a slow reader (or one in this process, sharing the GIL) falls ever further
-        behind and loses states once the writer's history wraps.
+        The worker waits meanwhile (it runs at most ``MAX_AHEAD`` states ahead of what was taken),
+        so a slow reliable reader slows the simulation instead of losing states.
         """
-        self._unacknowledged_states += 1
-        if self._unacknowledged_states >= STATES_PER_ACKNOWLEDGEMENT:
-            self._unacknowledged_states = 0
-            self._joint_state_publisher.wait_for_all_acked(
-                Duration(seconds=ACKNOWLEDGEMENT_TIMEOUT)
+        self._unacknowledged_states += count
+        if self._unacknowledged_states < STATES_PER_ACKNOWLEDGEMENT:
+            return
+        self._unacknowledged_states = 0
+        if not self._joint_state_publisher.wait_for_all_acked(
+            Duration(seconds=ACKNOWLEDGEMENT_TIMEOUT)
+        ):
+            self.get_logger().warning(
+                f"a reliable joint_states reader acknowledged nothing for "
+                f"{ACKNOWLEDGEMENT_TIMEOUT:g} s: stepping on (it may lose states once its history "
+                "is full)",
+                throttle_duration_sec=10.0,
             )
 
-    def _stamp(self):
-        """``(sec, nanosec)`` of now in the bridge's stamp base: simulated time or the clock."""
+    def _stamp(self, snapshot, sim_time=None):
+        """``(sec, nanosec)`` in the bridge's stamp base: simulated time or the node clock.
+
+        ``sim_time`` (s, default the snapshot's) with ``publish_clock``, else the snapshot's
+        clock.
+        """
         if self.settings.publish_clock:
-            return divmod(round(self._sim.time * 1e9), 1_000_000_000)
-        return self.get_clock().now().seconds_nanoseconds()
+            return _stamp_of(snapshot.time if sim_time is None else sim_time)
+        return divmod(snapshot.clock_ns, 10**9)
 
-    def _start_time(self, stamp, duration):
-        """Simulated time (s) at which a trajectory stamped ``stamp``, ``duration`` s long, starts.
-
-        ``stamp`` is in the base of the bridge's own stamps: simulated time with ``publish_clock``,
-        else the node's clock, whose seconds are ``real_time_factor`` simulated ones (the pace of
-        the simulation thread). Zero means now; a stamp within one state period in the past starts
-        now too, since the trajectory cannot start between two states.
-
-        Raises
-        ------
-        ValueError
-            The trajectory is already over; it started more than one state period ago (starting in
-            its middle would be a jump); it starts more than ``max_duration`` ahead; or a non-zero
-            stamp in fast mode without ``publish_clock``, where simulated time does not follow the
-            clock.
-        """
-        settings, sim_now = self.settings, self._sim.time
-        if stamp.sec == 0 and stamp.nanosec == 0:
-            return sim_now
-        start = seconds(stamp)
-        if settings.publish_clock:
-            now_ns, sim_per_second = round(sim_now * 1e9), 1.0
-        elif settings.real_time_factor > 0:
-            now_ns, sim_per_second = self.get_clock().now().nanoseconds, settings.real_time_factor
-        else:
-            raise ValueError(
-                f"header.stamp = {start:.9f} s cannot be honoured in fast mode "
-                "(real_time_factor 0) without publish_clock: simulated time does not follow the "
-                "node's clock (send a zero stamp to start on receipt)"
-            )
-        now = now_ns * 1e-9
-        # Simulated seconds from now to the trajectory's t = 0 (integer nanoseconds: stamps are
-        # ~1e9 s).
-        lead = (stamp.sec * 1_000_000_000 + stamp.nanosec - now_ns) * 1e-9 * sim_per_second
-        state_period = settings.steps_per_state * settings.time_step
-        if lead + duration < 0:
-            raise ValueError(
-                f"header.stamp = {start:.9f} s plus the trajectory's {duration:.6g} s is before "
-                f"now ({now:.9f} s): the whole trajectory is over"
-            )
-        if lead < -state_period:
-            raise ValueError(
-                f"header.stamp = {start:.9f} s is {-lead:.6g} s before now ({now:.9f} s), more "
-                f"than one state period ({state_period:g} s): starting in the middle of the "
-                "trajectory would be a jump"
-            )
-        if lead > settings.max_duration:
-            raise ValueError(
-                f"header.stamp = {start:.9f} s is {lead:.6g} s after now ({now:.9f} s), beyond "
-                f"max_duration = {settings.max_duration:g} s"
-            )
-        return sim_now + max(lead, 0.0)
-
-    # -- publishing (all under the lock, so the order of the messages is the order of events) ----
-    def _publish_state(self):
-        stamp = self._stamp()
-        if self._clock_publisher is not None:
-            self._clock_publisher.publish(self._encoder.clock(stamp))
-        positions, velocities, efforts = self._sim.joint_states()
-        self._joint_state_publisher.publish(
-            self._encoder.joint_state(
-                stamp, positions.tolist(), velocities.tolist(), efforts.tolist()
-            )
-        )
-        self._tool_publisher.publish(
-            self._encoder.tool_position(stamp, self._sim.tool_position().tolist())
-        )
-
-    def _publish_timeline(self):
-        """Publish the command from now on when it changed since the last publication."""
-        version = self._sim.timeline_version
-        if version == self._published_timeline:
+    def _publish_timeline(self, snapshot):
+        """Publish the command from the snapshot's time on when it changed."""
+        if snapshot.timeline_version == self._published_timeline:
             return
         self._timeline_publisher.publish(
             command_timeline_cdr(
-                self._stamp(), self._sim.joint_names, self._sim.command_timeline()
+                self._stamp(snapshot), self._sim.joint_names, self._sim.command_timeline()
             )
         )
-        self._published_timeline = version
+        self._published_timeline = snapshot.timeline_version
 
-    def _publish_reports(self, reason=''):
+    def _publish_reports(self, snapshot, reason=''):
         for report in self._sim.take_reports():
             self._diagnostics_publisher.publish(
                 report_diagnostics(
-                    stamp_msg(self._stamp()), f"{self._status_prefix}: execution", report, reason
+                    stamp_msg(self._stamp(snapshot, report.end_time)),
+                    f"{self._status_prefix}: execution",
+                    report,
+                    reason,
                 )
             )
             log = self.get_logger().info if report.completed else self.get_logger().warning
@@ -336,16 +274,16 @@ class SimBridgeNode(Node):
                 + (f" ({reason})" if reason else '')
             )
 
-    def _publish_status(self, task, level, message, values):
+    def _publish_status(self, task, level, message, values, stamp):
         self._diagnostics_publisher.publish(
             diagnostic_array(
-                stamp_msg(self._stamp()), f"{self._status_prefix}: {task}", level, message, values
+                stamp_msg(stamp), f"{self._status_prefix}: {task}", level, message, values
             )
         )
 
     def _announce_start(self):
         """Say where the arm starts (a restarted bridge starts afresh), on the log and a status."""
-        positions = self._sim.commanded_state().positions
+        positions = np.asarray(self.settings.initial_positions)
         where = np.array2string(positions, precision=4, separator=', ')
         message = (
             f"started at rest at {where} rad (initial_positions), simulated time "
@@ -355,7 +293,12 @@ class SimBridgeNode(Node):
         values = {
             f'position.{name}': repr(float(q)) for name, q in zip(self._sim.joint_names, positions)
         }
-        self._publish_status('start', DiagnosticStatus.OK, message, values)
+        self._publish_status('start', DiagnosticStatus.OK, message, values, self._stamp_now())
+
+    def _stamp_now(self):
+        if self.settings.publish_clock:
+            return _stamp_of(self._sim.time)
+        return self.get_clock().now().seconds_nanoseconds()
 
     # -- commands --------------------------------------------------------------------------------
     def _on_trajectory(self, msg):
@@ -364,28 +307,47 @@ class SimBridgeNode(Node):
             samples = trajectory_from_msg(
                 msg, self._sim.joint_names, settings.max_points, settings.max_duration
             )
-            with self._lock:
-                start_time = self._start_time(msg.header.stamp, float(samples.times[-1]))
-                self._sim.follow(*samples, start_time=start_time)
-                self._accepted(samples, start_time)
         except ValueError as error:
-            self._rejected(str(error))
-            self.get_logger().warning(f"rejected planned_trajectory: {error}")
+            self._rejected(str(error), self._stamp_now())
+            return
+        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        try:
+            self._sim.call(
+                'follow',
+                samples,
+                stamp,
+                settings.publish_clock,
+                settings.max_duration,
+                then=lambda start, error: self._followed(samples, start, error),
+            )
+        except (ValueError, SimulatorError):
+            pass  # reported in stream order by _followed
         except Exception as error:  # noqa: BLE001 - a bug must not take the node down with it
-            # follow() changes nothing before it accepts, so the running trajectory carries on.
             self.get_logger().error(
                 f"internal error on planned_trajectory:\n{traceback.format_exc()}"
             )
-            self._rejected(f"internal error: {type(error).__name__}: {error}")
+            self._rejected(f"internal error: {type(error).__name__}: {error}", self._stamp_now())
 
-    def _accepted(self, samples, start_time):
-        """Under the lock: report what the acceptance replaced, the new timeline, the OK."""
-        self._publish_reports()
-        self._publish_timeline()
+    def _followed(self, samples, start_time, error):
+        """The worker's answer to a trajectory, published in stream order (reader thread)."""
+        snapshot_stamp = self._stamp_now()
+        if isinstance(error, SimulatorError):
+            self.get_logger().error(f"internal error on planned_trajectory: {error}")
+            self._rejected(f"internal error: {error}", snapshot_stamp)
+            return
+        if error is not None:
+            self._rejected(str(error), snapshot_stamp)
+            return
+        snapshot = self._sim.last_snapshot
+        self._publish_reports(snapshot)
+        self._publish_timeline(snapshot)
         points, duration = len(samples.times), float(samples.times[-1])
         self._diagnostics_publisher.publish(
             accepted_diagnostics(
-                stamp_msg(self._stamp()), f"{self._status_prefix}: trajectory", points, duration
+                stamp_msg(self._stamp(snapshot)),
+                f"{self._status_prefix}: trajectory",
+                points,
+                duration,
             )
         )
         self.get_logger().info(
@@ -393,43 +355,49 @@ class SimBridgeNode(Node):
             f"{start_time:.3f} s"
         )
 
-    def _rejected(self, reason):
-        with self._lock:
-            self._diagnostics_publisher.publish(
-                rejected_diagnostics(
-                    stamp_msg(self._stamp()), f"{self._status_prefix}: trajectory", reason
-                )
-            )
+    def _rejected(self, reason, stamp):
+        self.get_logger().warning(f"rejected planned_trajectory: {reason}")
+        self._diagnostics_publisher.publish(
+            rejected_diagnostics(stamp_msg(stamp), f"{self._status_prefix}: trajectory", reason)
+        )
 
     # -- stopping --------------------------------------------------------------------------------
     def stop_simulation(self, reason='the bridge is stopping'):
-        """Stop the simulation thread; abort what runs or waits and make sure the report arrives.
+        """Abort what runs or waits, make sure the report arrives, then end the worker.
 
         The aborted execution reports (ERROR, outcome ``aborted``, with the figures so far) and
         the hold that follows on ``commanded_trajectory`` are published, then the node waits up to
         ``SHUTDOWN_DELIVERY_TIMEOUT`` s for every reliable reader to acknowledge them. Idempotent;
         :meth:`destroy_node` calls it.
         """
-        self._stopping.set()
-        if self._thread.is_alive() and self._thread is not threading.current_thread():
-            self._thread.join()
-        if self._stopped or not self.context.ok():
+        if self._stopped:
             return
         self._stopped = True
-        with self._lock:
-            self._sim.abort()
-            self._publish_reports(reason)
-            self._publish_timeline()
-        for publisher in (self._diagnostics_publisher, self._timeline_publisher):
-            publisher.wait_for_all_acked(Duration(seconds=SHUTDOWN_DELIVERY_TIMEOUT))
+        self._stopping.set()
+        if self.context.ok():
+            try:
+                self._sim.call('abort', then=lambda *_: self._aborted(reason))
+            except SimulatorError as error:
+                self.get_logger().error(f"cannot abort the running trajectory: {error}")
+            else:
+                for publisher in (self._diagnostics_publisher, self._timeline_publisher):
+                    publisher.wait_for_all_acked(Duration(seconds=SHUTDOWN_DELIVERY_TIMEOUT))
+        self._sim.close()
+
+    def _aborted(self, reason):
+        snapshot = self._sim.last_snapshot
+        self._publish_reports(snapshot, reason)
+        self._publish_timeline(snapshot)
 
     def destroy_node(self):
-        """Stop the simulation (aborting a running trajectory), then release the physics server."""
+        """Stop the simulation (aborting a running trajectory), then destroy the node."""
         self.stop_simulation()
-        self._stopped = True
-        with self._lock:
-            self._sim.close()
         return super().destroy_node()
+
+
+def _stamp_of(sim_time):
+    """``(sec, nanosec)`` of a simulated time (s), rounded to the nanosecond."""
+    return divmod(round(sim_time * 1e9), 10**9)
 
 
 def main(args=None):

@@ -161,6 +161,8 @@ class ExecutionReport:
         Control steps in which the effort limit clipped the controller's torque.
     duration : float
         Executed time (s).
+    end_time : float
+        Simulated time at which it ended (s).
     outcome : str
         ``'completed'``; ``'preempted'`` when a newer trajectory took over (``duration`` 0 and zero
         errors when it was replaced while waiting for its start); ``'aborted'`` when
@@ -175,6 +177,7 @@ class ExecutionReport:
     effort_squared_integral: np.ndarray
     saturated_steps: np.ndarray
     duration: float
+    end_time: float
     outcome: str
 
     @property
@@ -249,6 +252,7 @@ class _Execution:
             self.effort_squared_integral.copy(),
             self.saturated_steps.copy(),
             float(max(now - self.start_time, 0.0)),
+            float(now),
             outcome,
         )
 
@@ -581,7 +585,7 @@ class YoubotSim:
         if waiting is not None:
             # Replaced before its start: nothing executed.
             self._reports.append(
-                waiting.report(self.joint_names, np.zeros(dof), waiting.start_time, 'preempted')
+                waiting.report(self.joint_names, np.zeros(dof), self.time, 'preempted')
             )
         self._timeline_version += 1
         self._start_if_due()
@@ -598,7 +602,7 @@ class YoubotSim:
                 waiting.report(
                     self.joint_names,
                     np.zeros(len(self.joint_names)),
-                    waiting.start_time,
+                    self.time,
                     'aborted',
                 )
             )
