@@ -17,26 +17,23 @@ import threading
 import traceback
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.conversions import diagnostic_array
 from fivebfive_planner.node_main import spin_node
 from fivebfive_planner.parameters import NodeParameters
-from fivebfive_planner.qos import (
-    CLOCK_QOS,
-    COMMAND_QOS,
-    COMMANDED_TRAJECTORY_QOS,
-    DIAGNOSTICS_QOS,
-    STATE_QOS,
-)
-from geometry_msgs.msg import PointStamped
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock as ClockMsg
-from sensor_msgs.msg import JointState
-from trajectory_msgs.msg import JointTrajectory
 
 from .bridge_settings import BRIDGE_PARAMETERS, settings_from_parameters
+from .bridge_topics import (
+    CLOCK,
+    COMMANDED_TRAJECTORY,
+    DIAGNOSTICS,
+    JOINT_STATES,
+    PLANNED_TRAJECTORY,
+    TOOL_POSITION,
+)
 from .conversions import (
     StateEncoder,
     accepted_diagnostics,
@@ -94,25 +91,16 @@ def _rules(settings):
 class SimBridgeNode(Node):
     """Executes ``planned_trajectory`` on the simulated youBot arm and publishes its state.
 
-    Topics (relative names, so namespaces and remapping apply, except the global ones; QoS in
-    :mod:`fivebfive_planner.qos`):
-
-    * ``planned_trajectory`` (sub, trajectory_msgs/JointTrajectory, reliable, depth 10): joints by
-      name in any order; velocities and accelerations optional; at most ``max_points`` points up to
-      ``max_duration``. ``time_from_start`` counts from ``header.stamp``, in the time base of the
-      bridge's own stamps (docs/bridge.md): zero starts on receipt; a future stamp
-      waits, at most ``max_duration`` ahead, while the running trajectory carries on until then; a
-      stamp more than one state period past, or a trajectory already over, is rejected.
-    * ``joint_states`` (pub, sensor_msgs/JointState, reliable, keep last 1000): position,
-      velocity, applied effort, ``state_rate`` times per simulated second, also while idle.
-    * ``tool_position`` (pub, geometry_msgs/PointStamped, same QoS and rate): tool in ``frame_id``.
-    * ``commanded_trajectory`` (pub, trajectory_msgs/JointTrajectory, reliable, transient local,
-      keep last 1): the command from ``header.stamp`` on, whenever it changes (docs/bridge.md).
-    * ``/clock`` (pub, rosgraph_msgs/Clock, reliable, depth 1) when ``publish_clock``.
-    * ``/diagnostics`` (pub, diagnostic_msgs/DiagnosticArray, reliable, depth 10):
-      ``<node>: start`` once, where the arm starts; ``<node>: trajectory`` on acceptance (OK) or
-      rejection (ERROR, with the reason); ``<node>: execution`` when a trajectory ends (OK), is
-      preempted (WARN) or aborted because the node stops (ERROR), with the execution report.
+    Topics: :data:`fivebfive_sim_bridge.bridge_topics.BRIDGE_TOPICS` (relative names, so
+    namespaces and remapping apply, except the global ones). Parameters:
+    :data:`fivebfive_sim_bridge.bridge_settings.BRIDGE_PARAMETERS`. Both tables are in
+    docs/bridge.md. ``time_from_start`` counts from ``header.stamp``, in the time base of the
+    bridge's own stamps (docs/bridge.md): zero starts on receipt; a future stamp waits, at most
+    ``max_duration`` ahead, while the running trajectory carries on until then; a stamp more than
+    one state period past, or a trajectory already over, is rejected. ``commanded_trajectory``
+    holds the command from its stamp on; ``/diagnostics`` says where the arm starts, every
+    acceptance or rejection and every execution's end (completed, preempted, or aborted when the
+    node stops).
 
     Parameters
     ----------
@@ -138,28 +126,19 @@ class SimBridgeNode(Node):
         except ParameterException:
             super().destroy_node()
             raise
-        self._status_prefix = self.get_name()
+        # The full name: several bridges (one per arm, in namespaces) share /diagnostics.
+        self._status_prefix = self.get_fully_qualified_name()
         self._encoder = StateEncoder(self._sim.joint_names, settings.frame_id)
-        self._joint_state_publisher = self.create_publisher(JointState, 'joint_states', STATE_QOS)
-        self._tool_publisher = self.create_publisher(PointStamped, 'tool_position', STATE_QOS)
-        self._diagnostics_publisher = self.create_publisher(
-            DiagnosticArray, '/diagnostics', DIAGNOSTICS_QOS
-        )
-        self._clock_publisher = (
-            self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-            if settings.publish_clock
-            else None
-        )
-        self._timeline_publisher = self.create_publisher(
-            JointTrajectory, 'commanded_trajectory', COMMANDED_TRAJECTORY_QOS
-        )
+        self._joint_state_publisher = JOINT_STATES.create(self)
+        self._tool_publisher = TOOL_POSITION.create(self)
+        self._diagnostics_publisher = DIAGNOSTICS.create(self)
+        self._clock_publisher = CLOCK.create(self) if settings.publish_clock else None
+        self._timeline_publisher = COMMANDED_TRAJECTORY.create(self)
         self._published_timeline = None
         self._unacknowledged_states = 0
         self._stopping = threading.Event()
         self._stopped = False  # the abort was published
-        self.create_subscription(
-            JointTrajectory, 'planned_trajectory', self._on_trajectory, COMMAND_QOS
-        )
+        PLANNED_TRAJECTORY.create(self, self._on_trajectory)
         self._sim.call('states', then=lambda *_: self._announce_start())
         self._sim.configure(settings.real_time_factor, settings.steps_per_state)
         self.get_logger().info(
