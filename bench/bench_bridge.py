@@ -1,12 +1,11 @@
 """Bridge benchmarks: simulated seconds per wall second of the simulator and of the node.
 
 ``make bench`` (``run_bench.py``) prints them: the simulator alone; the node in fast mode in every
-executor arrangement of :data:`ARRANGEMENTS` (receiving the trajectory over DDS, stepping,
-publishing and delivering ``joint_states`` at 100 Hz of simulated time, with the states the client
-received); and the factor the node achieves over a real-time run.
+executor arrangement of ``fivebfive_sim_bridge.arrangements.ARRANGEMENTS`` (receiving the
+trajectory over DDS, stepping, publishing and delivering ``joint_states`` at 100 Hz of simulated
+time, with the states the client received); and the factor the node achieves over a real-time run.
 """
 
-import threading
 import time
 
 import numpy as np
@@ -17,11 +16,12 @@ from fivebfive_planner.core import Samples
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.planner_node import PlannerNode
 from fivebfive_planner.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_CLIENT_QOS
-from fivebfive_planner.spinning import WaitTimeout, spin_for, spin_until
+from fivebfive_planner.spinning import spin_for, spin_until
+from fivebfive_sim_bridge.arrangements import Spinning
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.sim import DEFAULT_TIME_STEP, YoubotSim
 from rclpy.context import Context
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -87,75 +87,6 @@ def simulator_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
         return sim.time / elapsed
 
 
-ARRANGEMENTS = {
-    'single': "one SingleThreadedExecutor (planner, bridge, client)",
-    'multi-2': "one MultiThreadedExecutor(num_threads=2)",
-    'multi-4': "one MultiThreadedExecutor(num_threads=4)",
-    'separate': "bridge, planner, client each in its own executor and thread",
-}
-
-
-class _Spinning:
-    """The benchmark's nodes spun in one of :data:`ARRANGEMENTS`; the client waits with it.
-
-    'single': spun by the waiting thread, one callback at a time (``spin_until``); the others spin
-    in threads (``executor.spin()``, as multi-threaded executors are used) while the waiting
-    thread polls.
-    """
-
-    def __init__(self, context, arrangement, bridge, planner, client):
-        if arrangement not in ARRANGEMENTS:
-            raise ValueError(
-                f"arrangement must be one of {list(ARRANGEMENTS)}, got {arrangement!r}"
-            )
-        self._threads, self._executors = [], []
-        if arrangement == 'single':
-            self.executor = SingleThreadedExecutor(context=context)
-            for node in (bridge, planner, client):
-                self.executor.add_node(node)
-            self._executors.append(self.executor)
-            return
-        self.executor = None
-        if arrangement == 'separate':
-            groups = [
-                (SingleThreadedExecutor(context=context), [node])
-                for node in (bridge, planner, client)
-            ]
-        else:
-            threads = int(arrangement.split('-')[1])
-            groups = [
-                (
-                    MultiThreadedExecutor(num_threads=threads, context=context),
-                    [bridge, planner, client],
-                )
-            ]
-        for executor, nodes in groups:
-            for node in nodes:
-                executor.add_node(node)
-            thread = threading.Thread(target=executor.spin, daemon=True)
-            thread.start()
-            self._executors.append(executor)
-            self._threads.append(thread)
-
-    def wait_until(self, predicate, timeout, what, check=None):
-        if self.executor is not None:
-            spin_until(self.executor, predicate, timeout, what=what, check=check)
-            return
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise WaitTimeout(f"timed out after {timeout:g} s waiting for {what}")
-            if check is not None:
-                check()
-            time.sleep(0.001)
-
-    def close(self):
-        for executor in self._executors:
-            executor.shutdown()
-        for thread in self._threads:
-            thread.join()
-
-
 def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None):
     """Simulated seconds per wall second of the bridge node in fast mode (``real_time_factor`` 0).
 
@@ -173,7 +104,7 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
     sim_duration : float
         Length of the executed motion (s of simulated time), > 0.
     arrangement : str
-        A key of :data:`ARRANGEMENTS`.
+        A key of ``fivebfive_sim_bridge.arrangements.ARRANGEMENTS``.
     domain_id : int, optional
         ROS domain for the private context (default: ``ROS_DOMAIN_ID``).
 
@@ -227,7 +158,7 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
             STATE_CLIENT_QOS,
         )
         publisher = client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
-        spinning = _Spinning(context, arrangement, bridge, planner, client)
+        spinning = Spinning(context, arrangement, [bridge, planner, client])
         timeout = 30.0 + 10 * sim_duration
         spinning.wait_until(
             lambda: publisher.get_subscription_count() and stamps,
@@ -254,10 +185,14 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
             what="the bridge to execute the benchmark motion",
             check=sample_progress,
         )
+        sample_progress()  # past the end: the report came after it
         start_sim, end_sim = seconds(acceptances[0][1]), seconds(reports[0][1])
         walls, sims = np.array(progress).T
-        # Wall times at which the simulation passed the motion's start and end.
-        start_wall, end_wall = np.interp([start_sim, end_sim], sims, walls)
+        # The last reading before the motion's start and the first after its end: the span
+        # includes the motion (a lower bound of the factor, tight when readings are frequent).
+        before = max(np.searchsorted(sims, start_sim, side='right') - 1, 0)
+        after = min(np.searchsorted(sims, end_sim, side='left'), len(sims) - 1)
+        start_wall, end_wall = walls[before], walls[after]
         # Every state of the motion, delivered (the client may still be reading them).
         period = 1.0 / bridge.settings.state_rate
         published = int(round((end_sim - start_sim) / period)) + 1

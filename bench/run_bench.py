@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy
+from fivebfive_sim_bridge.arrangements import ARRANGEMENTS
 
 BENCH_DIR = Path(__file__).resolve().parent
 REPOSITORY = BENCH_DIR.parent
@@ -151,8 +152,9 @@ def sim_bridge_benchmark(quick):
     Each figure is the median of repeats: the simulator alone (no ROS); the node in fast mode
     (``real_time_factor`` 0, a 10 s motion sent over DDS, ``joint_states`` at 100 Hz of simulated
     time to the planner and to a keep-all client) in each arrangement of
-    ``bench_bridge.ARRANGEMENTS``, with the states the client received and how long after the
-    motion's end it had them; and the factor achieved at ``real_time_factor`` 1.0.
+    ``fivebfive_sim_bridge.arrangements.ARRANGEMENTS``, with the states the client received and
+    how long after the motion's end it had them; and the factor achieved at ``real_time_factor``
+    1.0.
     """
     size = SIZES['quick' if quick else 'full']
     duration, repeats = size['sim_duration_s'], size['sim_repeats']
@@ -175,7 +177,7 @@ def sim_bridge_benchmark(quick):
         f"   {'simulator alone, no ROS':<60} {simulator['median']:>7.1f} "
         f"({simulator['min']:.1f}-{simulator['max']:.1f})"
     )
-    for arrangement, label in bench_bridge.ARRANGEMENTS.items():
+    for arrangement, label in ARRANGEMENTS.items():
         runs = [
             bench_bridge.node_real_time_factor(sim_duration=duration, arrangement=arrangement)
             for _ in range(repeats)

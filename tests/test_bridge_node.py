@@ -19,8 +19,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.conversions import command_timeline_from_msg, seconds
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
-from fivebfive_planner.qos import COMMAND_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.qos import COMMAND_QOS, COMMANDED_TRAJECTORY_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.spinning import spin_for
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
+from fivebfive_sim_bridge.arrangements import ARRANGEMENTS, Spinning
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
 from geometry_msgs.msg import PointStamped
@@ -778,3 +780,174 @@ def test_planner_and_bridge_as_separate_processes(ros_context):
     assert 'ready:' in outputs[1] and 'trajectory completed' in outputs[1]
     report = report_from_diagnostics(reports()[0])
     assert report['completed'] and np.all(report['rms_error'] <= RMS_GOAL)
+
+
+# --- any executor arrangement ---
+
+
+@pytest.mark.parametrize('arrangement', list(ARRANGEMENTS))
+def test_a_full_plan_runs_in_every_executor_arrangement(ros_context, closing, arrangement):
+    """Planner, bridge (fast mode) and client in one executor of either kind, or one each.
+
+    No timing is asserted (``make bench`` measures the speed): the plan completes, tracks, ends
+    at the last waypoint, and the client gets every state of the motion.
+    """
+    from fivebfive_planner.planner_node import PlannerNode
+
+    # Real time while idle, fast for the plan: the client's backlog is the plan's states.
+    bridge = closing(
+        NodeCloser(
+            SimBridgeNode(
+                context=ros_context,
+                parameter_overrides=[
+                    Parameter('publish_clock', value=True),
+                    Parameter('initial_positions', value=HOME.tolist()),
+                ],
+            )
+        )
+    ).node
+    planner = closing(NodeCloser(PlannerNode(context=ros_context))).node
+    client = closing(NodeCloser(rclpy.create_node('arrangement_client', context=ros_context))).node
+    stamps, diagnostics, timelines = [], [], []
+    client.create_subscription(
+        JointState,
+        'joint_states',
+        lambda m: stamps.append(seconds(m.header.stamp)),
+        STATE_CLIENT_QOS,
+    )
+    client.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, COMMAND_QOS)
+    client.create_subscription(
+        JointTrajectory, 'commanded_trajectory', timelines.append, COMMANDED_TRAJECTORY_QOS
+    )
+    waypoints = client.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
+    spinning = closing(Spinning(ros_context, arrangement, [bridge, planner, client]))
+
+    def statuses(task):
+        return [
+            s
+            for a in list(diagnostics)
+            for s in a.status
+            if s.name == f'{bridge.get_fully_qualified_name()}: {task}'
+        ]
+
+    spinning.wait_until(lambda: waypoints.get_subscription_count() and stamps, DEADLINE)
+    bridge.set_parameters([Parameter('real_time_factor', value=0.0)])
+    for _ in range(5):  # until the planner's publisher has matched the bridge (volatile)
+        waypoints.publish(waypoints_msg())
+        try:
+            spinning.wait_until(lambda: statuses('trajectory'), 5.0)
+            break
+        except ros_helpers.WaitTimeout:
+            continue
+    (accepted,) = statuses('trajectory')
+    assert accepted.level == DiagnosticStatus.OK, accepted.message
+    spinning.wait_until(lambda: statuses('execution'), 120.0, what="the execution report")
+    bridge.set_parameters([Parameter('real_time_factor', value=1.0)])
+    (status,) = statuses('execution')
+    report = report_from_diagnostics(status)
+    assert report['completed'] and np.all(report['rms_error'] <= RMS_GOAL)
+    assert np.all(report['final_error'] <= FINAL_GOAL)
+    assert report['duration'] == pytest.approx(TAUGHT.times[-1], abs=0.02)
+    # Holding at the last waypoint afterwards, says the command timeline.
+    spinning.wait_until(
+        lambda: timelines and len(timelines[-1].points) == 1, DEADLINE, what="the final hold"
+    )
+    np.testing.assert_allclose(timelines[-1].points[0].positions, TAUGHT.positions[-1], atol=1e-9)
+    # Every state of the motion reaches the keep-all client, whatever the executors.
+    start = seconds(next(a.header.stamp for a in diagnostics if accepted in a.status))
+    end = seconds(next(a.header.stamp for a in diagnostics if status in a.status))
+    spinning.wait_until(lambda: stamps[-1] >= end, 120.0, what="the motion's last state")
+    received = np.array(stamps[:])
+    during = received[(received >= start) & (received <= end + 1e-9)]
+    np.testing.assert_allclose(np.diff(during), 0.01, atol=1e-9)
+    assert len(during) == round((end - start) / 0.01) + 1
+
+
+class NodeCloser:
+    """A node destroyed with ``close()`` (for the ``closing`` fixture)."""
+
+    def __init__(self, node):
+        self.node = node
+
+    def close(self):
+        self.node.destroy_node()
+
+
+# --- faults ---
+
+
+def bridge_process(domain_id, *parameters):
+    return subprocess.Popen(
+        [str(Path(sys.executable).parent / 'bridge_node'), '--ros-args']
+        + [arg for parameter in parameters for arg in ('-p', parameter)],
+        env={**os.environ, 'ROS_DOMAIN_ID': str(domain_id)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('stop', [signal.SIGTERM, signal.SIGINT], ids=['SIGTERM', 'SIGINT'])
+def test_a_stopped_bridge_reports_the_motion_it_aborts_and_a_restarted_one_where_it_starts(
+    ros_context, stop
+):
+    """The console script stopped mid-motion: an aborted report arrives, then it exits 0."""
+    home = '[' + ', '.join(repr(float(v)) for v in HOME) + ']'
+    process = bridge_process(ros_context.get_domain_id(), f'initial_positions:={home}')
+    client = rclpy.create_node('fault_client', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(client)
+    diagnostics = []
+    client.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, COMMAND_QOS)
+    publisher = client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
+
+    def statuses(task):
+        return [
+            s for a in diagnostics for s in a.status if s.name == f'/fivebfive_sim_bridge: {task}'
+        ]
+
+    def alive():
+        assert process.poll() is None, f"the bridge exited: {process.communicate()[0]}"
+
+    def spin_until_checked(predicate, timeout=30.0):
+        ros_helpers.spin_until(executor, predicate, timeout, check=alive)
+
+    outputs = []
+    try:
+        spin_until_checked(lambda: publisher.get_subscription_count() and statuses('start'))
+        # Real time: 4 s of motion, stopped after about 1 s.
+        publisher.publish(trajectory_msg(*move_then_hold(HOME, ABOVE_PICK, move=4.0, hold=1.0)))
+        spin_until_checked(lambda: statuses('trajectory'))
+        assert statuses('trajectory')[0].level == DiagnosticStatus.OK
+        spin_for(executor, 1.0)
+        process.send_signal(stop)
+        ros_helpers.spin_until(executor, lambda: statuses('execution'), 15.0)
+        outputs.append(process.communicate(timeout=15)[0])
+    finally:
+        if process.poll() is None:
+            process.kill()
+            outputs.append(process.communicate()[0])
+    assert process.returncode == 0, outputs
+    (aborted,) = statuses('execution')
+    assert aborted.level == DiagnosticStatus.ERROR
+    assert 'aborted after' in aborted.message and 'the bridge is stopping' in aborted.message
+    report = report_from_diagnostics(aborted)
+    assert report['outcome'] == 'aborted' and not report['completed']
+    assert 0.5 < report['duration'] < 4.0
+    assert np.all(report['rms_error'] > 0) and np.all(report['rms_error'] < RMS_GOAL)
+    assert 'trajectory aborted after' in outputs[0]
+    # Restarted: it says where it starts, on the log and on /diagnostics.
+    restarted = bridge_process(ros_context.get_domain_id(), 'initial_positions:=' + home)
+    try:
+        ros_helpers.spin_until(executor, lambda: len(statuses('start')) == 2, 30.0)
+    finally:
+        restarted.send_signal(signal.SIGTERM)
+        output = restarted.communicate(timeout=15)[0]
+        executor.shutdown()
+        client.destroy_node()
+    start = statuses('start')[1]
+    assert start.level == DiagnosticStatus.OK and 'started at rest at' in start.message
+    positions = {item.key: float(item.value) for item in start.values}
+    np.testing.assert_allclose([positions[f'position.{name}'] for name in NAMES], HOME, atol=1e-12)
+    assert 'started at rest at' in output and restarted.returncode == 0

@@ -139,7 +139,9 @@ class SimBridgeNode(Node):
         self._stopping = threading.Event()
         self._stopped = False  # the abort was published
         PLANNED_TRAJECTORY.create(self, self._on_trajectory)
-        self._sim.call('states', then=lambda *_: self._announce_start())
+        self._start_announced = False
+        self.get_logger().info(self._start_message()[1])
+        self._sim.call('states')
         self._sim.configure(settings.real_time_factor, settings.steps_per_state)
         self.get_logger().info(
             f"ready: {self._sim.urdf_path}, step {settings.time_step} s, real-time factor "
@@ -183,6 +185,7 @@ class SimBridgeNode(Node):
                     encoder.joint_state(stamp, positions, velocities, efforts)
                 )
                 self._tool_publisher.publish(encoder.tool_position(stamp, tool))
+            self._announce_start()
             self._publish_reports(snapshot)
             self._publish_timeline(snapshot)
             if self.settings.real_time_factor == 0:
@@ -260,15 +263,21 @@ class SimBridgeNode(Node):
             )
         )
 
-    def _announce_start(self):
-        """Say where the arm starts (a restarted bridge starts afresh), on the log and a status."""
+    def _start_message(self):
         positions = np.asarray(self.settings.initial_positions)
         where = np.array2string(positions, precision=4, separator=', ')
-        message = (
-            f"started at rest at {where} rad (initial_positions), simulated time "
-            f"{self._sim.time:.3f} s, holding it"
-        )
-        self.get_logger().info(message)
+        return positions, f"started at rest at {where} rad (initial_positions), simulated time 0"
+
+    def _announce_start(self):
+        """Say where the arm started on ``/diagnostics``, once a reader is there to hear it.
+
+        A restarted bridge starts afresh from ``initial_positions``; ``/diagnostics`` is volatile,
+        so the status waits for its first reader (the log says it at once).
+        """
+        if self._start_announced or not self._diagnostics_publisher.get_subscription_count():
+            return
+        self._start_announced = True
+        positions, message = self._start_message()
         values = {
             f'position.{name}': repr(float(q)) for name, q in zip(self._sim.joint_names, positions)
         }

@@ -1,0 +1,81 @@
+"""Executor arrangements for launch-free tests and benchmarks: the same nodes, spun four ways.
+
+Users spin the planner, the bridge and their client in one ``SingleThreadedExecutor``, in one
+``MultiThreadedExecutor`` (any thread count), or each in its own executor and thread; the bridge
+must behave the same in all of them. :class:`Spinning` sets one of :data:`ARRANGEMENTS` up and
+gives the waiting side one call, :meth:`Spinning.wait_until`.
+"""
+
+import threading
+import time
+
+from fivebfive_planner.spinning import WaitTimeout, spin_until
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+
+ARRANGEMENTS = {
+    'single': "one SingleThreadedExecutor",
+    'multi-2': "one MultiThreadedExecutor(num_threads=2)",
+    'multi-4': "one MultiThreadedExecutor(num_threads=4)",
+    'separate': "each node in its own SingleThreadedExecutor and thread",
+}
+
+
+class Spinning:
+    """``nodes`` spun in ``arrangement`` (a key of :data:`ARRANGEMENTS`) until :meth:`close`.
+
+    'single' is spun by the waiting thread, one callback at a time (``spin_until``); the others
+    spin in threads (``executor.spin()``, as multi-threaded executors are used) while the waiting
+    thread polls.
+
+    Parameters
+    ----------
+    context : rclpy.context.Context
+    arrangement : str
+    nodes : sequence of rclpy.node.Node
+    """
+
+    def __init__(self, context, arrangement, nodes):
+        if arrangement not in ARRANGEMENTS:
+            raise ValueError(
+                f"arrangement must be one of {list(ARRANGEMENTS)}, got {arrangement!r}"
+            )
+        self.arrangement = arrangement
+        self._threads, self._executors, self._executor = [], [], None
+        if arrangement == 'single':
+            groups = [(SingleThreadedExecutor(context=context), nodes)]
+        elif arrangement == 'separate':
+            groups = [(SingleThreadedExecutor(context=context), [node]) for node in nodes]
+        else:
+            threads = int(arrangement.split('-')[1])
+            groups = [(MultiThreadedExecutor(num_threads=threads, context=context), nodes)]
+        for executor, members in groups:
+            for node in members:
+                executor.add_node(node)
+            self._executors.append(executor)
+        if arrangement == 'single':
+            self._executor = self._executors[0]
+            return
+        for executor in self._executors:
+            thread = threading.Thread(target=executor.spin, daemon=True)
+            thread.start()
+            self._threads.append(thread)
+
+    def wait_until(self, predicate, timeout, what='the condition', check=None):
+        """Until ``predicate()`` holds; ``check()`` every turn; WaitTimeout after ``timeout`` s."""
+        if self._executor is not None:
+            spin_until(self._executor, predicate, timeout, what=what, check=check)
+            return
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                raise WaitTimeout(f"timed out after {timeout:g} s waiting for {what}")
+            if check is not None:
+                check()
+            time.sleep(0.001)
+
+    def close(self):
+        """Shut the executors down and join their threads."""
+        for executor in self._executors:
+            executor.shutdown()
+        for thread in self._threads:
+            thread.join()
