@@ -29,7 +29,9 @@ JOINT_STATES = TopicSpec(
     PUBLISH,
     STATE_QOS,
     "Position (rad), velocity (rad/s) and applied effort (N m) of arm_joint_1..5, state_rate "
-    "times per simulated second, also while idle; best-effort subscribers match too.",
+    "times per simulated second, also while idle; best-effort subscribers match too. To miss "
+    "none, subscribe reliable keep-all (qos.STATE_CLIENT_QOS): in fast mode the bridge then "
+    "waits for you.",
 )
 TOOL_POSITION = TopicSpec(
     'tool_position',
@@ -50,8 +52,9 @@ COMMANDED_TRAJECTORY = TopicSpec(
     JointTrajectory,
     PUBLISH,
     COMMANDED_TRAJECTORY_QOS,
-    "The command from header.stamp on, whenever it changes: points whose quintic Hermite "
-    "interpolant is the command (one point: holding still); late joiners get the newest.",
+    "The command from header.stamp on, whenever it changes (start-up, acceptance, start, end, "
+    "preemption, abort): points whose quintic Hermite interpolant is the command exactly; one "
+    "point: holding still; read it with conversions.command_timeline_from_msg.",
 )
 DIAGNOSTICS = TopicSpec(
     '/diagnostics',
@@ -60,8 +63,8 @@ DIAGNOSTICS = TopicSpec(
     DIAGNOSTICS_QOS,
     "'<node's full name>: start' once, where the arm starts; '<node's full name>: trajectory' on "
     "acceptance (OK) or rejection (ERROR, the reason); '<node's full name>: execution' when a "
-    "trajectory ends (OK), is preempted (WARN) or aborted because the node stops (ERROR), with "
-    "the execution report.",
+    "trajectory ends (OK), is preempted (WARN) or is aborted because the node stops (ERROR), "
+    "with the execution report.",
 )
 
 BRIDGE_TOPICS = (
