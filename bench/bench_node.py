@@ -487,10 +487,20 @@ class _Cell:
         self.spin_until(lambda: self.client.answered(number))
         return self.client.status(number), sent
 
+    def commanded_speed(self):
+        """Joint 1's commanded velocity now (the planner's timeline and clock): no state lag."""
+        timeline = self.planner._timeline
+        now = self.planner.get_clock().now().seconds_nanoseconds()
+        return 0.0 if timeline is None else float(timeline.state_at(now).velocities[0])
+
     def close(self):
         self.executor.shutdown()
         for node in (self.node, self.planner, self.bridge):
             node.destroy_node()
+
+
+def _stamp_ns(msg):
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def _largest_steps(states, window):
@@ -509,9 +519,8 @@ def _replan_once(context, time_base):
         first, _ = cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
         if first.level != DiagnosticStatus.OK:
             raise RuntimeError(f"benchmark: the first motion was refused: {first.message}")
-        cell.spin_until(lambda: cell.states and cell.states[-1].velocity[0] >= FULL_SPEED)
-        switch = len(cell.states)
-        speed = float(cell.states[-1].velocity[0])
+        cell.spin_until(lambda: cell.commanded_speed() >= FULL_SPEED)
+        speed = cell.commanded_speed()
         second, sent = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
         if second.level != DiagnosticStatus.OK:
             raise RuntimeError(f"benchmark: the planner refused the takeover: {second.message}")
@@ -520,10 +529,11 @@ def _replan_once(context, time_base):
             return {'accepted': False, 'reason': cell.refusals[0]}
         sec, _, nanosec = _values(second)['stamp'].partition('.')
         takeover = int(sec) * 1_000_000_000 + int(nanosec)
-        velocities = np.array([s.velocity[0] for s in cell.states])
-        turning = switch + int(np.argmax(velocities[switch:] < FULL_SPEED - 0.05))
-        at_switch = _largest_steps(cell.states, slice(max(turning - 50, 0), turning + 50))
-        before = _largest_steps(cell.states, slice(1, max(switch - 30, 2)))
+        cell.spin_until(lambda: _stamp_ns(cell.states[-1]) > takeover + 1_000_000_000)
+        stamps = np.array([_stamp_ns(state) for state in cell.states])
+        switch = int(np.argmax(stamps >= takeover))  # the bridge's stamp base, as the plan's
+        at_switch = _largest_steps(cell.states, slice(max(switch - 50, 1), switch + 50))
+        before = _largest_steps(cell.states, slice(1, max(switch - 60, 2)))
         return {
             'accepted': [s.level for s in cell.reports[:2]]
             == [DiagnosticStatus.WARN, DiagnosticStatus.OK],

@@ -1,10 +1,10 @@
 """Two arms in one process: a planner + bridge pair under ``/left`` and another under ``/right``.
 
 The arms start from different ``initial_positions`` and are sent different waypoints whose first
-time is > 0, so each planner starts its plan from the ``joint_states`` of its own arm: a state,
-plan or command that crossed over would start a plan at the other arm's pose, and its bridge would
-reject the jump. Run with one SingleThreadedExecutor, one MultiThreadedExecutor, and each arm on
-its own executor in its own thread.
+time is > 0, so each planner starts its plan from the state of its own arm (its bridge's
+``commanded_trajectory``): a state, plan or command that crossed over would start a plan at the
+other arm's pose, and its bridge would reject the jump. Run with one SingleThreadedExecutor, one
+MultiThreadedExecutor, and each arm on its own executor in its own thread.
 """
 
 import threading
@@ -188,14 +188,22 @@ def test_two_arms_in_one_process_reach_their_own_targets(ros_context, run):
             'fivebfive_sim_bridge: execution',
         )
     }
-    names = [status.name for status in arms.statuses()]
-    # Each status names its node: exactly one of each, and nothing else.
+    # The planners' heartbeats and the bridges' start-up reports come besides the answers: they too
+    # name their own node.
+    periodic = (': readiness', ': start')
+    nodes = {
+        f'/{arm}/{node}' for arm in ARMS for node in ('fivebfive_planner', 'fivebfive_sim_bridge')
+    }
+    assert all(status.name.rpartition(': ')[0] in nodes for status in arms.statuses())
+    names = [status.name for status in arms.statuses() if not status.name.endswith(periodic)]
+    # Each answer names its node: exactly one of each, and nothing else.
     assert sorted(names) == sorted(expected), names
     for status in arms.statuses():
         assert status.level == DiagnosticStatus.OK, (status.name, status.message)
         if status.name.endswith(': trajectory planning'):
             values = {item.key: item.value for item in status.values}
-            assert values['start'] == 'joint_states', values
+            # From its own bridge's command (the hold at its own initial pose, checked below).
+            assert values['start'] == 'commanded_trajectory (at rest)', values
         if status.name.endswith(': execution'):
             report = report_from_diagnostics(status)
             assert report['completed'] and np.all(report['rms_error'] < 0.005), status.name

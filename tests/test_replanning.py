@@ -10,6 +10,8 @@ time" means the same instant to both. (On the node clock the in-process simulati
 between two stamps shifts that instant by tens of ms under load: docs/planner.md.)
 """
 
+import threading
+
 import numpy as np
 import pytest
 import rclpy
@@ -22,8 +24,9 @@ from fivebfive_planner.qos import STATE_CLIENT_QOS, STATUS_QOS
 from fivebfive_planner.spinning import spin_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 NAMES = list(YOUBOT.joint_names)
@@ -40,7 +43,13 @@ def values_of(status):
 
 
 class Cell:
-    """A bridge (real time), a planner and a client node, spun in one executor."""
+    """A bridge (real time), a planner and a client node, spun as users arrange them.
+
+    ``single``: all three in one SingleThreadedExecutor; ``separate``: bridge and planner each in
+    its own executor spinning in its own thread, the client in the test's. (A MultiThreadedExecutor
+    with the bridge's 100 Hz state stream in it starves the process of the GIL now and then: see
+    docs/planner.md, "Executors".)
+    """
 
     def __init__(self, context, executor_kind):
         self.context = context
@@ -50,20 +59,22 @@ class Cell:
         self.planner = self._new_planner()
         self.node = rclpy.create_node('client', context=context)
         self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
-        self.states, self.reports, self.acceptances = [], [], []
+        self.reports, self.acceptances = [], []
+        # Every state, kept as bytes: deserializing 100 a second in Python would load the executor
+        # the planner shares (and its /clock) more than any client needs to.
+        self._raw_states = []
         self.node.create_subscription(
-            JointState, 'joint_states', self.states.append, STATE_CLIENT_QOS
+            JointState, 'joint_states', self._raw_states.append, STATE_CLIENT_QOS, raw=True
         )
         self.node.create_subscription(
             DiagnosticArray, '/diagnostics', self._on_diagnostics, STATUS_QOS
         )
-        self.executor = (
-            MultiThreadedExecutor(num_threads=4, context=context)
-            if executor_kind == 'multi'
-            else SingleThreadedExecutor(context=context)
-        )
-        for node in (self.bridge, self.planner, self.node):
-            self.executor.add_node(node)
+        self.separate = executor_kind == 'separate'
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self._spinners = {}
+        for node in (self.bridge, self.planner):
+            self._attach(node)
         self.spin_until(
             lambda: (
                 self.client.alive()
@@ -72,6 +83,25 @@ class Cell:
             ),
             what='planner, bridge and timeline',
         )
+
+    def _attach(self, node):
+        """Spin ``node`` with the client, or in its own executor and thread."""
+        if not self.separate:
+            self.executor.add_node(node)
+            return
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(node)
+        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread.start()
+        self._spinners[node] = (executor, thread)
+
+    def _detach(self, node):
+        if not self.separate:
+            self.executor.remove_node(node)
+            return
+        executor, thread = self._spinners.pop(node)
+        executor.shutdown()
+        thread.join()
 
     def _new_planner(self):
         return PlannerNode(
@@ -101,12 +131,20 @@ class Cell:
         assert status.level == DiagnosticStatus.OK, status.message
         return status
 
+    @property
+    def states(self):
+        """The joint states received so far, as messages."""
+        return [deserialize_message(raw, JointState) for raw in self._raw_states]
+
+    def newest_state(self):
+        return deserialize_message(self._raw_states[-1], JointState)
+
     def replace_planner(self):
         """Destroy the planner and start a new one: it knows nothing but what DDS gives it."""
-        self.executor.remove_node(self.planner)
+        self._detach(self.planner)
         self.planner.destroy_node()
         self.planner = self._new_planner()
-        self.executor.add_node(self.planner)
+        self._attach(self.planner)
         self.spin_until(
             lambda: (
                 values_of(self.client.readiness)['received'] == '0'
@@ -117,6 +155,8 @@ class Cell:
 
     def close(self):
         self.executor.shutdown()
+        for node in list(self._spinners):
+            self._detach(node)
         for node in (self.node, self.planner, self.bridge):
             node.destroy_node()
 
@@ -126,8 +166,23 @@ def cell(ros_context, closing):
     return lambda kind='single': closing(Cell(ros_context, kind))
 
 
-def velocity_of_joint_1(cell):
-    return abs(cell.states[-1].velocity[0]) if cell.states else 0.0
+def commanded_velocity_of_joint_1(cell):
+    """What the bridge commands joint 1 to do now, by the planner's clock and timeline.
+
+    Not the newest joint_states: a client's executor may be seconds behind the stream.
+    """
+    timeline = cell.planner._timeline
+    now = cell.planner.get_clock().now().seconds_nanoseconds()
+    return float(timeline.state_at(now).velocities[0]) if timeline is not None else 0.0
+
+
+def takeover_index(states, status):
+    """The first state at or after the takeover (the plan's stamp: simulated time, as theirs)."""
+    sec, _, nanosec = values_of(status)['stamp'].partition('.')
+    takeover = int(sec) + int(nanosec) * 1e-9
+    stamps = np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in states])
+    assert stamps[-1] > takeover + 1.0, (stamps[-1], takeover)
+    return int(np.argmax(stamps >= takeover))
 
 
 def check_smooth(states, around):
@@ -139,55 +194,58 @@ def check_smooth(states, around):
     velocity_steps = np.abs(np.diff(velocities, axis=0))[window]
     # A state period at the velocity limit, and the acceleration limit's change of velocity, with
     # room for the controller's tracking (wn 50 rad/s: errors of a few mrad, a few % of a).
-    assert np.all(position_steps <= YOUBOT.max_velocity * STATE_PERIOD * 1.05), position_steps.max(
-        0
-    )
+    largest = position_steps.max(axis=0)
+    assert np.all(largest <= YOUBOT.max_velocity * STATE_PERIOD * 1.05), largest
     allowed = YOUBOT.max_acceleration * STATE_PERIOD
     worst = (velocity_steps / allowed).max()
     assert worst <= 1.2, (velocity_steps.max(axis=0), allowed)
     return worst
 
 
-@pytest.mark.parametrize('kind', ['single', 'multi'])
+@pytest.mark.parametrize('kind', ['single', 'separate'])
 def test_a_request_while_the_arm_moves_at_full_speed_takes_over_with_no_jump(cell, kind):
     cell = cell(kind)
     first = cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
     assert values_of(first)['start'] == 'first waypoint'
-    cell.spin_until(lambda: velocity_of_joint_1(cell) > 1.45, what='full speed')
-    switch_request = len(cell.states)
+    cell.spin_until(lambda: commanded_velocity_of_joint_1(cell) > 1.45, what='full speed')
     second = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
     values = values_of(second)
     assert values['start'] == 'commanded_trajectory (moving)'
     delay = float(values['start_delay_s'])
-    assert 0 < delay < 1.0
+    assert 0 < delay < 2.0  # takeover_lead, longer when planning took long (under load)
     cell.executed(2)
     cell.spin_until(lambda: len(cell.reports) >= 2, what='both execution reports')
     preempted, completed = (report_from_diagnostics(status) for status in cell.reports[:2])
     assert preempted['outcome'] == 'preempted' and completed['completed']
     cell.spin_until(
-        lambda: np.allclose(cell.states[-1].position, BACK, atol=5e-3), what='the arm at rest'
+        lambda: np.allclose(cell.newest_state().position, BACK, atol=5e-3), what='the arm at rest'
     )
-    # The switch: the state in which joint 1's commanded direction turns over, near the takeover.
-    velocities = np.array([s.velocity[0] for s in cell.states])
-    reversing = switch_request + int(np.argmax(velocities[switch_request:] < 1.4))
-    check_smooth(cell.states, reversing)
+    states = cell.states
+    switch = takeover_index(states, second)
+    assert states[switch].velocity[0] > 1.4  # taken over at (almost) full speed
+    check_smooth(states, switch)
     assert completed['max_error'].max() < 0.01  # tracked: the command itself had no jump
 
 
 def test_a_restarted_planner_plans_from_the_bridge_s_current_state(cell):
-    cell = cell()
+    cell = cell('separate')
     cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
-    cell.spin_until(lambda: velocity_of_joint_1(cell) > 1.0, what='the arm moving')
+    cell.spin_until(lambda: commanded_velocity_of_joint_1(cell) > 1.45, what='full speed')
     cell.replace_planner()
-    assert cell.states[-1].velocity[0] > 0.5  # still moving: the new planner must take it over
-    switch = len(cell.states)
+    assert commanded_velocity_of_joint_1(cell) > 1.0  # still moving: the new planner takes over
     status = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
     assert values_of(status)['start'] == 'commanded_trajectory (moving)'
     assert values_of(status)['request'] == '1'  # a new node: its first request
     cell.executed(2)
     cell.spin_until(lambda: len(cell.reports) >= 2, what='both execution reports')
     assert report_from_diagnostics(cell.reports[1])['completed']
-    check_smooth(cell.states, switch)
+    cell.spin_until(
+        lambda: np.allclose(cell.newest_state().position, BACK, atol=5e-3), what='the arm at rest'
+    )
+    states = cell.states
+    switch = takeover_index(states, status)
+    assert states[switch].velocity[0] > 0.5  # taken over while moving
+    check_smooth(states, switch)
 
 
 def test_every_plan_of_bursts_right_behind_each_other_is_accepted_by_the_bridge(cell):

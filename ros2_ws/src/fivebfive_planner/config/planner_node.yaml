@@ -36,7 +36,7 @@
     # When no follower publishes commanded_trajectory: a joint_states message younger than this (s, by receipt on the node's clock) is the arm's current position; 0 never starts from joint_states. [double; 0 … 3600]
     joint_state_timeout: 0.5
     # Least time (s) from a request to the start of its plan when the plan has a header.stamp (it takes over the moving arm then, or the request's stamp was sooner): time to plan and deliver. A plan not ready in time is made again with a longer lead. [double; 0.01 … 60]
-    takeover_lead: 0.25
+    takeover_lead: 0.4
     # Period (s) of the node's readiness status on /diagnostics ('<node>: readiness'): a client that hears none for 2.5 periods knows the planner is gone. [double; 0.05 … 60; read-only]
     heartbeat_period: 1.0
     # 'cdr' publishes planned_trajectory as serialized bytes encoded with numpy (fast); 'message' builds a JointTrajectory object (slow for long plans, same content). [string; one of cdr, message]

@@ -20,6 +20,8 @@ import traceback
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
 
 from .conversions import (
     command_timeline_from_msg,
@@ -44,8 +46,9 @@ from .planning import NANOSECONDS, ArmState, newest_valid, plan_request, planned
 from .request_queue import RequestQueue
 
 # A plan with a stamp must be published at least this long before it starts, for delivery and
-# the follower's checks; otherwise it is made again with a longer lead (at most this often).
-DELIVERY_MARGIN = 0.05  # s
+# the follower's checks (in a loaded process the follower's callback may wait that long for its
+# executor); otherwise it is made again with a longer lead (at most this often).
+DELIVERY_MARGIN = 0.1  # s
 PLANNING_ATTEMPTS = 3
 # How long the next plan waits for the follower's commanded_trajectory to show the last plan
 # (planning from an older timeline would start from a state the arm will not be in).
@@ -94,7 +97,7 @@ class PlannerNode(Node):
         self._reported_ignored = set()
         self._queue = RequestQueue()
         self._timeline = None  # CommandTimeline, the follower's newest
-        self._measured = None  # (State, receipt ns) of the newest joint_states
+        self._measured = None  # (serialized JointState, receipt ns) of the newest joint_states
         # (publication ns, final positions) of the last plan until the follower's timeline shows it
         self._unconfirmed = None
         self._waiting_start = None  # ns at which the last stamped plan starts at the follower
@@ -106,7 +109,8 @@ class PlannerNode(Node):
         self._timeline_subscription = COMMANDED_TRAJECTORY.create(
             self, self._on_commanded_trajectory
         )
-        JOINT_STATES.create(self, self._on_joint_state)
+        # Kept serialized: read only when a plan needs it (the fallback), not 100 times a second.
+        JOINT_STATES.create(self, self._on_joint_state, raw=True)
         self.create_timer(settings.heartbeat_period, self._publish_readiness)
         self._worker = threading.Thread(
             target=self._answer_requests, name=f"{self.get_name()} planning", daemon=True
@@ -149,13 +153,8 @@ class PlannerNode(Node):
             self._unconfirmed = None
         self._queue.notify()
 
-    def _on_joint_state(self, msg):
-        try:
-            state = joint_state_from_msg(msg, self.settings.joint_names)
-        except ValueError as error:
-            self.get_logger().warning(f"ignoring joint_states: {error}", throttle_duration_sec=5.0)
-            return
-        self._measured = (state, self._now())
+    def _on_joint_state(self, serialized):
+        self._measured = (serialized, self._now())
 
     def _publish_readiness(self):
         alive = self._worker.is_alive()
@@ -292,10 +291,17 @@ class PlannerNode(Node):
         """The follower's command while a follower publishes it, else a recent joint state."""
         timeline = self._timeline if self._timeline_subscription.get_publisher_count() else None
         measured = None
-        if self._measured is not None and settings.joint_state_timeout > 0:
-            state, received = self._measured
+        if timeline is None and self._measured is not None and settings.joint_state_timeout > 0:
+            serialized, received = self._measured
             if (now - received) / NANOSECONDS <= settings.joint_state_timeout:
-                measured = state
+                try:
+                    measured = joint_state_from_msg(
+                        deserialize_message(serialized, JointState), settings.joint_names
+                    )
+                except ValueError as error:
+                    self.get_logger().warning(
+                        f"ignoring joint_states: {error}", throttle_duration_sec=5.0
+                    )
         return ArmState(timeline, measured)
 
     @staticmethod

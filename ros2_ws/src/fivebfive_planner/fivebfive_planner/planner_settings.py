@@ -131,7 +131,7 @@ PLANNER_PARAMETERS = (
     ),
     ParameterSpec(
         'takeover_lead',
-        0.25,
+        0.4,
         "Least time (s) from a request to the start of its plan when the plan has a header.stamp "
         "(it takes over the moving arm then, or the request's stamp was sooner): time to plan and "
         "deliver. A plan not ready in time is made again with a longer lead.",
