@@ -30,6 +30,8 @@ ISSUE_TIMES = np.array(
         22.244870162187823,
     ]
 )
+# The youBot's velocity, acceleration and jerk limits (the ranges are tested on their own).
+KINEMATIC_LIMITS = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
 EXACT = 1e-9  # relative: what "never beyond the limit" allows for rounding
 
 
@@ -126,7 +128,7 @@ def test_the_issues_near_equal_velocity_peaks_are_told_apart():
 
     Two near-equal peaks; the exact search finds the larger, so the plan is slowed.
     """
-    limits = YOUBOT.limits
+    limits = KINEMATIC_LIMITS
     positions = issue_problem(1)
     unlimited = plan_5b5(ISSUE_TIMES, positions, degree=3)
     usage = peak_abs(unlimited, 1) / limits.max_velocity
@@ -202,7 +204,7 @@ def test_adversarial_times_never_break_a_limit(problem, method):
     """
     positions = issue_problem(problem)
     n = positions.shape[0]
-    limits = YOUBOT.limits
+    limits = KINEMATIC_LIMITS
     options = {'degree': int(method[-1])} if method.startswith('5b5') else {}
     name = method.split()[0]
 

@@ -151,7 +151,7 @@ def test_without_limits_the_time_scale_is_one(rng):
 # -- times from limits ----------------------------------------------------------------------------
 @pytest.mark.parametrize('limit_name', list(LIMIT_SETS))
 @pytest.mark.parametrize('planner_name', list(PLANNERS))
-def test_times_none_are_assigned_and_meet_the_tightest_limit(rng, planner_name, limit_name):
+def test_times_none_are_timed_and_meet_the_tightest_limit(rng, planner_name, limit_name):
     planner, limits = PLANNERS[planner_name], LIMIT_SETS[limit_name]
     _, positions = random_waypoints(rng, 6)
     trajectory = planner(None, positions, limits=limits)
@@ -159,9 +159,11 @@ def test_times_none_are_assigned_and_meet_the_tightest_limit(rng, planner_name, 
     # The waypoint times are the breakpoints of every planner here: it passes them in order.
     np.testing.assert_allclose(trajectory(trajectory.breakpoints), positions, rtol=0, atol=1e-10)
     assert_within_limits_and_tight(trajectory, limits)
-    # ... and they are the assigned times, scaled.
-    assigned = limits.assign_times(positions) * trajectory.info['time_scale']
-    np.testing.assert_allclose(trajectory.breakpoints, assigned, rtol=1e-12)
+    # ... and no slower than the assigned times scaled uniformly onto the limits.
+    assigned = limits.assign_times(positions)
+    uniform = assigned[-1] * limits.scale_factor(planner(assigned, positions))
+    assert trajectory.duration <= uniform * (1 + 1e-6)
+    assert trajectory.info['timing']['method']
 
 
 def test_times_none_copes_with_a_repeated_waypoint(rng):

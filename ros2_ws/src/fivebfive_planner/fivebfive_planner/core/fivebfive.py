@@ -32,6 +32,18 @@ def bessel_state(times, positions):
     return (h1 * d0 + h0 * d1) / (h0 + h1), 2 * (d1 - d0) / (h0 + h1)
 
 
+def bessel_junction_states(times, positions):
+    """The default junction states: :func:`bessel_state` at t1 and at t_{n-2}, n >= 3.
+
+    Returns
+    -------
+    velocities, accelerations : ndarray, shape (2, dof)
+    """
+    first = bessel_state(times[:3], positions[:3])
+    last = bessel_state(times[-3:], positions[-3:])
+    return np.stack([first[0], last[0]]), np.stack([first[1], last[1]])
+
+
 def nurbs_weight_count(n, degree):
     """Number of NURBS control points (and weights) 5-B-5 uses for ``n`` waypoints.
 
@@ -40,7 +52,15 @@ def nurbs_weight_count(n, degree):
     return n - 3 + degree
 
 
-def build_5b5(times, positions, degree=5, weights=None, junction_states=None, start_state=None):
+def build_5b5(
+    times,
+    positions,
+    degree=5,
+    weights=None,
+    junction_states=None,
+    start_state=None,
+    waypoint_states=None,
+):
     """5-B-5 on validated input, optionally with chosen junction states (no checks: internal).
 
     Parameters
@@ -55,6 +75,10 @@ def build_5b5(times, positions, degree=5, weights=None, junction_states=None, st
     start_state : tuple of ndarray, optional
         ``(velocity, acceleration)`` at ``times[0]``, each shape (dof,): the first quintic starts
         there instead of at rest (a plan that takes over a moving arm).
+    waypoint_states : (indices, velocities, accelerations), optional
+        States prescribed at waypoints ``indices`` (in 2..n-3, inside the NURBS), velocities and
+        accelerations each shape (k, dof): degree 5 only (the NURBS keeps C2 there, see
+        ``point_derivatives`` of :func:`make_interp_nurbs`).
 
     Returns
     -------
@@ -78,21 +102,27 @@ def build_5b5(times, positions, degree=5, weights=None, junction_states=None, st
             **info, weights=None, nurbs=None, junction_velocities=None, junction_accelerations=None
         )
     if junction_states is None:
-        first = bessel_state(times[:3], positions[:3])
-        last = bessel_state(times[-3:], positions[-3:])
-        junction_states = (np.stack([first[0], last[0]]), np.stack([first[1], last[1]]))
+        junction_states = bessel_junction_states(times, positions)
     velocities, accelerations = junction_states
     if n == 3:
         nurbs = None
     else:
         orders = 1 if degree == 3 else 2
         end_derivatives = np.stack([velocities, accelerations], axis=1)[:, :orders]  # (2, r, dof)
+        point_derivatives = None
+        if waypoint_states is not None and len(waypoint_states[0]):
+            indices, point_velocities, point_accelerations = waypoint_states
+            point_derivatives = (
+                np.asarray(indices) - 1,
+                np.stack([point_velocities, point_accelerations], axis=1),
+            )
         nurbs = make_interp_nurbs(
             times[1:-1],
             positions[1:-1],
             degree=degree,
             weights=weights,
             end_derivatives=end_derivatives,
+            point_derivatives=point_derivatives,
         )
         ends = times[[1, -2]]
         velocities, accelerations = nurbs(ends, 1), nurbs(ends, 2)

@@ -348,8 +348,14 @@ class YoubotModel:
 
     @property
     def limits(self):
-        """Limits: every kinematic limit of the arm in one object (the planner node's defaults)."""
-        return Limits(self.max_velocity, self.max_acceleration, self.max_jerk)
+        """Limits: every limit of the arm in one object, ranges included (the node's defaults)."""
+        return Limits(
+            self.max_velocity,
+            self.max_acceleration,
+            self.max_jerk,
+            self.position_lower,
+            self.position_upper,
+        )
 
     def __post_init__(self):
         for item in fields(self):

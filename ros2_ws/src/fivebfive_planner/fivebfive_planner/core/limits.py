@@ -6,7 +6,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from .errors import PlanningError
-from .metrics import peak_abs
+from .extremes import extreme_times, peak_abs
 from .validation import finite_array
 
 # The derivative order of each limit, and the power by which a uniform time scaling s divides it.
@@ -15,6 +15,10 @@ _ORDERS = (('max_velocity', 1), ('max_acceleration', 2), ('max_jerk', 3))
 # 15/8 D/T, 10/sqrt(3) D/T^2, 60 D/T^3. They give each interval a duration before the exact
 # scaling (Notes of assign_times).
 _REST_TO_REST_PEAKS = (15 / 8, 10 / np.sqrt(3), 60.0)
+_RANGE_FIELDS = ('position_lower', 'position_upper')
+# A plan may touch a range end to rounding error (rad); beyond it it leaves the range.
+RANGE_TOLERANCE = 1e-9
+_FIELDS = tuple(name for name, _ in _ORDERS) + _RANGE_FIELDS
 _MIN_INTERVAL = 1e-3
 _SCALING_ATTEMPTS = 4
 # Bisection of a non-uniform stretch: doublings to bracket it, and the relative width to stop at.
@@ -32,7 +36,7 @@ class LimitUsage(NamedTuple):
 
 @dataclass(frozen=True, eq=False)
 class Limits:
-    """Per-joint kinematic limits; None means unlimited.
+    """Per-joint kinematic limits and joint ranges; None means unlimited.
 
     Parameters
     ----------
@@ -42,27 +46,55 @@ class Limits:
         rad/s^2, > 0.
     max_jerk : float or array_like, shape (dof,), optional
         rad/s^3, > 0.
+    position_lower, position_upper : float or array_like, shape (dof,), optional
+        The joint ranges (rad), both or neither, ``position_lower < position_upper``: plans stay
+        inside them everywhere, not only at the waypoints (see :func:`plan_within_limits`).
     """
 
     max_velocity: Optional[np.ndarray] = None
     max_acceleration: Optional[np.ndarray] = None
     max_jerk: Optional[np.ndarray] = None
+    position_lower: Optional[np.ndarray] = None
+    position_upper: Optional[np.ndarray] = None
 
     def __post_init__(self):
         for name, _ in _ORDERS:
-            value = getattr(self, name)
-            if value is None:
-                continue
-            # A copy: freezing it must not freeze (or alias) the caller's array.
-            array = np.atleast_1d(finite_array(f"limits.{name}", value)).copy()
-            if array.ndim != 1:
-                raise ValueError(
-                    f"limits.{name} must be a scalar or shape (dof,), got shape {array.shape}"
-                )
-            if np.any(array <= 0):
+            array = self._frozen_vector(name)
+            if array is not None and np.any(array <= 0):
                 raise ValueError(f"limits.{name} must be > 0, got {array.tolist()}")
-            array.setflags(write=False)
-            object.__setattr__(self, name, array)
+        lower, upper = (self._frozen_vector(name) for name in _RANGE_FIELDS)
+        if (lower is None) != (upper is None):
+            given, missing = _RANGE_FIELDS if upper is None else _RANGE_FIELDS[::-1]
+            raise ValueError(f"limits.{given} needs limits.{missing} too (a range has two ends)")
+        if lower is not None:
+            if lower.shape != upper.shape and 1 not in (lower.shape[0], upper.shape[0]):
+                raise ValueError(
+                    f"limits.position_lower {lower.shape} and position_upper {upper.shape} "
+                    f"must have the same number of joints"
+                )
+            low, high = np.broadcast_arrays(lower, upper)
+            crossed = np.flatnonzero(~(low < high))
+            if crossed.size:
+                j = int(crossed[0])
+                raise ValueError(
+                    f"limits.position_lower must be below position_upper, got "
+                    f"{low[j]} >= {high[j]} for joint {j}"
+                )
+
+    def _frozen_vector(self, name):
+        """Field ``name`` as a read-only float vector (or None), stored back on the instance."""
+        value = getattr(self, name)
+        if value is None:
+            return None
+        # A copy: freezing it must not freeze (or alias) the caller's array.
+        array = np.atleast_1d(finite_array(f"limits.{name}", value)).copy()
+        if array.ndim != 1:
+            raise ValueError(
+                f"limits.{name} must be a scalar or shape (dof,), got shape {array.shape}"
+            )
+        array.setflags(write=False)
+        object.__setattr__(self, name, array)
+        return array
 
     def __eq__(self, other):
         # Arrays compare element-wise, so the dataclass's tuple equality would be ambiguous.
@@ -72,7 +104,7 @@ class Limits:
             np.array_equal(getattr(self, name), getattr(other, name))
             if getattr(self, name) is not None and getattr(other, name) is not None
             else getattr(self, name) is getattr(other, name)
-            for name, _ in _ORDERS
+            for name in _FIELDS
         )
 
     __hash__ = None
@@ -94,6 +126,45 @@ class Limits:
                 )
             result.append((order, np.broadcast_to(value, (dof,))))
         return result
+
+    @property
+    def has_ranges(self):
+        """bool: True when joint ranges are set."""
+        return self.position_lower is not None
+
+    def ranges_for_dof(self, dof):
+        """``(lower, upper)``, each shape (dof,), or None without ranges; checks their size."""
+        if not self.has_ranges:
+            return None
+        for name in _RANGE_FIELDS:
+            if getattr(self, name).shape[0] not in (1, dof):
+                raise ValueError(
+                    f"limits.{name} has {getattr(self, name).shape[0]} entries "
+                    f"but the waypoints have {dof} joints"
+                )
+        return tuple(np.broadcast_to(getattr(self, name), (dof,)) for name in _RANGE_FIELDS)
+
+    def range_excess(self, trajectory):
+        """Where the trajectory leaves the ranges by the most (exact), or None when it stays in.
+
+        Returns
+        -------
+        tuple (excess, time, joint, value, bound name) or None
+            ``excess`` in rad (> ``RANGE_TOLERANCE``), the time (s) and joint where it happens.
+        """
+        ranges = self.ranges_for_dof(trajectory.dof)
+        if ranges is None:
+            return None
+        lower, upper = ranges
+        times = extreme_times(trajectory, 0, lower, upper)
+        values = trajectory(times)
+        below, above = lower - values, values - upper
+        worst = np.maximum(below, above)
+        k, j = np.unravel_index(int(np.argmax(worst)), worst.shape)
+        if worst[k, j] <= RANGE_TOLERANCE:
+            return None
+        bound = 'position_lower' if below[k, j] >= above[k, j] else 'position_upper'
+        return float(worst[k, j]), float(times[k]), int(j), float(values[k, j]), bound
 
     def usage(self, trajectory):
         """Peak over limit per joint and derivative.
@@ -159,6 +230,12 @@ class Limits:
         return np.concatenate([[0.0], np.cumsum(intervals)])
 
 
+def check_limits(limits):
+    """Raise ValueError unless ``limits`` is a :class:`Limits` (None is checked by the caller)."""
+    if not isinstance(limits, Limits):
+        raise ValueError(f"limits must be a Limits instance or None, got {type(limits).__name__}")
+
+
 def plan_within_limits(build, times, positions, limits, affine=True):
     """Run a planner's ``build(times)`` so the result honours ``limits``.
 
@@ -185,8 +262,7 @@ def plan_within_limits(build, times, positions, limits, affine=True):
         if times is None:
             raise ValueError("times=None needs limits to assign times from, got limits=None")
         return build(times).with_info(time_scale=1.0)
-    if not isinstance(limits, Limits):
-        raise ValueError(f"limits must be a Limits instance or None, got {type(limits).__name__}")
+    check_limits(limits)
     assigned = times is None
     if assigned:
         times = limits.assign_times(positions)

@@ -356,7 +356,9 @@ class NurbsCurve:
         )
 
 
-def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
+def make_interp_nurbs(
+    u, points, degree=3, weights=None, end_derivatives=None, point_derivatives=None
+):
     """The NURBS curve through ``points`` at parameters ``u`` for given weights.
 
     Global interpolation.
@@ -375,17 +377,26 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
         ``end_derivatives[0, k - 1]`` is ``d^k C / du^k`` at ``u[0]``,
         ``end_derivatives[1, k - 1]`` at ``u[-1]``, for the orders k = 1..r with 1 <= r <= p - 1.
         Default: none (r = 0).
+    point_derivatives : (indices, derivatives), optional
+        Derivatives prescribed at interior points (P&T section 9.2.4, "derivatives specified"):
+        ``indices`` shape (k,), distinct, in 1..m-2; ``derivatives`` shape (k, r, dim), the orders
+        1..r at each of them. Needs the end derivatives with the same r = (p - 1) / 2 (odd p), the
+        case whose knots are the data parameters. Each such point becomes a knot of multiplicity
+        r + 1: the basis stays C^r there, so the curve keeps r continuous derivatives and takes
+        the prescribed ones from both sides. Prescribed everywhere, a quintic is the quintic
+        Hermite interpolant.
 
     Returns
     -------
     NurbsCurve
-        Clamped, degree ``p``, ``n = m + 2 r`` control points, domain ``[u[0], u[-1]]``.
+        Clamped, degree ``p``, ``n = m + 2 r + k r`` control points, domain ``[u[0], u[-1]]``.
 
     Raises
     ------
     ValueError
         Bad shapes, non-finite values, ``u`` not strictly increasing, bad degree, weights <= 0, too
-        few points (``n < p + 1``), ``r`` outside 1..p-1.
+        few points (``n < p + 1``), ``r`` outside 1..p-1, point derivatives at bad indices or
+        without matching end derivatives.
     PlanningError
         The collocation system is singular or its solution is not finite.
 
@@ -438,7 +449,8 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
                 f"end_derivatives must prescribe r = 1..degree-1 = 1..{degree - 1} orders "
                 f"for degree {degree}, got r={orders}"
             )
-    n = m + 2 * orders
+    indices, interior = _checked_point_derivatives(point_derivatives, m, dim, degree, orders)
+    n = m + 2 * orders + indices.size * orders
     if n < degree + 1:
         raise ValueError(
             f"degree {degree} needs at least {degree + 1} control points, "
@@ -457,15 +469,23 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
         weights = weights.copy()
 
     knots = _interpolation_knots(u, degree, orders)
+    if indices.size:
+        knots = np.sort(np.concatenate([knots, np.repeat(u[indices], orders)]))
     spans = _spans(knots, degree, u)
     ends = [0, m - 1]
-    basis, end_derivatives_of_basis = _basis_functions(knots, degree, u, spans, orders, ends)
+    basis, derivatives_of_basis = _basis_functions(
+        knots, degree, u, spans, orders, ends + indices.tolist()
+    )
+    end_derivatives_of_basis = derivatives_of_basis[:2]
     local_weights = _local(weights, spans, degree)
     weighted = basis * local_weights  # N_i(u_k) w_i, (m, p + 1)
     weight_values = weighted.sum(axis=1)  # w(u_k)
     # Row layout (as make_interp_spline): first point, start orders 1..r, interior points,
     # end orders r..1, last point. Row i holds the coefficients of P_{first[i]}..P_{first[i]+p}.
-    point_rows = np.arange(m) + orders
+    # Interior points with derivatives take r rows after their own.
+    extra = np.zeros(m, dtype=np.intp)
+    extra[indices] = orders
+    point_rows = np.arange(m) + orders + np.concatenate([[0], np.cumsum(extra)[:-1]])
     point_rows[[0, -1]] = 0, n - 1
     coefficients = np.empty((n, degree + 1))
     rhs = np.empty((n, dim))
@@ -497,6 +517,20 @@ def make_interp_nurbs(u, points, degree=3, weights=None, end_derivatives=None):
         )
         rhs[start], rhs[end] = derivative_rhs[0], derivative_rhs[1, ::-1]
         first[start], first[end] = first[0], first[n - 1]
+    if indices.size:
+        weighted_derivatives = derivatives_of_basis[2:] * local_weights[indices][:, None, :]
+        weight_derivatives = np.concatenate(
+            [weight_values[indices][:, None], weighted_derivatives.sum(axis=2)], axis=1
+        )  # (k, r + 1)
+        states = np.concatenate([points[indices][:, None, :], interior], axis=1)
+        for k in range(1, orders + 1):
+            rows = point_rows[indices] + k
+            coefficients[rows] = weighted_derivatives[:, k - 1]
+            rhs[rows] = sum(
+                comb(k, i) * weight_derivatives[:, i, None] * states[:, k - i]
+                for i in range(k + 1)
+            )
+            first[rows] = first[point_rows[indices]]
     control_points = _solve_banded_rows(coefficients, first, rhs)
     return NurbsCurve._construct_fast(degree, knots, control_points, weights)
 
@@ -512,6 +546,40 @@ def _check_positive_weights(weights):
     if np.any(weights <= 0):
         i = int(np.argmax(weights <= 0))
         raise ValueError(f"weights must be > 0, got weights[{i}]={weights[i]}")
+
+
+def _checked_point_derivatives(point_derivatives, m, dim, degree, orders):
+    """``(indices, derivatives)`` of :func:`make_interp_nurbs`, checked; empty when None."""
+    if point_derivatives is None:
+        return np.zeros(0, dtype=np.intp), np.zeros((0, orders, dim))
+    try:
+        indices, derivatives = point_derivatives
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"point_derivatives must be (indices, derivatives), got {point_derivatives!r}"
+        ) from None
+    indices = np.asarray(indices)
+    if indices.ndim != 1 or (indices.size and not np.issubdtype(indices.dtype, np.integer)):
+        raise ValueError(f"point_derivatives indices must be integers, shape (k,), got {indices}")
+    indices = indices.astype(np.intp)
+    if np.any((indices < 1) | (indices > m - 2)) or np.unique(indices).size != indices.size:
+        raise ValueError(
+            f"point_derivatives indices must be distinct interior points 1..{m - 2}, "
+            f"got {indices.tolist()}"
+        )
+    if degree % 2 == 0 or orders != (degree - 1) // 2:
+        raise ValueError(
+            f"point_derivatives need an odd degree and end derivatives of orders "
+            f"1..(degree - 1) / 2, got degree {degree} with r={orders}"
+        )
+    derivatives = finite_array('point_derivatives derivatives', derivatives, ndim=3)
+    if derivatives.shape != (indices.size, orders, dim):
+        raise ValueError(
+            f"point_derivatives derivatives must have shape ({indices.size}, {orders}, {dim}), "
+            f"got {derivatives.shape}"
+        )
+    order = np.argsort(indices)
+    return indices[order], derivatives[order]
 
 
 def _interpolation_knots(u, degree, orders):

@@ -10,9 +10,10 @@ import numpy as np
 from scipy.interpolate import PPoly, make_interp_spline
 
 from .errors import PlanningError
-from .fivebfive import build_5b5, nurbs_weight_count
-from .limits import plan_within_limits
+from .fivebfive import bessel_junction_states, build_5b5, nurbs_weight_count
+from .limits import check_limits, plan_within_limits
 from .optimize import optimize_jerk
+from .timing import HermiteTiming, interval_need, resized_times
 from .trajectory import Trajectory, spline_to_ppoly
 from .validation import finite_array
 from .validation import start_state as check_start_state
@@ -103,17 +104,58 @@ def plan_5b5(
             f"optimize={optimize!r} plans from rest: it takes no start_state (use optimize=None)"
         )
 
-    def build(t):
-        if optimize is None or n == 2:
-            return build_5b5(t, positions, degree, weights, start_state=start_state)
-        best_weights, states, report = optimize_jerk(t, positions, degree, initial_weights=weights)
-        return build_5b5(t, positions, degree, best_weights, junction_states=states).with_info(
-            optimization=report
-        )
+    if limits is not None:
+        check_limits(limits)
+    if times is None and limits is not None and degree == 5 and optimize is None:
+        limits.assign_times(positions)  # the same checks as every planner's times=None
+        return _time_optimal_5b5(positions, limits, start_state)
 
-    return plan_within_limits(
-        _guarded(build, '5b5', positions), times, positions, limits, affine=start_state is None
-    )
+    def build(t, shape=None):
+        junction_states, waypoint_states, plan_weights = None, None, weights
+        report = None
+        if optimize is not None and n > 2:
+            plan_weights, junction_states, report = optimize_jerk(
+                t, positions, degree, initial_weights=weights
+            )
+        if shape is not None:
+            junction_states, waypoint_states = shape.states_for(t, junction_states)
+            plan_weights = _weights_for_prescribed_states(plan_weights)
+        trajectory = build_5b5(
+            t,
+            positions,
+            degree,
+            plan_weights,
+            junction_states=junction_states,
+            start_state=start_state,
+            waypoint_states=waypoint_states,
+        )
+        return trajectory if report is None else trajectory.with_info(optimization=report)
+
+    guarded = _guarded(build, '5b5', positions)
+    affine = start_state is None
+    timing = None
+    if times is None and limits is not None:
+        times, timing = resized_times(guarded, limits.assign_times(positions), limits)
+    trajectory = plan_within_limits(guarded, times, positions, limits, affine=affine)
+    if limits is not None and limits.has_ranges:
+        if degree != 5 and limits.range_excess(trajectory) is not None:
+            _raise_outside_ranges(
+                trajectory,
+                limits,
+                f"5b5 degree {degree}",
+                "use degree 5, whose waypoint states keep the ranges",
+            )
+        trajectory = _keep_ranges(
+            lambda shape: plan_within_limits(
+                lambda t: guarded(t, shape), times, positions, limits, affine=affine
+            ),
+            trajectory,
+            times,
+            positions,
+            limits,
+            start_state,
+        )
+    return trajectory if timing is None else trajectory.with_info(timing=timing)
 
 
 def plan_353(times, positions, *, limits=None):
@@ -142,7 +184,7 @@ def plan_353(times, positions, *, limits=None):
     spline with those end states), which is the count that makes the system square.
     """
     times, positions = check_waypoints(times, positions, min_points=4)
-    return plan_within_limits(
+    return _plan_fixed_shape(
         _guarded(lambda t: _build_353(t, positions), '353', positions), times, positions, limits
     )
 
@@ -198,7 +240,7 @@ def plan_bspline(times, positions, *, limits=None):
             spline = make_interp_spline(t, positions, k=3, bc_type='natural')
         return _spline_trajectory(spline, {'method': 'bspline'})
 
-    return plan_within_limits(_guarded(build, 'bspline', positions), times, positions, limits)
+    return _plan_fixed_shape(_guarded(build, 'bspline', positions), times, positions, limits)
 
 
 def plan_minjerk(times, positions, *, limits=None, start_state=None):
@@ -234,8 +276,8 @@ def plan_minjerk(times, positions, *, limits=None, start_state=None):
         spline = make_interp_spline(t, positions, k=5, bc_type=(start, rest))
         return _spline_trajectory(spline, {'method': 'minjerk'})
 
-    return plan_within_limits(
-        _guarded(build, 'minjerk', positions), times, positions, limits, affine=start_state is None
+    return _plan_fixed_shape(
+        _guarded(build, 'minjerk', positions), times, positions, limits, start_state is None
     )
 
 
@@ -299,9 +341,9 @@ def _guarded(build, method, positions):
     """
     tolerance = WAYPOINT_TOLERANCE * max(1.0, float(np.max(np.abs(positions))))
 
-    def guarded_build(times):
+    def guarded_build(times, *options):
         try:
-            trajectory = build(times)
+            trajectory = build(times, *options)
         except np.linalg.LinAlgError as error:
             raise PlanningError(
                 f"{method}: the interpolation system is singular ({error})"
@@ -322,3 +364,219 @@ def _guarded(build, method, positions):
         return trajectory
 
     return guarded_build
+
+
+# -- timing and ranges ---------------------------------------------------------------------------
+_EXACT_ROUNDS = 8  # per-interval corrections of the sampled time-optimal search
+_EXACT_ENOUGH = 1.002  # an interval this close to its limits is left to the uniform stretch
+
+
+def _plan_fixed_shape(build, times, positions, limits, affine=True):
+    """A planner whose shape its times fix: resized times when none are given, ranges checked.
+
+    Their shape has no free control, so a plan that leaves the ranges is a PlanningError.
+    """
+    timing = None
+    if times is None and limits is not None:
+        times, timing = resized_times(build, limits.assign_times(positions), limits)
+    trajectory = plan_within_limits(build, times, positions, limits, affine=affine)
+    if limits is not None and limits.range_excess(trajectory) is not None:
+        _raise_outside_ranges(
+            trajectory,
+            limits,
+            trajectory.info.get('method', '?'),
+            "its shape has no free control; 5b5 keeps the ranges through its waypoint states",
+        )
+    return trajectory if timing is None else trajectory.with_info(timing=timing)
+
+
+class _PrescribedStates:
+    """5-B-5 waypoint states prescribed at ``base_times`` (rad/s, rad/s^2), for any stretch.
+
+    A uniform stretch of the times by s divides velocities by s and accelerations by s^2, so a
+    prescribed plan keeps its shape when :func:`plan_within_limits` slows it.
+    """
+
+    def __init__(self, positions, base_times, prescribed, velocities, accelerations):
+        self.positions = positions
+        self.base_times = base_times
+        self.prescribed = prescribed
+        self.velocities = velocities
+        self.accelerations = accelerations
+
+    def states_for(self, times, junction_states):
+        """``(junction_states, waypoint_states)`` for :func:`build_5b5` at ``times``.
+
+        ``junction_states`` are the defaults (None: Bessel) where t1 or t_{n-2} is not
+        prescribed.
+        """
+        scale = (times[-1] - times[0]) / (self.base_times[-1] - self.base_times[0])
+        velocities, accelerations = self.velocities / scale, self.accelerations / scale**2
+        n = len(self.prescribed)
+        if junction_states is None:
+            junction_states = bessel_junction_states(times, self.positions)
+        junction_v, junction_a = (np.array(x, dtype=float) for x in junction_states)
+        for row, waypoint in ((0, 1), (1, n - 2)):
+            if self.prescribed[waypoint]:
+                junction_v[row], junction_a[row] = velocities[waypoint], accelerations[waypoint]
+        inside = np.flatnonzero(self.prescribed[2 : n - 2]) + 2
+        return (junction_v, junction_a), (inside, velocities[inside], accelerations[inside])
+
+
+def _weights_for_prescribed_states(weights):
+    """Weights usable with prescribed states: None (equal weights cancel) or a PlanningError.
+
+    Each prescribed state adds control points, so unequal weights no longer fit.
+    """
+    if weights is None or np.ptp(weights) == 0:
+        return None
+    raise PlanningError(
+        "5b5: keeping the joint ranges needs prescribed waypoint states, which add NURBS control "
+        f"points, and the weights {np.round(weights, 3).tolist()} are not all equal: plan "
+        "without weights (or without optimize='jerk' at degree 3)"
+    )
+
+
+def _raise_outside_ranges(trajectory, limits, method, advice):
+    excess, when, joint, value, bound = limits.range_excess(trajectory)
+    limit = getattr(limits, bound)
+    raise PlanningError(
+        f"{method}: the plan leaves the range of joint {joint} at t = {when:.6g} s: "
+        f"{value:.6g} rad beyond {bound} = {np.broadcast_to(limit, (trajectory.dof,))[joint]:.6g} "
+        f"rad by {excess:.3g} rad ({advice})"
+    )
+
+
+def _waypoint_times(trajectory, times):
+    """The waypoint times of a plan of ``times`` after its uniform ``time_scale``."""
+    scale = trajectory.info.get('time_scale', 1.0)
+    return times[0] + (times - times[0]) * scale, scale
+
+
+def _keep_ranges(plan_at, trajectory, times, positions, limits, start_state):
+    """5-B-5 inside the ranges through its shape: prescribed waypoint states where it leaves them.
+
+    Parameters
+    ----------
+    plan_at : callable
+        ``plan_at(states) -> Trajectory``: the plan (limits applied) with these
+        :class:`_PrescribedStates` at ``times``.
+    trajectory : Trajectory
+        The plan without prescribed states.
+
+    Notes
+    -----
+    Where joint j leaves its range between waypoints i and i + 1, both ends (if interior) get
+    prescribed states: the plan's own there, but joint j at rest. A piece whose ends hold joint j
+    at rest is a monotone quintic for it, so at worst (every state of the joint prescribed at
+    rest) joint j moves monotonically from waypoint to waypoint and stays inside: the loop ends
+    within ``n * dof`` rounds. Only a moving start state can make the first piece leave anyway.
+    """
+    n, dof = positions.shape
+    prescribed = np.zeros(n, dtype=bool)
+    velocities, accelerations = np.zeros((n, dof)), np.zeros((n, dof))
+    for _ in range(n * dof + 1):
+        excess = limits.range_excess(trajectory)
+        if excess is None:
+            return trajectory.with_info(range_states=np.flatnonzero(prescribed))
+        _, when, joint, _, _ = excess
+        scaled, scale = _waypoint_times(trajectory, times)
+        piece = int(np.clip(np.searchsorted(scaled, when, side='right') - 1, 0, n - 2))
+        changed = False
+        for waypoint in (piece, piece + 1):
+            if not 0 < waypoint < n - 1:
+                continue
+            if not prescribed[waypoint]:
+                prescribed[waypoint] = changed = True
+                velocities[waypoint] = trajectory(scaled[waypoint], 1) * scale
+                accelerations[waypoint] = trajectory(scaled[waypoint], 2) * scale**2
+            if velocities[waypoint, joint] or accelerations[waypoint, joint]:
+                velocities[waypoint, joint] = accelerations[waypoint, joint] = 0.0
+                changed = True
+        if not changed:
+            _raise_outside_ranges(
+                trajectory,
+                limits,
+                '5b5',
+                "the start state carries it out"
+                if start_state is not None
+                else "no waypoint state left to hold it",
+            )
+        trajectory = plan_at(
+            _PrescribedStates(positions, times, prescribed, velocities, accelerations)
+        )
+    _raise_outside_ranges(trajectory, limits, '5b5', "prescribed states did not bring it inside")
+
+
+def _time_optimal_5b5(positions, limits, start_state):
+    """5-B-5 (degree 5) with the waypoint times and states of the time-optimal search.
+
+    :class:`~fivebfive_planner.core.timing.HermiteTiming` searches on sampled peaks; here each
+    interval is then corrected by its exact need (and a state that takes it out of a range is set
+    to rest) until every interval meets every limit exactly, and :func:`plan_within_limits` makes
+    the whole plan exact (a uniform stretch; by bisection from a moving start).
+    """
+    n = positions.shape[0]
+    search = HermiteTiming(positions, limits, start_state)
+    found = search.solve()
+
+    def build(t, shape):
+        junction_states, waypoint_states = (None, None) if n == 2 else shape.states_for(t, None)
+        return build_5b5(
+            t,
+            positions,
+            5,
+            junction_states=junction_states,
+            start_state=start_state,
+            waypoint_states=waypoint_states,
+        )
+
+    guarded = _guarded(build, '5b5', positions)
+    if found is None:  # the start state itself breaks a limit: say so as the stretch does
+        return plan_within_limits(
+            lambda t: guarded(t, _at_rest(positions, t)),
+            limits.assign_times(positions),
+            positions,
+            limits,
+            affine=False,
+        )
+    times, velocities, accelerations, report = found
+    prescribed = np.ones(n, dtype=bool)
+    prescribed[[0, -1]] = False
+    intervals = np.diff(times)
+    corrections = 0
+    for _ in range(_EXACT_ROUNDS):
+        shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
+        trajectory = guarded(times, shape)
+        outside = limits.range_excess(trajectory)
+        if outside is not None:
+            piece = int(np.clip(np.searchsorted(times, outside[1], side='right') - 1, 0, n - 2))
+            for waypoint in (piece, piece + 1):
+                if 0 < waypoint < n - 1:
+                    velocities[waypoint, outside[2]] = accelerations[waypoint, outside[2]] = 0.0
+            refitted, _ = search.interval_durations(velocities, accelerations)
+            intervals = np.where(np.isfinite(refitted), np.maximum(intervals, refitted), intervals)
+        else:
+            need = interval_need(trajectory, limits)
+            if need.max() <= _EXACT_ENOUGH:
+                break  # the uniform stretch below takes the rest
+            intervals = intervals * np.maximum(need, 1.0)
+        corrections += 1
+        times = np.concatenate([[0.0], np.cumsum(intervals)])
+    shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
+    trajectory = plan_within_limits(
+        lambda t: guarded(t, shape), times, positions, limits, affine=start_state is None
+    )
+    if limits.range_excess(trajectory) is not None:
+        _raise_outside_ranges(
+            trajectory, limits, '5b5', "the time-optimal states could not be brought inside"
+        )
+    report.update(exact_corrections=corrections, duration=trajectory.duration)
+    return trajectory.with_info(timing=report)
+
+
+def _at_rest(positions, times):
+    n, dof = positions.shape
+    return _PrescribedStates(
+        positions, times, np.ones(n, dtype=bool), np.zeros((n, dof)), np.zeros((n, dof))
+    )
