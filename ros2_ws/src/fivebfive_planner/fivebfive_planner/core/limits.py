@@ -16,8 +16,9 @@ _ORDERS = (('max_velocity', 1), ('max_acceleration', 2), ('max_jerk', 3))
 # scaling (Notes of assign_times).
 _REST_TO_REST_PEAKS = (15 / 8, 10 / np.sqrt(3), 60.0)
 _RANGE_FIELDS = ('position_lower', 'position_upper')
-# A plan may touch a range end to rounding error (rad); beyond it it leaves the range.
-RANGE_TOLERANCE = 1e-9
+# A plan may touch a range end to rounding error (rad: the interpolation solves leave a few nrad
+# at a waypoint on a bound); beyond it it leaves the range.
+RANGE_TOLERANCE = 1e-8
 _FIELDS = tuple(name for name, _ in _ORDERS) + _RANGE_FIELDS
 _MIN_INTERVAL = 1e-3
 _SCALING_ATTEMPTS = 4
@@ -236,7 +237,7 @@ def check_limits(limits):
         raise ValueError(f"limits must be a Limits instance or None, got {type(limits).__name__}")
 
 
-def plan_within_limits(build, times, positions, limits, affine=True):
+def plan_within_limits(build, times, positions, limits, affine=True, tighten=False):
     """Run a planner's ``build(times)`` so the result honours ``limits``.
 
     Parameters
@@ -252,6 +253,9 @@ def plan_within_limits(build, times, positions, limits, affine=True):
         True when ``build``'s result stretches uniformly with its ``times`` (every planner from
         rest): the exact factor then follows from the peaks. False (a plan from a moving start,
         whose start velocity does not stretch): the smallest factor is found by bisection.
+    tighten : bool
+        Given times may also be sped up, so the tightest limit is met exactly (for times a
+        timing search found, whose limits are met with a little to spare).
 
     Returns
     -------
@@ -263,8 +267,8 @@ def plan_within_limits(build, times, positions, limits, affine=True):
             raise ValueError("times=None needs limits to assign times from, got limits=None")
         return build(times).with_info(time_scale=1.0)
     check_limits(limits)
-    assigned = times is None
-    if assigned:
+    assigned = times is None or tighten
+    if times is None:
         times = limits.assign_times(positions)
     limits.for_dof(positions.shape[1])
     if not affine:

@@ -481,9 +481,8 @@ def _keep_ranges(plan_at, trajectory, times, positions, limits, start_state):
             return trajectory.with_info(range_states=np.flatnonzero(prescribed))
         _, when, joint, _, _ = excess
         scaled, scale = _waypoint_times(trajectory, times)
-        piece = int(np.clip(np.searchsorted(scaled, when, side='right') - 1, 0, n - 2))
         changed = False
-        for waypoint in (piece, piece + 1):
+        for waypoint in _piece_ends(scaled, when):
             if not 0 < waypoint < n - 1:
                 continue
             if not prescribed[waypoint]:
@@ -545,34 +544,54 @@ def _time_optimal_5b5(positions, limits, start_state):
     prescribed[[0, -1]] = False
     intervals = np.diff(times)
     corrections = 0
-    for _ in range(_EXACT_ROUNDS):
+    range_rounds = 0
+    while range_rounds <= velocities.size:
         shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
         trajectory = guarded(times, shape)
         outside = limits.range_excess(trajectory)
         if outside is not None:
-            piece = int(np.clip(np.searchsorted(times, outside[1], side='right') - 1, 0, n - 2))
-            for waypoint in (piece, piece + 1):
+            # Hold the joint at rest at both ends of the piece(s) where it leaves (a piece
+            # with both ends at rest is monotone): at most one round per state.
+            range_rounds += 1
+            for waypoint in _piece_ends(times, outside[1]):
                 if 0 < waypoint < n - 1:
                     velocities[waypoint, outside[2]] = accelerations[waypoint, outside[2]] = 0.0
             refitted, _ = search.interval_durations(velocities, accelerations)
             intervals = np.where(np.isfinite(refitted), np.maximum(intervals, refitted), intervals)
         else:
             need = interval_need(trajectory, limits)
-            if need.max() <= _EXACT_ENOUGH:
+            if need.max() <= _EXACT_ENOUGH or corrections == _EXACT_ROUNDS:
                 break  # the uniform stretch below takes the rest
             intervals = intervals * np.maximum(need, 1.0)
-        corrections += 1
+            corrections += 1
         times = np.concatenate([[0.0], np.cumsum(intervals)])
     shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
     trajectory = plan_within_limits(
-        lambda t: guarded(t, shape), times, positions, limits, affine=start_state is None
+        lambda t: guarded(t, shape),
+        times,
+        positions,
+        limits,
+        affine=start_state is None,
+        tighten=True,
     )
     if limits.range_excess(trajectory) is not None:
         _raise_outside_ranges(
             trajectory, limits, '5b5', "the time-optimal states could not be brought inside"
         )
-    report.update(exact_corrections=corrections, duration=trajectory.duration)
+    report.update(
+        exact_corrections=corrections, range_corrections=range_rounds, duration=trajectory.duration
+    )
     return trajectory.with_info(timing=report)
+
+
+def _piece_ends(times, when):
+    """The waypoints at the ends of the piece holding time ``when``, both pieces at a waypoint."""
+    n = len(times)
+    piece = int(np.clip(np.searchsorted(times, when, side='right') - 1, 0, n - 2))
+    ends = {piece, piece + 1}
+    if piece > 0 and abs(when - times[piece]) <= 1e-9 * max(1.0, abs(times[-1])):
+        ends.add(piece - 1)
+    return sorted(ends)
 
 
 def _at_rest(positions, times):

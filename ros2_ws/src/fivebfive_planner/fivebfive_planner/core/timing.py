@@ -34,14 +34,22 @@ from scipy.interpolate import make_interp_spline
 
 from .extremes import peak_abs
 
-_NODES = np.linspace(0.0, 1.0, 13)
-_BISECTION_STEPS = 22
+_NODES = np.linspace(0.0, 1.0, 11)
+_BISECTION_STEPS = 16
+_BRACKET = 8.0  # the bisection starts on [rest-to-rest / _BRACKET, feasible]
+_HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 10
 _SHORTEST = 1e-3  # s: the shortest interval (repeated waypoints keep strictly increasing times)
 _GROWTH_STEPS = 12  # factor-1.5 growths of the rest-to-rest guess before an interval is infeasible
-_COMMON_GROWTH, _COMMON_GROWTH_STEPS = 1.03, 24
+_COMMON_GROWTH, _COMMON_GROWTH_STEPS = 1.05, 6
 _SPLINE_ROUNDS = 4
+_SHRINK_STEPS = 4
 _SEARCH_SWEEPS = 6
 _FIRST_STEP = 0.3  # of the state's scale
+_SMALLEST_STEP = 0.2  # scale of a state near zero, of its limit
+# Pattern moves of (velocity, acceleration), in steps; the first is "stay".
+_MOVES = np.array(
+    [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)], float
+)
 _RESIZE_ROUNDS = 12
 # Peak |v|, |a|, |j| of the rest-to-rest quintic over distance D in time T:
 # 15/8 D/T, 10/sqrt(3) D/T^2, 60 D/T^3.
@@ -91,16 +99,10 @@ class Bounds:
         orders = dict(limits.for_dof(dof))
         self.derivative = [orders.get(order, np.full(dof, np.inf)) for order in (1, 2, 3)]
         ranges = limits.ranges_for_dof(dof)
+        self.ranged = ranges is not None
         self.lower, self.upper = (
             (np.full(dof, -np.inf), np.full(dof, np.inf)) if ranges is None else ranges
         )
-
-    def expanded(self, shape):
-        """The bounds for items of ``shape`` (..., dof) with one trailing node axis."""
-        view = Bounds.__new__(Bounds)
-        view.lower, view.upper = (np.broadcast_to(b, shape)[..., None] for b in self.range)
-        view.derivative = [np.broadcast_to(b, shape)[..., None] for b in self.derivative]
-        return view
 
     @property
     def range(self):
@@ -108,44 +110,54 @@ class Bounds:
         return self.lower, self.upper
 
 
-def _terms(q0, v0, a0, q1, v1, a1):
-    """Per order k = 0..3 the terms (P, V, A), shape (..., nodes).
+class _Terms:
+    """The interval's values at the nodes as functions of its duration h, for a batch of items.
 
-    ``q^(k) = P / h^k + V / h^(k - 1) + A / h^(k - 2)`` at the nodes.
+    ``q^(k) = P / h^k + V / h^(k - 1) + A / h^(k - 2)`` at every node; the derivative terms are
+    stacked over k = 1..3 (axis 0) and divided by their limits, so feasible means
+    ``|value| <= 1``.
     """
-    terms = []
-    for k in range(4):
-        b = _BASIS[k]
-        if k == 0:
-            fixed = q0[..., None] * b[0] + q1[..., None] * b[3]
-        else:
-            fixed = (q1 - q0)[..., None] * b[3]  # H0^(k) = -H3^(k) for k >= 1
-        terms.append(
-            (
-                fixed,
+
+    def __init__(self, q0, v0, a0, q1, v1, a1, bounds):
+        index = (slice(None),) + (None,) * q0.ndim + (slice(None),)
+        basis = _BASIS[1:, :, :][:, :, None]  # (3, 6, 1, nodes)
+        limit = np.stack([np.broadcast_to(b, q0.shape) for b in bounds.derivative])[..., None]
+
+        def stacked(x, b):
+            return x[None, ..., None] * basis[:, b, 0][index]
+
+        self.fixed = stacked(q1 - q0, 3) / limit  # H0^(k) = -H3^(k) for k >= 1
+        self.velocity = (stacked(v0, 1) + stacked(v1, 4)) / limit
+        self.acceleration = (stacked(a0, 2) + stacked(a1, 5)) / limit
+        self.ranged = bounds.ranged
+        if bounds.ranged:
+            b = _BASIS[0]
+            self.position = (
+                q0[..., None] * b[0] + q1[..., None] * b[3],
                 v0[..., None] * b[1] + v1[..., None] * b[4],
                 a0[..., None] * b[2] + a1[..., None] * b[5],
             )
-        )
-    return terms
+            self.lower = np.broadcast_to(bounds.lower, q0.shape)[..., None] - 1e-12
+            self.upper = np.broadcast_to(bounds.upper, q0.shape)[..., None] + 1e-12
+
+    def feasible(self, h):
+        """Whether each item meets its bounds at every node for duration ``h`` (shape (...))."""
+        hh = h[None, ..., None]
+        value = (self.fixed / hh + self.velocity + self.acceleration * hh) * hh ** _POWERS[
+            (slice(None),) + (None,) * (hh.ndim - 1)
+        ]
+        ok = np.abs(value).max(axis=(0, -1)) <= 1.0
+        if self.ranged:
+            fixed, velocity, acceleration = self.position
+            q = fixed + hh[0] * (velocity + hh[0] * acceleration)
+            ok &= np.all((q >= self.lower) & (q <= self.upper), axis=-1)
+        return ok
 
 
-def _feasible(terms, h, bounds):
-    """Whether each item meets its bounds at every node for duration ``h`` (shape (...))."""
-    hh = h[..., None]
-    fixed, velocity, acceleration = terms[0]
-    q = fixed + hh * (velocity + hh * acceleration)
-    ok = np.all((q >= bounds.lower - 1e-12) & (q <= bounds.upper + 1e-12), axis=-1)
-    inverse = 1.0 / hh
-    for k in range(1, 4):
-        fixed, velocity, acceleration = terms[k]
-        scale = inverse ** (k - 1)
-        value = scale * (fixed * inverse + velocity + acceleration * hh)
-        ok &= np.all(np.abs(value) <= bounds.derivative[k - 1], axis=-1)
-    return ok
+_POWERS = -np.arange(3.0)  # h^-(k - 1) for k = 1..3
 
 
-def shortest_durations(q0, v0, a0, q1, v1, a1, bounds):
+def shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
     """Shortest duration of each quintic with the given end states that meets ``bounds``.
 
     Parameters
@@ -153,42 +165,56 @@ def shortest_durations(q0, v0, a0, q1, v1, a1, bounds):
     q0, v0, a0, q1, v1, a1 : ndarray, shape (..., dof)
         End states (rad, rad/s, rad/s^2).
     bounds : Bounds
+    hint : ndarray, shape (..., dof), optional
+        A duration near the answer (the search's current one): the bisection then starts on
+        ``[hint / _HINT_BRACKET, hint * _HINT_BRACKET]`` instead of around the rest-to-rest one.
 
     Returns
     -------
     ndarray, shape (..., dof)
         Seconds, per joint (sampled at the nodes, to the bisection's resolution); inf where no
-        duration up to ``1.5^_GROWTH_STEPS`` times the rest-to-rest one is feasible.
+        duration up to ``1.5^_GROWTH_STEPS`` times the first guess is feasible.
     """
-    terms = _terms(q0, v0, a0, q1, v1, a1)
-    bounds = bounds.expanded(q0.shape)
-    distance = np.abs(q1 - q0)
-    guess = np.full(q0.shape, _SHORTEST)
-    for order, peak in enumerate(_REST_TO_REST_PEAKS):
-        limit = bounds.derivative[order][..., 0]
-        guess = np.maximum(guess, (peak * distance / limit) ** (1.0 / (order + 1)))
+    terms = _Terms(q0, v0, a0, q1, v1, a1, bounds)
+    if hint is not None and np.all(np.isfinite(hint)):
+        guess, bracket, steps = hint * _HINT_BRACKET, _HINT_BRACKET**2, _HINT_BISECTION_STEPS
+    else:
+        distance = np.abs(q1 - q0)
+        guess = np.full(q0.shape, _SHORTEST)
+        for order, peak in enumerate(_REST_TO_REST_PEAKS):
+            limit = np.broadcast_to(bounds.derivative[order], q0.shape)
+            guess = np.maximum(guess, (peak * distance / limit) ** (1.0 / (order + 1)))
+        bracket, steps = _BRACKET, _BISECTION_STEPS
     high = guess
-    feasible = _feasible(terms, high, bounds)
+    feasible = terms.feasible(high)
     for _ in range(_GROWTH_STEPS):
         if feasible.all():
             break
         high = np.where(feasible, high, high * 1.5)
-        feasible = _feasible(terms, high, bounds)
-    low = np.minimum(np.full(q0.shape, _SHORTEST), high)
-    for _ in range(_BISECTION_STEPS):
+        feasible = terms.feasible(high)
+    # The bracket moves down where its low end is feasible already (a shorter feasible duration
+    # only makes the result better).
+    low = np.maximum(guess / bracket, _SHORTEST)
+    for _ in range(_GROWTH_STEPS):
+        below = terms.feasible(low) & (low > _SHORTEST)
+        if not below.any():
+            break
+        high = np.where(below, low, high)
+        low = np.where(below, np.maximum(low / bracket, _SHORTEST), low)
+    for _ in range(steps):
         middle = np.sqrt(low * high)
-        ok = _feasible(terms, middle, bounds)
+        ok = terms.feasible(middle)
         high, low = np.where(ok, middle, high), np.where(ok, low, middle)
     return np.where(feasible, high, np.inf)
 
 
-def common_durations(q0, v0, a0, q1, v1, a1, bounds):
+def common_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
     """Shortest duration at which every joint of each interval meets ``bounds`` at once.
 
-    Parameters as :func:`shortest_durations`. A joint with nonzero end states need not stay
-    feasible when its interval lasts longer than its own shortest duration (it overshoots
-    further), so the largest of the joints' shortest durations is checked for all of them and
-    grown in small steps where one fails.
+    Parameters as :func:`shortest_durations` (``hint`` per joint). A joint with nonzero end
+    states need not stay feasible when its interval lasts longer than its own shortest duration
+    (it overshoots further), so the largest of the joints' shortest durations is checked for all
+    of them and grown in small steps where one fails.
 
     Returns
     -------
@@ -197,17 +223,24 @@ def common_durations(q0, v0, a0, q1, v1, a1, bounds):
     joint_durations : ndarray, shape (..., dof)
         :func:`shortest_durations`.
     """
-    joint_durations = shortest_durations(q0, v0, a0, q1, v1, a1, bounds)
-    terms = _terms(q0, v0, a0, q1, v1, a1)
-    expanded = bounds.expanded(q0.shape)
-    durations = joint_durations.max(axis=-1)
+    joint_durations = shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint)
+    durations = _grown_until_feasible(
+        _Terms(q0, v0, a0, q1, v1, a1, bounds), joint_durations.max(axis=-1)
+    )
+    return durations, joint_durations
+
+
+def _grown_until_feasible(terms, durations):
+    """``durations`` (shape (...)), each grown in small steps until all its joints are feasible.
+
+    inf where none of the steps is.
+    """
+    dof = terms.fixed.shape[-2]
 
     def feasible(h):
         finite = np.isfinite(h)
-        safe = np.where(finite, h, 1.0)
-        return finite & _feasible(terms, np.broadcast_to(safe[..., None], q0.shape), expanded).all(
-            axis=-1
-        )
+        safe = np.broadcast_to(np.where(finite, h, 1.0)[..., None], h.shape + (dof,))
+        return finite & terms.feasible(safe).all(axis=-1)
 
     ok = feasible(durations)
     for _ in range(_COMMON_GROWTH_STEPS):
@@ -215,7 +248,7 @@ def common_durations(q0, v0, a0, q1, v1, a1, bounds):
             break
         durations = np.where(ok, durations, durations * _COMMON_GROWTH)
         ok = feasible(durations)
-    return np.where(ok, durations, np.inf), joint_durations
+    return np.where(ok, durations, np.inf)
 
 
 class HermiteTiming:
@@ -237,9 +270,25 @@ class HermiteTiming:
         self.accelerations = np.zeros((n, dof))
         if start_state is not None:
             self.velocities[0], self.accelerations[0] = start_state
+        # A joint on a range end at a waypoint passes it at rest, accelerating inwards (or not).
+        self.at_lower = positions <= self.bounds.lower
+        self.at_upper = positions >= self.bounds.upper
+        self.at_lower[[0, -1]] = self.at_upper[[0, -1]] = False
         self.sweeps = 0
 
-    def interval_durations(self, velocities=None, accelerations=None, intervals=slice(None)):
+    def pinned(self, velocities, accelerations, waypoints=slice(None)):
+        """The states with every joint on a range end (at ``waypoints``) at rest there."""
+        lower, upper = self.at_lower[waypoints], self.at_upper[waypoints]
+        if velocities.ndim == 3:  # candidates (K, C, dof)
+            lower, upper = lower[:, None, :], upper[:, None, :]
+        velocities = np.where(lower | upper, 0.0, velocities)
+        accelerations = np.where(lower, np.maximum(accelerations, 0.0), accelerations)
+        accelerations = np.where(upper, np.minimum(accelerations, 0.0), accelerations)
+        return velocities, accelerations
+
+    def interval_durations(
+        self, velocities=None, accelerations=None, intervals=slice(None), hint=None
+    ):
         """:func:`common_durations` of the intervals (all, or a slice / index array of them)."""
         v = self.velocities if velocities is None else velocities
         a = self.accelerations if accelerations is None else accelerations
@@ -253,6 +302,7 @@ class HermiteTiming:
             v[starts + 1],
             a[starts + 1],
             self.bounds,
+            hint,
         )
 
     def solve(self):
@@ -289,21 +339,30 @@ class HermiteTiming:
             )
             v, a = self.velocities.copy(), self.accelerations.copy()
             v[1:-1], a[1:-1] = spline(times[1:-1], 1), spline(times[1:-1], 2)
-            candidate, joint_durations = self.interval_durations(v, a)
-            # A joint no duration fits (it leaves a range) is held at rest at that interval's
-            # ends; then all of an interval's joints, if they still fail together.
-            for _ in range(q.shape[0]):
+            v, a = self.pinned(v, a)
+            candidate, joint_durations = self.interval_durations(v, a, hint=durations)
+            # A joint no duration fits (it leaves a range) has its states at that interval's
+            # ends halved, and after _SHRINK_STEPS halvings set to rest; then all of an
+            # interval's joints, if they still fail together. Only the intervals next to a
+            # changed state are fitted again.
+            for attempt in range(_SHRINK_STEPS + q.shape[0]):
                 bad = ~np.isfinite(joint_durations)
                 if not bad.any():
                     bad = np.broadcast_to(~np.isfinite(candidate)[:, None], bad.shape)
                 if not bad.any():
                     break
-                at_rest = np.zeros(v.shape, dtype=bool)
-                at_rest[:-1] |= bad
-                at_rest[1:] |= bad
-                at_rest[[0, -1]] = False
-                v[at_rest], a[at_rest] = 0.0, 0.0
-                candidate, joint_durations = self.interval_durations(v, a)
+                changed = np.zeros(v.shape, dtype=bool)
+                changed[:-1] |= bad
+                changed[1:] |= bad
+                changed[[0, -1]] = False
+                factor = 0.5 if attempt < _SHRINK_STEPS else 0.0
+                v[changed] *= factor
+                a[changed] *= factor
+                waypoints = changed.any(axis=1)
+                refit = np.flatnonzero(waypoints[:-1] | waypoints[1:])
+                candidate[refit], joint_durations[refit] = self.interval_durations(
+                    v, a, intervals=refit
+                )
             if not np.all(np.isfinite(candidate)) or candidate.sum() >= intervals.sum():
                 break
             intervals, durations = candidate, joint_durations
@@ -316,11 +375,9 @@ class HermiteTiming:
         n, dof = q.shape
         if n < 3:
             return intervals
-        moves = np.array(
-            [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)], float
-        )
+        moves = _MOVES
         scales = [
-            np.maximum(np.abs(x), 0.05 * _finite_or(limit, 1.0))
+            np.maximum(np.abs(x), _SMALLEST_STEP * _finite_or(limit, 1.0))
             for x, limit in ((v, self.bounds.derivative[0]), (a, self.bounds.derivative[1]))
         ]
         steps = [np.full((n, dof), _FIRST_STEP), np.full((n, dof), _FIRST_STEP)]
@@ -342,15 +399,23 @@ class HermiteTiming:
             a[k][:, None, :] + moves[None, :, 1, None] * (steps[1] * scales[1])[k][:, None]
         )
 
+        velocity, acceleration = self.pinned(velocity, acceleration, k)
+
         def at(x, index):
             return np.broadcast_to(x[index][:, None, :], velocity.shape)
 
-        before = shortest_durations(
-            at(q, k - 1), at(v, k - 1), at(a, k - 1), at(q, k), velocity, acceleration, self.bounds
+        # Both intervals of every candidate in one batch: (2K, C, dof).
+        both = shortest_durations(
+            np.concatenate([at(q, k - 1), at(q, k)]),
+            np.concatenate([at(v, k - 1), velocity]),
+            np.concatenate([at(a, k - 1), acceleration]),
+            np.concatenate([at(q, k), at(q, k + 1)]),
+            np.concatenate([velocity, at(v, k + 1)]),
+            np.concatenate([acceleration, at(a, k + 1)]),
+            self.bounds,
+            hint=np.concatenate([at(durations, k - 1), at(durations, k)]),
         )
-        after = shortest_durations(
-            at(q, k), velocity, acceleration, at(q, k + 1), at(v, k + 1), at(a, k + 1), self.bounds
-        )
+        before, after = both[: k.size], both[k.size :]
         cost = np.maximum(before, _others(durations[k - 1])[:, None, :]) + np.maximum(
             after, _others(durations[k])[:, None, :]
         )  # (K, C, dof)
@@ -362,8 +427,28 @@ class HermiteTiming:
         a[k] = np.where(improved, acceleration[rows, best, joints], a[k])
         # The moves of a waypoint's joints together: kept where its two intervals, checked for
         # every joint at their common duration, got shorter.
+        # The joints' durations with their chosen moves; the common duration of each interval
+        # checked for all its joints together.
+        chosen = np.concatenate(
+            [
+                np.where(improved, before[rows, best, joints], durations[k - 1]),
+                np.where(improved, after[rows, best, joints], durations[k]),
+            ]
+        )
         touched = np.concatenate([k - 1, k])
-        new_intervals, new_durations = self.interval_durations(intervals=touched)
+        new_durations = chosen
+        new_intervals = _grown_until_feasible(
+            _Terms(
+                q[touched],
+                v[touched],
+                a[touched],
+                q[touched + 1],
+                v[touched + 1],
+                a[touched + 1],
+                self.bounds,
+            ),
+            chosen.max(axis=1),
+        )
         gain = (intervals[k - 1] + intervals[k]) - (
             new_intervals[: k.size] + new_intervals[k.size :]
         )
