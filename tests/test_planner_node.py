@@ -159,6 +159,22 @@ def values_of(status):
     return {pair.key: pair.value for pair in status.values}
 
 
+@pytest.mark.parametrize('limit_policy', ['scale', 'reject'])
+def test_waypoints_the_spline_would_overshoot_are_planned_inside_the_ranges(
+    harness_factory, limit_policy
+):
+    """The core keeps the ranges through 5-B-5's shape: nothing that fits inside is refused."""
+    harness = harness_factory(overrides={'limit_policy': limit_policy})
+    positions = overshooting_waypoints()
+    slow = np.multiply(TIMES, 4)  # within the limits as given: no scaling
+    status, trajectory = harness.plan(waypoints_msg(positions=positions, times=slow))
+    times, planned, _, _ = trajectory_arrays(trajectory)
+    assert status.level == DiagnosticStatus.OK, status.message
+    np.testing.assert_allclose(planned[np.searchsorted(times, slow - 1e-9)], positions, atol=1e-9)
+    assert np.all(planned <= YOUBOT.position_upper + 1e-8)
+    assert np.all(planned >= YOUBOT.position_lower - 1e-8)
+
+
 def test_good_plan_passes_the_waypoints_at_their_times_and_ends_at_rest(harness_factory):
     harness = harness_factory()
     stamp = harness.now().to_msg()
@@ -318,13 +334,6 @@ BAD_REQUESTS = [
         {},
         lambda h: waypoints_msg(stamp=(h.now() - RosDuration(seconds=60)).to_msg()),
         r"header\.stamp = .* plus the plan's 6 s ends 5\d\.\d* s in the past",
-    ),
-    (
-        'planned overshoot',
-        {},
-        lambda h: waypoints_msg(positions=overshooting_waypoints()),
-        r"the planned trajectory leaves the range of 'arm_joint_2' at t = .* "
-        r"beyond position_upper",
     ),
     (
         'too many samples',

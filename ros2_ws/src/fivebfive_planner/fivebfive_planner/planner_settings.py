@@ -260,7 +260,11 @@ def settings_from_parameters(values):
         _refuse(
             'joint_state_timeout', timeout, f"joint_state_timeout must be >= 0 s, got {timeout}"
         )
-    limits = Limits(*(_limit(values, name, dof) for name in LIMIT_PARAMETERS))
+    limits = Limits(
+        *(_limit(values, name, dof) for name in LIMIT_PARAMETERS),
+        position_lower=lower,
+        position_upper=upper,
+    )
     return PlannerSettings(
         method=_choice(values, 'method', METHODS),
         sample_period=sample_period,

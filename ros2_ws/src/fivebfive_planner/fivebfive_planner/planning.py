@@ -11,12 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .core import Samples, Trajectory, plan, quintic_segment
+from .core import Limits, Samples, Trajectory, plan, quintic_segment
+from .core.limits import RANGE_TOLERANCE
 
 # A plan may touch a limit to rounding error (the core scales onto it exactly); beyond this it
 # breaks it.
 LIMIT_TOLERANCE = 1e-6
-POSITION_TOLERANCE = 1e-9  # rad; samples within this of a range end count as inside
+POSITION_TOLERANCE = RANGE_TOLERANCE  # rad; samples within the core's tolerance count as inside
 LIMIT_KINDS = ('velocity', 'acceleration', 'jerk')
 
 
@@ -90,11 +91,12 @@ def plan_request(request, settings, current_positions, now):
         settings.method,
         times,
         positions,
-        limits=None if check_limits_after else settings.limits,
+        # 'reject' plans the given times as they are, inside the ranges (the shape keeps them).
+        limits=_ranges_only(settings.limits) if check_limits_after else settings.limits,
         **settings.method_options(),
     )
     if check_limits_after:
-        _check_limits(trajectory, settings)
+        trajectory = _check_limits(trajectory, settings)
     if trajectory.start_time > 0:
         # No current state: hold the first waypoint from t = 0, so every waypoint keeps its time.
         hold = quintic_segment(
@@ -132,7 +134,7 @@ def planned_summary(planned, request, settings, timings):
     values : dict of str to str
     """
     trajectory = planned.trajectory
-    usage = settings.limits.usage(trajectory)
+    usage = trajectory.info.get('limit_usage') or settings.limits.usage(trajectory)
     values = {
         'method': settings.method,
         'waypoints': planned.waypoint_count,
@@ -145,6 +147,8 @@ def planned_summary(planned, request, settings, timings):
     }
     if settings.method == '5b5':
         values.update(nurbs_degree=settings.nurbs_degree, optimize=settings.optimize)
+    if 'timing' in trajectory.info:  # times assigned by the core (all time_from_start zero)
+        values['timing'] = trajectory.info['timing']['method']
     summary = []
     for kind, fractions in zip(LIMIT_KINDS, usage):
         values[f'peak_{kind}_fraction'] = f"{fractions.max():.4f}"
@@ -171,7 +175,12 @@ def _check_current_position(current, settings):
         )
 
 
+def _ranges_only(limits):
+    return Limits(position_lower=limits.position_lower, position_upper=limits.position_upper)
+
+
 def _check_limits(trajectory, settings):
+    """The trajectory with its usage in ``info['limit_usage']``, or ValueError naming a limit."""
     usage = settings.limits.usage(trajectory)
     for kind, fractions in zip(LIMIT_KINDS, usage):
         j = int(np.argmax(fractions))
@@ -182,6 +191,7 @@ def _check_limits(trajectory, settings):
                 f"peak {fractions[j] * limit:.6g} > {limit:.6g} ({fractions[j]:.0%} of the limit) "
                 "and limit_policy is 'reject' (use 'scale' to slow the plan, or give slower times)"
             )
+    return trajectory.with_info(limit_usage=usage)
 
 
 def _check_stamp(stamp, trajectory, now):

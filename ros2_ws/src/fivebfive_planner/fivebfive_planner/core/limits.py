@@ -34,6 +34,16 @@ class LimitUsage(NamedTuple):
     acceleration: np.ndarray
     jerk: np.ndarray
 
+    def scale_factor(self):
+        """``max(v / v_max, sqrt(a / a_max), cbrt(j / j_max))``, as :meth:`Limits.scale_factor`."""
+        return float(
+            max(
+                np.max(self.velocity),
+                np.sqrt(np.max(self.acceleration)),
+                np.cbrt(np.max(self.jerk)),
+            )
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class Limits:
@@ -191,14 +201,7 @@ class Limits:
         divides velocity by s, acceleration by s^2 and jerk by s^3. 0 when nothing is limited or
         the trajectory does not move.
         """
-        usage = self.usage(trajectory)
-        return float(
-            max(
-                np.max(usage.velocity),
-                np.sqrt(np.max(usage.acceleration)),
-                np.cbrt(np.max(usage.jerk)),
-            )
-        )
+        return self.usage(trajectory).scale_factor()
 
     def assign_times(self, positions):
         """Waypoint times from the limits, before exact scaling.
@@ -260,7 +263,8 @@ def plan_within_limits(build, times, positions, limits, affine=True, tighten=Fal
     Returns
     -------
     Trajectory
-        With ``info['time_scale']``: the factor applied to the input (or assigned) times.
+        With ``info['time_scale']``: the factor applied to the input (or assigned) times, and
+        ``info['limit_usage']``: its :meth:`Limits.usage` (exact), for reports.
     """
     if limits is None:
         if times is None:
@@ -276,9 +280,10 @@ def plan_within_limits(build, times, positions, limits, affine=True, tighten=Fal
     trajectory = build(times)
     total_scale = 1.0
     for _ in range(_SCALING_ATTEMPTS):
-        scale = limits.scale_factor(trajectory)
+        usage = limits.usage(trajectory)
+        scale = usage.scale_factor()
         if scale == 0.0 or (scale <= 1.0 and not (assigned and total_scale == 1.0)):
-            return trajectory.with_info(time_scale=total_scale)
+            return trajectory.with_info(time_scale=total_scale, limit_usage=usage)
         # A hair more than exact, so rounding never leaves a peak a few ulps over its limit.
         scale *= 1.0 + 1e-9
         total_scale *= scale
@@ -299,7 +304,8 @@ def _smallest_feasible_stretch(build, times, limits, assigned):
 
     def plan_at(scale):
         trajectory = build(start + (times - start) * scale)
-        return trajectory, limits.scale_factor(trajectory) <= 1.0
+        usage = limits.usage(trajectory)
+        return trajectory.with_info(limit_usage=usage), usage.scale_factor() <= 1.0
 
     trajectory, feasible = plan_at(1.0)
     if feasible and not assigned:
