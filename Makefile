@@ -7,7 +7,7 @@ PACKAGES := ros2_ws/src/fivebfive_planner ros2_ws/src/fivebfive_sim_bridge
 # Every process that may start an rclpy context stays on loopback in a private domain.
 LOOPBACK := scripts/with-loopback
 
-.PHONY: setup demo test lint bench container-test lock clean
+.PHONY: setup demo test test-fast lint reference bench container-test lock clean
 
 setup: $(STAMP)
 
@@ -26,10 +26,19 @@ demo: setup
 test: lint
 	$(LOOPBACK) $(PY) -m pytest
 
+# The in-process tiers only (core, conversions, nodes on executors): the quick loop while working.
+test-fast: setup
+	$(LOOPBACK) $(PY) -m pytest -m 'not slow'
+
 # ament's flake8 settings (99 columns) and pep257 docstrings, by ruff (pinned in requirements.txt).
 lint: setup
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
+
+# Each package's config/*.yaml and the parameter and topic tables of docs/planner.md and
+# docs/bridge.md, from the nodes' declarations (a test fails when they are stale).
+reference: setup
+	$(PY) scripts/generate_reference.py
 
 bench: setup
 	$(LOOPBACK) $(PY) bench/run_bench.py
