@@ -22,8 +22,10 @@ dimensionless jerk cost: a uniform time scaling leaves it unchanged) and compute
 import time
 
 import numpy as np
-from fivebfive_planner.core import plan
+from core_bench import print_rows
+from fivebfive_planner.core import Limits, plan, plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.core.limits import RANGE_TOLERANCE
 from fivebfive_planner.core.metrics import jerk_squared_integral
 
 PEER_SEED = 5055
@@ -52,15 +54,19 @@ def peer_problems(count=PEER_PROBLEMS, seed=PEER_SEED):
 
 # -- peers ---------------------------------------------------------------------------------------
 class SampledMotion:
-    """A peer's motion as a sampler ``(t, nu) -> values`` with ``duration``."""
+    """A motion to measure: ``duration`` and ``sample(grid) -> (q, v, a, j)``, each (m, dof).
 
-    def __init__(self, duration, evaluate):
+    ``j`` may come from differencing ``a`` (peers that do not give it).
+    """
+
+    def __init__(self, duration, sample):
         self.duration = float(duration)
-        self._evaluate = evaluate
+        self.sample = sample
 
-    def __call__(self, t, nu=0):
-        """The ``nu``-th derivative at times ``t`` (s from the start), held outside."""
-        return self._evaluate(np.clip(t, 0.0, self.duration), nu)
+
+def _differenced_jerk(grid, accelerations):
+    """Jerk from accelerations on a grid (central differences, one-sided at the ends)."""
+    return np.gradient(accelerations, grid, axis=0)
 
 
 def toppra_motion(positions, limits):
@@ -84,11 +90,20 @@ def toppra_motion(positions, limits):
     trajectory = instance.compute_trajectory(0.0, 0.0)
     if trajectory is None:
         raise RuntimeError("TOPP-RA found no parameterisation")
-    return SampledMotion(trajectory.duration, lambda t, nu: trajectory(t, nu) if nu < 3 else None)
+
+    def sample(grid):
+        a = trajectory(grid, 2)
+        return trajectory(grid, 0), trajectory(grid, 1), a, _differenced_jerk(grid, a)
+
+    return SampledMotion(trajectory.duration, sample)
 
 
 def ruckig_motion(positions, limits):
-    """ruckig, one rest-to-rest call per interval: jerk-limited, stopping at every waypoint."""
+    """ruckig, one rest-to-rest call per interval: jerk-limited, stopping at every waypoint.
+
+    Only single state-to-state calls (never the intermediate-waypoint feature, which calls a
+    cloud service).
+    """
     from ruckig import InputParameter, Result, Ruckig, Trajectory
 
     dof = positions.shape[1]
@@ -107,66 +122,313 @@ def ruckig_motion(positions, limits):
         pieces.append(trajectory)
     starts = np.concatenate([[0.0], np.cumsum([piece.duration for piece in pieces])])
 
-    def evaluate(t, nu):
-        t = np.atleast_1d(t)
-        index = np.clip(np.searchsorted(starts, t, side='right') - 1, 0, len(pieces) - 1)
-        values = np.empty((t.size, dof))
-        for k, time_point in enumerate(t):
-            piece = pieces[index[k]]
-            state = piece.at_time(min(time_point - starts[index[k]], piece.duration))
-            values[k] = state[nu] if nu < 3 else np.nan
-        return values
+    def sample(grid):
+        index = np.clip(np.searchsorted(starts, grid, side='right') - 1, 0, len(pieces) - 1)
+        local = np.minimum(grid - starts[index], [pieces[i].duration for i in index])
+        states = np.array([pieces[i].at_time(t) for i, t in zip(index, local)])  # (m, 3, dof)
+        q, v, a = states[:, 0], states[:, 1], states[:, 2]
+        return q, v, a, _differenced_jerk(grid, a)
 
-    return SampledMotion(starts[-1], evaluate)
-
-
-# -- figures -------------------------------------------------------------------------------------
-def violations(motion, limits, orders=(1, 2, 3), rate=VIOLATION_SAMPLE_RATE):
-    """Which limits a motion breaks at ``rate`` Hz: dict name -> worst relative excess (> tol)."""
-    grid = np.linspace(0.0, motion.duration, int(np.ceil(motion.duration * rate)) + 1)
-    broken = {}
-    positions = motion(grid, 0)
-    below = (limits.position_lower - positions).max()
-    above = (positions - limits.position_upper).max()
-    if max(below, above) > VIOLATION_TOLERANCE:
-        broken['range'] = float(max(below, above))
-    for order, name in zip(orders, ('velocity', 'acceleration', 'jerk')):
-        values = motion(grid, order)
-        if values is None:
-            continue
-        limit = getattr(limits, f'max_{name}')
-        excess = float(np.max(np.abs(values) / limit)) - 1
-        if excess > VIOLATION_TOLERANCE:
-            broken[name] = excess
-    return broken
-
-
-def toppra_jerk_usage(motion, limits, rate=VIOLATION_SAMPLE_RATE):
-    """TOPP-RA's jerk, by differencing its acceleration at ``rate`` Hz, over the jerk limit."""
-    grid = np.linspace(0.0, motion.duration, int(np.ceil(motion.duration * rate)) + 1)
-    jerk = np.diff(motion(grid, 2), axis=0) / np.diff(grid)[:, None]
-    return float(np.max(np.abs(jerk) / limits.max_jerk))
-
-
-def end_state(motion):
-    """Largest |v| and |a| at the two ends."""
-    ends = np.array([0.0, motion.duration])
-    return float(np.abs(motion(ends, 1)).max()), float(np.abs(motion(ends, 2)).max())
-
-
-def planned(method, positions, limits, **options):
-    """``plan(method, None, positions, limits=limits)`` with its compute time (s)."""
-    start = time.perf_counter()
-    trajectory = plan(method, None, positions, limits=limits, **options)
-    return trajectory, time.perf_counter() - start
+    return SampledMotion(starts[-1], sample)
 
 
 def trajectory_motion(trajectory):
-    return SampledMotion(
-        trajectory.duration, lambda t, nu: trajectory(trajectory.start_time + t, nu)
+    """One of the project's trajectories, evaluated exactly (jerk included)."""
+
+    def sample(grid):
+        t = trajectory.start_time + grid
+        return tuple(trajectory(t, nu) for nu in range(4))
+
+    return SampledMotion(trajectory.duration, sample)
+
+
+# -- figures -------------------------------------------------------------------------------------
+def measured(motion, limits, rate=VIOLATION_SAMPLE_RATE):
+    """The figures of one motion sampled at ``rate`` Hz.
+
+    Returns
+    -------
+    dict
+        ``duration``; ``excess``: name -> largest relative excess over the limit (velocity,
+        acceleration, jerk) or over the range (rad); ``end_velocity``, ``end_acceleration``:
+        largest |v|, |a| at the two ends; ``jerk_cost``: ∫‖j‖² dt · T⁵ on the samples
+        (dimensionless: unchanged by a uniform time scaling).
+    """
+    grid = np.linspace(0.0, motion.duration, int(np.ceil(motion.duration * rate)) + 1)
+    q, v, a, j = motion.sample(grid)
+    excess = {
+        'range': float(max((limits.position_lower - q).max(), (q - limits.position_upper).max()))
+    }
+    for name, values in (('velocity', v), ('acceleration', a), ('jerk', j)):
+        excess[name] = float(np.max(np.abs(values) / getattr(limits, f'max_{name}'))) - 1
+    squared = np.sum(j**2, axis=1)
+    return {
+        'duration': motion.duration,
+        'excess': excess,
+        'end_velocity': float(np.abs(v[[0, -1]]).max()),
+        'end_acceleration': float(np.abs(a[[0, -1]]).max()),
+        'jerk_cost': float(np.trapezoid(squared, grid) * motion.duration**5),
+    }
+
+
+def timed(call):
+    """``(result, seconds)`` of one call."""
+    start = time.perf_counter()
+    result = call()
+    return result, time.perf_counter() - start
+
+
+# -- the table -----------------------------------------------------------------------------------
+KINEMATIC = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
+RANGES = Limits(position_lower=YOUBOT.position_lower, position_upper=YOUBOT.position_upper)
+
+
+def uniform_5b5(positions):
+    """Before issue 11: assigned times scaled uniformly onto the limits (ranges not kept)."""
+    assigned = KINEMATIC.assign_times(positions)
+    scale = KINEMATIC.scale_factor(plan_5b5(assigned, positions)) * (1 + 1e-9)
+    return plan_5b5(assigned * scale, positions)
+
+
+def methods():
+    """Row label -> (call as a user writes it, ``positions -> motion``, keeps ranges)."""
+    limits = YOUBOT.limits
+    ours = {
+        '5-B-5 time-optimal': (
+            "plan_5b5(None, q, limits=YOUBOT.limits)  (v, a, j and ranges)",
+            lambda q: plan_5b5(None, q, limits=limits),
+        ),
+        '5-B-5 time-optimal, no ranges': (
+            "plan_5b5(None, q, limits=v, a, j only)",
+            lambda q: plan_5b5(None, q, limits=KINEMATIC),
+        ),
+        '5-B-5 uniform scaling': (
+            "plan_5b5(assigned times scaled onto v, a, j)  (before issue 11)",
+            uniform_5b5,
+        ),
+        '5-B-5 d3 resized': (
+            "plan_5b5(None, q, degree=3, limits=v, a, j)",
+            lambda q: plan_5b5(None, q, degree=3, limits=KINEMATIC),
+        ),
+        'min-jerk resized': (
+            "plan_minjerk(None, q, limits=v, a, j)",
+            lambda q: plan('minjerk', None, q, limits=KINEMATIC),
+        ),
+    }
+    rows = {
+        label: (call, lambda q, build=build: trajectory_motion(build(q)))
+        for label, (call, build) in ours.items()
+    }
+    rows['TOPP-RA'] = (
+        "toppra 0.6.10, spline path, v and a only (no jerk limit)",
+        lambda q: toppra_motion(q, limits),
     )
+    rows['ruckig, stop at waypoints'] = (
+        "ruckig 0.19.4, one rest-to-rest call per interval",
+        lambda q: ruckig_motion(q, limits),
+    )
+    return rows
 
 
-def dimensionless_jerk(trajectory):
-    """``∫‖q'''‖² dt · T⁵``: unchanged by a uniform time scaling."""
-    return jerk_squared_integral(trajectory) * trajectory.duration**5
+def peer_table(quick):
+    """Table 6: durations against TOPP-RA, limit violations, rest, jerk cost, compute time.
+
+    Parameters
+    ----------
+    quick : bool
+        3 problems sampled at 1 kHz: proves the table runs (figures mean nothing).
+
+    Returns
+    -------
+    dict
+    """
+    problems = peer_problems(3 if quick else PEER_PROBLEMS)
+    rate = 1_000.0 if quick else VIOLATION_SAMPLE_RATE
+    rows = methods()
+    figures = {label: [] for label in rows}
+    for positions in problems:
+        for label, (_, build) in rows.items():
+            motion, seconds = timed(lambda build=build, positions=positions: build(positions))
+            figures[label].append({**measured(motion, YOUBOT.limits, rate), 'seconds': seconds})
+    baseline = np.array([entry['duration'] for entry in figures['TOPP-RA']])
+    results = {
+        'problems': len(problems),
+        'seed': PEER_SEED,
+        'waypoint_counts': [int(len(q)) for q in problems],
+        'sample_rate_hz': rate,
+        'methods': {},
+    }
+    for label, (call, _) in rows.items():
+        entries = figures[label]
+        ratio = np.array([entry['duration'] for entry in entries]) / baseline
+        broken = {
+            name: int(
+                sum(
+                    entry['excess'][name] > (RANGE_TOLERANCE if name == 'range' else 1e-9)
+                    for entry in entries
+                )
+            )
+            for name in ('velocity', 'acceleration', 'jerk', 'range')
+        }
+        ten = [
+            entry['seconds'] for entry, q in zip(entries, problems) if len(q) == TIMING_WAYPOINTS
+        ]
+        results['methods'][label] = {
+            'call': call,
+            'duration_ratio': {'median': float(np.median(ratio)), 'worst': float(ratio.max())},
+            'problems_breaking': broken,
+            'worst_excess': {
+                name: float(max(entry['excess'][name] for entry in entries)) for name in broken
+            },
+            'end_state': float(
+                max(max(entry['end_velocity'], entry['end_acceleration']) for entry in entries)
+            ),
+            'jerk_cost_median': float(np.median([entry['jerk_cost'] for entry in entries])),
+            'seconds_median': float(np.median([entry['seconds'] for entry in entries])),
+            'seconds_10_waypoints': float(np.median(ten)) if ten else None,
+            'per_problem_ratio': ratio.tolist(),
+        }
+    results['ranges_cost'] = ranges_cost(problems, figures)
+    results['goals'] = peer_goals(results)
+    print_peer_table(results)
+    return results
+
+
+def ranges_cost(problems, figures):
+    """What keeping the ranges costs: time-optimal with/without them, and given times."""
+    with_ranges, without = figures['5-B-5 time-optimal'], figures['5-B-5 time-optimal, no ranges']
+    duration = [a['duration'] / b['duration'] for a, b in zip(with_ranges, without)]
+    jerk = [a['jerk_cost'] / b['jerk_cost'] for a, b in zip(with_ranges, without)]
+    left = sum(entry['excess']['range'] > RANGE_TOLERANCE for entry in without)
+    # Given times (the smoothness problems' style: 0.5-2 s intervals): the C4 5-B-5 as it is
+    # against the one kept inside by prescribed waypoint states.
+    rng = np.random.default_rng(PEER_SEED + 1)
+    given = []
+    for positions in problems:
+        times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 2.0, len(positions) - 1))])
+        free = plan_5b5(times, positions)
+        if RANGES.range_excess(free) is None:
+            continue
+        kept = plan_5b5(times, positions, limits=RANGES)
+        given.append(jerk_squared_integral(kept) / jerk_squared_integral(free))
+    return {
+        'time_optimal_duration_ratio': {
+            'median': float(np.median(duration)),
+            'worst': float(np.max(duration)),
+        },
+        'time_optimal_jerk_cost_ratio': {
+            'median': float(np.median(jerk)),
+            'worst': float(np.max(jerk)),
+        },
+        'time_optimal_without_ranges_leaving': int(left),
+        'given_times_leaving': len(given),
+        'given_times_jerk_ratio': {
+            'median': float(np.median(given)) if given else None,
+            'worst': float(np.max(given)) if given else None,
+        },
+    }
+
+
+def peer_goals(results):
+    """The issue's goal lines for ``plan_5b5(None, q, limits=YOUBOT.limits)``."""
+    entry = results['methods']['5-B-5 time-optimal']
+    broken = sum(entry['problems_breaking'].values())
+    lines = [
+        (
+            'duration_median',
+            f"median duration <= {MEDIAN_GOAL}x TOPP-RA's",
+            entry['duration_ratio']['median'],
+            MEDIAN_GOAL,
+        ),
+        (
+            'duration_worst',
+            f"worst duration <= {WORST_GOAL}x TOPP-RA's",
+            entry['duration_ratio']['worst'],
+            WORST_GOAL,
+        ),
+        ('violations', "limit or range violations sampled at 10 kHz = 0", broken, 0),
+    ]
+    if entry['seconds_10_waypoints'] is not None:
+        lines.append(
+            (
+                'time_10_waypoints',
+                f"<= {TIME_GOAL * 1e3:.0f} ms per 10-waypoint problem (median)",
+                entry['seconds_10_waypoints'],
+                TIME_GOAL,
+            )
+        )
+    return [
+        {
+            'key': key,
+            'name': name,
+            'value': float(value),
+            'threshold': threshold,
+            'status': 'PASS' if value <= threshold else 'FAIL',
+        }
+        for key, name, value, threshold in lines
+    ]
+
+
+def print_peer_table(results):
+    """Print table 6 and its goal lines."""
+    print(
+        f"\n6. Time-optimal timing against peers: {results['problems']} problems "
+        f"(rng {results['seed']}, 5-15 waypoints uniform in the youBot's ranges), "
+        f"the youBot limits; sampled at {results['sample_rate_hz']:.0f} Hz."
+    )
+    print(
+        "   duration / TOPP-RA's: median / worst. Problems breaking v, a, j / leaving the ranges "
+        "(relative 1e-9, 1e-8 rad); TOPP-RA's and ruckig's jerk by differencing."
+    )
+    rows = []
+    for label, entry in results['methods'].items():
+        broken = entry['problems_breaking']
+        ten = entry['seconds_10_waypoints']
+        ratio = entry['duration_ratio']
+        rows.append(
+            [
+                label,
+                f"{ratio['median']:.3f} / {ratio['worst']:.3f}",
+                f"{broken['velocity']} {broken['acceleration']} {broken['jerk']} / "
+                f"{broken['range']}",
+                f"{1 + entry['worst_excess']['jerk']:.3g}x",
+                f"{entry['end_state']:.1e}",
+                f"{entry['jerk_cost_median']:.3g}",
+                f"{entry['seconds_median'] * 1e3:.1f}" + (f" ({ten * 1e3:.1f})" if ten else ""),
+            ]
+        )
+    print_rows(
+        [
+            'method',
+            'T / T_toppra',
+            'breaking v a j / range',
+            'peak j / limit',
+            'end |v|,|a|',
+            '∫j²·T⁵',
+            'ms (10 wp)',
+        ],
+        rows,
+    )
+    cost = results['ranges_cost']
+    print(
+        "   Keeping the ranges, time-optimal: duration x"
+        f"{cost['time_optimal_duration_ratio']['median']:.3f} median "
+        f"(worst x{cost['time_optimal_duration_ratio']['worst']:.3f}), ∫j²·T⁵ x"
+        f"{cost['time_optimal_jerk_cost_ratio']['median']:.3f}; without them "
+        f"{cost['time_optimal_without_ranges_leaving']} of {results['problems']} plans leave."
+    )
+    if cost['given_times_leaving']:
+        print(
+            f"   Given times: {cost['given_times_leaving']} of {results['problems']} C4 plans "
+            "leave the ranges; kept inside by waypoint states at ∫j² x"
+            f"{cost['given_times_jerk_ratio']['median']:.3f} median "
+            f"(worst x{cost['given_times_jerk_ratio']['worst']:.3f})."
+        )
+    print("   Goals (5-B-5 time-optimal):")
+    for line in results['goals']:
+        value = (
+            f"{line['value'] * 1e3:.1f} ms"
+            if line['key'].startswith('time')
+            else f"{line['value']:.3g}"
+        )
+        print(f"   {line['status']:4}  {line['name']}: {value}")

@@ -1,8 +1,10 @@
 """``make bench``: print the benchmark tables, write every figure to bench_output/results.json.
 
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with
-the number of waypoints (``core_bench``); then the planner node's benchmark (``bench_node.py``) and
-the simulation bridge node's real-time factor in fast mode (with the simulator's alone beside it).
+the number of waypoints (``core_bench``); 6. time-optimal timing against TOPP-RA and ruckig and the
+cost of keeping the joint ranges (``peer_bench``); then the planner node's benchmark
+(``bench_node.py``) and the simulation bridge node's real-time factor in fast mode (with the
+simulator's alone beside it).
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
 it), its figures mean nothing.
 
@@ -33,6 +35,7 @@ if str(BENCH_DIR) not in sys.path:
 import bench_bridge  # noqa: E402
 import bench_node  # noqa: E402
 import core_bench  # noqa: E402
+import peer_bench  # noqa: E402
 
 SIZES = {
     'full': {
@@ -226,6 +229,7 @@ def main(argv=None):
     if args.profile or speed_goal_failed:
         results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
 
+    results['peers'] = peer_bench.peer_table(args.quick)
     results['planner_node'] = planner_node_benchmark(args.quick)
     results['sim_bridge'] = sim_bridge_benchmark(args.quick)
 

@@ -157,3 +157,28 @@ def test_benchmark_motion_is_smooth_at_rest_and_within_limits(seconds):
         )
     assert np.all(np.abs(velocities) <= YOUBOT.max_velocity)
     assert np.all((positions >= YOUBOT.position_lower) & (positions <= YOUBOT.position_upper))
+
+
+def test_peer_table_has_every_method_and_ours_keep_every_limit(quick_results):
+    run_bench, results = quick_results
+    peers = results['peers']
+    assert set(peers['methods']) == set(run_bench.peer_bench.methods())
+    assert peers['methods']['TOPP-RA']['duration_ratio'] == {'median': 1.0, 'worst': 1.0}
+    for label in ('5-B-5 time-optimal', 'ruckig, stop at waypoints'):
+        entry = peers['methods'][label]
+        assert entry['problems_breaking'] == {
+            'velocity': 0,
+            'acceleration': 0,
+            'jerk': 0,
+            'range': 0,
+        }
+    for label, entry in peers['methods'].items():
+        if label != 'TOPP-RA':  # the others are rest-to-rest
+            assert entry['end_state'] < 1e-9, label
+    assert [goal['key'] for goal in peers['goals']][:3] == [
+        'duration_median',
+        'duration_worst',
+        'violations',
+    ]
+    cost = peers['ranges_cost']
+    assert 0 <= cost['time_optimal_without_ranges_leaving'] <= peers['problems']

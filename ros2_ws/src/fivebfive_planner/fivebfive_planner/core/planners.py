@@ -368,6 +368,7 @@ def _guarded(build, method, positions):
 
 # -- timing and ranges ---------------------------------------------------------------------------
 _EXACT_ROUNDS = 8  # per-interval corrections of the sampled time-optimal search
+_RANGE_HALVINGS = 3  # halvings of a state that carries a joint out of range, before rest
 _EXACT_ENOUGH = 1.002  # an interval this close to its limits is left to the uniform stretch
 
 
@@ -467,15 +468,18 @@ def _keep_ranges(plan_at, trajectory, times, positions, limits, start_state):
     Notes
     -----
     Where joint j leaves its range between waypoints i and i + 1, both ends (if interior) get
-    prescribed states: the plan's own there, but joint j at rest. A piece whose ends hold joint j
-    at rest is a monotone quintic for it, so at worst (every state of the joint prescribed at
-    rest) joint j moves monotonically from waypoint to waypoint and stays inside: the loop ends
-    within ``n * dof`` rounds. Only a moving start state can make the first piece leave anyway.
+    prescribed states: the plan's own there, with joint j's velocity and acceleration halved
+    (``_RANGE_HALVINGS`` times, then set to rest). A piece whose ends hold joint j at rest is a
+    monotone quintic for it, so at worst (every state of the joint at rest) joint j moves
+    monotonically from waypoint to waypoint and stays inside: the loop ends within
+    ``(_RANGE_HALVINGS + 1) n dof`` rounds. Only a moving start state can make the first piece
+    leave anyway.
     """
     n, dof = positions.shape
     prescribed = np.zeros(n, dtype=bool)
     velocities, accelerations = np.zeros((n, dof)), np.zeros((n, dof))
-    for _ in range(n * dof + 1):
+    halvings = np.zeros((n, dof), dtype=int)
+    for _ in range((_RANGE_HALVINGS + 1) * n * dof + 1):
         excess = limits.range_excess(trajectory)
         if excess is None:
             return trajectory.with_info(range_states=np.flatnonzero(prescribed))
@@ -486,11 +490,15 @@ def _keep_ranges(plan_at, trajectory, times, positions, limits, start_state):
             if not 0 < waypoint < n - 1:
                 continue
             if not prescribed[waypoint]:
-                prescribed[waypoint] = changed = True
+                # The plan's own states first: prescribed as they are, they change nothing.
+                prescribed[waypoint] = True
                 velocities[waypoint] = trajectory(scaled[waypoint], 1) * scale
                 accelerations[waypoint] = trajectory(scaled[waypoint], 2) * scale**2
             if velocities[waypoint, joint] or accelerations[waypoint, joint]:
-                velocities[waypoint, joint] = accelerations[waypoint, joint] = 0.0
+                factor = 0.5 if halvings[waypoint, joint] < _RANGE_HALVINGS else 0.0
+                halvings[waypoint, joint] += 1
+                velocities[waypoint, joint] *= factor
+                accelerations[waypoint, joint] *= factor
                 changed = True
         if not changed:
             _raise_outside_ranges(
