@@ -559,19 +559,20 @@ def _time_optimal_5b5(positions, limits, start_state):
         outside = limits.range_excess(trajectory)
         if outside is not None:
             # Hold the joint at rest at both ends of the piece(s) where it leaves (a piece
-            # with both ends at rest is monotone): at most one round per state.
+            # with both ends at rest is monotone) and search again: at most one round per state.
             range_rounds += 1
-            for waypoint in _piece_ends(times, outside[1]):
-                if 0 < waypoint < n - 1:
-                    velocities[waypoint, outside[2]] = accelerations[waypoint, outside[2]] = 0.0
-            refitted, _ = search.interval_durations(velocities, accelerations)
-            intervals = np.where(np.isfinite(refitted), np.maximum(intervals, refitted), intervals)
-        else:
-            need = interval_need(trajectory, limits)
-            if need.max() <= _EXACT_ENOUGH or corrections == _EXACT_ROUNDS:
-                break  # the uniform stretch below takes the rest
-            intervals = intervals * np.maximum(need, 1.0)
-            corrections += 1
+            search.hold(_piece_ends(times, outside[1]), outside[2])
+            refined = search.refine()
+            if refined is None:
+                break  # cannot happen from rest; the check below reports it
+            times, velocities, accelerations = refined
+            intervals = np.diff(times)
+            continue
+        need = interval_need(trajectory, limits)
+        if need.max() <= _EXACT_ENOUGH or corrections == _EXACT_ROUNDS:
+            break  # the uniform stretch below takes the rest
+        intervals = intervals * np.maximum(need, 1.0)
+        corrections += 1
         times = np.concatenate([[0.0], np.cumsum(intervals)])
     shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
     trajectory = plan_within_limits(

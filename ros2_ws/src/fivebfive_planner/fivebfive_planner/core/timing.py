@@ -44,6 +44,7 @@ _COMMON_GROWTH, _COMMON_GROWTH_STEPS = 1.05, 6
 _SPLINE_ROUNDS = 4
 _SHRINK_STEPS = 4
 _SEARCH_SWEEPS = 6
+_SWEEP_GAIN = 2e-3  # relative shortening below which the search stops
 _FIRST_STEP = 0.3  # of the state's scale
 _SMALLEST_STEP = 0.2  # scale of a state near zero, of its limit
 # Pattern moves of (velocity, acceleration), in steps; the first is "stay".
@@ -274,17 +275,42 @@ class HermiteTiming:
         self.at_lower = positions <= self.bounds.lower
         self.at_upper = positions >= self.bounds.upper
         self.at_lower[[0, -1]] = self.at_upper[[0, -1]] = False
+        self.held = np.zeros((n, dof), dtype=bool)
         self.sweeps = 0
 
     def pinned(self, velocities, accelerations, waypoints=slice(None)):
-        """The states with every joint on a range end (at ``waypoints``) at rest there."""
+        """The states with every joint on a range end (at ``waypoints``) at rest there.
+
+        Also at rest: the states :meth:`hold` set there.
+        """
         lower, upper = self.at_lower[waypoints], self.at_upper[waypoints]
+        held = self.held[waypoints]
         if velocities.ndim == 3:  # candidates (K, C, dof)
-            lower, upper = lower[:, None, :], upper[:, None, :]
-        velocities = np.where(lower | upper, 0.0, velocities)
+            lower, upper, held = lower[:, None, :], upper[:, None, :], held[:, None, :]
+        velocities = np.where(lower | upper | held, 0.0, velocities)
         accelerations = np.where(lower, np.maximum(accelerations, 0.0), accelerations)
         accelerations = np.where(upper, np.minimum(accelerations, 0.0), accelerations)
-        return velocities, accelerations
+        return velocities, np.where(held, 0.0, accelerations)
+
+    def hold(self, waypoints, joint):
+        """Keep ``joint`` at rest at the interior ones of ``waypoints`` from now on.
+
+        For a state the exact check found taking the joint out of its range: a piece with both
+        ends at rest is monotone.
+        """
+        for waypoint in waypoints:
+            if 0 < waypoint < self.positions.shape[0] - 1:
+                self.held[waypoint, joint] = True
+        self.velocities, self.accelerations = self.pinned(self.velocities, self.accelerations)
+
+    def refine(self):
+        """Search again from the current states (after :meth:`hold`): ``(times, v, a)`` or None."""
+        intervals, durations = self.interval_durations()
+        if not np.all(np.isfinite(intervals)):
+            return None
+        intervals = self._coordinate_search(intervals, durations)
+        times = np.concatenate([[0.0], np.cumsum(intervals)])
+        return times, self.velocities.copy(), self.accelerations.copy()
 
     def interval_durations(
         self, velocities=None, accelerations=None, intervals=slice(None), hint=None
@@ -383,10 +409,13 @@ class HermiteTiming:
         steps = [np.full((n, dof), _FIRST_STEP), np.full((n, dof), _FIRST_STEP)]
         for _ in range(_SEARCH_SWEEPS):
             self.sweeps += 1
+            before = intervals.sum()
             for parity in (1, 2):
                 k = np.arange(parity, n - 1, 2)
                 if k.size:
                     intervals = self._move(k, moves, scales, steps, intervals, durations)
+            if intervals.sum() > before * (1 - _SWEEP_GAIN):
+                break  # a sweep that gains this little leaves little for the next
         return intervals
 
     def _move(self, k, moves, scales, steps, intervals, durations):
