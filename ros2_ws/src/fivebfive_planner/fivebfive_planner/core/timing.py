@@ -305,7 +305,9 @@ class HermiteTiming:
 
     def refine(self):
         """Search again from the current states (after :meth:`hold`): ``(times, v, a)`` or None."""
-        intervals, durations = self.interval_durations()
+        intervals, durations = self._fitted(
+            self.velocities, self.accelerations, *self.interval_durations()
+        )
         if not np.all(np.isfinite(intervals)):
             return None
         intervals = self._coordinate_search(intervals, durations)
@@ -366,34 +368,42 @@ class HermiteTiming:
             v, a = self.velocities.copy(), self.accelerations.copy()
             v[1:-1], a[1:-1] = spline(times[1:-1], 1), spline(times[1:-1], 2)
             v, a = self.pinned(v, a)
-            candidate, joint_durations = self.interval_durations(v, a, hint=durations)
-            # A joint no duration fits (it leaves a range) has its states at that interval's
-            # ends halved, and after _SHRINK_STEPS halvings set to rest; then all of an
-            # interval's joints, if they still fail together. Only the intervals next to a
-            # changed state are fitted again.
-            for attempt in range(_SHRINK_STEPS + q.shape[0]):
-                bad = ~np.isfinite(joint_durations)
-                if not bad.any():
-                    bad = np.broadcast_to(~np.isfinite(candidate)[:, None], bad.shape)
-                if not bad.any():
-                    break
-                changed = np.zeros(v.shape, dtype=bool)
-                changed[:-1] |= bad
-                changed[1:] |= bad
-                changed[[0, -1]] = False
-                factor = 0.5 if attempt < _SHRINK_STEPS else 0.0
-                v[changed] *= factor
-                a[changed] *= factor
-                waypoints = changed.any(axis=1)
-                refit = np.flatnonzero(waypoints[:-1] | waypoints[1:])
-                candidate[refit], joint_durations[refit] = self.interval_durations(
-                    v, a, intervals=refit
-                )
+            candidate, joint_durations = self._fitted(
+                v, a, *self.interval_durations(v, a, hint=durations)
+            )
             if not np.all(np.isfinite(candidate)) or candidate.sum() >= intervals.sum():
                 break
             intervals, durations = candidate, joint_durations
             self.velocities, self.accelerations = v, a
         return intervals, durations
+
+    def _fitted(self, v, a, candidate, joint_durations):
+        """Durations once no joint leaves a range: ``(intervals, joint_durations)``.
+
+        A joint no duration fits (it leaves a range) has its states (``v``, ``a``, changed in
+        place) at that interval's ends halved, and after ``_SHRINK_STEPS`` halvings set to rest;
+        then all of an interval's joints, if they still fail together. Only the intervals next
+        to a changed state are fitted again. From rest every interval fits.
+        """
+        for attempt in range(_SHRINK_STEPS + self.positions.shape[0]):
+            bad = ~np.isfinite(joint_durations)
+            if not bad.any():
+                bad = np.broadcast_to(~np.isfinite(candidate)[:, None], bad.shape)
+            if not bad.any():
+                break
+            changed = np.zeros(v.shape, dtype=bool)
+            changed[:-1] |= bad
+            changed[1:] |= bad
+            changed[[0, -1]] = False
+            factor = 0.5 if attempt < _SHRINK_STEPS else 0.0
+            v[changed] *= factor
+            a[changed] *= factor
+            waypoints = changed.any(axis=1)
+            refit = np.flatnonzero(waypoints[:-1] | waypoints[1:])
+            candidate[refit], joint_durations[refit] = self.interval_durations(
+                v, a, intervals=refit
+            )
+        return candidate, joint_durations
 
     def _coordinate_search(self, intervals, durations):
         """Step 3: pattern moves of each interior state, one parity of waypoints at a time."""
