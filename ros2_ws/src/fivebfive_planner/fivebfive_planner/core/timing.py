@@ -41,10 +41,11 @@ _HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 10
 _SHORTEST = 1e-3  # s: the shortest interval (repeated waypoints keep strictly increasing times)
 _GROWTH_STEPS = 12  # factor-1.5 growths of the rest-to-rest guess before an interval is infeasible
 _COMMON_GROWTH, _COMMON_GROWTH_STEPS = 1.05, 6
-_SPLINE_ROUNDS = 4
+_SPLINE_ROUNDS = 3
 _SHRINK_STEPS = 4
 _SEARCH_SWEEPS = 6
 _SWEEP_GAIN = 2e-3  # relative shortening below which the search stops
+_BINDING = 0.98  # a joint this close to its interval's duration takes part in the moves
 _FIRST_STEP = 0.3  # of the state's scale
 _SMALLEST_STEP = 0.2  # scale of a state near zero, of its limit
 # Pattern moves of (velocity, acceleration), in steps; the first is "stay".
@@ -104,6 +105,14 @@ class Bounds:
         self.lower, self.upper = (
             (np.full(dof, -np.inf), np.full(dof, np.inf)) if ranges is None else ranges
         )
+
+    def for_joints(self, joints):
+        """The bounds of the listed joints, shape (P, 1): for items of (joint, candidate) pairs."""
+        view = Bounds.__new__(Bounds)
+        view.ranged = self.ranged
+        view.lower, view.upper = self.lower[joints, None], self.upper[joints, None]
+        view.derivative = [b[joints, None] for b in self.derivative]
+        return view
 
     @property
     def range(self):
@@ -429,53 +438,63 @@ class HermiteTiming:
         return intervals
 
     def _move(self, k, moves, scales, steps, intervals, durations):
-        """One pattern step of the states at waypoints ``k`` (no two share an interval)."""
+        """One pattern step of the states at waypoints ``k`` (no two share an interval).
+
+        Only the joints that (nearly) set one of a waypoint's two intervals move: the others
+        cannot shorten it.
+        """
         q, v, a = self.positions, self.velocities, self.accelerations
-        dof = q.shape[1]
-        # Candidates, shape (K, C, dof): each joint's own moves, the other joints unchanged.
-        velocity = v[k][:, None, :] + moves[None, :, 0, None] * (steps[0] * scales[0])[k][:, None]
+        binding = (durations[k - 1] >= _BINDING * intervals[k - 1, None]) | (
+            durations[k] >= _BINDING * intervals[k, None]
+        )
+        rows, joints = np.nonzero(binding)
+        if rows.size == 0:
+            return intervals
+        at = k[rows]  # the waypoint of each moving (waypoint, joint) pair
+        # Candidates, shape (P, C): each pair's moves, everything else unchanged.
+        velocity = (
+            v[at, joints][:, None]
+            + moves[None, :, 0] * (steps[0] * scales[0])[at, joints][:, None]
+        )
         acceleration = (
-            a[k][:, None, :] + moves[None, :, 1, None] * (steps[1] * scales[1])[k][:, None]
+            a[at, joints][:, None]
+            + moves[None, :, 1] * (steps[1] * scales[1])[at, joints][:, None]
         )
+        velocity, acceleration = self._pinned_pairs(velocity, acceleration, at, joints)
 
-        velocity, acceleration = self.pinned(velocity, acceleration, k)
+        def column(x, index):
+            return np.broadcast_to(x[index, joints][:, None], velocity.shape)
 
-        def at(x, index):
-            return np.broadcast_to(x[index][:, None, :], velocity.shape)
-
-        # Both intervals of every candidate in one batch: (2K, C, dof).
+        # Both intervals of every candidate in one batch: (2P, C).
         both = shortest_durations(
-            np.concatenate([at(q, k - 1), at(q, k)]),
-            np.concatenate([at(v, k - 1), velocity]),
-            np.concatenate([at(a, k - 1), acceleration]),
-            np.concatenate([at(q, k), at(q, k + 1)]),
-            np.concatenate([velocity, at(v, k + 1)]),
-            np.concatenate([acceleration, at(a, k + 1)]),
-            self.bounds,
-            hint=np.concatenate([at(durations, k - 1), at(durations, k)]),
+            np.concatenate([column(q, at - 1), column(q, at)]),
+            np.concatenate([column(v, at - 1), velocity]),
+            np.concatenate([column(a, at - 1), acceleration]),
+            np.concatenate([column(q, at), column(q, at + 1)]),
+            np.concatenate([velocity, column(v, at + 1)]),
+            np.concatenate([acceleration, column(a, at + 1)]),
+            self.bounds.for_joints(np.concatenate([joints, joints])),
+            hint=np.concatenate([column(durations, at - 1), column(durations, at)]),
         )
-        before, after = both[: k.size], both[k.size :]
-        cost = np.maximum(before, _others(durations[k - 1])[:, None, :]) + np.maximum(
-            after, _others(durations[k])[:, None, :]
-        )  # (K, C, dof)
-        best = np.argmin(cost, axis=1)  # (K, dof)
-        rows, joints = np.arange(k.size)[:, None], np.arange(dof)[None, :]
-        improved = cost[rows, best, joints] < cost[:, 0, :] - 1e-12
+        before, after = both[: rows.size], both[rows.size :]
+        others_before = _others(durations[k - 1])[rows, joints][:, None]
+        others_after = _others(durations[k])[rows, joints][:, None]
+        cost = np.maximum(before, others_before) + np.maximum(after, others_after)  # (P, C)
+        best = np.argmin(cost, axis=1)
+        pairs = np.arange(rows.size)
+        improved = cost[pairs, best] < cost[:, 0] - 1e-12
         old = v[k].copy(), a[k].copy()
-        v[k] = np.where(improved, velocity[rows, best, joints], v[k])
-        a[k] = np.where(improved, acceleration[rows, best, joints], a[k])
-        # The moves of a waypoint's joints together: kept where its two intervals, checked for
-        # every joint at their common duration, got shorter.
+        v[at, joints] = np.where(improved, velocity[pairs, best], v[at, joints])
+        a[at, joints] = np.where(improved, acceleration[pairs, best], a[at, joints])
         # The joints' durations with their chosen moves; the common duration of each interval
-        # checked for all its joints together.
-        chosen = np.concatenate(
-            [
-                np.where(improved, before[rows, best, joints], durations[k - 1]),
-                np.where(improved, after[rows, best, joints], durations[k]),
-            ]
+        # checked for all its joints together, and the moves of a waypoint kept where its two
+        # intervals got shorter.
+        chosen = np.concatenate([durations[k - 1], durations[k]])  # (2K, dof)
+        chosen[rows, joints] = np.where(improved, before[pairs, best], chosen[rows, joints])
+        chosen[k.size + rows, joints] = np.where(
+            improved, after[pairs, best], chosen[k.size + rows, joints]
         )
         touched = np.concatenate([k - 1, k])
-        new_durations = chosen
         new_intervals = _grown_until_feasible(
             _Terms(
                 q[touched],
@@ -497,11 +516,21 @@ class HermiteTiming:
         for offset, index in ((0, k - 1), (k.size, k)):
             part = slice(offset, offset + k.size)
             intervals[index] = np.where(keep, new_intervals[part], intervals[index])
-            durations[index] = np.where(keep[:, None], new_durations[part], durations[index])
-        shrink = ~(improved & keep[:, None])
+            durations[index] = np.where(keep[:, None], chosen[part], durations[index])
+        shrink = ~(improved & keep[rows])
         for step in steps:
-            step[k] = np.where(shrink, step[k] / 2, step[k])
+            step[at, joints] = np.where(shrink, step[at, joints] / 2, step[at, joints])
         return intervals
+
+    def _pinned_pairs(self, velocities, accelerations, waypoints, joints):
+        """:meth:`pinned` for candidates of (waypoint, joint) pairs, shape (P, C)."""
+        lower = self.at_lower[waypoints, joints][:, None]
+        upper = self.at_upper[waypoints, joints][:, None]
+        held = self.held[waypoints, joints][:, None]
+        velocities = np.where(lower | upper | held, 0.0, velocities)
+        accelerations = np.where(lower, np.maximum(accelerations, 0.0), accelerations)
+        accelerations = np.where(upper, np.minimum(accelerations, 0.0), accelerations)
+        return velocities, np.where(held, 0.0, accelerations)
 
 
 def _others(durations):
