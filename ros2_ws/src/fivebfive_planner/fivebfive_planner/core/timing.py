@@ -11,11 +11,16 @@ search local:
    whenever the waypoints are) and each interval as short as its limits allow.
 2. **Spline states**: the velocities and accelerations of the clamped cubic spline through the
    waypoints at the current times, intervals re-fitted, repeated while the total shrinks (a state
-   that takes an interval outside the ranges is zeroed).
+   that takes a joint outside its range is halved, then set to rest).
 3. **Coordinate search**: each interior state moves in a small pattern (velocity and acceleration
-   up and down, step halved where nothing improves), all waypoints of one parity at once (their
-   intervals are disjoint) and each joint on its own, keeping the move that most shortens the two
-   intervals it touches.
+   up and down and diagonally, step halved where nothing improves), all waypoints of one parity at
+   once (their intervals are disjoint) and each joint on its own, keeping the move that most
+   shortens the two intervals it touches. Only joints that (nearly) set one of those intervals
+   move; a waypoint's moves are then checked for all its joints together.
+
+Joints on a range end at a waypoint pass it at rest, accelerating inwards;
+:meth:`HermiteTiming.hold` keeps a joint at rest where the planner's exact check found it out of
+range, and :meth:`HermiteTiming.refine` searches again from there.
 
 An interval's shortest duration for given end states is found by bisection on a feasibility test
 at ``_NODES`` points of the interval (velocity, acceleration, jerk and the ranges), where each
@@ -113,11 +118,6 @@ class Bounds:
         view.lower, view.upper = self.lower[joints, None], self.upper[joints, None]
         view.derivative = [b[joints, None] for b in self.derivative]
         return view
-
-    @property
-    def range(self):
-        """Tuple of ndarray: ``(lower, upper)``."""
-        return self.lower, self.upper
 
 
 class _Terms:
