@@ -231,7 +231,7 @@ def methods():
 
 
 def peer_table(quick):
-    """Table 6: durations against TOPP-RA, limit violations, rest, jerk cost, compute time.
+    """Table 4: durations against TOPP-RA, limit violations, rest, jerk cost, compute time.
 
     Parameters
     ----------
@@ -370,9 +370,9 @@ def peer_goals(results):
 
 
 def print_peer_table(results):
-    """Print table 6 and its goal lines."""
+    """Print table 4 and its goal lines."""
     print(
-        f"\n6. Time-optimal timing against peers: {results['problems']} problems "
+        f"\n4. Time-optimal timing against peers: {results['problems']} problems "
         f"(rng {results['seed']}, 5-15 waypoints uniform in the youBot's ranges), "
         f"the youBot limits; sampled at {results['sample_rate_hz']:.0f} Hz."
     )

@@ -1,9 +1,9 @@
 """``make bench``: print the benchmark tables, write every figure to bench_output/results.json.
 
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with
-the number of waypoints (``core_bench``); 6. time-optimal timing against TOPP-RA and ruckig and the
-cost of keeping the joint ranges (``peer_bench``); then the planner node's benchmark
-(``bench_node.py``) and the simulation bridge node's real-time factor in fast mode (with the
+the number of waypoints (``core_bench``); 4. time-optimal timing against TOPP-RA and ruckig and the
+cost of keeping the joint ranges (``peer_bench``); then 5. the planner node's benchmark
+(``bench_node.py``) and 6. the simulation bridge node's real-time factor in fast mode (with the
 simulator's alone beside it).
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
 it), its figures mean nothing.
@@ -141,7 +141,7 @@ def planner_node_benchmark(quick):
 
     Runs ``bench_node.run``, which prints its own table.
     """
-    print("\n4. Planner node")
+    print("\n5. Planner node")
     return bench_node.run(quick=quick)
 
 
@@ -170,7 +170,7 @@ def sim_bridge_benchmark(quick):
         'simulator_only': {'call': simulator[0], 'real_time_factor': simulator[1]},
     }
     print(
-        f"\n5. Simulation bridge node in fast mode (trajectory in, joint_states out over DDS): "
+        f"\n6. Simulation bridge node in fast mode (trajectory in, joint_states out over DDS): "
         f"{result['call']}, {size['sim_repeats']} runs"
     )
     for label, factor in (('bridge node', node[1]), ('simulator alone, no ROS', simulator[1])):

@@ -1,9 +1,12 @@
 """5-B-5 and the methods it is measured against: 3-5-3, the cubic B-spline and the min-jerk bound.
 
-Every planner takes waypoint ``times`` (s, shape (n,), or None to assign them from ``limits``) and
-``positions`` (rad, shape (n, dof)), and returns a :class:`Trajectory` that passes through every
-waypoint at its time. All are affine-invariant in time, so :func:`plan_within_limits` can slow them
-uniformly.
+Every planner takes waypoint ``times`` (s, shape (n,), or None to let the core time the plan from
+``limits``) and ``positions`` (rad, shape (n, dof)), and returns a :class:`Trajectory` that passes
+through every waypoint at its time. All are affine-invariant in time, so :func:`plan_within_limits`
+can slow them uniformly. ``times=None`` is timed by :mod:`~fivebfive_planner.core.timing`
+(time-optimal for 5-B-5 of degree 5, resized intervals for the others); limits with joint ranges
+are kept everywhere: by 5-B-5 through prescribed waypoint states, by the others or a PlanningError.
+See ``docs/timing.md``.
 """
 
 import numpy as np
@@ -33,7 +36,9 @@ def plan_5b5(
     Parameters
     ----------
     times : array_like, shape (n,), or None
-        Strictly increasing waypoint times (s). None: assigned from ``limits``.
+        Strictly increasing waypoint times (s). None: the shortest plan the limits allow (degree 5
+        without ``optimize``: the time-optimal search over interval durations and waypoint states,
+        :class:`~fivebfive_planner.core.timing.HermiteTiming`; otherwise resized intervals).
     positions : array_like, shape (n, dof)
         Waypoints (rad), n >= 2.
     degree : {3, 5}
@@ -43,7 +48,10 @@ def plan_5b5(
         NURBS weights (> 0), one per control point, shared by all joints (the curve is one NURBS in
         joint space, as in the paper). Default: all ones. Only for n >= 4.
     limits : Limits, optional
-        When given, the result never exceeds them (see :func:`plan_within_limits`).
+        When given, the result never exceeds them, exactly (see :func:`plan_within_limits`). With
+        joint ranges the plan stays inside them everywhere: at degree 5 through prescribed
+        waypoint states where the plan would leave them (``info['range_states']``), at degree 3 or
+        with unequal weights a PlanningError.
     optimize : {None, 'jerk'}
         None: junction states from the Bessel rule, ``weights`` as given. ``'jerk'``: junction
         states and weights (within 0.2..5, starting from ``weights``) that minimise
@@ -61,8 +69,11 @@ def plan_5b5(
     Trajectory
         ``info`` holds ``method='5b5'``, ``degree``, ``weights``, ``segment_times`` (t0, t1,
         t_{n-2}, t_{n-1}), ``junction_velocities`` and ``junction_accelerations`` (shape (2, dof),
-        at t1 and t_{n-2}), ``nurbs`` (the middle :class:`NurbsCurve`, None for n < 4) and, when
-        optimised, ``optimization`` (cost before and after, iterations).
+        at t1 and t_{n-2}), ``nurbs`` (the middle :class:`NurbsCurve`, None for n < 4), when
+        optimised ``optimization`` (cost before and after, iterations), with limits
+        ``time_scale`` and ``limit_usage``, with ``times=None`` ``timing`` (method, durations
+        before and after, iterations) and with ranges kept by prescribed states ``range_states``
+        (their waypoint indices).
 
     Notes
     -----
