@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from fivebfive_planner.conversions import Waypoints
+from fivebfive_planner.core import PlanningError
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.planner_settings import PLANNER_PARAMETERS, settings_from_parameters
 from fivebfive_planner.planning import plan_request, planned_summary
@@ -71,3 +72,50 @@ def test_the_summary_names_the_method_and_every_peak_fraction():
     for kind in ('velocity', 'acceleration', 'jerk'):
         assert 0 < float(values[f'peak_{kind}_fraction']) <= 1
         assert len(values[f'peak_{kind}_fraction_per_joint'].split()) == 5
+
+
+# Waypoints whose default spline bulges over joint 2's upper range end between them.
+NEAR_THE_TOP = np.array(
+    [
+        MIDDLE,
+        np.where(np.arange(5) == 1, YOUBOT.position_upper - 0.01, MIDDLE),
+        np.where(np.arange(5) == 1, YOUBOT.position_upper - 0.3, MIDDLE),
+        np.where(np.arange(5) == 1, YOUBOT.position_upper - 0.01, MIDDLE),
+        MIDDLE,
+    ]
+)
+SLOW = np.array([0.0, 4.0, 8.0, 12.0, 16.0])
+
+
+@pytest.mark.parametrize('limit_policy', ['scale', 'reject'])
+def test_5b5_plans_waypoints_near_a_range_end_inside_the_range(limit_policy):
+    plan = plan_request(
+        request(times=SLOW, positions=NEAR_THE_TOP),
+        settings(limit_policy=limit_policy),
+        None,
+        now=0.0,
+    )
+    grid = np.linspace(0.0, SLOW[-1], 20_001)
+    assert np.all(plan.trajectory(grid) <= YOUBOT.position_upper + 1e-8)
+    assert plan.trajectory.info['range_states'].size > 0
+    np.testing.assert_allclose(plan.trajectory(SLOW), NEAR_THE_TOP, atol=1e-9)
+
+
+def test_a_method_without_a_free_shape_that_leaves_a_range_says_so():
+    with pytest.raises(PlanningError, match=r"353: the plan leaves the range of joint 1 at t = "):
+        plan_request(
+            request(times=SLOW, positions=NEAR_THE_TOP), settings(method='353'), None, now=0.0
+        )
+
+
+def test_the_status_reuses_the_cores_exact_usage():
+    plan = plan_request(request(), settings(), None, now=0.0)
+    usage = plan.trajectory.info['limit_usage']
+    _, values = planned_summary(plan, request(), settings(), {})
+    assert values['peak_velocity_fraction'] == f"{usage.velocity.max():.4f}"
+
+
+def test_all_zero_times_are_timed_by_the_core_and_the_status_says_how():
+    plan = plan_request(request(times=None), settings(), None, now=0.0)
+    _, values = planned_summary(plan, request(times=None), settings(), {})
+    assert values['timing'].startswith('time-optimal')
