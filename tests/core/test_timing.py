@@ -12,7 +12,7 @@ from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.limits import RANGE_TOLERANCE
 from fivebfive_planner.core.nurbs import make_interp_nurbs
-from fivebfive_planner.core.timing import Bounds, shortest_durations
+from fivebfive_planner.core.timing import TIME_OPTIMAL_MAX_WAYPOINTS, Bounds, shortest_durations
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_extremes import EXACT, issue_problem, true_peaks
@@ -276,3 +276,33 @@ def test_youbot_limits_hold_every_limit_of_the_arm():
     for name in ('max_velocity', 'max_acceleration', 'max_jerk', 'position_lower'):
         np.testing.assert_array_equal(getattr(limits, name), getattr(YOUBOT, name))
     np.testing.assert_array_equal(limits.position_upper, YOUBOT.position_upper)
+
+
+def test_range_violations_lists_every_piece_and_joint_outside(rng):
+    times, positions = random_waypoints(rng, 9)
+    trajectory = plan_5b5(times, positions)
+    leaving, joints = RANGES.range_violations(trajectory)
+    assert leaving.size > 0 and leaving.shape == joints.shape
+    grid = np.linspace(times[0], times[-1], 40_001)
+    q = trajectory(grid)
+    outside = (q < RANGES.position_lower - RANGE_TOLERANCE) | (
+        q > RANGES.position_upper + RANGE_TOLERANCE
+    )
+    piece = np.clip(np.searchsorted(times, grid, side='right') - 1, 0, 7)
+    samples, sampled_joints = np.nonzero(outside)
+    sampled = set(zip(piece[samples].tolist(), sampled_joints.tolist()))
+    found = {
+        (int(np.clip(np.searchsorted(times, t, side='right') - 1, 0, 7)), int(j))
+        for t, j in zip(leaving, joints)
+    }
+    assert sampled <= found
+    assert RANGES.range_violations(plan_5b5(times, positions, limits=RANGES))[0].size == 0
+
+
+def test_many_waypoints_fall_back_to_resized_intervals(rng):
+    _, positions = random_waypoints(rng, TIME_OPTIMAL_MAX_WAYPOINTS + 1)
+    trajectory = plan_5b5(None, positions, limits=LIMITS)
+    assert trajectory.info['timing']['method'].startswith('resized')
+    assert LIMITS.range_excess(trajectory) is None
+    usage = LIMITS.usage(trajectory)
+    assert max(np.max(usage.velocity), np.max(usage.acceleration), np.max(usage.jerk)) <= 1 + 1e-9

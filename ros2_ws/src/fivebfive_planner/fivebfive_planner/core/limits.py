@@ -163,19 +163,49 @@ class Limits:
         tuple (excess, time, joint, value, bound name) or None
             ``excess`` in rad (> ``RANGE_TOLERANCE``), the time (s) and joint where it happens.
         """
-        ranges = self.ranges_for_dof(trajectory.dof)
-        if ranges is None:
+        found = self._range_extremes(trajectory)
+        if found is None:
             return None
-        lower, upper = ranges
-        times = extreme_times(trajectory, 0, lower, upper)
-        values = trajectory(times)
-        below, above = lower - values, values - upper
+        times, values, below, above = found
         worst = np.maximum(below, above)
         k, j = np.unravel_index(int(np.argmax(worst)), worst.shape)
         if worst[k, j] <= RANGE_TOLERANCE:
             return None
         bound = 'position_lower' if below[k, j] >= above[k, j] else 'position_upper'
         return float(worst[k, j]), float(times[k]), int(j), float(values[k, j]), bound
+
+    def range_violations(self, trajectory):
+        """Every time and joint at which the trajectory is outside its ranges (exact extremes).
+
+        Returns
+        -------
+        times : ndarray, shape (k,)
+            s; one per piece and joint that leaves a range.
+        joints : ndarray of int, shape (k,)
+        """
+        found = self._range_extremes(trajectory)
+        if found is None:
+            return np.zeros(0), np.zeros(0, dtype=np.intp)
+        times, _, below, above = found
+        outside = np.maximum(below, above) > RANGE_TOLERANCE
+        k, j = np.nonzero(outside)
+        piece = np.clip(
+            np.searchsorted(trajectory.breakpoints, times[k], side='right') - 1,
+            0,
+            len(trajectory.breakpoints) - 2,
+        )
+        _, first = np.unique(np.stack([j, piece]), axis=1, return_index=True)
+        return times[k[first]], j[first]
+
+    def _range_extremes(self, trajectory):
+        """Candidate times of the position extremes and how far below / above the range each is."""
+        ranges = self.ranges_for_dof(trajectory.dof)
+        if ranges is None:
+            return None
+        lower, upper = ranges
+        times = extreme_times(trajectory, 0, lower, upper)
+        values = trajectory(times)
+        return times, values, lower - values, values - upper
 
     def usage(self, trajectory):
         """Peak over limit per joint and derivative.

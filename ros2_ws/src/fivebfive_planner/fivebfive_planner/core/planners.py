@@ -16,7 +16,7 @@ from .errors import PlanningError
 from .fivebfive import bessel_junction_states, build_5b5, nurbs_weight_count
 from .limits import check_limits, plan_within_limits
 from .optimize import optimize_jerk
-from .timing import HermiteTiming, interval_need, resized_times
+from .timing import TIME_OPTIMAL_MAX_WAYPOINTS, HermiteTiming, interval_need, resized_times
 from .trajectory import Trajectory, spline_to_ppoly
 from .validation import finite_array
 from .validation import start_state as check_start_state
@@ -37,7 +37,8 @@ def plan_5b5(
     ----------
     times : array_like, shape (n,), or None
         Strictly increasing waypoint times (s). None: the shortest plan the limits allow (degree 5
-        without ``optimize``: the time-optimal search over interval durations and waypoint states,
+        without ``optimize``, up to ``TIME_OPTIMAL_MAX_WAYPOINTS`` waypoints: the time-optimal
+        search over interval durations and waypoint states,
         :class:`~fivebfive_planner.core.timing.HermiteTiming`; otherwise resized intervals).
     positions : array_like, shape (n, dof)
         Waypoints (rad), n >= 2.
@@ -117,7 +118,13 @@ def plan_5b5(
 
     if limits is not None:
         check_limits(limits)
-    if times is None and limits is not None and degree == 5 and optimize is None:
+    if (
+        times is None
+        and limits is not None
+        and degree == 5
+        and optimize is None
+        and n <= TIME_OPTIMAL_MAX_WAYPOINTS
+    ):
         limits.assign_times(positions)  # the same checks as every planner's times=None
         return _time_optimal_5b5(positions, limits, start_state)
 
@@ -491,15 +498,18 @@ def _keep_ranges(plan_at, trajectory, times, positions, limits, start_state):
     velocities, accelerations = np.zeros((n, dof)), np.zeros((n, dof))
     halvings = np.zeros((n, dof), dtype=int)
     for _ in range((_RANGE_HALVINGS + 1) * n * dof + 1):
-        excess = limits.range_excess(trajectory)
-        if excess is None:
+        leaving, joints = limits.range_violations(trajectory)
+        if leaving.size == 0:
             return trajectory.with_info(range_states=np.flatnonzero(prescribed))
-        _, when, joint, _, _ = excess
         scaled, scale = _waypoint_times(trajectory, times)
         changed = False
-        for waypoint in _piece_ends(scaled, when):
-            if not 0 < waypoint < n - 1:
-                continue
+        ends = [
+            (waypoint, joint)
+            for when, joint in zip(leaving, joints)
+            for waypoint in _piece_ends(scaled, when)
+            if 0 < waypoint < n - 1
+        ]
+        for waypoint, joint in dict.fromkeys(ends):  # each (waypoint, joint) once a round
             if not prescribed[waypoint]:
                 # The plan's own states first: prescribed as they are, they change nothing.
                 prescribed[waypoint] = True
@@ -567,12 +577,13 @@ def _time_optimal_5b5(positions, limits, start_state):
     while range_rounds <= velocities.size:
         shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
         trajectory = guarded(times, shape)
-        outside = limits.range_excess(trajectory)
-        if outside is not None:
-            # Hold the joint at rest at both ends of the piece(s) where it leaves (a piece
-            # with both ends at rest is monotone) and search again: at most one round per state.
+        leaving, joints = limits.range_violations(trajectory)
+        if leaving.size:
+            # Hold each joint at rest at both ends of the pieces where it leaves (a piece with
+            # both ends at rest is monotone) and search again: each round holds a new state.
             range_rounds += 1
-            search.hold(_piece_ends(times, outside[1]), outside[2])
+            for when, joint in zip(leaving, joints):
+                search.hold(_piece_ends(times, when), joint)
             refined = search.refine()
             if refined is None:
                 break  # cannot happen from rest; the check below reports it

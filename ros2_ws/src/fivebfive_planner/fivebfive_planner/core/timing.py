@@ -39,6 +39,9 @@ from scipy.interpolate import make_interp_spline
 
 from .extremes import peak_abs
 
+# Beyond this many waypoints 5-B-5 gets resized intervals instead of the state search, whose cost
+# (about 10 ms per waypoint on the benchmark machine) would hold up a node for seconds.
+TIME_OPTIMAL_MAX_WAYPOINTS = 100
 _NODES = np.linspace(0.0, 1.0, 11)
 _BISECTION_STEPS = 16
 _BRACKET = 8.0  # the bisection starts on [rest-to-rest / _BRACKET, feasible]
@@ -285,6 +288,7 @@ class HermiteTiming:
         self.at_upper = positions >= self.bounds.upper
         self.at_lower[[0, -1]] = self.at_upper[[0, -1]] = False
         self.held = np.zeros((n, dof), dtype=bool)
+        self._changed = np.zeros(n, dtype=bool)  # waypoints whose states hold() changed
         self.sweeps = 0
 
     def pinned(self, velocities, accelerations, waypoints=slice(None)):
@@ -310,15 +314,27 @@ class HermiteTiming:
         for waypoint in waypoints:
             if 0 < waypoint < self.positions.shape[0] - 1:
                 self.held[waypoint, joint] = True
+                self._changed[waypoint] = True
         self.velocities, self.accelerations = self.pinned(self.velocities, self.accelerations)
 
     def refine(self):
-        """Search again from the current states (after :meth:`hold`): ``(times, v, a)`` or None."""
+        """Search again from the states :meth:`hold` changed: ``(times, v, a)`` or None.
+
+        Only the intervals next to a changed state are fitted again; then every state moves
+        again, with fresh steps (searching only near the changed states gave 1.5 % longer plans
+        on the benchmark).
+        """
+        n = self.positions.shape[0]
+        changed = np.flatnonzero(self._changed)
+        touched = np.unique(np.clip(np.concatenate([changed - 1, changed]), 0, n - 2))
+        intervals, durations = self.intervals.copy(), self.durations.copy()
+        intervals[touched], durations[touched] = self.interval_durations(intervals=touched)
         intervals, durations = self._fitted(
-            self.velocities, self.accelerations, *self.interval_durations()
+            self.velocities, self.accelerations, intervals, durations
         )
         if not np.all(np.isfinite(intervals)):
             return None
+        self._changed[:] = False
         intervals = self._coordinate_search(intervals, durations)
         times = np.concatenate([[0.0], np.cumsum(intervals)])
         return times, self.velocities.copy(), self.accelerations.copy()
@@ -415,10 +431,14 @@ class HermiteTiming:
         return candidate, joint_durations
 
     def _coordinate_search(self, intervals, durations):
-        """Step 3: pattern moves of each interior state, one parity of waypoints at a time."""
+        """Step 3: pattern moves of each interior state, one parity of waypoints at a time.
+
+        The result is also kept as ``self.intervals`` and ``self.durations``.
+        """
         q, v, a = self.positions, self.velocities, self.accelerations
         n, dof = q.shape
         if n < 3:
+            self.intervals, self.durations = intervals, durations
             return intervals
         moves = _MOVES
         scales = [
@@ -435,6 +455,7 @@ class HermiteTiming:
                     intervals = self._move(k, moves, scales, steps, intervals, durations)
             if intervals.sum() > before * (1 - _SWEEP_GAIN):
                 break  # a sweep that gains this little leaves little for the next
+        self.intervals, self.durations = intervals, durations
         return intervals
 
     def _move(self, k, moves, scales, steps, intervals, durations):
