@@ -22,7 +22,7 @@ dimensionless jerk cost: a uniform time scaling leaves it unchanged) and compute
 import time
 
 import numpy as np
-from core_bench import print_rows
+from core_bench import print_rows, time_interleaved
 from fivebfive_planner.core import Limits, plan, plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.limits import RANGE_TOLERANCE
@@ -38,6 +38,7 @@ MEDIAN_GOAL = 1.12
 WORST_GOAL = 1.30
 TIME_GOAL = 0.050  # s per 10-waypoint problem
 TIMING_WAYPOINTS = 10
+TIMING_REPEATS = 5  # interleaved calls per 10-waypoint problem for the compute times
 
 
 def peer_problems(count=PEER_PROBLEMS, seed=PEER_SEED):
@@ -251,6 +252,7 @@ def peer_table(quick):
             motion, seconds = timed(lambda build=build, positions=positions: build(positions))
             figures[label].append({**measured(motion, YOUBOT.limits, rate), 'seconds': seconds})
     baseline = np.array([entry['duration'] for entry in figures['TOPP-RA']])
+    ten_waypoints = ten_waypoint_times(rows, problems, 1 if quick else TIMING_REPEATS)
     results = {
         'problems': len(problems),
         'seed': PEER_SEED,
@@ -270,9 +272,6 @@ def peer_table(quick):
             )
             for name in ('velocity', 'acceleration', 'jerk', 'range')
         }
-        ten = [
-            entry['seconds'] for entry, q in zip(entries, problems) if len(q) == TIMING_WAYPOINTS
-        ]
         results['methods'][label] = {
             'call': call,
             'duration_ratio': {'median': float(np.median(ratio)), 'worst': float(ratio.max())},
@@ -285,13 +284,32 @@ def peer_table(quick):
             ),
             'jerk_cost_median': float(np.median([entry['jerk_cost'] for entry in entries])),
             'seconds_median': float(np.median([entry['seconds'] for entry in entries])),
-            'seconds_10_waypoints': float(np.median(ten)) if ten else None,
+            'seconds_10_waypoints': ten_waypoints.get(label),
             'per_problem_ratio': ratio.tolist(),
         }
     results['ranges_cost'] = ranges_cost(problems, figures)
     results['goals'] = peer_goals(results)
     print_peer_table(results)
     return results
+
+
+def ten_waypoint_times(rows, problems, repeats):
+    """Seconds per call on the set's 10-waypoint problems: label -> median of per-problem medians.
+
+    Every method's calls interleaved round by round (``core_bench.time_interleaved``, garbage
+    collector paused), so the machine's load hits all alike. Empty when the set has none.
+    """
+    per_label = {label: [] for label in rows}
+    for positions in problems:
+        if len(positions) != TIMING_WAYPOINTS:
+            continue
+        calls = {
+            label: (lambda build=build, positions=positions: build(positions))
+            for label, (_, build) in rows.items()
+        }
+        for label, summary in time_interleaved(calls, repeats).items():
+            per_label[label].append(summary['median'])
+    return {label: float(np.median(values)) for label, values in per_label.items() if values}
 
 
 def ranges_cost(problems, figures):
@@ -405,7 +423,7 @@ def print_peer_table(results):
             'peak j / limit',
             'end |v|,|a|',
             '∫j²·T⁵',
-            'ms (10 wp)',
+            'ms: all (10 wp, repeated)',
         ],
         rows,
     )

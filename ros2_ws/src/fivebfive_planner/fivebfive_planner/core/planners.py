@@ -387,7 +387,7 @@ def _guarded(build, method, positions):
 # -- timing and ranges ---------------------------------------------------------------------------
 _EXACT_ROUNDS = 8  # per-interval corrections of the sampled time-optimal search
 _RANGE_HALVINGS = 3  # halvings of a state that carries a joint out of range, before rest
-_EXACT_ENOUGH = 1.002  # an interval this close to its limits is left to the uniform stretch
+_EXACT_ENOUGH = 1.01  # an interval this close to its limits is left to the uniform stretch
 
 
 def _plan_fixed_shape(build, times, positions, limits, affine=True):
