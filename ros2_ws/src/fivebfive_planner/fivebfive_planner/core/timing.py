@@ -126,48 +126,49 @@ class Bounds:
 class _Terms:
     """The interval's values at the nodes as functions of its duration h, for a batch of items.
 
-    ``q^(k) = P / h^k + V / h^(k - 1) + A / h^(k - 2)`` at every node; the derivative terms are
-    stacked over k = 1..3 (axis 0) and divided by their limits, so feasible means
-    ``|value| <= 1``.
+    ``q^(k) = h^(1 - k) (P / h + V + A h)`` at every node, for the derivatives k = 1..3 and, with
+    ranges, the position (k = 0); stacked over k (axis 0) and normalised (derivatives divided by
+    their limits, positions centred on the range and divided by its half width), so feasible
+    means ``|value| <= 1`` everywhere: one fused test. Float32: the search needs durations to
+    1e-4, and the planner checks the result exactly in float64.
     """
 
     def __init__(self, q0, v0, a0, q1, v1, a1, bounds):
+        first = 0 if bounds.ranged else 1
         index = (slice(None),) + (None,) * q0.ndim + (slice(None),)
-        basis = _BASIS[1:, :, :][:, :, None]  # (3, 6, 1, nodes)
-        limit = np.stack([np.broadcast_to(b, q0.shape) for b in bounds.derivative])[..., None]
+        basis = _BASIS[first:, :, None, :]  # (orders, 6, 1, nodes)
 
         def stacked(x, b):
             return x[None, ..., None] * basis[:, b, 0][index]
 
-        self.fixed = stacked(q1 - q0, 3) / limit  # H0^(k) = -H3^(k) for k >= 1
-        self.velocity = (stacked(v0, 1) + stacked(v1, 4)) / limit
-        self.acceleration = (stacked(a0, 2) + stacked(a1, 5)) / limit
-        self.ranged = bounds.ranged
+        fixed = stacked(q1 - q0, 3)  # H0^(k) = -H3^(k) for k >= 1
+        scale = [np.broadcast_to(b, q0.shape) for b in bounds.derivative]
         if bounds.ranged:
-            b = _BASIS[0]
-            self.position = (
-                q0[..., None] * b[0] + q1[..., None] * b[3],
-                v0[..., None] * b[1] + v1[..., None] * b[4],
-                a0[..., None] * b[2] + a1[..., None] * b[5],
-            )
-            self.lower = np.broadcast_to(bounds.lower, q0.shape)[..., None] - 1e-12
-            self.upper = np.broadcast_to(bounds.upper, q0.shape)[..., None] + 1e-12
+            middle = (bounds.upper + bounds.lower) / 2
+            half = np.broadcast_to((bounds.upper - bounds.lower) / 2 + _RANGE_SLACK, q0.shape)
+            fixed[0] = q0[..., None] * basis[0, 0, 0] + q1[..., None] * basis[0, 3, 0]
+            fixed[0] -= np.broadcast_to(middle, q0.shape)[..., None]
+            scale = [half] + scale
+        inverse_scale = 1.0 / np.stack(scale)[..., None]
+        self.fixed = (fixed * inverse_scale).astype(np.float32)
+        self.velocity = ((stacked(v0, 1) + stacked(v1, 4)) * inverse_scale).astype(np.float32)
+        self.acceleration = ((stacked(a0, 2) + stacked(a1, 5)) * inverse_scale).astype(np.float32)
+        self.powers = _POWERS[first:][(slice(None),) + (None,) * (q0.ndim + 1)]
 
     def feasible(self, h):
         """Whether each item meets its bounds at every node for duration ``h`` (shape (...))."""
-        hh = h[None, ..., None]
-        value = (self.fixed / hh + self.velocity + self.acceleration * hh) * hh ** _POWERS[
-            (slice(None),) + (None,) * (hh.ndim - 1)
-        ]
-        ok = np.abs(value).max(axis=(0, -1)) <= 1.0
-        if self.ranged:
-            fixed, velocity, acceleration = self.position
-            q = fixed + hh[0] * (velocity + hh[0] * acceleration)
-            ok &= np.all((q >= self.lower) & (q <= self.upper), axis=-1)
-        return ok
+        hh = h.astype(np.float32)[None, ..., None]
+        value = self.fixed / hh
+        value += self.velocity
+        value += self.acceleration * hh
+        value *= hh**self.powers
+        np.abs(value, out=value)
+        return value.max(axis=(0, -1)) <= 1.0
 
 
-_POWERS = -np.arange(3.0)  # h^-(k - 1) for k = 1..3
+_POWERS = np.float32(1.0) - np.arange(4, dtype=np.float32)  # h^(1 - k) for k = 0..3
+# rad added to each half range, so a waypoint on a range end counts as inside in float32
+_RANGE_SLACK = 1e-6
 
 
 def shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
