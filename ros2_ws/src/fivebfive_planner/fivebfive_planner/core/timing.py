@@ -297,14 +297,13 @@ class HermiteTiming:
 
         Also at rest: the states :meth:`hold` set there.
         """
-        lower, upper = self.at_lower[waypoints], self.at_upper[waypoints]
-        held = self.held[waypoints]
-        if velocities.ndim == 3:  # candidates (K, C, dof)
-            lower, upper, held = lower[:, None, :], upper[:, None, :], held[:, None, :]
-        velocities = np.where(lower | upper | held, 0.0, velocities)
-        accelerations = np.where(lower, np.maximum(accelerations, 0.0), accelerations)
-        accelerations = np.where(upper, np.minimum(accelerations, 0.0), accelerations)
-        return velocities, np.where(held, 0.0, accelerations)
+        return _rest_where(
+            velocities,
+            accelerations,
+            self.at_lower[waypoints],
+            self.at_upper[waypoints],
+            self.held[waypoints],
+        )
 
     def hold(self, waypoints, joint):
         """Keep ``joint`` at rest at the interior ones of ``waypoints`` from now on.
@@ -546,13 +545,21 @@ class HermiteTiming:
 
     def _pinned_pairs(self, velocities, accelerations, waypoints, joints):
         """:meth:`pinned` for candidates of (waypoint, joint) pairs, shape (P, C)."""
-        lower = self.at_lower[waypoints, joints][:, None]
-        upper = self.at_upper[waypoints, joints][:, None]
-        held = self.held[waypoints, joints][:, None]
-        velocities = np.where(lower | upper | held, 0.0, velocities)
-        accelerations = np.where(lower, np.maximum(accelerations, 0.0), accelerations)
-        accelerations = np.where(upper, np.minimum(accelerations, 0.0), accelerations)
-        return velocities, np.where(held, 0.0, accelerations)
+        return _rest_where(
+            velocities,
+            accelerations,
+            self.at_lower[waypoints, joints][:, None],
+            self.at_upper[waypoints, joints][:, None],
+            self.held[waypoints, joints][:, None],
+        )
+
+
+def _rest_where(velocities, accelerations, lower, upper, held):
+    """States at rest where on a range end (accelerating inwards only) or held (at rest)."""
+    velocities = np.where(lower | upper | held, 0.0, velocities)
+    accelerations = np.where(lower, np.maximum(accelerations, 0.0), accelerations)
+    accelerations = np.where(upper, np.minimum(accelerations, 0.0), accelerations)
+    return velocities, np.where(held, 0.0, accelerations)
 
 
 def _others(durations):
