@@ -306,3 +306,14 @@ def test_many_waypoints_fall_back_to_resized_intervals(rng):
     assert LIMITS.range_excess(trajectory) is None
     usage = LIMITS.usage(trajectory)
     assert max(np.max(usage.velocity), np.max(usage.acceleration), np.max(usage.jerk)) <= 1 + 1e-9
+
+
+def test_a_start_state_that_carries_a_joint_out_of_range_is_a_planning_error():
+    positions = np.array(
+        [YOUBOT.position_lower, (YOUBOT.position_lower + YOUBOT.position_upper) / 2]
+    )
+    outwards = (-0.5 * np.ones(5), np.zeros(5))  # moving below the lower ends already
+    with pytest.raises(
+        PlanningError, match=r"5b5: the plan leaves the range of joint \d .* start"
+    ):
+        plan_5b5(None, positions, limits=LIMITS, start_state=outwards)

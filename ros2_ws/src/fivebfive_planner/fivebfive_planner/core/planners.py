@@ -560,14 +560,19 @@ def _time_optimal_5b5(positions, limits, start_state):
         )
 
     guarded = _guarded(build, '5b5', positions)
-    if found is None:  # the start state itself breaks a limit: say so as the stretch does
-        return plan_within_limits(
+    if found is None:
+        # No duration of the first interval fits from the start state: the stretch says so when
+        # it breaks a limit; otherwise it carries a joint out of range.
+        trajectory = plan_within_limits(
             lambda t: guarded(t, _at_rest(positions, t)),
             limits.assign_times(positions),
             positions,
             limits,
             affine=False,
         )
+        if limits.range_excess(trajectory) is not None:
+            _raise_outside_ranges(trajectory, limits, '5b5', "the start state carries it out")
+        return trajectory
     times, velocities, accelerations, report = found
     prescribed = np.ones(n, dtype=bool)
     prescribed[[0, -1]] = False
