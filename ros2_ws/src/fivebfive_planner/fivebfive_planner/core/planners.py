@@ -386,7 +386,8 @@ def _guarded(build, method, positions):
 
 # -- timing and ranges ---------------------------------------------------------------------------
 _EXACT_ROUNDS = 8  # per-interval corrections of the sampled time-optimal search
-_RANGE_HALVINGS = 3  # halvings of a state that carries a joint out of range, before rest
+_RANGE_SHRINKS = 6  # shrinks of a state that carries a joint out of range, before rest
+_RANGE_SHRINK = 0.7  # the factor of each
 _EXACT_ENOUGH = 1.01  # an interval this close to its limits is left to the uniform stretch
 
 
@@ -485,30 +486,39 @@ def _keep_ranges(plan_at, trajectory, times, positions, limits, start_state):
 
     Notes
     -----
-    Where joint j leaves its range between waypoints i and i + 1, both ends (if interior) get
-    prescribed states: the plan's own there, with joint j's velocity and acceleration halved
-    (``_RANGE_HALVINGS`` times, then set to rest). A piece whose ends hold joint j at rest is a
-    monotone quintic for it, so at worst (every state of the joint at rest) joint j moves
-    monotonically from waypoint to waypoint and stays inside: the loop ends within
-    ``(_RANGE_HALVINGS + 1) n dof`` rounds. Only a moving start state can make the first piece
+    Where joint j leaves its range between waypoints i and i + 1, the end nearer in time to where
+    it leaves (if interior; the other one once that holds joint j at rest) gets prescribed
+    states: the plan's own there, with joint j's velocity and acceleration shrunk by
+    ``_RANGE_SHRINK`` (``_RANGE_SHRINKS`` times, then set to rest). A piece whose ends hold
+    joint j at rest is a monotone quintic for it, so at worst (every state of the joint at rest)
+    joint j moves monotonically from waypoint to waypoint and stays inside: the loop ends within
+    ``(_RANGE_SHRINKS + 1) n dof`` rounds. Only a moving start state can make the first piece
     leave anyway.
     """
     n, dof = positions.shape
     prescribed = np.zeros(n, dtype=bool)
     velocities, accelerations = np.zeros((n, dof)), np.zeros((n, dof))
-    halvings = np.zeros((n, dof), dtype=int)
-    for _ in range((_RANGE_HALVINGS + 1) * n * dof + 1):
+    shrinks = np.zeros((n, dof), dtype=int)
+    for _ in range((_RANGE_SHRINKS + 1) * n * dof + 1):
         leaving, joints = limits.range_violations(trajectory)
         if leaving.size == 0:
             return trajectory.with_info(range_states=np.flatnonzero(prescribed))
         scaled, scale = _waypoint_times(trajectory, times)
         changed = False
-        ends = [
-            (waypoint, joint)
-            for when, joint in zip(leaving, joints)
-            for waypoint in _piece_ends(scaled, when)
-            if 0 < waypoint < n - 1
-        ]
+        ends = []
+        for when, joint in zip(leaving, joints):
+            # The end nearest in time to where the joint leaves first; the farther one only
+            # once the nearer holds the joint at rest.
+            inner = sorted(
+                (w for w in _piece_ends(scaled, when) if 0 < w < n - 1),
+                key=lambda w: abs(scaled[w] - when),
+            )
+            moving = [
+                w
+                for w in inner
+                if velocities[w, joint] or accelerations[w, joint] or not prescribed[w]
+            ]
+            ends += [(w, joint) for w in moving[:1]]
         for waypoint, joint in dict.fromkeys(ends):  # each (waypoint, joint) once a round
             if not prescribed[waypoint]:
                 # The plan's own states first: prescribed as they are, they change nothing.
@@ -516,8 +526,8 @@ def _keep_ranges(plan_at, trajectory, times, positions, limits, start_state):
                 velocities[waypoint] = trajectory(scaled[waypoint], 1) * scale
                 accelerations[waypoint] = trajectory(scaled[waypoint], 2) * scale**2
             if velocities[waypoint, joint] or accelerations[waypoint, joint]:
-                factor = 0.5 if halvings[waypoint, joint] < _RANGE_HALVINGS else 0.0
-                halvings[waypoint, joint] += 1
+                factor = _RANGE_SHRINK if shrinks[waypoint, joint] < _RANGE_SHRINKS else 0.0
+                shrinks[waypoint, joint] += 1
                 velocities[waypoint, joint] *= factor
                 accelerations[waypoint, joint] *= factor
                 changed = True
