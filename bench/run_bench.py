@@ -1,10 +1,11 @@
 """``make bench``: print the benchmark tables, write every figure to bench_output/results.json.
 
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with
-the number of waypoints (``core_bench``); then the planner node's benchmarks (``bench_node.py``:
-publish path, bursts of requests, replanning at full speed) and the simulation bridge node's
-real-time factor in fast mode in each executor arrangement (with the simulator's alone beside it)
-and its achieved factor in real time.
+the number of waypoints (``core_bench``); 4. time-optimal timing against TOPP-RA and ruckig and the
+cost of keeping the joint ranges (``peer_bench``); then 5. the planner node's benchmarks
+(``bench_node.py``: 5 the publish path, 5b bursts of requests, 5c replanning at full speed) and 6.
+the simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
+simulator's alone beside it) and its achieved factor in real time.
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
 it), its figures mean nothing.
 
@@ -36,6 +37,7 @@ if str(BENCH_DIR) not in sys.path:
 import bench_bridge  # noqa: E402
 import bench_node  # noqa: E402
 import core_bench  # noqa: E402
+import peer_bench  # noqa: E402
 
 SIZES = {
     'full': {
@@ -143,7 +145,7 @@ def planner_node_benchmark(quick):
 
     Runs ``bench_node.run``, which prints its own table.
     """
-    print("\n4. Planner node")
+    print("\n5. Planner node")
     return bench_node.run(quick=quick)
 
 
@@ -152,9 +154,9 @@ def planner_operation_benchmarks(quick):
 
     Runs ``bench_node.run_burst`` and ``bench_node.run_replan``, which print their own tables.
     """
-    print("\n4b. Planner node: bursts of requests")
+    print("\n5b. Planner node: bursts of requests")
     burst = bench_node.run_burst(quick=quick)
-    print("\n4c. Planner node and bridge: replanning at full speed")
+    print("\n5c. Planner node and bridge: replanning at full speed")
     return burst, bench_node.run_replan(quick=quick)
 
 
@@ -181,7 +183,7 @@ def sim_bridge_benchmark(quick):
         'arrangements': {},
     }
     print(
-        f"\n5. Simulation bridge node in fast mode (a {duration:g} s motion in, joint_states out "
+        f"\n6. Simulation bridge node in fast mode (a {duration:g} s motion in, joint_states out "
         f"over DDS to the planner and a keep-all client), {repeats} runs each"
     )
     print(f"   {'arrangement':<60} {'sim s / wall s':>16} {'states':>11} {'client lag':>11}")
@@ -264,6 +266,7 @@ def main(argv=None):
     if args.profile or speed_goal_failed:
         results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
 
+    results['peers'] = peer_bench.peer_table(args.quick)
     results['planner_node'] = planner_node_benchmark(args.quick)
     results['planner_burst'], results['planner_replan'] = planner_operation_benchmarks(args.quick)
     results['sim_bridge'] = sim_bridge_benchmark(args.quick)

@@ -304,7 +304,11 @@ def settings_from_parameters(values):
         value = float(values[name])
         if not (np.isfinite(value) and value > 0):
             _refuse(name, value, f"{name} must be > 0 s, got {value}")
-    limits = Limits(*(_limit(values, name, dof) for name in LIMIT_PARAMETERS))
+    limits = Limits(
+        *(_limit(values, name, dof) for name in LIMIT_PARAMETERS),
+        position_lower=lower,
+        position_upper=upper,
+    )
     return PlannerSettings(
         method=_choice(values, 'method', METHODS),
         sample_period=sample_period,

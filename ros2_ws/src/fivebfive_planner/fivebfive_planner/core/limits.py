@@ -6,7 +6,7 @@ from typing import NamedTuple, Optional
 import numpy as np
 
 from .errors import PlanningError
-from .metrics import peak_abs
+from .extremes import extreme_times, peak_abs
 from .validation import finite_array
 
 # The derivative order of each limit, and the power by which a uniform time scaling s divides it.
@@ -15,6 +15,11 @@ _ORDERS = (('max_velocity', 1), ('max_acceleration', 2), ('max_jerk', 3))
 # 15/8 D/T, 10/sqrt(3) D/T^2, 60 D/T^3. They give each interval a duration before the exact
 # scaling (Notes of assign_times).
 _REST_TO_REST_PEAKS = (15 / 8, 10 / np.sqrt(3), 60.0)
+_RANGE_FIELDS = ('position_lower', 'position_upper')
+# A plan may touch a range end to rounding error (rad: the interpolation solves leave a few nrad
+# at a waypoint on a bound); beyond it it leaves the range.
+RANGE_TOLERANCE = 1e-8
+_FIELDS = tuple(name for name, _ in _ORDERS) + _RANGE_FIELDS
 _MIN_INTERVAL = 1e-3
 _SCALING_ATTEMPTS = 4
 # Bisection of a non-uniform stretch: doublings to bracket it, and the relative width to stop at.
@@ -29,10 +34,20 @@ class LimitUsage(NamedTuple):
     acceleration: np.ndarray
     jerk: np.ndarray
 
+    def scale_factor(self):
+        """``max(v / v_max, sqrt(a / a_max), cbrt(j / j_max))``, as :meth:`Limits.scale_factor`."""
+        return float(
+            max(
+                np.max(self.velocity),
+                np.sqrt(np.max(self.acceleration)),
+                np.cbrt(np.max(self.jerk)),
+            )
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class Limits:
-    """Per-joint kinematic limits; None means unlimited.
+    """Per-joint kinematic limits and joint ranges; None means unlimited.
 
     Parameters
     ----------
@@ -42,27 +57,55 @@ class Limits:
         rad/s^2, > 0.
     max_jerk : float or array_like, shape (dof,), optional
         rad/s^3, > 0.
+    position_lower, position_upper : float or array_like, shape (dof,), optional
+        The joint ranges (rad), both or neither, ``position_lower < position_upper``: plans stay
+        inside them everywhere, not only at the waypoints (see :func:`plan_within_limits`).
     """
 
     max_velocity: Optional[np.ndarray] = None
     max_acceleration: Optional[np.ndarray] = None
     max_jerk: Optional[np.ndarray] = None
+    position_lower: Optional[np.ndarray] = None
+    position_upper: Optional[np.ndarray] = None
 
     def __post_init__(self):
         for name, _ in _ORDERS:
-            value = getattr(self, name)
-            if value is None:
-                continue
-            # A copy: freezing it must not freeze (or alias) the caller's array.
-            array = np.atleast_1d(finite_array(f"limits.{name}", value)).copy()
-            if array.ndim != 1:
-                raise ValueError(
-                    f"limits.{name} must be a scalar or shape (dof,), got shape {array.shape}"
-                )
-            if np.any(array <= 0):
+            array = self._frozen_vector(name)
+            if array is not None and np.any(array <= 0):
                 raise ValueError(f"limits.{name} must be > 0, got {array.tolist()}")
-            array.setflags(write=False)
-            object.__setattr__(self, name, array)
+        lower, upper = (self._frozen_vector(name) for name in _RANGE_FIELDS)
+        if (lower is None) != (upper is None):
+            given, missing = _RANGE_FIELDS if upper is None else _RANGE_FIELDS[::-1]
+            raise ValueError(f"limits.{given} needs limits.{missing} too (a range has two ends)")
+        if lower is not None:
+            if lower.shape != upper.shape and 1 not in (lower.shape[0], upper.shape[0]):
+                raise ValueError(
+                    f"limits.position_lower {lower.shape} and position_upper {upper.shape} "
+                    f"must have the same number of joints"
+                )
+            low, high = np.broadcast_arrays(lower, upper)
+            crossed = np.flatnonzero(~(low < high))
+            if crossed.size:
+                j = int(crossed[0])
+                raise ValueError(
+                    f"limits.position_lower must be below position_upper, got "
+                    f"{low[j]} >= {high[j]} for joint {j}"
+                )
+
+    def _frozen_vector(self, name):
+        """Field ``name`` as a read-only float vector (or None), stored back on the instance."""
+        value = getattr(self, name)
+        if value is None:
+            return None
+        # A copy: freezing it must not freeze (or alias) the caller's array.
+        array = np.atleast_1d(finite_array(f"limits.{name}", value)).copy()
+        if array.ndim != 1:
+            raise ValueError(
+                f"limits.{name} must be a scalar or shape (dof,), got shape {array.shape}"
+            )
+        array.setflags(write=False)
+        object.__setattr__(self, name, array)
+        return array
 
     def __eq__(self, other):
         # Arrays compare element-wise, so the dataclass's tuple equality would be ambiguous.
@@ -72,7 +115,7 @@ class Limits:
             np.array_equal(getattr(self, name), getattr(other, name))
             if getattr(self, name) is not None and getattr(other, name) is not None
             else getattr(self, name) is getattr(other, name)
-            for name, _ in _ORDERS
+            for name in _FIELDS
         )
 
     __hash__ = None
@@ -94,6 +137,75 @@ class Limits:
                 )
             result.append((order, np.broadcast_to(value, (dof,))))
         return result
+
+    @property
+    def has_ranges(self):
+        """bool: True when joint ranges are set."""
+        return self.position_lower is not None
+
+    def ranges_for_dof(self, dof):
+        """``(lower, upper)``, each shape (dof,), or None without ranges; checks their size."""
+        if not self.has_ranges:
+            return None
+        for name in _RANGE_FIELDS:
+            if getattr(self, name).shape[0] not in (1, dof):
+                raise ValueError(
+                    f"limits.{name} has {getattr(self, name).shape[0]} entries "
+                    f"but the waypoints have {dof} joints"
+                )
+        return tuple(np.broadcast_to(getattr(self, name), (dof,)) for name in _RANGE_FIELDS)
+
+    def range_excess(self, trajectory):
+        """Where the trajectory leaves the ranges by the most (exact), or None when it stays in.
+
+        Returns
+        -------
+        tuple (excess, time, joint, value, bound name) or None
+            ``excess`` in rad (> ``RANGE_TOLERANCE``), the time (s) and joint where it happens.
+        """
+        found = self._range_extremes(trajectory)
+        if found is None:
+            return None
+        times, values, below, above = found
+        worst = np.maximum(below, above)
+        k, j = np.unravel_index(int(np.argmax(worst)), worst.shape)
+        if worst[k, j] <= RANGE_TOLERANCE:
+            return None
+        bound = 'position_lower' if below[k, j] >= above[k, j] else 'position_upper'
+        return float(worst[k, j]), float(times[k]), int(j), float(values[k, j]), bound
+
+    def range_violations(self, trajectory):
+        """Every time and joint at which the trajectory is outside its ranges (exact extremes).
+
+        Returns
+        -------
+        times : ndarray, shape (k,)
+            s; one per piece and joint that leaves a range.
+        joints : ndarray of int, shape (k,)
+        """
+        found = self._range_extremes(trajectory)
+        if found is None:
+            return np.zeros(0), np.zeros(0, dtype=np.intp)
+        times, _, below, above = found
+        outside = np.maximum(below, above) > RANGE_TOLERANCE
+        k, j = np.nonzero(outside)
+        piece = np.clip(
+            np.searchsorted(trajectory.breakpoints, times[k], side='right') - 1,
+            0,
+            len(trajectory.breakpoints) - 2,
+        )
+        _, first = np.unique(np.stack([j, piece]), axis=1, return_index=True)
+        return times[k[first]], j[first]
+
+    def _range_extremes(self, trajectory):
+        """Candidate times of the position extremes and how far below / above the range each is."""
+        ranges = self.ranges_for_dof(trajectory.dof)
+        if ranges is None:
+            return None
+        lower, upper = ranges
+        times = extreme_times(trajectory, 0, lower, upper)
+        values = trajectory(times)
+        return times, values, lower - values, values - upper
 
     def usage(self, trajectory):
         """Peak over limit per joint and derivative.
@@ -119,14 +231,7 @@ class Limits:
         divides velocity by s, acceleration by s^2 and jerk by s^3. 0 when nothing is limited or
         the trajectory does not move.
         """
-        usage = self.usage(trajectory)
-        return float(
-            max(
-                np.max(usage.velocity),
-                np.sqrt(np.max(usage.acceleration)),
-                np.cbrt(np.max(usage.jerk)),
-            )
-        )
+        return self.usage(trajectory).scale_factor()
 
     def assign_times(self, positions):
         """Waypoint times from the limits, before exact scaling.
@@ -159,7 +264,13 @@ class Limits:
         return np.concatenate([[0.0], np.cumsum(intervals)])
 
 
-def plan_within_limits(build, times, positions, limits, affine=True):
+def check_limits(limits):
+    """Raise ValueError unless ``limits`` is a :class:`Limits` (None is checked by the caller)."""
+    if not isinstance(limits, Limits):
+        raise ValueError(f"limits must be a Limits instance or None, got {type(limits).__name__}")
+
+
+def plan_within_limits(build, times, positions, limits, affine=True, tighten=False):
     """Run a planner's ``build(times)`` so the result honours ``limits``.
 
     Parameters
@@ -175,20 +286,23 @@ def plan_within_limits(build, times, positions, limits, affine=True):
         True when ``build``'s result stretches uniformly with its ``times`` (every planner from
         rest): the exact factor then follows from the peaks. False (a plan from a moving start,
         whose start velocity does not stretch): the smallest factor is found by bisection.
+    tighten : bool
+        Given times may also be sped up, so the tightest limit is met exactly (for times a
+        timing search found, whose limits are met with a little to spare).
 
     Returns
     -------
     Trajectory
-        With ``info['time_scale']``: the factor applied to the input (or assigned) times.
+        With ``info['time_scale']``: the factor applied to the input (or assigned) times, and
+        ``info['limit_usage']``: its :meth:`Limits.usage` (exact), for reports.
     """
     if limits is None:
         if times is None:
             raise ValueError("times=None needs limits to assign times from, got limits=None")
         return build(times).with_info(time_scale=1.0)
-    if not isinstance(limits, Limits):
-        raise ValueError(f"limits must be a Limits instance or None, got {type(limits).__name__}")
-    assigned = times is None
-    if assigned:
+    check_limits(limits)
+    assigned = times is None or tighten
+    if times is None:
         times = limits.assign_times(positions)
     limits.for_dof(positions.shape[1])
     if not affine:
@@ -196,9 +310,10 @@ def plan_within_limits(build, times, positions, limits, affine=True):
     trajectory = build(times)
     total_scale = 1.0
     for _ in range(_SCALING_ATTEMPTS):
-        scale = limits.scale_factor(trajectory)
+        usage = limits.usage(trajectory)
+        scale = usage.scale_factor()
         if scale == 0.0 or (scale <= 1.0 and not (assigned and total_scale == 1.0)):
-            return trajectory.with_info(time_scale=total_scale)
+            return trajectory.with_info(time_scale=total_scale, limit_usage=usage)
         # A hair more than exact, so rounding never leaves a peak a few ulps over its limit.
         scale *= 1.0 + 1e-9
         total_scale *= scale
@@ -219,7 +334,8 @@ def _smallest_feasible_stretch(build, times, limits, assigned):
 
     def plan_at(scale):
         trajectory = build(start + (times - start) * scale)
-        return trajectory, limits.scale_factor(trajectory) <= 1.0
+        usage = limits.usage(trajectory)
+        return trajectory.with_info(limit_usage=usage), usage.scale_factor() <= 1.0
 
     trajectory, feasible = plan_at(1.0)
     if feasible and not assigned:

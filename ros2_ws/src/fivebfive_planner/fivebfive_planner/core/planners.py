@@ -1,18 +1,22 @@
 """5-B-5 and the methods it is measured against: 3-5-3, the cubic B-spline and the min-jerk bound.
 
-Every planner takes waypoint ``times`` (s, shape (n,), or None to assign them from ``limits``) and
-``positions`` (rad, shape (n, dof)), and returns a :class:`Trajectory` that passes through every
-waypoint at its time. All are affine-invariant in time, so :func:`plan_within_limits` can slow them
-uniformly.
+Every planner takes waypoint ``times`` (s, shape (n,), or None to let the core time the plan from
+``limits``) and ``positions`` (rad, shape (n, dof)), and returns a :class:`Trajectory` that passes
+through every waypoint at its time. All are affine-invariant in time, so :func:`plan_within_limits`
+can slow them uniformly. ``times=None`` is timed by :mod:`~fivebfive_planner.core.timing`
+(time-optimal for 5-B-5 of degree 5, resized intervals for the others); limits with joint ranges
+are kept everywhere: by 5-B-5 through prescribed waypoint states, by the others or a PlanningError.
+See ``docs/timing.md``.
 """
 
 import numpy as np
 from scipy.interpolate import PPoly, make_interp_spline
 
 from .errors import PlanningError
-from .fivebfive import build_5b5, nurbs_weight_count
-from .limits import plan_within_limits
+from .fivebfive import bessel_junction_states, build_5b5, nurbs_weight_count
+from .limits import check_limits, plan_within_limits
 from .optimize import optimize_jerk
+from .timing import TIME_OPTIMAL_MAX_WAYPOINTS, HermiteTiming, interval_need, resized_times
 from .trajectory import Trajectory, spline_to_ppoly
 from .validation import finite_array
 from .validation import start_state as check_start_state
@@ -32,7 +36,10 @@ def plan_5b5(
     Parameters
     ----------
     times : array_like, shape (n,), or None
-        Strictly increasing waypoint times (s). None: assigned from ``limits``.
+        Strictly increasing waypoint times (s). None: the shortest plan the limits allow (degree 5
+        without ``optimize``, up to ``TIME_OPTIMAL_MAX_WAYPOINTS`` waypoints: the time-optimal
+        search over interval durations and waypoint states,
+        :class:`~fivebfive_planner.core.timing.HermiteTiming`; otherwise resized intervals).
     positions : array_like, shape (n, dof)
         Waypoints (rad), n >= 2.
     degree : {3, 5}
@@ -42,7 +49,10 @@ def plan_5b5(
         NURBS weights (> 0), one per control point, shared by all joints (the curve is one NURBS in
         joint space, as in the paper). Default: all ones. Only for n >= 4.
     limits : Limits, optional
-        When given, the result never exceeds them (see :func:`plan_within_limits`).
+        When given, the result never exceeds them, exactly (see :func:`plan_within_limits`). With
+        joint ranges the plan stays inside them everywhere: at degree 5 through prescribed
+        waypoint states where the plan would leave them (``info['range_states']``), at degree 3 or
+        with unequal weights a PlanningError.
     optimize : {None, 'jerk'}
         None: junction states from the Bessel rule, ``weights`` as given. ``'jerk'``: junction
         states and weights (within 0.2..5, starting from ``weights``) that minimise
@@ -60,8 +70,11 @@ def plan_5b5(
     Trajectory
         ``info`` holds ``method='5b5'``, ``degree``, ``weights``, ``segment_times`` (t0, t1,
         t_{n-2}, t_{n-1}), ``junction_velocities`` and ``junction_accelerations`` (shape (2, dof),
-        at t1 and t_{n-2}), ``nurbs`` (the middle :class:`NurbsCurve`, None for n < 4) and, when
-        optimised, ``optimization`` (cost before and after, iterations).
+        at t1 and t_{n-2}), ``nurbs`` (the middle :class:`NurbsCurve`, None for n < 4), when
+        optimised ``optimization`` (cost before and after, iterations), with limits
+        ``time_scale`` and ``limit_usage``, with ``times=None`` ``timing`` (method, durations
+        before and after, iterations) and with ranges kept by prescribed states ``range_states``
+        (their waypoint indices).
 
     Notes
     -----
@@ -103,17 +116,64 @@ def plan_5b5(
             f"optimize={optimize!r} plans from rest: it takes no start_state (use optimize=None)"
         )
 
-    def build(t):
-        if optimize is None or n == 2:
-            return build_5b5(t, positions, degree, weights, start_state=start_state)
-        best_weights, states, report = optimize_jerk(t, positions, degree, initial_weights=weights)
-        return build_5b5(t, positions, degree, best_weights, junction_states=states).with_info(
-            optimization=report
-        )
+    if limits is not None:
+        check_limits(limits)
+    if (
+        times is None
+        and limits is not None
+        and degree == 5
+        and optimize is None
+        and n <= TIME_OPTIMAL_MAX_WAYPOINTS
+    ):
+        limits.assign_times(positions)  # the same checks as every planner's times=None
+        return _time_optimal_5b5(positions, limits, start_state)
 
-    return plan_within_limits(
-        _guarded(build, '5b5', positions), times, positions, limits, affine=start_state is None
-    )
+    def build(t, shape=None):
+        junction_states, waypoint_states, plan_weights = None, None, weights
+        report = None
+        if optimize is not None and n > 2:
+            plan_weights, junction_states, report = optimize_jerk(
+                t, positions, degree, initial_weights=weights
+            )
+        if shape is not None:
+            junction_states, waypoint_states = shape.states_for(t, junction_states)
+            plan_weights = _weights_for_prescribed_states(plan_weights)
+        trajectory = build_5b5(
+            t,
+            positions,
+            degree,
+            plan_weights,
+            junction_states=junction_states,
+            start_state=start_state,
+            waypoint_states=waypoint_states,
+        )
+        return trajectory if report is None else trajectory.with_info(optimization=report)
+
+    guarded = _guarded(build, '5b5', positions)
+    affine = start_state is None
+    timing = None
+    if times is None and limits is not None:
+        times, timing = resized_times(guarded, limits.assign_times(positions), limits)
+    trajectory = plan_within_limits(guarded, times, positions, limits, affine=affine)
+    if limits is not None and limits.has_ranges:
+        if degree != 5 and limits.range_excess(trajectory) is not None:
+            _raise_outside_ranges(
+                trajectory,
+                limits,
+                f"5b5 degree {degree}",
+                "use degree 5, whose waypoint states keep the ranges",
+            )
+        trajectory = _keep_ranges(
+            lambda shape: plan_within_limits(
+                lambda t: guarded(t, shape), times, positions, limits, affine=affine
+            ),
+            trajectory,
+            times,
+            positions,
+            limits,
+            start_state,
+        )
+    return trajectory if timing is None else trajectory.with_info(timing=timing)
 
 
 def plan_353(times, positions, *, limits=None):
@@ -142,7 +202,7 @@ def plan_353(times, positions, *, limits=None):
     spline with those end states), which is the count that makes the system square.
     """
     times, positions = check_waypoints(times, positions, min_points=4)
-    return plan_within_limits(
+    return _plan_fixed_shape(
         _guarded(lambda t: _build_353(t, positions), '353', positions), times, positions, limits
     )
 
@@ -198,7 +258,7 @@ def plan_bspline(times, positions, *, limits=None):
             spline = make_interp_spline(t, positions, k=3, bc_type='natural')
         return _spline_trajectory(spline, {'method': 'bspline'})
 
-    return plan_within_limits(_guarded(build, 'bspline', positions), times, positions, limits)
+    return _plan_fixed_shape(_guarded(build, 'bspline', positions), times, positions, limits)
 
 
 def plan_minjerk(times, positions, *, limits=None, start_state=None):
@@ -234,8 +294,8 @@ def plan_minjerk(times, positions, *, limits=None, start_state=None):
         spline = make_interp_spline(t, positions, k=5, bc_type=(start, rest))
         return _spline_trajectory(spline, {'method': 'minjerk'})
 
-    return plan_within_limits(
-        _guarded(build, 'minjerk', positions), times, positions, limits, affine=start_state is None
+    return _plan_fixed_shape(
+        _guarded(build, 'minjerk', positions), times, positions, limits, start_state is None
     )
 
 
@@ -299,9 +359,9 @@ def _guarded(build, method, positions):
     """
     tolerance = WAYPOINT_TOLERANCE * max(1.0, float(np.max(np.abs(positions))))
 
-    def guarded_build(times):
+    def guarded_build(times, *options):
         try:
-            trajectory = build(times)
+            trajectory = build(times, *options)
         except np.linalg.LinAlgError as error:
             raise PlanningError(
                 f"{method}: the interpolation system is singular ({error})"
@@ -322,3 +382,266 @@ def _guarded(build, method, positions):
         return trajectory
 
     return guarded_build
+
+
+# -- timing and ranges ---------------------------------------------------------------------------
+_EXACT_ROUNDS = 8  # per-interval corrections of the sampled time-optimal search
+_RANGE_SHRINKS = 6  # shrinks of a state that carries a joint out of range, before rest
+_RANGE_SHRINK = 0.7  # the factor of each
+_EXACT_ENOUGH = 1.01  # an interval this close to its limits is left to the uniform stretch
+
+
+def _plan_fixed_shape(build, times, positions, limits, affine=True):
+    """A planner whose shape its times fix: resized times when none are given, ranges checked.
+
+    Their shape has no free control, so a plan that leaves the ranges is a PlanningError.
+    """
+    timing = None
+    if times is None and limits is not None:
+        times, timing = resized_times(build, limits.assign_times(positions), limits)
+    trajectory = plan_within_limits(build, times, positions, limits, affine=affine)
+    if limits is not None and limits.range_excess(trajectory) is not None:
+        _raise_outside_ranges(
+            trajectory,
+            limits,
+            trajectory.info.get('method', '?'),
+            "its shape has no free control; 5b5 keeps the ranges through its waypoint states",
+        )
+    return trajectory if timing is None else trajectory.with_info(timing=timing)
+
+
+class _PrescribedStates:
+    """5-B-5 waypoint states prescribed at ``base_times`` (rad/s, rad/s^2), for any stretch.
+
+    A uniform stretch of the times by s divides velocities by s and accelerations by s^2, so a
+    prescribed plan keeps its shape when :func:`plan_within_limits` slows it.
+    """
+
+    def __init__(self, positions, base_times, prescribed, velocities, accelerations):
+        self.positions = positions
+        self.base_times = base_times
+        self.prescribed = prescribed
+        self.velocities = velocities
+        self.accelerations = accelerations
+
+    def states_for(self, times, junction_states):
+        """``(junction_states, waypoint_states)`` for :func:`build_5b5` at ``times``.
+
+        ``junction_states`` are the defaults (None: Bessel) where t1 or t_{n-2} is not
+        prescribed.
+        """
+        scale = (times[-1] - times[0]) / (self.base_times[-1] - self.base_times[0])
+        velocities, accelerations = self.velocities / scale, self.accelerations / scale**2
+        n = len(self.prescribed)
+        if junction_states is None:
+            junction_states = bessel_junction_states(times, self.positions)
+        junction_v, junction_a = (np.array(x, dtype=float) for x in junction_states)
+        for row, waypoint in ((0, 1), (1, n - 2)):
+            if self.prescribed[waypoint]:
+                junction_v[row], junction_a[row] = velocities[waypoint], accelerations[waypoint]
+        inside = np.flatnonzero(self.prescribed[2 : n - 2]) + 2
+        return (junction_v, junction_a), (inside, velocities[inside], accelerations[inside])
+
+
+def _weights_for_prescribed_states(weights):
+    """Weights usable with prescribed states: None (equal weights cancel) or a PlanningError.
+
+    Each prescribed state adds control points, so unequal weights no longer fit.
+    """
+    if weights is None or np.ptp(weights) == 0:
+        return None
+    raise PlanningError(
+        "5b5: keeping the joint ranges needs prescribed waypoint states, which add NURBS control "
+        f"points, and the weights {np.round(weights, 3).tolist()} are not all equal: plan "
+        "without weights (or without optimize='jerk' at degree 3)"
+    )
+
+
+def _raise_outside_ranges(trajectory, limits, method, advice):
+    excess, when, joint, value, bound = limits.range_excess(trajectory)
+    limit = getattr(limits, bound)
+    raise PlanningError(
+        f"{method}: the plan leaves the range of joint {joint} at t = {when:.6g} s: "
+        f"{value:.6g} rad beyond {bound} = {np.broadcast_to(limit, (trajectory.dof,))[joint]:.6g} "
+        f"rad by {excess:.3g} rad ({advice})"
+    )
+
+
+def _waypoint_times(trajectory, times):
+    """The waypoint times of a plan of ``times`` after its uniform ``time_scale``."""
+    scale = trajectory.info.get('time_scale', 1.0)
+    return times[0] + (times - times[0]) * scale, scale
+
+
+def _keep_ranges(plan_at, trajectory, times, positions, limits, start_state):
+    """5-B-5 inside the ranges through its shape: prescribed waypoint states where it leaves them.
+
+    Parameters
+    ----------
+    plan_at : callable
+        ``plan_at(states) -> Trajectory``: the plan (limits applied) with these
+        :class:`_PrescribedStates` at ``times``.
+    trajectory : Trajectory
+        The plan without prescribed states.
+
+    Notes
+    -----
+    Where joint j leaves its range between waypoints i and i + 1, the end nearer in time to where
+    it leaves (if interior; the other one once that holds joint j at rest) gets prescribed
+    states: the plan's own there, with joint j's velocity and acceleration shrunk by
+    ``_RANGE_SHRINK`` (``_RANGE_SHRINKS`` times, then set to rest). A piece whose ends hold
+    joint j at rest is a monotone quintic for it, so at worst (every state of the joint at rest)
+    joint j moves monotonically from waypoint to waypoint and stays inside: the loop ends within
+    ``(_RANGE_SHRINKS + 1) n dof`` rounds. Only a moving start state can make the first piece
+    leave anyway.
+    """
+    n, dof = positions.shape
+    prescribed = np.zeros(n, dtype=bool)
+    velocities, accelerations = np.zeros((n, dof)), np.zeros((n, dof))
+    shrinks = np.zeros((n, dof), dtype=int)
+    for _ in range((_RANGE_SHRINKS + 1) * n * dof + 1):
+        leaving, joints = limits.range_violations(trajectory)
+        if leaving.size == 0:
+            return trajectory.with_info(range_states=np.flatnonzero(prescribed))
+        scaled, scale = _waypoint_times(trajectory, times)
+        changed = False
+        ends = []
+        for when, joint in zip(leaving, joints):
+            # The end nearest in time to where the joint leaves first; the farther one only
+            # once the nearer holds the joint at rest.
+            inner = sorted(
+                (w for w in _piece_ends(scaled, when) if 0 < w < n - 1),
+                key=lambda w: abs(scaled[w] - when),
+            )
+            moving = [
+                w
+                for w in inner
+                if velocities[w, joint] or accelerations[w, joint] or not prescribed[w]
+            ]
+            ends += [(w, joint) for w in moving[:1]]
+        for waypoint, joint in dict.fromkeys(ends):  # each (waypoint, joint) once a round
+            if not prescribed[waypoint]:
+                # The plan's own states first: prescribed as they are, they change nothing.
+                prescribed[waypoint] = True
+                velocities[waypoint] = trajectory(scaled[waypoint], 1) * scale
+                accelerations[waypoint] = trajectory(scaled[waypoint], 2) * scale**2
+            if velocities[waypoint, joint] or accelerations[waypoint, joint]:
+                factor = _RANGE_SHRINK if shrinks[waypoint, joint] < _RANGE_SHRINKS else 0.0
+                shrinks[waypoint, joint] += 1
+                velocities[waypoint, joint] *= factor
+                accelerations[waypoint, joint] *= factor
+                changed = True
+        if not changed:
+            _raise_outside_ranges(
+                trajectory,
+                limits,
+                '5b5',
+                "the start state carries it out"
+                if start_state is not None
+                else "no waypoint state left to hold it",
+            )
+        trajectory = plan_at(
+            _PrescribedStates(positions, times, prescribed, velocities, accelerations)
+        )
+    _raise_outside_ranges(trajectory, limits, '5b5', "prescribed states did not bring it inside")
+
+
+def _time_optimal_5b5(positions, limits, start_state):
+    """5-B-5 (degree 5) with the waypoint times and states of the time-optimal search.
+
+    :class:`~fivebfive_planner.core.timing.HermiteTiming` searches on sampled peaks; here each
+    interval is then corrected by its exact need (and a state that takes it out of a range is set
+    to rest) until every interval meets every limit exactly, and :func:`plan_within_limits` makes
+    the whole plan exact (a uniform stretch; by bisection from a moving start).
+    """
+    n = positions.shape[0]
+    search = HermiteTiming(positions, limits, start_state)
+    found = search.solve()
+
+    def build(t, shape):
+        junction_states, waypoint_states = (None, None) if n == 2 else shape.states_for(t, None)
+        return build_5b5(
+            t,
+            positions,
+            5,
+            junction_states=junction_states,
+            start_state=start_state,
+            waypoint_states=waypoint_states,
+        )
+
+    guarded = _guarded(build, '5b5', positions)
+    if found is None:
+        # No duration of the first interval fits from the start state: the stretch says so when
+        # it breaks a limit; otherwise it carries a joint out of range.
+        trajectory = plan_within_limits(
+            lambda t: guarded(t, _at_rest(positions, t)),
+            limits.assign_times(positions),
+            positions,
+            limits,
+            affine=False,
+        )
+        if limits.range_excess(trajectory) is not None:
+            _raise_outside_ranges(trajectory, limits, '5b5', "the start state carries it out")
+        return trajectory
+    times, velocities, accelerations, report = found
+    prescribed = np.ones(n, dtype=bool)
+    prescribed[[0, -1]] = False
+    intervals = np.diff(times)
+    corrections = 0
+    range_rounds = 0
+    while range_rounds <= velocities.size:
+        shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
+        trajectory = guarded(times, shape)
+        leaving, joints = limits.range_violations(trajectory)
+        if leaving.size:
+            # Hold each joint at rest at both ends of the pieces where it leaves (a piece with
+            # both ends at rest is monotone) and search again: each round holds a new state.
+            range_rounds += 1
+            for when, joint in zip(leaving, joints):
+                search.hold(_piece_ends(times, when), joint)
+            refined = search.refine()
+            if refined is None:
+                break  # cannot happen from rest; the check below reports it
+            times, velocities, accelerations = refined
+            intervals = np.diff(times)
+            continue
+        need = interval_need(trajectory, limits)
+        if need.max() <= _EXACT_ENOUGH or corrections == _EXACT_ROUNDS:
+            break  # the uniform stretch below takes the rest
+        intervals = intervals * np.maximum(need, 1.0)
+        corrections += 1
+        times = np.concatenate([[0.0], np.cumsum(intervals)])
+    shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
+    trajectory = plan_within_limits(
+        lambda t: guarded(t, shape),
+        times,
+        positions,
+        limits,
+        affine=start_state is None,
+        tighten=True,
+    )
+    if limits.range_excess(trajectory) is not None:
+        _raise_outside_ranges(
+            trajectory, limits, '5b5', "the time-optimal states could not be brought inside"
+        )
+    report.update(
+        exact_corrections=corrections, range_corrections=range_rounds, duration=trajectory.duration
+    )
+    return trajectory.with_info(timing=report)
+
+
+def _piece_ends(times, when):
+    """The waypoints at the ends of the piece holding time ``when``, both pieces at a waypoint."""
+    n = len(times)
+    piece = int(np.clip(np.searchsorted(times, when, side='right') - 1, 0, n - 2))
+    ends = {piece, piece + 1}
+    if piece > 0 and abs(when - times[piece]) <= 1e-9 * max(1.0, abs(times[-1])):
+        ends.add(piece - 1)
+    return sorted(ends)
+
+
+def _at_rest(positions, times):
+    n, dof = positions.shape
+    return _PrescribedStates(
+        positions, times, np.ones(n, dtype=bool), np.zeros((n, dof)), np.zeros((n, dof))
+    )
