@@ -69,7 +69,7 @@ def trajectory_msg(times, positions, velocities=None, accelerations=None, names=
     return msg
 
 
-def move_then_hold(start, goal, move=1.5, hold=120.0):
+def move_then_hold(start, goal, move=2.5, hold=120.0):
     """Rest-to-rest move, then a long hold at ``goal``.
 
     A running trajectory that is easy to catch.

@@ -223,7 +223,7 @@ def test_small_start_offset_is_blended_out_without_a_jump(sim):
     after = sim.commanded_state()
     for got, expected in zip(after, before):
         np.testing.assert_allclose(got, expected, atol=1e-12)
-    sim.run(BLEND_TIME + sim.time_step)
+    sim.run(1.0)  # the blend is over (stretched for joint 2's acceleration limit)
     np.testing.assert_allclose(
         sim.commanded_state().positions,
         make_hermite(times, *states).state(sim.time).positions,
@@ -247,25 +247,43 @@ def test_a_later_first_sample_near_the_commanded_state_is_reached_from_it(sim):
 
 
 def test_positions_only_come_to_rest_at_every_sample(sim):
-    sim.follow([0.0, 1.5, 3.0], [YOUBOT.candle_positions, WAYPOINTS[1], WAYPOINTS[2]])
-    sim.run(1.5)
+    sim.follow([0.0, 3.0, 6.0], [YOUBOT.candle_positions, WAYPOINTS[1], WAYPOINTS[2]])
+    sim.run(3.0)
     np.testing.assert_allclose(sim.commanded_state().velocities, 0.0, atol=1e-9)
-    sim.run(1.7)
+    sim.run(3.2)
     np.testing.assert_allclose(sim.joint_states().positions, WAYPOINTS[2], atol=FINAL_GOAL)
 
 
 def test_a_short_blend_lasts_its_full_time(sim):
     # The command is 10 ms long, the offset is still blended out over BLEND_TIME, not in 10 ms.
-    offset = np.array([0.0, 0.015, 0.0, 0.0, 0.0])
+    offset = np.array([0.015, 0.0, 0.0, 0.0, 0.0])
     target = YOUBOT.candle_positions + offset
     sim.follow([0.0, 0.01], [target, target])
     sim.run(BLEND_TIME / 2)
     assert sim.is_executing
-    halfway = sim.commanded_state().positions[1] - YOUBOT.candle_positions[1]
-    assert 0.3 * offset[1] < halfway < 0.7 * offset[1]
+    halfway = sim.commanded_state().positions[0] - YOUBOT.candle_positions[0]
+    assert 0.3 * offset[0] < halfway < 0.7 * offset[0]
     sim.run(BLEND_TIME)
     (report,) = sim.take_reports()
     assert report.completed and report.duration == pytest.approx(BLEND_TIME, abs=2 * sim.time_step)
+    np.testing.assert_allclose(sim.joint_states().positions, target, atol=FINAL_GOAL)
+
+
+def test_a_large_offset_is_blended_out_within_half_the_acceleration_limit(sim):
+    # 0.019 rad on joint 2 (1 rad/s^2) over BLEND_TIME would need 1.75 rad/s^2: the blend is
+    # stretched until it needs at most half the limit, leaving the rest to the trajectory.
+    offset = np.array([0.0, 0.019, 0.0, 0.0, 0.0])
+    target = YOUBOT.candle_positions + offset
+    sim.follow([0.0, 0.01], [target, target])
+    commanded = []
+    while sim.is_executing:
+        commanded.append(sim.commanded_state())
+        sim.step()
+    (report,) = sim.take_reports()
+    assert report.completed and report.duration > 1.5 * BLEND_TIME
+    accelerations = np.array([state.accelerations for state in commanded])
+    assert 0.3 < np.abs(accelerations[:, 1]).max() <= 0.5 * YOUBOT.max_acceleration[1]
+    sim.run(0.5)
     np.testing.assert_allclose(sim.joint_states().positions, target, atol=FINAL_GOAL)
 
 
@@ -310,14 +328,14 @@ def test_rejects_a_jump_to_a_later_first_point(running, first_time):
     still_completes(running)
 
 
-def test_rejects_a_connection_beyond_the_effort_limits(sim):
-    # Within the position tolerance, but reached in 30 ms: about 120 rad/s^2 on joint 2.
+def test_rejects_a_connection_beyond_the_acceleration_limits(sim):
+    # Within the position tolerance, but reached in 30 ms: about 120 rad/s^2 on joint 2, far more
+    # than its motor gives (the acceleration limits are chosen to fit the effort limits).
     target = YOUBOT.candle_positions + [0, 0.019, 0, 0, 0]
     with pytest.raises(
         ValueError,
-        match=r"reaching the first point at t = 0.030 s from the commanded state "
-        r"needs [+-]\d+\.\d\d N m on arm_joint_2 at t = 0.\d{3} s, beyond its "
-        r"effort limit 9.5 N m",
+        match=r"acceleration of arm_joint_2 reaches [+-]?\d+\.\d{4} rad/s\^2 at t = 0.0\d\d s, "
+        r"outside its limits \[-1.0100, 1.0100\] rad/s\^2",
     ):
         sim.follow([0.03, 1.0], [target, target])
     assert not sim.is_executing

@@ -119,6 +119,16 @@ def test_one_rejection_per_rule():
     rejected(move(CANDLE, CANDLE + [1.0, 0, 0, 0, 0], 0.5), 'velocity of arm_joint_1 reaches')
 
 
+def test_the_acceleration_limit_when_given():
+    quick = move(CANDLE, CANDLE + [0, 0.3, 0, 0, 0], 1.0)  # 10/sqrt(3) 0.3 = 1.73 rad/s^2
+    accepted_command(quick, AT_REST, RULES)  # no acceleration limit: accepted
+    limited = AcceptanceRules(**{**vars(RULES), 'max_acceleration': YOUBOT.max_acceleration})
+    rejected(quick, r'acceleration of arm_joint_2 reaches [+-]1.73\d\d rad/s\^2', rules=limited)
+    accepted_command(move(CANDLE, CANDLE + [0, 0.3, 0, 0, 0], 1.5), AT_REST, limited)
+    with pytest.raises(ValueError, match='max_acceleration must be 5 values > 0'):
+        AcceptanceRules(**{**vars(RULES), 'max_acceleration': [1.0, 0.0, 1.0, 1.0, 1.0]})
+
+
 def test_the_limit_check_finds_a_peak_between_samples():
     # Two samples, the quintic between them peaks at 15/8 D/T = 1.875 rad/s.
     samples = Samples(

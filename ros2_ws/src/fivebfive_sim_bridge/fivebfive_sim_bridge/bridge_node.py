@@ -249,12 +249,16 @@ class SimBridgeNode(Node):
                     reason,
                 )
             )
-            log = self.get_logger().info if report.completed else self.get_logger().warning
-            log(
+            line = (
                 f"trajectory {report.outcome} after {report.duration:.3f} s, RMS error "
                 f"{np.array2string(report.rms_error, precision=6)} rad"
                 + (f" ({reason})" if reason else '')
             )
+            # One call site per severity: rclpy refuses to log one site at two.
+            if report.completed:
+                self.get_logger().info(line)
+            else:
+                self.get_logger().warning(line)
 
     def _publish_status(self, task, level, message, values, stamp):
         self._diagnostics_publisher.publish(

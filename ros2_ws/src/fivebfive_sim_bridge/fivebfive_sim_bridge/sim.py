@@ -46,11 +46,12 @@ Semantics
 * Idle: the controller holds the last commanded position against gravity, at rest.
 * A new trajectory starts now or at its ``start_time`` (below); its ``times`` count from there. The
   rules of :mod:`fivebfive_planner.core.acceptance` apply against the state commanded at the start
-  (start tolerances, exact range and velocity check of the command, end at rest, at most
-  ``max_points`` samples up to ``max_duration``), plus one that needs the arm's dynamics: a
-  connection to a first sample later than 0 must be within the effort limits (inverse dynamics of
-  the commanded motion at ``CONNECTION_EFFORT_SAMPLES`` times), so a short ``times[0]`` cannot turn
-  the small offset into a shock.
+  (start tolerances, exact range, velocity and acceleration check of the command, end at rest, at
+  most ``max_points`` samples up to ``max_duration``); the acceleration limits
+  (``YOUBOT.max_acceleration``) fit the effort limits, so an accepted command never saturates the
+  motors (the fuzz test found what happens otherwise: the arm falls behind a too-quick command and
+  the controller's catch-up outruns the velocity limit), and a short ``times[0]`` cannot turn the
+  small start offset into a shock.
 * A trajectory may start later (``follow(..., start_time=...)``, on the control-step grid): until
   then the running trajectory (or the hold) carries on, and the checks above use the state
   commanded at the start -- the command is a function of time, so it is known at acceptance. At
@@ -92,9 +93,6 @@ GRAVITY = 9.81
 DEFAULT_TIME_STEP = 1e-3
 DEFAULT_NATURAL_FREQUENCY = 50.0
 DEFAULT_DAMPING_RATIO = 1.0
-# Times at which the connection to a first sample later than t = 0 is checked against the effort
-# limits.
-CONNECTION_EFFORT_SAMPLES = 33
 # Control steps whose command is interpolated at once.
 STEP_BLOCK = 200
 OUTCOMES = ('completed', 'preempted', 'aborted')
@@ -310,6 +308,8 @@ class YoubotSim:
                 start_tolerance,
                 start_velocity_tolerance,
                 joint_names=self.joint_names,
+                # The URDF has no acceleration limits: the model's, chosen to fit the efforts.
+                max_acceleration=YOUBOT.max_acceleration,
             )
             self.reset(initial_positions)
         except Exception:
@@ -562,8 +562,6 @@ class YoubotSim:
         start_step = self._start_step(start_time)
         current = self._command_at(start_step * self.time_step)
         command = accepted_command(samples, current, self._rules)
-        if samples.times[0] > 0:
-            self._check_connection_effort(command, float(samples.times[0]))
         dof = len(self.joint_names)
         waiting, self._pending = (
             self._pending,
@@ -612,33 +610,6 @@ class YoubotSim:
                 f"got {start_time!r} s"
             )
         return step
-
-    def _check_connection_effort(self, command, duration):
-        """Reject a connection to a later first sample that needs more than the effort limits.
-
-        The torque is the inverse dynamics of the commanded motion (what the controller feeds
-        forward with zero tracking error), at ``CONNECTION_EFFORT_SAMPLES`` evenly spaced times of
-        ``[0, duration]``.
-        """
-        sample_times = np.linspace(0.0, duration, CONNECTION_EFFORT_SAMPLES)
-        state = command.state(sample_times)
-        torques = np.array(
-            [
-                pybullet.calculateInverseDynamics(
-                    self._body, q.tolist(), v.tolist(), a.tolist(), physicsClientId=self._id
-                )
-                for q, v, a in zip(*state)
-            ]
-        )
-        beyond = np.abs(torques) > self.max_effort
-        if np.any(beyond):
-            k, j = (int(i) for i in np.argwhere(beyond)[0])
-            raise ValueError(
-                f"reaching the first point at t = {duration:.3f} s from the commanded state needs "
-                f"{torques[k, j]:+.2f} N m on {self.joint_names[j]} at "
-                f"t = {sample_times[k]:.3f} s, beyond its effort limit {self.max_effort[j]:g} "
-                "N m: give the first point a later time_from_start"
-            )
 
     # -- running ---------------------------------------------------------------------------------
     def step(self, steps=1):

@@ -12,8 +12,9 @@ Between samples the command is their quintic Hermite interpolant
 commands at the trajectory's start (``current``):
 
 * first sample at t = 0: the small remaining offset ``current - sample`` (within the start
-  tolerances) is blended out by a rest-ending quintic over ``BLEND_TIME`` (or up to a sample within
-  ``BLEND_SNAP`` of it), so the command is C2 from ``current`` on;
+  tolerances) is blended out by a rest-ending quintic over ``BLEND_TIME`` -- longer when the
+  offset needs it to stay within ``BLEND_ACCELERATION_SHARE`` of the acceleration limit -- or up
+  to a sample within ``BLEND_SNAP`` after that, so the command is C2 from ``current`` on;
 * first sample later: the quintic Hermite connection from ``current`` over ``[0, times[0]]``.
 
 The last sample's velocity (within ``start_velocity_tolerance``) and acceleration are taken as
@@ -27,11 +28,11 @@ The rules (one ``ValueError`` each, naming the joint and value)
 * the first sample, whatever its time, within ``start_tolerance`` and ``start_velocity_tolerance``
   of ``current``: a jump is a mechanical shock;
 * the command (blend or connection included) inside the position range and within the velocity
-  limit everywhere, exactly: each quintic piece's extremes are at its ends or at the real roots of
-  its derivative (:func:`~fivebfive_planner.core.extremes.extreme_times`), O(samples) work.
-
-Not here: the bridge also checks that a connection to a later first sample is within the effort
-limits, which needs the arm's dynamics (the simulator's inverse dynamics).
+  limit and (when given) the acceleration limit everywhere, exactly: each quintic piece's extremes
+  are at its ends or at the real roots of its derivative
+  (:func:`~fivebfive_planner.core.extremes.extreme_times`), O(samples) work. The acceleration
+  limit is what keeps a command within the motors' efforts (the arm's limits are chosen to fit
+  them at the worst pose and velocity, ``tests/test_urdf_model.py``).
 """
 
 from dataclasses import dataclass
@@ -50,12 +51,19 @@ DEFAULT_START_VELOCITY_TOLERANCE = 0.05
 DEFAULT_MAX_POINTS = 100_000
 DEFAULT_MAX_DURATION = 3600.0
 BLEND_TIME = 0.25
-# A sample this close to BLEND_TIME ends the blend itself: a tiny extra piece would be
-# ill-conditioned.
+# A sample this close after the blend's end ends the blend itself (one piece fewer).
 BLEND_SNAP = 0.1 * BLEND_TIME
+# The blend may use this share of a joint's acceleration limit, the trajectory the rest; it is
+# lengthened by BLEND_GROWTH until it does (up to BLEND_LONGEST, then the limit check decides).
+BLEND_ACCELERATION_SHARE = 0.5
+BLEND_GROWTH = 1.25
+BLEND_LONGEST = 4.0
 # Interpolating between samples may overshoot a limit the samples touch by a hair.
 POSITION_SLACK = 1e-6
 VELOCITY_SLACK = 1e-3
+# A planner's plan touches its acceleration limit exactly; the Hermite interpolant of its samples
+# may exceed it by a little more than the velocity.
+ACCELERATION_SLACK = 1e-2
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +86,11 @@ class AcceptanceRules:
         Latest sample time (s).
     joint_names : sequence of str, optional
         For the error messages; default ``joint 0``, ``joint 1``, ...
+    max_acceleration : array_like, shape (dof,), optional
+        rad/s^2, > 0; None leaves accelerations unchecked. The bridge uses the arm's
+        (``YOUBOT.max_acceleration``, chosen to fit the effort limits in the worst case): a
+        command beyond what the motors can follow would leave the arm behind, and the controller's
+        catch-up would then move it faster than its velocity limit.
     """
 
     position_lower: np.ndarray
@@ -88,6 +101,7 @@ class AcceptanceRules:
     max_points: int = DEFAULT_MAX_POINTS
     max_duration: float = DEFAULT_MAX_DURATION
     joint_names: tuple = ()
+    max_acceleration: np.ndarray = None
 
     def __post_init__(self):
         arrays = [
@@ -122,6 +136,14 @@ class AcceptanceRules:
             array.setflags(write=False)
             object.__setattr__(self, name, array)
         object.__setattr__(self, 'joint_names', names)
+        if self.max_acceleration is not None:
+            acceleration = finite_array('max_acceleration', self.max_acceleration, ndim=1).copy()
+            if acceleration.shape != (dof,) or np.any(acceleration <= 0):
+                raise ValueError(
+                    f"max_acceleration must be {dof} values > 0, got {acceleration.tolist()}"
+                )
+            acceleration.setflags(write=False)
+            object.__setattr__(self, 'max_acceleration', acceleration)
 
     @property
     def dof(self):
@@ -179,7 +201,9 @@ def accepted_command(samples, current, rules):
     current = _checked_current(current, rules)
     _check_start(positions[0], velocities[0], current, rules)
     if times[0] == 0:
-        command = _blended(_interpolant(times, positions, velocities, accelerations), current)
+        command = _blended(
+            _interpolant(times, positions, velocities, accelerations), current, rules
+        )
     else:
         command = make_hermite(
             np.concatenate([[0.0], times]),
@@ -192,13 +216,13 @@ def accepted_command(samples, current, rules):
 
 
 def check_limits(command, rules):
-    """Raise ``ValueError`` when ``command`` leaves the range or breaks the velocity limit (exact).
+    """Raise ``ValueError`` when ``command`` leaves the range or breaks a limit (exact).
 
-    Position is checked at the breakpoints and where the velocity is zero, velocity at the
-    breakpoints and where the acceleration is zero (:func:`extreme_times`). The message names the
-    worst excess.
+    Position is checked at the breakpoints and where the velocity is zero, velocity where the
+    acceleration is zero, acceleration (when ``rules.max_acceleration``) where the jerk is zero,
+    each also at the breakpoints (:func:`extreme_times`). The message names the worst excess.
     """
-    for name, nu, lower, upper, unit in (
+    checks = [
         (
             'position',
             0,
@@ -213,7 +237,11 @@ def check_limits(command, rules):
             rules.max_velocity * (1 + VELOCITY_SLACK),
             'rad/s',
         ),
-    ):
+    ]
+    if rules.max_acceleration is not None:
+        bound = rules.max_acceleration * (1 + ACCELERATION_SLACK)
+        checks.append(('acceleration', 2, -bound, bound, 'rad/s^2'))
+    for name, nu, lower, upper, unit in checks:
         times = extreme_times(command, nu, lower, upper)
         values = command(times, nu)
         excess = np.maximum(values - upper, lower - values)
@@ -316,26 +344,46 @@ def _interpolant(times, positions, velocities, accelerations):
     return make_hermite(times, positions, velocities, accelerations)
 
 
-def _blended(command, current):
+def _blended(command, current, rules):
     """``command`` plus a quintic that takes the offset ``current - command(0)`` to zero.
 
-    The blend lasts ``BLEND_TIME`` (or ends at a sample within ``BLEND_SNAP`` of it), also past the
-    end of a shorter command. The sum is quintic on every piece between the sample times and the
-    blend's end, so it is the Hermite interpolant of its own states there (exact, one piecewise
-    polynomial for the controller and the limit check).
+    The blend lasts :func:`_blend_duration` (or up to a sample within ``BLEND_SNAP`` after it),
+    also past the end of a shorter command. The sum is quintic on every piece between the sample
+    times and the blend's end, so it is the Hermite interpolant of its own states there (exact, one
+    piecewise polynomial for the controller and the limit check).
     """
     offset = State(*(c - f for c, f in zip(current, command.state(0.0))))
     if not any(np.any(value != 0) for value in offset):
         return command
+    duration = _blend_duration(offset, rules.max_acceleration)
     times = command.breakpoints
-    nearest = times[int(np.argmin(np.abs(times - BLEND_TIME)))]
-    duration = nearest if abs(nearest - BLEND_TIME) < BLEND_SNAP else BLEND_TIME
+    later = times[(times >= duration) & (times < duration + BLEND_SNAP)]
+    duration = float(later[0]) if later.size else duration
+    blend = _blend(offset, duration)
+    knots = np.union1d(times, [duration])
+    return make_hermite(knots, *(c + b for c, b in zip(command.state(knots), blend.state(knots))))
+
+
+def _blend(offset, duration):
     zeros = np.zeros_like(offset.positions)
-    blend = make_hermite(
+    return make_hermite(
         [0.0, duration],
         [offset.positions, zeros],
         [offset.velocities, zeros],
         [offset.accelerations, zeros],
     )
-    knots = np.union1d(times, [duration])
-    return make_hermite(knots, *(c + b for c, b in zip(command.state(knots), blend.state(knots))))
+
+
+def _blend_duration(offset, max_acceleration):
+    """``BLEND_TIME``, lengthened until the blend alone needs at most its share of the limit."""
+    duration = BLEND_TIME
+    if max_acceleration is None:
+        return duration
+    allowed = BLEND_ACCELERATION_SHARE * max_acceleration
+    while duration < BLEND_LONGEST:
+        blend = _blend(offset, duration)
+        times = extreme_times(blend, 2, -allowed, allowed)
+        if np.all(np.abs(blend(times, 2)) <= allowed):
+            break
+        duration *= BLEND_GROWTH
+    return duration
