@@ -951,3 +951,17 @@ def test_a_stopped_bridge_reports_the_motion_it_aborts_and_a_restarted_one_where
     positions = {item.key: float(item.value) for item in start.values}
     np.testing.assert_allclose([positions[f'position.{name}'] for name in NAMES], HOME, atol=1e-12)
     assert 'started at rest at' in output and restarted.returncode == 0
+
+
+def test_a_dead_simulator_is_reported_and_every_trajectory_then_rejected(harness_factory):
+    harness = harness_factory()
+    harness.node.sim._process.kill()  # the worker process dies (out of memory, killed, ...)
+    spin_until(harness.executor, lambda: harness.statuses('simulation'))
+    (stopped,) = harness.statuses('simulation')
+    assert stopped.level == DiagnosticStatus.ERROR
+    assert 'simulation stopped: the simulator worker is gone' in stopped.message
+    status = harness.send(
+        trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0))
+    )
+    assert status.level == DiagnosticStatus.ERROR
+    assert 'internal error: the simulator worker is closed' in status.message

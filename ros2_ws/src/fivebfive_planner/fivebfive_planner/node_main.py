@@ -36,12 +36,20 @@ def spin_node(node_factory, logger_name, args=None):
     callback in flight ("failed to initialize wait set", "publisher's context is invalid", seen in
     about one stop in six). Here SIGINT and SIGTERM only set a flag; the executor finishes the
     callback it is in, the loop sees the flag, and the node is destroyed before rclpy shuts down.
+    The flag handlers stay in place until the node is destroyed: a node's ``destroy_node`` may
+    still publish and wait for delivery (the bridge's abort report), and a second Ctrl-C or a
+    repeated SIGTERM must not cut that short.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
+    received = []
+
+    def on_signal(number, _frame):
+        received.append(signal.Signals(number).name)
+        stop.set()
+
     previous = {
-        number: signal.signal(number, lambda *_: stop.set())
-        for number in (signal.SIGINT, signal.SIGTERM)
+        number: signal.signal(number, on_signal) for number in (signal.SIGINT, signal.SIGTERM)
     }
     node = None
     try:
@@ -56,9 +64,11 @@ def spin_node(node_factory, logger_name, args=None):
         rclpy.logging.get_logger(logger_name).fatal(f"invalid parameters: {error}")
         return 1
     finally:
+        if node is not None:
+            if received:
+                node.get_logger().info(f"{received[0]} received: stopping")
+            node.destroy_node()
         for number, handler in previous.items():
             signal.signal(number, handler)
-        if node is not None:
-            node.destroy_node()
         rclpy.try_shutdown()
     return 0

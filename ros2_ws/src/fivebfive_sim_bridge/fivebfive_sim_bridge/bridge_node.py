@@ -56,7 +56,7 @@ STATES_PER_ACKNOWLEDGEMENT = 200
 ACKNOWLEDGEMENT_TIMEOUT = 1.0
 
 
-def _make_sim(settings, on_states):
+def _make_sim(settings, on_states, on_failure):
     """The simulator for ``settings``, in its worker process.
 
     A bad URDF or start pose raises InvalidParameterValueException.
@@ -68,6 +68,7 @@ def _make_sim(settings, on_states):
             settings.time_step,
             settings.initial_positions,
             _rules(settings),
+            on_failure,
         )
     except SetupError as error:
         value = (
@@ -122,7 +123,7 @@ class SimBridgeNode(Node):
                 self, BRIDGE_PARAMETERS, settings_from_parameters, self._on_settings_changed
             )
             settings = self.settings
-            self._sim = _make_sim(settings, self._on_states)
+            self._sim = _make_sim(settings, self._on_states, self._on_simulator_failure)
         except ParameterException:
             super().destroy_node()
             raise
@@ -197,6 +198,19 @@ class SimBridgeNode(Node):
                 f"publishing the simulation failed:\n{traceback.format_exc()}",
                 throttle_duration_sec=10.0,
             )
+
+    def _on_simulator_failure(self, error):
+        """The worker died: say so; every trajectory from now on is rejected with the reason."""
+        if self._stopping.is_set() or not self.context.ok():
+            return
+        self.get_logger().error(f"the simulation stopped: {error}")
+        self._publish_status(
+            'simulation',
+            DiagnosticStatus.ERROR,
+            f"simulation stopped: {error}",
+            {},
+            self.get_clock().now().seconds_nanoseconds(),
+        )
 
     def _keep_readers_up(self, count):
         """Fast mode: let every reliable ``joint_states`` reader acknowledge what it was sent.
@@ -303,17 +317,19 @@ class SimBridgeNode(Node):
             self._rejected(str(error), self._stamp_now())
             return
         stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        answered = []
+
+        def then(start, error):
+            answered.append(True)
+            self._followed(samples, start, error)
+
         try:
             self._sim.call(
-                'follow',
-                samples,
-                stamp,
-                settings.publish_clock,
-                settings.max_duration,
-                then=lambda start, error: self._followed(samples, start, error),
+                'follow', samples, stamp, settings.publish_clock, settings.max_duration, then=then
             )
-        except (ValueError, SimulatorError):
-            pass  # reported in stream order by _followed
+        except (ValueError, SimulatorError) as error:
+            if not answered:  # the worker is gone: no reply to report it in stream order
+                self._rejected(f"internal error: {error}", self._stamp_now())
         except Exception as error:  # noqa: BLE001 - a bug must not take the node down with it
             self.get_logger().error(
                 f"internal error on planned_trajectory:\n{traceback.format_exc()}"

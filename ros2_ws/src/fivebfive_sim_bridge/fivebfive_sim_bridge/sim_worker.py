@@ -120,6 +120,9 @@ class SimWorker:
     on_states : callable
         ``on_states(batch, snapshot)``, called in the reader thread for every batch, in order;
         when it returns the states count as taken (flow control).
+    on_failure : callable, optional
+        ``on_failure(error)``, called in the reader thread if the worker dies (not on
+        :meth:`close`); every request then raises :class:`SimulatorError`.
     urdf_path : str or Path, optional
     time_step : float, optional
     initial_positions : array_like, shape (5,), optional
@@ -139,7 +142,13 @@ class SimWorker:
     """
 
     def __init__(
-        self, on_states, urdf_path=None, time_step=None, initial_positions=None, rules=None
+        self,
+        on_states,
+        urdf_path=None,
+        time_step=None,
+        initial_positions=None,
+        rules=None,
+        on_failure=None,
     ):
         ours, theirs = socket.socketpair()
         with theirs:
@@ -151,7 +160,7 @@ class SimWorker:
                 env={**os.environ, 'PYTHONPATH': os.pathsep.join(sys.path)},
             )
         self._connection = Connection(ours.detach())
-        self._on_states = on_states
+        self._on_states, self._on_failure = on_states, on_failure
         self._send_lock = threading.Lock()
         self._calls = collections.deque()
         self._reports, self._timeline, self._closed = [], None, False
@@ -231,6 +240,8 @@ class SimWorker:
                 message = self._receive()
             except SimulatorError as error:
                 self._fail_calls(error)
+                if self._on_failure is not None:
+                    self._on_failure(error)
                 return
             kind = message[0]
             if kind == 'states':
