@@ -186,6 +186,8 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
             check=sample_progress,
         )
         sample_progress()  # past the end: the report came after it
+        # Idle again: real time, so the client's backlog is the motion's states.
+        bridge.set_parameters([Parameter('real_time_factor', value=1.0)])
         start_sim, end_sim = seconds(acceptances[0][1]), seconds(reports[0][1])
         walls, sims = np.array(progress).T
         # The last reading before the motion's start and the first after its end: the span

@@ -71,7 +71,7 @@ class Spinning:
                 raise WaitTimeout(f"timed out after {timeout:g} s waiting for {what}")
             if check is not None:
                 check()
-            time.sleep(0.001)
+            time.sleep(0.005)
 
     def close(self):
         """Shut the executors down and join their threads."""
