@@ -32,8 +32,8 @@ def benchmark_motion(sim_duration, period=0.01):
 
     ``q(t) = candle + rise * 64 s^3 (1 - s)^3`` with ``s = t / sim_duration``: at rest at both ends
     (zero velocity and acceleration), the farthest out at mid-time, where ``rise`` heads 30 % of
-    the way to the middle of every joint range (scaled down for motions shorter than 5 s, to stay
-    in the limits).
+    the way to the middle of every joint range (scaled down, for short motions, to 90 % of the
+    arm's velocity and acceleration limits, which the bridge enforces).
 
     Parameters
     ----------
@@ -53,10 +53,21 @@ def benchmark_motion(sim_duration, period=0.01):
     times = np.append(np.arange(0.0, sim_duration, period), sim_duration)
     s = (times / sim_duration)[:, None]
     middle = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
-    rise = 0.3 * min(1.0, sim_duration / 5.0) * (middle - YOUBOT.candle_positions)
+    rise = 0.3 * (middle - YOUBOT.candle_positions)
     bump = 64 * s**3 * (1 - s) ** 3
     rate = 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s) / sim_duration
     curvature = 384 * s * (1 - s) * (5 * s**2 - 5 * s + 1) / sim_duration**2
+    # Peaks over s in [0, 1] (the samples may miss them): |rate| at s = (5 -+ sqrt 5) / 10,
+    # |curvature| 24 at s = 0.5.
+    at = (5 - 5**0.5) / 10
+    peak_rate = 192 * at**2 * (1 - at) ** 2 * (1 - 2 * at) / sim_duration
+    peak_curvature = 24.0 / sim_duration**2
+    scale = min(
+        1.0,
+        0.9 * float(np.min(YOUBOT.max_velocity / (peak_rate * np.abs(rise)))),
+        0.9 * float(np.min(YOUBOT.max_acceleration / (peak_curvature * np.abs(rise)))),
+    )
+    rise = scale * rise
     return times, YOUBOT.candle_positions + bump * rise, rate * rise, curvature * rise
 
 

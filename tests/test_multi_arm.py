@@ -184,6 +184,7 @@ def test_two_arms_in_one_process_reach_their_own_targets(ros_context, run):
         for arm in ARMS
         for task in (
             'fivebfive_planner: trajectory planning',
+            'fivebfive_sim_bridge: start',
             'fivebfive_sim_bridge: trajectory',
             'fivebfive_sim_bridge: execution',
         )
