@@ -62,10 +62,12 @@ def benchmark_motion(sim_duration, period=0.01):
     at = (5 - 5**0.5) / 10
     peak_rate = 192 * at**2 * (1 - at) ** 2 * (1 - 2 * at) / sim_duration
     peak_curvature = 24.0 / sim_duration**2
+    moving = rise != 0
     scale = min(
         1.0,
-        0.9 * float(np.min(YOUBOT.max_velocity / (peak_rate * np.abs(rise)))),
-        0.9 * float(np.min(YOUBOT.max_acceleration / (peak_curvature * np.abs(rise)))),
+        0.9 * float(np.min(YOUBOT.max_velocity[moving] / (peak_rate * np.abs(rise[moving])))),
+        0.9
+        * float(np.min(YOUBOT.max_acceleration[moving] / (peak_curvature * np.abs(rise[moving])))),
     )
     rise = scale * rise
     return times, YOUBOT.candle_positions + bump * rise, rate * rise, curvature * rise

@@ -93,6 +93,8 @@ class TwoArms:
         return all(
             self.waypoints[arm].get_subscription_count() >= 1
             and matched(self.planners[arm], f'/{arm}/planned_trajectory', 2)  # bridge, client
+            # The planner must have the arm's state to start from it: planner, client.
+            and matched(self.bridges[arm], f'/{arm}/joint_states', 2)
             and self.states[arm]
             for arm in ARMS
         )
