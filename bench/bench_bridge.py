@@ -32,8 +32,8 @@ def benchmark_motion(sim_duration, period=0.01):
 
     ``q(t) = candle + rise * 64 s^3 (1 - s)^3`` with ``s = t / sim_duration``: at rest at both ends
     (zero velocity and acceleration), the farthest out at mid-time, where ``rise`` heads 30 % of
-    the way to the middle of every joint range (scaled down for motions shorter than 5 s, to stay
-    in the limits).
+    the way to the middle of every joint range (scaled down, for short motions, to 90 % of the
+    arm's velocity and acceleration limits, which the bridge enforces).
 
     Parameters
     ----------
@@ -53,10 +53,23 @@ def benchmark_motion(sim_duration, period=0.01):
     times = np.append(np.arange(0.0, sim_duration, period), sim_duration)
     s = (times / sim_duration)[:, None]
     middle = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
-    rise = 0.3 * min(1.0, sim_duration / 5.0) * (middle - YOUBOT.candle_positions)
+    rise = 0.3 * (middle - YOUBOT.candle_positions)
     bump = 64 * s**3 * (1 - s) ** 3
     rate = 192 * s**2 * (1 - s) ** 2 * (1 - 2 * s) / sim_duration
     curvature = 384 * s * (1 - s) * (5 * s**2 - 5 * s + 1) / sim_duration**2
+    # Peaks over s in [0, 1] (the samples may miss them): |rate| at s = (5 -+ sqrt 5) / 10,
+    # |curvature| 24 at s = 0.5.
+    at = (5 - 5**0.5) / 10
+    peak_rate = 192 * at**2 * (1 - at) ** 2 * (1 - 2 * at) / sim_duration
+    peak_curvature = 24.0 / sim_duration**2
+    moving = rise != 0
+    scale = min(
+        1.0,
+        0.9 * float(np.min(YOUBOT.max_velocity[moving] / (peak_rate * np.abs(rise[moving])))),
+        0.9
+        * float(np.min(YOUBOT.max_acceleration[moving] / (peak_curvature * np.abs(rise[moving])))),
+    )
+    rise = scale * rise
     return times, YOUBOT.candle_positions + bump * rise, rate * rise, curvature * rise
 
 
@@ -186,6 +199,8 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
             check=sample_progress,
         )
         sample_progress()  # past the end: the report came after it
+        # Idle again: real time, so the client's backlog is the motion's states.
+        bridge.set_parameters([Parameter('real_time_factor', value=1.0)])
         start_sim, end_sim = seconds(acceptances[0][1]), seconds(reports[0][1])
         walls, sims = np.array(progress).T
         # The last reading before the motion's start and the first after its end: the span

@@ -93,6 +93,8 @@ class TwoArms:
         return all(
             self.waypoints[arm].get_subscription_count() >= 1
             and matched(self.planners[arm], f'/{arm}/planned_trajectory', 2)  # bridge, client
+            # The planner must have the arm's state to start from it: planner, client.
+            and matched(self.bridges[arm], f'/{arm}/joint_states', 2)
             and self.states[arm]
             for arm in ARMS
         )
@@ -184,19 +186,19 @@ def test_two_arms_in_one_process_reach_their_own_targets(ros_context, run):
         for arm in ARMS
         for task in (
             'fivebfive_planner: trajectory planning',
+            'fivebfive_sim_bridge: start',
             'fivebfive_sim_bridge: trajectory',
             'fivebfive_sim_bridge: execution',
         )
     }
-    # The planners' heartbeats and the bridges' start-up reports come besides the answers: they too
-    # name their own node.
-    periodic = (': readiness', ': start')
+    # The planners' heartbeats come besides: they too name their own node.
+    periodic = ': readiness'
     nodes = {
         f'/{arm}/{node}' for arm in ARMS for node in ('fivebfive_planner', 'fivebfive_sim_bridge')
     }
     assert all(status.name.rpartition(': ')[0] in nodes for status in arms.statuses())
     names = [status.name for status in arms.statuses() if not status.name.endswith(periodic)]
-    # Each answer names its node: exactly one of each, and nothing else.
+    # Each status names its node: exactly one of each, and nothing else.
     assert sorted(names) == sorted(expected), names
     for status in arms.statuses():
         assert status.level == DiagnosticStatus.OK, (status.name, status.message)
