@@ -191,8 +191,9 @@ class PlannerSettings:
     def acceptance_rules(self):
         """AcceptanceRules: what the trajectory follower checks, as far as the planner knows it.
 
-        The joint ranges and velocity limit are the planner's own (the bridge's come from the
-        same youBot model), the tolerances, point and duration budgets the bridge's defaults.
+        The joint ranges and the velocity and acceleration limits are the planner's own (the
+        bridge's come from the same youBot model), the tolerances, point and duration budgets the
+        bridge's defaults.
         """
         dof = len(self.joint_names)
         velocity = self.limits.max_velocity
@@ -202,6 +203,7 @@ class PlannerSettings:
             # No velocity limit configured: the check cannot fail on velocity.
             np.full(dof, np.finfo(float).max) if velocity is None else velocity,
             joint_names=self.joint_names,
+            max_acceleration=self.limits.max_acceleration,
         )
 
 
