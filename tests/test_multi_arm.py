@@ -96,8 +96,20 @@ class TwoArms:
             # The planner must have the arm's state to start from it: planner, client.
             and matched(self.bridges[arm], f'/{arm}/joint_states', 2)
             and self.states[arm]
+            # ... and say so: matched is not received, least of all in another executor's thread.
+            and self.start_state_source(arm) == 'commanded_trajectory'
             for arm in ARMS
         )
+
+    def start_state_source(self, arm):
+        """What the arm's planner last said (in its readiness heartbeat) it would start from."""
+        readiness = [
+            status
+            for status in self.statuses()
+            if status.name == f'/{arm}/fivebfive_planner: readiness'
+        ]
+        values = {item.key: item.value for item in readiness[-1].values} if readiness else {}
+        return values.get('start_state_source')
 
     def statuses(self):
         return [status for array in self.diagnostics for status in array.status]
