@@ -30,13 +30,28 @@ def spin_until(executor, predicate, timeout, *, what='the condition', step=0.01,
     WaitTimeout
         When ``predicate()`` is still false after ``timeout`` seconds.
     """
+    wait_until(
+        predicate, timeout, lambda: executor.spin_once(timeout_sec=step), what=what, check=check
+    )
+
+
+def wait_until(predicate, timeout, turn, *, what='the condition', check=None):
+    """Call ``turn()`` until ``predicate()`` holds: :func:`spin_until` with any turn.
+
+    For nodes spun elsewhere (executors in threads of their own) ``turn`` just sleeps.
+
+    Raises
+    ------
+    WaitTimeout
+        When ``predicate()`` is still false after ``timeout`` wall-clock seconds.
+    """
     deadline = time.monotonic() + timeout
     while not predicate():
         if time.monotonic() > deadline:
             raise WaitTimeout(f"timed out after {timeout:g} s waiting for {what}")
         if check is not None:
             check()
-        executor.spin_once(timeout_sec=step)
+        turn()
 
 
 def spin_for(executor, duration, *, step=0.01):

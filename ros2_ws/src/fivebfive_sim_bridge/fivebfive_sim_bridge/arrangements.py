@@ -9,7 +9,7 @@ gives the waiting side one call, :meth:`Spinning.wait_until`.
 import threading
 import time
 
-from fivebfive_planner.spinning import WaitTimeout, spin_until
+from fivebfive_planner.spinning import spin_until, wait_until
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 
 ARRANGEMENTS = {
@@ -65,13 +65,7 @@ class Spinning:
         if self._executor is not None:
             spin_until(self._executor, predicate, timeout, what=what, check=check)
             return
-        deadline = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > deadline:
-                raise WaitTimeout(f"timed out after {timeout:g} s waiting for {what}")
-            if check is not None:
-                check()
-            time.sleep(0.005)
+        wait_until(predicate, timeout, lambda: time.sleep(0.005), what=what, check=check)
 
     def close(self):
         """Shut the executors down and join their threads."""

@@ -17,6 +17,7 @@ from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg, to_w
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT
 
+from ..conversions import report_from_diagnostics
 from .client import REPLY_TIMEOUT, Client, Recording
 from .errors import DemoError, ReplyTimeout
 from .methods import METHODS
@@ -52,28 +53,16 @@ def _plan_arrays(msg, joint_names):
     return times, positions
 
 
-def _report_figures(status, joint_names):
-    """The bridge's execution report as lists per joint.
+def _report_figures(status):
+    """The bridge's execution report as plain values (lists per joint, for the JSON record).
 
-    Keys are ``<quantity>.<joint>`` (see its conversions). Its errors are against the bridge's
-    command, which blends a start jump away; :func:`measured_execution` measures against the plan
-    itself.
+    Its errors are against the bridge's command, which blends a start jump away;
+    :func:`measured_execution` measures against the plan itself.
     """
-    values = {item.key: item.value for item in status.values}
-    figures = {
-        'completed': values.get('completed') == 'True',
-        'duration': float(values['duration']),
+    return {
+        key: value.tolist() if isinstance(value, np.ndarray) else value
+        for key, value in report_from_diagnostics(status).items()
     }
-    for quantity in (
-        'rms_error',
-        'max_error',
-        'final_error',
-        'peak_effort',
-        'effort_squared_integral',
-        'saturated_steps',
-    ):
-        figures[quantity] = [float(values[f'{quantity}.{joint}']) for joint in joint_names]
-    return figures
 
 
 def measured_execution(recording, trajectory):
@@ -330,7 +319,7 @@ class Experiment:
             REPLY_TIMEOUT + EXECUTION_SLOWDOWN * duration,
             f"the bridge's execution report ({duration:.3g} s of motion)",
         )
-        outcome['bridge'] = _report_figures(status, self.joint_names)
+        outcome['bridge'] = _report_figures(status)
         # Keep recording while the arm settles: a plan that ends moving is stopped by the bridge
         # then.
         window_end = max(end, start + duration) + SETTLE_TIME
