@@ -129,6 +129,20 @@ def test_the_acceleration_limit_when_given():
         AcceptanceRules(**{**vars(RULES), 'max_acceleration': [1.0, 0.0, 1.0, 1.0, 1.0]})
 
 
+@pytest.mark.parametrize('start', [0.0, 0.5], ids=['blended start', 'connected start'])
+@pytest.mark.parametrize('field', ['velocities', 'accelerations'])
+@pytest.mark.parametrize('value', [1e308, -1e308, 1.7e308])
+def test_huge_finite_samples_that_overflow_the_command_are_refused(start, field, value):
+    """Found by the bridge's fuzz test: the interpolant's coefficients overflowed to nan, which
+    compares false with every bound, and the arm was commanded nan."""
+    samples = move(CANDLE, CANDLE, 1.0, 0.05)
+    samples = Samples(samples.times * (1 - start) + start, *samples[1:])
+    getattr(samples, field)[10, 2] = value
+    with pytest.raises(ValueError, match=r"arm_joint_3 reaches (nan|-?inf)"):
+        with np.errstate(all='raise'):  # and without an overflow warning
+            accepted_command(samples, AT_REST, RULES)
+
+
 def test_the_limit_check_finds_a_peak_between_samples():
     # Two samples, the quintic between them peaks at 15/8 D/T = 1.875 rad/s.
     samples = Samples(

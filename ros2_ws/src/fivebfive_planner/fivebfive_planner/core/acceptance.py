@@ -200,18 +200,21 @@ def accepted_command(samples, current, rules):
     velocities[-1] = accelerations[-1] = 0.0
     current = _checked_current(current, rules)
     _check_start(positions[0], velocities[0], current, rules)
-    if times[0] == 0:
-        command = _blended(
-            _interpolant(times, positions, velocities, accelerations), current, rules
-        )
-    else:
-        command = make_hermite(
-            np.concatenate([[0.0], times]),
-            np.vstack([current.positions, positions]),
-            np.vstack([current.velocities, velocities]),
-            np.vstack([current.accelerations, accelerations]),
-        )
-    check_limits(command, rules)
+    # Finite but huge samples (1e308) overflow the pieces' coefficients to inf or nan: no warning,
+    # check_limits refuses a command that is not finite.
+    with np.errstate(over='ignore', invalid='ignore'):
+        if times[0] == 0:
+            command = _blended(
+                _interpolant(times, positions, velocities, accelerations), current, rules
+            )
+        else:
+            command = make_hermite(
+                np.concatenate([[0.0], times]),
+                np.vstack([current.positions, positions]),
+                np.vstack([current.velocities, velocities]),
+                np.vstack([current.accelerations, accelerations]),
+            )
+        check_limits(command, rules)
     return command
 
 
@@ -220,7 +223,8 @@ def check_limits(command, rules):
 
     Position is checked at the breakpoints and where the velocity is zero, velocity where the
     acceleration is zero, acceleration (when ``rules.max_acceleration``) where the jerk is zero,
-    each also at the breakpoints (:func:`extreme_times`). The message names the worst excess.
+    each also at the breakpoints (:func:`extreme_times`). A value that is not a number (a
+    command overflowed by huge samples) breaks every limit. The message names the worst excess.
     """
     checks = [
         (
@@ -244,7 +248,8 @@ def check_limits(command, rules):
     for name, nu, lower, upper, unit in checks:
         times = extreme_times(command, nu, lower, upper)
         values = command(times, nu)
-        excess = np.maximum(values - upper, lower - values)
+        # nan compares false with every bound: it is the worst excess of all.
+        excess = np.where(np.isnan(values), np.inf, np.maximum(values - upper, lower - values))
         if np.any(excess > 0):
             k, j = np.unravel_index(int(np.argmax(excess)), excess.shape)
             raise ValueError(
