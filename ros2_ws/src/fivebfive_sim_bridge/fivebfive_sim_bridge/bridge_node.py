@@ -213,24 +213,24 @@ class SimBridgeNode(Node):
         )
 
     def _keep_readers_up(self, count):
-        """Fast mode: let every reliable ``joint_states`` reader acknowledge what it was sent.
+        """Fast mode: let every reliable state-stream reader acknowledge what it was sent.
 
         The worker waits meanwhile (it runs at most ``MAX_AHEAD`` states ahead of what was taken),
-        so a slow reliable reader slows the simulation instead of losing states.
+        so a slow reliable reader of ``joint_states`` or ``tool_position`` slows the simulation
+        instead of losing states.
         """
         self._unacknowledged_states += count
         if self._unacknowledged_states < STATES_PER_ACKNOWLEDGEMENT:
             return
         self._unacknowledged_states = 0
-        if not self._joint_state_publisher.wait_for_all_acked(
-            Duration(seconds=ACKNOWLEDGEMENT_TIMEOUT)
-        ):
-            self.get_logger().warning(
-                f"a reliable joint_states reader acknowledged nothing for "
-                f"{ACKNOWLEDGEMENT_TIMEOUT:g} s: stepping on (it may lose states once its history "
-                "is full)",
-                throttle_duration_sec=10.0,
-            )
+        for publisher in (self._joint_state_publisher, self._tool_publisher):
+            if not publisher.wait_for_all_acked(Duration(seconds=ACKNOWLEDGEMENT_TIMEOUT)):
+                self.get_logger().warning(
+                    f"a reliable {publisher.topic_name} reader acknowledged nothing for "
+                    f"{ACKNOWLEDGEMENT_TIMEOUT:g} s: stepping on (it may lose states once its "
+                    "history is full)",
+                    throttle_duration_sec=10.0,
+                )
 
     def _stamp(self, snapshot, sim_time=None):
         """``(sec, nanosec)`` in the bridge's stamp base: simulated time or the node clock.

@@ -38,7 +38,7 @@ TOOL_POSITION = TopicSpec(
     PointStamped,
     PUBLISH,
     STATE_QOS,
-    "The tool's position (m) in frame_id, with every joint_states.",
+    "The tool's position (m) in frame_id, with every joint_states; the same QoS advice.",
 )
 CLOCK = TopicSpec(
     '/clock',

@@ -207,6 +207,8 @@ def run(args):
                 f"(namespace {experiment.namespace}, logs in {experiment.log_dir})"
             )
             recordings = execute(experiment, methods, trajectories, records, times, positions)
+            if recorder is not None:
+                experiment.end_recording()
     bag = _write_bag(args.out / 'bag', recorder, taught, methods, recordings)
     if BOUND.key not in trajectories:
         records.append(

@@ -160,6 +160,16 @@ class Experiment:
     def __exit__(self, *exc):
         self.close()
 
+    def end_recording(self):
+        """Let the recorded streams end together (for the bag).
+
+        The bridge goes back to real time, then every stream catches up with the newest state: in
+        fast mode one may be seconds of simulated time behind another when the run stops.
+        """
+        client = self._client
+        client.set_parameters(self._bridge_node, {'real_time_factor': 1.0})
+        client.wait_past(client.states[-1][0])
+
     def close(self):
         """Close the client node, then stop the child processes."""
         try:
