@@ -133,8 +133,11 @@ def test_the_acceleration_limit_when_given():
 @pytest.mark.parametrize('field', ['velocities', 'accelerations'])
 @pytest.mark.parametrize('value', [1e308, -1e308, 1.7e308])
 def test_huge_finite_samples_that_overflow_the_command_are_refused(start, field, value):
-    """Found by the bridge's fuzz test: the interpolant's coefficients overflowed to nan, which
-    compares false with every bound, and the arm was commanded nan."""
+    """Huge samples that overflow the command to nan are refused, without a warning.
+
+    Found by the bridge's fuzz test: the interpolant's coefficients overflowed to nan, which
+    compares false with every bound, and the arm was commanded nan.
+    """
     samples = move(CANDLE, CANDLE, 1.0, 0.05)
     samples = Samples(samples.times * (1 - start) + start, *samples[1:])
     getattr(samples, field)[10, 2] = value
