@@ -856,7 +856,10 @@ def test_a_full_plan_runs_in_every_executor_arrangement(ros_context, closing, ar
     # Every state of the motion reaches the keep-all client, whatever the executors.
     start = seconds(next(a.header.stamp for a in diagnostics if accepted in a.status))
     end = seconds(next(a.header.stamp for a in diagnostics if status in a.status))
-    spinning.wait_until(lambda: stamps[-1] >= end, 120.0, what="the motion's last state")
+    # No speed asserted: rclpy's MultiThreadedExecutor takes a backlog of states slowly (72 s
+    # for these 2 000 on a quiet 2-CPU machine with 2 threads, over 120 s under load; 1.5 s in a
+    # SingleThreadedExecutor, docs/bridge.md), so the wait is long.
+    spinning.wait_until(lambda: stamps[-1] >= end, 600.0, what="the motion's last state")
     received = np.array(stamps[:])
     during = received[(received >= start) & (received <= end + 1e-9)]
     np.testing.assert_allclose(np.diff(during), 0.01, atol=1e-9)
