@@ -53,7 +53,12 @@ SHUTDOWN_DELIVERY_TIMEOUT = 2.0
 STATES_PER_ACKNOWLEDGEMENT = 200
 # Longest wait for those acknowledgements (s) before stepping on: a reader whose history is full
 # and which does not read (possibly in an executor that waits for this bridge) must not stop it.
-ACKNOWLEDGEMENT_TIMEOUT = 1.0
+# Short, because a reader in another process acknowledges only when the writer's next heartbeat
+# asks (Fast DDS sends none on wait_for_all_acked): with 1 s every wait timed out there and fast
+# mode ran at 2x real time (the demo took 100 s instead of 20). In-process readers answer at once.
+ACKNOWLEDGEMENT_TIMEOUT = 0.05
+# Waits in a row that time out before the bridge warns that a reader is stuck (a second of them).
+STUCK_READER_WAITS = 20
 
 
 def _make_sim(settings, on_states, on_failure):
@@ -137,6 +142,7 @@ class SimBridgeNode(Node):
         self._timeline_publisher = COMMANDED_TRAJECTORY.create(self)
         self._published_timeline = None
         self._unacknowledged_states = 0
+        self._timed_out_waits = 0  # in a row, by _keep_readers_up
         self._stopping = threading.Event()
         self._stopped = False  # the abort was published
         PLANNED_TRAJECTORY.create(self, self._on_trajectory)
@@ -223,12 +229,17 @@ class SimBridgeNode(Node):
         if self._unacknowledged_states < STATES_PER_ACKNOWLEDGEMENT:
             return
         self._unacknowledged_states = 0
+        timeout = Duration(seconds=ACKNOWLEDGEMENT_TIMEOUT)
         for publisher in (self._joint_state_publisher, self._tool_publisher):
-            if not publisher.wait_for_all_acked(Duration(seconds=ACKNOWLEDGEMENT_TIMEOUT)):
+            if publisher.wait_for_all_acked(timeout):
+                self._timed_out_waits = 0
+                continue
+            self._timed_out_waits += 1
+            if self._timed_out_waits >= STUCK_READER_WAITS:
                 self.get_logger().warning(
-                    f"a reliable {publisher.topic_name} reader acknowledged nothing for "
-                    f"{ACKNOWLEDGEMENT_TIMEOUT:g} s: stepping on (it may lose states once its "
-                    "history is full)",
+                    f"a reliable {publisher.topic_name} reader has not acknowledged the states "
+                    f"for {STUCK_READER_WAITS} waits of {ACKNOWLEDGEMENT_TIMEOUT:g} s: stepping "
+                    "on (it may lose states once its history is full)",
                     throttle_duration_sec=10.0,
                 )
 

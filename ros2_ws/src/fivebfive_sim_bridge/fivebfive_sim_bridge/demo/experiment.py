@@ -7,6 +7,7 @@ while recording it (:meth:`Experiment.execute_plan`) and brings the arm back to 
 of a recording against the plan.
 """
 
+import contextlib
 import os
 import time
 from pathlib import Path
@@ -161,13 +162,8 @@ class Experiment:
         self.close()
 
     def end_recording(self):
-        """Let the recorded streams end together (for the bag).
-
-        The bridge goes back to real time, then every stream catches up with the newest state: in
-        fast mode one may be seconds of simulated time behind another when the run stops.
-        """
+        """Let the recorded streams end together (for the bag): each past the newest state."""
         client = self._client
-        client.set_parameters(self._bridge_node, {'real_time_factor': 1.0})
         client.wait_past(client.states[-1][0])
 
     def close(self):
@@ -186,14 +182,15 @@ class Experiment:
         self._children.start(
             'planner', planner + ros_arguments(self.namespace, {'sample_period': SAMPLE_PERIOD})
         )
-        # Fast mode, stamps in simulated time, the arm resting at the first waypoint.
+        # Stamps in simulated time, the arm resting at the first waypoint; real time while idle
+        # (fast mode only for the motions, :meth:`_fast`), so the idle stream stays 100 states/s.
         self._children.start(
             'bridge',
             bridge
             + ros_arguments(
                 self.namespace,
                 {
-                    'real_time_factor': 0.0,
+                    'real_time_factor': 1.0,
                     'publish_clock': True,
                     'initial_positions': self._first,
                     'start_velocity_tolerance': BRIDGE_VELOCITY_TOLERANCE,
@@ -279,21 +276,31 @@ class Experiment:
         self._set_velocity_tolerance(tolerance)
         outcome = {'bridge_start_velocity_tolerance': tolerance}
         client.plans.clear()
-        planner_since, bridge_since = client.now(), client.simulated_time
-        client.waypoints.publish(to_waypoints_msg(self.joint_names, times, positions))
-        _, status = client.take_status(self._planner_status, planner_since)
-        values = {item.key: item.value for item in status.values}
-        if status.level != DiagnosticStatus.OK:
-            outcome['rejected'] = {'by': 'planner', 'reason': status.message}
-            return outcome, None
-        outcome['planner'] = values
-        client.wait_for(lambda: client.plans, REPLY_TIMEOUT, "planned_trajectory")
-        plan_times, plan_positions = _plan_arrays(client.plans[-1], self.joint_names)
-        recording = self._run_on_bridge(plan_times, bridge_since, outcome)
+        with self._fast():
+            planner_since, bridge_since = client.now(), client.simulated_time
+            client.waypoints.publish(to_waypoints_msg(self.joint_names, times, positions))
+            _, status = client.take_status(self._planner_status, planner_since)
+            values = {item.key: item.value for item in status.values}
+            if status.level != DiagnosticStatus.OK:
+                outcome['rejected'] = {'by': 'planner', 'reason': status.message}
+                return outcome, None
+            outcome['planner'] = values
+            client.wait_for(lambda: client.plans, REPLY_TIMEOUT, "planned_trajectory")
+            plan_times, plan_positions = _plan_arrays(client.plans[-1], self.joint_names)
+            recording = self._run_on_bridge(plan_times, bridge_since, outcome)
         if recording is None:
             return outcome, None
         recording.plan_times, recording.plan_positions = plan_times, plan_positions
         return outcome, recording
+
+    @contextlib.contextmanager
+    def _fast(self):
+        """The bridge in fast mode for a motion, back in real time after it (also on failure)."""
+        self._client.set_parameters(self._bridge_node, {'real_time_factor': 0.0})
+        try:
+            yield
+        finally:
+            self._client.set_parameters(self._bridge_node, {'real_time_factor': 1.0})
 
     def _set_velocity_tolerance(self, tolerance):
         if tolerance != self._velocity_tolerance:
@@ -367,12 +374,14 @@ class Experiment:
         self._set_velocity_tolerance(BRIDGE_VELOCITY_TOLERANCE)
         move = plan_5b5(None, np.stack([end_positions, self._first]), limits=YOUBOT.limits)
         samples = move.sample(RETURN_SAMPLE_PERIOD)
-        since = self._client.simulated_time
-        self._client.trajectory.publish(
-            to_joint_trajectory_msg((0, 0), '', self.joint_names, samples)
-        )
         outcome = {}
-        if self._run_on_bridge(samples.times, since, outcome) is None:
+        with self._fast():
+            since = self._client.simulated_time
+            self._client.trajectory.publish(
+                to_joint_trajectory_msg((0, 0), '', self.joint_names, samples)
+            )
+            recording = self._run_on_bridge(samples.times, since, outcome)
+        if recording is None:
             raise DemoError(
                 f"the bridge refused the return move to the first waypoint: "
                 f"{outcome['rejected']['reason']}"
