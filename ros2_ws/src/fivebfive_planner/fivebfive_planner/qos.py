@@ -42,10 +42,12 @@ DIAGNOSTICS_QOS = STATUS_QOS
 # subscribers (robot_state_publisher, recorders) can connect and lose nothing; best-effort
 # subscribers are compatible too. A deep writer history: in fast mode some 3000 states leave per
 # wall second, and a reliable reader that lags must still find the ones it has not acknowledged
-# (the bridge waits for the acknowledgements every 200 states, docs/bridge.md).
+# (the bridge waits for the acknowledgements every 200 states, docs/bridge.md). A reader in another
+# process acknowledges only when a heartbeat asks, seconds apart: with 1000 the demo's recorder
+# lost tool_position states the writer had dropped before the reader could ask again.
 STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=1000,
+    depth=10000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

@@ -22,6 +22,7 @@ apart); the bag drops it: ``/fivebfive_demo_<pid>/joint_states`` is stored as ``
 """
 
 import shutil
+import struct
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,6 +61,7 @@ LATCHED_QOS = QoSProfile(
 )
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # tf2's /tf publishers
 TF_TYPE = 'tf2_msgs/msg/TFMessage'
+CDR_HEADER = b'\x00\x01\x00\x00'  # encapsulation: CDR, little endian
 # Points of one planned tool path (the plan has one per 10 ms; a path needs far fewer).
 PATH_POINTS = 400
 WAYPOINT_DIAMETER = 0.025  # m
@@ -123,7 +125,7 @@ class PlannedPath:
     positions: np.ndarray  # shape (m, 5), rad
 
 
-def _tf_messages(typestore, joint_states):
+def _tf_messages(joint_states):
     """``/tf`` of every joint state: ``[(stamp ns, TFMessage bytes)]`` (all joints present)."""
     if not joint_states:
         return []
@@ -135,46 +137,80 @@ def _tf_messages(typestore, joint_states):
             order[state_names] = [state_names.index(name) for name in names]
         positions[k] = values[order[state_names]]
     translations, quaternions = joint_transforms(positions)
-    types = typestore.types
-    joints = arm_joints()[: len(names)]
-    messages = []
-    for k, (stamp, _, _) in enumerate(joint_states):
-        time = types['builtin_interfaces/msg/Time'](
-            sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000
+    stamps = np.array([stamp for stamp, _, _ in joint_states], dtype=np.int64)
+    encoded = tf_cdr(arm_joints()[: len(names)], stamps, translations, quaternions)
+    return list(zip(stamps.tolist(), encoded))
+
+
+def tf_cdr(joints, stamps, translations, quaternions):
+    """TFMessage CDR bytes (little endian) of many stamps at once, one transform per joint.
+
+    The frame names are the same in every message, so every message has one layout: a record of
+    fixed bytes (counts, names, padding) whose stamp and transform fields numpy fills for all
+    messages together (rosbags builds and serializes each message in Python: ~30x slower).
+
+    Parameters
+    ----------
+    joints : sequence of UrdfJoint
+        ``parent`` -> ``child`` frame of each transform.
+    stamps : ndarray of int, shape (m,)
+        Nanoseconds.
+    translations : ndarray, shape (len(joints), 3)
+        m, the same in every message.
+    quaternions : ndarray, shape (m, len(joints), 4)
+        x, y, z, w.
+
+    Returns
+    -------
+    list of bytes
+    """
+    template, fields = _tf_layout(joints)
+    raw = np.tile(np.frombuffer(template, dtype=np.uint8), (len(stamps), 1))
+    sec, nanosec = np.divmod(np.asarray(stamps, dtype=np.int64), 1_000_000_000)
+    stamp = np.empty((len(stamps), 2), dtype='<u4')  # int32 sec, uint32 nanosec
+    stamp[:, 0] = sec.astype('<i4').view('<u4')
+    stamp[:, 1] = nanosec
+    for j, (stamp_at, floats_at) in enumerate(fields):
+        raw[:, stamp_at : stamp_at + 8] = stamp.view(np.uint8)
+        values = np.concatenate(
+            [np.broadcast_to(translations[j], (len(stamps), 3)), quaternions[:, j]], axis=1
         )
-        transforms = [
-            _transform(types, time, joint, translations[j], quaternions[k, j])
-            for j, joint in enumerate(joints)
-        ]
-        message = types[TF_TYPE](transforms=transforms)
-        messages.append((stamp, bytes(typestore.serialize_cdr(message, TF_TYPE))))
-    return messages
+        raw[:, floats_at : floats_at + 56] = values.astype('<f8').view(np.uint8)
+    return [row.tobytes() for row in raw]
 
 
-def _transform(types, time, joint, translation, quaternion):
-    return types['geometry_msgs/msg/TransformStamped'](
-        header=types['std_msgs/msg/Header'](stamp=time, frame_id=joint.parent),
-        child_frame_id=joint.child,
-        transform=types['geometry_msgs/msg/Transform'](
-            translation=types['geometry_msgs/msg/Vector3'](*map(float, translation)),
-            rotation=types['geometry_msgs/msg/Quaternion'](*map(float, quaternion)),
-        ),
-    )
+def _tf_layout(joints):
+    """The fixed bytes of one TFMessage of ``joints``, and where each transform's fields go.
+
+    Per transform: the offset of its stamp (int32 sec, uint32 nanosec) and of its 7 float64
+    (translation, rotation).
+    """
+    body = bytearray(struct.pack('<I', len(joints)))
+    fields = []
+
+    def string(text):
+        body.extend(b'\0' * (-len(body) % 4))
+        encoded = text.encode() + b'\0'
+        body.extend(struct.pack('<I', len(encoded)) + encoded)
+
+    for joint in joints:
+        body.extend(b'\0' * (-len(body) % 4))
+        stamp_at = len(body)
+        body.extend(bytes(8))
+        string(joint.parent)
+        string(joint.child)
+        body.extend(b'\0' * (-len(body) % 8))  # CDR aligns float64 to 8, from the body's start
+        fields.append((len(CDR_HEADER) + stamp_at, len(CDR_HEADER) + len(body)))
+        body.extend(bytes(56))
+    return CDR_HEADER + bytes(body), fields
 
 
-def _tf_static(typestore, stamp):
+def _tf_static(stamp):
     """``/tf_static``: the fixed ``tool_joint`` (rotation about x by its origin's angle)."""
     tool = arm_joints()[-1]
-    types = typestore.types
-    time = types['builtin_interfaces/msg/Time'](
-        sec=stamp // 1_000_000_000, nanosec=stamp % 1_000_000_000
-    )
     half = tool.rotation_x / 2
-    quaternion = (np.sin(half), 0.0, 0.0, np.cos(half))
-    message = types[TF_TYPE](
-        transforms=[_transform(types, time, tool, tool.translation, quaternion)]
-    )
-    return bytes(typestore.serialize_cdr(message, TF_TYPE))
+    quaternion = np.array([[[np.sin(half), 0.0, 0.0, np.cos(half)]]])
+    return tf_cdr([tool], np.array([stamp]), np.array([tool.translation]), quaternion)[0]
 
 
 def _points(positions):
@@ -245,9 +281,9 @@ def write_bag(path, recorder, urdf, taught, paths):
     start = min((stamp for stamp, _ in recorded), default=0)
     extra = {
         ROBOT_DESCRIPTION: [(start, serialize_message(String(data=urdf)))],
-        TF_STATIC: [(start, _tf_static(typestore, start))],
+        TF_STATIC: [(start, _tf_static(start))],
         MARKERS: [(start, _markers(start, taught, paths))],
-        TF: _tf_messages(typestore, recorder.joint_states),
+        TF: _tf_messages(recorder.joint_states),
     }
     topics = [(bag_topic(spec.name), spec.type_name, spec.qos) for spec in RECORDED_TOPICS] + [
         (ROBOT_DESCRIPTION, 'std_msgs/msg/String', LATCHED_QOS),

@@ -37,6 +37,8 @@ BRIDGE_VELOCITY_TOLERANCE = 0.05
 VELOCITY_TOLERANCE_HEADROOM = 1.25
 RETURN_SAMPLE_PERIOD = 0.01  # s
 SETTLE_TIME = 0.5  # s of simulated time recorded after a motion ends
+STATE_PERIOD = 0.01  # s between the bridge's states (its default state_rate)
+END_WAITS = 100  # at most, for the streams to end together
 HANDSHAKE_HOLD = 0.2  # s: the hold at the first waypoint that proves planner -> bridge works
 HANDSHAKE_RETRY = 3.0  # s before the hold is requested again
 SAMPLE_PERIOD = 0.01  # s: the planner's sample_period, the bridge interpolates between samples
@@ -162,9 +164,17 @@ class Experiment:
         self.close()
 
     def end_recording(self):
-        """Let the recorded streams end together (for the bag): each past the newest state."""
+        """Let the recorded streams end together (for the bag).
+
+        The bridge idles in real time, so the client's backlog drains: wait until joint_states
+        and tool_position end within a state of each other (each wait: both past the newest
+        state so far).
+        """
         client = self._client
-        client.wait_past(client.states[-1][0])
+        for _ in range(END_WAITS):
+            client.wait_past(client.states[-1][0])
+            if abs(client.tools[-1][0] - client.states[-1][0]) <= 1.5 * STATE_PERIOD:
+                return
 
     def close(self):
         """Close the client node, then stop the child processes."""
