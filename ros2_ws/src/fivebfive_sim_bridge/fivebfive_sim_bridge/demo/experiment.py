@@ -305,12 +305,13 @@ class Experiment:
 
     @contextlib.contextmanager
     def _fast(self):
-        """The bridge in fast mode for a motion, back in real time after it (also on failure)."""
+        """The bridge in fast mode for a motion, back in real time after it.
+
+        Not after an error: the demo stops then, and the error is what it reports.
+        """
         self._client.set_parameters(self._bridge_node, {'real_time_factor': 0.0})
-        try:
-            yield
-        finally:
-            self._client.set_parameters(self._bridge_node, {'real_time_factor': 1.0})
+        yield
+        self._client.set_parameters(self._bridge_node, {'real_time_factor': 1.0})
 
     def _set_velocity_tolerance(self, tolerance):
         if tolerance != self._velocity_tolerance:
