@@ -39,7 +39,7 @@ from fivebfive_planner.conversions import (
     to_joint_trajectory_cdr,
     to_joint_trajectory_msg,
     to_waypoints_msg,
-    waypoints_from_msg,
+    waypoints_for_settings,
 )
 from fivebfive_planner.core import State, plan_5b5
 from fivebfive_planner.core.acceptance import accepted_command
@@ -274,13 +274,7 @@ def run(quick):
                 )
                 results['points'] = runs[-1][2]
             settings = bench.nodes['cdr'].settings
-            request = waypoints_from_msg(
-                msg,
-                settings.joint_names,
-                settings.position_lower,
-                settings.position_upper,
-                settings.max_waypoints,
-            )
+            request = waypoints_for_settings(msg, settings)
             samples = plan_5b5(request.times, request.positions, limits=settings.limits).sample(
                 SAMPLE_PERIOD
             )

@@ -192,6 +192,27 @@ def _waypoint_times(points):
     return times
 
 
+def waypoints_for_settings(msg, settings):
+    """:func:`waypoints_from_msg` with the joints, ranges and size limit of the node's settings.
+
+    Parameters
+    ----------
+    msg : trajectory_msgs.msg.JointTrajectory
+    settings : fivebfive_planner.planner_settings.PlannerSettings
+
+    Returns
+    -------
+    Waypoints
+    """
+    return waypoints_from_msg(
+        msg,
+        settings.joint_names,
+        settings.position_lower,
+        settings.position_upper,
+        settings.max_waypoints,
+    )
+
+
 def waypoints_from_msg(msg, joint_names, position_lower, position_upper, max_waypoints):
     """Validate a ``trajectory_msgs/JointTrajectory`` of waypoints and convert it to arrays.
 

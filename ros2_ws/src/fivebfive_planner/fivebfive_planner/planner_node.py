@@ -29,7 +29,7 @@ from .conversions import (
     joint_state_from_msg,
     to_joint_trajectory_cdr,
     to_joint_trajectory_msg,
-    waypoints_from_msg,
+    waypoints_for_settings,
 )
 from .core import PlanningError
 from .node_main import spin_node
@@ -230,13 +230,7 @@ class PlannerNode(Node):
     def _validated(self, msg, settings):
         """The request as arrays, or the exception that rejects it."""
         try:
-            request = waypoints_from_msg(
-                msg,
-                settings.joint_names,
-                settings.position_lower,
-                settings.position_upper,
-                settings.max_waypoints,
-            )
+            request = waypoints_for_settings(msg, settings)
         except Exception as error:  # noqa: BLE001 - every request gets its status
             return error
         self._report_ignored_fields(request, settings)
