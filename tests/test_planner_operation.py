@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -119,9 +120,8 @@ def test_every_request_of_a_burst_gets_exactly_one_status(arrangement, kind, sam
     assert seconds(last.points[1].time_from_start) == pytest.approx(sample_period)
 
 
-def test_requests_that_arrive_while_a_plan_is_made_are_superseded_by_the_newest(
-    arrangement, monkeypatch
-):
+def _held_first_plan(monkeypatch):
+    """Make the first plan wait until the returned event is set (the other entered)."""
     entered, release = threading.Event(), threading.Event()
     real = planner_node.plan_request
 
@@ -132,10 +132,19 @@ def test_requests_that_arrive_while_a_plan_is_made_are_superseded_by_the_newest(
         return real(*args)
 
     monkeypatch.setattr(planner_node, 'plan_request', held_first_time)
+    return entered, release
+
+
+def test_requests_that_arrive_while_a_plan_is_made_are_superseded_by_the_newest(
+    arrangement, monkeypatch
+):
+    entered, release = _held_first_plan(monkeypatch)
     setup = arrangement('single')
     client = setup.client
     client.send(ten_waypoints(1))
     setup.spin_until(entered.is_set, what='the first plan to begin')
+    # Well after the first request: not its burst (planner_node.BURST_GAP), so it is planned.
+    time.sleep(10 * planner_node.BURST_GAP)
     for k in (2, 3, 4):
         client.send(ten_waypoints(k))
     client.send(to_waypoints_msg(NAMES[:4], [0.0, 1.0], np.zeros((2, 4))))  # invalid: 4 joints
@@ -153,6 +162,54 @@ def test_requests_that_arrive_while_a_plan_is_made_are_superseded_by_the_newest(
     assert client.status(2).message.startswith('superseded by request 4 (received ')
     assert "joint_names" in client.status(5).message
     setup.spin_until(lambda: len(client.plans) == 2, what='two plans')
+
+
+@pytest.mark.parametrize(
+    'followers, expected',
+    [
+        ('valid, valid, invalid', ['WARN', 'WARN', 'OK', 'ERROR']),
+        ('invalid, invalid', ['OK', 'ERROR', 'ERROR']),
+    ],
+)
+def test_a_burst_first_planned_at_once_is_superseded_by_the_burst(
+    arrangement, monkeypatch, followers, expected
+):
+    """A lone request is planned at once; followers within BURST_GAP make it a burst's first.
+
+    It is then superseded by the newest valid follower, and planned if there is none.
+    """
+    monkeypatch.setattr(planner_node, 'BURST_GAP', 2.0)  # the followers surely come within it
+    entered, release = _held_first_plan(monkeypatch)
+    setup = arrangement('single')
+    client = setup.client
+    client.send(ten_waypoints(1))
+    setup.spin_until(entered.is_set, what='the first plan to begin')
+    invalid = to_waypoints_msg(NAMES[:4], [0.0, 1.0], np.zeros((2, 4)))  # 4 joints
+    kinds = followers.split(', ')
+    for k, kind in enumerate(kinds, start=2):
+        client.send(ten_waypoints(k) if kind == 'valid' else invalid)
+    count = 1 + len(kinds)
+    setup.spin_until(lambda: setup.planner._queue.received == count, what='all requests received')
+    release.set()
+    setup.spin_until(client.answered, what='every status')
+    names = {
+        DiagnosticStatus.OK: 'OK',
+        DiagnosticStatus.WARN: 'WARN',
+        DiagnosticStatus.ERROR: 'ERROR',
+    }
+    assert [names[client.status(n).level] for n in range(1, count + 1)] == expected
+    planned = expected.index('OK') + 1
+    for number in range(1, count + 1):
+        if expected[number - 1] == 'WARN':
+            assert client.status(number).message.startswith(f'superseded by request {planned} ')
+    setup.spin_until(lambda: len(client.plans) >= 1, what='the plan')
+    spin_for(setup.executor, 0.3)
+    assert len(client.plans) == 1
+    np.testing.assert_allclose(
+        client.plans[0].points[-1].positions,
+        ten_waypoints(planned).points[-1].positions,
+        atol=1e-9,
+    )
 
 
 def test_readiness_reports_the_counts_and_the_start_state_source(arrangement):

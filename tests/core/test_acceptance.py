@@ -1,15 +1,21 @@
 """The bridge's acceptance rules as a pure function: the command, and one rejection per rule."""
 
+from unittest import mock
+
 import numpy as np
 import pytest
-from fivebfive_planner.core import Samples, State, quintic_segment
+from fivebfive_planner.core import Samples, State, acceptance, plan_5b5, quintic_segment
 from fivebfive_planner.core.acceptance import (
     BLEND_TIME,
     AcceptanceRules,
     accepted_command,
+    check_acceptance,
     check_limits,
 )
+from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 RULES = AcceptanceRules(
     YOUBOT.position_lower,
@@ -180,3 +186,62 @@ def test_rules_are_read_only_and_default_their_names():
     assert rules.joint_names == ('joint 0', 'joint 1') and rules.dof == 2
     with pytest.raises(ValueError):
         rules.max_velocity[0] = 5.0
+
+
+LIMITED = AcceptanceRules(**{**vars(RULES), 'max_acceleration': YOUBOT.max_acceleration})
+
+
+def _verdict(check, *args):
+    try:
+        check(*args)
+    except ValueError as error:
+        return str(error)
+    return None
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    goal=st.lists(st.floats(-1.2, 1.2), min_size=5, max_size=5),
+    duration=st.floats(0.4, 4.0),
+    period=st.sampled_from([0.001, 0.01, 0.1]),
+    start=st.sampled_from([0.0, 0.3]),
+    offset=st.floats(-0.015, 0.015),
+)
+def test_the_hull_screen_never_changes_a_verdict(goal, duration, period, start, offset):
+    """Moves near every limit, blended and connected starts: the verdict of the exact search alone.
+
+    The screen (hermite_within) may only save work; check_acceptance says what accepted_command
+    says.
+    """
+    goal = np.clip(CANDLE + goal, YOUBOT.position_lower, YOUBOT.position_upper)
+    samples = move(CANDLE, goal, duration, period)
+    samples = Samples(samples.times + start, *samples[1:])
+    current = State(CANDLE + offset, np.zeros(5), np.zeros(5))
+    for rules in (RULES, LIMITED):
+        verdict = _verdict(accepted_command, samples, current, rules)
+        assert _verdict(check_acceptance, samples, current, rules) == verdict
+        with mock.patch.object(acceptance, 'hermite_within', return_value=False):
+            assert _verdict(accepted_command, samples, current, rules) == verdict
+
+
+def test_a_refusal_by_the_exact_search_names_the_same_excess():
+    """Past the hull, the exact search decides, and its message names the worst excess."""
+    quick = move(CANDLE, CANDLE + [0, 0.3, 0, 0, 0], 1.0)
+    message = _verdict(check_acceptance, quick, AT_REST, LIMITED)
+    assert message == _verdict(check_limits, make_hermite(*quick), LIMITED)
+    assert 'acceleration of arm_joint_2 reaches' in message
+
+
+@pytest.mark.parametrize('period', [0.001, 0.01])
+def test_a_time_optimal_plan_is_accepted_by_the_hull_alone(monkeypatch, period):
+    """The planner's plans (on their limits) never need the exact search: the cheap path runs."""
+    rng = np.random.default_rng(5055)
+    waypoints = rng.uniform(YOUBOT.position_lower, YOUBOT.position_upper, (8, 5))
+    samples = plan_5b5(None, waypoints, limits=YOUBOT.limits).sample(period)
+    start = State(samples.positions[0], np.zeros(5), np.zeros(5))
+
+    def exact_search(*_):
+        raise AssertionError("the exact search ran")
+
+    monkeypatch.setattr(acceptance, 'check_limits', exact_search)
+    check_acceptance(samples, start, LIMITED)

@@ -2,7 +2,17 @@
 
 import numpy as np
 import pytest
-from fivebfive_planner.core.hermite import MIN_KNOT_GAP, knot_samples, make_hermite
+from fivebfive_planner.core.extremes import extreme_times
+from fivebfive_planner.core.hermite import (
+    MIN_KNOT_GAP,
+    hermite_within,
+    knot_samples,
+    make_hermite,
+)
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+from scipy.interpolate import BPoly
 
 
 def test_hermite_matches_every_sample_from_both_sides(rng):
@@ -127,3 +137,114 @@ def test_knot_samples_drop_a_breakpoint_next_to_the_cut(rng):
 def test_knot_samples_reject_a_bad_span(rng, start, stop, match):
     with pytest.raises(ValueError, match=match):
         knot_samples(random_hermite(rng), start, stop)
+
+
+def _bernstein_hulls(times, positions, velocities, accelerations):
+    """Per joint, (lowest, highest) Bernstein coefficient of position, velocity, acceleration.
+
+    Independently of hermite_within: scipy's BPoly from the same derivatives, per joint.
+    """
+    hulls = []
+    for j in range(positions.shape[1]):
+        poly = BPoly.from_derivatives(
+            times, np.stack([positions[:, j], velocities[:, j], accelerations[:, j]], axis=1)
+        )
+        hulls.append(
+            [(d.c.min(), d.c.max()) for d in (poly, poly.derivative(), poly.derivative(2))]
+        )
+    return np.array(hulls)  # (dof, 3, 2)
+
+
+def _exact_extremes(trajectory, nu):
+    """(min, max) per joint of the nu-th derivative, exactly (at the extreme times)."""
+    values = trajectory(extreme_times(trajectory, nu), nu)
+    return values.min(axis=0), values.max(axis=0)
+
+
+states_of_pieces = st.integers(2, 9).flatmap(
+    lambda m: st.tuples(
+        arrays(float, m - 1, elements=st.floats(1e-3, 2.0)),
+        *(arrays(float, (m, 2), elements=st.floats(-3.0, 3.0)) for _ in range(3)),
+    )
+)
+
+
+def _hull_bounds(hulls, factor, slack):
+    """Bounds at the hulls, moved out by ``factor`` (around the range's centre) and ``slack``."""
+    centre = hulls[:, 0].mean(axis=1)
+    return [
+        centre - (centre - hulls[:, 0, 0]) * factor - slack[0],
+        centre + (hulls[:, 0, 1] - centre) * factor + slack[0],
+        np.abs(hulls[:, 1]).max(axis=1) * factor + slack[1],
+        np.abs(hulls[:, 2]).max(axis=1) * factor + slack[2],
+    ]
+
+
+@settings(max_examples=200, deadline=None)
+@given(pieces=states_of_pieces)
+def test_hermite_within_is_the_bernstein_hull(pieces):
+    """True exactly when the bounds contain scipy's Bernstein coefficients (BPoly)."""
+    steps, positions, velocities, accelerations = pieces
+    times = np.concatenate([[0.0], np.cumsum(steps)])
+    states = (times, positions, velocities, accelerations)
+    hulls = _bernstein_hulls(*states)
+    # BPoly differentiates its position coefficients: rounding of |q| / T per derivative.
+    rounding = 1e-14 * (1 + np.abs(positions).max()) / steps.min() ** np.arange(3)
+    relaxed = _hull_bounds(hulls, 1 + 1e-9, rounding)
+    assert hermite_within(*states, *relaxed)
+    # Each bound in turn pulled in by one part in a million: refused, where that is above rounding.
+    tightened = _hull_bounds(hulls, 1 - 1e-6, -rounding)
+    for k, order in enumerate([0, 0, 1, 2]):
+        if np.all(np.abs(relaxed[k] - tightened[k]) > 100 * rounding[order]):
+            bounds = relaxed[:k] + [tightened[k]] + relaxed[k + 1 :]
+            assert not hermite_within(*states, *bounds), k
+
+
+@settings(max_examples=200, deadline=None)
+@given(pieces=states_of_pieces, scale=st.floats(0.3, 1.5))
+def test_hermite_within_never_passes_a_command_that_leaves_its_bounds(pieces, scale):
+    steps, positions, velocities, accelerations = pieces
+    times = np.concatenate([[0.0], np.cumsum(steps)])
+    command = make_hermite(times, positions, velocities, accelerations)
+    extremes = [_exact_extremes(command, nu) for nu in range(3)]
+    # Bounds around the exact extremes, scaled: some pass, some do not.
+    middle = (extremes[0][0] + extremes[0][1]) / 2
+    half = (extremes[0][1] - extremes[0][0]) / 2 * scale
+    speed = np.maximum(-extremes[1][0], extremes[1][1]) * scale
+    acceleration = np.maximum(-extremes[2][0], extremes[2][1]) * scale
+    if hermite_within(
+        times,
+        positions,
+        velocities,
+        accelerations,
+        middle - half,
+        middle + half,
+        speed,
+        acceleration,
+    ):
+        tolerance = 1e-9 * (1 + np.abs(middle) + half)
+        assert np.all(extremes[0][0] >= middle - half - tolerance)
+        assert np.all(extremes[0][1] <= middle + half + tolerance)
+        assert np.all(np.maximum(-extremes[1][0], extremes[1][1]) <= speed * (1 + 1e-9) + 1e-12)
+        assert np.all(
+            np.maximum(-extremes[2][0], extremes[2][1]) <= acceleration * (1 + 1e-9) + 1e-12
+        )
+
+
+@pytest.mark.parametrize('field', [1, 2, 3])
+def test_hermite_within_refuses_nan(field):
+    times = np.array([0.0, 1.0, 2.0])
+    states = [np.zeros((3, 2)) for _ in range(3)]
+    states[field - 1][1, 0] = np.nan
+    bounds = ([-1.0, -1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0])
+    assert hermite_within(times, *[np.zeros((3, 2))] * 3, *bounds)
+    assert not hermite_within(times, *states, *bounds)
+
+
+def test_hermite_within_without_an_acceleration_bound():
+    times = np.array([0.0, 1.0])
+    positions = np.array([[0.0], [0.1]])
+    accelerations = np.array([[5.0], [0.0]])
+    args = (times, positions, np.zeros((2, 1)), accelerations, [-1.0], [1.0], [2.0])
+    assert hermite_within(*args)
+    assert not hermite_within(*args, [1.0])

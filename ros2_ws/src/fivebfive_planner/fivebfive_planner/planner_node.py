@@ -61,6 +61,8 @@ WORKER_JOIN_TIMEOUT = 10.0  # s
 # Requests that follow one another within BURST_GAP are one burst: the planning thread waits for
 # the gap (at most BURST_WAIT) before it takes the queue, so a burst is answered together (its
 # newest planned) rather than in as many pieces as the executor could take while a plan was made.
+# A request after a quiet spell is planned at once; when the next one follows it within BURST_GAP,
+# it was a burst's first: it is superseded and the burst is taken whole as above.
 BURST_GAP = 0.002  # s
 BURST_WAIT = 0.05  # s
 
@@ -180,9 +182,13 @@ class PlannerNode(Node):
     def _answer_requests(self):
         try:
             while self._queue.wait_for_requests():
-                self._queue.settle(BURST_GAP, BURST_WAIT)
+                batch = self._queue.take_all()
+                alone = batch[0].gap > BURST_GAP and len(batch) == 1
+                if not alone:
+                    self._queue.settle(BURST_GAP, BURST_WAIT)
+                    batch += self._queue.take_all()
                 self._await_follower()
-                self._answer(self._queue.take_all())
+                self._answer(batch, alone)
         except Exception:  # noqa: BLE001 - reported, and the readiness status says so
             if self._queue.closed or not self.context.ok():
                 return  # the node is going away: publishing had to fail
@@ -214,18 +220,46 @@ class PlannerNode(Node):
             if not self._queue.wait(lambda: False, START_POLL_PERIOD):
                 return
 
-    def _answer(self, batch):
-        """One status for every request of ``batch``: plan the newest valid one."""
+    def _answer(self, batch, alone):
+        """One status for every request of ``batch``: plan the newest valid one.
+
+        ``alone``: the batch is one request after a quiet spell, planned without waiting for a
+        burst. A request following it within ``BURST_GAP`` shows it was a burst's first: it is then
+        superseded by the burst's newest valid request, planned once the burst has settled.
+        """
         settings = self.settings
         outcomes = [self._validated(item.msg, settings) for item in batch]
         chosen = newest_valid(outcomes)
+        self._answer_others(batch, outcomes, chosen)
+        while chosen is not None:
+            item, request = batch[chosen], outcomes[chosen]
+            entry = time.perf_counter()
+            try:
+                planned = self._planned(request, settings)
+            except Exception as error:  # noqa: BLE001 - every request gets its status
+                self._reject(item, error)
+                return
+            if alone and self._queue.followed_within(item.perf, BURST_GAP):
+                alone = False
+                self._queue.settle(BURST_GAP, BURST_WAIT)
+                batch = self._queue.take_all()
+                outcomes = [self._validated(later.msg, settings) for later in batch]
+                chosen = newest_valid(outcomes)
+                if chosen is not None:
+                    self._supersede(item, batch[chosen])
+                self._answer_others(batch, outcomes, chosen)
+                if chosen is not None:
+                    continue
+            self._publish_plan(item, request, settings, planned, time.perf_counter() - entry)
+            return
+
+    def _answer_others(self, batch, outcomes, chosen):
+        """Reject the invalid requests of ``batch``, supersede the valid ones but ``chosen``."""
         for k, (item, outcome) in enumerate(zip(batch, outcomes)):
             if isinstance(outcome, Exception):
                 self._reject(item, outcome)
             elif k != chosen:
                 self._supersede(item, batch[chosen])
-        if chosen is not None:
-            self._plan_and_publish(batch[chosen], outcomes[chosen], settings)
 
     def _validated(self, msg, settings):
         """The request as arrays, or the exception that rejects it."""
@@ -236,14 +270,7 @@ class PlannerNode(Node):
         self._report_ignored_fields(request, settings)
         return request
 
-    def _plan_and_publish(self, item, request, settings):
-        entry = time.perf_counter()
-        try:
-            planned = self._planned(request, settings)
-        except Exception as error:  # noqa: BLE001 - every request gets its status
-            self._reject(item, error)
-            return
-        planning_seconds = time.perf_counter() - entry
+    def _publish_plan(self, item, request, settings, planned, planning_seconds):
         payload = self._trajectory_payload(planned, request, settings)
         if self._timeline_subscription.get_publisher_count():
             # Before publishing: the follower's answer may come back before publish() returns.

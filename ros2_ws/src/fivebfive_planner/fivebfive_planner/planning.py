@@ -6,7 +6,7 @@ the state the arm is commanded to have when the plan takes over (position, veloc
 acceleration, from the follower's ``commanded_trajectory``; the measured position as a fallback)
 — applies the limit policy (scale or reject), keeps the sample budget and the joint ranges,
 samples the plan, and checks it with the follower's own acceptance rules
-(:func:`~fivebfive_planner.core.acceptance.accepted_command`), so that OK means the follower will
+(:func:`~fivebfive_planner.core.acceptance.check_acceptance`), so that OK means the follower will
 take it. :func:`planned_summary` says what was planned, for the status. Tests call them without a
 node; :class:`~fivebfive_planner.planner_node.PlannerNode` only wires topics to them.
 """
@@ -17,7 +17,7 @@ from typing import Optional
 import numpy as np
 
 from .core import Limits, Samples, State, Trajectory, plan
-from .core.acceptance import accepted_command
+from .core.acceptance import check_acceptance
 from .core.limits import RANGE_TOLERANCE
 
 # A plan may touch a limit to rounding error (the core scales onto it exactly); beyond this it
@@ -368,7 +368,7 @@ def _check_acceptance(samples, current, start_time, now, settings):
         zeros = np.zeros_like(samples.positions[0])
         current = State(samples.positions[0], zeros, zeros)
     try:
-        accepted_command(samples, current, rules)
+        check_acceptance(samples, current, rules)
     except ValueError as error:
         raise ValueError(f"the trajectory follower would reject the plan: {error}") from None
 

@@ -29,6 +29,8 @@ class Received:
         ``time.perf_counter()`` at receipt (s), for latencies.
     publication : int or None
         The sender's publication sequence number on its writer (1, 2, ...), when the RMW says.
+    gap : float
+        Seconds (``perf``) since the previous request's receipt; infinity for the first.
     """
 
     sequence: int
@@ -36,6 +38,7 @@ class Received:
     received: int
     perf: float
     publication: Optional[int] = None
+    gap: float = float('inf')
 
 
 class RequestQueue:
@@ -51,6 +54,7 @@ class RequestQueue:
         self._count = 0
         self._closed = False
         self._last_put = float('-inf')  # time.monotonic() of the newest put
+        self._last_perf = float('-inf')  # its perf
 
     @property
     def received(self):
@@ -71,7 +75,8 @@ class RequestQueue:
         with self._condition:
             self._count += 1
             self._last_put = time.monotonic()
-            self._items.append(Received(self._count, msg, received, perf, publication))
+            gap, self._last_perf = perf - self._last_perf, perf
+            self._items.append(Received(self._count, msg, received, perf, publication, gap))
             self._condition.notify_all()
             return self._count
 
@@ -108,6 +113,18 @@ class RequestQueue:
                 if remaining <= 0:
                     return
                 self._condition.wait(remaining)
+
+    def followed_within(self, perf, quiet):
+        """Whether the next request came within ``quiet`` s of the one received at ``perf``.
+
+        Waits until ``perf + quiet`` (``time.perf_counter()``) if no request has come yet. Call it
+        with the queue holding only requests received after that one.
+        """
+        with self._condition:
+            remaining = perf + quiet - time.perf_counter()
+            if remaining > 0:
+                self._condition.wait_for(lambda: self._closed or self._items, remaining)
+            return bool(self._items) and self._items[0].perf - perf <= quiet
 
     def take_all(self):
         """Every queued request, oldest first, leaving the queue empty."""

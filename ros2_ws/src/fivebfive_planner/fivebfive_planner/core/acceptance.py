@@ -33,14 +33,22 @@ The rules (one ``ValueError`` each, naming the joint and value)
   (:func:`~fivebfive_planner.core.extremes.extreme_times`), O(samples) work. The acceleration
   limit is what keeps a command within the motors' efforts (the arm's limits are chosen to fit
   them at the worst pose and velocity, ``tests/test_urdf_model.py``).
+
+The limit check first asks the Bernstein hull of the pieces, straight from the command's knot
+states (:func:`~fivebfive_planner.core.hermite.hermite_within`, about ten times cheaper): a
+command whose hull stays within the limits is within them. Only one whose hull reaches past a
+limit is built and searched exactly. :func:`check_acceptance` gives the verdict without the
+command (a planner asking before it says OK), :func:`accepted_command` the command too; both
+run the same checks.
 """
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from .extremes import extreme_times
-from .hermite import make_hermite
+from .hermite import hermite_within, make_hermite
 from .trajectory import State
 from .validation import finite_array
 
@@ -194,6 +202,39 @@ def accepted_command(samples, current, rules):
         Bad shapes or values, or a broken rule (module notes); the message names the rule, the
         joint and the value.
     """
+    return _checked_command(samples, current, rules).trajectory
+
+
+def check_acceptance(samples, current, rules):
+    """Raise the ``ValueError`` :func:`accepted_command` would raise; build no command.
+
+    Same parameters. A command within its limits by the Bernstein hull is never built.
+    """
+    _checked_command(samples, current, rules)
+
+
+class _Command:
+    """The command's knot states; its trajectory is built when first asked for."""
+
+    def __init__(self, knots, positions, velocities, accelerations):
+        self.knots = knots
+        self.states = (positions, velocities, accelerations)
+
+    @cached_property
+    def trajectory(self):
+        return make_hermite(self.knots, *self.states)
+
+    def state_at(self, at):
+        """The command's state at time ``at`` (s), as three arrays shape (dof,)."""
+        knots = self.knots
+        if at >= knots[-1]:
+            return State(self.states[0][-1], *(np.zeros_like(self.states[0][-1]),) * 2)
+        k = int(np.searchsorted(knots, at, side='right')) - 1
+        piece = make_hermite(knots[k : k + 2], *(field[k : k + 2] for field in self.states))
+        return piece.state(at)
+
+
+def _checked_command(samples, current, rules):
     times, positions, velocities, accelerations = _checked_samples(samples, rules)
     _check_final_rest(velocities[-1], rules)
     # The command comes to rest at the last sample (its velocity is within tolerance of zero).
@@ -201,21 +242,34 @@ def accepted_command(samples, current, rules):
     current = _checked_current(current, rules)
     _check_start(positions[0], velocities[0], current, rules)
     # Finite but huge samples (1e308) overflow the pieces' coefficients to inf or nan: no warning,
-    # check_limits refuses a command that is not finite.
+    # the limit checks refuse a command that is not finite.
     with np.errstate(over='ignore', invalid='ignore'):
         if times[0] == 0:
             command = _blended(
                 _interpolant(times, positions, velocities, accelerations), current, rules
             )
         else:
-            command = make_hermite(
+            command = _Command(
                 np.concatenate([[0.0], times]),
                 np.vstack([current.positions, positions]),
                 np.vstack([current.velocities, velocities]),
                 np.vstack([current.accelerations, accelerations]),
             )
-        check_limits(command, rules)
+        if not hermite_within(command.knots, *command.states, *_bounds(rules)):
+            check_limits(command.trajectory, rules)
     return command
+
+
+def _bounds(rules):
+    """The limits with their slack, as :func:`hermite_within` takes them."""
+    return (
+        rules.position_lower - POSITION_SLACK,
+        rules.position_upper + POSITION_SLACK,
+        rules.max_velocity * (1 + VELOCITY_SLACK),
+        None
+        if rules.max_acceleration is None
+        else rules.max_acceleration * (1 + ACCELERATION_SLACK),
+    )
 
 
 def check_limits(command, rules):
@@ -226,25 +280,13 @@ def check_limits(command, rules):
     each also at the breakpoints (:func:`extreme_times`). A value that is not a number (a
     command overflowed by huge samples) breaks every limit. The message names the worst excess.
     """
+    lower, upper, velocity, acceleration = _bounds(rules)
     checks = [
-        (
-            'position',
-            0,
-            rules.position_lower - POSITION_SLACK,
-            rules.position_upper + POSITION_SLACK,
-            'rad',
-        ),
-        (
-            'velocity',
-            1,
-            -rules.max_velocity * (1 + VELOCITY_SLACK),
-            rules.max_velocity * (1 + VELOCITY_SLACK),
-            'rad/s',
-        ),
+        ('position', 0, lower, upper, 'rad'),
+        ('velocity', 1, -velocity, velocity, 'rad/s'),
     ]
-    if rules.max_acceleration is not None:
-        bound = rules.max_acceleration * (1 + ACCELERATION_SLACK)
-        checks.append(('acceleration', 2, -bound, bound, 'rad/s^2'))
+    if acceleration is not None:
+        checks.append(('acceleration', 2, -acceleration, acceleration, 'rad/s^2'))
     for name, nu, lower, upper, unit in checks:
         times = extreme_times(command, nu, lower, upper)
         values = command(times, nu)
@@ -338,15 +380,16 @@ def _check_start(first_positions, first_velocities, current, rules):
 
 
 def _interpolant(times, positions, velocities, accelerations):
-    """The Hermite interpolant of the samples; a single sample (at rest) is held from its time."""
+    """The interpolant's knots; a single sample (at rest) is held from its time."""
     if times.size == 1:
-        return make_hermite(
-            [times[0], times[0] + BLEND_TIME],
+        zeros = np.zeros((2, positions.shape[1]))
+        return _Command(
+            np.array([times[0], times[0] + BLEND_TIME]),
             np.vstack([positions, positions]),
-            np.zeros((2, positions.shape[1])),
-            np.zeros((2, positions.shape[1])),
+            zeros,
+            zeros,
         )
-    return make_hermite(times, positions, velocities, accelerations)
+    return _Command(times, positions, velocities, accelerations)
 
 
 def _blended(command, current, rules):
@@ -357,16 +400,29 @@ def _blended(command, current, rules):
     times and the blend's end, so it is the Hermite interpolant of its own states there (exact, one
     piecewise polynomial for the controller and the limit check).
     """
-    offset = State(*(c - f for c, f in zip(current, command.state(0.0))))
+    offset = State(*(c - field[0] for c, field in zip(current, command.states)))
     if not any(np.any(value != 0) for value in offset):
         return command
     duration = _blend_duration(offset, rules.max_acceleration)
-    times = command.breakpoints
+    times = command.knots
     later = times[(times >= duration) & (times < duration + BLEND_SNAP)]
     duration = float(later[0]) if later.size else duration
     blend = _blend(offset, duration)
-    knots = np.union1d(times, [duration])
-    return make_hermite(knots, *(c + b for c, b in zip(command.state(knots), blend.state(knots))))
+    # The sum's states: the command's at its knots, its own at the blend's end, plus the blend's
+    # (zero from its end on).
+    k = int(np.searchsorted(times, duration))
+    if k < times.size and times[k] == duration:
+        knots, states = times, [field.copy() for field in command.states]
+    else:
+        knots = np.insert(times, k, duration)
+        states = [
+            np.insert(field, k, value, axis=0)
+            for field, value in zip(command.states, command.state_at(duration))
+        ]
+    inside = knots <= duration
+    for field, value in zip(states, blend.state(knots[inside])):
+        field[inside] += value
+    return _Command(knots, *states)
 
 
 def _blend(offset, duration):
