@@ -19,11 +19,12 @@ residuals of a piece, which vanish for samples of a cubic,
 
     r = q1 - q0 - T (v0 + v1) / 2 - T^2 (a0 - a1) / 12,   u = v1 - v0 - T (a0 + a1) / 2,
 
-the inner velocity coefficients are ``v0 + T a0 / 4``, ``5 r / T + (v0 + v1) / 2 + T (a0 - a1) / 6``
-and ``v1 - T a1 / 4``, the inner acceleration ones ``+-20 r / T^2 + 2 u / T`` plus a convex
-combination of ``a0`` and ``a1``. So the samples' extremes and the largest residuals bound the whole
-hull, per joint, at a fifth of the cost of building it: enough for the samples of a smooth plan,
-whose residuals are tiny. Only where that bound reaches past a limit is the hull itself built.
+the inner velocity coefficients are ``v0 + T a0 / 4``,
+``5 r / T + (v0 + v1) / 2 + T (a0 - a1) / 6`` and ``v1 - T a1 / 4``, the inner acceleration ones
+``+-20 r / T^2 + 2 u / T`` plus a convex combination of ``a0`` and ``a1``. So the samples'
+extremes and the largest residuals bound the whole hull, per joint, at a fifth of the cost of
+building it: enough for the samples of a smooth plan, whose residuals are tiny. Only where that
+bound reaches past a limit is the hull itself built.
 
 References
 ----------
