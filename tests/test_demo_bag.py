@@ -289,7 +289,7 @@ def test_no_bag_leaves_none_and_removes_an_earlier_one(tmp_path):
     earlier = tmp_path / 'bag'
     earlier.mkdir()
     (earlier / 'metadata.yaml').write_text('from an earlier run')
-    assert _write_bag(earlier, None, None, [], {}) is None
+    assert _write_bag(None, earlier, None, None, [], {}) is None
     assert not earlier.exists()
 
 

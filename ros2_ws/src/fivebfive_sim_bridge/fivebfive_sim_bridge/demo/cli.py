@@ -7,10 +7,12 @@
 """
 
 import argparse
+import multiprocessing
 import shutil
 import signal
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -209,21 +211,25 @@ def run(args):
             recordings = execute(experiment, methods, trajectories, records, times, positions)
             if recorder is not None:
                 experiment.end_recording()
-    bag = _write_bag(args.out / 'bag', recorder, taught, methods, recordings)
-    if BOUND.key not in trajectories:
-        records.append(
-            method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
-            | {'planning_time_ms': None, 'role': 'bound only (not executed)'}
+    # The bag is written in a process of its own while the figures are drawn: the planner and
+    # bridge have stopped, so a CPU is free, and the figures take longer than the bag.
+    with ProcessPoolExecutor(
+        max_workers=1, mp_context=multiprocessing.get_context('spawn')
+    ) as pool:
+        bag = _write_bag(pool, args.out / 'bag', recorder, taught, methods, recordings)
+        if BOUND.key not in trajectories:
+            records.append(
+                method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
+                | {'planning_time_ms': None, 'role': 'bound only (not executed)'}
+            )
+        document = metrics_document(taught, times, needed, records, simulated=not args.plan_only)
+        _progress("drawing the figures ...")
+        labels = {method.key: method.label for method in METHODS.values()}
+        files = write_figures(
+            args.out, taught, times, trajectories, bound_trajectory, recordings, labels
         )
-
-    document = metrics_document(taught, times, needed, records, simulated=not args.plan_only)
-    if bag is not None:
-        document['bag'] = bag
-    _progress("drawing the figures ...")
-    labels = {method.key: method.label for method in METHODS.values()}
-    files = write_figures(
-        args.out, taught, times, trajectories, bound_trajectory, recordings, labels
-    )
+        if bag is not None:
+            document['bag'] = _written(bag.result())
     document['figures'] = {name: Path(path).name for name, path in files.items()}
     document['wall_time_s'] = time.monotonic() - started
     write_metrics(args.out, document)
@@ -236,29 +242,39 @@ def run(args):
     return document
 
 
-def _write_bag(path, recorder, taught, methods, recordings):
-    """Write the recorded run to ``path`` (None without a recorder: a bag of an earlier run goes).
+def _write_bag(pool, path, recorder, taught, methods, recordings):
+    """Start writing the recorded run to ``path`` in ``pool``; None without a recorder.
 
-    Returns the bag's summary (:func:`.bag.write_bag`), or None.
+    Without one, a bag of an earlier run in ``path`` is removed. Returns the future of the bag's
+    summary (:func:`_timed_write_bag`).
     """
     if recorder is None:
         if path.exists():
             shutil.rmtree(path)
             _progress(f"removed the bag of an earlier run, {path} (--no-bag)")
         return None
-    started = time.monotonic()
     paths = [
         PlannedPath(method.key, method.label, recordings[method.key].plan_positions)
         for method in methods
         if method.key in recordings
     ]
     urdf = share_file(*BRIDGE_URDF).read_text(encoding='utf-8')
-    summary = write_bag(path, recorder, urdf, taught, paths)
-    summary['write_s'] = time.monotonic() - started
+    return pool.submit(_timed_write_bag, path, recorder, urdf, taught, paths)
+
+
+def _timed_write_bag(*args):
+    """:func:`.bag.write_bag`, its summary with ``write_s``, the seconds it took."""
+    started = time.monotonic()
+    summary = write_bag(*args)
+    return summary | {'write_s': time.monotonic() - started}
+
+
+def _written(summary):
+    """Say that the bag was written; return its summary."""
     _progress(
-        f"wrote the run as a rosbag2 (MCAP): {path}, {summary['bytes'] / 1e6:.2f} MB, "
+        f"wrote the run as a rosbag2 (MCAP): {summary['path']}, {summary['bytes'] / 1e6:.2f} MB, "
         f"{sum(summary['messages'].values())} messages over {summary['duration_s']:.1f} s of "
-        f"simulated time, in {summary['write_s']:.1f} s"
+        f"simulated time, in {summary['write_s']:.1f} s (while the figures were drawn)"
     )
     return summary
 
