@@ -6,6 +6,7 @@ trajectory over DDS, stepping, publishing and delivering ``joint_states`` at 100
 time, with the states the client received); and the factor the node achieves over a real-time run.
 """
 
+import sys
 import time
 
 import numpy as np
@@ -100,17 +101,20 @@ def simulator_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
         return sim.time / elapsed
 
 
-def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None):
+def node_real_time_factor(
+    sim_duration=5.0, arrangement='single', domain_id=None, switch_interval=None
+):
     """Simulated seconds per wall second of the bridge node in fast mode (``real_time_factor`` 0).
 
     Starts rclpy on a private Context, a :class:`SimBridgeNode` (``publish_clock``), a planner node
     (it subscribes to ``joint_states``, as in a real launch) and a client node that sends
     :func:`benchmark_motion` to ``planned_trajectory`` and subscribes to ``joint_states`` with
-    ``STATE_CLIENT_QOS`` (keep all), spun in ``arrangement``. The clock runs from the trajectory's
-    acceptance to its end, read from the bridge's simulated time against the wall clock while the
-    client spins, so the figure includes stepping, publishing at 100 Hz of simulated time and
-    delivering the states (the client may finish reading them later: ``client_lag_s``). Run it on
-    loopback (``scripts/with-loopback``) like every rclpy process of the project.
+    ``STATE_CLIENT_QOS`` (keep all), spun in ``arrangement``. The factor is the motion's simulated
+    time over the wall time between the publication of its first and its last state (their DDS
+    source timestamps, taken by the writer in ``publish()``), so it includes stepping and
+    publishing at 100 Hz of simulated time; how long the client then took to read them all is
+    ``client_lag_s``. Run it on loopback (``scripts/with-loopback``) like every rclpy process of
+    the project.
 
     Parameters
     ----------
@@ -120,13 +124,19 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
         A key of ``fivebfive_sim_bridge.arrangements.ARRANGEMENTS``.
     domain_id : int, optional
         ROS domain for the private context (default: ``ROS_DOMAIN_ID``).
+    switch_interval : float, optional
+        ``sys.setswitchinterval`` for the run (s; restored after it): how long a thread that
+        wants the GIL waits before the holder must let go (Python's default 0.005).
 
     Returns
     -------
     dict
-        ``real_time_factor`` (float), ``states_published`` (during the motion, from the simulated
-        times), ``states_received`` (of those, by the client) and ``client_lag_s`` (wall seconds
-        from the motion's end in the simulation to the client's receipt of its last state).
+        ``real_time_factor`` (float); ``observed_real_time_factor``, the same span read from the
+        bridge's simulated time by the waiting thread (a lower bound: under a
+        MultiThreadedExecutor that thread waits for the GIL for up to hundreds of ms between
+        readings); ``states_published`` (during the motion, from the simulated times),
+        ``states_received`` (of those, by the client) and ``client_lag_s`` (wall seconds from the
+        motion's end in the simulation to the client's receipt of its last state).
 
     Raises
     ------
@@ -137,6 +147,9 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
         ``30 + 10 * sim_duration`` s of wall time.
     """
     motion = Samples(*benchmark_motion(sim_duration))
+    default_interval = sys.getswitchinterval()
+    if switch_interval is not None:
+        sys.setswitchinterval(switch_interval)
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     nodes, spinning = [], None
@@ -164,12 +177,15 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
         client.create_subscription(
             DiagnosticArray, '/diagnostics', on_diagnostics, DIAGNOSTICS_QOS
         )
-        client.create_subscription(
-            JointState,
-            'joint_states',
-            lambda m: stamps.append(seconds(m.header.stamp)),
-            STATE_CLIENT_QOS,
-        )
+        # Each state's stamp and its DDS source timestamp (wall clock ns, taken by the writer at
+        # publish(): the bridge's own pace, whatever the GIL makes the readers wait).
+        published_at = []
+
+        def on_state(msg, info):
+            stamps.append(seconds(msg.header.stamp))
+            published_at.append(info['source_timestamp'])
+
+        client.create_subscription(JointState, 'joint_states', on_state, STATE_CLIENT_QOS)
         publisher = client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
         spinning = Spinning(context, arrangement, [bridge, planner, client])
         timeout = 30.0 + 10 * sim_duration
@@ -217,12 +233,15 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
             what="the client to receive the states up to the motion's end",
         )
         received_stamps = np.array(stamps[:])
-        received = np.count_nonzero(
-            (received_stamps >= start_sim) & (received_stamps <= end_sim + 1e-9)
-        )
+        in_motion = (received_stamps >= start_sim) & (received_stamps <= end_sim + 1e-9)
+        received = np.count_nonzero(in_motion)
         delivered = time.monotonic()
+        motion_stamps = received_stamps[in_motion]
+        motion_published = np.array(published_at[: len(received_stamps)])[in_motion]
         return {
-            'real_time_factor': (end_sim - start_sim) / (end_wall - start_wall),
+            'real_time_factor': (motion_stamps[-1] - motion_stamps[0])
+            / ((motion_published[-1] - motion_published[0]) * 1e-9),
+            'observed_real_time_factor': (end_sim - start_sim) / (end_wall - start_wall),
             'client_lag_s': delivered - end_wall,
             'states_published': published,
             'states_received': int(received),
@@ -233,6 +252,7 @@ def node_real_time_factor(sim_duration=5.0, arrangement='single', domain_id=None
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+        sys.setswitchinterval(default_interval)
 
 
 def real_time_accuracy(wall_duration=60.0, domain_id=None):

@@ -191,19 +191,27 @@ def sim_bridge_benchmark(quick):
         f"   {'simulator alone, no ROS':<60} {simulator['median']:>7.1f} "
         f"({simulator['min']:.1f}-{simulator['max']:.1f})"
     )
-    for arrangement, label in ARRANGEMENTS.items():
+    variants = [(arrangement, label, None) for arrangement, label in ARRANGEMENTS.items()]
+    variants.append(('multi-4', f"{ARRANGEMENTS['multi-4']}, switch interval 0.5 ms", 0.0005))
+    for arrangement, label, switch_interval in variants:
         runs = [
-            bench_bridge.node_real_time_factor(sim_duration=duration, arrangement=arrangement)
+            bench_bridge.node_real_time_factor(
+                sim_duration=duration, arrangement=arrangement, switch_interval=switch_interval
+            )
             for _ in range(repeats)
         ]
         factor = core_bench.summarise([run['real_time_factor'] for run in runs])
         figures = {
             'real_time_factor': factor,
+            'observed_real_time_factor': core_bench.summarise(
+                [run['observed_real_time_factor'] for run in runs]
+            ),
             'states_published': min(run['states_published'] for run in runs),
             'states_received_min': min(run['states_received'] for run in runs),
             'client_lag_s_max': max(run['client_lag_s'] for run in runs),
         }
-        result['arrangements'][arrangement] = figures
+        key = arrangement if switch_interval is None else f"{arrangement}-switch-{switch_interval}"
+        result['arrangements'][key] = figures
         states = f"{figures['states_received_min']}/{figures['states_published']}"
         print(
             f"   {label:<60} {factor['median']:>7.1f} ({factor['min']:.1f}-{factor['max']:.1f})"

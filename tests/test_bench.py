@@ -142,7 +142,13 @@ def test_node_and_bridge_benchmarks_report_figures(quick_results):
     assert replan['accepted'] == replan['count'] and replan['takeover_delay_s'] > 0
     bridge = results['sim_bridge']
     assert bridge['simulator_only']['real_time_factor']['median'] > 0
-    assert set(bridge['arrangements']) == {'single', 'multi-2', 'multi-4', 'separate'}
+    assert set(bridge['arrangements']) == {
+        'single',
+        'multi-2',
+        'multi-4',
+        'separate',
+        'multi-4-switch-0.0005',
+    }
     for figures in bridge['arrangements'].values():
         assert figures['real_time_factor']['median'] > 0
         # A keep-all client gets every state of the motion, whatever the executors.

@@ -10,7 +10,9 @@ time" means the same instant to both. (On the node clock the in-process simulati
 between two stamps shifts that instant by tens of ms under load: docs/planner.md.)
 """
 
+import sys
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -21,10 +23,10 @@ from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.planner_client import PlannerClient
 from fivebfive_planner.planner_node import PlannerNode
 from fivebfive_planner.qos import STATE_CLIENT_QOS, STATUS_QOS
-from fivebfive_planner.spinning import spin_until
+from fivebfive_planner.spinning import spin_until, wait_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
@@ -36,6 +38,12 @@ STATE_PERIOD = 0.01  # s of simulated time between joint_states (the bridge's de
 FAR = CANDLE + np.array([2.6, 0.3, 0.4, -0.3, 0.5])
 BACK = CANDLE + np.array([0.4, -0.2, 0.2, 0.2, -0.4])
 DEADLINE = 30.0
+# rclpy 7.1.6's MultiThreadedExecutor resubmits a task its pool has not started yet in a loop that
+# holds the GIL (ros2/rclpy#1452, fixed upstream by #1547, not in the Jazzy wheel): with Python's
+# 5 ms switch interval each callback then waits that long to start, the client took 17 of the
+# bridge's 100 states a second and the planner saw the motion seconds late. At 0.5 ms it keeps up
+# (docs/planner.md, "Executors").
+MULTI_SWITCH_INTERVAL = 0.0005
 
 
 def values_of(status):
@@ -45,10 +53,11 @@ def values_of(status):
 class Cell:
     """A bridge (real time), a planner and a client node, spun as users arrange them.
 
-    ``single``: all three in one SingleThreadedExecutor; ``separate``: bridge and planner each in
-    its own executor spinning in its own thread, the client in the test's. (A MultiThreadedExecutor
-    with the bridge's 100 Hz state stream in it starves the process of the GIL now and then: see
-    docs/planner.md, "Executors".)
+    ``single``: all three in one SingleThreadedExecutor; ``multi``: all three in one
+    MultiThreadedExecutor(num_threads=4) spinning in a thread while the test polls, with the
+    switch interval a user of rclpy 7.1.6's MultiThreadedExecutor needs
+    (``MULTI_SWITCH_INTERVAL``); ``separate``: bridge and planner each in its own executor spinning
+    in its own thread, the client in the test's.
     """
 
     def __init__(self, context, executor_kind):
@@ -70,8 +79,17 @@ class Cell:
             DiagnosticArray, '/diagnostics', self._on_diagnostics, STATUS_QOS
         )
         self.separate = executor_kind == 'separate'
-        self.executor = SingleThreadedExecutor(context=context)
+        self._thread = None
+        self._switch_interval = sys.getswitchinterval()
+        if executor_kind == 'multi':
+            sys.setswitchinterval(MULTI_SWITCH_INTERVAL)
+            self.executor = MultiThreadedExecutor(num_threads=4, context=context)
+            self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        else:
+            self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
+        if self._thread is not None:
+            self._thread.start()
         self._spinners = {}
         for node in (self.bridge, self.planner):
             self._attach(node)
@@ -122,7 +140,10 @@ class Cell:
             assert status.level == DiagnosticStatus.OK, status.message
 
     def spin_until(self, predicate, timeout=DEADLINE, what='the condition'):
-        spin_until(self.executor, predicate, timeout, what=what, step=0.005)
+        if self._thread is None:
+            spin_until(self.executor, predicate, timeout, what=what, step=0.005)
+        else:
+            wait_until(predicate, timeout, lambda: time.sleep(0.005), what=what)
 
     def request(self, msg):
         number = self.client.send(msg)
@@ -155,6 +176,9 @@ class Cell:
 
     def close(self):
         self.executor.shutdown()
+        if self._thread is not None:
+            self._thread.join()
+        sys.setswitchinterval(self._switch_interval)
         for node in list(self._spinners):
             self._detach(node)
         for node in (self.node, self.planner, self.bridge):
@@ -202,7 +226,7 @@ def check_smooth(states, around):
     return worst
 
 
-@pytest.mark.parametrize('kind', ['single', 'separate'])
+@pytest.mark.parametrize('kind', ['single', 'multi', 'separate'])
 def test_a_request_while_the_arm_moves_at_full_speed_takes_over_with_no_jump(cell, kind):
     cell = cell(kind)
     first = cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
@@ -210,7 +234,7 @@ def test_a_request_while_the_arm_moves_at_full_speed_takes_over_with_no_jump(cel
     cell.spin_until(lambda: commanded_velocity_of_joint_1(cell) > 1.45, what='full speed')
     second = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
     values = values_of(second)
-    assert values['start'] == 'commanded_trajectory (moving)'
+    assert values['start'] == 'commanded_trajectory (moving)', values
     delay = float(values['start_delay_s'])
     assert 0 < delay < 2.0  # takeover_lead, longer when planning took long (under load)
     cell.executed(2)

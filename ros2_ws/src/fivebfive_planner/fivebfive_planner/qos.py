@@ -58,8 +58,15 @@ STATE_CLIENT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-# The planner only needs the newest joint state: loss is fine.
-JOINT_STATE_INPUT_QOS = qos_profile_sensor_data
+# The planner only needs the newest joint state: loss is fine, and a history of one lets states
+# that arrive faster than its executor takes them (a fast-mode bridge) replace one another in DDS
+# instead of each costing an executor callback.
+JOINT_STATE_INPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=qos_profile_sensor_data.reliability,
+    durability=qos_profile_sensor_data.durability,
+)
 # /clock: only the newest time matters.
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,

@@ -48,8 +48,9 @@ from .sim_worker import SetupError, SimulatorError, SimWorker
 # How long a stopping bridge waits for its readers to acknowledge the abort report (s).
 SHUTDOWN_DELIVERY_TIMEOUT = 2.0
 # In fast mode, states published between waits for every reliable reader to acknowledge them: at
-# most this many are ever unacknowledged, well inside the writer's history (STATE_QOS depth), so a
-# reader that keeps the states (KEEP_ALL, whose history holds 5000) loses none, however slow it is.
+# most this many plus one batch (sim_worker.FAST_BATCH_STATES) are ever unacknowledged, well
+# inside the writer's history (STATE_QOS depth), so a reader that keeps the states (KEEP_ALL,
+# whose history holds 5000) loses none, however slow it is.
 STATES_PER_ACKNOWLEDGEMENT = 200
 # Longest wait for those acknowledgements (s) before stepping on: a reader whose history is full
 # and which does not read (possibly in an executor that waits for this bridge) must not stop it.
