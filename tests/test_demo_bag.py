@@ -20,7 +20,9 @@ from fivebfive_planner.conversions import seconds
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.demo import bag
+from fivebfive_sim_bridge.demo.bag_process import BagWriting
 from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, _write_bag, main
+from fivebfive_sim_bridge.demo.errors import DemoError
 from fivebfive_sim_bridge.demo.experiment import SAMPLE_PERIOD
 from fivebfive_sim_bridge.demo.methods import METHODS, QUICK_METHODS
 from fivebfive_sim_bridge.urdf_gen import BASE_LINK, LINK_NAMES, TOOL_LINK
@@ -285,11 +287,22 @@ def test_the_markers_show_the_taught_waypoints_and_each_methods_tool_path(run):
         np.testing.assert_allclose(path[[0, -1]], tool_points[[0, -1]], atol=1e-9)
 
 
+def test_a_bag_the_child_cannot_write_is_an_error_and_leaves_no_request(tmp_path, capfd):
+    recorder = bag.BagRecorder()
+    recorder.messages['/not_a_topic_of_the_bag'] = [(0, b'')]  # no connection: the child fails
+    taught = load_waypoints(default_waypoints_path())
+    writing = BagWriting(tmp_path / 'bag', recorder, '<robot/>', taught, [])
+    with pytest.raises(DemoError, match='writing the bag failed'):
+        writing.result()
+    assert 'KeyError' in capfd.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['bag']  # partial bag, no request file
+
+
 def test_no_bag_leaves_none_and_removes_an_earlier_one(tmp_path):
     earlier = tmp_path / 'bag'
     earlier.mkdir()
     (earlier / 'metadata.yaml').write_text('from an earlier run')
-    assert _write_bag(None, earlier, None, None, [], {}) is None
+    assert _write_bag(earlier, None, None, [], {}) is None
     assert not earlier.exists()
 
 

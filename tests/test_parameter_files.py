@@ -31,6 +31,7 @@ pytestmark = pytest.mark.slow
 
 BIN = Path(sys.executable).parent
 TIMEOUT = 30.0  # s for a node to come up, answer or exit
+RETRY_PERIOD = 5.0  # s before a parameter request is sent again
 PLANNER = ('fivebfive_planner', 'planner_node', 'fivebfive_planner', PLANNER_PARAMETERS)
 BRIDGE = ('fivebfive_sim_bridge', 'bridge_node', 'fivebfive_sim_bridge', BRIDGE_PARAMETERS)
 RAISED_ARM = [0.5, 1.2, -0.8, 1.9, 0.3]  # rad, inside every joint range
@@ -77,9 +78,19 @@ def read_parameters(executor, client_node, node, names, process):
         what=f"{node}'s parameter services",
         check=alive,
     )
-    future = client.get_parameters(names)
-    ros_helpers.spin_until(executor, future.done, TIMEOUT, what="get_parameters", check=alive)
-    return dict(zip(names, (as_python(value) for value in future.result().values)))
+    # The services are "ready" once the request topic matches; a response sent before the
+    # server's reply writer has matched this client's reader is dropped (rmw_fastrtps warns
+    # "failed to send response (timeout)"), so ask again, as a client should, until answered.
+    for _ in range(int(TIMEOUT / RETRY_PERIOD)):
+        future = client.get_parameters(names)
+        try:
+            ros_helpers.spin_until(
+                executor, future.done, RETRY_PERIOD, what="get_parameters", check=alive
+            )
+        except ros_helpers.WaitTimeout:
+            continue
+        return dict(zip(names, (as_python(value) for value in future.result().values)))
+    raise ros_helpers.WaitTimeout(f"no answer to get_parameters in {TIMEOUT:g} s")
 
 
 @pytest.mark.parametrize(

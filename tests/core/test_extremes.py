@@ -11,7 +11,7 @@ from fivebfive_planner.core import Limits, plan, plan_5b5
 from fivebfive_planner.core.extremes import extreme_times, peak_abs
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize, minimize_scalar
 from waypoint_sets import random_waypoints, waypoint_sets
@@ -174,12 +174,22 @@ def test_per_piece_peaks_are_each_pieces_own(rng):
     log_weights=st.lists(st.floats(-1.6, 1.6), min_size=12, max_size=12),
     nu=st.integers(0, 3),
 )
+@example(  # found in CI: a motionless joint, whose velocity is rounding noise of ~1e-15
+    waypoints=(np.arange(4.0), np.full((4, 1), -2.94960644)),
+    degree=3,
+    log_weights=[0.0, 0.0, 0.0, 1.0] + [0.0] * 8,
+    nu=1,
+)
 def test_peak_abs_never_misses_a_peak(waypoints, degree, log_weights, nu):
     times, positions = waypoints
     weights = np.exp(log_weights[: positions.shape[0] - 3 + degree])
     trajectory = plan_5b5(times, positions, degree=degree, weights=weights)
+    # Two ways of evaluating round differently: a peak may exceed the other by their rounding,
+    # about eps * |q| / T^nu (which only shows where the peak itself is noise).
+    rounding = 1e-12 * (1 + np.abs(positions).max()) / np.diff(times).min() ** nu
     assert np.all(
-        true_peaks(trajectory, nu, samples=4001) <= peak_abs(trajectory, nu) * (1 + EXACT)
+        true_peaks(trajectory, nu, samples=4001)
+        <= peak_abs(trajectory, nu) * (1 + EXACT) + rounding
     )
 
 

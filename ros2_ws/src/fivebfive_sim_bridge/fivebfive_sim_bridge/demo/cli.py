@@ -7,12 +7,10 @@
 """
 
 import argparse
-import multiprocessing
 import shutil
 import signal
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +25,8 @@ from fivebfive_planner.waypoints_yaml import (
 
 # The package's docstring says what the demo is: its first paragraph describes it in --help.
 from . import __doc__ as DEMO_DOCUMENTATION
-from .bag import BagRecorder, PlannedPath, write_bag
+from .bag import BagRecorder, PlannedPath
+from .bag_process import BagWriting
 from .errors import DemoError
 from .experiment import Experiment, measured_execution
 from .methods import BOUND, METHODS, QUICK_METHODS, common_times, timed_plan
@@ -213,23 +212,23 @@ def run(args):
                 experiment.end_recording()
     # The bag is written in a process of its own while the figures are drawn: the planner and
     # bridge have stopped, so a CPU is free, and the figures take longer than the bag.
-    with ProcessPoolExecutor(
-        max_workers=1, mp_context=multiprocessing.get_context('spawn')
-    ) as pool:
-        bag = _write_bag(pool, args.out / 'bag', recorder, taught, methods, recordings)
-        if BOUND.key not in trajectories:
-            records.append(
-                method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
-                | {'planning_time_ms': None, 'role': 'bound only (not executed)'}
-            )
-        document = metrics_document(taught, times, needed, records, simulated=not args.plan_only)
-        _progress("drawing the figures ...")
-        labels = {method.key: method.label for method in METHODS.values()}
+    bag = _write_bag(args.out / 'bag', recorder, taught, methods, recordings)
+    if BOUND.key not in trajectories:
+        records.append(
+            method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
+            | {'planning_time_ms': None, 'role': 'bound only (not executed)'}
+        )
+    document = metrics_document(taught, times, needed, records, simulated=not args.plan_only)
+    _progress("drawing the figures ...")
+    labels = {method.key: method.label for method in METHODS.values()}
+    try:
         files = write_figures(
             args.out, taught, times, trajectories, bound_trajectory, recordings, labels
         )
-        if bag is not None:
-            document['bag'] = _written(bag.result())
+    finally:
+        summary = None if bag is None else bag.result()
+    if summary is not None:
+        document['bag'] = _written(summary)
     document['figures'] = {name: Path(path).name for name, path in files.items()}
     document['wall_time_s'] = time.monotonic() - started
     write_metrics(args.out, document)
@@ -242,11 +241,10 @@ def run(args):
     return document
 
 
-def _write_bag(pool, path, recorder, taught, methods, recordings):
-    """Start writing the recorded run to ``path`` in ``pool``; None without a recorder.
+def _write_bag(path, recorder, taught, methods, recordings):
+    """Start writing the recorded run to ``path`` (:class:`.bag_process.BagWriting`).
 
-    Without one, a bag of an earlier run in ``path`` is removed. Returns the future of the bag's
-    summary (:func:`_timed_write_bag`).
+    None without a recorder; a bag of an earlier run in ``path`` is then removed.
     """
     if recorder is None:
         if path.exists():
@@ -259,14 +257,7 @@ def _write_bag(pool, path, recorder, taught, methods, recordings):
         if method.key in recordings
     ]
     urdf = share_file(*BRIDGE_URDF).read_text(encoding='utf-8')
-    return pool.submit(_timed_write_bag, path, recorder, urdf, taught, paths)
-
-
-def _timed_write_bag(*args):
-    """:func:`.bag.write_bag`, its summary with ``write_s``, the seconds it took."""
-    started = time.monotonic()
-    summary = write_bag(*args)
-    return summary | {'write_s': time.monotonic() - started}
+    return BagWriting(path, recorder, urdf, taught, paths)
 
 
 def _written(summary):
