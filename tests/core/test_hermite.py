@@ -180,8 +180,27 @@ def _hull_bounds(hulls, factor, slack):
     ]
 
 
+def _polynomial_samples(coefficients, step, count):
+    """Samples (q, v, a) of one polynomial per joint: the smooth data of a plan."""
+    times = np.arange(count) * step
+    polys = [np.polynomial.Polynomial(c) for c in coefficients]
+    return (
+        np.full(count - 1, step),
+        *(np.stack([p.deriv(nu)(times) for p in polys], axis=1) for nu in range(3)),
+    )
+
+
+# Samples of a smooth motion: tiny residuals, so the cheap bound from them decides.
+smooth_pieces = st.builds(
+    _polynomial_samples,
+    arrays(float, (2, 8), elements=st.floats(-2.0, 2.0)),
+    st.sampled_from([1e-3, 1e-2, 5e-2]),
+    st.integers(2, 40),
+)
+
+
 @settings(max_examples=200, deadline=None)
-@given(pieces=states_of_pieces)
+@given(pieces=st.one_of(states_of_pieces, smooth_pieces))
 def test_hermite_within_is_the_bernstein_hull(pieces):
     """True exactly when the bounds contain scipy's Bernstein coefficients (BPoly)."""
     steps, positions, velocities, accelerations = pieces

@@ -180,11 +180,16 @@ def hermite_within(
         return True
     # Chunks keep the temporaries small: fresh large arrays cost more in page faults than in
     # arithmetic.
+    states = (positions, velocities, accelerations)
     return all(
         _chunk_within(times[k : k + _CHUNK + 1], *(x[k : k + _CHUNK + 1] for x in states), *bounds)
-        for states in [(positions, velocities, accelerations)]
         for k in range(0, times.shape[0] - 1, _CHUNK)
     )
+
+
+def _joint_major(*arrays):
+    """Contiguous (dof, m) copies: the operations on them run along rows of samples."""
+    return (np.ascontiguousarray(np.transpose(x)) for x in arrays)
 
 
 def _residual_bound_within(
@@ -193,10 +198,7 @@ def _residual_bound_within(
     """Whether the hull's bound from the samples' extremes and residuals is within (notes)."""
     lengths = np.diff(times)
     longest, inverse = lengths.max(), 1.0 / lengths
-    # Joint-major copies: every operation below then runs along contiguous rows of samples.
-    q, v, a = (
-        np.ascontiguousarray(np.transpose(x)) for x in (positions, velocities, accelerations)
-    )
+    q, v, a = _joint_major(positions, velocities, accelerations)
 
     def reach(x):
         """Largest |x| per joint (nan when x holds one, which fails every comparison)."""
@@ -230,10 +232,7 @@ def _chunk_within(
 ):
     lengths = np.diff(times)
     squares = lengths * lengths
-    # Joint-major copies: every operation below then runs along contiguous rows of samples.
-    q, v, a = (
-        np.ascontiguousarray(np.transpose(x)) for x in (positions, velocities, accelerations)
-    )
+    q, v, a = _joint_major(positions, velocities, accelerations)
     # Comparisons are written so that nan fails them. The end coefficients are the samples.
     if not (np.all(q >= lower) and np.all(q <= upper) and np.all(np.abs(v) <= top_speed)):
         return False
