@@ -123,8 +123,8 @@ def test_counts_follow_the_run(run):
         t for t in states if span[0] <= t <= span[1]
     ]
     assert abs(len(tools) - len(states)) <= 0.01 * len(states)
-    # The bridge publishes /clock with every state, keeping only the newest (CLOCK_QOS: keep last
-    # 1), so a loaded reader may miss some; and the client's two subscriptions matched the bridge
+    # The bridge publishes /clock with every state, keeping the last 1000 (CLOCK_QOS), so a reader
+    # that falls further behind misses some; and the client's two subscriptions matched the bridge
     # at slightly different ticks (1-2 ms apart in fast mode). So: within the common span every
     # /clock is the stamp of a state, in order, and nearly every state has its /clock.
     clocks = [(msg.clock.sec, msg.clock.nanosec) for msg in decoded(run, '/clock')]

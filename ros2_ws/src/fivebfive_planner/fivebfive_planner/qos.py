@@ -67,10 +67,12 @@ JOINT_STATE_INPUT_QOS = QoSProfile(
     reliability=qos_profile_sensor_data.reliability,
     durability=qos_profile_sensor_data.durability,
 )
-# /clock: only the newest time matters.
+# /clock: a use_sim_time node needs only the newest time, but a reliable reader that records every
+# tick (the demo's bag) must get the bridge's fast-mode bursts (up to 200 states at once, each with
+# its /clock) whole: the writer keeps that many and more for it.
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
-    depth=1,
+    depth=1000,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )

@@ -46,15 +46,13 @@ from .pacing import Pacer, start_time_of_stamp
 from .sim import YoubotSim
 
 # States the worker may compute beyond those the node has taken: bounds how far the simulation
-# runs ahead of what was published (in fast mode; real time is paced anyway).
-MAX_AHEAD = 600
-# In fast mode the worker sends what it has after this many states or this much wall time. Large:
-# the node's reader thread takes the GIL once per batch, and in a process whose
-# MultiThreadedExecutor is busy each take waits a switch interval (5 ms) or more, so a batch must
-# fill the slices it gets (publishing 200 states takes about 9 ms). With 50 states a batch,
-# MultiThreadedExecutor(4) ran at 27 simulated s per wall s and now and then collapsed to 3-12.
-FAST_BATCH_STATES = 200
-FAST_BATCH_SECONDS = 0.02
+# runs ahead of what was published (in fast mode; real time is paced anyway). Larger (600, with
+# batches of 200) ran a busy MultiThreadedExecutor(4) faster (37 simulated s per wall s instead of
+# 27) but a reader in another process then lost tool_position states under load.
+MAX_AHEAD = 200
+# In fast mode the worker sends what it has after this many states or this much wall time.
+FAST_BATCH_STATES = 50
+FAST_BATCH_SECONDS = 0.005
 
 
 class SimulatorError(RuntimeError):

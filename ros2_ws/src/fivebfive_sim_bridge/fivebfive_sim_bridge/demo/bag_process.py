@@ -1,9 +1,9 @@
 """Writing the demo's bag in a child process, while the demo's own process draws the figures.
 
 :class:`BagWriting` pickles what :func:`.bag.write_bag` needs to a file next to the bag and starts
-``python -m fivebfive_sim_bridge.demo.bag_process FILE`` with the parent's interpreter and import
-path; the child writes the bag and prints its summary (JSON, with ``write_s``, the seconds it
-took).
+a child with the parent's interpreter and import path that runs :func:`main` on it (``python -c``:
+``-m`` would warn, the demo package imports this module); the child writes the bag and prints its
+summary (JSON, with ``write_s``, the seconds it took).
 Not ``multiprocessing``: its spawn method re-runs the user's main script in the child and leaves a
 resource-tracker process behind in the parent's, and fork copies a process full of DDS threads
 (``fivebfive_sim_bridge.sim_worker`` starts its child the same way, for the same reasons).
@@ -19,6 +19,8 @@ from pathlib import Path
 
 from .bag import write_bag
 from .errors import DemoError
+
+_CHILD = f"from {__name__} import main; raise SystemExit(main())"
 
 
 class BagWriting:
@@ -38,7 +40,7 @@ class BagWriting:
         with self._request.open('wb') as file:
             pickle.dump((path, recorder, urdf, taught, paths), file, pickle.HIGHEST_PROTOCOL)
         self._child = subprocess.Popen(
-            [sys.executable, '-m', __name__, str(self._request)],
+            [sys.executable, '-c', _CHILD, str(self._request)],
             stdin=subprocess.DEVNULL,
             stdout=subprocess.PIPE,
             text=True,
@@ -71,7 +73,3 @@ def main(argv=None):
     summary = write_bag(*arguments)
     print(json.dumps(summary | {'write_s': time.monotonic() - started}))
     return 0
-
-
-if __name__ == '__main__':
-    raise SystemExit(main())
