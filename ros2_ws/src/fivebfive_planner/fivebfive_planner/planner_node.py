@@ -228,8 +228,7 @@ class PlannerNode(Node):
         superseded by the burst's newest valid request, planned once the burst has settled.
         """
         settings = self.settings
-        outcomes = [self._validated(item.msg, settings) for item in batch]
-        chosen = newest_valid(outcomes)
+        outcomes, chosen = self._triaged(batch, settings)
         self._answer_others(batch, outcomes, chosen)
         while chosen is not None:
             item, request = batch[chosen], outcomes[chosen]
@@ -242,16 +241,21 @@ class PlannerNode(Node):
             if alone and self._queue.followed_within(item.perf, BURST_GAP):
                 alone = False
                 self._queue.settle(BURST_GAP, BURST_WAIT)
-                batch = self._queue.take_all()
-                outcomes = [self._validated(later.msg, settings) for later in batch]
-                chosen = newest_valid(outcomes)
-                if chosen is not None:
-                    self._supersede(item, batch[chosen])
-                self._answer_others(batch, outcomes, chosen)
-                if chosen is not None:
+                burst = self._queue.take_all()
+                burst_outcomes, newest = self._triaged(burst, settings)
+                if newest is not None:
+                    self._supersede(item, burst[newest])
+                self._answer_others(burst, burst_outcomes, newest)
+                if newest is not None:
+                    batch, outcomes, chosen = burst, burst_outcomes, newest
                     continue
             self._publish_plan(item, request, settings, planned, time.perf_counter() - entry)
             return
+
+    def _triaged(self, batch, settings):
+        """The requests of ``batch`` validated (or their exceptions), and the newest valid index."""
+        outcomes = [self._validated(item.msg, settings) for item in batch]
+        return outcomes, newest_valid(outcomes)
 
     def _answer_others(self, batch, outcomes, chosen):
         """Reject the invalid requests of ``batch``, supersede the valid ones but ``chosen``."""

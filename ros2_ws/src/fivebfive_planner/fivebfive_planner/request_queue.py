@@ -53,8 +53,7 @@ class RequestQueue:
         self._items = []
         self._count = 0
         self._closed = False
-        self._last_put = float('-inf')  # time.monotonic() of the newest put
-        self._last_perf = float('-inf')  # its perf
+        self._last_perf = float('-inf')  # perf of the newest put
 
     @property
     def received(self):
@@ -74,7 +73,6 @@ class RequestQueue:
         """Store a request (fields of :class:`Received`), wake the consumer; return its number."""
         with self._condition:
             self._count += 1
-            self._last_put = time.monotonic()
             gap, self._last_perf = perf - self._last_perf, perf
             self._items.append(Received(self._count, msg, received, perf, publication, gap))
             self._condition.notify_all()
@@ -105,11 +103,11 @@ class RequestQueue:
         A burst still arriving is then taken whole. The consumer sleeps meanwhile, so the producers
         (executor threads, which need the GIL for every message) run at full speed.
         """
-        deadline = time.monotonic() + longest
+        deadline = time.perf_counter() + longest
         with self._condition:
             while not self._closed:
-                now = time.monotonic()
-                remaining = min(self._last_put + quiet, deadline) - now
+                now = time.perf_counter()
+                remaining = min(self._last_perf + quiet, deadline) - now
                 if remaining <= 0:
                     return
                 self._condition.wait(remaining)
