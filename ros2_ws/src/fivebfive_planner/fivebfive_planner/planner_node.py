@@ -253,7 +253,7 @@ class PlannerNode(Node):
             return
 
     def _triaged(self, batch, settings):
-        """The requests of ``batch`` validated (or their exceptions), and the newest valid index."""
+        """The requests of ``batch`` validated (or their errors), and the newest valid index."""
         outcomes = [self._validated(item.msg, settings) for item in batch]
         return outcomes, newest_valid(outcomes)
 
