@@ -15,7 +15,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from fivebfive_planner.conversions import seconds
-from fivebfive_planner.qos import COMMAND_QOS
+from fivebfive_planner.qos import COMMAND_QOS, STATE_CLIENT_QOS
 from fivebfive_planner.spinning import WaitTimeout, spin_until
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.srv import SetParametersAtomically
@@ -23,7 +23,6 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
@@ -66,10 +65,10 @@ class Client:
         self.node = Node('fivebfive_demo', namespace=namespace, context=self._context)
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
-        # State streams arrive ~10x faster than real time: a deep queue keeps every sample.
-        stream_qos = QoSProfile(
-            history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE
-        )
+        # State streams arrive many times faster than real time in fast mode: keep all, so a client
+        # that falls behind holds the bridge back instead of losing states (a keep-last history of
+        # 5000 lost 240 joint_states of a run in CI).
+        stream_qos = STATE_CLIENT_QOS
         self.waypoints = self.node.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
         self.trajectory = self.node.create_publisher(
             JointTrajectory, 'planned_trajectory', COMMAND_QOS
