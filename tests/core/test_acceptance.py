@@ -245,3 +245,58 @@ def test_a_time_optimal_plan_is_accepted_by_the_hull_alone(monkeypatch, period):
 
     monkeypatch.setattr(acceptance, 'check_limits', exact_search)
     check_acceptance(samples, start, LIMITED)
+
+
+@settings(max_examples=120, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    waypoints=st.integers(2, 7),
+    timed=st.booleans(),
+    period=st.sampled_from([0.001, 0.01, 0.037, 0.1, 0.23]),
+    offset=st.sampled_from([0.0, 0.004, -0.015]),
+    moving=st.booleans(),
+    tightness=st.floats(0.97, 1.03),
+)
+def test_checking_a_plan_from_its_piece_bounds_keeps_every_verdict(
+    seed, waypoints, timed, period, offset, moving, tightness
+):
+    """A plan's samples checked from the rows bounding its pieces: the verdict from all of them.
+
+    Periods that do not divide the pieces put breakpoints between samples; blended starts (an
+    offset), moving starts, and limits a hair above or below the plan's own peaks make every rule
+    decide somewhere.
+    """
+    rng = np.random.default_rng(seed)
+    points = rng.uniform(YOUBOT.position_lower + 0.3, YOUBOT.position_upper - 0.3, (waypoints, 5))
+    times = np.cumsum(rng.uniform(0.6, 2.0, waypoints)) - 0.6 if timed else None
+    if times is not None:
+        times[0] = 0.0
+    plan = plan_5b5(times, points, limits=YOUBOT.limits)
+    samples = plan.sample(period)
+    velocity = samples.velocities[0] + (rng.uniform(-0.03, 0.03, 5) if moving else 0.0)
+    current = State(samples.positions[0] + offset, velocity, samples.accelerations[0])
+    peaks = [np.abs(field).max(axis=0) for field in (samples.velocities, samples.accelerations)]
+    tight = AcceptanceRules(
+        **{
+            **vars(RULES),
+            'max_velocity': np.maximum(peaks[0] * tightness, 1e-3),
+            'max_acceleration': np.maximum(peaks[1] * tightness, 1e-3),
+        }
+    )
+    for rules in (RULES, LIMITED, tight):
+        verdict = _verdict(check_acceptance, samples, current, rules)
+        assert _same_excess(_verdict(check_acceptance, samples, current, rules, plan), verdict)
+
+
+def _same_excess(message, expected):
+    """Both None, or the same rule and joint with the same value.
+
+    The peak's time may round to another millisecond: the two searches cut the pieces differently.
+    """
+    if message is None or expected is None or ' reaches ' not in expected:
+        return message == expected
+    (what, rest), (expected_what, expected_rest) = (
+        m.split(' reaches ') for m in (message, expected)
+    )
+    value, expected_value = (float(text.split()[0]) for text in (rest, expected_rest))
+    return what == expected_what and value == pytest.approx(expected_value, abs=2e-4)

@@ -195,7 +195,7 @@ def plan_request(request, settings, arm, now, lead):
         )
     samples = trajectory.sample(settings.sample_period)
     _check_positions(samples, settings)
-    _check_acceptance(samples, current, start_time, now, settings)
+    _check_acceptance(trajectory, samples, current, start_time, now, settings)
     plan_stamp = (0, 0) if start_time is None else _split(start_time)
     return Plan(trajectory, samples, plan_stamp, start_time, start, positions.shape[0])
 
@@ -351,7 +351,7 @@ def _check_positions(samples, settings):
         )
 
 
-def _check_acceptance(samples, current, start_time, now, settings):
+def _check_acceptance(trajectory, samples, current, start_time, now, settings):
     """Refuse a plan the follower would refuse: its own rules, from the state it commands then.
 
     Without any state of the arm the plan's own start stands in for it (only the rules about the
@@ -368,7 +368,7 @@ def _check_acceptance(samples, current, start_time, now, settings):
         zeros = np.zeros_like(samples.positions[0])
         current = State(samples.positions[0], zeros, zeros)
     try:
-        check_acceptance(samples, current, rules)
+        check_acceptance(samples, current, rules, plan=trajectory)
     except ValueError as error:
         raise ValueError(f"the trajectory follower would reject the plan: {error}") from None
 

@@ -40,6 +40,13 @@ command whose hull stays within the limits is within them. Only one whose hull r
 limit is built and searched exactly. :func:`check_acceptance` gives the verdict without the
 command (a planner asking before it says OK), :func:`accepted_command` the command too; both
 run the same checks.
+
+A planner that checks the samples of its own piecewise-quintic plan need not read them all: the
+quintic Hermite interpolant reproduces a quintic, so between two samples that no breakpoint of
+the plan separates, the interpolant through those two alone is the one through all the samples
+between them (the plan itself). The samples either side of each breakpoint, the first two, the
+last two and those around the blend's end give the same command with O(pieces) knots
+(``check_acceptance(..., plan=trajectory)``; ``tests/core/test_acceptance.py`` compares verdicts).
 """
 
 from dataclasses import dataclass
@@ -205,12 +212,27 @@ def accepted_command(samples, current, rules):
     return _checked_command(samples, current, rules).trajectory
 
 
-def check_acceptance(samples, current, rules):
+def check_acceptance(samples, current, rules, plan=None):
     """Raise the ``ValueError`` :func:`accepted_command` would raise; build no command.
 
-    Same parameters. A command within its limits by the Bernstein hull is never built.
+    Parameters
+    ----------
+    samples, current, rules
+        As :func:`accepted_command`.
+    plan : Trajectory, optional
+        The trajectory ``samples`` were taken from (``plan.sample(period)``: its states at the
+        sample times). When it is polynomial of degree <= 5 only the samples that bound its
+        pieces are read (module notes): O(pieces) instead of O(samples), the same verdict. A
+        rational or higher-degree plan is checked from every sample.
+
+    Notes
+    -----
+    A command within its limits by the Bernstein hull is never built.
     """
-    _checked_command(samples, current, rules)
+    piecewise_quintic = (
+        plan is not None and not plan.is_rational and plan.coefficients.shape[0] <= 6
+    )
+    _checked_command(samples, current, rules, plan.breakpoints if piecewise_quintic else None)
 
 
 class _Command:
@@ -234,20 +256,31 @@ class _Command:
         return piece.state(at)
 
 
-def _checked_command(samples, current, rules):
-    times, positions, velocities, accelerations = _checked_samples(samples, rules)
-    _check_final_rest(velocities[-1], rules)
-    # The command comes to rest at the last sample (its velocity is within tolerance of zero).
-    velocities[-1] = accelerations[-1] = 0.0
+def _checked_command(samples, current, rules, plan_breakpoints=None):
+    """The command, its limits checked; only from the rows bounding the plan's pieces if given."""
+    rows = None if plan_breakpoints is None else _bounding_rows(samples.times, plan_breakpoints)
+    times, positions, velocities, accelerations = _resting(samples, rules, rows)
     current = _checked_current(current, rules)
     _check_start(positions[0], velocities[0], current, rules)
     # Finite but huge samples (1e308) overflow the pieces' coefficients to inf or nan: no warning,
     # the limit checks refuse a command that is not finite.
     with np.errstate(over='ignore', invalid='ignore'):
         if times[0] == 0:
-            command = _blended(
-                _interpolant(times, positions, velocities, accelerations), current, rules
+            offset = State(
+                current.positions - positions[0],
+                current.velocities - velocities[0],
+                current.accelerations - accelerations[0],
             )
+            blend_end = None
+            if any(np.any(value != 0) for value in offset):
+                blend_end = _blend_duration(offset, rules.max_acceleration)
+                if rows is not None:
+                    # The blend ends at a sample near this time: keep the samples around it.
+                    rows = np.union1d(rows, _bounding_rows(samples.times, [blend_end]))
+                    times, positions, velocities, accelerations = _resting(samples, rules, rows)
+            command = _interpolant(times, positions, velocities, accelerations)
+            if blend_end is not None:
+                command = _blended(command, offset, blend_end)
         else:
             command = _Command(
                 np.concatenate([[0.0], times]),
@@ -255,7 +288,8 @@ def _checked_command(samples, current, rules):
                 np.vstack([current.velocities, velocities]),
                 np.vstack([current.accelerations, accelerations]),
             )
-        if not hermite_within(command.knots, *command.states, *_bounds(rules)):
+        # The hull of a plan's long pieces is too loose to pass: search those exactly at once.
+        if rows is not None or not hermite_within(command.knots, *command.states, *_bounds(rules)):
             check_limits(command.trajectory, rules)
     return command
 
@@ -301,8 +335,43 @@ def check_limits(command, rules):
             )
 
 
-def _checked_samples(samples, rules):
-    """``samples`` as float arrays (copies), velocities and accelerations zero when None."""
+def _bounding_rows(times, breakpoints):
+    """Indices of the first two samples, the last two and those either side of each breakpoint.
+
+    Between two of these samples no breakpoint of a piecewise quintic separates the samples, so
+    its quintic Hermite interpolant through these alone is the one through all of them: on each
+    span, the polynomial itself (the interpolant reproduces quintics), and across a breakpoint the
+    piece between the two samples around it. The last two keep the final piece, which comes to
+    rest at the last sample, as it is.
+    """
+    times = np.asarray(times, dtype=float)
+    breakpoints = np.asarray(breakpoints, dtype=float)
+    last = times.shape[0] - 1
+    around = np.concatenate(
+        [
+            np.searchsorted(times, breakpoints, side='right') - 1,  # the last sample <= it
+            np.searchsorted(times, breakpoints, side='left'),  # the first sample >= it
+            [0, 1, last - 1, last],
+        ]
+    )
+    return np.unique(np.clip(around, 0, last))
+
+
+def _resting(samples, rules, rows=None):
+    """The checked samples (``rows`` of them, default all), at rest at the last one."""
+    times, positions, velocities, accelerations = _checked_samples(samples, rules, rows)
+    _check_final_rest(velocities[-1], rules)
+    # The command comes to rest at the last sample (its velocity is within tolerance of zero).
+    velocities[-1] = accelerations[-1] = 0.0
+    return times, positions, velocities, accelerations
+
+
+def _checked_samples(samples, rules, rows=None):
+    """``samples`` as float arrays (copies), velocities and accelerations zero when None.
+
+    ``rows``: sorted indices of the samples to return (times are checked in full, the values only
+    there).
+    """
     times = finite_array('times', samples.times, ndim=1)
     if times.size == 0:
         raise ValueError("times must hold at least one sample, got none")
@@ -325,7 +394,7 @@ def _checked_samples(samples, rules):
             f"positions must have shape ({times.size}, {rules.dof}) for {times.size} times, "
             f"got shape {positions.shape}"
         )
-    derivatives = []
+    arrays = [positions]
     for name in ('velocities', 'accelerations'):
         value = getattr(samples, name)
         array = np.zeros_like(positions) if value is None else finite_array(name, value, ndim=2)
@@ -333,8 +402,10 @@ def _checked_samples(samples, rules):
             raise ValueError(
                 f"{name} must have shape {positions.shape} like positions, got shape {array.shape}"
             )
-        derivatives.append(np.array(array, dtype=float))
-    return times, positions, *derivatives
+        arrays.append(array)
+    if rows is None:
+        return times, positions, *(np.array(array, dtype=float) for array in arrays[1:])
+    return times[rows], *(array[rows] for array in arrays)
 
 
 def _checked_current(current, rules):
@@ -392,18 +463,14 @@ def _interpolant(times, positions, velocities, accelerations):
     return _Command(times, positions, velocities, accelerations)
 
 
-def _blended(command, current, rules):
-    """``command`` plus a quintic that takes the offset ``current - command(0)`` to zero.
+def _blended(command, offset, duration):
+    """``command`` plus a quintic that takes ``offset`` (``current - command(0)``) to zero.
 
-    The blend lasts :func:`_blend_duration` (or up to a sample within ``BLEND_SNAP`` after it),
-    also past the end of a shorter command. The sum is quintic on every piece between the sample
-    times and the blend's end, so it is the Hermite interpolant of its own states there (exact, one
-    piecewise polynomial for the controller and the limit check).
+    The blend lasts ``duration`` (:func:`_blend_duration`, or up to a sample within
+    ``BLEND_SNAP`` after it), also past the end of a shorter command. The sum is quintic on every
+    piece between the sample times and the blend's end, so it is the Hermite interpolant of its
+    own states there (exact, one piecewise polynomial for the controller and the limit check).
     """
-    offset = State(*(c - field[0] for c, field in zip(current, command.states)))
-    if not any(np.any(value != 0) for value in offset):
-        return command
-    duration = _blend_duration(offset, rules.max_acceleration)
     times = command.knots
     later = times[(times >= duration) & (times < duration + BLEND_SNAP)]
     duration = float(later[0]) if later.size else duration

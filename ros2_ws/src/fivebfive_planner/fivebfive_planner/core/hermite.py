@@ -45,7 +45,7 @@ _FIELDS = ('positions', 'velocities', 'accelerations')
 # (jerk step) * gap * piece^2, below 1e-6 rad for any plausible motion.
 MIN_KNOT_GAP = 2e-9
 # Pieces per step of hermite_within.
-_CHUNK = 4096
+_CHUNK = 1024
 
 
 def make_hermite(times, positions, velocities, accelerations):
@@ -178,8 +178,6 @@ def hermite_within(
     ]
     if _residual_bound_within(times, positions, velocities, accelerations, *bounds):
         return True
-    # Chunks keep the temporaries small: fresh large arrays cost more in page faults than in
-    # arithmetic.
     states = (positions, velocities, accelerations)
     return all(
         _chunk_within(times[k : k + _CHUNK + 1], *(x[k : k + _CHUNK + 1] for x in states), *bounds)
@@ -196,35 +194,52 @@ def _residual_bound_within(
     times, positions, velocities, accelerations, lower, upper, top_speed, top_acceleration
 ):
     """Whether the hull's bound from the samples' extremes and residuals is within (notes)."""
-    lengths = np.diff(times)
-    longest, inverse = lengths.max(), 1.0 / lengths
-    q, v, a = _joint_major(positions, velocities, accelerations)
-
-    def reach(x):
-        """Largest |x| per joint (nan when x holds one, which fails every comparison)."""
-        return np.maximum(x.max(axis=1), -x.min(axis=1))
-
-    speed, acceleration = reach(v), reach(a)
+    longest = np.diff(times).max()
+    states = (positions, velocities, accelerations)
+    # Per joint, the largest of each figure over every chunk (nan, from a sample that is not a
+    # number, carries through the maximum and fails every comparison below).
+    lowest, highest, speed, acceleration, turn, residual, bend, lag = np.max(
+        [
+            _chunk_reaches(times[k : k + _CHUNK + 1], *(x[k : k + _CHUNK + 1] for x in states))
+            for k in range(0, times.shape[0] - 1, _CHUNK)
+        ],
+        axis=0,
+    )
     drift = 0.4 * longest * speed + 0.05 * longest**2 * acceleration
-    if not (
-        np.all(q.min(axis=1) - drift >= lower[:, 0])
-        and np.all(q.max(axis=1) + drift <= upper[:, 0])
-    ):
+    if not (np.all(-lowest - drift >= lower[:, 0]) and np.all(highest + drift <= upper[:, 0])):
         return False
+    inner_speed = speed + longest * np.maximum(0.25 * acceleration, turn / 6) + 5 * residual
+    if not np.all(inner_speed <= top_speed[:, 0]):
+        return False
+    if top_acceleration is None:
+        return True
+    inner_acceleration = acceleration + 20 * bend + 2 * lag
+    return bool(np.all(inner_acceleration <= top_acceleration[:, 0]))
+
+
+def _chunk_reaches(times, positions, velocities, accelerations):
+    """Per joint: -min q, max q, and the largest |v|, |a|, |a0 - a1|, |r / T|, |r / T^2|, |u / T|.
+
+    Shape (8, dof). Chunks keep the temporaries small: fresh large arrays cost more in page faults
+    than in arithmetic.
+    """
+    lengths = np.diff(times)
+    inverse = 1.0 / lengths
+    q, v, a = _joint_major(positions, velocities, accelerations)
     v0, v1, a0, a1 = v[:, :-1], v[:, 1:], a[:, :-1], a[:, 1:]
     turn = a0 - a1
     # r / T and u / T per piece.
     residual = (q[:, 1:] - q[:, :-1]) * inverse - 0.5 * (v0 + v1) - turn * (lengths / 12)
     lag = (v1 - v0) * inverse - 0.5 * (a0 + a1)
-    inner_speed = (
-        speed + longest * np.maximum(0.25 * acceleration, reach(turn) / 6) + 5 * reach(residual)
+    return np.stack(
+        [-q.min(axis=1), q.max(axis=1)]
+        + [_reach(x) for x in (v, a, turn, residual, residual * inverse, lag)]
     )
-    if not np.all(inner_speed <= top_speed[:, 0]):
-        return False
-    if top_acceleration is None:
-        return True
-    inner_acceleration = acceleration + 20 * reach(residual * inverse) + 2 * reach(lag)
-    return bool(np.all(inner_acceleration <= top_acceleration[:, 0]))
+
+
+def _reach(x):
+    """Largest |x| per row (nan when the row holds one)."""
+    return np.maximum(x.max(axis=1), -x.min(axis=1))
 
 
 def _chunk_within(
