@@ -8,6 +8,8 @@ import os
 import signal
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -968,3 +970,112 @@ def test_a_dead_simulator_is_reported_and_every_trajectory_then_rejected(harness
     )
     assert status.level == DiagnosticStatus.ERROR
     assert 'internal error: the simulator worker is closed' in status.message
+
+
+@pytest.mark.slow
+def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_no_state(
+    ros_context,
+):
+    """Fast mode, a keep-all reader taking 1 ms per state: the bridge waits for it, none is lost.
+
+    The bridge (the console script) runs thousands of states per second and its writers keep the
+    last 10 000; unless it waits for this reader's acknowledgements (which come only when a writer
+    heartbeat asks), it runs ever further ahead and the reader loses the states the writer dropped.
+    A best-effort probe in its own executor sees how far the bridge is.
+    """
+    process = bridge_process(
+        ros_context.get_domain_id(), 'real_time_factor:=0.0', 'publish_clock:=true'
+    )
+    reader = rclpy.create_node('slow_reader', context=ros_context)
+    probe = rclpy.create_node('bridge_probe', context=ros_context)
+    read, newest = [], []
+
+    def slow(msg):
+        read.append(seconds(msg.header.stamp))
+        time.sleep(0.001)
+
+    reader.create_subscription(JointState, 'joint_states', slow, STATE_CLIENT_QOS)
+    probe.create_subscription(
+        JointState, 'joint_states', lambda msg: newest.append(seconds(msg.header.stamp)), 1
+    )
+    slow_executor, probe_executor = (SingleThreadedExecutor(context=ros_context) for _ in range(2))
+    slow_executor.add_node(reader)
+    probe_executor.add_node(probe)
+    probing = threading.Thread(target=probe_executor.spin, daemon=True)
+    probing.start()
+    leads = []
+    try:
+        deadline = time.monotonic() + 12.0
+        while time.monotonic() < deadline:
+            assert process.poll() is None, f"the bridge exited: {process.communicate()[0]}"
+            slow_executor.spin_once(timeout_sec=0.1)
+            if read and newest:
+                leads.append(newest[-1] - read[-1])
+    finally:
+        probe_executor.shutdown()
+        slow_executor.shutdown()
+        probing.join(5.0)
+        process.send_signal(signal.SIGTERM)
+        output = process.communicate(timeout=15)[0]
+        reader.destroy_node()
+        probe.destroy_node()
+    steps = np.diff(read)
+    assert len(read) > 3000, output
+    # Every state, in order: one state period (10 ms of simulated time) apart.
+    np.testing.assert_allclose(steps, 0.01, atol=1e-6, err_msg=f"states lost: {output}")
+    # Held back: the bridge never ran further ahead than the reader's history (5000 states, 50 s)
+    # and the states awaiting acknowledgement, while unheld it would be minutes ahead.
+    assert max(leads) < 70.0, f"the bridge ran {max(leads):.0f} s of simulated time ahead"
+
+
+STUCK_READER = """
+import rclpy
+from fivebfive_planner.qos import STATE_CLIENT_QOS
+from sensor_msgs.msg import JointState
+rclpy.init()
+node = rclpy.create_node('stuck_reader')
+node.create_subscription(JointState, 'joint_states', lambda msg: None, STATE_CLIENT_QOS)
+print('subscribed', flush=True)
+rclpy.spin(node)
+"""
+
+
+@pytest.mark.slow
+def test_a_stopped_reader_in_another_process_does_not_stop_the_fast_bridge(ros_context):
+    """A reader that never acknowledges (SIGSTOP): after a few waits the bridge steps on, warned.
+
+    Its joint_states reader stuck, the bridge's tool_position readers (none here) acknowledge at
+    once: the stuck stream alone decides.
+    """
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
+    process = bridge_process(
+        ros_context.get_domain_id(), 'real_time_factor:=0.0', 'publish_clock:=true'
+    )
+    stuck = subprocess.Popen(
+        [sys.executable, '-c', STUCK_READER], env=env, stdout=subprocess.PIPE, text=True
+    )
+    probe = rclpy.create_node('bridge_probe', context=ros_context)
+    newest = []
+    probe.create_subscription(
+        JointState, 'joint_states', lambda msg: newest.append(seconds(msg.header.stamp)), 1
+    )
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(probe)
+    try:
+        assert stuck.stdout.readline() == 'subscribed\n'
+        ros_helpers.spin_until(executor, lambda: len(newest) > 10, 30.0)
+        spin_for(executor, 2.0)  # the reader's DDS has matched and is acknowledging
+        stuck.send_signal(signal.SIGSTOP)
+        stopped_at = newest[-1]
+        spin_for(executor, 8.0)
+        progress = newest[-1] - stopped_at
+    finally:
+        executor.shutdown()
+        probe.destroy_node()
+        stuck.kill()
+        stuck.wait(10)
+        process.send_signal(signal.SIGTERM)
+        output = process.communicate(timeout=15)[0]
+    # Held for STUCK_READER_WAITS waits of 0.5 s, then at most 50 ms per 200 states (2 s).
+    assert progress > 60.0, f"{progress:.1f} simulated s in 8 wall s:\n{output}"
+    assert 'reader has not acknowledged the states' in output, output

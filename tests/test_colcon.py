@@ -139,6 +139,23 @@ def test_the_parameter_file_is_installed_and_the_node_reads_it(workspace, packag
     assert 'ready:' in output and '/left/' in output, output
 
 
+def test_the_fast_dds_profile_is_installed_and_found(workspace):
+    run = subprocess.run(
+        ['bash', '-c', 'source install/setup.bash && python -m fivebfive_planner.dds_profile'],
+        cwd=workspace,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    installed = (
+        workspace / 'install' / 'fivebfive_planner' / 'share' / 'fivebfive_planner' / 'config'
+    )
+    assert run.returncode == 0 and run.stdout == f"{installed / 'fastdds.xml'}\n", run.stderr
+    source = REPOSITORY / 'ros2_ws' / 'src' / 'fivebfive_planner' / 'config' / 'fastdds.xml'
+    assert (installed / 'fastdds.xml').read_text() == source.read_text()
+
+
 def test_installed_bridge_node_loads_the_installed_urdf(workspace):
     output = start_installed(
         workspace, 'fivebfive_sim_bridge', 'bridge_node', '-p', 'real_time_factor:=0.0'

@@ -13,10 +13,14 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        # The parameter file (make reference) and the default waypoints.
+        # The parameter file (make reference), the default waypoints and the Fast DDS profile.
         (
             'share/' + package_name + '/config',
-            sorted(glob('config/*.yaml') + glob('fivebfive_planner/data/*.yaml')),
+            sorted(
+                glob('config/*.yaml')
+                + glob('config/*.xml')
+                + glob('fivebfive_planner/data/*.yaml')
+            ),
         ),
     ],
     package_data={package_name: ['data/*.yaml']},

@@ -8,12 +8,17 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from .dds_profile import select_dds_profile
+
 # How often the main loop looks at the stop flag while no callback is due (s).
 STOP_CHECK_PERIOD = 0.1
 
 
 def spin_node(node_factory, logger_name, args=None):
     """Initialise rclpy, spin one node until SIGINT, SIGTERM or shutdown, then clean up.
+
+    The process runs with the project's Fast DDS profile unless another is named
+    (:mod:`fivebfive_planner.dds_profile`).
 
     Parameters
     ----------
@@ -40,6 +45,7 @@ def spin_node(node_factory, logger_name, args=None):
     still publish and wait for delivery (the bridge's abort report), and a second Ctrl-C or a
     repeated SIGTERM must not cut that short.
     """
+    select_dds_profile()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     received = []

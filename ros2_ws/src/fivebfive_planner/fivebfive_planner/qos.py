@@ -40,11 +40,11 @@ STATUS_QOS = LOSSLESS_QOS
 DIAGNOSTICS_QOS = STATUS_QOS
 # State streams the bridge publishes (joint_states, tool_position): reliable, so that reliable
 # subscribers (robot_state_publisher, recorders) can connect and lose nothing; best-effort
-# subscribers are compatible too. A deep writer history: in fast mode some 3000 states leave per
+# subscribers are compatible too. A deep writer history: in fast mode some 4000 states leave per
 # wall second, and a reliable reader that lags must still find the ones it has not acknowledged
-# (the bridge waits for the acknowledgements every 200 states, docs/bridge.md). A reader in another
-# process acknowledges only when a heartbeat asks, seconds apart: with 1000 the demo's recorder
-# lost tool_position states the writer had dropped before the reader could ask again.
+# (the bridge waits for the acknowledgements every 200 states, docs/bridge.md; a reader in another
+# process acknowledges when a writer heartbeat asks, every 50 ms with the project's Fast DDS
+# profile, fivebfive_planner.dds_profile).
 STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10000,

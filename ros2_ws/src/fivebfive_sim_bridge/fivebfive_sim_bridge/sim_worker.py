@@ -46,12 +46,13 @@ from .pacing import Pacer, start_time_of_stamp
 from .sim import YoubotSim
 
 # States the worker may compute beyond those the node has taken: bounds how far the simulation
-# runs ahead of what was published (in fast mode; real time is paced anyway). Larger (600, with
-# batches of 200) ran a busy MultiThreadedExecutor(4) faster (37 simulated s per wall s instead of
-# 27) but a reader in another process then lost tool_position states under load.
-MAX_AHEAD = 200
-# In fast mode the worker sends what it has after this many states or this much wall time.
-FAST_BATCH_STATES = 50
+# runs ahead of what was published (in fast mode; real time is paced anyway).
+MAX_AHEAD = 600
+# In fast mode the worker sends what it has after this many states or this much wall time. The
+# node's reader thread takes the GIL once per batch, and in a busy MultiThreadedExecutor each take
+# waits a switch interval: batches of 50 (200 ahead) ran fast mode at 24-32 simulated s per wall s,
+# these at 37-45.
+FAST_BATCH_STATES = 200
 FAST_BATCH_SECONDS = 0.005
 
 

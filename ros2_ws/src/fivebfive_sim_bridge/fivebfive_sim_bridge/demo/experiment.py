@@ -17,6 +17,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg, to_waypoints_msg
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.dds_profile import select_dds_profile
 
 from ..conversions import report_from_diagnostics
 from .client import REPLY_TIMEOUT, Client, Recording
@@ -136,6 +137,8 @@ class Experiment:
         # DDS stays on this machine for the client and every child (scripts/with-loopback sets it
         # too).
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        # The Fast DDS profile of the nodes' entry points, for the client and every child.
+        select_dds_profile()
         self.namespace = f"/fivebfive_demo_{os.getpid()}"
         self.log_dir = Path(out_dir) / 'logs'
         self.startup_seconds = None
