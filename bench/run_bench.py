@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy
+from fivebfive_planner.allocator import keep_freed_memory
 from fivebfive_planner.dds_profile import select_dds_profile
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS
 
@@ -245,7 +246,9 @@ def main(argv=None):
     The status is 0 when they ran; goals are reported, not enforced.
     """
     args = parse_arguments(argv)
-    select_dds_profile()  # as the nodes' entry points do, before any rclpy context
+    # As the nodes' entry points set their processes up, before any rclpy context.
+    select_dds_profile()
+    keep_freed_memory()
     mode = 'quick' if args.quick else 'full'
     size = SIZES[mode]
     results = {'mode': mode, 'sizes': size, 'started': utc_now(), 'machine': machine()}

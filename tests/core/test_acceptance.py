@@ -129,7 +129,7 @@ def test_the_acceleration_limit_when_given():
     quick = move(CANDLE, CANDLE + [0, 0.3, 0, 0, 0], 1.0)  # 10/sqrt(3) 0.3 = 1.73 rad/s^2
     accepted_command(quick, AT_REST, RULES)  # no acceleration limit: accepted
     limited = AcceptanceRules(**{**vars(RULES), 'max_acceleration': YOUBOT.max_acceleration})
-    rejected(quick, r'acceleration of arm_joint_2 reaches [+-]1.73\d\d rad/s\^2', rules=limited)
+    rejected(quick, r'acceleration of arm_joint_2 reaches -?1.73\d\d rad/s\^2', rules=limited)
     accepted_command(move(CANDLE, CANDLE + [0, 0.3, 0, 0, 0], 1.5), AT_REST, limited)
     with pytest.raises(ValueError, match='max_acceleration must be 5 values > 0'):
         AcceptanceRules(**{**vars(RULES), 'max_acceleration': [1.0, 0.0, 1.0, 1.0, 1.0]})

@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 from fivebfive_planner.core import Trajectory, quintic_segment
 from fivebfive_planner.core.trajectory import rational_derivatives, spline_to_ppoly
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from numpy.polynomial import Polynomial
 from scipy.interpolate import PPoly, make_interp_spline
 
@@ -472,3 +474,31 @@ def test_rational_derivatives_recover_a_known_quotient(rng, nu):
             rtol=1e-12,
             atol=1e-12 * factorial(k) * 10,
         )
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    order=st.integers(1, 8),
+    pieces=st.integers(1, 6),
+    period=st.sampled_from([0.001, 0.0123, 0.05, 0.4]),
+    rational=st.booleans(),
+)
+def test_sampling_piece_by_piece_equals_evaluation(seed, order, pieces, period, rational):
+    """Dense grids go through one matrix product per piece; sparse ones through PPoly: the same.
+
+    Breakpoints fall on and between samples; the grid's samples at a breakpoint belong to the
+    piece that starts there, as in ``PPoly``.
+    """
+    rng = np.random.default_rng(seed)
+    widths = rng.choice([0.1, 0.25, 0.37, 1.0], pieces)
+    breakpoints = np.concatenate([[0.2], 0.2 + np.cumsum(widths)])
+    ppoly = random_ppoly(rng, breakpoints, dof=4, order=order)
+    trajectory = Trajectory.from_ppoly(
+        ppoly, positive_denominator(rng, breakpoints) if rational else None
+    )
+    samples = trajectory.sample(period)
+    for nu, values in enumerate(samples[1:]):
+        expected = trajectory(samples.times, nu)
+        scale = 1 + np.abs(expected).max()
+        np.testing.assert_allclose(values, expected, rtol=0, atol=1e-12 * scale)

@@ -8,6 +8,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from .allocator import keep_freed_memory
 from .dds_profile import select_dds_profile
 
 # How often the main loop looks at the stop flag while no callback is due (s).
@@ -18,7 +19,8 @@ def spin_node(node_factory, logger_name, args=None):
     """Initialise rclpy, spin one node until SIGINT, SIGTERM or shutdown, then clean up.
 
     The process runs with the project's Fast DDS profile unless another is named
-    (:mod:`fivebfive_planner.dds_profile`).
+    (:mod:`fivebfive_planner.dds_profile`) and keeps large freed buffers
+    (:mod:`fivebfive_planner.allocator`).
 
     Parameters
     ----------
@@ -46,6 +48,7 @@ def spin_node(node_factory, logger_name, args=None):
     repeated SIGTERM must not cut that short.
     """
     select_dds_profile()
+    keep_freed_memory()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     received = []

@@ -1,9 +1,10 @@
-"""The Fast DDS profile the project's processes run with, and where it is selected."""
+"""How the entry points set their processes up: the Fast DDS profile, malloc's thresholds."""
 
 import xml.etree.ElementTree as ElementTree
 
 import pytest
 from fivebfive_planner import dds_profile, node_main
+from fivebfive_planner.allocator import keep_freed_memory
 from fivebfive_planner.dds_profile import PROFILES_VARIABLE, dds_profile_path, select_dds_profile
 
 NAMESPACE = {'dds': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
@@ -47,3 +48,17 @@ def test_the_entry_point_selects_it_before_rclpy_starts(monkeypatch):
 
 def test_the_suite_runs_with_it():
     assert dds_profile.os.environ[PROFILES_VARIABLE] == str(dds_profile_path())
+
+
+def test_the_entry_point_keeps_freed_memory(monkeypatch):
+    calls = []
+
+    monkeypatch.setattr(node_main, 'keep_freed_memory', lambda: calls.append('malloc'))
+    monkeypatch.setattr(node_main.rclpy, 'init', lambda **_: (calls.append('init'), 1 / 0))
+    with pytest.raises(ZeroDivisionError):
+        node_main.spin_node(lambda: None, 'test')
+    assert calls == ['malloc', 'init']
+
+
+def test_glibc_takes_the_thresholds():
+    assert keep_freed_memory()  # this project runs on glibc (Linux, python:3.11 images)
