@@ -24,6 +24,7 @@ the output of :func:`encode_joint_trajectory` (``tests/test_cdr.py`` proves it o
 of many shapes).
 """
 
+import functools
 import struct
 
 import numpy as np
@@ -58,6 +59,7 @@ def split_seconds(seconds):
 FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
 
 
+@functools.lru_cache(maxsize=64)  # few layouts (two phases, a few field sets): built once each
 def _point_dtype(phase, lengths):
     """A numpy structured dtype laying out one ``JointTrajectoryPoint`` in CDR.
 

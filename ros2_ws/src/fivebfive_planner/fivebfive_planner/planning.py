@@ -18,12 +18,10 @@ import numpy as np
 
 from .core import Limits, Samples, State, Trajectory, plan
 from .core.acceptance import check_acceptance
-from .core.limits import RANGE_TOLERANCE
 
 # A plan may touch a limit to rounding error (the core scales onto it exactly); beyond this it
 # breaks it.
 LIMIT_TOLERANCE = 1e-6
-POSITION_TOLERANCE = RANGE_TOLERANCE  # rad; samples within the core's tolerance count as inside
 LIMIT_KINDS = ('velocity', 'acceleration', 'jerk')
 NANOSECONDS = 1_000_000_000
 # A takeover of a moving arm starts a whole number of these after the follower's timeline stamp:
@@ -194,7 +192,6 @@ def plan_request(request, settings, arm, now, lead):
             f"more than max_samples = {settings.max_samples}"
         )
     samples = trajectory.sample(settings.sample_period)
-    _check_positions(samples, settings)
     _check_acceptance(trajectory, samples, current, start_time, now, settings)
     plan_stamp = (0, 0) if start_time is None else _split(start_time)
     return Plan(trajectory, samples, plan_stamp, start_time, start, positions.shape[0])
@@ -330,25 +327,6 @@ def _check_limits(trajectory, settings):
                 "and limit_policy is 'reject' (use 'scale' to slow the plan, or give slower times)"
             )
     return trajectory.with_info(limit_usage=usage)
-
-
-def _check_positions(samples, settings):
-    below = samples.positions < settings.position_lower - POSITION_TOLERANCE
-    above = samples.positions > settings.position_upper + POSITION_TOLERANCE
-    outside = below | above
-    if outside.any():
-        k, j = (int(i) for i in np.argwhere(outside)[0])
-        bound, value = (
-            ('position_lower', settings.position_lower[j])
-            if below[k, j]
-            else ('position_upper', settings.position_upper[j])
-        )
-        raise ValueError(
-            f"the planned trajectory leaves the range of {settings.joint_names[j]!r} at "
-            f"t = {samples.times[k]:.6g} s: {samples.positions[k, j]:.6g} rad beyond {bound} = "
-            f"{value:.6g} rad (the spline overshoots between waypoints; move waypoints away from "
-            "the limit or add one where it overshoots)"
-        )
 
 
 def _check_acceptance(trajectory, samples, current, start_time, now, settings):
