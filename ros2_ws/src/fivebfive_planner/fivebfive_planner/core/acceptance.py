@@ -369,8 +369,8 @@ def _resting(samples, rules, rows=None):
 def _checked_samples(samples, rules, rows=None):
     """``samples`` as float arrays (copies), velocities and accelerations zero when None.
 
-    ``rows``: sorted indices of the samples to return (times are checked in full, the values only
-    there).
+    ``rows``: sorted indices of the samples to return (every sample is checked; only these rows
+    are returned, as copies).
     """
     times = finite_array('times', samples.times, ndim=1)
     if times.size == 0:
