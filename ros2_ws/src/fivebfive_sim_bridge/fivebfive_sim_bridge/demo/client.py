@@ -62,7 +62,12 @@ class Client:
         # rclpy's handlers would shut this context down under the running client and swallow the
         # signal.
         rclpy.init(context=self._context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = Node('fivebfive_demo', namespace=namespace, context=self._context)
+        self.node = Node(
+            'fivebfive_demo',
+            namespace=namespace,
+            context=self._context,
+            start_parameter_services=False,
+        )
         self._executor = SingleThreadedExecutor(context=self._context)
         self._executor.add_node(self.node)
         # State streams arrive many times faster than real time in fast mode: keep all, so a client
