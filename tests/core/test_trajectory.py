@@ -485,7 +485,7 @@ def test_rational_derivatives_recover_a_known_quotient(rng, nu):
     rational=st.booleans(),
 )
 def test_sampling_piece_by_piece_equals_evaluation(seed, order, pieces, period, rational):
-    """Dense grids go through one matrix product per piece; sparse ones through PPoly: the same.
+    """Dense grids go piece by piece through matrix products; sparse ones through PPoly: the same.
 
     Breakpoints fall on and between samples; the grid's samples at a breakpoint belong to the
     piece that starts there, as in ``PPoly``.

@@ -97,8 +97,7 @@ def stacked_point_field(points, field, dof, allow_empty):
     sizes = np.fromiter(
         (len(getattr(point, field)) for point in points), dtype=np.int64, count=len(points)
     )
-    allowed = (0, dof) if allow_empty else (dof,)
-    wrong = np.flatnonzero(~np.isin(sizes, allowed))
+    wrong = np.flatnonzero((sizes != dof) & ((sizes != 0) | (not allow_empty)))
     if wrong.size:
         k = int(wrong[0])
         expected = f"0 or {dof}" if allow_empty else f"{dof}"
