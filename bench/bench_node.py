@@ -1,6 +1,6 @@
 """The planner node's benchmarks: the publish path, bursts of requests, replanning at full speed.
 
-:func:`run` — the publish path, receipt of a request to ``publish()`` return, for a 10 s youBot
+The publish path, :func:`run` — receipt of a request to ``publish()`` return, for a 10 s youBot
 plan sampled at 1 kHz (10 001 points), three ways in the same run:
 
 * ``cdr`` — the node's default: samples encoded to CDR bytes with numpy
@@ -12,8 +12,12 @@ plan sampled at 1 kHz (10 001 points), three ways in the same run:
 
 Each figure is the node's own measurement (``PlannerNode.last_publish_latency``) of a real request
 (validation, planning, sampling, the follower's acceptance check, conversion, ``publish()``) with
-a raw subscriber in the same process; the acceptance check, the conversion and ``publish()``
-alone are timed separately. Goal: cdr <= 25 ms and >= 4x faster than naive.
+a raw subscriber in the same process, the three paths' requests interleaved; in two arrangements:
+each planner node alone on its own executor and thread, as its console script spins it
+(``own executor``: the goals' figures), and all of them with the client on one executor
+(``one executor``: every turn of it also serves the other nodes, and the planning thread waits for
+it). The acceptance check, the conversion and ``publish()`` alone are timed separately. Goals:
+cdr <= 25 ms and >= 4x faster than naive (issue 5), cdr <= 0.07x naive (issue 11).
 
 :func:`run_burst` — 200 back-to-back 10-waypoint requests (``sample_period`` 0.01 and 0.001):
 requests sent, statuses received (planned, superseded, rejected), plans received, and the time
@@ -29,6 +33,7 @@ baseline); with simulated-time stamps (``publish_clock``, ``use_sim_time``) and 
 stamps.
 """
 
+import threading
 import time
 
 import numpy as np
@@ -57,6 +62,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 GOAL_MS = 25.0
 GOAL_SPEEDUP = 4.0
+GOAL_RATIO = 0.07  # cdr / naive, own executor
 REPEATS = {'full': 30, 'quick': 2}
 BURSTS = {'full': 200, 'quick': 20}
 SINGLE_REQUESTS = {'full': 20, 'quick': 2}
@@ -149,7 +155,7 @@ def _quiet(*nodes):
 
 
 class _Bench:
-    """Three planner nodes and a probe, on one executor.
+    """Three planner nodes and a probe, on one executor until :meth:`spin_apart`.
 
     One node per path, each in its own namespace, each with its client (plans kept raw).
     """
@@ -193,6 +199,7 @@ class _Bench:
         self.executor = SingleThreadedExecutor(context=context)
         for node in (*self.nodes.values(), self.probe):
             self.executor.add_node(node)
+        self._own = []  # (executor, thread) per node spun apart
         self._spin_until(
             lambda: (
                 all(
@@ -230,7 +237,20 @@ class _Bench:
         self._spin_until(lambda: len(self.direct_received) > seen)
         return built - start, published - built
 
+    def spin_apart(self):
+        """From now on each planner node spins alone on its own executor, in its own thread."""
+        for node in self.nodes.values():
+            self.executor.remove_node(node)
+            executor = SingleThreadedExecutor(context=self.probe.context)
+            executor.add_node(node)
+            thread = threading.Thread(target=executor.spin, name=node.get_namespace(), daemon=True)
+            thread.start()
+            self._own.append((executor, thread))
+
     def close(self):
+        for executor, thread in self._own:
+            executor.shutdown()
+            thread.join(timeout=5.0)
         self.executor.shutdown()
         for node in (*self.nodes.values(), self.probe):
             node.destroy_node()
@@ -265,14 +285,25 @@ def run(quick):
         bench = _Bench(context)
         msg = waypoints()
         try:
-            for mode in bench.nodes:
-                # The first request warms up.
-                runs = [bench.request(mode, msg) for _ in range(repeats + 1)][1:]
-                results[f'callback_{mode}_ms'] = _median_ms([latency for latency, _, _ in runs])
-                results[f'plan_and_sample_{mode}_ms'] = float(
-                    np.median([planning for _, planning, _ in runs])
-                )
-                results['points'] = runs[-1][2]
+            for arrangement in ('shared', 'own'):
+                if arrangement == 'own':
+                    bench.spin_apart()
+                for mode in bench.nodes:  # warm-up
+                    bench.request(mode, msg)
+                # The paths take turns, so the machine's drift hits them alike.
+                rounds = [
+                    [bench.request(mode, msg) for mode in bench.nodes] for _ in range(repeats)
+                ]
+                for k, mode in enumerate(bench.nodes):
+                    runs = [row[k] for row in rounds]
+                    prefix = '' if arrangement == 'own' else 'shared_'
+                    results[f'{prefix}callback_{mode}_ms'] = _median_ms(
+                        [latency for latency, _, _ in runs]
+                    )
+                    results[f'{prefix}plan_and_sample_{mode}_ms'] = float(
+                        np.median([planning for _, planning, _ in runs])
+                    )
+                results['points'] = rounds[-1][0][2]
             settings = bench.nodes['cdr'].settings
             request = waypoints_for_settings(msg, settings)
             samples = plan_5b5(request.times, request.positions, limits=settings.limits).sample(
@@ -302,6 +333,11 @@ def run(quick):
     results['goal_met'] = bool(
         results['callback_cdr_ms'] <= GOAL_MS and results['speedup_vs_naive'] >= GOAL_SPEEDUP
     )
+    for prefix in ('', 'shared_'):
+        results[f'{prefix}ratio_to_naive'] = (
+            results[f'{prefix}callback_cdr_ms'] / results[f'{prefix}callback_naive_ms']
+        )
+    results['ratio_goal_met'] = bool(results['ratio_to_naive'] <= GOAL_RATIO)
     _print_table(results)
     return results
 
@@ -309,16 +345,17 @@ def run(quick):
 def _print_table(results):
     print(
         f"   10 s youBot plan at {1 / SAMPLE_PERIOD:.0f} Hz: {results['points']} points; "
-        f"median of {results['repeats']} runs (ms)"
+        f"median of {results['repeats']} requests per path, the paths taking turns (ms)"
     )
     print(
-        f"   {'path':<10}{'receipt->publish':>19}{'of it: plan+sample':>20}"
+        f"   {'path':<10}{'own executor':>14}{'of it: plan+sample':>20}{'one executor':>14}"
         f"{'build':>9}{'publish()':>11}"
     )
     for mode in ('cdr', 'message', 'naive'):
         print(
-            f"   {mode:<10}{results[f'callback_{mode}_ms']:>19.2f}"
-            f"{results[f'plan_and_sample_{mode}_ms']:>20.2f}{results[f'build_{mode}_ms']:>9.2f}"
+            f"   {mode:<10}{results[f'callback_{mode}_ms']:>14.2f}"
+            f"{results[f'plan_and_sample_{mode}_ms']:>20.2f}"
+            f"{results[f'shared_callback_{mode}_ms']:>14.2f}{results[f'build_{mode}_ms']:>9.2f}"
             f"{results[f'publish_{mode}_ms']:>11.2f}"
         )
     print(
@@ -329,6 +366,12 @@ def _print_table(results):
     print(
         f"   cdr is {results['speedup_vs_naive']:.1f}x faster than naive; "
         f"goal <= {GOAL_MS:.0f} ms and >= {GOAL_SPEEDUP:.0f}x: {verdict}"
+    )
+    verdict = 'met' if results['ratio_goal_met'] else 'NOT met'
+    print(
+        f"   cdr / naive: {results['ratio_to_naive']:.3f} on its own executor "
+        f"(goal <= {GOAL_RATIO}: {verdict}), {results['shared_ratio_to_naive']:.3f} on one "
+        "executor with the others"
     )
 
 
