@@ -7,8 +7,17 @@ and sets parameters through the nodes' parameter services. A :class:`Recording` 
 during one execution. Its subscriptions take the serialized bytes (``raw=True``) and deserialize
 them, so that a :class:`~.bag.BagRecorder`, when given, stores every message as it crossed DDS
 (``waypoints`` and ``/clock`` too).
+
+It spins with rclpy's ``EventsExecutor`` (experimental in Jazzy): in fast mode the bridge
+publishes three streams at up to ~40 x 100 Hz, and a keep-all reader that cannot keep up holds the
+bridge back (docs/bridge.md). A ``SingleThreadedExecutor`` takes about 240 us per message here
+(4 200 callbacks per second over three raw subscriptions, measured), the ``EventsExecutor`` about
+20 us (52 000).
+The nodes themselves do not depend on it: they behave the same under every executor.
 """
 
+import contextlib
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +29,7 @@ from fivebfive_planner.spinning import WaitTimeout, spin_until
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
@@ -47,6 +56,20 @@ class Recording:
     tool_positions: np.ndarray = None
 
 
+def _events_executor(context):
+    """An ``EventsExecutor``; it enables ``faulthandler`` on ``sys.stderr``, which needs a file.
+
+    A caller that redirected ``sys.stderr`` to a buffer (``contextlib.redirect_stderr``) would
+    otherwise get ``io.UnsupportedOperation: fileno``: the process's own stderr takes the dumps.
+    """
+    try:
+        sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        with contextlib.redirect_stderr(sys.__stderr__):
+            return EventsExecutor(context=context)
+    return EventsExecutor(context=context)
+
+
 class Client:
     """The demo's ROS side.
 
@@ -68,7 +91,7 @@ class Client:
             context=self._context,
             start_parameter_services=False,
         )
-        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor = _events_executor(self._context)
         self._executor.add_node(self.node)
         # State streams arrive many times faster than real time in fast mode: keep all, so a client
         # that falls behind holds the bridge back instead of losing states (a keep-last history of
