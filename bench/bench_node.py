@@ -33,7 +33,6 @@ baseline); with simulated-time stamps (``publish_clock``, ``use_sim_time``) and 
 stamps.
 """
 
-import threading
 import time
 
 import numpy as np
@@ -52,7 +51,7 @@ from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.planner_client import PlannerClient
 from fivebfive_planner.planner_node import PlannerNode
 from fivebfive_planner.qos import COMMAND_QOS, STATE_CLIENT_QOS, STATUS_QOS
-from fivebfive_planner.spinning import spin_until
+from fivebfive_planner.spinning import SpinThread, spin_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -199,7 +198,7 @@ class _Bench:
         self.executor = SingleThreadedExecutor(context=context)
         for node in (*self.nodes.values(), self.probe):
             self.executor.add_node(node)
-        self._own = []  # (executor, thread) per node spun apart
+        self._own = []  # a SpinThread per node spun apart
         self._spin_until(
             lambda: (
                 all(
@@ -243,14 +242,11 @@ class _Bench:
             self.executor.remove_node(node)
             executor = SingleThreadedExecutor(context=self.probe.context)
             executor.add_node(node)
-            thread = threading.Thread(target=executor.spin, name=node.get_namespace(), daemon=True)
-            thread.start()
-            self._own.append((executor, thread))
+            self._own.append(SpinThread(executor, name=node.get_namespace()))
 
     def close(self):
-        for executor, thread in self._own:
-            executor.shutdown()
-            thread.join(timeout=5.0)
+        for spinner in self._own:
+            spinner.stop()
         self.executor.shutdown()
         for node in (*self.nodes.values(), self.probe):
             node.destroy_node()

@@ -25,8 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy
-from fivebfive_planner.allocator import keep_freed_memory
-from fivebfive_planner.dds_profile import select_dds_profile
+from fivebfive_planner.node_main import prepare_process
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS
 
 BENCH_DIR = Path(__file__).resolve().parent
@@ -247,8 +246,7 @@ def main(argv=None):
     """
     args = parse_arguments(argv)
     # As the nodes' entry points set their processes up, before any rclpy context.
-    select_dds_profile()
-    keep_freed_memory()
+    prepare_process()
     mode = 'quick' if args.quick else 'full'
     size = SIZES[mode]
     results = {'mode': mode, 'sizes': size, 'started': utc_now(), 'machine': machine()}

@@ -8,7 +8,6 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -22,7 +21,7 @@ from fivebfive_planner.conversions import command_timeline_from_msg, seconds
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.qos import COMMAND_QOS, COMMANDED_TRAJECTORY_QOS, STATE_CLIENT_QOS
-from fivebfive_planner.spinning import spin_for
+from fivebfive_planner.spinning import SpinThread, spin_for
 from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS, Spinning
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
@@ -1001,8 +1000,7 @@ def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_n
     slow_executor, probe_executor = (SingleThreadedExecutor(context=ros_context) for _ in range(2))
     slow_executor.add_node(reader)
     probe_executor.add_node(probe)
-    probing = threading.Thread(target=probe_executor.spin, daemon=True)
-    probing.start()
+    probing = SpinThread(probe_executor)
     leads = []
     try:
         deadline = time.monotonic() + 12.0
@@ -1012,9 +1010,8 @@ def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_n
             if read and newest:
                 leads.append(newest[-1] - read[-1])
     finally:
-        probe_executor.shutdown()
+        probing.stop()
         slow_executor.shutdown()
-        probing.join(5.0)
         process.send_signal(signal.SIGTERM)
         output = process.communicate(timeout=15)[0]
         reader.destroy_node()

@@ -7,8 +7,6 @@ other arm's pose, and its bridge would reject the jump. Run with one SingleThrea
 MultiThreadedExecutor, and each arm on its own executor in its own thread.
 """
 
-import threading
-
 import numpy as np
 import pytest
 import rclpy
@@ -18,6 +16,7 @@ from fivebfive_planner.conversions import seconds
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.planner_node import PlannerNode
 from fivebfive_planner.qos import COMMAND_QOS
+from fivebfive_planner.spinning import SpinThread
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
@@ -151,23 +150,18 @@ def run_multi(arms, context):
 def run_threads(arms, context):
     """Each arm's pair on its own executor in its own thread; the client in this thread."""
     executors = {arm: SingleThreadedExecutor(context=context) for arm in ARMS}
-    threads = []
     for arm, executor in executors.items():
         for node in arms.nodes(arm):
             executor.add_node(node)
-        threads.append(threading.Thread(target=executor.spin, daemon=True))
-        threads[-1].start()
+    spinners = [SpinThread(executor) for executor in executors.values()]
     client_executor = SingleThreadedExecutor(context=context)
     client_executor.add_node(arms.client)
     try:
         exchange(arms, client_executor)
     finally:
         client_executor.shutdown()
-        for executor in executors.values():
-            executor.shutdown()
-        for thread in threads:
-            thread.join(timeout=10.0)
-    assert not any(thread.is_alive() for thread in threads)
+        stopped = [spinner.stop() for spinner in spinners]
+    assert all(stopped)
 
 
 def exchange(arms, executor):

@@ -22,7 +22,7 @@ from fivebfive_planner.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.planner_client import LIVENESS_PERIODS, PlannerClient
 from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.spinning import spin_for, spin_until
+from fivebfive_planner.spinning import SpinThread, spin_for, spin_until
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 
@@ -59,10 +59,9 @@ class Arrangement:
             self.executor = MultiThreadedExecutor(num_threads=4, context=context)
         else:
             self.executor = SingleThreadedExecutor(context=context)
-            self._planner_executor = SingleThreadedExecutor(context=context)
-            self._planner_executor.add_node(self.planner)
-            self._thread = threading.Thread(target=self._planner_executor.spin, daemon=True)
-            self._thread.start()
+            planner_executor = SingleThreadedExecutor(context=context)
+            planner_executor.add_node(self.planner)
+            self._thread = SpinThread(planner_executor)
         if self._thread is None:
             self.executor.add_node(self.planner)
         self.executor.add_node(self.node)
@@ -77,8 +76,7 @@ class Arrangement:
     def close(self):
         self.executor.shutdown()
         if self._thread is not None:
-            self._planner_executor.shutdown()
-            self._thread.join()
+            self._thread.stop()
         self.planner.destroy_node()
         self.node.destroy_node()
 

@@ -62,3 +62,11 @@ def test_the_entry_point_keeps_freed_memory(monkeypatch):
 
 def test_glibc_takes_the_thresholds():
     assert keep_freed_memory()  # this project runs on glibc (Linux, python:3.11 images)
+
+
+def test_prepare_process_selects_the_profile_and_keeps_freed_memory(monkeypatch):
+    calls = []
+    monkeypatch.setattr(node_main, 'select_dds_profile', lambda: calls.append('profile'))
+    monkeypatch.setattr(node_main, 'keep_freed_memory', lambda: calls.append('malloc'))
+    node_main.prepare_process()
+    assert calls == ['profile', 'malloc']

@@ -11,7 +11,6 @@ between two stamps shifts that instant by tens of ms under load: docs/planner.md
 """
 
 import sys
-import threading
 import time
 
 import numpy as np
@@ -23,7 +22,7 @@ from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.planner_client import PlannerClient
 from fivebfive_planner.planner_node import PlannerNode
 from fivebfive_planner.qos import STATE_CLIENT_QOS, STATUS_QOS
-from fivebfive_planner.spinning import spin_until, wait_until
+from fivebfive_planner.spinning import SpinThread, spin_until, wait_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
@@ -84,12 +83,11 @@ class Cell:
         if executor_kind == 'multi':
             sys.setswitchinterval(MULTI_SWITCH_INTERVAL)
             self.executor = MultiThreadedExecutor(num_threads=4, context=context)
-            self._thread = threading.Thread(target=self.executor.spin, daemon=True)
         else:
             self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
-        if self._thread is not None:
-            self._thread.start()
+        if executor_kind == 'multi':
+            self._thread = SpinThread(self.executor)
         self._spinners = {}
         for node in (self.bridge, self.planner):
             self._attach(node)
@@ -109,17 +107,13 @@ class Cell:
             return
         executor = SingleThreadedExecutor(context=self.context)
         executor.add_node(node)
-        thread = threading.Thread(target=executor.spin, daemon=True)
-        thread.start()
-        self._spinners[node] = (executor, thread)
+        self._spinners[node] = SpinThread(executor)
 
     def _detach(self, node):
         if not self.separate:
             self.executor.remove_node(node)
             return
-        executor, thread = self._spinners.pop(node)
-        executor.shutdown()
-        thread.join()
+        self._spinners.pop(node).stop()
 
     def _new_planner(self):
         return PlannerNode(
@@ -175,9 +169,10 @@ class Cell:
         )
 
     def close(self):
-        self.executor.shutdown()
         if self._thread is not None:
-            self._thread.join()
+            self._thread.stop()
+        else:
+            self.executor.shutdown()
         sys.setswitchinterval(self._switch_interval)
         for node in list(self._spinners):
             self._detach(node)

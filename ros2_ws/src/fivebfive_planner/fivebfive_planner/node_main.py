@@ -15,12 +15,21 @@ from .dds_profile import select_dds_profile
 STOP_CHECK_PERIOD = 0.1
 
 
+def prepare_process():
+    """Set a process up to run the project's nodes; call it before ``rclpy.init``.
+
+    Selects the project's Fast DDS profile unless the environment names one
+    (:mod:`.dds_profile`) and keeps large freed buffers (:mod:`.allocator`). The entry points call
+    it; a process that embeds the nodes (a benchmark, your own launcher) calls it first.
+    """
+    select_dds_profile()
+    keep_freed_memory()
+
+
 def spin_node(node_factory, logger_name, args=None):
     """Initialise rclpy, spin one node until SIGINT, SIGTERM or shutdown, then clean up.
 
-    The process runs with the project's Fast DDS profile unless another is named
-    (:mod:`fivebfive_planner.dds_profile`) and keeps large freed buffers
-    (:mod:`fivebfive_planner.allocator`).
+    The process is set up by :func:`prepare_process` first.
 
     Parameters
     ----------
@@ -47,8 +56,7 @@ def spin_node(node_factory, logger_name, args=None):
     still publish and wait for delivery (the bridge's abort report), and a second Ctrl-C or a
     repeated SIGTERM must not cut that short.
     """
-    select_dds_profile()
-    keep_freed_memory()
+    prepare_process()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     received = []

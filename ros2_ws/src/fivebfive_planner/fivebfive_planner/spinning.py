@@ -1,6 +1,14 @@
-"""Drive an rclpy executor until something happens: the one wait loop of clients and tests."""
+"""Drive an rclpy executor until something happens: the wait loops of clients and tests.
 
+:func:`spin_until` (and :func:`wait_until`, :func:`spin_for`) spin in the caller's thread;
+:class:`SpinThread` spins an executor in a thread of its own and stops it cleanly.
+"""
+
+import threading
 import time
+
+# Longest a SpinThread's turn waits, so that stop() is seen this soon.
+STOP_POLL = 0.05  # s
 
 
 class WaitTimeout(TimeoutError):
@@ -59,3 +67,42 @@ def spin_for(executor, duration, *, step=0.01):
     end = time.monotonic() + duration
     while time.monotonic() < end:
         executor.spin_once(timeout_sec=min(step, max(end - time.monotonic(), 0.0)))
+
+
+class SpinThread:
+    """An executor spun in a daemon thread (``executor.spin()``, turn by turn) until :meth:`stop`.
+
+    Stops the spinning first and then shuts the executor down: rclpy 7.1.6's
+    ``Executor.shutdown`` destroys the executor's guard condition without waiting for a thread
+    inside ``spin()``, which then fails with ``'NoneType' object has no attribute 'handle'``.
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        Any kind, its nodes added (more may be added while it spins).
+    name : str, optional
+        The thread's name.
+    """
+
+    def __init__(self, executor, name=None):
+        self.executor = executor
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=self._spin, name=name, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while not self._stopping.is_set() and self.executor.context.ok():
+            self.executor.spin_once(timeout_sec=STOP_POLL)
+
+    def stop(self, timeout=10.0):
+        """End the spinning (after the callback in hand), then shut the executor down.
+
+        Returns
+        -------
+        bool
+            Whether the thread ended within ``timeout`` s.
+        """
+        self._stopping.set()
+        self._thread.join(timeout)
+        self.executor.shutdown()
+        return not self._thread.is_alive()

@@ -6,10 +6,9 @@ must behave the same in all of them. :class:`Spinning` sets one of :data:`ARRANG
 gives the waiting side one call, :meth:`Spinning.wait_until`.
 """
 
-import threading
 import time
 
-from fivebfive_planner.spinning import spin_until, wait_until
+from fivebfive_planner.spinning import SpinThread, spin_until, wait_until
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 
 ARRANGEMENTS = {
@@ -24,7 +23,8 @@ class Spinning:
     """``nodes`` spun in ``arrangement`` (a key of :data:`ARRANGEMENTS`) until :meth:`close`.
 
     'single' is spun by the waiting thread, one callback at a time (``spin_until``); the others
-    spin in threads (``executor.spin()``, as multi-threaded executors are used) while the waiting
+    spin in threads (:class:`~fivebfive_planner.spinning.SpinThread`: ``executor.spin()``, as
+    multi-threaded executors are used, stopped before the executor is shut down) while the waiting
     thread polls.
 
     Parameters
@@ -40,7 +40,7 @@ class Spinning:
                 f"arrangement must be one of {list(ARRANGEMENTS)}, got {arrangement!r}"
             )
         self.arrangement = arrangement
-        self._threads, self._executors, self._executor = [], [], None
+        self._spinners, self._executors, self._executor = [], [], None
         if arrangement == 'single':
             groups = [(SingleThreadedExecutor(context=context), nodes)]
         elif arrangement == 'separate':
@@ -55,10 +55,7 @@ class Spinning:
         if arrangement == 'single':
             self._executor = self._executors[0]
             return
-        for executor in self._executors:
-            thread = threading.Thread(target=executor.spin, daemon=True)
-            thread.start()
-            self._threads.append(thread)
+        self._spinners = [SpinThread(executor) for executor in self._executors]
 
     def wait_until(self, predicate, timeout, what='the condition', check=None):
         """Until ``predicate()`` holds; ``check()`` every turn; WaitTimeout after ``timeout`` s."""
@@ -68,8 +65,8 @@ class Spinning:
         wait_until(predicate, timeout, lambda: time.sleep(0.005), what=what, check=check)
 
     def close(self):
-        """Shut the executors down and join their threads."""
-        for executor in self._executors:
-            executor.shutdown()
-        for thread in self._threads:
-            thread.join()
+        """Stop the spinning threads, then shut every executor down."""
+        for spinner in self._spinners:
+            spinner.stop()
+        if self._executor is not None:
+            self._executor.shutdown()
