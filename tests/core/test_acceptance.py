@@ -14,7 +14,7 @@ from fivebfive_planner.core.acceptance import (
 )
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 RULES = AcceptanceRules(
@@ -257,6 +257,8 @@ def test_a_time_optimal_plan_is_accepted_by_the_hull_alone(monkeypatch, period):
     moving=st.booleans(),
     tightness=st.floats(0.97, 1.03),
 )
+# Two tied acceleration peaks (+a and -a): the searches may report either (found in CI).
+@example(seed=725, waypoints=2, timed=False, period=0.23, offset=0.0, moving=False, tightness=1.0)
 def test_checking_a_plan_from_its_piece_bounds_keeps_every_verdict(
     seed, waypoints, timed, period, offset, moving, tightness
 ):
@@ -289,14 +291,24 @@ def test_checking_a_plan_from_its_piece_bounds_keeps_every_verdict(
 
 
 def _same_excess(message, expected):
-    """Both None, or the same rule and joint with the same value.
+    """Both None, or the same rule and joint exceeding its limits by the same amount.
 
     The peak's time may round to another millisecond: the two searches cut the pieces differently.
+    Where two extremes tie (a rest-to-rest quintic's acceleration peaks +a and -a), either may be
+    the one reported: its value's sign and time may differ, not its excess.
     """
     if message is None or expected is None or ' reaches ' not in expected:
         return message == expected
     (what, rest), (expected_what, expected_rest) = (
         m.split(' reaches ') for m in (message, expected)
     )
-    value, expected_value = (float(text.split()[0]) for text in (rest, expected_rest))
-    return what == expected_what and value == pytest.approx(expected_value, abs=2e-4)
+    return what == expected_what and _excess(rest) == pytest.approx(
+        _excess(expected_rest), abs=2e-4
+    )
+
+
+def _excess(reached):
+    """How far the value of "<value> <unit> at t = ... outside its limits [lo, hi] ..." is out."""
+    value = float(reached.split()[0])
+    lower, upper = (float(bound) for bound in reached.split('[')[1].split(']')[0].split(','))
+    return max(value - upper, lower - value)
