@@ -12,8 +12,9 @@ It spins with rclpy's ``EventsExecutor`` (experimental in Jazzy): in fast mode t
 publishes three streams at up to ~40 x 100 Hz, and a keep-all reader that cannot keep up holds the
 bridge back (docs/bridge.md). A ``SingleThreadedExecutor`` takes about 240 us per message here
 (4 200 callbacks per second over three raw subscriptions, measured), the ``EventsExecutor`` about
-20 us (52 000).
-The nodes themselves do not depend on it: they behave the same under every executor.
+20 us (52 000). Its callbacks take the message only: rclpy 7.1.6's ``EventsExecutor`` fails on
+callbacks that also take the message info, as the planner's ``waypoints`` subscription does, so the
+project's nodes are not run under it (docs/bridge.md).
 """
 
 import contextlib
