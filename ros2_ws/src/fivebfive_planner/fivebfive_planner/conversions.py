@@ -97,7 +97,8 @@ def stacked_point_field(points, field, dof, allow_empty):
     sizes = np.fromiter(
         (len(getattr(point, field)) for point in points), dtype=np.int64, count=len(points)
     )
-    wrong = np.flatnonzero((sizes != dof) & ((sizes != 0) | (not allow_empty)))
+    allowed = (sizes == dof) | ((sizes == 0) & allow_empty)
+    wrong = np.flatnonzero(~allowed)
     if wrong.size:
         k = int(wrong[0])
         expected = f"0 or {dof}" if allow_empty else f"{dof}"
