@@ -290,9 +290,9 @@ def run(quick):
                 rounds = [
                     [bench.request(mode, msg) for mode in bench.nodes] for _ in range(repeats)
                 ]
+                prefix = '' if arrangement == 'own' else 'shared_'
                 for k, mode in enumerate(bench.nodes):
                     runs = [row[k] for row in rounds]
-                    prefix = '' if arrangement == 'own' else 'shared_'
                     results[f'{prefix}callback_{mode}_ms'] = _median_ms(
                         [latency for latency, _, _ in runs]
                     )

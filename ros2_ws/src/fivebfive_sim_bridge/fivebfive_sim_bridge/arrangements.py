@@ -40,7 +40,7 @@ class Spinning:
                 f"arrangement must be one of {list(ARRANGEMENTS)}, got {arrangement!r}"
             )
         self.arrangement = arrangement
-        self._spinners, self._executors, self._executor = [], [], None
+        self._spinners, self._executor = [], None
         if arrangement == 'single':
             groups = [(SingleThreadedExecutor(context=context), nodes)]
         elif arrangement == 'separate':
@@ -51,11 +51,10 @@ class Spinning:
         for executor, members in groups:
             for node in members:
                 executor.add_node(node)
-            self._executors.append(executor)
         if arrangement == 'single':
-            self._executor = self._executors[0]
+            self._executor = groups[0][0]
             return
-        self._spinners = [SpinThread(executor) for executor in self._executors]
+        self._spinners = [SpinThread(executor) for executor, _ in groups]
 
     def wait_until(self, predicate, timeout, what='the condition', check=None):
         """Until ``predicate()`` holds; ``check()`` every turn; WaitTimeout after ``timeout`` s."""
