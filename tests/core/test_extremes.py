@@ -8,7 +8,7 @@ grid point.
 import numpy as np
 import pytest
 from fivebfive_planner.core import Limits, plan, plan_5b5
-from fivebfive_planner.core.extremes import extreme_times, peak_abs
+from fivebfive_planner.core.extremes import _unit_roots, extreme_times, peak_abs
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
 from hypothesis import HealthCheck, example, given, settings
@@ -191,6 +191,120 @@ def test_peak_abs_never_misses_a_peak(waypoints, degree, log_weights, nu):
         true_peaks(trajectory, nu, samples=4001)
         <= peak_abs(trajectory, nu) * (1 + EXACT) + rounding
     )
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    waypoints=waypoint_sets(min_points=4, max_points=8),
+    degree=st.sampled_from([3, 5]),
+    log_weights=st.lists(st.floats(-1.6, 1.6), min_size=10, max_size=10),
+    orders=st.lists(st.integers(0, 3), min_size=1, max_size=4, unique=True),
+    per_piece=st.booleans(),
+)
+def test_several_orders_at_once_are_each_order_alone(
+    waypoints, degree, log_weights, orders, per_piece
+):
+    """One pass for several orders pads their numerators to one degree: the same answers.
+
+    The padded Bernstein hull is tighter, so it may search fewer pieces, never find less. Peaks
+    are compared to rounding: a piece one pass skips can hold a value equal to the known peak.
+    """
+    times, positions = waypoints
+    weights = np.exp(log_weights[: positions.shape[0] - 3 + degree])
+    for trajectory in (
+        plan_5b5(times, positions),
+        plan_5b5(times, positions, degree=degree, weights=weights),
+    ):
+        together = peak_abs(trajectory, orders, per_piece=per_piece)
+        alone = np.array([peak_abs(trajectory, nu, per_piece=per_piece) for nu in orders])
+        np.testing.assert_allclose(together, alone, rtol=1e-12, atol=0)
+        # Bounds that some pieces leave: there each order's candidates must hold its peak.
+        peaks = peak_abs(trajectory, orders)
+        bound = 0.8 * peaks
+        candidates = extreme_times(trajectory, orders, -bound, bound)
+        for k, nu in enumerate(orders):
+            each = extreme_times(trajectory, nu, -bound[k], bound[k])
+            # A motionless joint's derivative is rounding noise, which two ways of evaluating
+            # (pieces scaled to [0, 1], rational derivatives up to jerk) round differently.
+            rounding = 1e-7 * (1 + np.abs(positions).max()) / np.diff(times).min() ** nu
+            for found in (candidates[k], each):
+                # Both sides of a breakpoint: a derivative may jump there.
+                values = [trajectory(found, nu), trajectory.one_sided(found, nu, 'left')]
+                reached = np.abs(np.concatenate(values)).max(axis=0)
+                left = peaks[k] > bound[k]
+                np.testing.assert_allclose(
+                    reached[left], peaks[k][left], rtol=1e-12, atol=rounding
+                )
+                assert np.all(reached <= peaks[k] * (1 + 1e-12) + rounding)
+
+
+# A polynomial column of _unit_roots: its real roots, a complex pair (real part, imaginary part)
+# or none, times a leading coefficient; degree 0 to 4, zero-padded to five coefficients. Roots lie
+# on a grid 0.05 apart (equal ones: multiple roots), so how well each can be found is known.
+grid_roots = st.integers(-10, 30).map(lambda k: k / 20)
+polynomials = st.tuples(
+    st.lists(grid_roots, max_size=4),
+    st.one_of(
+        st.none(),
+        st.tuples(grid_roots, st.sampled_from([1e-9, 1e-7, 3e-6, 1e-3, 0.5])),
+    ),
+    st.floats(0.01, 100.0) | st.floats(-100.0, -0.01),
+).filter(lambda p: len(p[0]) + 2 * (p[1] is not None) <= 4)
+# By the number of roots at one point (a pair with imaginary part <= 1e-3 counts): a cluster of
+# m is found to about eps^(1/m), relative to the others' distance (>= 0.05 here).
+ACCURACY = {1: 1e-8, 2: 1e-5, 3: 2e-4, 4: 2e-3}
+ROOT_TOLERANCE = 1e-5  # _unit_roots' own: real within it, and up to it outside [0, 1]
+
+
+def coefficients(polynomial):
+    real, pair, leading = polynomial
+    c = np.array([leading])
+    factors = [np.array([-r, 1.0]) for r in real]
+    if pair is not None:
+        factors.append(np.array([pair[0] ** 2 + pair[1] ** 2, -2 * pair[0], 1.0]))
+    for factor in factors:
+        c = np.convolve(c, factor)
+    return np.concatenate([c, np.zeros(5 - c.size)])  # lowest power first
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(polynomials, min_size=1, max_size=12))
+@example([([0.5, 0.5], None, 1.0)])  # a double root, solved in closed form
+@example([([], (0.3, 1e-7), -2.0)])  # a near-double root: a complex pair as good as real
+@example([([0.0, 1.0], None, 3.0), ([], None, 4.0), ([1.2], None, -1.0)])
+@example([([-5e-6], None, 1.0), ([1 + 5e-6, 0.5], None, -2.0), ([-3e-5, 1 + 3e-5], None, 1.0)])
+def test_unit_roots_finds_every_root_in_the_unit_interval(columns):
+    """Closed forms (degree 1, 2) and companion eigenvalues (3, 4) against known roots.
+
+    Every root where the polynomial changes sign (odd multiplicity: an extremum of what it is the
+    derivative of) and every double root is found; every root found is one, or the real part of
+    a near-double pair, within ``ROOT_TOLERANCE`` of [0, 1] (clipped into it).
+    """
+    c = np.stack([coefficients(column) for column in columns], axis=1)
+    s, owner = _unit_roots(c)
+    assert np.all((s >= 0) & (s <= 1))
+    for k, (real, pair, _) in enumerate(columns):
+        found = s[owner == k]
+        points = np.array(real + ([] if pair is None or pair[1] > 1e-3 else [pair[0]] * 2))
+        for r in np.unique(real):
+            multiplicity = np.count_nonzero(points == r)
+            if -ROOT_TOLERANCE <= r <= 1 + ROOT_TOLERANCE and (
+                real.count(r) % 2 or multiplicity <= 2
+            ):
+                near = np.abs(found - np.clip(r, 0, 1)) <= ACCURACY[multiplicity]
+                assert np.any(near), (r, found)
+        if pair is not None and pair[1] <= ROOT_TOLERANCE / 10 and 0 <= pair[0] <= 1:
+            # Rounding makes a double root such a pair: it counts as real.
+            multiplicity = np.count_nonzero(points == pair[0])
+            assert np.any(np.abs(found - pair[0]) <= ACCURACY[multiplicity]), (pair, found)
+        for f in found:
+            distance = np.abs(np.clip(points, 0, 1) - f)
+            allowed = np.array([ACCURACY[np.count_nonzero(points == p)] for p in points])
+            assert np.any(
+                (distance <= allowed)
+                & (points > -2 * allowed - ROOT_TOLERANCE)
+                & (points < 1 + 2 * allowed + ROOT_TOLERANCE)
+            ), (points, found)
 
 
 def excess_over_limits(trajectory, limits):

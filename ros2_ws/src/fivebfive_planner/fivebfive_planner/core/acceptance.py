@@ -321,8 +321,14 @@ def check_limits(command, rules):
     ]
     if acceleration is not None:
         checks.append(('acceleration', 2, -acceleration, acceleration, 'rad/s^2'))
-    for name, nu, lower, upper, unit in checks:
-        times = extreme_times(command, nu, lower, upper)
+    # One search for all orders; each is then judged at its own candidate times.
+    candidates = extreme_times(
+        command,
+        [nu for _, nu, *_ in checks],
+        np.stack([lower for _, _, lower, _, _ in checks]),
+        np.stack([upper for _, _, _, upper, _ in checks]),
+    )
+    for (name, nu, lower, upper, unit), times in zip(checks, candidates):
         values = command(times, nu)
         # nan compares false with every bound: it is the worst excess of all.
         excess = np.where(np.isnan(values), np.inf, np.maximum(values - upper, lower - values))

@@ -215,14 +215,13 @@ class Limits:
         LimitUsage
             Each field shape (dof,); 0 where unlimited.
         """
-        usage = {
-            1: np.zeros(trajectory.dof),
-            2: np.zeros(trajectory.dof),
-            3: np.zeros(trajectory.dof),
-        }
-        for order, limit in self.for_dof(trajectory.dof):
-            usage[order] = peak_abs(trajectory, order) / limit
-        return LimitUsage(usage[1], usage[2], usage[3])
+        usage = np.zeros((3, trajectory.dof))
+        limited = self.for_dof(trajectory.dof)
+        if limited:
+            orders = [order for order, _ in limited]
+            peaks = peak_abs(trajectory, orders)  # one pass for all orders
+            usage[np.array(orders) - 1] = peaks / np.array([limit for _, limit in limited])
+        return LimitUsage(*usage)
 
     def scale_factor(self, trajectory):
         """The uniform time scaling s that brings the largest peak exactly onto its limit.

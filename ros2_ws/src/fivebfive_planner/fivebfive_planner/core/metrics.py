@@ -137,12 +137,13 @@ def metrics(trajectory, waypoints=None):
                 f"but the trajectory has {trajectory.dof}"
             )
         waypoint_error = float(np.max(np.abs(trajectory(times) - positions)))
+    peak_velocity, peak_acceleration, peak_jerk = peak_abs(trajectory, (1, 2, 3))
     return Metrics(
         boundary_velocity=np.abs(trajectory(ends, 1)),
         boundary_acceleration=np.abs(trajectory(ends, 2)),
-        peak_velocity=peak_abs(trajectory, 1),
-        peak_acceleration=peak_abs(trajectory, 2),
-        peak_jerk=peak_abs(trajectory, 3),
+        peak_velocity=peak_velocity,
+        peak_acceleration=peak_acceleration,
+        peak_jerk=peak_jerk,
         jerk_squared_integral=jerk_squared_integral(trajectory),
         max_acceleration_jump=largest_jump(2),
         max_jerk_jump=largest_jump(3),

@@ -580,11 +580,13 @@ def interval_need(trajectory, limits):
 
     ``max(v / v_max, sqrt(a / a_max), cbrt(j / j_max))`` over joints, shape (m,).
     """
-    need = np.zeros(len(trajectory.breakpoints) - 1)
-    for order, limit in limits.for_dof(trajectory.dof):
-        usage = (peak_abs(trajectory, order, per_piece=True) / limit).max(axis=1)
-        need = np.maximum(need, usage ** (1.0 / order))
-    return need
+    limited = limits.for_dof(trajectory.dof)
+    if not limited:
+        return np.zeros(len(trajectory.breakpoints) - 1)
+    orders = np.array([order for order, _ in limited])
+    peaks = peak_abs(trajectory, orders, per_piece=True)  # (orders, m, dof)
+    usage = (peaks / np.array([limit for _, limit in limited])[:, None, :]).max(axis=2)
+    return (usage ** (1.0 / orders[:, None])).max(axis=0)
 
 
 def resized_times(build, times, limits, rounds=_RESIZE_ROUNDS):
