@@ -972,15 +972,18 @@ def test_a_dead_simulator_is_reported_and_every_trajectory_then_rejected(harness
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize('per_state', [0.001, 0.005])
 def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_no_state(
-    ros_context,
+    ros_context, per_state
 ):
-    """Fast mode, a keep-all reader taking 1 ms per state: the bridge waits for it, none is lost.
+    """Fast mode, a keep-all reader taking 1 or 5 ms per state: the bridge waits, none is lost.
 
     The bridge (the console script) runs thousands of states per second and its writers keep the
     last 10 000; unless it waits for this reader's acknowledgements (which come only when a writer
     heartbeat asks), it runs ever further ahead and the reader loses the states the writer dropped.
-    A best-effort probe in its own executor sees how far the bridge is.
+    A best-effort probe in its own executor sees how far the bridge is. At 5 ms (fewer than 200
+    states/s with the executor's own cost) a full reader history takes longer than 0.5 s to
+    acknowledge 200 states: the bridge must wait for it, not count it as stuck.
     """
     process = bridge_process(
         ros_context.get_domain_id(), 'real_time_factor:=0.0', 'publish_clock:=true'
@@ -991,7 +994,7 @@ def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_n
 
     def slow(msg):
         read.append(seconds(msg.header.stamp))
-        time.sleep(0.001)
+        time.sleep(per_state)
 
     reader.create_subscription(JointState, 'joint_states', slow, STATE_CLIENT_QOS)
     probe.create_subscription(
@@ -1017,11 +1020,13 @@ def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_n
         reader.destroy_node()
         probe.destroy_node()
     steps = np.diff(read)
-    assert len(read) > 3000, output
+    assert len(read) > 500, output
     # Every state, in order: one state period (10 ms of simulated time) apart.
     np.testing.assert_allclose(steps, 0.01, atol=1e-6, err_msg=f"states lost: {output}")
-    # Held back: the bridge never ran further ahead than the reader's history (5000 states, 50 s)
-    # and the states awaiting acknowledgement, while unheld it would be minutes ahead.
+    # The reader fell behind (the case under test), and was held back for: the bridge never ran
+    # further ahead than the reader's history (5000 states, 50 s) and the states awaiting
+    # acknowledgement, while unheld it would be minutes ahead.
+    assert max(leads) > 10.0, f"the reader kept up: at most {max(leads):.1f} s behind"
     assert max(leads) < 70.0, f"the bridge ran {max(leads):.0f} s of simulated time ahead"
 
 
@@ -1073,6 +1078,6 @@ def test_a_stopped_reader_in_another_process_does_not_stop_the_fast_bridge(ros_c
         stuck.wait(10)
         process.send_signal(signal.SIGTERM)
         output = process.communicate(timeout=15)[0]
-    # Held for STUCK_READER_WAITS waits of 0.5 s, then at most 50 ms per 200 states (2 s).
+    # Held for one wait of ACKNOWLEDGEMENT_TIMEOUT (2 s), then at most 50 ms per 200 states (2 s).
     assert progress > 60.0, f"{progress:.1f} simulated s in 8 wall s:\n{output}"
     assert 'reader has not acknowledged the states' in output, output

@@ -218,24 +218,25 @@ def test_several_orders_at_once_are_each_order_alone(
         together = peak_abs(trajectory, orders, per_piece=per_piece)
         alone = np.array([peak_abs(trajectory, nu, per_piece=per_piece) for nu in orders])
         np.testing.assert_allclose(together, alone, rtol=1e-12, atol=0)
-        # Bounds that some pieces leave: there each order's candidates must hold its peak.
+        # Bounds that some pieces leave: where they do, both searches reach the same extremes
+        # (whether those are the true peaks is the tests' above).
         peaks = peak_abs(trajectory, orders)
         bound = 0.8 * peaks
         candidates = extreme_times(trajectory, orders, -bound, bound)
         for k, nu in enumerate(orders):
             each = extreme_times(trajectory, nu, -bound[k], bound[k])
-            # A motionless joint's derivative is rounding noise, which two ways of evaluating
-            # (pieces scaled to [0, 1], rational derivatives up to jerk) round differently.
+            # A motionless joint's derivative is rounding noise (up to ~1e-7 for a rational
+            # jerk), at whichever candidates one search has and the other has not.
             rounding = 1e-7 * (1 + np.abs(positions).max()) / np.diff(times).min() ** nu
-            for found in (candidates[k], each):
-                # Both sides of a breakpoint: a derivative may jump there.
-                values = [trajectory(found, nu), trajectory.one_sided(found, nu, 'left')]
-                reached = np.abs(np.concatenate(values)).max(axis=0)
-                left = peaks[k] > bound[k]
-                np.testing.assert_allclose(
-                    reached[left], peaks[k][left], rtol=1e-12, atol=rounding
-                )
-                assert np.all(reached <= peaks[k] * (1 + 1e-12) + rounding)
+            together, alone = (reach(trajectory, nu, found) for found in (candidates[k], each))
+            left = peaks[k] > bound[k]
+            np.testing.assert_allclose(together[left], alone[left], rtol=1e-12, atol=rounding)
+
+
+def reach(trajectory, nu, times):
+    """Largest ``|q^(nu)|`` per joint at ``times``, both sides (a derivative may jump there)."""
+    values = [trajectory(times, nu), trajectory.one_sided(times, nu, 'left')]
+    return np.abs(np.concatenate(values)).max(axis=0)
 
 
 # A polynomial column of _unit_roots: its real roots, a complex pair (real part, imaginary part)
@@ -288,15 +289,16 @@ def test_unit_roots_finds_every_root_in_the_unit_interval(columns):
         points = np.array(real + ([] if pair is None or pair[1] > 1e-3 else [pair[0]] * 2))
         for r in np.unique(real):
             multiplicity = np.count_nonzero(points == r)
-            if -ROOT_TOLERANCE <= r <= 1 + ROOT_TOLERANCE and (
-                real.count(r) % 2 or multiplicity <= 2
-            ):
+            # A cluster found less precisely than the tolerance may fall out at an end (which is
+            # a candidate of its own in every caller).
+            margin = ROOT_TOLERANCE - ACCURACY[multiplicity]
+            if -margin <= r <= 1 + margin and (real.count(r) % 2 or multiplicity <= 2):
                 near = np.abs(found - np.clip(r, 0, 1)) <= ACCURACY[multiplicity]
                 assert np.any(near), (r, found)
         if pair is not None and pair[1] <= ROOT_TOLERANCE / 10 and 0 <= pair[0] <= 1:
-            # Rounding makes a double root such a pair: it counts as real.
-            multiplicity = np.count_nonzero(points == pair[0])
-            assert np.any(np.abs(found - pair[0]) <= ACCURACY[multiplicity]), (pair, found)
+            # Rounding makes a double root such a pair: alone, it counts as real.
+            if np.count_nonzero(points == pair[0]) == 2:
+                assert np.any(np.abs(found - pair[0]) <= ACCURACY[2]), (pair, found)
         for f in found:
             distance = np.abs(np.clip(points, 0, 1) - f)
             allowed = np.array([ACCURACY[np.count_nonzero(points == p)] for p in points])

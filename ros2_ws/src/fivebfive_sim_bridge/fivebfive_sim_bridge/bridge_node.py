@@ -52,16 +52,16 @@ SHUTDOWN_DELIVERY_TIMEOUT = 2.0
 # inside the writer's history (STATE_QOS depth), so a reader that keeps the states (KEEP_ALL,
 # whose history holds 5000) loses none, however slow it is.
 STATES_PER_ACKNOWLEDGEMENT = 200
-# Longest wait for those acknowledgements (s). A reader in another process acknowledges when the
-# writer's next heartbeat asks: every 50 ms with the project's Fast DDS profile
-# (fivebfive_planner.dds_profile), so a reader that keeps up answers well within this, and one that
-# falls behind holds the simulation back instead of losing states.
-ACKNOWLEDGEMENT_TIMEOUT = 0.5
-# Waits in a row that time out before a reader counts as stuck (its history full and unread,
-# possibly in an executor that waits for this bridge; or in a process whose writer heartbeats are
-# Fast DDS's default 3 s): the bridge warns, then waits only STUCK_READER_TIMEOUT each time until
-# a wait succeeds again, so no reader can stop the simulation.
-STUCK_READER_WAITS = 4
+# Longest wait for those acknowledgements (s); nothing more is published meanwhile, so a reader
+# that takes the states slower than they come holds the simulation to its own pace (any reader
+# that takes 200 states within it). A reader in another process acknowledges when the writer's
+# next heartbeat asks: every 50 ms with the project's Fast DDS profile
+# (fivebfive_planner.dds_profile).
+ACKNOWLEDGEMENT_TIMEOUT = 2.0
+# A wait that times out means a stuck reader (its history full and unread, possibly in an
+# executor that waits for this bridge; or in a process whose writer heartbeats are Fast DDS's
+# default 3 s): the bridge warns, then waits only STUCK_READER_TIMEOUT each time until a wait
+# succeeds again, so no reader can stop the simulation.
 STUCK_READER_TIMEOUT = 0.05
 
 
@@ -146,8 +146,8 @@ class SimBridgeNode(Node):
         self._timeline_publisher = COMMANDED_TRAJECTORY.create(self)
         self._published_timeline = None
         self._unacknowledged_states = 0
-        # Per state stream: its acknowledgement waits in a row that timed out (_keep_readers_up).
-        self._timed_out_waits = {self._joint_state_publisher: 0, self._tool_publisher: 0}
+        # Per state stream: whether its last acknowledgement wait timed out (_keep_readers_up).
+        self._stuck_readers = {self._joint_state_publisher: False, self._tool_publisher: False}
         self._stopping = threading.Event()
         self._stopped = False  # the abort was published
         PLANNED_TRAJECTORY.create(self, self._on_trajectory)
@@ -234,18 +234,15 @@ class SimBridgeNode(Node):
         if self._unacknowledged_states < STATES_PER_ACKNOWLEDGEMENT:
             return
         self._unacknowledged_states = 0
-        for publisher, timed_out in self._timed_out_waits.items():
-            stuck = timed_out >= STUCK_READER_WAITS
+        for publisher, stuck in self._stuck_readers.items():
             timeout = STUCK_READER_TIMEOUT if stuck else ACKNOWLEDGEMENT_TIMEOUT
-            if publisher.wait_for_all_acked(Duration(seconds=timeout)):
-                self._timed_out_waits[publisher] = 0
-                continue
-            self._timed_out_waits[publisher] = timed_out + 1
-            if timed_out + 1 == STUCK_READER_WAITS:
+            acknowledged = publisher.wait_for_all_acked(Duration(seconds=timeout))
+            self._stuck_readers[publisher] = not acknowledged
+            if not (acknowledged or stuck):
                 self.get_logger().warning(
                     f"a reliable {publisher.topic_name} reader has not acknowledged the states "
-                    f"for {STUCK_READER_WAITS} waits of {ACKNOWLEDGEMENT_TIMEOUT:g} s: stepping "
-                    "on without it (it may lose states once its history is full)",
+                    f"within {ACKNOWLEDGEMENT_TIMEOUT:g} s: stepping on without it (it may lose "
+                    "states once its history is full)",
                     throttle_duration_sec=10.0,
                 )
 
