@@ -24,6 +24,7 @@ demo: setup
 	$(LOOPBACK) $(PY) -m fivebfive_sim_bridge.demo
 
 test: lint
+	scripts/host-tools
 	$(LOOPBACK) $(PY) -m pytest
 
 # The in-process tiers only (core, conversions, nodes on executors): the quick loop while working.
