@@ -8,7 +8,12 @@ grid point.
 import numpy as np
 import pytest
 from fivebfive_planner.core import Limits, plan, plan_5b5
-from fivebfive_planner.core.extremes import _unit_roots, extreme_times, peak_abs
+from fivebfive_planner.core.extremes import (
+    _IMAGINARY_TOLERANCE,
+    _unit_roots,
+    extreme_times,
+    peak_abs,
+)
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
 from hypothesis import HealthCheck, example, given, settings
@@ -254,7 +259,7 @@ polynomials = st.tuples(
 # By the number of roots at one point (a pair with imaginary part <= 1e-3 counts): a cluster of
 # m is found to about eps^(1/m), relative to the others' distance (>= 0.05 here).
 ACCURACY = {1: 1e-8, 2: 1e-5, 3: 2e-4, 4: 2e-3}
-ROOT_TOLERANCE = 1e-5  # _unit_roots' own: real within it, and up to it outside [0, 1]
+ROOT_TOLERANCE = _IMAGINARY_TOLERANCE  # real within it, and up to it outside [0, 1]
 
 
 def coefficients(polynomial):

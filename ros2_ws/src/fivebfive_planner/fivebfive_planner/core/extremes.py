@@ -89,7 +89,7 @@ class _ScaledPieces:
             (k + 1) * _multiply(numerator, _derivative(self.weight)[..., None]),
         )
 
-    def _scales(self, weight_values):
+    def _scales(self, weight_values=None):
         """``h^nu w^(nu+1)`` per order and piece, shape (o, m), for the weight's values (m,)."""
         scale = self.lengths ** self.orders[:, None]
         if self.weight is None:
@@ -110,7 +110,7 @@ class _ScaledPieces:
         at_start = self.numerator[0]
         at_end = self.numerator.sum(axis=0)
         if self.weight is None:
-            start_scale = end_scale = self._scales(None)
+            start_scale = end_scale = self._scales()
         else:
             start_scale, end_scale = self._scales(self.weight[0]), self._scales(self.weight.sum(0))
         return np.stack([at_start / start_scale[..., None], at_end / end_scale[..., None]])
@@ -124,7 +124,7 @@ class _ScaledPieces:
         hull = _bernstein(self.numerator)
         top, bottom = hull.max(axis=0), hull.min(axis=0)
         if self.weight is None:
-            scale = self._scales(None)[..., None]
+            scale = self._scales()[..., None]
             return bottom / scale, top / scale
         weight_hull = _bernstein(self.weight)
         smallest = self._scales(weight_hull.min(axis=0))[..., None]
@@ -218,9 +218,10 @@ def extreme_times(trajectory, nu, lower=None, upper=None):
     times = [x] * orders.size
     if order.size:
         s, owner = pieces.stationary_points(order, piece, joint)
-        found = x[piece[owner]] + s * pieces.lengths[piece[owner]]
-        for k in np.unique(order[owner]):
-            times[k] = np.unique(np.concatenate([x, found[order[owner] == k]]))
+        order, piece = order[owner], piece[owner]
+        found = x[piece] + s * pieces.lengths[piece]
+        for k in np.unique(order):
+            times[k] = np.unique(np.concatenate([x, found[order == k]]))
     return times if np.ndim(nu) else times[0]
 
 
