@@ -12,12 +12,12 @@ import time
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg
 from fivebfive_planner.core import Samples
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_CLIENT_QOS
-from fivebfive_planner.spinning import spin_for, spin_until
+from fivebfive_planner.node.conversions import seconds, to_joint_trajectory_msg
+from fivebfive_planner.node.planner_node import PlannerNode
+from fivebfive_planner.ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.ros.spinning import spin_for, spin_until
 from fivebfive_sim_bridge.arrangements import Spinning
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.sim import DEFAULT_TIME_STEP, YoubotSim
@@ -142,7 +142,7 @@ def node_real_time_factor(
     ------
     RuntimeError
         When the bridge rejects the motion.
-    fivebfive_planner.spinning.WaitTimeout
+    fivebfive_planner.ros.spinning.WaitTimeout
         When the client does not connect, or the bridge does not start or finish the motion, within
         ``30 + 10 * sim_duration`` s of wall time.
     """

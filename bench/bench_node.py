@@ -4,7 +4,7 @@ The publish path, :func:`run` — receipt of a request to ``publish()`` return, 
 plan sampled at 1 kHz (10 001 points), three ways in the same run:
 
 * ``cdr`` — the node's default: samples encoded to CDR bytes with numpy
-  (``fivebfive_planner.cdr``);
+  (``fivebfive_planner.ros.cdr``);
 * ``message`` — the node's message-object path (``to_joint_trajectory_msg``,
   ``publish_mode:=message``);
 * ``naive`` — the straightforward construction: one ``JointTrajectoryPoint`` per sample, fields
@@ -39,19 +39,19 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.conversions import (
+from fivebfive_planner.client.planner_client import PlannerClient
+from fivebfive_planner.core import State, plan_5b5
+from fivebfive_planner.core.acceptance import accepted_command
+from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.node.conversions import (
     to_joint_trajectory_cdr,
     to_joint_trajectory_msg,
     to_waypoints_msg,
     waypoints_for_settings,
 )
-from fivebfive_planner.core import State, plan_5b5
-from fivebfive_planner.core.acceptance import accepted_command
-from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_client import PlannerClient
-from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.qos import COMMAND_QOS, STATE_CLIENT_QOS, STATUS_QOS
-from fivebfive_planner.spinning import SpinThread, spin_until
+from fivebfive_planner.node.planner_node import PlannerNode
+from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS, STATUS_QOS
+from fivebfive_planner.ros.spinning import SpinThread, spin_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy
-from fivebfive_planner.node_main import prepare_process
+from fivebfive_planner.ros.node_main import prepare_process
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS
 
 BENCH_DIR = Path(__file__).resolve().parent

@@ -29,9 +29,9 @@ import time
 
 import numpy as np
 import rclpy
-from fivebfive_planner.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.spinning import WaitTimeout, spin_for, spin_until
+from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
+from fivebfive_planner.ros.spinning import WaitTimeout, spin_for, spin_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import JointState

@@ -2,8 +2,8 @@
 """Generate each package's parameter file and the docs' parameter and topic tables.
 
 From the declarations the nodes themselves use -- ``PLANNER_PARAMETERS`` and ``BRIDGE_PARAMETERS``
-(:class:`fivebfive_planner.parameters.ParameterSpec` rows), ``PLANNER_TOPICS`` and
-``BRIDGE_TOPICS`` (:class:`fivebfive_planner.topics.TopicSpec` rows) -- this writes:
+(:class:`fivebfive_planner.ros.parameters.ParameterSpec` rows), ``PLANNER_TOPICS`` and
+``BRIDGE_TOPICS`` (:class:`fivebfive_planner.ros.topic_specs.TopicSpec` rows) -- this writes:
 
 * ``ros2_ws/src/<package>/config/<executable>.yaml``: every parameter at its default with a
   one-line comment, in the ROS 2 parameter-file format (installed to ``share/<package>/config/``);
@@ -23,10 +23,10 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.planner_settings import PLANNER_PARAMETERS
-from fivebfive_planner.planner_topics import PLANNER_TOPICS
-from fivebfive_planner.topics import qos_summary
+from fivebfive_planner.node.planner_node import PlannerNode
+from fivebfive_planner.node.settings import PLANNER_PARAMETERS
+from fivebfive_planner.node.topics import PLANNER_TOPICS
+from fivebfive_planner.ros.topic_specs import qos_summary
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.bridge_settings import BRIDGE_PARAMETERS
 from fivebfive_sim_bridge.bridge_topics import BRIDGE_TOPICS
@@ -66,9 +66,9 @@ NODES = (
         'planner_node',
         PlannerNode,
         PLANNER_PARAMETERS,
-        'fivebfive_planner.planner_settings.PLANNER_PARAMETERS',
+        'fivebfive_planner.node.settings.PLANNER_PARAMETERS',
         PLANNER_TOPICS,
-        'fivebfive_planner.planner_topics.PLANNER_TOPICS',
+        'fivebfive_planner.node.topics.PLANNER_TOPICS',
         'docs/planner.md',
     ),
     NodeReference(

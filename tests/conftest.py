@@ -7,12 +7,12 @@ started (``make test`` also runs it inside a loopback-only network namespace).
 import itertools
 import os
 
-from fivebfive_planner.dds_profile import select_dds_profile
+from fivebfive_planner.ros.dds_profile import select_dds_profile
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ['ROS_STATIC_PEERS'] = ''
 os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-# The Fast DDS profile the nodes' entry points run with (fivebfive_planner.dds_profile).
+# The Fast DDS profile the nodes' entry points run with (fivebfive_planner.ros.dds_profile).
 select_dds_profile()
 # A private domain for this pytest process (0-101 are valid and free of ephemeral ports).
 _BASE_DOMAIN = 20 + os.getpid() % 60

@@ -1,6 +1,6 @@
 """Helpers for launch-free node tests: the package's spin loop, and clean-up after a test."""
 
-from fivebfive_planner.spinning import WaitTimeout, spin_until  # noqa: F401 - the one wait loop
+from fivebfive_planner.ros.spinning import WaitTimeout, spin_until  # noqa: F401 - the one wait loop
 
 
 class Closing:

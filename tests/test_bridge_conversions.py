@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.conversions import command_timeline_from_msg, to_joint_trajectory_msg
 from fivebfive_planner.core import Samples
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.node.conversions import command_timeline_from_msg, to_joint_trajectory_msg
 from fivebfive_sim_bridge.conversions import (
     StateEncoder,
     accepted_diagnostics,

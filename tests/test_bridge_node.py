@@ -17,12 +17,12 @@ import rclpy
 import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.conversions import command_timeline_from_msg, seconds
+from fivebfive_planner.client.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
-from fivebfive_planner.qos import COMMAND_QOS, COMMANDED_TRAJECTORY_QOS, STATE_CLIENT_QOS
-from fivebfive_planner.spinning import SpinThread, spin_for
-from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
+from fivebfive_planner.node.conversions import command_timeline_from_msg, seconds
+from fivebfive_planner.ros.qos import COMMAND_QOS, COMMANDED_TRAJECTORY_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.ros.spinning import SpinThread, spin_for
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS, Spinning
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
@@ -682,7 +682,7 @@ def request_until_the_bridge_hears(executor, waypoints, bridge_statuses, attempt
 
 
 def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
-    from fivebfive_planner.planner_node import PlannerNode
+    from fivebfive_planner.node.planner_node import PlannerNode
 
     planner = PlannerNode(context=ros_context)
     harness = harness_factory(
@@ -793,7 +793,7 @@ def test_a_full_plan_runs_in_every_executor_arrangement(ros_context, closing, ar
     No timing is asserted (``make bench`` measures the speed): the plan completes, tracks, ends
     at the last waypoint, and the client gets every state of the motion.
     """
-    from fivebfive_planner.planner_node import PlannerNode
+    from fivebfive_planner.node.planner_node import PlannerNode
 
     # Real time while idle, fast for the plan: the client's backlog is the plan's states.
     bridge = closing(
@@ -1032,7 +1032,7 @@ def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_n
 
 STUCK_READER = """
 import rclpy
-from fivebfive_planner.qos import STATE_CLIENT_QOS
+from fivebfive_planner.ros.qos import STATE_CLIENT_QOS
 from sensor_msgs.msg import JointState
 rclpy.init()
 node = rclpy.create_node('stuck_reader')

@@ -9,7 +9,7 @@ deserializer reads our bytes back as exactly the same message.
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration
-from fivebfive_planner.cdr import encode_joint_trajectory, split_seconds
+from fivebfive_planner.ros.cdr import encode_joint_trajectory, split_seconds
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message

@@ -104,7 +104,7 @@ FIND_INSTALLED_CONFIG = r'''
 source install/setup.bash
 python -c "
 from ament_index_python.packages import get_package_share_directory
-from fivebfive_planner.share import share_file
+from fivebfive_planner.ros.share import share_file
 print('index', get_package_share_directory('$0'))
 print('share_file', share_file('$0', 'config/$1.yaml'))
 "
@@ -141,7 +141,7 @@ def test_the_parameter_file_is_installed_and_the_node_reads_it(workspace, packag
 
 def test_the_fast_dds_profile_is_installed_and_found(workspace):
     run = subprocess.run(
-        ['bash', '-c', 'source install/setup.bash && python -m fivebfive_planner.dds_profile'],
+        ['bash', '-c', 'source install/setup.bash && python -m fivebfive_planner.ros.dds_profile'],
         cwd=workspace,
         env=ENV,
         capture_output=True,

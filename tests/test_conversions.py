@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.conversions import (
+from fivebfive_planner.core import Samples
+from fivebfive_planner.core.hermite import make_hermite
+from fivebfive_planner.node.conversions import (
     command_timeline_from_msg,
     diagnostic_array,
     joint_state_from_msg,
@@ -16,8 +18,6 @@ from fivebfive_planner.conversions import (
     to_joint_trajectory_msg,
     waypoints_from_msg,
 )
-from fivebfive_planner.core import Samples
-from fivebfive_planner.core.hermite import make_hermite
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fivebfive_planner.client.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, main, parse_arguments
 from fivebfive_sim_bridge.demo.experiment import Experiment
 from fivebfive_sim_bridge.demo.methods import METHODS, QUICK_METHODS, common_times

@@ -16,9 +16,9 @@ import numpy as np
 import pybullet
 import pytest
 import yaml
-from fivebfive_planner.conversions import seconds
+from fivebfive_planner.client.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
-from fivebfive_planner.waypoints_yaml import default_waypoints_path, load_waypoints
+from fivebfive_planner.node.conversions import seconds
 from fivebfive_sim_bridge.demo import bag
 from fivebfive_sim_bridge.demo.bag_process import BagWriting
 from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, _write_bag, main

@@ -12,11 +12,11 @@ import pytest
 import rclpy
 import ros_helpers
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.conversions import seconds
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.qos import COMMAND_QOS
-from fivebfive_planner.spinning import SpinThread
+from fivebfive_planner.node.conversions import seconds
+from fivebfive_planner.node.planner_node import PlannerNode
+from fivebfive_planner.ros.qos import COMMAND_QOS
+from fivebfive_planner.ros.spinning import SpinThread
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor

@@ -2,7 +2,7 @@
 
 Each node runs as its console script (``.venv/bin/planner_node``, ``.venv/bin/bridge_node``) with a
 copy of its package's ``config/<node>.yaml`` (found as a user of the venv finds it,
-``fivebfive_planner.share.share_file``) in which a few lines were edited; a client node in this
+``fivebfive_planner.ros.share.share_file``) in which a few lines were edited; a client node in this
 process reads every parameter back through the node's parameter services. A file with a bad value
 must stop the node with a FATAL log naming the parameter and exit status 1.
 """
@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 import rclpy
 import ros_helpers
-from fivebfive_planner.planner_settings import PLANNER_PARAMETERS
-from fivebfive_planner.qos import STATE_QOS
-from fivebfive_planner.share import share_file
+from fivebfive_planner.node.settings import PLANNER_PARAMETERS
+from fivebfive_planner.ros.qos import STATE_QOS
+from fivebfive_planner.ros.share import share_file
 from fivebfive_sim_bridge.bridge_settings import BRIDGE_PARAMETERS
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import parameter_value_to_python

@@ -13,18 +13,18 @@ import pytest
 import rclpy
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.conversions import (
+from fivebfive_planner.client.planner_client import PlannerClient
+from fivebfive_planner.core import Samples, plan_5b5
+from fivebfive_planner.core.acceptance import accepted_command
+from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.node.conversions import (
     command_timeline_from_msg,
     seconds,
     to_joint_trajectory_msg,
     to_waypoints_msg,
 )
-from fivebfive_planner.core import Samples, plan_5b5
-from fivebfive_planner.core.acceptance import accepted_command
-from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_client import PlannerClient
-from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.spinning import spin_until
+from fivebfive_planner.node.planner_node import PlannerNode
+from fivebfive_planner.ros.spinning import spin_until
 from fivebfive_sim_bridge.bridge_topics import (
     COMMANDED_TRAJECTORY as COMMANDED_TRAJECTORY_PUBLISHER,
 )
@@ -205,7 +205,7 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
     executor.add_node(node)
     timeline = moving_follower(node, planner.get_clock().now()) if arm == 'moving' else None
     rules = planner.settings.acceptance_rules
-    checked = {'plans': 0}
+    checked = {'plans': 0, 'valid': 0}
     try:
         spin_until(
             executor,
@@ -239,6 +239,9 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
                 s.message for s in statuses
             ]
             planned = sum(s.level == DiagnosticStatus.OK for s in statuses)
+            # Superseded (WARN) requests were valid too: how many a burst supersedes depends on
+            # how fast the planning thread comes back, so the planned count alone is timing.
+            checked['valid'] += planned + sum(s.level == DiagnosticStatus.WARN for s in statuses)
             spin_until(
                 executor,
                 lambda: len(client.plans) >= checked['plans'] + planned,
@@ -255,7 +258,8 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
         batch_is_answered()
         assert client.sent >= count
         assert not client.extra_statuses
-        assert checked['plans'] == len(client.plans) > count // 20  # valid ones got planned
+        assert checked['plans'] == len(client.plans)
+        assert checked['valid'] > count // 20  # valid ones were planned or superseded
         times = [0.0, 2.0] if timeline is None else [1.0, 3.0]
         good = client.send(to_waypoints_msg(NAMES, times, [MIDDLE + 0.1, MIDDLE - 0.1]))
         spin_until(executor, lambda: client.answered(good), 20.0)

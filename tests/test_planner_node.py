@@ -17,12 +17,12 @@ import rclpy
 import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.conversions import seconds
+from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core import planners
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_client import PlannerClient
-from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.qos import COMMAND_QOS
+from fivebfive_planner.node.conversions import seconds
+from fivebfive_planner.node.planner_node import PlannerNode
+from fivebfive_planner.ros.qos import COMMAND_QOS
 from rclpy.duration import Duration as RosDuration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
@@ -678,7 +678,7 @@ def test_publish_waypoints_example_gets_a_plan(harness_factory, ros_context):
     harness = harness_factory()
     env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
     process = subprocess.Popen(
-        [sys.executable, '-m', 'fivebfive_planner.publish_waypoints_example'],
+        [sys.executable, '-m', 'fivebfive_planner.client.publish_waypoints_example'],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,

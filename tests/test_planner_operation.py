@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner import planner_node
-from fivebfive_planner.conversions import seconds, to_waypoints_msg
+from fivebfive_planner.client.planner_client import LIVENESS_PERIODS, PlannerClient
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_client import LIVENESS_PERIODS, PlannerClient
-from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.spinning import SpinThread, spin_for, spin_until
+from fivebfive_planner.node import planner_node
+from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
+from fivebfive_planner.node.planner_node import PlannerNode
+from fivebfive_planner.ros.spinning import SpinThread, spin_for, spin_until
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 

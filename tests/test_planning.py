@@ -2,19 +2,19 @@
 
 import numpy as np
 import pytest
-from fivebfive_planner.conversions import CommandTimeline, Waypoints
 from fivebfive_planner.core import PlanningError, State, plan_5b5
 from fivebfive_planner.core.acceptance import accepted_command
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_settings import PLANNER_PARAMETERS, settings_from_parameters
-from fivebfive_planner.planning import (
+from fivebfive_planner.node.conversions import CommandTimeline, Waypoints
+from fivebfive_planner.node.policy import (
     NANOSECONDS,
     ArmState,
     newest_valid,
     plan_request,
     planned_summary,
 )
+from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
 
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
 POSITIONS = MIDDLE + 0.15 * np.array([[0, 0, 0, 0, 0], [1, -1, 1, 0.5, -1], [0, 0, 0, 0, 0.0]])

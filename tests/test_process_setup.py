@@ -3,9 +3,13 @@
 import xml.etree.ElementTree as ElementTree
 
 import pytest
-from fivebfive_planner import dds_profile, node_main
-from fivebfive_planner.allocator import keep_freed_memory
-from fivebfive_planner.dds_profile import PROFILES_VARIABLE, dds_profile_path, select_dds_profile
+from fivebfive_planner.ros import dds_profile, node_main
+from fivebfive_planner.ros.allocator import keep_freed_memory
+from fivebfive_planner.ros.dds_profile import (
+    PROFILES_VARIABLE,
+    dds_profile_path,
+    select_dds_profile,
+)
 
 NAMESPACE = {'dds': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
 

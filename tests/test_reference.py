@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from fivebfive_planner.parameters import ParameterSpec
+from fivebfive_planner.ros.parameters import ParameterSpec
 from rcl_interfaces.msg import ParameterType
 
 REPOSITORY = Path(__file__).resolve().parents[1]

@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from fivebfive_planner.conversions import to_waypoints_msg
+from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_client import PlannerClient
-from fivebfive_planner.planner_node import PlannerNode
-from fivebfive_planner.qos import STATE_CLIENT_QOS, STATUS_QOS
-from fivebfive_planner.spinning import SpinThread, spin_until, wait_until
+from fivebfive_planner.node.conversions import to_waypoints_msg
+from fivebfive_planner.node.planner_node import PlannerNode
+from fivebfive_planner.ros.qos import STATE_CLIENT_QOS, STATUS_QOS
+from fivebfive_planner.ros.spinning import SpinThread, spin_until, wait_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor

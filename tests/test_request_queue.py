@@ -4,7 +4,7 @@ import threading
 import time
 
 import pytest
-from fivebfive_planner.request_queue import RequestQueue
+from fivebfive_planner.node.request_queue import RequestQueue
 
 
 def test_requests_are_numbered_in_order_of_receipt_with_their_gaps():

@@ -1,10 +1,10 @@
-"""fivebfive_planner.spinning: the wait loops, and executors spun in threads, stopped cleanly."""
+"""``ros.spinning``: the wait loops, and executors spun in threads, stopped cleanly."""
 
 import threading
 import time
 
 import pytest
-from fivebfive_planner.spinning import SpinThread, WaitTimeout, spin_until, wait_until
+from fivebfive_planner.ros.spinning import SpinThread, WaitTimeout, spin_until, wait_until
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 

@@ -7,13 +7,13 @@ import textwrap
 
 import numpy as np
 import pytest
-from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
-from fivebfive_planner.waypoints_yaml import (
+from fivebfive_planner.client.waypoints_yaml import (
     WaypointFileError,
     default_waypoints_path,
     load_waypoints,
     parse_waypoints,
 )
+from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 
 GOOD = textwrap.dedent("""\
     name: test motion

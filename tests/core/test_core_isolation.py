@@ -187,8 +187,8 @@ def test_core_module_imports_only_numpy_scipy_stdlib_and_siblings(path):
         ('from ..planner_node import PlannerNode', 'from ..planner_node import ...'),
         ('from .missing import thing', 'from .missing import ...'),
         (
-            'from fivebfive_planner.conversions import to_msg',
-            'from fivebfive_planner.conversions import ...',
+            'from fivebfive_planner.node.conversions import to_msg',
+            'from fivebfive_planner.node.conversions import ...',
         ),
         (
             'import importlib\nviz = importlib.import_module("matplotlib")',

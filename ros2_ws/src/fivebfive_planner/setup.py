@@ -32,7 +32,7 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'planner_node = fivebfive_planner.planner_node:main',
+            'planner_node = fivebfive_planner.node.planner_node:main',
         ],
     },
 )

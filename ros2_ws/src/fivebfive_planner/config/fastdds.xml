@@ -1,6 +1,6 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  The Fast DDS profile the project's processes run with (fivebfive_planner.dds_profile selects it
+  The Fast DDS profile the project's processes run with (fivebfive_planner.ros.dds_profile selects it
   unless FASTRTPS_DEFAULT_PROFILES_FILE names another). One change from Fast DDS's defaults:
   reliable writers send a heartbeat every 50 ms instead of every 3 s. A reader in another process
   acknowledges samples only when a heartbeat asks, so with the default a writer that waits for its

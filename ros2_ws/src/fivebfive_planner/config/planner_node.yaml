@@ -1,5 +1,5 @@
 # fivebfive_planner planner_node: every parameter at its default, with its meaning.
-# Generated from fivebfive_planner.planner_settings.PLANNER_PARAMETERS
+# Generated from fivebfive_planner.node.settings.PLANNER_PARAMETERS
 # by `make reference` (scripts/generate_reference.py): do not edit. Copy it, keep what you
 # change, and pass the copy:
 #   ros2 run fivebfive_planner planner_node --ros-args --params-file my.yaml

@@ -8,7 +8,7 @@ gives the waiting side one call, :meth:`Spinning.wait_until`.
 
 import time
 
-from fivebfive_planner.spinning import SpinThread, spin_until, wait_until
+from fivebfive_planner.ros.spinning import SpinThread, spin_until, wait_until
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 
 ARRANGEMENTS = {
@@ -23,7 +23,7 @@ class Spinning:
     """``nodes`` spun in ``arrangement`` (a key of :data:`ARRANGEMENTS`) until :meth:`close`.
 
     'single' is spun by the waiting thread, one callback at a time (``spin_until``); the others
-    spin in threads (:class:`~fivebfive_planner.spinning.SpinThread`: ``executor.spin()``, as
+    spin in threads (:class:`~fivebfive_planner.ros.spinning.SpinThread`: ``executor.spin()``, as
     multi-threaded executors are used, stopped before the executor is shut down) while the waiting
     thread polls.
 

@@ -18,9 +18,9 @@ import traceback
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.conversions import diagnostic_array
-from fivebfive_planner.node_main import spin_node
-from fivebfive_planner.parameters import NodeParameters
+from fivebfive_planner.node.conversions import diagnostic_array
+from fivebfive_planner.ros.node_main import spin_node
+from fivebfive_planner.ros.parameters import NodeParameters
 from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
@@ -56,7 +56,7 @@ STATES_PER_ACKNOWLEDGEMENT = 200
 # that takes the states slower than they come holds the simulation to its own pace (any reader
 # that takes 200 states within it). A reader in another process acknowledges when the writer's
 # next heartbeat asks: every 50 ms with the project's Fast DDS profile
-# (fivebfive_planner.dds_profile).
+# (fivebfive_planner.ros.dds_profile).
 ACKNOWLEDGEMENT_TIMEOUT = 2.0
 # A wait that times out means a stuck reader (its history full and unread, possibly in an
 # executor that waits for this bridge; or in a process whose writer heartbeats are Fast DDS's

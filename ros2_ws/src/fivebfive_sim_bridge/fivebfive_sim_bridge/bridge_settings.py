@@ -15,7 +15,7 @@ from fivebfive_planner.core.acceptance import (
     DEFAULT_START_VELOCITY_TOLERANCE,
 )
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.parameters import ParameterSpec
+from fivebfive_planner.ros.parameters import ParameterSpec
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 

@@ -1,14 +1,14 @@
 """The bridge node's topics: the node makes its endpoints from these rows, the docs show them."""
 
 from diagnostic_msgs.msg import DiagnosticArray
-from fivebfive_planner.qos import (
+from fivebfive_planner.ros.qos import (
     CLOCK_QOS,
     COMMAND_QOS,
     COMMANDED_TRAJECTORY_QOS,
     DIAGNOSTICS_QOS,
     STATE_QOS,
 )
-from fivebfive_planner.topics import PUBLISH, SUBSCRIBE, TopicSpec
+from fivebfive_planner.ros.topic_specs import PUBLISH, SUBSCRIBE, TopicSpec
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState

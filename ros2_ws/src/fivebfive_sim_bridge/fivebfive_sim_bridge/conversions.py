@@ -3,8 +3,8 @@
 An incoming ``trajectory_msgs/JointTrajectory`` is validated here, once, with errors that name the
 field, point index and value (``points[3].velocities[1] = nan``), and converted to arrays in the
 simulator's joint order. The joint-name and point-field rules are the planner's
-(:mod:`fivebfive_planner.conversions`); the bridge adds its own: a point field is given in every
-point or in none, and a message may hold at most ``max_points`` points lasting at most
+(:mod:`fivebfive_planner.node.conversions`); the bridge adds its own: a point field is given
+in every point or in none, and a message may hold at most ``max_points`` points lasting at most
 ``max_duration``. Trajectory messages for clients are the planner's ``to_joint_trajectory_msg``;
 the bridge's own command timeline (``commanded_trajectory``) is :func:`command_timeline_cdr`.
 """
@@ -14,8 +14,9 @@ import struct
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.cdr import ENCAPSULATION_CDR_LE, split_seconds
-from fivebfive_planner.conversions import (
+from fivebfive_planner.core import Samples
+from fivebfive_planner.core.acceptance import check_duration, check_sample_count
+from fivebfive_planner.node.conversions import (
     check_strictly_increasing,
     diagnostic_array,
     joint_order,
@@ -24,8 +25,7 @@ from fivebfive_planner.conversions import (
     stamp_from_header,
     to_joint_trajectory_cdr,
 )
-from fivebfive_planner.core import Samples
-from fivebfive_planner.core.acceptance import check_duration, check_sample_count
+from fivebfive_planner.ros.cdr import ENCAPSULATION_CDR_LE, split_seconds
 
 
 def time_msg(seconds):
@@ -127,7 +127,7 @@ def command_timeline_cdr(stamp, joint_names, samples):
     -------
     bytes
         CDR of a ``trajectory_msgs/JointTrajectory`` (empty ``frame_id``) for ``publish``; read it
-        with :func:`fivebfive_planner.conversions.command_timeline_from_msg`.
+        with :func:`fivebfive_planner.node.conversions.command_timeline_from_msg`.
     """
     return to_joint_trajectory_cdr(stamp, '', joint_names, samples)
 
@@ -186,7 +186,7 @@ class StateEncoder:
     The joint names and ``frame_id`` are fixed, so each message is one ``struct.pack`` of its
     numbers (about 2 us, against about 20 us to build and convert a message object; in fast mode
     the bridge publishes some 3000 states per wall second). The encoding is that of
-    :mod:`fivebfive_planner.cdr` (XCDR1, little endian, zero padding);
+    :mod:`fivebfive_planner.ros.cdr` (XCDR1, little endian, zero padding);
     ``tests/test_bridge_conversions.py`` reads every message back with
     ``rclpy.serialization.deserialize_message``.
 

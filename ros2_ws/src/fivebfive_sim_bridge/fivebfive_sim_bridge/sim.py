@@ -83,7 +83,7 @@ from fivebfive_planner.core.acceptance import (
 from fivebfive_planner.core.hermite import MIN_KNOT_GAP, knot_samples
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.validation import finite_array
-from fivebfive_planner.share import share_file
+from fivebfive_planner.ros.share import share_file
 from pybullet_utils.bullet_client import BulletClient
 
 PACKAGE_NAME = 'fivebfive_sim_bridge'
@@ -102,7 +102,7 @@ def default_urdf_path():
     """The package's URDF, ``share/fivebfive_sim_bridge/urdf/youbot_arm.urdf``.
 
     Next to the sources (editable install) or in ``share/`` (colcon install): see
-    :func:`fivebfive_planner.share.share_file`.
+    :func:`fivebfive_planner.ros.share.share_file`.
 
     Returns
     -------

@@ -10,7 +10,7 @@
 # within the youBot's default velocity, acceleration and jerk limits at these times (3-5-3, the
 # fastest to break them, sets the pace), so no planner has to stretch them.
 #
-# Format: fivebfive_planner/waypoints_yaml.py (and README, "Demo").
+# Format: fivebfive_planner/client/waypoints_yaml.py (and README, "Demo").
 name: youBot pick-and-place
 units: rad
 joint_names: [arm_joint_1, arm_joint_2, arm_joint_3, arm_joint_4, arm_joint_5]

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
-from fivebfive_planner.planner_topics import PLANNED_TRAJECTORY, WAYPOINTS
+from fivebfive_planner.node.topics import PLANNED_TRAJECTORY, WAYPOINTS
 from geometry_msgs.msg import Point
 from matplotlib.colors import to_rgba
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -268,7 +268,7 @@ def write_bag(path, recorder, urdf, taught, paths):
     recorder : BagRecorder
     urdf : str
         The URDF the bridge loaded.
-    taught : fivebfive_planner.waypoints_yaml.TaughtWaypoints
+    taught : fivebfive_planner.client.waypoints_yaml.TaughtWaypoints
     paths : sequence of PlannedPath
 
     Returns

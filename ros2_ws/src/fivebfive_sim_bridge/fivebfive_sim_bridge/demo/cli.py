@@ -14,14 +14,14 @@ import time
 from pathlib import Path
 
 import numpy as np
-from fivebfive_planner.core import metrics
-from fivebfive_planner.share import share_file
-from fivebfive_planner.waypoints_yaml import (
+from fivebfive_planner.client.waypoints_yaml import (
     TaughtWaypoints,
     WaypointFileError,
     default_waypoints_path,
     load_waypoints,
 )
+from fivebfive_planner.core import metrics
+from fivebfive_planner.ros.share import share_file
 
 # The package's docstring says what the demo is: its first paragraph describes it in --help.
 from . import __doc__ as DEMO_DOCUMENTATION
@@ -61,7 +61,7 @@ def parse_arguments(argv):
     parser = argparse.ArgumentParser(
         prog='fivebfive_demo',
         description=DEMO_DOCUMENTATION.split('\n\n')[0],
-        epilog="Waypoint file format: see fivebfive_planner/waypoints_yaml.py or docs/demo.md.",
+        epilog="Waypoint file format: fivebfive_planner/client/waypoints_yaml.py or docs/demo.md.",
     )
     parser.add_argument(
         '--waypoints',

@@ -2,7 +2,7 @@
 
 :class:`Client` is a node in its own rclpy context. It records ``planned_trajectory``,
 ``joint_states``, ``tool_position`` and the ``/diagnostics`` statuses it is told to watch, waits
-for them (:func:`fivebfive_planner.spinning.spin_until`, checking the child processes are alive)
+for them (:func:`fivebfive_planner.ros.spinning.spin_until`, checking child processes are alive)
 and sets parameters through the nodes' parameter services. A :class:`Recording` is what it saw
 during one execution. Its subscriptions take the serialized bytes (``raw=True``) and deserialize
 them, so that a :class:`~.bag.BagRecorder`, when given, stores every message as it crossed DDS
@@ -24,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from fivebfive_planner.conversions import seconds
-from fivebfive_planner.qos import COMMAND_QOS, STATE_CLIENT_QOS
-from fivebfive_planner.spinning import WaitTimeout, spin_until
+from fivebfive_planner.node.conversions import seconds
+from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.ros.spinning import WaitTimeout, spin_until
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.context import Context

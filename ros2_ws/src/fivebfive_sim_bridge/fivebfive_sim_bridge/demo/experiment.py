@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.conversions import seconds, to_joint_trajectory_msg, to_waypoints_msg
 from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.dds_profile import select_dds_profile
+from fivebfive_planner.node.conversions import seconds, to_joint_trajectory_msg, to_waypoints_msg
+from fivebfive_planner.ros.dds_profile import select_dds_profile
 
 from ..conversions import report_from_diagnostics
 from .client import REPLY_TIMEOUT, Client, Recording
@@ -190,7 +190,7 @@ class Experiment:
 
     def _start(self):
         started = time.monotonic()
-        planner = node_command('planner_node', 'fivebfive_planner.planner_node')
+        planner = node_command('planner_node', 'fivebfive_planner.node.planner_node')
         bridge = node_command('bridge_node', 'fivebfive_sim_bridge.bridge_node')
         self._children.start(
             'planner', planner + ros_arguments(self.namespace, {'sample_period': SAMPLE_PERIOD})

@@ -13,7 +13,7 @@ import numpy as np
 from fivebfive_planner.core import PlanningError, metrics
 from fivebfive_planner.core import plan as core_plan
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_settings import PLANNER_PARAMETERS, settings_from_parameters
+from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
 
 from .errors import DemoError
 

@@ -3,7 +3,7 @@
 The node's ``waypoints`` callback only numbers and stores a request (microseconds, whatever the
 executor), so DDS never holds a backlog; the planning thread takes everything that arrived while it
 was busy, answers the older requests as superseded and plans the newest
-(:func:`~fivebfive_planner.planning.newest_valid`). Nothing here knows about ROS.
+(:func:`~fivebfive_planner.node.policy.newest_valid`). Nothing here knows about ROS.
 """
 
 import threading

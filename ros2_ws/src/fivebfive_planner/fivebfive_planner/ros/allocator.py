@@ -6,7 +6,7 @@ threshold, heap trimming below), so every request takes fresh pages again, and i
 threads on other CPUs each unmapping interrupts them to flush their TLBs. Measured in the planner
 node (10 001 points): the CDR build took 2.3-3.1 ms instead of 1.0-1.3 ms, the request 10.6-13 ms
 instead of 8-10.7 ms (docs/performance.md). The entry points
-(:func:`fivebfive_planner.node_main.spin_node`) and the benchmarks therefore fix the thresholds:
+(:func:`~.node_main.spin_node`) and the benchmarks therefore fix the thresholds:
 blocks up to 16 MiB come from the heap, and up to 256 MiB of free heap is kept. The cost is that a
 process's resident memory stays at its peak. A process of your own that embeds the nodes calls
 :func:`keep_freed_memory` (or sets ``MALLOC_MMAP_THRESHOLD_`` and ``MALLOC_TRIM_THRESHOLD_``).

@@ -8,7 +8,7 @@ acceleration, from the follower's ``commanded_trajectory``; the measured positio
 samples the plan, and checks it with the follower's own acceptance rules
 (:func:`~fivebfive_planner.core.acceptance.check_acceptance`), so that OK means the follower will
 take it. :func:`planned_summary` says what was planned, for the status. Tests call them without a
-node; :class:`~fivebfive_planner.planner_node.PlannerNode` only wires topics to them.
+node; :class:`~fivebfive_planner.node.planner_node.PlannerNode` only wires topics to them.
 """
 
 from dataclasses import dataclass
@@ -16,8 +16,8 @@ from typing import Optional
 
 import numpy as np
 
-from .core import Limits, Samples, State, Trajectory, plan
-from .core.acceptance import check_acceptance
+from fivebfive_planner.core import Limits, Samples, State, Trajectory, plan
+from fivebfive_planner.core.acceptance import check_acceptance
 
 # A plan may touch a limit to rounding error (the core scales onto it exactly); beyond this it
 # breaks it.
@@ -36,7 +36,7 @@ class ArmState:
 
     Attributes
     ----------
-    timeline : fivebfive_planner.conversions.CommandTimeline, optional
+    timeline : fivebfive_planner.node.conversions.CommandTimeline, optional
         The follower's command from its stamp on (``commanded_trajectory``), in the node's clock.
     measured : State, optional
         The fallback when no follower publishes its command (a hardware driver): a recent
@@ -107,8 +107,8 @@ def plan_request(request, settings, arm, now, lead):
 
     Parameters
     ----------
-    request : fivebfive_planner.conversions.Waypoints
-    settings : fivebfive_planner.planner_settings.PlannerSettings
+    request : fivebfive_planner.node.conversions.Waypoints
+    settings : fivebfive_planner.node.settings.PlannerSettings
     arm : ArmState
     now : int
         The node's clock (ns).
@@ -203,8 +203,8 @@ def planned_summary(planned, request, settings, timings):
     Parameters
     ----------
     planned : Plan
-    request : fivebfive_planner.conversions.Waypoints
-    settings : fivebfive_planner.planner_settings.PlannerSettings
+    request : fivebfive_planner.node.conversions.Waypoints
+    settings : fivebfive_planner.node.settings.PlannerSettings
     timings : mapping of str to float
         Measured durations (s) by name, e.g. ``planning_time`` -> reported as ``planning_time_ms``.
 

@@ -1,10 +1,10 @@
 """The planner node: taught waypoints in, a sampled 5-B-5 trajectory out on ``planned_trajectory``.
 
-A thin adapter: message -> numpy (:mod:`~fivebfive_planner.conversions`) -> the request policy
-(:mod:`~fivebfive_planner.planning`, which calls the core) -> CDR bytes or message.
+A thin adapter: message -> numpy (:mod:`~fivebfive_planner.node.conversions`) -> the request policy
+(:mod:`~fivebfive_planner.node.policy`, which calls the core) -> CDR bytes or message.
 
 Executor callbacks only store what arrives: a request (numbered, in a
-:class:`~fivebfive_planner.request_queue.RequestQueue`), the follower's command timeline, a joint
+:class:`~.request_queue.RequestQueue`), the follower's command timeline, a joint
 state. One planning thread owned by the node answers the requests: it takes everything that
 arrived while it was busy, rejects the invalid ones, answers all valid ones but the newest as
 superseded and plans that one. So no request waits in DDS (where a queue overflows silently), and
@@ -23,7 +23,8 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
-from .conversions import (
+from fivebfive_planner.core import PlanningError
+from fivebfive_planner.node.conversions import (
     command_timeline_from_msg,
     diagnostic_array,
     joint_state_from_msg,
@@ -31,19 +32,24 @@ from .conversions import (
     to_joint_trajectory_msg,
     waypoints_for_settings,
 )
-from .core import PlanningError
-from .node_main import spin_node
-from .parameters import NodeParameters
-from .planner_settings import PLANNER_PARAMETERS, settings_from_parameters
-from .planner_topics import (
+from fivebfive_planner.node.policy import (
+    NANOSECONDS,
+    ArmState,
+    newest_valid,
+    plan_request,
+    planned_summary,
+)
+from fivebfive_planner.node.request_queue import RequestQueue
+from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
+from fivebfive_planner.node.topics import (
     COMMANDED_TRAJECTORY,
     DIAGNOSTICS,
     JOINT_STATES,
     PLANNED_TRAJECTORY,
     WAYPOINTS,
 )
-from .planning import NANOSECONDS, ArmState, newest_valid, plan_request, planned_summary
-from .request_queue import RequestQueue
+from fivebfive_planner.ros.node_main import spin_node
+from fivebfive_planner.ros.parameters import NodeParameters
 
 # A plan with a stamp must be published at least this long before it starts, for delivery and
 # the follower's checks (in a loaded process the follower's callback may wait that long for its
@@ -70,9 +76,9 @@ BURST_WAIT = 0.05  # s
 class PlannerNode(Node):
     """Plans a 5-B-5 (or baseline) joint trajectory for every ``JointTrajectory`` on ``waypoints``.
 
-    Topics: :data:`fivebfive_planner.planner_topics.PLANNER_TOPICS` (relative names, so
+    Topics: :data:`fivebfive_planner.node.topics.PLANNER_TOPICS` (relative names, so
     namespaces and remapping apply, except ``/diagnostics``). Parameters:
-    :data:`fivebfive_planner.planner_settings.PLANNER_PARAMETERS`. Both tables are in
+    :data:`fivebfive_planner.node.settings.PLANNER_PARAMETERS`. Both tables are in
     docs/planner.md.
 
     Parameters

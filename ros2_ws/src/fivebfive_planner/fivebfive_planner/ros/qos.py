@@ -44,7 +44,7 @@ DIAGNOSTICS_QOS = STATUS_QOS
 # wall second, and a reliable reader that lags must still find the ones it has not acknowledged
 # (the bridge waits for the acknowledgements every 200 states, docs/bridge.md; a reader in another
 # process acknowledges when a writer heartbeat asks, every 50 ms with the project's Fast DDS
-# profile, fivebfive_planner.dds_profile).
+# profile, fivebfive_planner.ros.dds_profile).
 STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10000,

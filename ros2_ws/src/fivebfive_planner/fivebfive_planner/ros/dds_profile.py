@@ -8,14 +8,14 @@ so the selection must come before ``rclpy.init``. The entry points (``planner_no
 ``bridge_node``), the demo, the benchmarks and the tests select it; a process of your own that
 runs the bridge selects it with :func:`select_dds_profile` first thing, or in the shell::
 
-    export FASTRTPS_DEFAULT_PROFILES_FILE=$(python -m fivebfive_planner.dds_profile)
+    export FASTRTPS_DEFAULT_PROFILES_FILE=$(python -m fivebfive_planner.ros.dds_profile)
 
 A profile file the environment already names is kept (it is the user's choice).
 """
 
 import os
 
-from .share import share_file
+from fivebfive_planner.ros.share import share_file
 
 PROFILES_VARIABLE = 'FASTRTPS_DEFAULT_PROFILES_FILE'
 

@@ -1,7 +1,7 @@
 """A node's topics in one table: the node creates its endpoints from it, the docs show it.
 
 A node lists its topics as :class:`TopicSpec` rows (name, message type, direction, QoS from
-:mod:`fivebfive_planner.qos`, a sentence for the docs) and creates each publisher or subscription
+:mod:`~.qos`, a sentence for the docs) and creates each publisher or subscription
 with :meth:`TopicSpec.create`; ``scripts/generate_reference.py`` renders the same rows into the
 topic tables of ``docs/``, so the two cannot drift apart.
 """

@@ -8,8 +8,8 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
-from .allocator import keep_freed_memory
-from .dds_profile import select_dds_profile
+from fivebfive_planner.ros.allocator import keep_freed_memory
+from fivebfive_planner.ros.dds_profile import select_dds_profile
 
 # How often the main loop looks at the stop flag while no callback is due (s).
 STOP_CHECK_PERIOD = 0.1

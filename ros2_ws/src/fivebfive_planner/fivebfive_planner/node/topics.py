@@ -4,14 +4,14 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-from .qos import (
+from fivebfive_planner.ros.qos import (
     COMMAND_QOS,
     COMMANDED_TRAJECTORY_QOS,
     JOINT_STATE_INPUT_QOS,
     REQUEST_QOS,
     STATUS_QOS,
 )
-from .topics import PUBLISH, SUBSCRIBE, TopicSpec
+from fivebfive_planner.ros.topic_specs import PUBLISH, SUBSCRIBE, TopicSpec
 
 WAYPOINTS = TopicSpec(
     'waypoints',
@@ -19,7 +19,7 @@ WAYPOINTS = TopicSpec(
     SUBSCRIBE,
     REQUEST_QOS,
     "One request: the taught waypoints (positions, time_from_start all zero or increasing). "
-    "Keep all: publish with fivebfive_planner.qos.REQUEST_QOS so no burst loses a request.",
+    "Keep all: publish with fivebfive_planner.ros.qos.REQUEST_QOS so no burst loses a request.",
 )
 COMMANDED_TRAJECTORY = TopicSpec(
     'commanded_trajectory',

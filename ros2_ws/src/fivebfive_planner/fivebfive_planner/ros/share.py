@@ -5,8 +5,8 @@ In the venv the packages are editable installs: setuptools' editable mode instal
 takes them from, next to the package's sources. In a colcon install (or any sourced ROS
 workspace) the ament index says where ``share/<package>`` is.
 
-Run ``python -m fivebfive_planner.share PACKAGE RELATIVE_PATH`` to print a file's path, e.g. for
-``--params-file``.
+Run ``python -m fivebfive_planner.ros.share PACKAGE RELATIVE_PATH`` to print a file's path,
+e.g. for ``--params-file``.
 """
 
 import importlib.util
@@ -59,7 +59,9 @@ def main(argv=None):
     """Print the path of ``share_file(PACKAGE, RELATIVE_PATH)``; exit status 1 if there is none."""
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 2:
-        print("usage: python -m fivebfive_planner.share PACKAGE RELATIVE_PATH", file=sys.stderr)
+        print(
+            "usage: python -m fivebfive_planner.ros.share PACKAGE RELATIVE_PATH", file=sys.stderr
+        )
         return 2
     try:
         print(share_file(*argv))

@@ -3,7 +3,7 @@
 Start the planner (``ros2 run fivebfive_planner planner_node``, or ``.venv/bin/planner_node``),
 then::
 
-    python -m fivebfive_planner.publish_waypoints_example [--ros-args -r __ns:=/arm]
+    python -m fivebfive_planner.client.publish_waypoints_example [--ros-args -r __ns:=/arm]
 
 It waits for the planner's readiness heartbeat (a planner that was killed still looks subscribed to
 ``waypoints`` for ~20 s; its heartbeat stops at once), publishes four youBot waypoints on
@@ -19,10 +19,10 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 
-from fivebfive_planner.conversions import seconds, to_waypoints_msg
+from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.planner_client import PlannerClient
-from fivebfive_planner.spinning import WaitTimeout, spin_until
+from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
+from fivebfive_planner.ros.spinning import WaitTimeout, spin_until
 
 READY_TIMEOUT = 10.0  # s to wait for a live planner
 REPLY_TIMEOUT = 10.0  # s to wait for the answer

@@ -12,10 +12,10 @@ import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 
-from .core import METHODS, Limits
-from .core.acceptance import AcceptanceRules
-from .core.kinematics import YOUBOT
-from .parameters import ParameterSpec
+from fivebfive_planner.core import METHODS, Limits
+from fivebfive_planner.core.acceptance import AcceptanceRules
+from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.ros.parameters import ParameterSpec
 
 OPTIMIZE_CHOICES = ('none', 'jerk')
 LIMIT_POLICIES = ('scale', 'reject')

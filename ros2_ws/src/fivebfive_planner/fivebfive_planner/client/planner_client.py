@@ -6,7 +6,7 @@ to the request it answers (by the sender's ``publication_sequence_number``), and
 readiness heartbeat, from which :meth:`PlannerClient.alive` tells a live planner from a dead one
 within :data:`LIVENESS_PERIODS` heartbeat periods. (``get_subscription_count()`` cannot: a killed
 planner's reader stays matched until its DDS participant lease runs out, ~20 s with Fast DDS.)
-The client never spins: drive its node with an executor (:func:`~fivebfive_planner.spinning.
+The client never spins: drive its node with an executor (:func:`~fivebfive_planner.ros.spinning.
 spin_until`).
 """
 
@@ -15,7 +15,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from trajectory_msgs.msg import JointTrajectory
 
-from .qos import LOSSLESS_QOS, REQUEST_QOS, STATUS_QOS
+from fivebfive_planner.ros.qos import LOSSLESS_QOS, REQUEST_QOS, STATUS_QOS
 
 PLANNING_TASK = 'trajectory planning'
 READINESS_TASK = 'readiness'

@@ -17,9 +17,9 @@ from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from .cdr import encode_joint_trajectory, split_seconds
-from .core import State, Trajectory
-from .core.hermite import make_hermite
+from fivebfive_planner.core import State, Trajectory
+from fivebfive_planner.core.hermite import make_hermite
+from fivebfive_planner.ros.cdr import encode_joint_trajectory, split_seconds
 
 _NANOSECONDS = 1_000_000_000
 
@@ -198,7 +198,7 @@ def waypoints_for_settings(msg, settings):
     Parameters
     ----------
     msg : trajectory_msgs.msg.JointTrajectory
-    settings : fivebfive_planner.planner_settings.PlannerSettings
+    settings : fivebfive_planner.node.settings.PlannerSettings
 
     Returns
     -------

@@ -1,0 +1,1 @@
+"""The planner node: its settings, request policy, request queue and message conversions."""

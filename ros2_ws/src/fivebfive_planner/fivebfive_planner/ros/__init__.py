@@ -1,0 +1,1 @@
+"""What both nodes share: entry point, process set-up, parameters, topics, QoS, CDR, spinning."""
