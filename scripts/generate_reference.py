@@ -11,7 +11,8 @@ From the declarations the nodes themselves use -- ``PLANNER_PARAMETERS`` and ``B
   in ``docs/planner.md`` and ``docs/bridge.md``.
 
 ``make reference`` (``python scripts/generate_reference.py``) rewrites what is stale;
-``--check`` changes nothing and exits 1 naming every stale file (``tests/test_reference.py``).
+``--check`` changes nothing and exits 1 naming every stale file
+(``tests/system/test_reference.py``).
 Whoever adds or changes a parameter or a topic runs ``make reference`` and commits the result.
 """
 

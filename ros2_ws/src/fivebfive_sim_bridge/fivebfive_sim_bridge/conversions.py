@@ -187,7 +187,7 @@ class StateEncoder:
     numbers (about 2 us, against about 20 us to build and convert a message object; in fast mode
     the bridge publishes some 3000 states per wall second). The encoding is that of
     :mod:`fivebfive_planner.ros.cdr` (XCDR1, little endian, zero padding);
-    ``tests/test_bridge_conversions.py`` reads every message back with
+    ``tests/bridge/test_bridge_conversions.py`` reads every message back with
     ``rclpy.serialization.deserialize_message``.
 
     Parameters

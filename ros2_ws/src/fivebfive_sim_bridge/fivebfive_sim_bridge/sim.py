@@ -25,7 +25,7 @@ link damping removed, so the model is exact and the closed loop is ``e'' + kd e'
 an effort limit clips. Default ``wn = 50 rad/s``, ``zeta = 1`` (critically damped;
 ``wn * time_step = 0.05`` keeps the 1 ms discrete loop far from instability). Measured on the 5-B-5
 plan of the default youBot waypoints (20 s): RMS tracking error <= 6e-6 rad per joint, maximum 2e-5
-rad, final error <= 3e-6 rad, no effort saturation (``tests/test_sim.py`` keeps the issue's goals,
+rad, final error <= 3e-6 rad, no effort saturation (``tests/bridge/test_sim.py`` keeps the goals,
 0.005 and 0.002 rad).
 
 The alternative, PyBullet's POSITION_CONTROL with velocity feed-forward (position gain 0.1-1,

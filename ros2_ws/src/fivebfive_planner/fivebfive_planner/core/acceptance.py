@@ -32,7 +32,7 @@ The rules (one ``ValueError`` each, naming the joint and value)
   are at its ends or at the real roots of its derivative
   (:func:`~fivebfive_planner.core.extremes.extreme_times`), O(samples) work. The acceleration
   limit is what keeps a command within the motors' efforts (the arm's limits are chosen to fit
-  them at the worst pose and velocity, ``tests/test_urdf_model.py``).
+  them at the worst pose and velocity, ``tests/bridge/test_urdf_model.py``).
 
 The limit check first asks the Bernstein hull of the pieces, straight from the command's knot
 states (:func:`~fivebfive_planner.core.hermite.hermite_within`, about ten times cheaper): a

@@ -71,8 +71,8 @@ limit at once, in any combination of signs. Joint 2 carries the load: gravity al
 its 9.5 N m with the arm stretched, and its inertia row there is (0.26, 0.13, 0.05) kg m^2 for
 joints 2, 3, 4, so accelerations (4, 1, 2, 3, 4) rad/s^2 use at most 95 % of joint 2's effort (67 %
 of joints 3 and 4, 20 % of joint 1). The jerk limits let each joint reach its acceleration limit in
-0.2 s. ``tests/test_urdf_model.py`` keeps this margin. They are defaults only: planners take limits
-as parameters, and a folded arm can take far more.
+0.2 s. ``tests/bridge/test_urdf_model.py`` keeps this margin. They are defaults only: planners
+take limits as parameters, and a folded arm can take far more.
 
 References
 ----------

@@ -20,8 +20,8 @@ The encoding rules used here:
 Padding bytes are written as zeros. ``rclpy.serialization.serialize_message`` (rmw_fastrtps_cpp)
 leaves its padding bytes uninitialised and returns a buffer sized by an upper-bound estimate, so
 its output has arbitrary padding and trailing bytes; every byte that carries data is identical to
-the output of :func:`encode_joint_trajectory` (``tests/test_cdr.py`` proves it on random messages
-of many shapes).
+the output of :func:`encode_joint_trajectory` (``tests/ros/test_cdr.py`` proves it on random
+messages of many shapes).
 """
 
 import functools

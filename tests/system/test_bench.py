@@ -16,7 +16,7 @@ from fivebfive_planner.core.kinematics import YOUBOT
 # The quick benchmark pass takes seconds: part of make test, left out by make test-fast.
 pytestmark = pytest.mark.slow
 
-BENCH_DIR = Path(__file__).resolve().parents[1] / 'bench'
+BENCH_DIR = Path(__file__).resolve().parents[2] / 'bench'
 
 
 def load_run_bench():

@@ -13,7 +13,7 @@ import yaml
 from fivebfive_planner.ros.parameters import ParameterSpec
 from rcl_interfaces.msg import ParameterType
 
-REPOSITORY = Path(__file__).resolve().parents[1]
+REPOSITORY = Path(__file__).resolve().parents[2]
 SCRIPT = REPOSITORY / 'scripts' / 'generate_reference.py'
 
 

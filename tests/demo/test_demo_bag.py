@@ -44,7 +44,7 @@ TYPES = {
     '/planned_tool_paths': 'visualization_msgs/msg/MarkerArray',
 }
 FK_TOLERANCE = 1e-6  # m
-REPOSITORY = Path(__file__).resolve().parents[1]
+REPOSITORY = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope='module')

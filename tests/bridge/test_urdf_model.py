@@ -12,7 +12,7 @@ from fivebfive_sim_bridge import urdf_gen
 from pybullet_utils.bullet_client import BulletClient
 
 URDF_PATH = (
-    Path(__file__).resolve().parents[1]
+    Path(__file__).resolve().parents[2]
     / 'ros2_ws'
     / 'src'
     / 'fivebfive_sim_bridge'

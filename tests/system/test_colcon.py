@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-REPOSITORY = Path(__file__).resolve().parents[1]
+REPOSITORY = Path(__file__).resolve().parents[2]
 VENV_BIN = Path(sys.executable).parent
 ENV = {**os.environ, 'PATH': f"{VENV_BIN}{os.pathsep}{os.environ['PATH']}"}
 

@@ -29,7 +29,7 @@ import pytest
 
 pytestmark = pytest.mark.slow
 
-REPOSITORY = Path(__file__).resolve().parents[1]
+REPOSITORY = Path(__file__).resolve().parents[2]
 BIN = Path(sys.executable).parent
 ADDRESSES = ('10.231.0.1', '10.231.0.2')
 PREFIX = 30
