@@ -41,7 +41,7 @@ from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core import State, plan_5b5
-from fivebfive_planner.core.acceptance import accepted_command
+from fivebfive_planner.core.follower_contract import accepted_command
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import (
     to_joint_trajectory_cdr,
@@ -355,7 +355,7 @@ def _print_table(results):
             f"{results[f'publish_{mode}_ms']:>11.2f}"
         )
     print(
-        f"   of plan+sample, the follower's acceptance check (core.acceptance.accepted_command "
+        f"   of plan+sample, the follower's acceptance check (core.follower_contract.accepted_command "
         f"on the samples): {results['acceptance_check_ms']:.2f} ms"
     )
     verdict = 'met' if results['goal_met'] else 'NOT met'

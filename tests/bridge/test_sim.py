@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from fivebfive_planner.client.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_planner.core import State, plan_5b5
-from fivebfive_planner.core.acceptance import BLEND_TIME
+from fivebfive_planner.core.follower_contract import BLEND_TIME
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_sim_bridge.pacing import Pacer, start_time_of_stamp

@@ -15,7 +15,7 @@ from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core import Samples, plan_5b5
-from fivebfive_planner.core.acceptance import accepted_command
+from fivebfive_planner.core.follower_contract import accepted_command
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import (
     command_timeline_from_msg,

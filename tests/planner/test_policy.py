@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from fivebfive_planner.core import PlanningError, State, plan_5b5
-from fivebfive_planner.core.acceptance import accepted_command
+from fivebfive_planner.core.follower_contract import accepted_command
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import CommandTimeline, Waypoints

@@ -8,13 +8,13 @@ or refuses them naming the parameter, the value and the rule.
 from dataclasses import dataclass
 
 import numpy as np
-from fivebfive_planner.core.acceptance import (
+from fivebfive_planner.core import (
     DEFAULT_MAX_DURATION,
     DEFAULT_MAX_POINTS,
     DEFAULT_START_TOLERANCE,
     DEFAULT_START_VELOCITY_TOLERANCE,
+    YOUBOT,
 )
-from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.ros.parameters import ParameterSpec
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException

@@ -14,8 +14,7 @@ import struct
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.core import Samples
-from fivebfive_planner.core.acceptance import check_duration, check_sample_count
+from fivebfive_planner.core import Samples, check_duration, check_sample_count
 from fivebfive_planner.node.conversions import (
     check_strictly_increasing,
     diagnostic_array,

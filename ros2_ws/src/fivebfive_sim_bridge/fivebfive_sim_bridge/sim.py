@@ -6,11 +6,11 @@ and runs a joint-space controller at every step.
 
 Trajectory input is sample based -- ``times`` (m,) and positions, velocities, accelerations (m, 5)
 -- and becomes a command by the core's acceptance rules
-(:func:`~fivebfive_planner.core.acceptance.accepted_command`): the quintic Hermite interpolant of
-the samples (:func:`~fivebfive_planner.core.hermite.make_hermite`), which matches every sample's
-position, velocity and acceleration and is C2 in between, started from the commanded state by a
-blend or a connection and brought to rest at the last sample. A planner can call the same function
-to know that the simulator will accept its plan.
+(:func:`~fivebfive_planner.core.follower_contract.accepted_command`): the quintic Hermite
+interpolant of the samples (:func:`~fivebfive_planner.core.hermite.make_hermite`), which matches
+every sample's position, velocity and acceleration and is C2 in between, started from the commanded
+state by a blend or a connection and brought to rest at the last sample. A planner can call the
+same function to know that the simulator will accept its plan.
 
 Controller
 ----------
@@ -44,10 +44,10 @@ step is then PyBullet's own (stepSimulation, joint states, inverse dynamics, tor
 Semantics
 ---------
 * Idle: the controller holds the last commanded position against gravity, at rest.
-* A new trajectory starts now or at its ``start_time`` (below); its ``times`` count from there. The
-  rules of :mod:`fivebfive_planner.core.acceptance` apply against the state commanded at the start
-  (start tolerances, exact range, velocity and acceleration check of the command, end at rest, at
-  most ``max_points`` samples up to ``max_duration``); the acceleration limits
+* A new trajectory starts now or at its ``start_time`` (below); its ``times`` count from there.
+  The rules of :mod:`fivebfive_planner.core.follower_contract` apply against the state commanded at
+  the start (start tolerances, exact range, velocity and acceleration check of the command, end at
+  rest, at most ``max_points`` samples up to ``max_duration``); the acceleration limits
   (``YOUBOT.max_acceleration``) fit the effort limits, so an accepted command never saturates the
   motors (the fuzz test found what happens otherwise: the arm falls behind a too-quick command and
   the controller's catch-up outruns the velocity limit), and a short ``times[0]`` cannot turn the
@@ -73,16 +73,18 @@ from typing import NamedTuple
 
 import numpy as np
 import pybullet
-from fivebfive_planner.core import Samples, State
-from fivebfive_planner.core.acceptance import (
+from fivebfive_planner.core import (
     DEFAULT_START_TOLERANCE,
     DEFAULT_START_VELOCITY_TOLERANCE,
+    MIN_KNOT_GAP,
+    YOUBOT,
     AcceptanceRules,
+    Samples,
+    State,
     accepted_command,
+    finite_array,
+    knot_samples,
 )
-from fivebfive_planner.core.hermite import MIN_KNOT_GAP, knot_samples
-from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.core.validation import finite_array
 from fivebfive_planner.ros.share import share_file
 from pybullet_utils.bullet_client import BulletClient
 
@@ -549,9 +551,9 @@ class YoubotSim:
         ------
         ValueError
             Bad shapes or values; a ``start_time`` before now; a broken acceptance rule
-            (:func:`~fivebfive_planner.core.acceptance.accepted_command`); a connection to a later
-            first sample beyond the effort limits. The running and the waiting trajectory then
-            carry on.
+            (:func:`~fivebfive_planner.core.follower_contract.accepted_command`); a connection to a
+            later first sample beyond the effort limits. The running and the waiting trajectory
+            then carry on.
         """
         samples = Samples(
             finite_array('times', times, ndim=1),

@@ -21,7 +21,7 @@ from typing import NamedTuple
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
-from fivebfive_planner.core.kinematics import DOF, YOUBOT
+from fivebfive_planner.core import DOF, YOUBOT
 
 BASE_LINK = 'arm_base'
 TOOL_LINK = 'tool'

@@ -20,7 +20,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.executors import SingleThreadedExecutor
 
 from fivebfive_planner.client.planner_client import PlannerClient
-from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.core import YOUBOT
 from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.ros.spinning import WaitTimeout, spin_until
 

@@ -30,7 +30,7 @@ from typing import Optional
 import numpy as np
 import yaml
 
-from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.core import YOUBOT
 
 TOP_LEVEL_KEYS = ('name', 'units', 'joint_names', 'waypoints')
 WAYPOINT_KEYS = ('time', 'positions', 'name')

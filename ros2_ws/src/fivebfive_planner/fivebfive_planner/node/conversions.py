@@ -17,8 +17,7 @@ from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from fivebfive_planner.core import State, Trajectory
-from fivebfive_planner.core.hermite import make_hermite
+from fivebfive_planner.core import State, Trajectory, make_hermite
 from fivebfive_planner.ros.cdr import encode_joint_trajectory, split_seconds
 
 _NANOSECONDS = 1_000_000_000

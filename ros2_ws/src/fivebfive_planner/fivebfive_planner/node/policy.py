@@ -6,9 +6,10 @@ the state the arm is commanded to have when the plan takes over (position, veloc
 acceleration, from the follower's ``commanded_trajectory``; the measured position as a fallback)
 — applies the limit policy (scale or reject), keeps the sample budget and the joint ranges,
 samples the plan, and checks it with the follower's own acceptance rules
-(:func:`~fivebfive_planner.core.acceptance.check_acceptance`), so that OK means the follower will
-take it. :func:`planned_summary` says what was planned, for the status. Tests call them without a
-node; :class:`~fivebfive_planner.node.planner_node.PlannerNode` only wires topics to them.
+(:func:`~fivebfive_planner.core.follower_contract.check_acceptance`), so that OK means the follower
+will take it. :func:`planned_summary` says what was planned, for the status. Tests call them
+without a node; :class:`~fivebfive_planner.node.planner_node.PlannerNode` only wires topics to
+them.
 """
 
 from dataclasses import dataclass
@@ -16,8 +17,7 @@ from typing import Optional
 
 import numpy as np
 
-from fivebfive_planner.core import Limits, Samples, State, Trajectory, plan
-from fivebfive_planner.core.acceptance import check_acceptance
+from fivebfive_planner.core import Limits, Samples, State, Trajectory, check_acceptance, plan
 
 # A plan may touch a limit to rounding error (the core scales onto it exactly); beyond this it
 # breaks it.

@@ -12,9 +12,7 @@ import numpy as np
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 
-from fivebfive_planner.core import METHODS, Limits
-from fivebfive_planner.core.acceptance import AcceptanceRules
-from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.core import METHODS, YOUBOT, AcceptanceRules, Limits
 from fivebfive_planner.ros.parameters import ParameterSpec
 
 OPTIMIZE_CHOICES = ('none', 'jerk')

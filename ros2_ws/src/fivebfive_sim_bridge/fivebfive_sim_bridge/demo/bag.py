@@ -26,7 +26,7 @@ import struct
 from dataclasses import dataclass
 
 import numpy as np
-from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_planner.core import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.node.topics import PLANNED_TRAJECTORY, WAYPOINTS
 from geometry_msgs.msg import Point
 from matplotlib.colors import to_rgba

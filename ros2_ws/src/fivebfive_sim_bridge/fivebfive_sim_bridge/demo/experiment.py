@@ -14,8 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.core import plan_5b5
-from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.core import YOUBOT, plan_5b5
 from fivebfive_planner.node.conversions import seconds, to_joint_trajectory_msg, to_waypoints_msg
 from fivebfive_planner.ros.dds_profile import select_dds_profile
 

@@ -10,9 +10,8 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from fivebfive_planner.core import PlanningError, metrics
+from fivebfive_planner.core import YOUBOT, PlanningError, metrics
 from fivebfive_planner.core import plan as core_plan
-from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
 
 from .errors import DemoError

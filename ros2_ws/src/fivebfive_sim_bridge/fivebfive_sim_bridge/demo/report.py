@@ -10,7 +10,7 @@ import json
 from pathlib import Path
 
 import numpy as np
-from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
+from fivebfive_planner.core import YOUBOT, youbot_forward_kinematics
 
 from . import plots
 from .experiment import BRIDGE_VELOCITY_TOLERANCE, SETTLE_TIME

@@ -1,4 +1,4 @@
-"""The simulation bridge's acceptance rules for a sampled trajectory, as pure functions.
+"""The follower contract: what a trajectory follower accepts and commands, as pure functions.
 
 A trajectory follower receives samples (``times``, positions, velocities, accelerations) and must
 decide what it will command and whether it may: :func:`accepted_command` does both, for the bridge
@@ -46,7 +46,8 @@ quintic Hermite interpolant reproduces a quintic, so between two samples that no
 the plan separates, the interpolant through those two alone is the one through all the samples
 between them (the plan itself). The samples either side of each breakpoint, the first two, the
 last two and those around the blend's end give the same command with O(pieces) knots
-(``check_acceptance(..., plan=trajectory)``; ``tests/core/test_acceptance.py`` compares verdicts).
+(``check_acceptance(..., plan=trajectory)``; ``tests/core/test_follower_contract.py`` compares
+verdicts).
 """
 
 from dataclasses import dataclass

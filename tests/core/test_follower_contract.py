@@ -1,11 +1,11 @@
-"""The bridge's acceptance rules as a pure function: the command, and one rejection per rule."""
+"""The follower contract as pure functions: the command, and one rejection per rule."""
 
 from unittest import mock
 
 import numpy as np
 import pytest
-from fivebfive_planner.core import Samples, State, acceptance, plan_5b5, quintic_segment
-from fivebfive_planner.core.acceptance import (
+from fivebfive_planner.core import Samples, State, follower_contract, plan_5b5, quintic_segment
+from fivebfive_planner.core.follower_contract import (
     BLEND_TIME,
     AcceptanceRules,
     accepted_command,
@@ -220,7 +220,7 @@ def test_the_hull_screen_never_changes_a_verdict(goal, duration, period, start, 
     for rules in (RULES, LIMITED):
         verdict = _verdict(accepted_command, samples, current, rules)
         assert _verdict(check_acceptance, samples, current, rules) == verdict
-        with mock.patch.object(acceptance, 'hermite_within', return_value=False):
+        with mock.patch.object(follower_contract, 'hermite_within', return_value=False):
             assert _verdict(accepted_command, samples, current, rules) == verdict
 
 
@@ -243,7 +243,7 @@ def test_a_time_optimal_plan_is_accepted_by_the_hull_alone(monkeypatch, period):
     def exact_search(*_):
         raise AssertionError("the exact search ran")
 
-    monkeypatch.setattr(acceptance, 'check_limits', exact_search)
+    monkeypatch.setattr(follower_contract, 'check_limits', exact_search)
     check_acceptance(samples, start, LIMITED)
 
 
