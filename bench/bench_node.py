@@ -355,8 +355,8 @@ def _print_table(results):
             f"{results[f'publish_{mode}_ms']:>11.2f}"
         )
     print(
-        f"   of plan+sample, the follower's acceptance check (core.follower_contract.accepted_command "
-        f"on the samples): {results['acceptance_check_ms']:.2f} ms"
+        "   of plan+sample, the follower's acceptance check (core.follower_contract."
+        f"accepted_command on the samples): {results['acceptance_check_ms']:.2f} ms"
     )
     verdict = 'met' if results['goal_met'] else 'NOT met'
     print(
