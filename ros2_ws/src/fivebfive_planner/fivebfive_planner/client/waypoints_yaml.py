@@ -31,6 +31,7 @@ import numpy as np
 import yaml
 
 from fivebfive_planner.core import YOUBOT
+from fivebfive_planner.yaml_document import FileFormatError, YamlDocument
 
 TOP_LEVEL_KEYS = ('name', 'units', 'joint_names', 'waypoints')
 WAYPOINT_KEYS = ('time', 'positions', 'name')
@@ -43,23 +44,8 @@ def default_waypoints_path():
     return Path(str(resources.files('fivebfive_planner') / 'data' / 'default_waypoints.yaml'))
 
 
-class WaypointFileError(ValueError):
-    """A waypoint file breaks one rule of the format.
-
-    Attributes
-    ----------
-    source : str
-        File name (or ``'<string>'``).
-    line : int or None
-        1-based line of the offending node.
-    field : str
-        Where in the document, e.g. ``'waypoints[3].positions[1]'``.
-    """
-
-    def __init__(self, source, line, field, problem):
-        self.source, self.line, self.field = source, line, field
-        where = source if line is None else f"{source}:{line}"
-        super().__init__(f"{where}: {field}: {problem}")
+class WaypointFileError(FileFormatError):
+    """A waypoint file breaks one rule of the format (``field``: ``'waypoints[3].time'``, ...)."""
 
 
 @dataclass(frozen=True)
@@ -93,98 +79,6 @@ class TaughtWaypoints:
                 array.setflags(write=False)
 
 
-class _Document:
-    """The composed YAML node tree of one file, and the checks that read its values.
-
-    The checks read each value with its line.
-    """
-
-    def __init__(self, text, source):
-        self.source = source
-        loader = yaml.SafeLoader(text)
-        try:
-            self.root = loader.get_single_node()
-        except yaml.MarkedYAMLError as error:
-            mark = error.problem_mark or error.context_mark
-            raise WaypointFileError(
-                source,
-                None if mark is None else mark.line + 1,
-                'document',
-                f"not valid YAML: {error.problem}",
-            ) from error
-        except yaml.YAMLError as error:
-            raise WaypointFileError(
-                source, None, 'document', f"not valid YAML: {error}"
-            ) from error
-        finally:
-            loader.dispose()
-        self._loader = yaml.SafeLoader('')
-
-    def fail(self, node, field, problem):
-        raise WaypointFileError(
-            self.source, None if node is None else node.start_mark.line + 1, field, problem
-        )
-
-    def scalar(self, node):
-        """The Python value of a scalar node (YAML 1.1 core types, as ``yaml.safe_load`` gives)."""
-        return self._loader.construct_object(node, deep=True)
-
-    def mapping(self, node, field, allowed):
-        """A mapping node as ``{key: value node}``.
-
-        Rejects other kinds, duplicate and unknown keys.
-        """
-        if not isinstance(node, yaml.MappingNode):
-            self.fail(
-                node, field, f"must be a mapping with keys {list(allowed)}, got {self._kind(node)}"
-            )
-        items = {}
-        for key_node, value_node in node.value:
-            key = self.scalar(key_node) if isinstance(key_node, yaml.ScalarNode) else None
-            name = f"{field}.{key}" if field else str(key)
-            if key not in allowed:
-                self.fail(key_node, name, f"unknown key {key!r}; allowed keys are {list(allowed)}")
-            if key in items:
-                self.fail(
-                    key_node,
-                    name,
-                    f"key {key!r} given twice (first on line {items[key].start_mark.line + 1})",
-                )
-            items[key] = value_node
-        return items
-
-    def sequence(self, node, field):
-        if not isinstance(node, yaml.SequenceNode):
-            self.fail(node, field, f"must be a list, got {self._kind(node)}")
-        return node.value
-
-    def number(self, node, field):
-        """A finite float from a scalar node that YAML reads as an int or a float.
-
-        A bool or a string is rejected.
-        """
-        value = self.scalar(node) if isinstance(node, yaml.ScalarNode) else None
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            shown = repr(value) if isinstance(node, yaml.ScalarNode) else self._kind(node)
-            self.fail(node, field, f"must be a number, got {shown}")
-        if not np.isfinite(value):
-            self.fail(node, field, f"must be finite, got {value}")
-        return float(value)
-
-    def string(self, node, field):
-        value = self.scalar(node) if isinstance(node, yaml.ScalarNode) else None
-        if not isinstance(value, str) or not value:
-            shown = repr(value) if isinstance(node, yaml.ScalarNode) else self._kind(node)
-            self.fail(node, field, f"must be a non-empty string, got {shown}")
-        return value
-
-    @staticmethod
-    def _kind(node):
-        return {yaml.MappingNode: 'a mapping', yaml.SequenceNode: 'a list'}.get(
-            type(node), 'a scalar'
-        )
-
-
 def parse_waypoints(
     text,
     source='<string>',
@@ -215,7 +109,7 @@ def parse_waypoints(
         (a ``ValueError``) for the first broken rule, naming ``source:line``, the field and the
         value.
     """
-    document = _Document(text, source)
+    document = YamlDocument(text, source, WaypointFileError)
     if document.root is None:
         document.fail(None, 'document', f"is empty; expected the keys {list(TOP_LEVEL_KEYS)}")
     top = document.mapping(document.root, '', TOP_LEVEL_KEYS)
