@@ -8,14 +8,14 @@ import numpy as np
 import pybullet
 import pytest
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics, youbot_link_frames
-from fivebfive_sim_bridge import urdf_gen
+from fivebfive_planner.robot import youbot_urdf
 from pybullet_utils.bullet_client import BulletClient
 
 URDF_PATH = (
     Path(__file__).resolve().parents[2]
     / 'ros2_ws'
     / 'src'
-    / 'fivebfive_sim_bridge'
+    / 'fivebfive_planner'
     / 'urdf'
     / 'youbot_arm.urdf'
 )
@@ -48,8 +48,8 @@ def set_positions(client, body, q):
 
 
 def test_committed_urdf_is_current():
-    assert URDF_PATH.read_text() == urdf_gen.youbot_urdf(), (
-        "urdf/youbot_arm.urdf is stale: run python -m fivebfive_sim_bridge.urdf_gen > "
+    assert URDF_PATH.read_text() == youbot_urdf.youbot_urdf(), (
+        "urdf/youbot_arm.urdf is stale: run python -m fivebfive_planner.robot.youbot_urdf > "
         + str(URDF_PATH)
     )
 
@@ -75,10 +75,10 @@ def test_links_carry_the_model_masses(tree):
         for link in tree.iter('link')
     }
     np.testing.assert_array_equal(
-        [masses[name] for name in urdf_gen.LINK_NAMES], YOUBOT.link_masses
+        [masses[name] for name in youbot_urdf.LINK_NAMES], YOUBOT.link_masses
     )
-    assert masses[urdf_gen.BASE_LINK] == YOUBOT.base_mass
-    assert masses[urdf_gen.TOOL_LINK] < 1e-5
+    assert masses[youbot_urdf.BASE_LINK] == YOUBOT.base_mass
+    assert masses[youbot_urdf.TOOL_LINK] < 1e-5
 
 
 def test_only_primitive_shapes(tree):
@@ -101,7 +101,7 @@ def test_pybullet_reads_the_masses_inertias_and_limits(bullet):
         assert dynamics[0] == YOUBOT.link_masses[index]
         # PyBullet stores the principal moments in the URDF link frame; Rx(alpha) only permutes
         # them.
-        _, inertia = urdf_gen.link_inertial(index)
+        _, inertia = youbot_urdf.link_inertial(index)
         np.testing.assert_allclose(dynamics[2], np.diag(inertia), atol=1e-15)
         np.testing.assert_allclose(
             sorted(dynamics[2]), sorted(YOUBOT.link_inertias[index]), atol=1e-15
@@ -111,7 +111,7 @@ def test_pybullet_reads_the_masses_inertias_and_limits(bullet):
 def test_pybullet_tool_frame_equals_the_core_kinematics(bullet, rng):
     client, body = bullet
     tool = client.getNumJoints(body) - 1
-    assert client.getJointInfo(body, tool)[12].decode() == urdf_gen.TOOL_LINK
+    assert client.getJointInfo(body, tool)[12].decode() == youbot_urdf.TOOL_LINK
     for q in rng.uniform(YOUBOT.position_lower, YOUBOT.position_upper, size=(100, 5)):
         set_positions(client, body, q)
         state = client.getLinkState(body, tool, computeForwardKinematics=True)

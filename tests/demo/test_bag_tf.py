@@ -1,8 +1,8 @@
 """The demo bag's own ``/tf`` encoder writes exactly the bytes rosbags would."""
 
 import numpy as np
+from fivebfive_planner.robot.youbot_urdf import arm_joints, joint_transforms
 from fivebfive_sim_bridge.demo.bag import TF_TYPE, tf_cdr
-from fivebfive_sim_bridge.urdf_gen import arm_joints, joint_transforms
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rosbags.typesys import Stores, get_typestore

@@ -19,13 +19,13 @@ import yaml
 from fivebfive_planner.client.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.node.conversions import seconds
+from fivebfive_planner.robot.youbot_urdf import BASE_LINK, LINK_NAMES, TOOL_LINK
 from fivebfive_sim_bridge.demo import bag
 from fivebfive_sim_bridge.demo.bag_process import BagWriting
 from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, _write_bag, main
 from fivebfive_sim_bridge.demo.errors import DemoError
 from fivebfive_sim_bridge.demo.experiment import SAMPLE_PERIOD
 from fivebfive_sim_bridge.demo.methods import METHODS, QUICK_METHODS
-from fivebfive_sim_bridge.urdf_gen import BASE_LINK, LINK_NAMES, TOOL_LINK
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 

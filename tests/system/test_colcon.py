@@ -161,7 +161,7 @@ def test_installed_bridge_node_loads_the_installed_urdf(workspace):
         workspace, 'fivebfive_sim_bridge', 'bridge_node', '-p', 'real_time_factor:=0.0'
     )
     installed_urdf = (
-        workspace / 'install' / 'fivebfive_sim_bridge' / 'share' / 'fivebfive_sim_bridge' / 'urdf'
+        workspace / 'install' / 'fivebfive_planner' / 'share' / 'fivebfive_planner' / 'urdf'
     )
     assert f"ready: {installed_urdf / 'youbot_arm.urdf'}" in output, output
 

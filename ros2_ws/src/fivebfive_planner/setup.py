@@ -13,6 +13,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        # The youBot's URDF (python -m fivebfive_planner.robot.youbot_urdf).
+        ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
         # The parameter file (make reference), the default waypoints and the Fast DDS profile.
         (
             'share/' + package_name + '/config',

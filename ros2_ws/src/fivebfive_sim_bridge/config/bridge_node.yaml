@@ -7,7 +7,7 @@
 # (-r __node:=NAME) needs NAME there instead.
 /**/fivebfive_sim_bridge:
   ros__parameters:
-    # The arm's URDF; empty for the package's youbot_arm.urdf. [string; read-only]
+    # The arm's URDF; empty for the youBot's (fivebfive_planner's urdf/youbot_arm.urdf). [string; read-only]
     urdf_path: ''
     # Physics and control step (s). [double; 0.0001 … 0.01; read-only]
     time_step: 0.001

@@ -28,7 +28,7 @@ BRIDGE_PARAMETERS = (
     ParameterSpec(
         'urdf_path',
         '',
-        "The arm's URDF; empty for the package's youbot_arm.urdf.",
+        "The arm's URDF; empty for the youBot's (fivebfive_planner's urdf/youbot_arm.urdf).",
         _STRING,
         read_only=True,
     ),

@@ -88,7 +88,7 @@ from fivebfive_planner.core import (
 from fivebfive_planner.ros.share import share_file
 from pybullet_utils.bullet_client import BulletClient
 
-PACKAGE_NAME = 'fivebfive_sim_bridge'
+URDF_PACKAGE = 'fivebfive_planner'
 URDF_NAME = 'youbot_arm.urdf'
 TOOL_LINK = 'tool'
 GRAVITY = 9.81
@@ -101,7 +101,7 @@ OUTCOMES = ('completed', 'preempted', 'aborted')
 
 
 def default_urdf_path():
-    """The package's URDF, ``share/fivebfive_sim_bridge/urdf/youbot_arm.urdf``.
+    """The youBot's URDF, ``share/fivebfive_planner/urdf/youbot_arm.urdf``.
 
     Next to the sources (editable install) or in ``share/`` (colcon install): see
     :func:`fivebfive_planner.ros.share.share_file`.
@@ -115,7 +115,7 @@ def default_urdf_path():
     FileNotFoundError
         If neither place holds it.
     """
-    return share_file(PACKAGE_NAME, f'urdf/{URDF_NAME}')
+    return share_file(URDF_PACKAGE, f'urdf/{URDF_NAME}')
 
 
 class JointStates(NamedTuple):

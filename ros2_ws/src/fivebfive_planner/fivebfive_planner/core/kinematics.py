@@ -1,7 +1,7 @@
 """The KUKA youBot arm: forward kinematics of the paper's Table 1 and its model numbers.
 
 This module is the one source of the arm's model numbers. Everything that needs a youBot number --
-the planner's default limits, the simulation bridge's URDF (generated from this module) and the
+the planner's default limits, the youBot URDF (generated from this module) and the
 tests -- reads it from here.
 
 Conventions

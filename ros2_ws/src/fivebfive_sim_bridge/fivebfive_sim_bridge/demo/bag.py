@@ -11,7 +11,7 @@ needs:
 * ``/robot_description`` (std_msgs/String): the URDF the bridge loaded, once at the start;
 * ``/tf_static`` (the fixed ``tool_joint``, once) and ``/tf`` (tf2_msgs/TFMessage): every
   revolute joint's transform at each ``joint_states`` stamp, from the positions the bridge
-  reported (:func:`fivebfive_sim_bridge.urdf_gen.joint_transforms`: the frames are the URDF's
+  reported (:func:`fivebfive_planner.robot.youbot_urdf.joint_transforms`: the frames are the URDF's
   links, so the URDF's shapes move with them);
 * ``/planned_tool_paths`` (visualization_msgs/MarkerArray, once): the taught waypoints as tool
   points (with their labels) and each method's planned tool path, the forward kinematics of the
@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from fivebfive_planner.core import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.node.topics import PLANNED_TRAJECTORY, WAYPOINTS
+from fivebfive_planner.robot.youbot_urdf import BASE_LINK, arm_joints, joint_transforms
 from geometry_msgs.msg import Point
 from matplotlib.colors import to_rgba
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -46,7 +47,6 @@ from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ..bridge_topics import CLOCK, DIAGNOSTICS, JOINT_STATES, TOOL_POSITION
-from ..urdf_gen import BASE_LINK, arm_joints, joint_transforms
 from . import plots
 
 # The topics recorded from the run, each with its publisher's declaration (type, offered QoS).

@@ -41,8 +41,8 @@ from .report import (
 )
 
 QUICK_WAYPOINTS = 4
-# The URDF the bridge loads (its urdf_path is left at '', the package's): the bag's description.
-BRIDGE_URDF = ('fivebfive_sim_bridge', 'urdf/youbot_arm.urdf')
+# The URDF the bridge loads (its urdf_path is left at '', the youBot's): the bag's description.
+BRIDGE_URDF = ('fivebfive_planner', 'urdf/youbot_arm.urdf')
 
 
 def _method_list(text):
