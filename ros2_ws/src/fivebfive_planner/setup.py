@@ -15,6 +15,11 @@ setup(
         ('share/' + package_name, ['package.xml']),
         # The youBot's URDF (python -m fivebfive_planner.robot.youbot_urdf).
         ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
+        # Each shipped robot's MoveIt joint_limits.yaml, config/robots/<robot>/.
+        *(
+            ('share/' + package_name + '/' + folder, glob(folder + '/*.yaml'))
+            for folder in sorted(glob('config/robots/*'))
+        ),
         # The parameter file (make reference), the default waypoints and the Fast DDS profile.
         (
             'share/' + package_name + '/config',

@@ -85,11 +85,9 @@ from fivebfive_planner.core import (
     finite_array,
     knot_samples,
 )
-from fivebfive_planner.ros.share import share_file
+from fivebfive_planner.robot.files import youbot_urdf_path
 from pybullet_utils.bullet_client import BulletClient
 
-URDF_PACKAGE = 'fivebfive_planner'
-URDF_NAME = 'youbot_arm.urdf'
 TOOL_LINK = 'tool'
 GRAVITY = 9.81
 DEFAULT_TIME_STEP = 1e-3
@@ -104,7 +102,7 @@ def default_urdf_path():
     """The youBot's URDF, ``share/fivebfive_planner/urdf/youbot_arm.urdf``.
 
     Next to the sources (editable install) or in ``share/`` (colcon install): see
-    :func:`fivebfive_planner.ros.share.share_file`.
+    :func:`fivebfive_planner.robot.files.youbot_urdf_path`.
 
     Returns
     -------
@@ -115,7 +113,7 @@ def default_urdf_path():
     FileNotFoundError
         If neither place holds it.
     """
-    return share_file(URDF_PACKAGE, f'urdf/{URDF_NAME}')
+    return youbot_urdf_path()
 
 
 class JointStates(NamedTuple):

@@ -21,7 +21,7 @@ from fivebfive_planner.client.waypoints_yaml import (
     load_waypoints,
 )
 from fivebfive_planner.core import metrics
-from fivebfive_planner.ros.share import share_file
+from fivebfive_planner.robot.files import youbot_urdf_path
 
 # The package's docstring says what the demo is: its first paragraph describes it in --help.
 from . import __doc__ as DEMO_DOCUMENTATION
@@ -41,8 +41,6 @@ from .report import (
 )
 
 QUICK_WAYPOINTS = 4
-# The URDF the bridge loads (its urdf_path is left at '', the youBot's): the bag's description.
-BRIDGE_URDF = ('fivebfive_planner', 'urdf/youbot_arm.urdf')
 
 
 def _method_list(text):
@@ -256,7 +254,8 @@ def _write_bag(path, recorder, taught, methods, recordings):
         for method in methods
         if method.key in recordings
     ]
-    urdf = share_file(*BRIDGE_URDF).read_text(encoding='utf-8')
+    # The URDF the bridge loads (its urdf_path is left at '', the youBot's): the bag's description.
+    urdf = youbot_urdf_path().read_text(encoding='utf-8')
     return BagWriting(path, recorder, urdf, taught, paths)
 
 
