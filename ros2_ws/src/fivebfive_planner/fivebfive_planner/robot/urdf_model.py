@@ -21,10 +21,10 @@ Rules
   path from the root: the deepest link that every leaf below the last movable joint hangs from.
   Otherwise the error lists the candidate tips (the tree's leaf links).
 * Inertials are read but not required by the model (a planner needs none);
-  :meth:`RobotModel.check_inertials` is the simulator's rule: the child link of every movable
-  joint has an ``<inertial>`` with a positive mass (PyBullet would otherwise invent a 1 kg, unit
-  inertia body, and a zero mass makes the joint's dynamics singular). Links hung by fixed joints
-  only (tool and grasp frames) may be massless.
+  :meth:`RobotModel.check_inertials` is the simulator's rule: every link a movable joint moves has
+  an ``<inertial>`` (PyBullet gives a link without one 1 kg and unit inertia), and the child link
+  of each movable joint has a positive mass (a zero mass makes the joint's dynamics singular).
+  Links hung by fixed joints behind it (tool and grasp frames) may have zero mass.
 """
 
 import xml.etree.ElementTree as ElementTree
@@ -126,6 +126,8 @@ class RobotModel:
         Movable joints off the chain (a gripper's fingers), in file order.
     link_masses : dict
         ``{link name: mass in kg, or None without <inertial>}`` for every link.
+    moved_links : dict
+        ``{link name: the nearest movable joint above it}`` for every link that moves.
     """
 
     name: str
@@ -135,6 +137,7 @@ class RobotModel:
     joints: tuple
     other_joints: tuple = ()
     link_masses: dict = field(default_factory=dict)
+    moved_links: dict = field(default_factory=dict)
 
     @property
     def joint_names(self):
@@ -155,19 +158,20 @@ class RobotModel:
 
         The simulator's rule (see the module notes); the planner needs no inertials.
         """
-        for joint in self.joints + self.other_joints:
-            mass = self.link_masses.get(joint.child)
+        children = {joint.child for joint in self.joints + self.other_joints}
+        for link, joint in self.moved_links.items():
+            mass = self.link_masses[link]
             if mass is None:
                 raise UrdfError(
                     self.source,
-                    f"link {joint.child!r} (moved by joint {joint.name!r}) has no <inertial>; "
-                    "a simulator needs its mass and inertia",
+                    f"link {link!r} (moved by joint {joint!r}) has no <inertial>; a simulator "
+                    "needs its mass and inertia (PyBullet would invent 1 kg and unit inertia)",
                 )
-            if not mass > 0:
+            if link in children and not mass > 0:
                 raise UrdfError(
                     self.source,
-                    f"link {joint.child!r} (moved by joint {joint.name!r}) has mass {mass}; "
-                    "a simulator needs a positive mass",
+                    f"link {link!r} (the child of joint {joint!r}) has mass {mass}; a simulator "
+                    "needs a positive mass there",
                 )
 
 
@@ -230,6 +234,7 @@ def parse_urdf(text, tip_link='', source='<string>'):
         joints=tuple(joints),
         other_joints=tuple(others),
         link_masses=tree.masses,
+        moved_links=tree.moved_links(),
     )
 
 
@@ -316,6 +321,19 @@ class _Tree:
             link = path[-1].find('parent').get('link')
         return path[::-1]
 
+    def moved_links(self):
+        """``{link: nearest movable joint above it}`` for the links movable joints move."""
+        moved, stack = {}, [(self.root, None)]
+        while stack:
+            link, mover = stack.pop()
+            joint = self.parent_joint.get(link)
+            if joint is not None and joint.get('type') in MOVABLE_TYPES:
+                mover = joint.get('name')
+            if mover is not None:
+                moved[link] = mover
+            stack.extend((child, mover) for child in self.children[link])
+        return moved
+
     def leaves(self):
         """The links without children, in file order."""
         return [link for link, children in self.children.items() if not children]
@@ -391,9 +409,7 @@ def _joint_model(element, source):
         raise UrdfError(source, f"{where}: axis xyz must not be zero")
     limit = element.find('limit')
     if limit is None and kind != 'continuous':
-        raise UrdfError(
-            source, f"{where}: a {kind} joint needs <limit lower upper effort velocity/>"
-        )
+        raise UrdfError(source, f"{where}: a {kind} joint needs <limit> with effort and velocity")
     lower = upper = velocity = effort = None
     if limit is not None:
         velocity = _number(limit, 'velocity', source, where, required=True)
