@@ -313,3 +313,13 @@ def test_pybullet_loads_a_random_arm_with_the_generated_joints(arm, tmp_path_fac
         assert (effort, velocity) == (joint.effort, joint.velocity)
         if joint.lower is not None:
             assert (lower, upper) == (joint.lower, joint.upper)
+
+
+def test_the_model_is_immutable():
+    model = load(IIWA)
+    with pytest.raises(AttributeError):
+        model.tip_link = 'lbr_iiwa_link_6'
+    with pytest.raises(TypeError):
+        model.link_masses['lbr_iiwa_link_7'] = 0.0
+    with pytest.raises(ValueError):
+        model.joints[0].axis[0] = 1.0

@@ -29,6 +29,7 @@ Rules
 
 import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass, field, replace
+from types import MappingProxyType
 from typing import Optional
 
 import numpy as np
@@ -124,10 +125,11 @@ class RobotModel:
         The chain's movable joints, root to tip.
     other_joints : tuple of JointModel
         Movable joints off the chain (a gripper's fingers), in file order.
-    link_masses : dict
-        ``{link name: mass in kg, or None without <inertial>}`` for every link.
-    moved_links : dict
-        ``{link name: the nearest movable joint above it}`` for every link that moves.
+    link_masses : mapping
+        ``{link name: mass in kg, or None without <inertial>}`` for every link (read-only).
+    moved_links : mapping
+        ``{link name: the nearest movable joint above it}`` for every link that moves
+        (read-only).
     """
 
     name: str
@@ -138,6 +140,10 @@ class RobotModel:
     other_joints: tuple = ()
     link_masses: dict = field(default_factory=dict)
     moved_links: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        for name in ('link_masses', 'moved_links'):
+            object.__setattr__(self, name, MappingProxyType(dict(getattr(self, name))))
 
     @property
     def joint_names(self):
@@ -154,9 +160,10 @@ class RobotModel:
         return replace(self, joints=tuple(joints), other_joints=tuple(other_joints))
 
     def check_inertials(self):
-        """Raise UrdfError unless every movable joint's child link has a positive mass.
+        """Raise UrdfError unless the links that move have what a simulator needs.
 
-        The simulator's rule (see the module notes); the planner needs no inertials.
+        Every moved link has an ``<inertial>``, every movable joint's child link a positive mass
+        (the module notes say why); the planner needs no inertials.
         """
         children = {joint.child for joint in self.joints + self.other_joints}
         for link, joint in self.moved_links.items():
