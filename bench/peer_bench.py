@@ -204,7 +204,7 @@ def methods():
             lambda q: plan_5b5(None, q, limits=KINEMATIC),
         ),
         '5-B-5 uniform scaling': (
-            "plan_5b5(assigned times scaled onto v, a, j)  (before issue 11)",
+            "plan_5b5(assigned times scaled onto v, a, j)  (no time search)",
             uniform_5b5,
         ),
         '5-B-5 d3 resized': (

@@ -7,11 +7,14 @@ cost of keeping the joint ranges (``peer_bench``); then 5. the planner node's be
 the simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
 simulator's alone beside it) and its achieved factor in real time.
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
-it), its figures mean nothing.
+it), its figures mean nothing. The figures are rendered to markdown by ``report.py``: a full run
+writes docs/benchmarks.md, a quick run benchmarks.md beside results.json (``--page`` overrides
+both).
 
 Usage::
 
     scripts/with-loopback .venv/bin/python bench/run_bench.py [--quick] [--profile] [--out DIR]
+        [--page FILE]
 """
 
 import argparse
@@ -39,6 +42,7 @@ import bench_bridge  # noqa: E402
 import bench_node  # noqa: E402
 import core_bench  # noqa: E402
 import peer_bench  # noqa: E402
+import report  # noqa: E402
 
 SIZES = {
     'full': {
@@ -85,6 +89,12 @@ def parse_arguments(argv):
         type=Path,
         default=REPOSITORY / 'bench_output',
         help='directory for results.json (default: %(default)s)',
+    )
+    parser.add_argument(
+        '--page',
+        type=Path,
+        help='the markdown page of the figures (default: docs/benchmarks.md for a full run, '
+        'benchmarks.md in --out for a quick one)',
     )
     return parser.parse_args(argv)
 
@@ -288,6 +298,10 @@ def main(argv=None):
     with open(path, 'w', encoding='utf-8') as stream:
         json.dump(results, stream, indent=1, default=json_ready, allow_nan=False)
     print(f"\nAll figures: {path}")
+    page = args.page or (
+        args.out / 'benchmarks.md' if args.quick else REPOSITORY / 'docs' / 'benchmarks.md'
+    )
+    print(f"Their page: {report.write_page(results, page)}")
     return 0
 
 

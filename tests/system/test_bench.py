@@ -39,8 +39,13 @@ def numbers(value, path='results'):
 
 
 @pytest.fixture(scope='module')
-def quick_results(tmp_path_factory):
-    out = tmp_path_factory.mktemp('bench')
+def bench_out(tmp_path_factory):
+    return tmp_path_factory.mktemp('bench')
+
+
+@pytest.fixture(scope='module')
+def quick_results(bench_out):
+    out = bench_out
     run_bench = load_run_bench()
     assert run_bench.main(['--quick', '--profile', '--out', str(out)]) == 0
     with open(out / 'results.json', encoding='utf-8') as stream:
@@ -207,3 +212,12 @@ def test_peer_table_has_every_method_and_ours_keep_every_limit(quick_results):
     ]
     cost = peers['ranges_cost']
     assert 0 <= cost['time_optimal_without_ranges_leaving'] <= peers['problems']
+
+
+def test_a_quick_run_writes_its_page_beside_results_json(quick_results, bench_out):
+    _, results = quick_results
+    page = (bench_out / 'benchmarks.md').read_text(encoding='utf-8')
+    assert page.count(f"{results['machine']['cpu_count']} CPUs") == 1
+    assert '**Quick mode**' in page
+    for heading in ('## 1. Smoothness', '## 4. Time-optimal', '## 6. Simulation bridge'):
+        assert heading in page
