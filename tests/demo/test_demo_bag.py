@@ -19,6 +19,7 @@ import yaml
 from fivebfive_planner.client.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.node.conversions import seconds
+from fivebfive_planner.ros.share import share_file
 from fivebfive_sim_bridge.demo import bag
 from fivebfive_sim_bridge.demo.bag_process import BagWriting
 from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, _write_bag, main
@@ -44,7 +45,6 @@ TYPES = {
     '/planned_tool_paths': 'visualization_msgs/msg/MarkerArray',
 }
 FK_TOLERANCE = 1e-6  # m
-REPOSITORY = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope='module')
@@ -321,7 +321,9 @@ def test_recorded_topics_are_stored_without_the_demos_namespace():
 
 
 def test_the_foxglove_layout_shows_topics_and_frames_the_bag_has():
-    layout = json.loads((REPOSITORY / 'docs' / 'foxglove_layout.json').read_text())
+    layout = json.loads(
+        share_file('fivebfive_sim_bridge', 'config/foxglove_layout.json').read_text()
+    )
     panels = layout['configById']
 
     def leaves(node):

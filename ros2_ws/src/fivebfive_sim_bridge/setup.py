@@ -14,7 +14,8 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/urdf', glob('urdf/*.urdf')),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),  # make reference
+        # The parameter file (make reference) and the Foxglove layout for the demo's bag.
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.json')),
     ],
     install_requires=['setuptools', 'numpy', 'pybullet', 'rosbags'],
     zip_safe=True,
