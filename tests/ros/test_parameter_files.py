@@ -80,7 +80,8 @@ def read_parameters(executor, client_node, node, names, process):
     )
     # The services are "ready" once the request topic matches; a response sent before the
     # server's reply writer has matched this client's reader is dropped (rmw_fastrtps warns
-    # "failed to send response (timeout)"), so ask again, as a client should, until answered.
+    # "failed to send response (timeout)"), so ask again, as a client should, until answered
+    # (docs/upstream.md).
     for _ in range(int(TIMEOUT / RETRY_PERIOD)):
         future = client.get_parameters(names)
         try:

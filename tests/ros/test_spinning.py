@@ -32,8 +32,8 @@ def test_a_spin_thread_runs_callbacks_and_stops_without_an_error(kind, ros_conte
     """Stopped right while it spins, ten times over: no error, no callback after stop().
 
     Each stop ends the thread, no exception is raised in it, and no callback runs once stop() has
-    returned. (The race SpinThread avoids by construction, rclpy 7.1.6 shutting an executor down
-    under a thread inside ``spin()``, showed in a full suite run as ``'NoneType' object has no
+    returned. (The race SpinThread avoids by construction, the pinned rclpy shutting an executor
+    down under a thread inside ``spin()``, showed in a full suite run as ``'NoneType' object has no
     attribute 'handle'``; it is too rare to reproduce here, so this checks the contract.)
     """
     for cycle in range(10):

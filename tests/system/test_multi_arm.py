@@ -139,10 +139,10 @@ def run_multi(arms, context):
     try:
         exchange(arms, executor)
     finally:
-        # rclpy 7.1.6's Executor.shutdown does not wait for callbacks in flight, and Jazzy's
-        # MultiThreadedExecutor does not stop its thread pool (ros2/rclpy#1309 came later): wait
-        # for the pool first (nothing spins now), or a callback still running meets the
-        # executor's guard condition, or its node, destroyed.
+        # The pinned rclpy's Executor.shutdown does not wait for callbacks in flight, and its
+        # MultiThreadedExecutor does not stop its thread pool: wait for the pool first (nothing
+        # spins now), or a callback still running meets the executor's guard condition, or its
+        # node, destroyed. When this can go: docs/upstream.md.
         executor._executor.shutdown(wait=True)
         executor.shutdown()
 

@@ -37,11 +37,10 @@ STATE_PERIOD = 0.01  # s of simulated time between joint_states (the bridge's de
 FAR = CANDLE + np.array([2.6, 0.3, 0.4, -0.3, 0.5])
 BACK = CANDLE + np.array([0.4, -0.2, 0.2, 0.2, -0.4])
 DEADLINE = 30.0
-# rclpy 7.1.6's MultiThreadedExecutor resubmits a task its pool has not started yet in a loop that
-# holds the GIL (ros2/rclpy#1452, fixed upstream by #1547, not in the Jazzy wheel): with Python's
-# 5 ms switch interval each callback then waits that long to start, the client took 17 of the
-# bridge's 100 states a second and the planner saw the motion seconds late. At 0.5 ms it keeps up
-# (docs/planner.md, "Executors").
+# The pinned rclpy's MultiThreadedExecutor resubmits a task its pool has not started yet in a loop
+# that holds the GIL: with Python's 5 ms switch interval each callback then waits that long to
+# start, the client falls behind the bridge's states and the planner sees the motion late. At
+# 0.5 ms it keeps up. The upstream issue and when this can go: docs/upstream.md.
 MULTI_SWITCH_INTERVAL = 0.0005
 
 

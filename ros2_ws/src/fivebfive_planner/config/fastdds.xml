@@ -6,6 +6,7 @@
   acknowledges samples only when a heartbeat asks, so with the default a writer that waits for its
   readers' acknowledgements (the simulation bridge in fast mode, docs/bridge.md) hears from them
   seconds late. Much shorter periods make readers ask for repairs of samples still in flight.
+  Listed with the other upstream workarounds in docs/upstream.md.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

@@ -9,8 +9,8 @@ parameter changes, in whatever executor the node is spun, hand their work over u
 pace comes from a steady clock (:class:`~fivebfive_sim_bridge.pacing.Pacer`), never from an
 executor, so the bridge runs the same in a ``SingleThreadedExecutor``, a ``MultiThreadedExecutor``
 of any size or its own executor thread; a zero-period timer would not (rclpy's
-``MultiThreadedExecutor`` re-queues a due but unstarted timer task thousands of times a second
-while holding the GIL).
+``MultiThreadedExecutor`` re-queues a due but unstarted timer task while holding the GIL:
+docs/upstream.md).
 """
 
 import threading

@@ -183,8 +183,8 @@ class StateEncoder:
     """``joint_states``, ``tool_position`` and ``/clock`` as CDR bytes for ``Publisher.publish``.
 
     The joint names and ``frame_id`` are fixed, so each message is one ``struct.pack`` of its
-    numbers (about 2 us, against about 20 us to build and convert a message object; in fast mode
-    the bridge publishes some 3000 states per wall second). The encoding is that of
+    numbers, far cheaper than building and converting a message object, which matters because
+    fast mode publishes thousands of states per wall second. The encoding is that of
     :mod:`fivebfive_planner.ros.cdr` (XCDR1, little endian, zero padding);
     ``tests/bridge/test_bridge_conversions.py`` reads every message back with
     ``rclpy.serialization.deserialize_message``.

@@ -23,23 +23,21 @@ Computed torque (inverse dynamics with PD in the acceleration)::
 applied in torque mode with the motors' default velocity control disabled and PyBullet's default
 link damping removed, so the model is exact and the closed loop is ``e'' + kd e' + kp e = 0`` until
 an effort limit clips. Default ``wn = 50 rad/s``, ``zeta = 1`` (critically damped;
-``wn * time_step = 0.05`` keeps the 1 ms discrete loop far from instability). Measured on the 5-B-5
-plan of the default youBot waypoints (20 s): RMS tracking error <= 6e-6 rad per joint, maximum 2e-5
-rad, final error <= 3e-6 rad, no effort saturation (``tests/bridge/test_sim.py`` keeps the goals,
-0.005 and 0.002 rad).
+``wn * time_step = 0.05`` keeps the 1 ms discrete loop far from instability). On the 5-B-5 plan
+of the default youBot waypoints the model's exactness keeps the tracking error far inside the goals
+that ``tests/bridge/test_sim.py`` keeps (RMS 0.005 rad, final 0.002 rad, no effort saturation).
 
-The alternative, PyBullet's POSITION_CONTROL with velocity feed-forward (position gain 0.1-1,
-velocity gain 1, force = effort limit), tracked the same plan as closely (RMS 1e-6 to 3e-6 rad),
-because it is a constraint solved inside the physics step rather than a controller with physical
-gains. Computed torque was chosen because its torques are explicit: the reported efforts are
-exactly what the arm received, the clamp to the effort limits is ours and visible
+The alternative, PyBullet's POSITION_CONTROL with velocity feed-forward, tracks the same plan as
+closely, because it is a constraint solved inside the physics step rather than a controller with
+physical gains. Computed torque was chosen because its torques are explicit: the reported efforts
+are exactly what the arm received, the clamp to the effort limits is ours and visible
 (``saturated_steps``), ``integral tau^2 dt`` means what it says, and the error obeys a known
 second-order law.
 
 Speed: the step loop calls PyBullet directly (no ``BulletClient`` attribute look-up), works on
 Python lists of five floats, takes the command for ``STEP_BLOCK`` steps at once from one
-vectorised evaluation, and reduces the tracking statistics per block with numpy; about 75 % of a
-step is then PyBullet's own (stepSimulation, joint states, inverse dynamics, torques).
+vectorised evaluation, and reduces the tracking statistics per block with numpy, so that most of a
+step is PyBullet's own (stepSimulation, joint states, inverse dynamics, torques).
 
 Semantics
 ---------

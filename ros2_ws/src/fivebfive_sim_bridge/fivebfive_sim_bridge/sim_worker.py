@@ -1,10 +1,10 @@
 """The simulator in a worker process that steps, paces and streams its states: no GIL of ours.
 
-Stepping PyBullet is CPU-bound Python (about 15 us of GIL per 1 ms step). In the node's process it
+Stepping PyBullet is CPU-bound Python that holds the GIL for every step. In the node's process it
 would compete for the GIL with every executor thread there, and rclpy's executors need the GIL for
 each message: with a joint_states subscriber in the same ``MultiThreadedExecutor``, the pool
-threads wait a switch interval (5 ms) per message while the executor re-queues the waiting task,
-and both the simulation and the subscriber collapse. :class:`SimWorker` runs
+threads wait a switch interval per message while the executor re-queues the waiting task
+(docs/upstream.md), and both the simulation and the subscriber collapse. :class:`SimWorker` runs
 :class:`~fivebfive_sim_bridge.sim.YoubotSim` in a child process which steps on its own, keeps the
 real-time pace (:class:`~fivebfive_sim_bridge.pacing.Pacer`) and streams the states; a reader
 thread in the node's process hands each batch to a callback (which publishes it) and takes the

@@ -15,8 +15,8 @@ from .validation import waypoints as check_waypoints
 # Gauss-Legendre nodes per interval: exact for the jerk^2 of polynomial pieces up to degree 10.
 _QUADRATURE_NODES = 8
 # Rational (NURBS) pieces are bisected until halving changes no interval's integral by more than
-# this fraction of the total: their jerk can be sharply peaked (with weights in 0.2..5 one 8-node
-# rule per piece was up to 35 % off).
+# this fraction of the total: their jerk can be sharply peaked, and one 8-node rule per piece is
+# then far off.
 _QUADRATURE_RTOL = 1e-12
 _MAX_BISECTIONS = 30
 

@@ -713,7 +713,7 @@ def _solve_banded_rows(coefficients, first, rhs):
     # LAPACK band storage (A[i, j] at row lower + upper + i - j; the top ``lower`` rows are room
     # for pivoting fill-in), built transposed and padded so the structural zeros outside the band
     # have somewhere to go; then the band is a slice. dgbsv is what scipy.linalg.solve_banded
-    # calls, at 2 us instead of 30 us of overhead per call.
+    # calls, without its per-call argument checking, which outweighs a small band solve.
     pad = int(offsets[:, -1].max()) - upper
     storage = np.zeros((n, pad + lower + upper - int(offsets[:, 0].min()) + 1))
     storage[first[:, None] + np.arange(width), pad + lower + upper - offsets] = coefficients

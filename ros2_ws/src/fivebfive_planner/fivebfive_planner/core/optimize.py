@@ -375,8 +375,8 @@ def optimize_jerk(times, positions, degree, initial_weights=None, bounds=WEIGHT_
         cost, _, cost_gradient = problem.solve(weights, gradient=True)
         return cost / scale, cost_gradient * weights / scale
 
-    # SLSQP: bounded quasi-Newton that needs the fewest cost evaluations here (measured against
-    # L-BFGS-B and TNC on the benchmark's problems, same optimum to 1e-3).
+    # SLSQP: bounded quasi-Newton; on these smooth, bounded problems it reaches the optimum in
+    # fewer cost evaluations than L-BFGS-B or TNC.
     result = minimize(
         objective,
         np.log(start),

@@ -40,7 +40,7 @@ from scipy.interpolate import make_interp_spline
 from .extremes import peak_abs
 
 # Beyond this many waypoints 5-B-5 gets resized intervals instead of the state search, whose cost
-# (about 10 ms per waypoint on the benchmark machine) would hold up a node for seconds.
+# grows with every waypoint and would hold up a node for seconds.
 TIME_OPTIMAL_MAX_WAYPOINTS = 100
 _NODES = np.linspace(0.0, 1.0, 11)
 _BISECTION_STEPS = 16
@@ -321,8 +321,8 @@ class HermiteTiming:
         """Search again from the states :meth:`hold` changed: ``(times, v, a)`` or None.
 
         Only the intervals next to a changed state are fitted again; then every state moves
-        again, with fresh steps (searching only near the changed states gave 1.5 % longer plans
-        on the benchmark).
+        again, with fresh steps (searching only near the changed states leaves the others where a
+        held state no longer suits them, and the plans come out longer).
         """
         n = self.positions.shape[0]
         changed = np.flatnonzero(self._changed)

@@ -470,7 +470,7 @@ def _grid_derivatives(ppoly, t, nu):
 
     Per piece, the samples' powers of the local time (one row per power, each a vector product)
     times each derivative's coefficients, written in place, instead of one ``PPoly`` evaluation
-    per derivative: 0.19 ms instead of 1.07 ms for 10 001 samples of 5 joints. Times before the
+    per derivative, which would rebuild the same powers for every derivative. Times before the
     first breakpoint belong to the first piece, as ``PPoly`` extrapolates.
     """
     coefficients, x = ppoly.c, ppoly.x

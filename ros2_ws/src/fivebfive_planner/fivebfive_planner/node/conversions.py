@@ -438,8 +438,8 @@ def to_joint_trajectory_cdr(stamp, frame_id, joint_names, samples):
 def to_joint_trajectory_msg(stamp, frame_id, joint_names, samples):
     """The planned trajectory as a ``trajectory_msgs/JointTrajectory`` message object.
 
-    Same parameters as :func:`to_joint_trajectory_cdr`. About 6 us per point (the point objects'
-    construction); prefer the CDR bytes for publishing long trajectories.
+    Same parameters as :func:`to_joint_trajectory_cdr`. Its cost grows with one Python object per
+    point; prefer the CDR bytes for publishing long trajectories.
     """
     msg = JointTrajectory()
     msg.header.stamp = Time(sec=int(stamp[0]), nanosec=int(stamp[1]))

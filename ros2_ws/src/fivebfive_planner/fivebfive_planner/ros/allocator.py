@@ -3,10 +3,9 @@
 A 1 kHz plan of 10 s is about 1.2 MB per array (samples, CDR buffer, the ``bytes`` published).
 glibc returns such blocks to the kernel when they are freed (``mmap``/``munmap`` above its
 threshold, heap trimming below), so every request takes fresh pages again, and in a process with
-threads on other CPUs each unmapping interrupts them to flush their TLBs. Measured in the planner
-node (10 001 points): the CDR build took 2.3-3.1 ms instead of 1.0-1.3 ms, the request 10.6-13 ms
-instead of 8-10.7 ms (docs/performance.md). The entry points
-(:func:`~.node_main.spin_node`) and the benchmarks therefore fix the thresholds:
+threads on other CPUs each unmapping interrupts them to flush their TLBs: the node's CDR build and
+its whole request then take noticeably longer. The entry points (:func:`~.node_main.spin_node`) and
+the benchmarks therefore fix the thresholds:
 blocks up to 16 MiB come from the heap, and up to 256 MiB of free heap is kept. The cost is that a
 process's resident memory stays at its peak. A process of your own that embeds the nodes calls
 :func:`keep_freed_memory` (or sets ``MALLOC_MMAP_THRESHOLD_`` and ``MALLOC_TRIM_THRESHOLD_``).

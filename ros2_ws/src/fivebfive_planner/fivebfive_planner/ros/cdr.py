@@ -1,12 +1,12 @@
 """CDR encoding of ``trajectory_msgs/msg/JointTrajectory`` straight from numpy arrays.
 
-Building a 10 001-point ``JointTrajectory`` from Python message objects costs ~100 ms, almost all
-of it creating the point objects. ``rclpy.Publisher.publish`` also accepts an already serialized
-message (``bytes``), so the planner encodes the CDR itself: a fixed, documented encoding (OMG
-DDS-XTypes, "XCDR version 1", little endian, as written by ``rmw_fastrtps_cpp`` and
-``rmw_cyclonedds_cpp``): each point is a record of a numpy structured dtype whose field offsets
-follow the CDR alignment rules, so the whole trajectory is a handful of strided array assignments
-into one zeroed buffer. No private rosidl or rmw API is used.
+Building a long ``JointTrajectory`` from Python message objects costs far more than planning it,
+almost all of it creating one point object per sample. ``rclpy.Publisher.publish`` also accepts
+an already serialized message (``bytes``), so the planner encodes the CDR itself: a fixed,
+documented encoding (OMG DDS-XTypes, "XCDR version 1", little endian, as written by
+``rmw_fastrtps_cpp`` and ``rmw_cyclonedds_cpp``): each point is a record of a numpy structured
+dtype whose field offsets follow the CDR alignment rules, so the whole trajectory is a handful of
+strided array assignments into one zeroed buffer. No private rosidl or rmw API is used.
 
 The encoding rules used here:
 

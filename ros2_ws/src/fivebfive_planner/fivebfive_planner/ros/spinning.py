@@ -72,9 +72,10 @@ def spin_for(executor, duration, *, step=0.01):
 class SpinThread:
     """An executor spun in a daemon thread (``executor.spin()``, turn by turn) until :meth:`stop`.
 
-    Stops the spinning first and then shuts the executor down: rclpy 7.1.6's
+    Stops the spinning first and then shuts the executor down: the pinned rclpy's
     ``Executor.shutdown`` destroys the executor's guard condition without waiting for a thread
-    inside ``spin()``, which then fails with ``'NoneType' object has no attribute 'handle'``.
+    inside ``spin()``, which then fails with ``'NoneType' object has no attribute 'handle'``
+    (docs/upstream.md says when this can go).
 
     Parameters
     ----------

@@ -147,7 +147,7 @@ def tf_cdr(joints, stamps, translations, quaternions):
 
     The frame names are the same in every message, so every message has one layout: a record of
     fixed bytes (counts, names, padding) whose stamp and transform fields numpy fills for all
-    messages together (rosbags builds and serializes each message in Python: ~30x slower).
+    messages together, where rosbags would build and serialize each message in Python.
 
     Parameters
     ----------

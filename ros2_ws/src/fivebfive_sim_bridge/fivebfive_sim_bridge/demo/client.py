@@ -9,12 +9,11 @@ them, so that a :class:`~.bag.BagRecorder`, when given, stores every message as 
 (``waypoints`` and ``/clock`` too).
 
 It spins with rclpy's ``EventsExecutor`` (experimental in Jazzy): in fast mode the bridge
-publishes three streams at up to ~40 x 100 Hz, and a keep-all reader that cannot keep up holds the
-bridge back (docs/bridge.md). A ``SingleThreadedExecutor`` takes about 240 us per message here
-(4 200 callbacks per second over three raw subscriptions, measured), the ``EventsExecutor`` about
-20 us (52 000). Its callbacks take the message only: rclpy 7.1.6's ``EventsExecutor`` fails on
-callbacks that also take the message info, as the planner's ``waypoints`` subscription does, so the
-project's nodes are not run under it (docs/bridge.md).
+publishes three streams many times faster than real time, a keep-all reader that cannot keep up
+holds the bridge back (docs/bridge.md), and the ``EventsExecutor`` takes a message several times
+faster than a ``SingleThreadedExecutor``. Its callbacks take the message only: the pinned rclpy's
+``EventsExecutor`` fails on callbacks that also take the message info, as the planner's
+``waypoints`` subscription does, so the project's nodes are not run under it (docs/upstream.md).
 """
 
 import contextlib
@@ -59,6 +58,8 @@ class Recording:
 
 def _events_executor(context):
     """An ``EventsExecutor``; it enables ``faulthandler`` on ``sys.stderr``, which needs a file.
+
+    A workaround of the pinned rclpy, listed in docs/upstream.md.
 
     A caller that redirected ``sys.stderr`` to a buffer (``contextlib.redirect_stderr``) would
     otherwise get ``io.UnsupportedOperation: fileno``: the process's own stderr takes the dumps.

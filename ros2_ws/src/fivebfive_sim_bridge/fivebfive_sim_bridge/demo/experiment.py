@@ -25,8 +25,8 @@ from .methods import METHODS
 from .processes import ChildProcesses, node_command, ros_arguments
 
 STARTUP_TIMEOUT = 60.0  # s of wall time for both child processes to come up on a loaded machine
-# Wall seconds allowed per simulated second of execution, beyond REPLY_TIMEOUT (fast mode runs
-# ~10x).
+# Wall seconds allowed per simulated second of execution, beyond REPLY_TIMEOUT: fast mode runs
+# many times faster than real time, so this leaves room for a loaded machine.
 EXECUTION_SLOWDOWN = 2.0
 # rad: a plan that ends this close to the first waypoint needs no return move
 AT_START_TOLERANCE = 1e-6
