@@ -41,6 +41,7 @@ lint: setup
 reference: setup
 	$(PY) scripts/generate_reference.py
 
+# Every benchmark: the figures to bench_output/results.json, their page to docs/benchmarks.md.
 bench: setup
 	$(LOOPBACK) $(PY) bench/run_bench.py
 
