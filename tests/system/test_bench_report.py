@@ -129,7 +129,8 @@ def test_each_table_holds_its_figures():
         ['optimisation (degree 5) <= 50 ms', '1.5 ms', 'PASS'],
     ]
     speed = table_rows(page, '## 2. Planning speed against scipy')
-    assert [row[0] for row in speed[1:]] == ['5-B-5', 'scipy']
+    calls = [row[0] for row in speed[1:]]
+    assert calls == ['`plan_5b5(t, q).sample(0.001)`', '`make_interp_spline`']
     assert speed[1][-1] == '0.96 (0.864–1.15)'
     assert 'Ratio 5-B-5 / scipy (fit + sampling, medians): **0.365**.' in page
     bridge = table_rows(page, '## 6. Simulation bridge in fast mode')
