@@ -156,6 +156,13 @@ def test_the_fast_dds_profile_is_installed_and_found(workspace):
     assert (installed / 'fastdds.xml').read_text() == source.read_text()
 
 
+def test_the_foxglove_layout_is_installed_beside_the_bridges_parameter_file(workspace):
+    name = 'foxglove_layout.json'
+    installed = workspace / 'install' / 'fivebfive_sim_bridge' / 'share' / 'fivebfive_sim_bridge'
+    source = REPOSITORY / 'ros2_ws' / 'src' / 'fivebfive_sim_bridge' / 'config' / name
+    assert (installed / 'config' / name).read_text() == source.read_text()
+
+
 def test_installed_bridge_node_loads_the_installed_urdf(workspace):
     output = start_installed(
         workspace, 'fivebfive_sim_bridge', 'bridge_node', '-p', 'real_time_factor:=0.0'
