@@ -17,7 +17,7 @@ each planner node alone on its own executor and thread, as its console script sp
 (``own executor``: the goals' figures), and all of them with the client on one executor
 (``one executor``: every turn of it also serves the other nodes, and the planning thread waits for
 it). The acceptance check, the conversion and ``publish()`` alone are timed separately. Goals:
-cdr <= 25 ms and >= 4x faster than naive (issue 5), cdr <= 0.07x naive (issue 11).
+cdr <= 25 ms and >= 4x faster than naive, cdr <= 0.07x naive.
 
 :func:`run_burst` — 200 back-to-back 10-waypoint requests (``sample_period`` 0.01 and 0.001):
 requests sent, statuses received (planned, superseded, rejected), plans received, and the time

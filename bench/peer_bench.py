@@ -1,4 +1,4 @@
-"""The issue-11 peer comparison: time-optimal timing against TOPP-RA and ruckig, and ranges' cost.
+"""The peer comparison: time-optimal timing against TOPP-RA and ruckig, and ranges' cost.
 
 Problems: 30 fixed-seed youBot problems (``numpy.random.default_rng(5055)``; per problem
 ``n = rng.integers(5, 16)``, then ``rng.uniform(YOUBOT.position_lower, YOUBOT.position_upper,
@@ -185,7 +185,7 @@ RANGES = Limits(position_lower=YOUBOT.position_lower, position_upper=YOUBOT.posi
 
 
 def uniform_5b5(positions):
-    """Before issue 11: assigned times scaled uniformly onto the limits (ranges not kept)."""
+    """Assigned times scaled uniformly onto the limits: no time search, ranges not kept."""
     assigned = KINEMATIC.assign_times(positions)
     scale = KINEMATIC.scale_factor(plan_5b5(assigned, positions)) * (1 + 1e-9)
     return plan_5b5(assigned * scale, positions)

@@ -29,7 +29,7 @@ WAYPOINTS = np.array(
 )
 LIMITS = YOUBOT.limits
 SAMPLE_PERIOD = 0.01
-# Accuracy goals of issue 5.
+# Accuracy goals of the tracking (the controller's, per joint).
 RMS_GOAL = 0.005
 FINAL_GOAL = 0.002
 
