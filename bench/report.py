@@ -6,6 +6,7 @@ results dict renders too. Other pages link here instead of copying figures.
 """
 
 import datetime
+import textwrap
 
 PAGE_INTRO = (
     "Written by `make bench` (`bench/report.py`) from `bench_output/results.json`; how each "
@@ -56,7 +57,8 @@ def render(results):
     for key, section in _SECTIONS:
         if key in results:
             sections.append(section(results[key]))
-    return '\n\n'.join(sections) + '\n'
+    blocks = '\n\n'.join(sections).split('\n\n')
+    return '\n\n'.join(_wrapped(block) for block in blocks) + '\n'
 
 
 def write_page(results, path):
@@ -64,6 +66,13 @@ def write_page(results, path):
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(render(results), encoding='utf-8')
     return path
+
+
+def _wrapped(block):
+    """A prose paragraph wrapped at 99 columns, like the other pages; headings and tables kept."""
+    if block.startswith(('#', '|')):
+        return block
+    return textwrap.fill(block, width=99, break_long_words=False, break_on_hyphens=False)
 
 
 def _run_line(results):

@@ -217,7 +217,7 @@ def test_peer_table_has_every_method_and_ours_keep_every_limit(quick_results):
 def test_a_quick_run_writes_its_page_beside_results_json(quick_results, bench_out):
     _, results = quick_results
     page = (bench_out / 'benchmarks.md').read_text(encoding='utf-8')
-    assert page.count(f"{results['machine']['cpu_count']} CPUs") == 1
+    assert ' '.join(page.split()).count(f"{results['machine']['cpu_count']} CPUs") == 1
     assert '**Quick mode**' in page
     for heading in ('## 1. Smoothness', '## 4. Time-optimal', '## 6. Simulation bridge'):
         assert heading in page

@@ -91,6 +91,11 @@ def small_results(mode='full'):
     }
 
 
+def prose(page):
+    """The page with every run of whitespace one space: sentences whatever the line wrapping."""
+    return ' '.join(page.split())
+
+
 def table_rows(page, heading):
     """The rows of the first table under ``heading``, as lists of cells (header row first)."""
     lines = page.split(f"\n{heading}\n", 1)[1].splitlines()
@@ -107,16 +112,16 @@ def table_rows(page, heading):
 def test_the_page_names_machine_commit_and_date_once():
     page = report.render(small_results())
     assert page.startswith('# Benchmarks\n')
-    assert page.count('Example CPU 9000, 2 CPUs (2 usable)') == 1
-    assert page.count('2031-04-05 06:07 UTC') == 1
-    assert 'commit 0123456789ab.' in page
+    assert prose(page).count('Example CPU 9000, 2 CPUs (2 usable)') == 1
+    assert prose(page).count('2031-04-05 06:07 UTC') == 1
+    assert 'commit 0123456789ab.' in prose(page)
     assert 'Quick mode' not in page
 
 
 def test_local_changes_and_quick_mode_are_said():
     results = small_results(mode='quick')
     results['machine']['git_dirty'] = True
-    page = report.render(results)
+    page = prose(report.render(results))
     assert 'commit 0123456789ab with local changes' in page
     assert '**Quick mode**' in page and 'figures mean nothing' in page
 
@@ -132,11 +137,11 @@ def test_each_table_holds_its_figures():
     calls = [row[0] for row in speed[1:]]
     assert calls == ['`plan_5b5(t, q).sample(0.001)`', '`make_interp_spline`']
     assert speed[1][-1] == '0.96 (0.864–1.15)'
-    assert 'Ratio 5-B-5 / scipy (fit + sampling, medians): **0.365**.' in page
+    assert 'Ratio 5-B-5 / scipy (fit + sampling, medians): **0.365**.' in prose(page)
     bridge = table_rows(page, '## 6. Simulation bridge in fast mode')
     assert bridge[1] == ['one `SingleThreadedExecutor`', '39.0 (35.1–46.8)', '1001/1001', '0.27 s']
     assert bridge[2][:2] == ['the simulator alone, no ROS', '66.7 (60.0–80.0)']
-    assert '`real_time_factor` 1.0 over 60.0 s of wall time: achieved 1.00000.' in page
+    assert '`real_time_factor` 1.0 over 60.0 s of wall time: achieved 1.00000.' in prose(page)
 
 
 def test_missing_results_leave_their_tables_out():
@@ -152,6 +157,12 @@ def test_every_table_row_has_its_headers_cell_count():
     for heading in headings:
         rows = table_rows(page, heading)
         assert {len(row) for row in rows} == {len(rows[0])}, heading
+
+
+def test_prose_is_wrapped_like_the_other_pages_and_tables_are_not():
+    page = report.render(small_results())
+    for line in page.splitlines():
+        assert len(line) <= 99 or line.startswith('|'), line
 
 
 def test_write_page_writes_the_rendered_page(tmp_path):
