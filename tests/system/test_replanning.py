@@ -53,7 +53,7 @@ class Cell:
 
     ``single``: all three in one SingleThreadedExecutor; ``multi``: all three in one
     MultiThreadedExecutor(num_threads=4) spinning in a thread while the test polls, with the
-    switch interval a user of rclpy 7.1.6's MultiThreadedExecutor needs
+    switch interval a user of the pinned rclpy's MultiThreadedExecutor needs
     (``MULTI_SWITCH_INTERVAL``); ``separate``: bridge and planner each in its own executor spinning
     in its own thread, the client in the test's.
     """
