@@ -206,20 +206,23 @@ def cell(text):
 
 
 def parameter_table(node):
-    """The markdown table of ``node``'s parameters."""
+    """The compact markdown table of ``node``'s parameters: name, type and default.
+
+    Each parameter's meaning, range and rules are in its one-line comment in the parameter file,
+    which the table's first line links, so the page does not say them twice.
+    """
+    config_link = f"[`{node.config.split('/', 3)[3]}`](../{node.config})"
     rows = [
-        f"Generated from `{node.parameters_source}` by `{COMMAND}`; "
-        f"`{node.config.split('/', 3)[3]}` holds the same defaults "
-        "(section *Parameter files*).",
+        f"Generated from `{node.parameters_source}` by `{COMMAND}`. What each parameter means, "
+        f"its range and rules: the comment above it in {config_link}, which holds the same "
+        "defaults.",
         '',
-        "| parameter | type | default | allowed | meaning |",
-        "| --- | --- | --- | --- | --- |",
+        "| parameter | type | default |",
+        "| --- | --- | --- |",
     ]
     for spec in node.parameters:
-        rows.append(
-            f"| `{spec.name}` | {spec.type_name} | `{cell(doc_value(spec))}` | "
-            f"{cell(allowed(spec))} | {cell(spec.description)} |"
-        )
+        type_text = spec.type_name + (', read-only' if spec.read_only else '')
+        rows.append(f"| `{spec.name}` | {type_text} | `{cell(doc_value(spec))}` |")
     return '\n'.join(rows)
 
 

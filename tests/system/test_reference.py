@@ -5,6 +5,7 @@ stale file fails here, named, with the command that regenerates it.
 """
 
 import importlib.util
+import re
 import shutil
 from pathlib import Path
 
@@ -83,6 +84,17 @@ def test_the_parameter_file_holds_every_default_with_its_type(node):
         assert value == spec.default, spec.name
         elements = value if isinstance(value, list) else [value]
         assert all(type(v) is python_types[spec.type] for v in elements), (spec.name, value)
+
+
+@pytest.mark.parametrize('node', generator.NODES, ids=lambda node: node.executable)
+def test_the_docs_table_lists_every_parameter_and_links_the_file_that_explains_it(node):
+    text = (REPOSITORY / node.doc).read_text(encoding='utf-8')
+    table = text.split('<!-- BEGIN GENERATED parameters', 1)[1].split('<!-- END GENERATED', 1)[0]
+    assert f"](../{node.config})" in table
+    rows = re.findall(r'^\| `(\w+)` \| ([^|]+) \|', table, re.MULTILINE)
+    assert [name for name, _ in rows] == [spec.name for spec in node.parameters]
+    read_only = {name for name, type_text in rows if type_text.endswith(', read-only')}
+    assert read_only == {spec.name for spec in node.parameters if spec.read_only}
 
 
 def test_every_parameter_has_a_one_line_comment_above_it():
