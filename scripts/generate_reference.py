@@ -213,9 +213,8 @@ def parameter_table(node):
     """
     config_link = f"[`{node.config.split('/', 3)[3]}`](../{node.config})"
     rows = [
-        f"Generated from `{node.parameters_source}` by `{COMMAND}`. What each parameter means, "
-        f"its range and rules: the comment above it in {config_link}, which holds the same "
-        "defaults.",
+        f"Generated from `{node.parameters_source}` by `{COMMAND}`; each parameter's meaning, "
+        f"range and rules: its comment in {config_link}.",
         '',
         "| parameter | type | default |",
         "| --- | --- | --- |",
@@ -229,8 +228,8 @@ def parameter_table(node):
 def topic_table(node):
     """The markdown table of ``node``'s topics."""
     rows = [
-        f"Generated from `{node.topics_source}` by `{COMMAND}`. Relative names: namespaces and "
-        "`-r` remapping apply.",
+        f"Generated from `{node.topics_source}` by `{COMMAND}`; relative names (namespaces and "
+        "`-r` remapping apply).",
         '',
         "| topic | type | direction | QoS | what |",
         "| --- | --- | --- | --- | --- |",
