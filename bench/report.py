@@ -10,7 +10,7 @@ import textwrap
 
 PAGE_INTRO = (
     "Written by `make bench` (`bench/report.py`) from `bench_output/results.json`; how each "
-    "benchmark measures: `bench/*.py`."
+    "measures: `bench/*.py`."
 )
 QUICK_WARNING = (
     "**Quick mode** (`--quick`): one pass on small sizes that proves the benchmark runs; its "
@@ -127,7 +127,7 @@ def _smoothness(smoothness):
             label,
             f"{entry['ratio']['median']:.3f}",
             f"{entry['ratio']['worst']:.3f}",
-            _spread_ms(times[label]),
+            _ms(times[label]['median']),
         ]
         for label, entry in smoothness['methods'].items()
     ]
@@ -135,8 +135,8 @@ def _smoothness(smoothness):
     return (
         "## 1. Smoothness against the min-jerk bound\n\n"
         f"{smoothness['problems']} random youBot problems (seed {smoothness['seed']}, "
-        f"{low}–{high} waypoints); ∫‖q‴‖² dt over the min-jerk bound's, and the planning time "
-        "of 10-waypoint problems.\n\n"
+        f"{low}–{high} waypoints); ∫‖q‴‖² dt over the min-jerk bound's, and the median planning "
+        "time of 10-waypoint problems.\n\n"
         + _table(['method', 'ratio median', 'ratio worst', 'planning ms'], rows)
     )
 
@@ -206,7 +206,7 @@ def _peers(peers):
         + _table(
             [
                 'method',
-                "duration / TOPP-RA's: median / worst",
+                "T / TOPP-RA's, median / worst",
                 'breaking v a j / ranges',
                 'end \\|v\\|, \\|a\\|',
                 '∫‖j‖²·T⁵ median',
@@ -240,16 +240,10 @@ def _planner_node(node):
     return (
         "## 5. Planner node: receipt to publish\n\n"
         f"A plan of {node['points']} points, median of {node['repeats']} requests per path, the "
-        "paths taking turns; ms.\n\n"
+        "paths taking turns; ms from receipt to `publish()`, the node alone and on one executor "
+        "with the others; *plan*: plan, sample and acceptance check.\n\n"
         + _table(
-            [
-                'path',
-                'receipt → `publish()`, node alone',
-                'of it: plan + sample + acceptance check',
-                'on one executor with the others',
-                'build',
-                '`publish()`',
-            ],
+            ['path', 'alone', 'plan', 'shared', 'build', '`publish()`'],
             rows,
         )
         + f"\n\n`cdr` / naive: **{node['ratio_to_naive']:.3f}** alone, "
@@ -286,8 +280,8 @@ def _planner_burst(bursts):
                 'planned',
                 'superseded',
                 'rejected',
-                'plans received',
-                'to the last status',
+                'plans',
+                'last status',
                 'one at a time',
             ],
             rows,
@@ -312,18 +306,11 @@ def _planner_replan(replan):
     return (
         "## 5c. Replanning at full speed\n\n"
         "Planner, real-time bridge and client in one `SingleThreadedExecutor`; while joint 1 "
-        "moves near its velocity limit a request sends it back. Steps between `joint_states`: "
-        "velocity over `max_acceleration` × 10 ms, position over `max_velocity` × 10 ms; "
-        "medians.\n\n"
+        "moves near its velocity limit a request sends it back. Steps between `joint_states` at "
+        "the switch (before it: *v before*): velocity over `max_acceleration` × 10 ms, position "
+        "over `max_velocity` × 10 ms; medians.\n\n"
         + _table(
-            [
-                'stamps',
-                'taken over',
-                'takeover delay',
-                'velocity step at the switch (worst)',
-                'during the first motion',
-                'position step at the switch',
-            ],
+            ['stamps', 'taken over', 'delay', 'v step (worst)', 'v before', 'q step'],
             rows,
         )
     )
