@@ -19,26 +19,24 @@ PLANNED_TRAJECTORY = TopicSpec(
     JointTrajectory,
     SUBSCRIBE,
     COMMAND_QOS,
-    "The trajectory to execute: joints by name in any order, velocities and accelerations "
-    "optional, at most max_points points up to max_duration; time_from_start counts from "
-    "header.stamp (zero: on receipt).",
+    "The trajectory to execute, joints by name in any order, velocities and accelerations "
+    "optional; time_from_start counts from header.stamp (zero: on receipt).",
 )
 JOINT_STATES = TopicSpec(
     'joint_states',
     JointState,
     PUBLISH,
     STATE_QOS,
-    "Position (rad), velocity (rad/s) and applied effort (N m) of arm_joint_1..5, state_rate "
-    "times per simulated second, also while idle; best-effort subscribers match too. To miss "
-    "none, subscribe reliable keep-all (qos.STATE_CLIENT_QOS): in fast mode the bridge then "
-    "waits for you.",
+    "Position (rad), velocity (rad/s) and applied effort (N m) of every joint, state_rate times "
+    "per simulated second, also while idle; best-effort readers match too, a reliable keep-all "
+    "one (qos.STATE_CLIENT_QOS) misses none.",
 )
 TOOL_POSITION = TopicSpec(
     'tool_position',
     PointStamped,
     PUBLISH,
     STATE_QOS,
-    "The tool's position (m) in frame_id, with every joint_states; the same QoS advice.",
+    "The tool's position (m) in frame_id, with every joint_states.",
 )
 CLOCK = TopicSpec(
     '/clock',
@@ -52,19 +50,17 @@ COMMANDED_TRAJECTORY = TopicSpec(
     JointTrajectory,
     PUBLISH,
     COMMANDED_TRAJECTORY_QOS,
-    "The command from header.stamp on, whenever it changes (start-up, acceptance, start, end, "
-    "preemption, abort): points whose quintic Hermite interpolant is the command exactly; one "
-    "point: holding still; read it with conversions.command_timeline_from_msg.",
+    "The command from header.stamp on, at every change: points whose quintic Hermite interpolant "
+    "is the command exactly (one point: holding still).",
 )
 DIAGNOSTICS = TopicSpec(
     '/diagnostics',
     DiagnosticArray,
     PUBLISH,
     DIAGNOSTICS_QOS,
-    "'<node's full name>: start' once, where the arm starts; '<node's full name>: trajectory' on "
-    "acceptance (OK) or rejection (ERROR, the reason); '<node's full name>: execution' when a "
-    "trajectory ends (OK), is preempted (WARN) or is aborted because the node stops (ERROR), "
-    "with the execution report.",
+    "'<node>: start' once, where the arm starts; '<node>: trajectory' on acceptance (OK) or "
+    "rejection (ERROR); '<node>: execution' when a trajectory ends (OK), is preempted (WARN) or "
+    "aborted (ERROR); <node> is the full name.",
 )
 
 BRIDGE_TOPICS = (

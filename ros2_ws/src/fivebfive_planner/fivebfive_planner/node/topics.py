@@ -18,43 +18,40 @@ WAYPOINTS = TopicSpec(
     JointTrajectory,
     SUBSCRIBE,
     REQUEST_QOS,
-    "One request: the taught waypoints (positions, time_from_start all zero or increasing). "
-    "Keep all: publish with fivebfive_planner.ros.qos.REQUEST_QOS so no burst loses a request.",
+    "One request: the taught waypoints (time_from_start all zero or increasing); publish with "
+    "fivebfive_planner.ros.qos.REQUEST_QOS so no burst loses one.",
 )
 COMMANDED_TRAJECTORY = TopicSpec(
     'commanded_trajectory',
     JointTrajectory,
     SUBSCRIBE,
     COMMANDED_TRAJECTORY_QOS,
-    "The trajectory follower's command from header.stamp on (the bridge publishes it): the "
-    "state a plan whose first waypoint is at t > 0 starts from, position, velocity and "
-    "acceleration at the takeover time.",
+    "The follower's command from header.stamp on (the bridge's): the state a plan whose first "
+    "waypoint is at t > 0 starts from.",
 )
 JOINT_STATES = TopicSpec(
     'joint_states',
     JointState,
     SUBSCRIBE,
     JOINT_STATE_INPUT_QOS,
-    "The fallback when no follower publishes commanded_trajectory (a hardware driver): the "
-    "measured position a plan whose first waypoint is at t > 0 starts from; other joints are "
-    "ignored. Sensor-data QoS: matches reliable publishers too.",
+    "The fallback start state when no follower publishes commanded_trajectory (a hardware "
+    "driver); other joints are ignored; matches reliable publishers too.",
 )
 PLANNED_TRAJECTORY = TopicSpec(
     'planned_trajectory',
     JointTrajectory,
     PUBLISH,
     COMMAND_QOS,
-    "One reply per planned request: a point every sample_period with positions, velocities and "
-    "accelerations; header.stamp is when it starts (zero: on receipt).",
+    "One per planned request: a point every sample_period with positions, velocities and "
+    "accelerations; header.stamp is its start (zero: on receipt).",
 )
 DIAGNOSTICS = TopicSpec(
     '/diagnostics',
     DiagnosticArray,
     PUBLISH,
     STATUS_QOS,
-    "Exactly one status per request, '<node's full name>: trajectory planning': OK with the "
-    "plan's figures, WARN superseded by a newer request, or ERROR with the reason; and every "
-    "heartbeat_period '<node's full name>: readiness'.",
+    "One status per request, '<node>: trajectory planning' (OK planned, WARN superseded, ERROR "
+    "rejected), and every heartbeat_period '<node>: readiness'; <node> is the full name.",
 )
 
 PLANNER_TOPICS = (WAYPOINTS, COMMANDED_TRAJECTORY, JOINT_STATES, PLANNED_TRAJECTORY, DIAGNOSTICS)
