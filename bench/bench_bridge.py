@@ -20,7 +20,8 @@ from fivebfive_planner.ros.qos import COMMAND_QOS, DIAGNOSTICS_QOS, STATE_CLIENT
 from fivebfive_planner.ros.spinning import spin_for, spin_until
 from fivebfive_sim_bridge.arrangements import Spinning
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
-from fivebfive_sim_bridge.sim import DEFAULT_TIME_STEP, YoubotSim
+from fivebfive_sim_bridge.plant import DEFAULT_TIME_STEP
+from fivebfive_sim_bridge.sim import YoubotSim
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter

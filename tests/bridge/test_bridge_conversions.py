@@ -20,7 +20,8 @@ from fivebfive_sim_bridge.conversions import (
     time_msg,
     trajectory_from_msg,
 )
-from fivebfive_sim_bridge.sim import ExecutionReport, YoubotSim
+from fivebfive_sim_bridge.execution_report import ExecutionReport
+from fivebfive_sim_bridge.sim import YoubotSim
 from geometry_msgs.msg import PointStamped
 from motions import rest_to_rest
 from rclpy.serialization import deserialize_message

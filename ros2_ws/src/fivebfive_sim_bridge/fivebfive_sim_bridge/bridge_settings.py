@@ -19,7 +19,7 @@ from fivebfive_planner.ros.parameters import ParameterSpec
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 
-from .sim import DEFAULT_TIME_STEP
+from .plant import DEFAULT_TIME_STEP
 
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
 _STRING = ParameterType.PARAMETER_STRING

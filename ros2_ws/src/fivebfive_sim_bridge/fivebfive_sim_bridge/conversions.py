@@ -250,7 +250,9 @@ _REPORT_LEVELS = {
 
 
 def report_diagnostics(stamp, name, report, reason=''):
-    """``/diagnostics`` entry for an :class:`~fivebfive_sim_bridge.sim.ExecutionReport`.
+    """``/diagnostics`` entry for an execution report.
+
+    ``report`` is a :class:`~fivebfive_sim_bridge.execution_report.ExecutionReport`.
 
     Level OK for a completed trajectory, WARN for a preempted one, ERROR for an aborted one (with
     ``reason``, e.g. the bridge shutting down). Keys: ``outcome``, ``completed``, ``duration`` (s),

@@ -2,8 +2,8 @@
 
 A trajectory follower receives samples (``times``, positions, velocities, accelerations) and must
 decide what it will command and whether it may: :func:`accepted_command` does both, for the bridge
-(``fivebfive_sim_bridge.sim``) and for a planner that wants to know, before it says OK, that the
-bridge will take its plan. One function, so the two cannot disagree.
+(``fivebfive_sim_bridge.scheduling``) and for a planner that wants to know, before it says OK,
+that the bridge will take its plan. One function, so the two cannot disagree.
 
 The command
 -----------
