@@ -11,7 +11,6 @@ from fivebfive_planner.core import Samples
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import command_timeline_from_msg, to_joint_trajectory_msg
 from fivebfive_sim_bridge.conversions import (
-    StateEncoder,
     accepted_diagnostics,
     command_timeline_cdr,
     rejected_diagnostics,
@@ -22,11 +21,8 @@ from fivebfive_sim_bridge.conversions import (
 )
 from fivebfive_sim_bridge.execution_report import ExecutionReport
 from fivebfive_sim_bridge.sim import YoubotSim
-from geometry_msgs.msg import PointStamped
 from motions import rest_to_rest
 from rclpy.serialization import deserialize_message
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 NAMES = list(YOUBOT.joint_names)
@@ -150,27 +146,6 @@ def test_rejects_bad_messages(edit, match):
 def test_time_msg_rounds_to_nanoseconds():
     assert time_msg(1.5) == Time(sec=1, nanosec=500_000_000)
     assert time_msg(2.9999999999) == Time(sec=3, nanosec=0)
-
-
-@pytest.mark.parametrize(
-    'names, frame_id',
-    [(NAMES, 'arm_base'), (['j'], ''), (['a' * k for k in range(1, 9)], 'frame_with_7')],
-)
-def test_state_messages_read_back_as_rclpy_deserializes_them(rng, names, frame_id):
-    """Every alignment case of the names and frame: the CDR bytes are the messages."""
-    encoder = StateEncoder(names, frame_id)
-    stamp = (1_700_000_123, 999_999_999)
-    values = [rng.normal(size=len(names)).tolist() for _ in range(3)]
-    state = deserialize_message(encoder.joint_state(stamp, *values), JointState)
-    assert (state.header.stamp.sec, state.header.stamp.nanosec) == stamp
-    assert state.header.frame_id == '' and list(state.name) == list(names)
-    assert [list(state.position), list(state.velocity), list(state.effort)] == values
-    point = deserialize_message(encoder.tool_position(stamp, [0.1, -0.2, 0.3]), PointStamped)
-    assert point.header.frame_id == frame_id
-    assert (point.header.stamp.sec, point.header.stamp.nanosec) == stamp
-    assert (point.point.x, point.point.y, point.point.z) == (0.1, -0.2, 0.3)
-    clock = deserialize_message(encoder.clock((3, 250_000_000)), Clock)
-    assert clock.clock == Time(sec=3, nanosec=250_000_000)
 
 
 @pytest.mark.parametrize(

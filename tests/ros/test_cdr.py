@@ -1,21 +1,39 @@
-"""The hand-written CDR encoder against rclpy's own serializer and deserializer.
+"""The project's CDR writer against rclpy's own serializer and deserializer, and rosbags'.
 
 rmw_fastrtps_cpp's ``serialize_message`` leaves alignment padding uninitialised and sizes its
-buffer by an upper-bound estimate, so the comparison is: every data byte equal, padding bytes
-(found by an independent scalar walk of the CDR rules below) zero in our output, and rclpy's
-deserializer reads our bytes back as exactly the same message.
+buffer by an upper-bound estimate, so the comparison for ``JointTrajectory`` is: every data byte
+equal, padding bytes (found by an independent scalar walk of the CDR rules below) zero in our
+output, and rclpy's deserializer reads our bytes back as exactly the same message. The state
+messages are read back by rclpy's deserializer in every alignment case; ``TFMessage`` bytes equal
+rosbags' serialization (which zeroes its padding) exactly.
 """
 
 import numpy as np
 import pytest
-from builtin_interfaces.msg import Duration
-from fivebfive_planner.ros.cdr import encode_joint_trajectory, split_seconds
+from builtin_interfaces.msg import Duration, Time
+from fivebfive_planner.core import YOUBOT
+from fivebfive_planner.ros.cdr import (
+    JointStateEncoder,
+    PointStampedEncoder,
+    encode_clock,
+    encode_joint_trajectory,
+    encode_tf_messages,
+    split_seconds,
+)
+from fivebfive_sim_bridge.urdf_gen import arm_joints, joint_transforms
+from geometry_msgs.msg import PointStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from rclpy.serialization import deserialize_message, serialize_message
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 FIELDS = ('positions', 'velocities', 'accelerations', 'effort')
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+TYPES = TYPESTORE.types
+TF_TYPE = 'tf2_msgs/msg/TFMessage'
 
 
 def reference_padding_mask(message, size):
@@ -176,3 +194,74 @@ def test_encoding_rejects_missing_positions():
 def test_encoding_rejects_times_beyond_int32_seconds():
     with pytest.raises(ValueError, match="times must fit int32 seconds"):
         encode_joint_trajectory((0, 0), '', ['j'], np.array([0.0, 2.0**31]), np.zeros((2, 1)))
+
+
+# --- the state messages ---
+
+
+@pytest.mark.parametrize(
+    'names, frame_id',
+    [
+        (list(YOUBOT.joint_names), 'arm_base'),
+        (['j'], ''),
+        (['a' * k for k in range(1, 9)], 'frame_with_7'),
+    ],
+)
+def test_state_messages_read_back_as_rclpy_deserializes_them(rng, names, frame_id):
+    """Every alignment case of the names and frame: the CDR bytes are the messages."""
+    stamp = (1_700_000_123, 999_999_999)
+    values = [rng.normal(size=len(names)).tolist() for _ in range(3)]
+    state = deserialize_message(JointStateEncoder(names).encode(stamp, *values), JointState)
+    assert (state.header.stamp.sec, state.header.stamp.nanosec) == stamp
+    assert state.header.frame_id == '' and list(state.name) == list(names)
+    assert [list(state.position), list(state.velocity), list(state.effort)] == values
+    point = deserialize_message(
+        PointStampedEncoder(frame_id).encode(stamp, [0.1, -0.2, 0.3]), PointStamped
+    )
+    assert point.header.frame_id == frame_id
+    assert (point.header.stamp.sec, point.header.stamp.nanosec) == stamp
+    assert (point.point.x, point.point.y, point.point.z) == (0.1, -0.2, 0.3)
+    clock = deserialize_message(encode_clock((3, 250_000_000)), Clock)
+    assert clock.clock == Time(sec=3, nanosec=250_000_000)
+
+
+# --- TFMessage ---
+
+
+def rosbags_tf(joints, stamp, translations, quaternions):
+    time = TYPES['builtin_interfaces/msg/Time'](
+        sec=int(stamp // 1_000_000_000), nanosec=int(stamp % 1_000_000_000)
+    )
+    transforms = [
+        TYPES['geometry_msgs/msg/TransformStamped'](
+            header=TYPES['std_msgs/msg/Header'](stamp=time, frame_id=joint.parent),
+            child_frame_id=joint.child,
+            transform=TYPES['geometry_msgs/msg/Transform'](
+                translation=TYPES['geometry_msgs/msg/Vector3'](*map(float, translations[j])),
+                rotation=TYPES['geometry_msgs/msg/Quaternion'](*map(float, quaternions[j])),
+            ),
+        )
+        for j, joint in enumerate(joints)
+    ]
+    return bytes(TYPESTORE.serialize_cdr(TYPES[TF_TYPE](transforms=transforms), TF_TYPE))
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    count=st.integers(1, 20),
+    # Any chain prefix: frame names of other lengths move the fields' alignment.
+    joints=st.integers(1, 6),
+)
+def test_tf_bytes_equal_rosbags_serialization(seed, count, joints):
+    rng = np.random.default_rng(seed)
+    chain = arm_joints()[:joints]
+    translations, quaternions = joint_transforms(rng.uniform(-3, 3, (count, 5)))
+    translations = np.resize(translations, (joints, 3))
+    quaternions = np.resize(quaternions, (count, joints, 4))
+    stamps = rng.integers(0, 2**31 * 1_000_000_000, count)  # int32 seconds, as the bridge's
+    frames = [(joint.parent, joint.child) for joint in chain]
+    encoded = encode_tf_messages(frames, stamps, translations, quaternions)
+    assert len(encoded) == count
+    for k in range(count):
+        assert encoded[k] == rosbags_tf(chain, stamps[k], translations, quaternions[k])

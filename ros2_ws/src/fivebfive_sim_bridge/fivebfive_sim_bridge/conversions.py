@@ -9,8 +9,6 @@ in every point or in none, and a message may hold at most ``max_points`` points 
 the bridge's own command timeline (``commanded_trajectory``) is :func:`command_timeline_cdr`.
 """
 
-import struct
-
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -24,7 +22,12 @@ from fivebfive_planner.node.conversions import (
     stamp_from_header,
     to_joint_trajectory_cdr,
 )
-from fivebfive_planner.ros.cdr import ENCAPSULATION_CDR_LE, split_seconds
+from fivebfive_planner.ros.cdr import (
+    JointStateEncoder,
+    PointStampedEncoder,
+    encode_clock,
+    split_seconds,
+)
 
 
 def time_msg(seconds):
@@ -131,107 +134,36 @@ def command_timeline_cdr(stamp, joint_names, samples):
     return to_joint_trajectory_cdr(stamp, '', joint_names, samples)
 
 
-class _Layout:
-    """A CDR message layout, field by field: a ``struct`` format with one constant-bytes field.
-
-    The strings known up front (``frame_id``, joint names) are packed once into ``constant`` and
-    passed as one ``s`` field; offsets count from the end of the encapsulation header, as CDR
-    alignment does.
-    """
-
-    def __init__(self):
-        self._format, self._offset, self.constant = ['<'], 0, b''
-
-    def _align(self, size):
-        pad = (-self._offset) % size
-        if pad:
-            self._format.append(f'{pad}x')
-            self._offset += pad
-
-    def values(self, code, size, count=1):
-        """``count`` numbers of ``struct`` code ``code`` (``size`` bytes), aligned to ``size``."""
-        self._align(size)
-        self._format.append(f'{count}{code}')
-        self._offset += size * count
-
-    def strings(self, texts, sequence):
-        """Constant strings (a ``sequence<string>`` with its count when ``sequence``).
-
-        All of a layout's strings must come one after the other (one constant field).
-        """
-        if self.constant and not self._format[-1].endswith('s'):
-            raise ValueError("a layout's constant strings must be consecutive")
-        items = [struct.pack('<I', len(texts))] if sequence else []
-        items += [
-            struct.pack('<I', len(text.encode()) + 1) + text.encode() + b'\x00' for text in texts
-        ]
-        data = b''
-        for item in items:  # every item starts with a uint32
-            pad = (-(self._offset + len(data))) % 4
-            data += b'\x00' * pad + item
-        if self.constant:
-            self._format.pop()
-        self.constant += data
-        self._offset += len(data)
-        self._format.append(f'{len(self.constant)}s')
-
-    def struct(self):
-        return struct.Struct(''.join(self._format))
-
-
 class StateEncoder:
     """``joint_states``, ``tool_position`` and ``/clock`` as CDR bytes for ``Publisher.publish``.
 
     The joint names and ``frame_id`` are fixed, so each message is one ``struct.pack`` of its
-    numbers (about 2 us, against about 20 us to build and convert a message object; in fast mode
-    the bridge publishes some 3000 states per wall second). The encoding is that of
-    :mod:`fivebfive_planner.ros.cdr` (XCDR1, little endian, zero padding);
-    ``tests/bridge/test_bridge_conversions.py`` reads every message back with
-    ``rclpy.serialization.deserialize_message``.
+    numbers, by the project's CDR writer (:mod:`fivebfive_planner.ros.cdr`).
 
     Parameters
     ----------
     joint_names : sequence of str, length dof
     frame_id : str
         Of ``tool_position``.
+
+    Attributes
+    ----------
+    joint_state : callable
+        ``joint_state(stamp, positions, velocities, efforts) -> bytes``:
+        ``sensor_msgs/JointState``, ``stamp`` ``(sec, nanosec)``, sequences of dof floats (rad,
+        rad/s, N m); ``frame_id`` empty.
+    tool_position : callable
+        ``tool_position(stamp, position) -> bytes``: ``geometry_msgs/PointStamped`` of (x, y, z)
+        in metres in ``frame_id``.
+    clock : callable
+        ``clock(stamp) -> bytes``: ``rosgraph_msgs/Clock``.
     """
 
     def __init__(self, joint_names, frame_id):
-        self._dof = len(joint_names)
-        joint_state = _Layout()
-        joint_state.values('i', 4)  # header.stamp
-        joint_state.values('I', 4)
-        joint_state.strings([''], sequence=False)  # header.frame_id
-        joint_state.strings(list(joint_names), sequence=True)
-        for _ in ('position', 'velocity', 'effort'):
-            joint_state.values('I', 4)
-            joint_state.values('d', 8, self._dof)
-        self._joint_state, self._names = joint_state.struct(), joint_state.constant
-        point = _Layout()
-        point.values('i', 4)
-        point.values('I', 4)
-        point.strings([frame_id], sequence=False)
-        point.values('d', 8, 3)
-        self._point, self._frame = point.struct(), point.constant
-        self._clock = struct.Struct('<iI')
-
-    def joint_state(self, stamp, positions, velocities, efforts):
-        """``sensor_msgs/JointState``: ``stamp`` ``(sec, nanosec)``; lists of dof floats.
-
-        rad, rad/s, N m; ``header.frame_id`` empty.
-        """
-        dof = self._dof
-        return ENCAPSULATION_CDR_LE + self._joint_state.pack(
-            *stamp, self._names, dof, *positions, dof, *velocities, dof, *efforts
-        )
-
-    def tool_position(self, stamp, position):
-        """``geometry_msgs/PointStamped`` of a position (x, y, z) in metres in ``frame_id``."""
-        return ENCAPSULATION_CDR_LE + self._point.pack(*stamp, self._frame, *position)
-
-    def clock(self, stamp):
-        """``rosgraph_msgs/Clock`` holding ``stamp`` ``(sec, nanosec)``."""
-        return ENCAPSULATION_CDR_LE + self._clock.pack(*stamp)
+        # Bound methods, not wrappers: the bridge calls them for every state.
+        self.joint_state = JointStateEncoder(joint_names).encode
+        self.tool_position = PointStampedEncoder(frame_id).encode
+        self.clock = encode_clock
 
 
 _REPORT_QUANTITIES = (

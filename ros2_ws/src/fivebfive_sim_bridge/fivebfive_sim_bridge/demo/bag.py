@@ -22,12 +22,12 @@ apart); the bag drops it: ``/fivebfive_demo_<pid>/joint_states`` is stored as ``
 """
 
 import shutil
-import struct
 from dataclasses import dataclass
 
 import numpy as np
 from fivebfive_planner.core import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.node.topics import PLANNED_TRAJECTORY, WAYPOINTS
+from fivebfive_planner.ros.cdr import encode_tf_messages
 from geometry_msgs.msg import Point
 from matplotlib.colors import to_rgba
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -61,7 +61,6 @@ LATCHED_QOS = QoSProfile(
 )
 TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # tf2's /tf publishers
 TF_TYPE = 'tf2_msgs/msg/TFMessage'
-CDR_HEADER = b'\x00\x01\x00\x00'  # encapsulation: CDR, little endian
 # Points of one planned tool path (the plan has one per 10 ms; a path needs far fewer).
 PATH_POINTS = 400
 WAYPOINT_DIAMETER = 0.025  # m
@@ -138,71 +137,15 @@ def _tf_messages(joint_states):
         positions[k] = values[order[state_names]]
     translations, quaternions = joint_transforms(positions)
     stamps = np.array([stamp for stamp, _, _ in joint_states], dtype=np.int64)
-    encoded = tf_cdr(arm_joints()[: len(names)], stamps, translations, quaternions)
+    encoded = encode_tf_messages(
+        _frames(arm_joints()[: len(names)]), stamps, translations, quaternions
+    )
     return list(zip(stamps.tolist(), encoded))
 
 
-def tf_cdr(joints, stamps, translations, quaternions):
-    """TFMessage CDR bytes (little endian) of many stamps at once, one transform per joint.
-
-    The frame names are the same in every message, so every message has one layout: a record of
-    fixed bytes (counts, names, padding) whose stamp and transform fields numpy fills for all
-    messages together (rosbags builds and serializes each message in Python: ~30x slower).
-
-    Parameters
-    ----------
-    joints : sequence of UrdfJoint
-        ``parent`` -> ``child`` frame of each transform.
-    stamps : ndarray of int, shape (m,)
-        Nanoseconds.
-    translations : ndarray, shape (len(joints), 3)
-        m, the same in every message.
-    quaternions : ndarray, shape (m, len(joints), 4)
-        x, y, z, w.
-
-    Returns
-    -------
-    list of bytes
-    """
-    template, fields = _tf_layout(joints)
-    raw = np.tile(np.frombuffer(template, dtype=np.uint8), (len(stamps), 1))
-    sec, nanosec = np.divmod(np.asarray(stamps, dtype=np.int64), 1_000_000_000)
-    stamp = np.empty((len(stamps), 2), dtype='<u4')  # int32 sec, uint32 nanosec
-    stamp[:, 0] = sec.astype('<i4').view('<u4')
-    stamp[:, 1] = nanosec
-    for j, (stamp_at, floats_at) in enumerate(fields):
-        raw[:, stamp_at : stamp_at + 8] = stamp.view(np.uint8)
-        values = np.concatenate(
-            [np.broadcast_to(translations[j], (len(stamps), 3)), quaternions[:, j]], axis=1
-        )
-        raw[:, floats_at : floats_at + 56] = values.astype('<f8').view(np.uint8)
-    return [row.tobytes() for row in raw]
-
-
-def _tf_layout(joints):
-    """The fixed bytes of one TFMessage of ``joints``, and where each transform's fields go.
-
-    Per transform: the offset of its stamp (int32 sec, uint32 nanosec) and of its 7 float64
-    (translation, rotation).
-    """
-    body = bytearray(struct.pack('<I', len(joints)))
-    fields = []
-
-    def string(text):
-        body.extend(b'\0' * (-len(body) % 4))
-        encoded = text.encode() + b'\0'
-        body.extend(struct.pack('<I', len(encoded)) + encoded)
-
-    for joint in joints:
-        body.extend(b'\0' * (-len(body) % 4))
-        stamp_at = len(body)
-        body.extend(bytes(8))
-        string(joint.parent)
-        string(joint.child)
-        body.extend(b'\0' * (-len(body) % 8))  # CDR aligns float64 to 8, from the body's start
-        fields.append((len(CDR_HEADER) + stamp_at, len(CDR_HEADER) + len(body)))
-        body.extend(bytes(56))
-    return CDR_HEADER + bytes(body), fields
+def _frames(joints):
+    """``(parent, child)`` frame names of URDF joints."""
+    return [(joint.parent, joint.child) for joint in joints]
 
 
 def _tf_static(stamp):
@@ -210,7 +153,9 @@ def _tf_static(stamp):
     tool = arm_joints()[-1]
     half = tool.rotation_x / 2
     quaternion = np.array([[[np.sin(half), 0.0, 0.0, np.cos(half)]]])
-    return tf_cdr([tool], np.array([stamp]), np.array([tool.translation]), quaternion)[0]
+    return encode_tf_messages(
+        _frames([tool]), np.array([stamp]), np.array([tool.translation]), quaternion
+    )[0]
 
 
 def _points(positions):
