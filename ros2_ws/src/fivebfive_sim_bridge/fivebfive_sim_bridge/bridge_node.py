@@ -1,9 +1,11 @@
 """The simulation bridge node: ``planned_trajectory`` in, the simulated youBot's state out.
 
 A thin adapter around :class:`fivebfive_sim_bridge.sim.YoubotSim`: message -> numpy
-(:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages. The simulator runs in a worker
-process (:class:`~fivebfive_sim_bridge.sim_worker.SimWorker`), so the physics takes no GIL from
-the executors of this process. The node owns a simulation thread that asks the worker for the next
+(:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages
+(:class:`~fivebfive_sim_bridge.bridge_output.BridgeOutput`, with fast mode's flow control from
+:mod:`fivebfive_sim_bridge.flow_control`). The simulator runs in a worker process
+(:class:`~fivebfive_sim_bridge.sim_worker.SimWorker`), so the physics takes no GIL from the
+executors of this process. The node owns a simulation thread that asks the worker for the next
 states and publishes them (rclpy publishers may be used from any thread); subscriptions and
 parameter changes, in whatever executor the node is spun, hand their work over under one lock. The
 pace comes from a steady clock (:class:`~fivebfive_sim_bridge.pacing.Pacer`), never from an
@@ -16,53 +18,17 @@ while holding the GIL).
 import threading
 import traceback
 
-import numpy as np
-from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.node.conversions import diagnostic_array
 from fivebfive_planner.ros.node_main import spin_node
 from fivebfive_planner.ros.parameters import NodeParameters
-from rclpy.duration import Duration
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.node import Node
 
+from .bridge_output import BridgeOutput
 from .bridge_settings import BRIDGE_PARAMETERS, settings_from_parameters
-from .bridge_topics import (
-    CLOCK,
-    COMMANDED_TRAJECTORY,
-    DIAGNOSTICS,
-    JOINT_STATES,
-    PLANNED_TRAJECTORY,
-    TOOL_POSITION,
-)
-from .conversions import (
-    StateEncoder,
-    accepted_diagnostics,
-    command_timeline_cdr,
-    rejected_diagnostics,
-    report_diagnostics,
-    stamp_msg,
-    trajectory_from_msg,
-)
+from .bridge_topics import PLANNED_TRAJECTORY
+from .conversions import trajectory_from_msg
+from .flow_control import StateFlowControl, wait_for_delivery
 from .sim_worker import SetupError, SimulatorError, SimWorker
-
-# How long a stopping bridge waits for its readers to acknowledge the abort report (s).
-SHUTDOWN_DELIVERY_TIMEOUT = 2.0
-# In fast mode, states published between waits for every reliable reader to acknowledge them: at
-# most this many plus one batch (sim_worker.FAST_BATCH_STATES) are ever unacknowledged, well
-# inside the writer's history (STATE_QOS depth), so a reader that keeps the states (KEEP_ALL,
-# whose history holds 5000) loses none, however slow it is.
-STATES_PER_ACKNOWLEDGEMENT = 200
-# Longest wait for those acknowledgements (s); nothing more is published meanwhile, so a reader
-# that takes the states slower than they come holds the simulation to its own pace (any reader
-# that takes 200 states within it). A reader in another process acknowledges when the writer's
-# next heartbeat asks: every 50 ms with the project's Fast DDS profile
-# (fivebfive_planner.ros.dds_profile).
-ACKNOWLEDGEMENT_TIMEOUT = 2.0
-# A wait that times out means a stuck reader (its history full and unread, possibly in an
-# executor that waits for this bridge; or in a process whose writer heartbeats are Fast DDS's
-# default 3 s): the bridge warns, then waits only STUCK_READER_TIMEOUT each time until a wait
-# succeeds again, so no reader can stop the simulation.
-STUCK_READER_TIMEOUT = 0.05
 
 
 def _make_sim(settings, on_states, on_failure):
@@ -136,23 +102,12 @@ class SimBridgeNode(Node):
         except ParameterException:
             super().destroy_node()
             raise
-        # The full name: several bridges (one per arm, in namespaces) share /diagnostics.
-        self._status_prefix = self.get_fully_qualified_name()
-        self._encoder = StateEncoder(self._sim.joint_names, settings.frame_id)
-        self._joint_state_publisher = JOINT_STATES.create(self)
-        self._tool_publisher = TOOL_POSITION.create(self)
-        self._diagnostics_publisher = DIAGNOSTICS.create(self)
-        self._clock_publisher = CLOCK.create(self) if settings.publish_clock else None
-        self._timeline_publisher = COMMANDED_TRAJECTORY.create(self)
-        self._published_timeline = None
-        self._unacknowledged_states = 0
-        # Per state stream: whether its last acknowledgement wait timed out (_keep_readers_up).
-        self._stuck_readers = {self._joint_state_publisher: False, self._tool_publisher: False}
+        self._output = output = BridgeOutput(self, self._sim)
+        self._flow_control = StateFlowControl(output.state_publishers, self.get_logger())
         self._stopping = threading.Event()
         self._stopped = False  # the abort was published
         PLANNED_TRAJECTORY.create(self, self._on_trajectory)
-        self._start_announced = False
-        self.get_logger().info(self._start_message()[1])
+        self.get_logger().info(output.start_message()[1])
         self._sim.call('states')
         self._sim.configure(settings.real_time_factor, settings.steps_per_state)
         self.get_logger().info(
@@ -185,23 +140,11 @@ class SimBridgeNode(Node):
     def _on_states(self, batch, snapshot):
         """Publish a batch of states, then what happened by its end (reports, a new timeline)."""
         try:
-            publish_clock = self.settings.publish_clock
-            encoder = self._encoder
-            for time, clock_ns, positions, velocities, efforts, tool in zip(
-                *(values.tolist() for values in batch)
-            ):
-                stamp = _stamp_of(time) if publish_clock else divmod(clock_ns, 10**9)
-                if self._clock_publisher is not None:
-                    self._clock_publisher.publish(encoder.clock(stamp))
-                self._joint_state_publisher.publish(
-                    encoder.joint_state(stamp, positions, velocities, efforts)
-                )
-                self._tool_publisher.publish(encoder.tool_position(stamp, tool))
-            self._announce_start()
-            self._publish_reports(snapshot)
-            self._publish_timeline(snapshot)
+            self._output.publish_states(batch)
+            self._output.announce_start()
+            self._output.publish_events(snapshot)
             if self.settings.real_time_factor == 0:
-                self._keep_readers_up(len(batch.times))
+                self._flow_control.published(len(batch.times))
         except Exception:  # noqa: BLE001 - the reader thread must live on
             if self._stopping.is_set() or not self.context.ok():
                 return  # torn down under the thread: nothing to publish to
@@ -214,111 +157,7 @@ class SimBridgeNode(Node):
         """The worker died: say so; every trajectory from now on is rejected with the reason."""
         if self._stopping.is_set() or not self.context.ok():
             return
-        self.get_logger().error(f"the simulation stopped: {error}")
-        self._publish_status(
-            'simulation',
-            DiagnosticStatus.ERROR,
-            f"simulation stopped: {error}",
-            {},
-            self.get_clock().now().seconds_nanoseconds(),
-        )
-
-    def _keep_readers_up(self, count):
-        """Fast mode: let every reliable state-stream reader acknowledge what it was sent.
-
-        The worker waits meanwhile (it runs at most ``MAX_AHEAD`` states ahead of what was taken),
-        so a slow reliable reader of ``joint_states`` or ``tool_position`` slows the simulation
-        instead of losing states.
-        """
-        self._unacknowledged_states += count
-        if self._unacknowledged_states < STATES_PER_ACKNOWLEDGEMENT:
-            return
-        self._unacknowledged_states = 0
-        for publisher, stuck in self._stuck_readers.items():
-            timeout = STUCK_READER_TIMEOUT if stuck else ACKNOWLEDGEMENT_TIMEOUT
-            acknowledged = publisher.wait_for_all_acked(Duration(seconds=timeout))
-            self._stuck_readers[publisher] = not acknowledged
-            if not (acknowledged or stuck):
-                self.get_logger().warning(
-                    f"a reliable {publisher.topic_name} reader has not acknowledged the states "
-                    f"within {ACKNOWLEDGEMENT_TIMEOUT:g} s: stepping on without it (it may lose "
-                    "states once its history is full)",
-                    throttle_duration_sec=10.0,
-                )
-
-    def _stamp(self, snapshot, sim_time=None):
-        """``(sec, nanosec)`` in the bridge's stamp base: simulated time or the node clock.
-
-        ``sim_time`` (s, default the snapshot's) with ``publish_clock``, else the snapshot's
-        clock.
-        """
-        if self.settings.publish_clock:
-            return _stamp_of(snapshot.time if sim_time is None else sim_time)
-        return divmod(snapshot.clock_ns, 10**9)
-
-    def _publish_timeline(self, snapshot):
-        """Publish the command from the snapshot's time on when it changed."""
-        if snapshot.timeline_version == self._published_timeline:
-            return
-        self._timeline_publisher.publish(
-            command_timeline_cdr(
-                self._stamp(snapshot), self._sim.joint_names, self._sim.command_timeline()
-            )
-        )
-        self._published_timeline = snapshot.timeline_version
-
-    def _publish_reports(self, snapshot, reason=''):
-        for report in self._sim.take_reports():
-            self._diagnostics_publisher.publish(
-                report_diagnostics(
-                    stamp_msg(self._stamp(snapshot, report.end_time)),
-                    f"{self._status_prefix}: execution",
-                    report,
-                    reason,
-                )
-            )
-            line = (
-                f"trajectory {report.outcome} after {report.duration:.3f} s, RMS error "
-                f"{np.array2string(report.rms_error, precision=6)} rad"
-                + (f" ({reason})" if reason else '')
-            )
-            # One call site per severity: rclpy refuses to log one site at two.
-            if report.completed:
-                self.get_logger().info(line)
-            else:
-                self.get_logger().warning(line)
-
-    def _publish_status(self, task, level, message, values, stamp):
-        self._diagnostics_publisher.publish(
-            diagnostic_array(
-                stamp_msg(stamp), f"{self._status_prefix}: {task}", level, message, values
-            )
-        )
-
-    def _start_message(self):
-        positions = np.asarray(self.settings.initial_positions)
-        where = np.array2string(positions, precision=4, separator=', ')
-        return positions, f"started at rest at {where} rad (initial_positions), simulated time 0"
-
-    def _announce_start(self):
-        """Say where the arm started on ``/diagnostics``, once a reader is there to hear it.
-
-        A restarted bridge starts afresh from ``initial_positions``; ``/diagnostics`` is volatile,
-        so the status waits for its first reader (the log says it at once).
-        """
-        if self._start_announced or not self._diagnostics_publisher.get_subscription_count():
-            return
-        self._start_announced = True
-        positions, message = self._start_message()
-        values = {
-            f'position.{name}': repr(float(q)) for name, q in zip(self._sim.joint_names, positions)
-        }
-        self._publish_status('start', DiagnosticStatus.OK, message, values, self._stamp_now())
-
-    def _stamp_now(self):
-        if self.settings.publish_clock:
-            return _stamp_of(self._sim.time)
-        return self.get_clock().now().seconds_nanoseconds()
+        self._output.simulation_stopped(error)
 
     # -- commands --------------------------------------------------------------------------------
     def _on_trajectory(self, msg):
@@ -328,7 +167,7 @@ class SimBridgeNode(Node):
                 msg, self._sim.joint_names, settings.max_points, settings.max_duration
             )
         except ValueError as error:
-            self._rejected(str(error), self._stamp_now())
+            self._output.rejected(str(error), self._output.stamp_now())
             return
         stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
         answered = []
@@ -343,45 +182,28 @@ class SimBridgeNode(Node):
             )
         except (ValueError, SimulatorError) as error:
             if not answered:  # the worker is gone: no reply to report it in stream order
-                self._rejected(f"internal error: {error}", self._stamp_now())
+                self._output.rejected(f"internal error: {error}", self._output.stamp_now())
         except Exception as error:  # noqa: BLE001 - a bug must not take the node down with it
             self.get_logger().error(
                 f"internal error on planned_trajectory:\n{traceback.format_exc()}"
             )
-            self._rejected(f"internal error: {type(error).__name__}: {error}", self._stamp_now())
+            self._output.rejected(
+                f"internal error: {type(error).__name__}: {error}", self._output.stamp_now()
+            )
 
     def _followed(self, samples, start_time, error):
         """The worker's answer to a trajectory, published in stream order (reader thread)."""
-        snapshot_stamp = self._stamp_now()
+        snapshot_stamp = self._output.stamp_now()
         if isinstance(error, SimulatorError):
             self.get_logger().error(f"internal error on planned_trajectory: {error}")
-            self._rejected(f"internal error: {error}", snapshot_stamp)
+            self._output.rejected(f"internal error: {error}", snapshot_stamp)
             return
         if error is not None:
-            self._rejected(str(error), snapshot_stamp)
+            self._output.rejected(str(error), snapshot_stamp)
             return
         snapshot = self._sim.last_snapshot
-        self._publish_reports(snapshot)
-        self._publish_timeline(snapshot)
-        points, duration = len(samples.times), float(samples.times[-1])
-        self._diagnostics_publisher.publish(
-            accepted_diagnostics(
-                stamp_msg(self._stamp(snapshot)),
-                f"{self._status_prefix}: trajectory",
-                points,
-                duration,
-            )
-        )
-        self.get_logger().info(
-            f"executing {points} points over {duration:.3f} s from simulated time "
-            f"{start_time:.3f} s"
-        )
-
-    def _rejected(self, reason, stamp):
-        self.get_logger().warning(f"rejected planned_trajectory: {reason}")
-        self._diagnostics_publisher.publish(
-            rejected_diagnostics(stamp_msg(stamp), f"{self._status_prefix}: trajectory", reason)
-        )
+        self._output.publish_events(snapshot)
+        self._output.accepted(snapshot, samples, start_time)
 
     # -- stopping --------------------------------------------------------------------------------
     def stop_simulation(self, reason='the bridge is stopping'):
@@ -389,8 +211,8 @@ class SimBridgeNode(Node):
 
         The aborted execution reports (ERROR, outcome ``aborted``, with the figures so far) and
         the hold that follows on ``commanded_trajectory`` are published, then the node waits up to
-        ``SHUTDOWN_DELIVERY_TIMEOUT`` s for every reliable reader to acknowledge them. Idempotent;
-        :meth:`destroy_node` calls it.
+        ``flow_control.SHUTDOWN_DELIVERY_TIMEOUT`` s for every reliable reader to acknowledge
+        them. Idempotent; :meth:`destroy_node` calls it.
         """
         if self._stopped:
             return
@@ -402,24 +224,16 @@ class SimBridgeNode(Node):
             except SimulatorError as error:
                 self.get_logger().error(f"cannot abort the running trajectory: {error}")
             else:
-                for publisher in (self._diagnostics_publisher, self._timeline_publisher):
-                    publisher.wait_for_all_acked(Duration(seconds=SHUTDOWN_DELIVERY_TIMEOUT))
+                wait_for_delivery(self._output.event_publishers)
         self._sim.close()
 
     def _aborted(self, reason):
-        snapshot = self._sim.last_snapshot
-        self._publish_reports(snapshot, reason)
-        self._publish_timeline(snapshot)
+        self._output.publish_events(self._sim.last_snapshot, reason)
 
     def destroy_node(self):
         """Stop the simulation (aborting a running trajectory), then destroy the node."""
         self.stop_simulation()
         return super().destroy_node()
-
-
-def _stamp_of(sim_time):
-    """``(sec, nanosec)`` of a simulated time (s), rounded to the nanosecond."""
-    return divmod(round(sim_time * 1e9), 10**9)
 
 
 def main(args=None):
