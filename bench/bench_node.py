@@ -499,7 +499,7 @@ class _Cell:
             lambda: (
                 self.client.alive()
                 and self.client.publisher.get_subscription_count()
-                and self.planner._timeline is not None
+                and self.planner._follower.timeline is not None
             )
         )
 
@@ -522,7 +522,7 @@ class _Cell:
 
     def commanded_speed(self):
         """Joint 1's commanded velocity now (the planner's timeline and clock): no state lag."""
-        timeline = self.planner._timeline
+        timeline = self.planner._follower.timeline
         now = self.planner.get_clock().now().seconds_nanoseconds()
         return 0.0 if timeline is None else float(timeline.state_at(now).velocities[0])
 

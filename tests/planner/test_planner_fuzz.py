@@ -212,7 +212,7 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
             lambda: (
                 client.alive()
                 and client.publisher.get_subscription_count()
-                and (timeline is None or planner._timeline is not None)
+                and (timeline is None or planner._follower.timeline is not None)
             ),
             20.0,
             what='the planner',

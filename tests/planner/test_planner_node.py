@@ -140,9 +140,9 @@ class Harness:
         return status, trajectory
 
     def set_joint_state(self, names, positions):
-        received = self.node._measured
+        received = self.node._follower.measured
         self.joint_states.publish(JointState(name=list(names), position=list(positions)))
-        spin_until(self.executor, lambda: self.node._measured is not received)
+        spin_until(self.executor, lambda: self.node._follower.measured is not received)
 
     def now(self):
         return self.node.get_clock().now()
@@ -536,11 +536,11 @@ def test_a_plan_that_would_jump_from_the_measured_position_is_rejected(harness_f
 def test_a_moving_arm_seen_only_in_joint_states_is_not_taken_over(harness_factory):
     harness = harness_factory()
     velocity = np.array([0.0, 0.3, 0.0, 0.0, 0.0])
-    received = harness.node._measured
+    received = harness.node._follower.measured
     harness.joint_states.publish(
         JointState(name=NAMES, position=MIDDLE.tolist(), velocity=velocity.tolist())
     )
-    spin_until(harness.executor, lambda: harness.node._measured is not received)
+    spin_until(harness.executor, lambda: harness.node._follower.measured is not received)
     # From joint_states a plan starts at rest: a follower moving at 0.3 rad/s refuses that.
     status, trajectory = harness.request(waypoints_msg(times=np.add(TIMES, 1.0)))
     assert status.level == DiagnosticStatus.ERROR and trajectory is None

@@ -19,7 +19,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.client.planner_client import LIVENESS_PERIODS, PlannerClient
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node import planner_node
+from fivebfive_planner.node import planner_node, planning_loop
 from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.spinning import SpinThread, spin_for, spin_until
@@ -141,8 +141,8 @@ def test_requests_that_arrive_while_a_plan_is_made_are_superseded_by_the_newest(
     client = setup.client
     client.send(ten_waypoints(1))
     setup.spin_until(entered.is_set, what='the first plan to begin')
-    # Well after the first request: not its burst (planner_node.BURST_GAP), so it is planned.
-    time.sleep(10 * planner_node.BURST_GAP)
+    # Well after the first request: not its burst (planning_loop.BURST_GAP), so it is planned.
+    time.sleep(10 * planning_loop.BURST_GAP)
     for k in (2, 3, 4):
         client.send(ten_waypoints(k))
     client.send(to_waypoints_msg(NAMES[:4], [0.0, 1.0], np.zeros((2, 4))))  # invalid: 4 joints
@@ -176,7 +176,7 @@ def test_a_burst_first_planned_at_once_is_superseded_by_the_burst(
 
     It is then superseded by the newest valid follower, and planned if there is none.
     """
-    monkeypatch.setattr(planner_node, 'BURST_GAP', 2.0)  # the followers surely come within it
+    monkeypatch.setattr(planning_loop, 'BURST_GAP', 2.0)  # the followers surely come within it
     entered, release = _held_first_plan(monkeypatch)
     setup = arrangement('single')
     client = setup.client

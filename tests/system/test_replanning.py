@@ -95,7 +95,7 @@ class Cell:
             lambda: (
                 self.client.alive()
                 and self.client.publisher.get_subscription_count()
-                and self.planner._timeline is not None
+                and self.planner._follower.timeline is not None
             ),
             what='planner, bridge and timeline',
         )
@@ -163,7 +163,7 @@ class Cell:
         self.spin_until(
             lambda: (
                 values_of(self.client.readiness)['received'] == '0'
-                and self.planner._timeline is not None
+                and self.planner._follower.timeline is not None
             ),
             what="the new planner's heartbeat and the timeline",
         )
@@ -190,7 +190,7 @@ def commanded_velocity_of_joint_1(cell):
 
     Not the newest joint_states: a client's executor may be seconds behind the stream.
     """
-    timeline = cell.planner._timeline
+    timeline = cell.planner._follower.timeline
     now = cell.planner.get_clock().now().seconds_nanoseconds()
     return float(timeline.state_at(now).velocities[0]) if timeline is not None else 0.0
 

@@ -18,7 +18,7 @@ import traceback
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.node.conversions import diagnostic_array
+from fivebfive_planner.node.conversions import diagnostic_array, follower_contract_status
 from fivebfive_planner.ros.node_main import spin_node
 from fivebfive_planner.ros.parameters import NodeParameters
 from rclpy.duration import Duration
@@ -30,6 +30,7 @@ from .bridge_topics import (
     CLOCK,
     COMMANDED_TRAJECTORY,
     DIAGNOSTICS,
+    FOLLOWER_CONTRACT,
     JOINT_STATES,
     PLANNED_TRAJECTORY,
     TOOL_POSITION,
@@ -144,6 +145,8 @@ class SimBridgeNode(Node):
         self._diagnostics_publisher = DIAGNOSTICS.create(self)
         self._clock_publisher = CLOCK.create(self) if settings.publish_clock else None
         self._timeline_publisher = COMMANDED_TRAJECTORY.create(self)
+        self._contract_publisher = FOLLOWER_CONTRACT.create(self)
+        self._publish_contract()
         self._published_timeline = None
         self._unacknowledged_states = 0
         # Per state stream: whether its last acknowledgement wait timed out (_keep_readers_up).
@@ -163,8 +166,15 @@ class SimBridgeNode(Node):
 
     def _on_settings_changed(self, previous, settings):
         self._sim.update_rules(**_rules(settings))
+        self._publish_contract()
         if settings.real_time_factor != previous.real_time_factor:
             self._sim.configure(settings.real_time_factor, settings.steps_per_state)
+
+    def _publish_contract(self):
+        """Publish the rules the simulator applies, so a planner's OK means accepted."""
+        self._contract_publisher.publish(
+            follower_contract_status(f"{self._status_prefix}: follower contract", self._sim.rules)
+        )
 
     @property
     def settings(self):

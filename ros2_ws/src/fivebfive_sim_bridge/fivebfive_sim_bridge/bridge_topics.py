@@ -1,11 +1,12 @@
 """The bridge node's topics: the node makes its endpoints from these rows, the docs show them."""
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.ros.qos import (
     CLOCK_QOS,
     COMMAND_QOS,
     COMMANDED_TRAJECTORY_QOS,
     DIAGNOSTICS_QOS,
+    FOLLOWER_CONTRACT_QOS,
     STATE_QOS,
 )
 from fivebfive_planner.ros.topic_specs import PUBLISH, SUBSCRIBE, TopicSpec
@@ -56,6 +57,16 @@ COMMANDED_TRAJECTORY = TopicSpec(
     "preemption, abort): points whose quintic Hermite interpolant is the command exactly; one "
     "point: holding still; read it with conversions.command_timeline_from_msg.",
 )
+FOLLOWER_CONTRACT = TopicSpec(
+    'follower_contract',
+    DiagnosticStatus,
+    PUBLISH,
+    FOLLOWER_CONTRACT_QOS,
+    "The acceptance rules the bridge applies to planned_trajectory, at start-up and after every "
+    "parameter change: per joint position_lower, position_upper, max_velocity, max_acceleration "
+    "('<rule>.<joint>'), and start_tolerance, start_velocity_tolerance, max_points, max_duration "
+    "(key/values); the planner checks its plans with them.",
+)
 DIAGNOSTICS = TopicSpec(
     '/diagnostics',
     DiagnosticArray,
@@ -73,5 +84,6 @@ BRIDGE_TOPICS = (
     TOOL_POSITION,
     CLOCK,
     COMMANDED_TRAJECTORY,
+    FOLLOWER_CONTRACT,
     DIAGNOSTICS,
 )

@@ -7,6 +7,10 @@ the point index and the value (``points[3].positions[1] = nan``); the core then 
 arrays.
 Outgoing trajectories are built either as CDR bytes (:func:`to_joint_trajectory_cdr`, fast) or as a
 message object (:func:`to_joint_trajectory_msg`, for callers that need one).
+A follower's acceptance rules travel as key/values of one ``DiagnosticStatus``
+(:func:`follower_contract_status`, which the bridge publishes, and
+:func:`acceptance_rules_from_status`, which the planner reads), both here so the keys are
+written once.
 """
 
 from dataclasses import dataclass
@@ -15,14 +19,19 @@ from typing import Optional
 import numpy as np
 from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from fivebfive_planner.core import State, Trajectory, make_hermite
+from fivebfive_planner.core import AcceptanceRules, State, Trajectory, make_hermite
 from fivebfive_planner.ros.cdr import encode_joint_trajectory, split_seconds
 
 _NANOSECONDS = 1_000_000_000
 
 _POINT_ARRAYS = ('positions', 'velocities', 'accelerations', 'effort')
+# The follower contract's keys: one per scalar rule, one per per-joint rule and joint.
+_CONTRACT_SCALARS = ('start_tolerance', 'start_velocity_tolerance', 'max_points', 'max_duration')
+_CONTRACT_PER_JOINT = ('position_lower', 'position_upper', 'max_velocity', 'max_acceleration')
 
 
 @dataclass(frozen=True)
@@ -407,6 +416,11 @@ def joint_state_from_msg(msg, joint_names):
     return State(*fields, np.zeros(len(columns)))
 
 
+def joint_state_from_cdr(serialized, joint_names):
+    """:func:`joint_state_from_msg` of a serialized ``sensor_msgs/JointState`` (bytes)."""
+    return joint_state_from_msg(deserialize_message(serialized, JointState), joint_names)
+
+
 def to_joint_trajectory_cdr(stamp, frame_id, joint_names, samples):
     """The planned trajectory as serialized ``JointTrajectory`` bytes, for ``Publisher.publish``.
 
@@ -524,3 +538,95 @@ def diagnostic_array(stamp, name, level, message, values):
     array.header.stamp = stamp
     array.status = [status]
     return array
+
+
+def follower_contract_status(name, rules):
+    """A follower's acceptance rules as a ``diagnostic_msgs/DiagnosticStatus``.
+
+    Parameters
+    ----------
+    name : str
+        Status name, ``"<follower node>: follower contract"``.
+    rules : fivebfive_planner.core.AcceptanceRules
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticStatus
+        Level OK; a key per scalar rule and one per rule and joint (``max_velocity.<joint>``),
+        every number written so that it reads back exactly (``repr``); no ``max_acceleration``
+        keys when the rules leave accelerations unchecked.
+    """
+    values = {name: repr(getattr(rules, name)) for name in _CONTRACT_SCALARS}
+    for field in _CONTRACT_PER_JOINT:
+        limits = getattr(rules, field)
+        if limits is not None:
+            for joint, value in zip(rules.joint_names, limits.tolist()):
+                values[f'{field}.{joint}'] = repr(value)
+    return DiagnosticStatus(
+        level=DiagnosticStatus.OK,
+        name=name,
+        message="the acceptance rules this follower applies to planned_trajectory",
+        hardware_id='',
+        values=[KeyValue(key=key, value=value) for key, value in values.items()],
+    )
+
+
+def acceptance_rules_from_status(status, joint_names):
+    """Read a ``follower_contract`` status: the follower's rules, in ``joint_names`` order.
+
+    Parameters
+    ----------
+    status : diagnostic_msgs.msg.DiagnosticStatus
+        As :func:`follower_contract_status` writes it.
+    joint_names : sequence of str, length dof
+        The planner's joints; the contract must name exactly these.
+
+    Returns
+    -------
+    fivebfive_planner.core.AcceptanceRules
+
+    Raises
+    ------
+    ValueError
+        Naming the key and value: a key given twice, a rule missing, a value that is not a
+        number, joints other than ``joint_names``, or rules that
+        :class:`~fivebfive_planner.core.AcceptanceRules` refuses.
+    """
+    values = {}
+    for pair in status.values:
+        if pair.key in values:
+            raise ValueError(f"follower contract key {pair.key!r} is given twice")
+        values[pair.key] = pair.value
+    follower_joints = {key.split('.', 1)[1] for key in values if key.startswith('max_velocity.')}
+    unexpected = sorted(follower_joints - set(joint_names))
+    if unexpected:
+        raise ValueError(
+            f"the follower contract names joints {unexpected} that joint_names "
+            f"{list(joint_names)} does not: the follower moves another arm"
+        )
+    scalars = {name: _contract_number(values, name) for name in _CONTRACT_SCALARS}
+    max_points = scalars.pop('max_points')
+    if max_points != int(max_points):
+        raise ValueError(f"follower contract max_points = {max_points!r} is not a whole number")
+    per_joint = {}
+    for field in _CONTRACT_PER_JOINT:
+        keys = [f'{field}.{joint}' for joint in joint_names]
+        if field == 'max_acceleration' and not any(key in values for key in keys):
+            per_joint[field] = None  # the follower leaves accelerations unchecked
+            continue
+        per_joint[field] = np.array([_contract_number(values, key) for key in keys])
+    return AcceptanceRules(
+        **per_joint,
+        **scalars,
+        max_points=int(max_points),
+        joint_names=tuple(joint_names),
+    )
+
+
+def _contract_number(values, key):
+    if key not in values:
+        raise ValueError(f"the follower contract has no {key!r}")
+    try:
+        return float(values[key])
+    except ValueError:
+        raise ValueError(f"follower contract {key} = {values[key]!r} is not a number") from None

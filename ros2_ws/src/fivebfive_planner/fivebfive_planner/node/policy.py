@@ -5,8 +5,8 @@
 the state the arm is commanded to have when the plan takes over (position, velocity and
 acceleration, from the follower's ``commanded_trajectory``; the measured position as a fallback)
 — applies the limit policy (scale or reject), keeps the sample budget and the joint ranges,
-samples the plan, and checks it with the follower's own acceptance rules
-(:func:`~fivebfive_planner.core.follower_contract.check_acceptance`), so that OK means the follower
+samples the plan, and checks it with the follower's own acceptance rules (the ones it publishes,
+:func:`~fivebfive_planner.core.follower_contract.check_acceptance`), so that OK means the follower
 will take it. :func:`planned_summary` says what was planned, for the status. Tests call them
 without a node; :class:`~fivebfive_planner.node.planner_node.PlannerNode` only wires topics to
 them.
@@ -102,7 +102,7 @@ def newest_valid(outcomes):
     return valid[-1] if valid else None
 
 
-def plan_request(request, settings, arm, now, lead):
+def plan_request(request, settings, arm, now, lead, rules=None):
     """Plan, sample and check one validated request.
 
     Parameters
@@ -115,6 +115,9 @@ def plan_request(request, settings, arm, now, lead):
     lead : float
         Least time (s) from ``now`` to the start of a plan with a stamp (a takeover of the moving
         arm, or a request's stamp that is too soon): planning plus delivery.
+    rules : fivebfive_planner.core.AcceptanceRules, optional
+        What the follower accepts, in ``settings.joint_names`` order: the rules it publishes
+        (``follower_contract``); default ``settings.acceptance_rules``, the planner's defaults.
 
     Returns
     -------
@@ -192,7 +195,8 @@ def plan_request(request, settings, arm, now, lead):
             f"more than max_samples = {settings.max_samples}"
         )
     samples = trajectory.sample(settings.sample_period)
-    _check_acceptance(trajectory, samples, current, start_time, now, settings)
+    rules = settings.acceptance_rules if rules is None else rules
+    _check_acceptance(trajectory, samples, current, start_time, now, rules)
     plan_stamp = (0, 0) if start_time is None else _split(start_time)
     return Plan(trajectory, samples, plan_stamp, start_time, start, positions.shape[0])
 
@@ -329,13 +333,12 @@ def _check_limits(trajectory, settings):
     return trajectory.with_info(limit_usage=usage)
 
 
-def _check_acceptance(trajectory, samples, current, start_time, now, settings):
-    """Refuse a plan the follower would refuse: its own rules, from the state it commands then.
+def _check_acceptance(trajectory, samples, current, start_time, now, rules):
+    """Refuse a plan the follower would refuse: its ``rules``, from the state it commands then.
 
     Without any state of the arm the plan's own start stands in for it (only the rules about the
     plan itself apply).
     """
-    rules = settings.acceptance_rules
     if start_time is not None and (start_time - now) / NANOSECONDS > rules.max_duration:
         raise ValueError(
             f"the plan would start {(start_time - now) / NANOSECONDS:.6g} s from now "

@@ -187,11 +187,11 @@ class PlannerSettings:
 
     @cached_property
     def acceptance_rules(self):
-        """AcceptanceRules: what the trajectory follower checks, as far as the planner knows it.
+        """AcceptanceRules: what a follower checks until it publishes its own rules.
 
-        The joint ranges and the velocity and acceleration limits are the planner's own (the
-        bridge's come from the same youBot model), the tolerances, point and duration budgets the
-        bridge's defaults.
+        The joint ranges and the velocity and acceleration limits are the planner's own, the
+        tolerances, point and duration budgets the follower contract's defaults. A follower that
+        publishes ``follower_contract`` (the bridge) replaces them all.
         """
         dof = len(self.joint_names)
         velocity = self.limits.max_velocity

@@ -1,12 +1,13 @@
 """The planner node's topics: the node makes its endpoints from these rows, the docs show them."""
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from fivebfive_planner.ros.qos import (
     COMMAND_QOS,
     COMMANDED_TRAJECTORY_QOS,
+    FOLLOWER_CONTRACT_QOS,
     JOINT_STATE_INPUT_QOS,
     REQUEST_QOS,
     STATUS_QOS,
@@ -29,6 +30,15 @@ COMMANDED_TRAJECTORY = TopicSpec(
     "The trajectory follower's command from header.stamp on (the bridge publishes it): the "
     "state a plan whose first waypoint is at t > 0 starts from, position, velocity and "
     "acceleration at the takeover time.",
+)
+FOLLOWER_CONTRACT = TopicSpec(
+    'follower_contract',
+    DiagnosticStatus,
+    SUBSCRIBE,
+    FOLLOWER_CONTRACT_QOS,
+    "The acceptance rules the trajectory follower applies (the bridge publishes them at start-up "
+    "and after every parameter change): every plan is checked with them before its OK; until a "
+    "follower publishes them, with the planner's defaults (the readiness status says which).",
 )
 JOINT_STATES = TopicSpec(
     'joint_states',
@@ -57,4 +67,11 @@ DIAGNOSTICS = TopicSpec(
     "heartbeat_period '<node's full name>: readiness'.",
 )
 
-PLANNER_TOPICS = (WAYPOINTS, COMMANDED_TRAJECTORY, JOINT_STATES, PLANNED_TRAJECTORY, DIAGNOSTICS)
+PLANNER_TOPICS = (
+    WAYPOINTS,
+    COMMANDED_TRAJECTORY,
+    FOLLOWER_CONTRACT,
+    JOINT_STATES,
+    PLANNED_TRAJECTORY,
+    DIAGNOSTICS,
+)

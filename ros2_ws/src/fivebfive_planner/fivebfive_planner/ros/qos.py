@@ -85,3 +85,6 @@ COMMANDED_TRAJECTORY_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+# follower_contract (the rules a follower accepts plans by): only the newest matters, and a planner
+# that starts later than the follower must still get it: the publisher keeps it for late joiners.
+FOLLOWER_CONTRACT_QOS = COMMANDED_TRAJECTORY_QOS

@@ -1,0 +1,141 @@
+"""What the planner node says on ``/diagnostics``: each status's level, message and values, pure.
+
+Every request gets one answer -- :func:`planned_status` (OK), :func:`superseded_status` (WARN) or
+:func:`rejected_status` (ERROR) -- whose values say which request it answers
+(:func:`request_identity`); every ``heartbeat_period`` :func:`readiness_status` says whether the
+node plans, what waits, where a plan would start and which acceptance rules check the plans. The
+node publishes them (``diagnostic_array``); tests call them without ROS.
+"""
+
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from fivebfive_planner.core import PlanningError
+from fivebfive_planner.node.policy import NANOSECONDS, planned_summary
+
+
+def request_identity(item):
+    """The status values that say which request it answers.
+
+    ``request``: the node's receipt number; ``publication_sequence_number``: the sender's own
+    count of its publications on its writer (1, 2, ...; empty when the RMW does not tell), by
+    which a client matches statuses to what it sent.
+
+    Parameters
+    ----------
+    item : fivebfive_planner.node.request_queue.Received
+
+    Returns
+    -------
+    dict of str to object
+    """
+    number = '' if item.publication is None else item.publication
+    return {'request': item.sequence, 'publication_sequence_number': number}
+
+
+def is_internal(error):
+    """Whether ``error`` is a bug rather than a reason to refuse the request (bad input, core)."""
+    return not isinstance(error, (ValueError, PlanningError))
+
+
+def rejected_status(item, error):
+    """The ERROR of a request: the reason is the error's own message, or an internal error's type.
+
+    Returns
+    -------
+    message : str
+    values : dict of str to object
+    """
+    reason = str(error)
+    if is_internal(error):
+        reason = f"internal error while planning: {type(error).__name__}: {error}"
+    return reason, request_identity(item)
+
+
+def superseded_status(item, newer):
+    """The WARN of a request superseded by the ``newer`` one (both ``Received``) before planning.
+
+    Returns
+    -------
+    message : str
+    values : dict of str to object
+    """
+    later = (newer.received - item.received) / NANOSECONDS
+    message = (
+        f"superseded by request {newer.sequence} (received {later * 1e3:.1f} ms later) before "
+        "it was planned: of the requests that arrive while a plan is made, only the newest is "
+        "planned"
+    )
+    return message, {**request_identity(item), 'superseded_by': newer.sequence}
+
+
+def planned_status(item, planned, request, settings, timings, rules_source):
+    """The OK of a planned request: what was planned, how long it took, which rules passed it.
+
+    Parameters
+    ----------
+    item : fivebfive_planner.node.request_queue.Received
+    planned : fivebfive_planner.node.policy.Plan
+    request : fivebfive_planner.node.conversions.Waypoints
+    settings : fivebfive_planner.node.settings.PlannerSettings
+    timings : mapping of str to float
+        Measured durations (s) by name (:func:`~fivebfive_planner.node.policy.planned_summary`).
+    rules_source : str
+        Where the acceptance rules that checked the plan come from (``FollowerView.rules``).
+
+    Returns
+    -------
+    message : str
+    values : dict of str to object
+    """
+    message, values = planned_summary(planned, request, settings, timings)
+    if planned.start_time is not None:
+        values['start_delay_s'] = f"{(planned.start_time - item.received) / NANOSECONDS:.6g}"
+    values['acceptance_rules'] = rules_source
+    return message, {**request_identity(item), **values}
+
+
+def readiness_status(alive, waiting, received, answers, start_source, rules, rules_source, period):
+    """The node's heartbeat: OK while the planning thread lives, ERROR once it has stopped.
+
+    Its values say which acceptance rules check the plans (``acceptance_rules``: their source;
+    the tolerances and budgets by name).
+
+    Parameters
+    ----------
+    alive : bool
+        Whether the planning thread runs.
+    waiting, received : int
+        Requests queued now, and received in all.
+    answers : mapping of str to int
+        Answers given so far by kind (``planned``, ``superseded``, ``rejected``).
+    start_source : str
+        Where a plan from the current state would start (``ArmState.source``).
+    rules : fivebfive_planner.core.AcceptanceRules
+        The rules the next plan is checked with.
+    rules_source : str
+        Where they come from: a follower contract's status name, or the planner's defaults.
+    period : float
+        ``heartbeat_period`` (s).
+
+    Returns
+    -------
+    level : bytes
+    message : str
+    values : dict of str to object
+    """
+    values = {
+        'heartbeat_period_s': period,
+        'waiting': waiting,
+        'received': received,
+        **answers,
+        'start_state_source': start_source,
+        'acceptance_rules': rules_source,
+        'start_tolerance': rules.start_tolerance,
+        'start_velocity_tolerance': rules.start_velocity_tolerance,
+        'max_points': rules.max_points,
+        'max_duration': rules.max_duration,
+    }
+    if not alive:
+        return DiagnosticStatus.ERROR, "the planning thread has stopped", values
+    message = f"ready: {waiting} requests waiting, start state from {start_source}"
+    return DiagnosticStatus.OK, message, values
