@@ -6,12 +6,14 @@ One test per validation rule, and the outputs.
 import numpy as np
 import pytest
 from builtin_interfaces.msg import Duration, Time
-from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.core import Samples
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from fivebfive_planner.core import AcceptanceRules, Samples
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.node.conversions import (
+    acceptance_rules_from_status,
     command_timeline_from_msg,
     diagnostic_array,
+    follower_contract_status,
     joint_state_from_msg,
     seconds,
     to_joint_trajectory_cdr,
@@ -361,3 +363,83 @@ def edit_timeline(edit):
 def test_a_bad_command_timeline_is_refused_naming_field_and_value(rng, edit, match):
     with pytest.raises(ValueError, match=match):
         command_timeline_from_msg(edit_timeline(edit)(rng), NAMES)
+
+
+# --- the follower contract ---
+
+
+def contract_rules(max_acceleration=(4.0, 5.0, 6.0)):
+    return AcceptanceRules(
+        LOWER,
+        UPPER,
+        np.array([1.5, 2.5, 3.5]),
+        start_tolerance=0.0123,
+        start_velocity_tolerance=0.04,
+        max_points=777,
+        max_duration=12.5,
+        joint_names=NAMES,
+        max_acceleration=None if max_acceleration is None else np.array(max_acceleration),
+    )
+
+
+@pytest.mark.parametrize('max_acceleration', [(4.0, 5.0, 6.0), None], ids=['limited', 'none'])
+def test_the_follower_contract_reads_back_exactly_in_the_planners_joint_order(max_acceleration):
+    rules = contract_rules(max_acceleration)
+    status = follower_contract_status('/bridge: follower contract', rules)
+    assert status.level == DiagnosticStatus.OK and status.name == '/bridge: follower contract'
+    order = [2, 0, 1]
+    read = acceptance_rules_from_status(status, [NAMES[j] for j in order])
+    assert read.joint_names == tuple(NAMES[j] for j in order)
+    for field in ('position_lower', 'position_upper', 'max_velocity'):
+        np.testing.assert_array_equal(getattr(read, field), getattr(rules, field)[order])
+    if max_acceleration is None:
+        assert read.max_acceleration is None
+        assert not any(pair.key.startswith('max_acceleration') for pair in status.values)
+    else:
+        np.testing.assert_array_equal(read.max_acceleration, rules.max_acceleration[order])
+    for field in ('start_tolerance', 'start_velocity_tolerance', 'max_points', 'max_duration'):
+        assert getattr(read, field) == getattr(rules, field)
+    assert isinstance(read.max_points, int)
+
+
+def edited_contract(edit):
+    """A contract status with ``edit(values)`` applied; keys it returns are appended."""
+    status = follower_contract_status('/bridge: follower contract', contract_rules())
+    values = {pair.key: pair.value for pair in status.values}
+    extra = edit(values)
+    status.values = [KeyValue(key=k, value=v) for k, v in values.items()] + (extra or [])
+    return status
+
+
+def _drop(key):
+    def edit(values):
+        del values[key]
+
+    return edit
+
+
+def _twice(key):
+    return lambda values: [KeyValue(key=key, value=values[key])]
+
+
+def _set(key, value):
+    return lambda values: values.update({key: value})
+
+
+@pytest.mark.parametrize(
+    'edit, match',
+    [
+        (_twice('max_points'), r"key 'max_points' is given twice"),
+        (_drop('start_tolerance'), r"has no 'start_tolerance'"),
+        (_drop('max_velocity.b'), r"has no 'max_velocity.b'"),
+        (_set('max_duration', 'long'), r"max_duration = 'long' is not a number"),
+        (_set('max_velocity.wheel', '1.0'), r"names joints \['wheel'\]"),
+        (_set('max_points', '7.5'), r"max_points = 7.5 is not a whole number"),
+        (_set('max_velocity.a', '-1.0'), r"max_velocity must be > 0"),
+        (_set('start_tolerance', 'nan'), r"start_tolerance must be finite and > 0"),
+    ],
+    ids=['twice', 'scalar', 'joint', 'number', 'other-arm', 'whole', 'velocity', 'tolerance'],
+)
+def test_a_bad_follower_contract_is_refused_naming_key_and_value(edit, match):
+    with pytest.raises(ValueError, match=match):
+        acceptance_rules_from_status(edited_contract(edit), NAMES)

@@ -40,12 +40,18 @@ class FollowerView:
         ``clock()`` -> the node's clock (int ns), possibly simulated time.
     warn : callable
         ``warn(message)``: the node's log, for what is ignored or late.
+    commanding, contracting : callable
+        ``commanding()``: whether a follower publishes ``commanded_trajectory`` now;
+        ``contracting()``: whether one publishes ``follower_contract``. What a follower said
+        counts only while it is there.
     """
 
-    def __init__(self, queue, clock, warn):
+    def __init__(self, queue, clock, warn, commanding, contracting):
         self._queue = queue
         self._clock = clock
         self._warn = warn
+        self._commanding = commanding
+        self._contracting = contracting
         self.timeline = None  # CommandTimeline, the follower's newest
         self.measured = None  # (serialized JointState, receipt ns) of the newest joint_states
         self._contract = None  # (AcceptanceRules, the status name that carried them)
@@ -71,13 +77,13 @@ class FollowerView:
         self.measured = (serialized, self._clock())
 
     # -- the planning thread ---------------------------------------------------------------------
-    def arm_state(self, settings, now, follower_present):
+    def arm_state(self, settings, now):
         """The follower's command while a follower publishes it, else a recent joint state.
 
         ``now``: the node's clock (ns); a joint state counts when it is at most
         ``settings.joint_state_timeout`` old. Returns a ``policy.ArmState``.
         """
-        timeline = self.timeline if follower_present else None
+        timeline = self.timeline if self._commanding() else None
         measured = None
         if timeline is None and self.measured is not None and settings.joint_state_timeout > 0:
             serialized, received = self.measured
@@ -88,15 +94,15 @@ class FollowerView:
                     self._warn(f"ignoring joint_states: {error}")
         return ArmState(timeline, measured)
 
-    def rules(self, settings, follower_present):
+    def rules(self, settings):
         """The rules a plan is checked with, and where they come from (str).
+
+        The follower's while one publishes them; the planner's defaults before it has heard one
+        and when none is there any more.
 
         Parameters
         ----------
         settings : fivebfive_planner.node.settings.PlannerSettings
-        follower_present : bool
-            Whether a follower publishes ``follower_contract`` now; when none does, the planner
-            falls back on its defaults, as it does before it has heard one.
 
         Returns
         -------
@@ -104,17 +110,20 @@ class FollowerView:
         source : str
             The status name of the follower contract, or :data:`DEFAULT_RULES`.
         """
-        if self._contract is None or not follower_present:
+        if self._contract is None or not self._contracting():
             return settings.acceptance_rules, DEFAULT_RULES
         return self._contract
 
     def expect(self, planned, request_stamp):
-        """Before a plan is published to a follower: the next plan waits until it shows it.
+        """Before a plan is published: while a follower is there, the next plan waits for it.
 
         ``planned``: the ``policy.Plan``; ``request_stamp``: its request's ``(sec, nanosec)``.
-        When the plan starts later than the request asked (a takeover the planner made itself),
-        the next plan also waits for it to begin; a client's own stamp may be far ahead.
+        The next plan waits until the follower's timeline shows this one and, when it starts later
+        than the request asked (a takeover the planner made itself), until it has begun; a
+        client's own stamp may be far ahead.
         """
+        if not self._commanding():
+            return
         final = np.asarray(planned.samples.positions[-1], dtype=float)
         self._unconfirmed = (self._clock(), final)
         asked = request_stamp[0] * NANOSECONDS + request_stamp[1]

@@ -1,18 +1,11 @@
 """The planner node: taught waypoints in, a sampled 5-B-5 trajectory out on ``planned_trajectory``.
 
-A thin adapter: message -> numpy (:mod:`~fivebfive_planner.node.conversions`) -> the request policy
-(:mod:`~fivebfive_planner.node.policy`, which calls the core) -> CDR bytes or message.
-
-Executor callbacks only store what arrives: a request (numbered, in a
-:class:`~.request_queue.RequestQueue`), the follower's command timeline and acceptance rules (in a
-:class:`~.follower_view.FollowerView`), a joint state. One planning thread owned by the node
-answers the requests (:class:`~.planning_loop.PlanningLoop`), so no request waits in DDS (where a
-queue overflows silently) and the node behaves the same under any executor arrangement. Every
-request gets exactly one status on ``/diagnostics`` (:mod:`~.statuses`); a rejected request
-publishes no trajectory and the node keeps serving. A plan is OK only when it passes the rules the
-follower publishes on ``follower_contract`` (the planner's defaults until one does). A timer
-publishes the node's readiness every ``heartbeat_period``, and at once when the follower's rules
-change, so clients can tell a live planner from a dead one and see which rules it applies.
+Wiring only: message -> numpy (:mod:`~.conversions`) -> policy (:mod:`~.policy`) -> message.
+Executor callbacks only store what arrives: requests in a :class:`~.request_queue.RequestQueue`,
+the follower's timeline and rules and joint states in a :class:`~.follower_view.FollowerView`.
+The planning thread (:class:`~.planning_loop.PlanningLoop`) answers every request with one status
+(:mod:`~.statuses`), whatever the executor; readiness goes out every ``heartbeat_period``, and at
+once when the follower's rules change.
 """
 
 import threading
@@ -81,7 +74,13 @@ class PlannerNode(Node):
         self._readiness_name = f"{self.get_fully_qualified_name()}: readiness"
         self._reported_ignored = set()
         self._queue = RequestQueue()
-        self._follower = FollowerView(self._queue, self._now, self.get_logger().warning)
+        self._follower = FollowerView(
+            self._queue,
+            self._now,
+            self.get_logger().warning,
+            commanding=lambda: self._timeline_subscription.get_publisher_count() > 0,
+            contracting=lambda: self._contract_subscription.get_publisher_count() > 0,
+        )
         self._answers = {'planned': 0, 'superseded': 0, 'rejected': 0}
         self.last_publish_latency = None  # s, from a request's receipt to publish() return
         self._trajectory_publisher = PLANNED_TRAJECTORY.create(self)
@@ -118,13 +117,6 @@ class PlannerNode(Node):
         """PlannerSettings: the parameters the next request is planned with."""
         return self._declared_parameters.settings
 
-    @property
-    def acceptance_rules(self):
-        """tuple: the ``AcceptanceRules`` the next plan is checked with, and their source (str)."""
-        return self._follower.rules(
-            self.settings, self._contract_subscription.get_publisher_count() > 0
-        )
-
     def destroy_node(self):
         """Stop the planning thread (after the request in hand), then the node."""
         self._queue.close()
@@ -140,13 +132,11 @@ class PlannerNode(Node):
 
     def _on_commanded_trajectory(self, msg):
         try:
-            timeline = command_timeline_from_msg(msg, self.settings.joint_names)
+            self._follower.on_timeline(command_timeline_from_msg(msg, self.settings.joint_names))
         except ValueError as error:
             self.get_logger().warning(
                 f"ignoring commanded_trajectory: {error}", throttle_duration_sec=5.0
             )
-            return
-        self._follower.on_timeline(timeline)
 
     def _on_follower_contract(self, status):
         try:
@@ -159,20 +149,16 @@ class PlannerNode(Node):
         self._publish_readiness()
 
     def _publish_readiness(self):
-        rules, source = self.acceptance_rules
-        level, message, values = statuses.readiness_status(
+        settings = self.settings
+        status = statuses.readiness_status(
             self._worker.is_alive(),
-            len(self._queue),
-            self._queue.received,
+            self._queue,
             self._answers,
-            self._arm_state(self.settings, self._now()).source,
-            rules,
-            source,
-            self.settings.heartbeat_period,
+            self._follower.arm_state(settings, self._now()).source,
+            *self._follower.rules(settings),
+            settings.heartbeat_period,
         )
-        self._diagnostics_publisher.publish(
-            diagnostic_array(self._stamp(), self._readiness_name, level, message, values)
-        )
+        self._publish_diagnostic(self._readiness_name, *status)
 
     # -- the planning thread ---------------------------------------------------------------------
     def _run_planning(self):
@@ -185,46 +171,37 @@ class PlannerNode(Node):
 
     def _validated(self, msg, settings):
         request = waypoints_for_settings(msg, settings)
-        new = [field for field in request.ignored_fields if field not in self._reported_ignored]
-        if new:
-            self._reported_ignored.update(new)
-            self.get_logger().info(
-                f"waypoint {', '.join(new)} given: method {settings.method} plans "
-                "through positions and times only and does not use them (logged once)"
-            )
+        note = statuses.ignored_fields_note(request, settings.method, self._reported_ignored)
+        if note is not None:
+            self.get_logger().info(note)
         return request
 
     def _planned(self, request, settings):
-        rules, _ = self.acceptance_rules
+        """The plan, and the source of the acceptance rules that passed it (for its status)."""
+        rules, source = self._follower.rules(settings)
 
         def plan_at(now, lead):
-            arm = self._arm_state(settings, now)
+            arm = self._follower.arm_state(settings, now)
             return plan_request(request, settings, arm, now, lead, rules)
 
-        return plan_in_time(plan_at, self._now, settings.takeover_lead)
+        return plan_in_time(plan_at, self._now, settings.takeover_lead), source
 
-    def _publish_plan(self, item, request, settings, planned, planning_seconds):
+    def _publish_plan(self, item, request, settings, planned_and_source, planning_seconds):
+        planned, rules_source = planned_and_source
         payload = self._trajectory_payload(planned, request, settings)
-        if self._timeline_subscription.get_publisher_count():
-            # Before publishing: the follower's answer may come back before publish() returns.
-            self._follower.expect(planned, request.stamp)
+        # Before publishing: the follower's answer may come back before publish() returns.
+        self._follower.expect(planned, request.stamp)
         self._trajectory_publisher.publish(payload)
         self.last_publish_latency = time.perf_counter() - item.perf
         timings = {
             'planning_time': planning_seconds,
             'receipt_to_publish': self.last_publish_latency,
         }
-        _, rules_source = self.acceptance_rules
         message, values = statuses.planned_status(
             item, planned, request, settings, timings, rules_source
         )
-        self._answers['planned'] += 1
         self.get_logger().info(f"planned request {item.sequence}: {message}")
-        self._publish_status(DiagnosticStatus.OK, message, values)
-
-    def _arm_state(self, settings, now):
-        follower = self._timeline_subscription.get_publisher_count() > 0
-        return self._follower.arm_state(settings, now, follower)
+        self._publish_status('planned', DiagnosticStatus.OK, message, values)
 
     @staticmethod
     def _trajectory_payload(planned, request, settings):
@@ -238,29 +215,27 @@ class PlannerNode(Node):
     def _reject(self, item, error):
         if statuses.is_internal(error):
             self.get_logger().error(
-                "internal error while planning:\n"
-                + ''.join(traceback.format_exception(type(error), error, error.__traceback__))
+                f"internal error while planning:\n{statuses.traceback_of(error)}"
             )
         message, values = statuses.rejected_status(item, error)
-        self._answers['rejected'] += 1
         self.get_logger().error(f"rejected request {item.sequence}: {message}")
-        self._publish_status(DiagnosticStatus.ERROR, message, values)
+        self._publish_status('rejected', DiagnosticStatus.ERROR, message, values)
 
     def _supersede(self, item, newer):
         message, values = statuses.superseded_status(item, newer)
-        self._answers['superseded'] += 1
-        self._publish_status(DiagnosticStatus.WARN, message, values)
+        self._publish_status('superseded', DiagnosticStatus.WARN, message, values)
 
-    def _publish_status(self, level, message, values):
-        self._diagnostics_publisher.publish(
-            diagnostic_array(self._stamp(), self._status_name, level, message, values)
-        )
+    def _publish_status(self, answer, level, message, values):
+        """One request's answer (``answer``: its kind, counted for the readiness status)."""
+        self._answers[answer] += 1
+        self._publish_diagnostic(self._status_name, level, message, values)
+
+    def _publish_diagnostic(self, name, level, message, values):
+        stamp = self.get_clock().now().to_msg()
+        self._diagnostics_publisher.publish(diagnostic_array(stamp, name, level, message, values))
 
     def _now(self):
         return self.get_clock().now().nanoseconds
-
-    def _stamp(self):
-        return self.get_clock().now().to_msg()
 
 
 def main(args=None):

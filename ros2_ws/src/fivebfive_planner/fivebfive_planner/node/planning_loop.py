@@ -38,7 +38,7 @@ class PlanningLoop:
     validate : callable
         ``validate(msg, settings)`` -> the request as arrays; raises to reject it.
     plan : callable
-        ``plan(request, settings)`` -> ``Plan``; raises to reject the request.
+        ``plan(request, settings)`` -> the plan (any object); raises to reject the request.
     publish : callable
         ``publish(item, request, settings, plan, planning_seconds)``: the plan and its OK.
     reject : callable

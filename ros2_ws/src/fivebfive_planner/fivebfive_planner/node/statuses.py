@@ -7,6 +7,8 @@ node plans, what waits, where a plan would start and which acceptance rules chec
 node publishes them (``diagnostic_array``); tests call them without ROS.
 """
 
+import traceback
+
 from diagnostic_msgs.msg import DiagnosticStatus
 
 from fivebfive_planner.core import PlanningError
@@ -35,6 +37,36 @@ def request_identity(item):
 def is_internal(error):
     """Whether ``error`` is a bug rather than a reason to refuse the request (bad input, core)."""
     return not isinstance(error, (ValueError, PlanningError))
+
+
+def traceback_of(error):
+    """The traceback of an internal error, for the log (the status has only its type and text)."""
+    return ''.join(traceback.format_exception(type(error), error, error.__traceback__))
+
+
+def ignored_fields_note(request, method, reported):
+    """The log line for waypoint fields ``method`` does not use, once per field.
+
+    Parameters
+    ----------
+    request : fivebfive_planner.node.conversions.Waypoints
+    method : str
+    reported : set of str
+        The fields reported before; the new ones are added to it.
+
+    Returns
+    -------
+    str or None
+        None when every ignored field of ``request`` was reported before.
+    """
+    new = [field for field in request.ignored_fields if field not in reported]
+    if not new:
+        return None
+    reported.update(new)
+    return (
+        f"waypoint {', '.join(new)} given: method {method} plans through positions and times "
+        "only and does not use them (logged once)"
+    )
 
 
 def rejected_status(item, error):
@@ -94,7 +126,7 @@ def planned_status(item, planned, request, settings, timings, rules_source):
     return message, {**request_identity(item), **values}
 
 
-def readiness_status(alive, waiting, received, answers, start_source, rules, rules_source, period):
+def readiness_status(alive, queue, answers, start_source, rules, rules_source, period):
     """The node's heartbeat: OK while the planning thread lives, ERROR once it has stopped.
 
     Its values say which acceptance rules check the plans (``acceptance_rules``: their source;
@@ -104,8 +136,8 @@ def readiness_status(alive, waiting, received, answers, start_source, rules, rul
     ----------
     alive : bool
         Whether the planning thread runs.
-    waiting, received : int
-        Requests queued now, and received in all.
+    queue : fivebfive_planner.node.request_queue.RequestQueue
+        Its requests waiting now, and received in all.
     answers : mapping of str to int
         Answers given so far by kind (``planned``, ``superseded``, ``rejected``).
     start_source : str
@@ -123,10 +155,11 @@ def readiness_status(alive, waiting, received, answers, start_source, rules, rul
     message : str
     values : dict of str to object
     """
+    waiting = len(queue)
     values = {
         'heartbeat_period_s': period,
         'waiting': waiting,
-        'received': received,
+        'received': queue.received,
         **answers,
         'start_state_source': start_source,
         'acceptance_rules': rules_source,
