@@ -1,5 +1,7 @@
 """The planner node's request policy, called without a node: start, takeover, limits, budgets."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from fivebfive_planner.core import PlanningError, State, plan_5b5
@@ -272,3 +274,19 @@ def test_all_zero_times_are_timed_by_the_core_and_the_status_says_how():
     plan = plan_request(request(times=None), settings(), NOTHING_KNOWN, NOW, LEAD)
     _, values = planned_summary(plan, request(times=None), settings(), {})
     assert values['timing'].startswith('time-optimal')
+
+
+def test_the_followers_rules_decide_in_place_of_the_defaults():
+    """A first waypoint 0.01 rad off the commanded position: fine by default, not at 0.005."""
+    held = POSITIONS[0] - np.array([0.01, 0, 0, 0, 0])
+    arm = ArmState(timeline=holding_timeline(held))
+    at_zero = request(times=np.concatenate([[0.0], TIMES[1:]]))
+    plan_request(at_zero, settings(), arm, NOW, LEAD)
+    tight = replace(settings().acceptance_rules, start_tolerance=0.005)
+    with pytest.raises(ValueError, match=r"would reject the plan: .*\(tolerance 0\.005 rad\)"):
+        plan_request(at_zero, settings(), arm, NOW, LEAD, tight)
+    loose = replace(settings().acceptance_rules, start_tolerance=0.05)
+    far = ArmState(timeline=holding_timeline(POSITIONS[0] - np.array([0.03, 0, 0, 0, 0])))
+    with pytest.raises(ValueError, match=r"\(tolerance 0\.02 rad\)"):
+        plan_request(at_zero, settings(), far, NOW, LEAD)
+    plan_request(at_zero, settings(), far, NOW, LEAD, loose)
