@@ -2,7 +2,8 @@
 
 :class:`BridgeOutput` owns the bridge's publishers and turns what the simulator worker reports
 into messages: the state batches (``joint_states``, ``tool_position``, ``/clock``), the execution
-reports and statuses on ``/diagnostics``, and the command timeline on ``commanded_trajectory``.
+reports and statuses on ``/diagnostics``, the command timeline on ``commanded_trajectory``, and
+the rules it applies on ``follower_contract``.
 Stamps are simulated time with ``publish_clock``, else the system clock the worker read. The node
 (:mod:`fivebfive_sim_bridge.bridge_node`) decides when; the messages themselves come from
 :mod:`fivebfive_sim_bridge.conversions`.
@@ -10,9 +11,16 @@ Stamps are simulated time with ``publish_clock``, else the system clock the work
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.node.conversions import diagnostic_array
+from fivebfive_planner.node.conversions import diagnostic_array, follower_contract_status
 
-from .bridge_topics import CLOCK, COMMANDED_TRAJECTORY, DIAGNOSTICS, JOINT_STATES, TOOL_POSITION
+from .bridge_topics import (
+    CLOCK,
+    COMMANDED_TRAJECTORY,
+    DIAGNOSTICS,
+    FOLLOWER_CONTRACT,
+    JOINT_STATES,
+    TOOL_POSITION,
+)
 from .conversions import (
     StateEncoder,
     accepted_diagnostics,
@@ -45,8 +53,15 @@ class BridgeOutput:
         self._diagnostics_publisher = DIAGNOSTICS.create(node)
         self._clock_publisher = CLOCK.create(node) if settings.publish_clock else None
         self._timeline_publisher = COMMANDED_TRAJECTORY.create(node)
+        self._contract_publisher = FOLLOWER_CONTRACT.create(node)
         self._published_timeline = None
         self._start_announced = False
+
+    def contract(self, rules):
+        """Publish the rules the simulator applies, so that a planner's OK means accepted."""
+        self._contract_publisher.publish(
+            follower_contract_status(f"{self._status_prefix}: follower contract", rules)
+        )
 
     @property
     def state_publishers(self):
