@@ -287,3 +287,63 @@ def test_times_none_without_limits(rng):
         ValueError, match='times=None needs limits to assign times from, got limits=None'
     ):
         plan_minjerk(None, positions)
+
+
+# -- a joint without a range beside ranged ones ---------------------------------------------------
+def ranges_with_a_free_joint(free):
+    """The youBot's ranges with joint ``free`` unranged (-inf, inf), as a continuous joint is."""
+    lower, upper = YOUBOT.position_lower.copy(), YOUBOT.position_upper.copy()
+    lower[free], upper[free] = -np.inf, np.inf
+    return lower, upper
+
+
+@pytest.mark.parametrize('times', ['given', None])
+def test_a_joint_without_a_range_moves_freely_and_the_others_keep_theirs(rng, times):
+    # 5-B-5 of degree 5: the planner that keeps ranges through its shape, so they take part.
+    free = 2
+    lower, upper = ranges_with_a_free_joint(free)
+    given, positions = random_waypoints(rng, 6)
+    # The free joint turns several times round, far beyond any range the others have.
+    positions[:, free] = np.linspace(0.0, 4 * np.pi, 6) * rng.choice([-1.0, 1.0])
+    limits = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk, lower, upper)
+    trajectory = plan_5b5(given if times else None, positions, limits=limits)
+    assert limits.range_excess(trajectory) is None
+    grid = np.linspace(trajectory.start_time, trajectory.end_time, DENSE_SAMPLES)
+    sampled = trajectory(grid)
+    ranged = np.arange(5) != free
+    assert np.all(sampled[:, ranged] >= lower[ranged] - 1e-8)
+    assert np.all(sampled[:, ranged] <= upper[ranged] + 1e-8)
+    assert np.ptp(sampled[:, free]) >= 4 * np.pi - 1e-9
+    usage = sampled_usage(trajectory, limits)
+    assert all(np.max(ratio) <= 1 + RESPECTED for ratio in usage.values()), usage
+
+
+def test_a_joint_without_a_range_is_reported_as_minus_and_plus_infinity():
+    lower, upper = ranges_with_a_free_joint(0)
+    limits = Limits(position_lower=lower, position_upper=upper)
+    assert limits.position_lower[0] == -np.inf and limits.position_upper[0] == np.inf
+    low, high = limits.ranges_for_dof(5)
+    assert np.all(np.isfinite(low)) and np.all(np.isfinite(high)), "finite stand-ins"
+    assert low[0] < -1e100 < 1e100 < high[0]
+    np.testing.assert_array_equal(low[1:], YOUBOT.position_lower[1:])
+
+
+@pytest.mark.parametrize(
+    'lower, upper', [(-np.inf, 1.0), (-1.0, np.inf)], ids=['no lower end', 'no upper end']
+)
+def test_a_range_has_two_finite_ends_or_none(lower, upper):
+    with pytest.raises(
+        ValueError,
+        match=r"limits.position_lower and position_upper of joint 1 must both be finite or be "
+        r"-inf and inf \(no range\), got \[",
+    ):
+        Limits(position_lower=[-1.0, lower], position_upper=[1.0, upper])
+
+
+@pytest.mark.parametrize('name', ['position_lower', 'position_upper'])
+def test_a_range_end_must_not_be_nan(name):
+    values = {'position_lower': [-1.0, -1.0], 'position_upper': [1.0, 1.0]}
+    values[name] = [-1.0 if name == 'position_lower' else 1.0, np.nan]
+    message = rf"limits.{name} must not be NaN, got nan at index \(1,\)"
+    with pytest.raises(ValueError, match=message):
+        Limits(**values)

@@ -7,7 +7,7 @@ import numpy as np
 
 from .errors import PlanningError
 from .extremes import extreme_times, peak_abs
-from .validation import finite_array
+from .validation import finite_array, number_array
 
 # The derivative order of each limit, and the power by which a uniform time scaling s divides it.
 _ORDERS = (('max_velocity', 1), ('max_acceleration', 2), ('max_jerk', 3))
@@ -19,6 +19,9 @@ _RANGE_FIELDS = ('position_lower', 'position_upper')
 # A plan may touch a range end to rounding error (rad: the interpolation solves leave a few nrad
 # at a waypoint on a bound); beyond it it leaves the range.
 RANGE_TOLERANCE = 1e-8
+# What ranges_for_dof gives a joint without a range (rad): finite, so that a range's middle and
+# half width stay numbers in the timing search, and beyond any position a motion reaches.
+UNREACHABLE_POSITION = 1e300
 _FIELDS = tuple(name for name, _ in _ORDERS) + _RANGE_FIELDS
 _MIN_INTERVAL = 1e-3
 _SCALING_ATTEMPTS = 4
@@ -59,7 +62,9 @@ class Limits:
         rad/s^3, > 0.
     position_lower, position_upper : float or array_like, shape (dof,), optional
         The joint ranges (rad), both or neither, ``position_lower < position_upper``: plans stay
-        inside them everywhere, not only at the waypoints (see :func:`plan_within_limits`).
+        inside them everywhere, not only at the waypoints (see :func:`plan_within_limits`). A
+        joint without a range (a continuous joint beside ranged ones) has ``-inf`` and ``inf``;
+        a range has two finite ends or none.
     """
 
     max_velocity: Optional[np.ndarray] = None
@@ -73,7 +78,7 @@ class Limits:
             array = self._frozen_vector(name)
             if array is not None and np.any(array <= 0):
                 raise ValueError(f"limits.{name} must be > 0, got {array.tolist()}")
-        lower, upper = (self._frozen_vector(name) for name in _RANGE_FIELDS)
+        lower, upper = (self._frozen_vector(name, infinite=True) for name in _RANGE_FIELDS)
         if (lower is None) != (upper is None):
             given, missing = _RANGE_FIELDS if upper is None else _RANGE_FIELDS[::-1]
             raise ValueError(f"limits.{given} needs limits.{missing} too (a range has two ends)")
@@ -91,14 +96,25 @@ class Limits:
                     f"limits.position_lower must be below position_upper, got "
                     f"{low[j]} >= {high[j]} for joint {j}"
                 )
+            half_open = np.flatnonzero(np.isinf(low) != np.isinf(high))
+            if half_open.size:
+                j = int(half_open[0])
+                raise ValueError(
+                    f"limits.position_lower and position_upper of joint {j} must both be finite "
+                    f"or be -inf and inf (no range), got [{low[j]}, {high[j]}]"
+                )
 
-    def _frozen_vector(self, name):
-        """Field ``name`` as a read-only float vector (or None), stored back on the instance."""
+    def _frozen_vector(self, name, infinite=False):
+        """Field ``name`` as a read-only float vector (or None), stored back on the instance.
+
+        ``infinite``: whether infinities are allowed (NaN never is).
+        """
         value = getattr(self, name)
         if value is None:
             return None
+        check = number_array if infinite else finite_array
         # A copy: freezing it must not freeze (or alias) the caller's array.
-        array = np.atleast_1d(finite_array(f"limits.{name}", value)).copy()
+        array = np.atleast_1d(check(f"limits.{name}", value)).copy()
         if array.ndim != 1:
             raise ValueError(
                 f"limits.{name} must be a scalar or shape (dof,), got shape {array.shape}"
@@ -144,7 +160,10 @@ class Limits:
         return self.position_lower is not None
 
     def ranges_for_dof(self, dof):
-        """``(lower, upper)``, each shape (dof,), or None without ranges; checks their size."""
+        """``(lower, upper)``, each shape (dof,), or None without ranges; checks their size.
+
+        A joint without a range gets ``-UNREACHABLE_POSITION`` and ``UNREACHABLE_POSITION``.
+        """
         if not self.has_ranges:
             return None
         for name in _RANGE_FIELDS:
@@ -153,7 +172,12 @@ class Limits:
                     f"limits.{name} has {getattr(self, name).shape[0]} entries "
                     f"but the waypoints have {dof} joints"
                 )
-        return tuple(np.broadcast_to(getattr(self, name), (dof,)) for name in _RANGE_FIELDS)
+        return tuple(
+            np.broadcast_to(
+                np.clip(getattr(self, name), -UNREACHABLE_POSITION, UNREACHABLE_POSITION), (dof,)
+            )
+            for name in _RANGE_FIELDS
+        )
 
     def range_excess(self, trajectory):
         """Where the trajectory leaves the ranges by the most (exact), or None when it stays in.

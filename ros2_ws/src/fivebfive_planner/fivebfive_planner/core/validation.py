@@ -17,6 +17,15 @@ def finite_array(name, value, ndim=None):
     return array
 
 
+def number_array(name, value):
+    """``value`` as a float array, rejecting NaN; infinities pass (a bound that is not there)."""
+    array = np.asarray(value, dtype=float)
+    if np.isnan(array).any():
+        index = tuple(int(i) for i in np.argwhere(np.isnan(array))[0])
+        raise ValueError(f"{name} must not be NaN, got {array[index]} at index {index}")
+    return array
+
+
 def strictly_increasing(name, values):
     """Raise unless the 1-D ``values`` strictly increase; report the first offending pair."""
     steps = np.diff(values)
