@@ -141,15 +141,24 @@ def test_moveit_s_own_layouts_are_read(arm):
     assert overlay(arm, 'joint_limits:\n').joints == arm.joints
 
 
-def test_model_limits_needs_a_limit_on_every_joint_or_none(arm):
+def test_model_limits_needs_a_limit_on_every_joint_or_none_and_ranges_may_be_missing(arm):
     limits = model_limits(
         overlay(arm, 'joint_limits:\n  j3: {min_position: -6, max_position: 6}\n')
     )
     np.testing.assert_array_equal(limits.position_upper, [1.0, 2.0, 6.0])
     np.testing.assert_array_equal(limits.max_velocity, [2.0, 3.0, 4.0])
     assert limits.max_acceleration is None
-    with pytest.raises(ValueError, match=re.escape("joints ['j3'] have no position range")):
-        model_limits(arm)
+    # The continuous joint beside ranged ones: no range of its own, -inf to inf.
+    unranged = model_limits(arm)
+    np.testing.assert_array_equal(unranged.position_lower, [-1.0, -2.0, -np.inf])
+    np.testing.assert_array_equal(unranged.position_upper, [1.0, 2.0, np.inf])
+    removed = overlay(arm, 'joint_limits:\n  j1: {has_position_limits: false}\n')
+    np.testing.assert_array_equal(model_limits(removed).position_lower, [-np.inf, -2.0, -np.inf])
+    free = overlay(
+        arm,
+        'joint_limits:\n  j1: {has_position_limits: false}\n  j2: {has_position_limits: false}\n',
+    )
+    assert model_limits(free).position_lower is None, "no joint has a range: no ranges at all"
     partial = overlay(arm, 'joint_limits:\n  j2: {max_acceleration: 3}\n')
     with pytest.raises(
         ValueError, match=re.escape("joints ['j1', 'j3'] have no max_acceleration")

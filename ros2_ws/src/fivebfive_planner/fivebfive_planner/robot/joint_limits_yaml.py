@@ -32,6 +32,7 @@ The format (``config/robots/panda/joint_limits.yaml`` is an example)::
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from ..core import Limits
@@ -213,31 +214,32 @@ def model_limits(model):
     Returns
     -------
     Limits
-        Each order (velocity, acceleration, jerk) and the ranges set when every chain joint has
-        them, None when no joint has them.
+        Each order (velocity, acceleration, jerk) set when every chain joint has it, None when no
+        joint has it. The ranges set when some joint has one, a joint without (continuous, or
+        removed by the yaml) from -inf to inf; None when no joint has one.
 
     Raises
     ------
     ValueError
-        If some chain joints have a limit and others do not: ``Limits`` holds one for every joint
-        or none, so the message names the joints that lack it.
+        If some chain joints have a velocity, acceleration or jerk limit and others do not:
+        ``Limits`` holds one for every joint or none, so the message names the joints that lack
+        it.
     """
     values = {}
-    for name, fields in (
-        ('max_velocity', ('max_velocity',)),
-        ('max_acceleration', ('max_acceleration',)),
-        ('max_jerk', ('max_jerk',)),
-        ('position range', ('position_lower', 'position_upper')),
-    ):
-        present = [getattr(joint, fields[0]) is not None for joint in model.joints]
+    for name in ('max_velocity', 'max_acceleration', 'max_jerk'):
+        present = [getattr(joint, name) is not None for joint in model.joints]
         if any(present) and not all(present):
             lacking = [joint.name for joint, has in zip(model.joints, present) if not has]
             raise ValueError(
                 f"{model.source}: joints {lacking} have no {name} while the other chain joints "
                 "have one; give them one in joint_limits.yaml or remove it from all"
             )
-        for item in fields:
-            values[item] = (
-                [getattr(joint, item) for joint in model.joints] if all(present) else None
-            )
+        values[name] = [getattr(joint, name) for joint in model.joints] if all(present) else None
+    if any(joint.has_range for joint in model.joints):
+        values['position_lower'] = [
+            joint.position_lower if joint.has_range else -np.inf for joint in model.joints
+        ]
+        values['position_upper'] = [
+            joint.position_upper if joint.has_range else np.inf for joint in model.joints
+        ]
     return Limits(**values)
