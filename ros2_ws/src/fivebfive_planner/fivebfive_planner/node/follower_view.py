@@ -66,6 +66,11 @@ class FollowerView:
         """Keep the follower's ``AcceptanceRules``; ``source`` names them (the status name)."""
         self._contract = (rules, source)
 
+    def forget(self):
+        """Drop the follower's timeline and rules: they name the joints of the arm before."""
+        self.timeline = None
+        self._contract = None
+
     def on_joint_state(self, serialized):
         """Keep the newest ``joint_states`` (CDR bytes), read only if a plan needs it."""
         self.measured = (serialized, self._clock())

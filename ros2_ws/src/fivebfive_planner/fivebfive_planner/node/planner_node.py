@@ -12,14 +12,19 @@ request gets exactly one status on ``/diagnostics`` (:mod:`~.statuses`); a rejec
 publishes no trajectory and the node keeps serving. A plan is OK only when it passes the rules the
 follower publishes on ``follower_contract`` (the planner's defaults until one does). A timer
 publishes the node's readiness every ``heartbeat_period``, and at once when the follower's rules
-change, so clients can tell a live planner from a dead one and see which rules it applies.
+or the arm change, so clients can tell a live planner from a dead one and see which arm and rules
+it plans with. The arm is a robot model (:mod:`~.robot_arm`): from the ``robot_description``
+parameter, or from the ``robot_description`` topic while that parameter is empty.
 """
 
 import threading
 import time
 import traceback
+from dataclasses import replace
+from functools import partial
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 from fivebfive_planner.node import statuses
@@ -35,6 +40,7 @@ from fivebfive_planner.node.follower_view import FollowerView
 from fivebfive_planner.node.planning_loop import PlanningLoop, plan_in_time
 from fivebfive_planner.node.policy import plan_request
 from fivebfive_planner.node.request_queue import RequestQueue
+from fivebfive_planner.node.robot_arm import arm_from_description, reads_topic
 from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
 from fivebfive_planner.node.topics import (
     COMMANDED_TRAJECTORY,
@@ -42,6 +48,7 @@ from fivebfive_planner.node.topics import (
     FOLLOWER_CONTRACT,
     JOINT_STATES,
     PLANNED_TRAJECTORY,
+    ROBOT_DESCRIPTION,
     WAYPOINTS,
 )
 from fivebfive_planner.ros.node_main import spin_node
@@ -77,6 +84,11 @@ class PlannerNode(Node):
             self, PLANNER_PARAMETERS, settings_from_parameters
         )
         settings = self.settings
+        # Later parameter changes are checked for the arm in force, without reading a URDF again.
+        self._declared_parameters.reload(partial(settings_from_parameters, arm=settings.arm))
+        self._robot = statuses.RobotState(settings.arm)
+        # The follower's newest messages as received: read again for a new arm's joints.
+        self._follower_messages = {}
         self._status_name = f"{self.get_fully_qualified_name()}: trajectory planning"
         self._readiness_name = f"{self.get_fully_qualified_name()}: readiness"
         self._reported_ignored = set()
@@ -91,6 +103,9 @@ class PlannerNode(Node):
             self, self._on_commanded_trajectory
         )
         self._contract_subscription = FOLLOWER_CONTRACT.create(self, self._on_follower_contract)
+        if reads_topic(self._declared_parameters.values()):
+            robot = ROBOT_DESCRIPTION.create(self, self._on_robot_description)
+            self._robot = replace(self._robot, topic=robot.topic_name)
         # Kept serialized: read only when a plan needs it (the fallback), not 100 times a second.
         JOINT_STATES.create(self, self._follower.on_joint_state, raw=True)
         self.create_timer(settings.heartbeat_period, self._publish_readiness)
@@ -108,9 +123,10 @@ class PlannerNode(Node):
             target=self._run_planning, name=f"{self.get_name()} planning", daemon=True
         )
         self._worker.start()
+        arm = self._robot.no_arm_reason() if settings.arm is None else settings.arm.describe()
         self.get_logger().info(
-            f"ready: method {settings.method}, joints {list(settings.joint_names)}, "
-            f"{waypoints.topic_name} -> {self._trajectory_publisher.topic_name}"
+            f"ready: method {settings.method}, {waypoints.topic_name} -> "
+            f"{self._trajectory_publisher.topic_name}; robot {arm}"
         )
 
     @property
@@ -139,6 +155,9 @@ class PlannerNode(Node):
         )
 
     def _on_commanded_trajectory(self, msg):
+        self._follower_messages['timeline'] = msg
+        if self.settings.arm is None:
+            return
         try:
             timeline = command_timeline_from_msg(msg, self.settings.joint_names)
         except ValueError as error:
@@ -149,6 +168,9 @@ class PlannerNode(Node):
         self._follower.on_timeline(timeline)
 
     def _on_follower_contract(self, status):
+        self._follower_messages['contract'] = status
+        if self.settings.arm is None:
+            return
         try:
             rules = acceptance_rules_from_status(status, self.settings.joint_names)
         except ValueError as error:
@@ -158,17 +180,45 @@ class PlannerNode(Node):
         self.get_logger().info(f"acceptance rules from {status.name}")
         self._publish_readiness()
 
+    def _on_robot_description(self, msg):
+        source = self._robot.topic
+        try:
+            arm = arm_from_description(msg.data, self._declared_parameters.values(), source)
+            self._declared_parameters.reload(partial(settings_from_parameters, arm=arm))
+        except (ValueError, ParameterException) as error:
+            refused = ' '.join(str(error).split())
+            self._robot = replace(self._robot, refused=refused)
+            kept = 'no arm' if self._robot.arm is None else self._robot.arm.describe()
+            self.get_logger().error(f"refused robot_description: {refused}; keeping {kept}")
+        else:
+            self._robot = statuses.RobotState(arm, source)
+            self.get_logger().info(f"planning for {arm.describe()}")
+            # The follower's timeline and rules name the joints: read them again for this arm.
+            self._follower.forget()
+            for key, handler in (
+                ('timeline', self._on_commanded_trajectory),
+                ('contract', self._on_follower_contract),
+            ):
+                if key in self._follower_messages:
+                    handler(self._follower_messages[key])
+        self._publish_readiness()
+
     def _publish_readiness(self):
-        rules, source = self.acceptance_rules
+        settings = self.settings
+        rules, source, start_source = None, '', 'none'
+        if settings.arm is not None:
+            rules, source = self.acceptance_rules
+            start_source = self._arm_state(settings, self._now()).source
         level, message, values = statuses.readiness_status(
             self._worker.is_alive(),
             len(self._queue),
             self._queue.received,
             self._answers,
-            self._arm_state(self.settings, self._now()).source,
+            start_source,
             rules,
             source,
-            self.settings.heartbeat_period,
+            settings.heartbeat_period,
+            self._robot,
         )
         self._diagnostics_publisher.publish(
             diagnostic_array(self._stamp(), self._readiness_name, level, message, values)
@@ -184,6 +234,8 @@ class PlannerNode(Node):
             self.get_logger().error(f"the planning thread stopped:\n{traceback.format_exc()}")
 
     def _validated(self, msg, settings):
+        if settings.arm is None:
+            raise ValueError(self._robot.no_arm_reason())
         request = waypoints_for_settings(msg, settings)
         new = [field for field in request.ignored_fields if field not in self._reported_ignored]
         if new:

@@ -1,8 +1,9 @@
 """The planner node's parameters: their declarations and the validated settings made from them.
 
 Pure (no node): :data:`PLANNER_PARAMETERS` lists every parameter with its default and descriptor,
-and :func:`settings_from_parameters` turns their values into one immutable
-:class:`PlannerSettings`, or refuses them naming the parameter, the value and the rule.
+and :func:`settings_from_parameters` turns their values and the arm
+(:mod:`~fivebfive_planner.node.robot_arm`) into one immutable :class:`PlannerSettings`, or refuses
+them naming the parameter, the value and the rule.
 """
 
 from dataclasses import dataclass
@@ -13,6 +14,9 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 
 from fivebfive_planner.core import METHODS, YOUBOT, AcceptanceRules, Limits
+from fivebfive_planner.core.limits import UNREACHABLE_POSITION
+from fivebfive_planner.node.robot_arm import PER_JOINT_PARAMETERS, arm_values, initial_arm
+from fivebfive_planner.robot.joint_limits_yaml import JointLimitsFileError
 from fivebfive_planner.ros.parameters import ParameterSpec
 
 OPTIMIZE_CHOICES = ('none', 'jerk')
@@ -24,9 +28,36 @@ _STRING = ParameterType.PARAMETER_STRING
 _INTEGER = ParameterType.PARAMETER_INTEGER
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
 _DOUBLES = ParameterType.PARAMETER_DOUBLE_ARRAY
-_PER_JOINT = "One value per joint, in joint_names order."
+_PER_JOINT = (
+    "One value per joint, in joint_names order. At the default (the youBot's values): the robot "
+    "model's."
+)
 
 PLANNER_PARAMETERS = (
+    ParameterSpec(
+        'robot_description',
+        '',
+        "The arm's URDF (XML). Empty: the arm comes from the robot_description topic when "
+        "tip_link or joint_limits_file is given, else the youBot until one arrives there.",
+        _STRING,
+        read_only=True,
+    ),
+    ParameterSpec(
+        'tip_link',
+        '',
+        "The last link of the planned chain. Empty: the chain's end, where the movable joints "
+        "form one path (a URDF that branches needs it; the error lists the candidates).",
+        _STRING,
+        read_only=True,
+    ),
+    ParameterSpec(
+        'joint_limits_file',
+        '',
+        "Path of a MoveIt joint_limits.yaml laid over the URDF's limits (acceleration and jerk "
+        "limits come from it). Empty: the URDF's limits only.",
+        _STRING,
+        read_only=True,
+    ),
     ParameterSpec(
         'method',
         '5b5',
@@ -60,7 +91,8 @@ PLANNER_PARAMETERS = (
         'joint_names',
         list(YOUBOT.joint_names),
         "Joints of the arm, in the order of planned_trajectory and of the per-joint parameters; "
-        "waypoints must name exactly these (in any order).",
+        "waypoints must name exactly these (in any order). At the default (the youBot's): the "
+        "robot model's chain joints; given, it must be those.",
         ParameterType.PARAMETER_STRING_ARRAY,
         read_only=True,
     ),
@@ -175,6 +207,7 @@ class PlannerSettings:
     takeover_lead: float
     heartbeat_period: float
     publish_mode: str
+    arm: object = None  # robot_arm.Arm, or None until the robot_description topic gives one
 
     def method_options(self):
         """The core planner's options for ``method`` (:func:`fivebfive_planner.core.plan`)."""
@@ -195,9 +228,14 @@ class PlannerSettings:
         """
         dof = len(self.joint_names)
         velocity = self.limits.max_velocity
+        # A joint without a range: bounds no motion reaches (the rules hold finite numbers).
+        lower, upper = (
+            np.clip(bound, -UNREACHABLE_POSITION, UNREACHABLE_POSITION)
+            for bound in (self.position_lower, self.position_upper)
+        )
         return AcceptanceRules(
-            self.position_lower,
-            self.position_upper,
+            lower,
+            upper,
             # No velocity limit configured: the check cannot fail on velocity.
             np.full(dof, np.finfo(float).max) if velocity is None else velocity,
             joint_names=self.joint_names,
@@ -245,29 +283,38 @@ def _limit(values, name, dof):
     return array
 
 
-def settings_from_parameters(values):
-    """Validate the node's parameter values as a whole.
+_DEFAULTS = {spec.name: spec.default for spec in PLANNER_PARAMETERS}
 
-    Parameters
-    ----------
-    values : mapping of str to parameter value
-        Every parameter the node declares.
 
-    Returns
-    -------
-    PlannerSettings
+def _initial_arm(values):
+    """:func:`~.robot_arm.initial_arm`, its errors as a refusal of the parameter to blame."""
+    try:
+        return initial_arm(values)
+    except JointLimitsFileError as error:
+        _refuse('joint_limits_file', values['joint_limits_file'], str(error))
+    except ValueError as error:
+        text = values['robot_description']
+        _refuse('robot_description', f"<URDF of {len(text)} characters>", str(error))
 
-    Raises
-    ------
-    rclpy.exceptions.InvalidParameterValueException
-        Naming the first bad parameter, its value and the rule it breaks.
-    """
+
+def _joint_settings(values, arm):
+    """The per-joint settings (``joint_names``, ``limits``, the ranges) for ``arm`` or none."""
+    if arm is None:
+        return {
+            'joint_names': (),
+            'limits': Limits(),
+            'position_lower': np.zeros(0),
+            'position_upper': np.zeros(0),
+        }
+    values = arm_values(values, arm, {name: _DEFAULTS[name] for name in PER_JOINT_PARAMETERS})
     joint_names = tuple(values['joint_names'])
-    if not joint_names or len(set(joint_names)) != len(joint_names) or '' in joint_names:
+    if joint_names != arm.model.joint_names:
         _refuse(
             'joint_names',
             values['joint_names'],
-            f"joint_names must be distinct, non-empty names, got {list(joint_names)}",
+            f"joint_names must be the chain joints of {arm.model.name!r} "
+            f"{list(arm.model.joint_names)}, got {list(joint_names)} (leave it at its default "
+            "to follow the robot model)",
         )
     dof = len(joint_names)
     lower = _per_joint(values, 'position_lower', dof)
@@ -281,6 +328,53 @@ def settings_from_parameters(values):
             f"position_lower must be below position_upper for every joint, got "
             f"{lower[j]} >= {upper[j]} for {joint_names[j]!r}",
         )
+    half_open = np.flatnonzero(np.isinf(lower) != np.isinf(upper))
+    if half_open.size:
+        j = int(half_open[0])
+        _refuse(
+            'position_lower',
+            values['position_lower'],
+            f"position_lower and position_upper of {joint_names[j]!r} must both be finite or be "
+            f"-.inf and .inf (no range), got [{lower[j]}, {upper[j]}]",
+        )
+    limits = Limits(
+        *(_limit(values, name, dof) for name in LIMIT_PARAMETERS),
+        position_lower=lower,
+        position_upper=upper,
+    )
+    return {
+        'joint_names': joint_names,
+        'limits': limits,
+        'position_lower': lower,
+        'position_upper': upper,
+    }
+
+
+def settings_from_parameters(values, arm=None):
+    """Validate the node's parameter values as a whole, for an arm.
+
+    Parameters
+    ----------
+    values : mapping of str to parameter value
+        Every parameter the node declares.
+    arm : fivebfive_planner.node.robot_arm.Arm, optional
+        The arm to plan for; default: the one the parameters name
+        (:func:`~fivebfive_planner.node.robot_arm.initial_arm`), which is none while it must
+        come from the topic. Per-joint parameters at their default follow the arm.
+
+    Returns
+    -------
+    PlannerSettings
+        Without an arm: no joints and no limits (the node refuses every request).
+
+    Raises
+    ------
+    rclpy.exceptions.InvalidParameterValueException
+        Naming the first bad parameter, its value and the rule it breaks.
+    """
+    if arm is None:
+        arm = _initial_arm(values)
+    joints = _joint_settings(values, arm)
     sample_period = float(values['sample_period'])
     if not (np.isfinite(sample_period) and sample_period > 0):
         _refuse(
@@ -304,20 +398,12 @@ def settings_from_parameters(values):
         value = float(values[name])
         if not (np.isfinite(value) and value > 0):
             _refuse(name, value, f"{name} must be > 0 s, got {value}")
-    limits = Limits(
-        *(_limit(values, name, dof) for name in LIMIT_PARAMETERS),
-        position_lower=lower,
-        position_upper=upper,
-    )
     return PlannerSettings(
         method=_choice(values, 'method', METHODS),
         sample_period=sample_period,
         nurbs_degree=int(values['nurbs_degree']),
         optimize=_choice(values, 'optimize', OPTIMIZE_CHOICES),
-        joint_names=joint_names,
-        limits=limits,
-        position_lower=lower,
-        position_upper=upper,
+        **joints,
         limit_policy=_choice(values, 'limit_policy', LIMIT_POLICIES),
         max_waypoints=int(values['max_waypoints']),
         max_samples=int(values['max_samples']),
@@ -325,4 +411,5 @@ def settings_from_parameters(values):
         takeover_lead=float(values['takeover_lead']),
         heartbeat_period=float(values['heartbeat_period']),
         publish_mode=_choice(values, 'publish_mode', PUBLISH_MODES),
+        arm=arm,
     )

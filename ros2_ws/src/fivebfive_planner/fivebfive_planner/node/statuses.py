@@ -3,9 +3,12 @@
 Every request gets one answer -- :func:`planned_status` (OK), :func:`superseded_status` (WARN) or
 :func:`rejected_status` (ERROR) -- whose values say which request it answers
 (:func:`request_identity`); every ``heartbeat_period`` :func:`readiness_status` says whether the
-node plans, what waits, where a plan would start and which acceptance rules check the plans. The
-node publishes them (``diagnostic_array``); tests call them without ROS.
+node plans, for which arm, what waits, where a plan would start and which acceptance rules check
+the plans. The node publishes them (``diagnostic_array``); tests call them without ROS.
 """
+
+from dataclasses import dataclass
+from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticStatus
 
@@ -94,11 +97,16 @@ def planned_status(item, planned, request, settings, timings, rules_source):
     return message, {**request_identity(item), **values}
 
 
-def readiness_status(alive, waiting, received, answers, start_source, rules, rules_source, period):
-    """The node's heartbeat: OK while the planning thread lives, ERROR once it has stopped.
+def readiness_status(
+    alive, waiting, received, answers, start_source, rules, rules_source, period, robot
+):
+    """The node's heartbeat: OK while the planning thread lives and plans for an arm.
 
-    Its values say which acceptance rules check the plans (``acceptance_rules``: their source;
-    the tolerances and budgets by name).
+    WARN while it has no arm yet (it refuses every request then), ERROR once the planning thread
+    has stopped. Its values name the arm (``robot``, ``robot_source``, ``tip_link``, ``joints``;
+    ``robot_description_refused``: why the last one received was not taken) and say which
+    acceptance rules check the plans (``acceptance_rules``: their source; the tolerances and
+    budgets by name).
 
     Parameters
     ----------
@@ -110,12 +118,14 @@ def readiness_status(alive, waiting, received, answers, start_source, rules, rul
         Answers given so far by kind (``planned``, ``superseded``, ``rejected``).
     start_source : str
         Where a plan from the current state would start (``ArmState.source``).
-    rules : fivebfive_planner.core.AcceptanceRules
-        The rules the next plan is checked with.
+    rules : fivebfive_planner.core.AcceptanceRules or None
+        The rules the next plan is checked with (None without an arm).
     rules_source : str
         Where they come from: a follower contract's status name, or the planner's defaults.
     period : float
         ``heartbeat_period`` (s).
+    robot : RobotState
+        The arm, or what the node waits for.
 
     Returns
     -------
@@ -128,14 +138,58 @@ def readiness_status(alive, waiting, received, answers, start_source, rules, rul
         'waiting': waiting,
         'received': received,
         **answers,
+        **robot.values(),
         'start_state_source': start_source,
         'acceptance_rules': rules_source,
-        'start_tolerance': rules.start_tolerance,
-        'start_velocity_tolerance': rules.start_velocity_tolerance,
-        'max_points': rules.max_points,
-        'max_duration': rules.max_duration,
     }
+    if rules is not None:
+        values.update(
+            start_tolerance=rules.start_tolerance,
+            start_velocity_tolerance=rules.start_velocity_tolerance,
+            max_points=rules.max_points,
+            max_duration=rules.max_duration,
+        )
     if not alive:
         return DiagnosticStatus.ERROR, "the planning thread has stopped", values
+    if robot.arm is None:
+        return DiagnosticStatus.WARN, robot.no_arm_reason(), values
     message = f"ready: {waiting} requests waiting, start state from {start_source}"
     return DiagnosticStatus.OK, message, values
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """The arm the node plans for (or none yet) and why the last description was refused.
+
+    Attributes
+    ----------
+    arm : fivebfive_planner.node.robot_arm.Arm or None
+    topic : str
+        The full name of the robot_description topic the node reads ('' when it reads none).
+    refused : str
+        Why the last robot_description received was not taken ('' when it was, or none came).
+    """
+
+    arm: Optional[object]
+    topic: str = ''
+    refused: str = ''
+
+    def no_arm_reason(self):
+        """Why a request cannot be planned without an arm (str)."""
+        reason = f"no robot model yet: waiting for a URDF on {self.topic}"
+        return f"{reason} (the last one was refused: {self.refused})" if self.refused else reason
+
+    def values(self):
+        """The arm by name, tip and joints, as status values (dict of str to str)."""
+        values = {}
+        if self.arm is not None:
+            model = self.arm.model
+            values = {
+                'robot': model.name,
+                'robot_source': self.arm.source,
+                'tip_link': model.tip_link,
+                'joints': ' '.join(model.joint_names),
+            }
+        if self.refused:
+            values['robot_description_refused'] = self.refused
+        return values

@@ -2,6 +2,7 @@
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 from fivebfive_planner.ros.qos import (
@@ -10,6 +11,7 @@ from fivebfive_planner.ros.qos import (
     FOLLOWER_CONTRACT_QOS,
     JOINT_STATE_INPUT_QOS,
     REQUEST_QOS,
+    ROBOT_DESCRIPTION_QOS,
     STATUS_QOS,
 )
 from fivebfive_planner.ros.topic_specs import PUBLISH, SUBSCRIBE, TopicSpec
@@ -39,6 +41,15 @@ FOLLOWER_CONTRACT = TopicSpec(
     "The acceptance rules the trajectory follower applies (the bridge publishes them at start-up "
     "and after every parameter change): every plan is checked with them before its OK; until a "
     "follower publishes them, with the planner's defaults (the readiness status says which).",
+)
+ROBOT_DESCRIPTION = TopicSpec(
+    'robot_description',
+    String,
+    SUBSCRIBE,
+    ROBOT_DESCRIPTION_QOS,
+    "The arm's URDF, as robot_state_publisher and the bridge publish it: read only while the "
+    "robot_description parameter is empty; each one received replaces the arm (one that cannot "
+    "be read keeps the arm in use, and the node says why).",
 )
 JOINT_STATES = TopicSpec(
     'joint_states',
@@ -71,6 +82,7 @@ PLANNER_TOPICS = (
     WAYPOINTS,
     COMMANDED_TRAJECTORY,
     FOLLOWER_CONTRACT,
+    ROBOT_DESCRIPTION,
     JOINT_STATES,
     PLANNED_TRAJECTORY,
     DIAGNOSTICS,

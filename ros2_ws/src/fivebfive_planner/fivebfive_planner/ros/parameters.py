@@ -123,6 +123,17 @@ class NodeParameters:
         """The settings made from the parameters in force."""
         return self._settings
 
+    def reload(self, settings_from_values):
+        """Validate the parameters in force anew with ``settings_from_values`` and keep it.
+
+        For a node whose settings depend on more than its parameters (the planner's arm): the
+        new function validates every later change too. Raises as ``settings_from_values`` does,
+        and then changes nothing.
+        """
+        settings = settings_from_values(self.values())
+        self._settings_from_values = settings_from_values
+        self._settings = settings
+
     def values(self, changes=()):
         """Every declared parameter's value by name, with ``changes`` (Parameter list) applied."""
         values = {name: self._node.get_parameter(name).value for name in self._names}
