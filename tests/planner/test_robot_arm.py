@@ -17,7 +17,7 @@ from fivebfive_planner.node import robot_arm, statuses
 from fivebfive_planner.node.conversions import Waypoints
 from fivebfive_planner.node.policy import ArmState, plan_request
 from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
-from fivebfive_planner.robot.files import shipped_joint_limits
+from fivebfive_planner.robot.files import shipped_joint_limits, youbot_urdf_path
 from hypothesis import HealthCheck, given, settings
 from rclpy.exceptions import InvalidParameterValueException
 from robot.random_urdf import random_arms
@@ -92,6 +92,16 @@ def test_with_nothing_given_the_arm_is_the_default_youbot():
     planned = settings_from_parameters(values)
     assert planned.joint_names == YOUBOT.joint_names
     assert planned.limits == YOUBOT.limits
+
+
+def test_the_shipped_youbot_urdf_from_the_topic_keeps_its_shipped_limits():
+    values = parameter_values()
+    text = youbot_urdf_path().read_text()
+    arm = robot_arm.arm_from_description(text, values, '/robot_description')
+    assert settings_from_parameters(values, arm).limits == YOUBOT.limits
+    # Any other text (here one comment more) is another URDF: its own limits only.
+    edited = robot_arm.arm_from_description(text + '<!-- -->', values, '/robot_description')
+    assert settings_from_parameters(values, edited).limits.max_jerk is None
 
 
 @pytest.mark.parametrize('given', ['tip_link', 'joint_limits_file'])

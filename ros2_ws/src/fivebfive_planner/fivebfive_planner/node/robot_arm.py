@@ -11,6 +11,9 @@ joint_limits.yaml laid over it (``joint_limits_file``) and the chain ending at `
 * None of the three given: the youBot of the paper (its URDF and shipped joint_limits.yaml), until
   a ``robot_description`` arrives on the topic; that arm then replaces it, with the URDF's limits
   only (give ``joint_limits_file`` for its acceleration and jerk limits).
+* Without ``joint_limits_file``, the shipped youBot URDF itself (byte for byte, as the bridge
+  publishes it by default) keeps its shipped joint_limits.yaml, so the paper's experiment plans
+  with the same limits whether the arm came from the topic or not.
 
 A per-joint parameter (``joint_names``, ``max_velocity``, ``max_acceleration``, ``max_jerk``,
 ``position_lower``, ``position_upper``) at its declared default (the youBot's values) follows the
@@ -21,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fivebfive_planner.robot.files import youbot_model
+from fivebfive_planner.robot.files import shipped_joint_limits, youbot_model, youbot_urdf_path
 from fivebfive_planner.robot.joint_limits_yaml import load_joint_limits, model_limits
 from fivebfive_planner.robot.urdf_model import RobotModel, parse_urdf
 
@@ -114,8 +117,11 @@ def arm_from_description(text, values, source):
         As :func:`initial_arm`.
     """
     model = parse_urdf(text, values['tip_link'], source)
-    if values['joint_limits_file']:
-        model = load_joint_limits(model, values['joint_limits_file'])
+    limits_file = values['joint_limits_file']
+    if not limits_file and text == youbot_urdf_path().read_text(encoding='utf-8'):
+        limits_file = shipped_joint_limits('youbot')
+    if limits_file:
+        model = load_joint_limits(model, limits_file)
     return checked_arm(model, source)
 
 
