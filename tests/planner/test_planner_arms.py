@@ -20,9 +20,14 @@ import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
+from fivebfive_planner.node.conversions import (
+    follower_contract_status,
+    seconds,
+    to_waypoints_msg,
+)
 from fivebfive_planner.node.planner_node import PlannerNode
-from fivebfive_planner.node.topics import ROBOT_DESCRIPTION
+from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
+from fivebfive_planner.node.topics import FOLLOWER_CONTRACT, ROBOT_DESCRIPTION
 from fivebfive_planner.robot.files import shipped_joint_limits
 from fivebfive_planner.ros.spinning import spin_until
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
@@ -180,6 +185,26 @@ def test_the_arm_comes_from_the_topic_and_requests_before_it_are_refused(setup, 
     status, plan = arm.request(names, *waypoints_inside(settings, rng))
     assert status.level == DiagnosticStatus.OK, status.message
     assert_plan_keeps_every_limit(status, plan, settings)
+
+
+def test_a_follower_contract_heard_before_the_arm_applies_once_the_arm_is_known(setup):
+    parameters = robot_parameters('panda')
+    values = {spec.name: spec.default for spec in PLANNER_PARAMETERS} | parameters
+    rules = settings_from_parameters(values).acceptance_rules
+    arm = setup(overrides=robot_parameters('panda', with_description=False))
+    contract = arm.describer.create_publisher(
+        FOLLOWER_CONTRACT.msg_type, FOLLOWER_CONTRACT.name, FOLLOWER_CONTRACT.qos
+    )
+    name = '/follower: follower contract'
+    contract.publish(follower_contract_status(name, rules))
+    # Received (the node keeps the follower's messages as they come) before the arm is known.
+    arm.spin_until(lambda: 'contract' in arm.planner._follower_messages, what="the contract")
+    assert arm.readiness().get('acceptance_rules') != name
+    # Without an arm its joints mean nothing yet; the node keeps it and reads it for the Panda.
+    arm.describe(URDF['panda'].read_text(), until=lambda values: values.get('robot') == 'panda')
+    arm.spin_until(
+        lambda: arm.readiness().get('acceptance_rules') == name, what="the contract in use"
+    )
 
 
 def youbot_request(arm):
