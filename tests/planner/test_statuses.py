@@ -9,6 +9,7 @@ from fivebfive_planner.node.follower_view import DEFAULT_RULES
 from fivebfive_planner.node.request_queue import Received, RequestQueue
 from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
 from fivebfive_planner.node.statuses import (
+    RobotState,
     ignored_fields_note,
     is_internal,
     readiness_status,
@@ -45,13 +46,16 @@ def test_ignored_waypoint_fields_are_noted_once_each():
     assert ignored_fields_note(both, '5b5', reported).startswith('waypoint effort given')
 
 
+YOUBOT_ARM = RobotState(SETTINGS.arm)
+
+
 def test_readiness_says_which_acceptance_rules_check_the_plans():
     queue = RequestQueue()
     queue.put('waiting', 0, 0.0)
     rules = replace(SETTINGS.acceptance_rules, start_tolerance=0.005)
     answers = {'planned': 2, 'superseded': 1, 'rejected': 0}
     level, message, values = readiness_status(
-        True, queue, answers, 'none', rules, '/bridge: follower contract', 1.0
+        True, queue, answers, 'none', rules, '/bridge: follower contract', 1.0, YOUBOT_ARM
     )
     assert level == DiagnosticStatus.OK
     assert message == 'ready: 1 requests waiting, start state from none'
@@ -59,7 +63,7 @@ def test_readiness_says_which_acceptance_rules_check_the_plans():
     assert values['start_tolerance'] == 0.005 and values['planned'] == 2
     assert values['received'] == 1
     level, message, values = readiness_status(
-        False, queue, answers, 'none', SETTINGS.acceptance_rules, DEFAULT_RULES, 1.0
+        False, queue, answers, 'none', SETTINGS.acceptance_rules, DEFAULT_RULES, 1.0, YOUBOT_ARM
     )
     assert level == DiagnosticStatus.ERROR and message == "the planning thread has stopped"
     assert values['acceptance_rules'] == DEFAULT_RULES
