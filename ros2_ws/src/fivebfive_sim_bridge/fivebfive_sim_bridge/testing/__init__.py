@@ -1,0 +1,1 @@
+"""A test kit for launch-free integration tests: a pytest plugin and the simulated arm."""
