@@ -327,10 +327,10 @@ class SimulatedArm:
             return times
         times = np.asarray(times, dtype=float)
         positions = np.asarray(positions, dtype=float)
-        if positions.shape != (times.size, len(self.joint_names)):
+        expected = (times.size, len(self.joint_names))
+        if positions.shape != expected:
             raise ValueError(
-                f"positions must have shape {(times.size, len(self.joint_names))} (times, joints), "
-                f"got {positions.shape}"
+                f"positions must have shape {expected} (times, joints), got {positions.shape}"
             )
         return to_waypoints_msg(list(self.joint_names), times, positions)
 
