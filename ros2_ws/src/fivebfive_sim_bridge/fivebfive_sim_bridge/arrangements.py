@@ -64,8 +64,11 @@ class Spinning:
         wait_until(predicate, timeout, lambda: time.sleep(0.005), what=what, check=check)
 
     def close(self):
-        """Stop the spinning threads, then shut every executor down."""
+        """Stop the spinning threads, then shut every executor down, its thread pool included."""
         for spinner in self._spinners:
             spinner.stop()
+            if isinstance(spinner.executor, MultiThreadedExecutor):
+                # rclpy 7.1.6's shutdown() leaves the pool's threads running (docs/upstream.md).
+                spinner.executor._executor.shutdown(wait=True)
         if self._executor is not None:
             self._executor.shutdown()
