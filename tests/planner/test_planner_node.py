@@ -30,6 +30,8 @@ from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
+REPOSITORY = Path(__file__).resolve().parents[2]
+
 NAMES = list(YOUBOT.joint_names)
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
 # Five taught waypoints 1.5 s apart around the middle of the ranges: well within every youBot
@@ -678,7 +680,7 @@ def test_publish_waypoints_example_gets_a_plan(harness_factory, ros_context):
     harness = harness_factory()
     env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
     process = subprocess.Popen(
-        [sys.executable, '-m', 'fivebfive_planner.client.publish_waypoints_example'],
+        [sys.executable, str(REPOSITORY / 'examples' / '01_publish_waypoints.py')],
         env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,

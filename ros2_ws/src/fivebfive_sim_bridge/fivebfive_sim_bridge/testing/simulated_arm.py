@@ -16,6 +16,7 @@ shared with the bridge does not do (docs/testing.md, "Arrangements").
 import sys
 import threading
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 import rclpy
@@ -62,10 +63,15 @@ class RequestRejected(RuntimeError):
 
 @dataclass(frozen=True)
 class Plan:
-    """A planned request: the trajectory the planner published and its status."""
+    """A planned request: the trajectory the planner published and its status.
+
+    ``index`` counts the trajectories published on ``planned_trajectory`` (from 0): the bridge
+    answers each in that order, so it is also the index of the bridge's answer.
+    """
 
     trajectory: JointTrajectory
     status: DiagnosticStatus
+    index: int
 
 
 @dataclass(frozen=True)
@@ -73,7 +79,7 @@ class Execution:
     """How the simulated arm executed one plan: the bridge's execution report.
 
     Per-joint arrays are in :attr:`joint_names` order; errors in rad, ``duration`` in simulated
-    seconds.
+    seconds; ``plan`` is the plan executed when :meth:`SimulatedArm.execute` made it, else None.
     """
 
     outcome: str
@@ -82,8 +88,26 @@ class Execution:
     final_error: np.ndarray
     duration: float
     joint_names: tuple
-    plan: Plan
     status: DiagnosticStatus
+    plan: Optional[Plan] = None
+
+    @classmethod
+    def from_status(cls, status, plan=None):
+        """The report a bridge's ``<bridge>: execution`` status carries."""
+        figures = report_from_diagnostics(status)
+        prefix = 'rms_error.'
+        return cls(
+            outcome=figures['outcome'],
+            rms_error=figures['rms_error'],
+            max_error=figures['max_error'],
+            final_error=figures['final_error'],
+            duration=figures['duration'],
+            joint_names=tuple(
+                p.key[len(prefix) :] for p in status.values if p.key.startswith(prefix)
+            ),
+            status=status,
+            plan=plan,
+        )
 
 
 class _KitClient:
@@ -264,7 +288,7 @@ class SimulatedArm:
             f"the planned trajectory of request {number}",
             arrived=lambda: f"{len(client.plans) - plans_before} new trajectories",
         )
-        return Plan(client.plans[-1], status)
+        return Plan(client.plans[plans_before], status, plans_before)
 
     def execute(self, times, positions=None, timeout=30.0):
         """Plan one request, execute it on the simulated arm, and return the execution report.
@@ -282,36 +306,32 @@ class SimulatedArm:
             The planner's or the bridge's refusal, its status text in the message.
         """
         client = self._client
-        answered = len(client.trajectory_statuses)
-        reported = len(client.execution_statuses)
         plan = self.plan(times, positions, timeout)
         self.wait_until(
-            lambda: len(client.trajectory_statuses) > answered,
+            lambda: len(client.trajectory_statuses) > plan.index,
             timeout,
             "the bridge's answer to the planned trajectory",
-            arrived=lambda: f"{len(client.trajectory_statuses) - answered} bridge answers",
+            arrived=lambda: f"bridge answers to {len(client.trajectory_statuses)} trajectories",
         )
-        accepted = client.trajectory_statuses[answered]
+        accepted = client.trajectory_statuses[plan.index]
         if accepted.level != DiagnosticStatus.OK:
             raise RequestRejected('bridge', accepted)
+        # Every accepted trajectory gets one report, in order: this one's is the n-th, whatever
+        # reports of earlier (preempted) plans are still to come.
+        reported = sum(
+            s.level == DiagnosticStatus.OK for s in client.trajectory_statuses[: plan.index]
+        )
         self.wait_until(
             lambda: len(client.execution_statuses) > reported,
             timeout,
             "the bridge's execution report",
             arrived=lambda: f"{len(client.raw_states)} joint states, no report",
         )
-        status = client.execution_statuses[reported]
-        figures = report_from_diagnostics(status)
-        return Execution(
-            outcome=figures['outcome'],
-            rms_error=figures['rms_error'],
-            max_error=figures['max_error'],
-            final_error=figures['final_error'],
-            duration=figures['duration'],
-            joint_names=tuple(_joint_names_of(status)),
-            plan=plan,
-            status=status,
-        )
+        return Execution.from_status(client.execution_statuses[reported], plan)
+
+    def reports(self):
+        """Every execution report the bridge published so far, oldest first (list of Execution)."""
+        return [Execution.from_status(status) for status in list(self._client.execution_statuses)]
 
     def states(self):
         """Every ``joint_states`` message received so far, oldest first (list of JointState)."""
@@ -349,9 +369,3 @@ def _parameters(overrides):
 
 def _values(status):
     return {} if status is None else {pair.key: pair.value for pair in status.values}
-
-
-def _joint_names_of(status):
-    return [
-        pair.key.split('.', 1)[1] for pair in status.values if pair.key.startswith('rms_error.')
-    ]

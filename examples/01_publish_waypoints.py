@@ -1,9 +1,9 @@
-"""Example: send taught waypoints to the planner node and print its reply.
+"""Example 1: send taught waypoints to a running planner node and print its reply.
 
 Start the planner (``ros2 run fivebfive_planner planner_node``, or ``.venv/bin/planner_node``),
-then::
+then, with the same ``ROS_DOMAIN_ID`` and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``::
 
-    python -m fivebfive_planner.client.publish_waypoints_example [--ros-args -r __ns:=/arm]
+    python examples/01_publish_waypoints.py [--ros-args -r __ns:=/arm]
 
 It waits for the planner's readiness heartbeat (a planner that was killed still looks subscribed to
 ``waypoints`` for ~20 s; its heartbeat stops at once), publishes four youBot waypoints on
@@ -17,12 +17,11 @@ import sys
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.executors import SingleThreadedExecutor
-
 from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core import YOUBOT
 from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.ros.spinning import WaitTimeout, spin_until
+from rclpy.executors import SingleThreadedExecutor
 
 READY_TIMEOUT = 10.0  # s to wait for a live planner
 REPLY_TIMEOUT = 10.0  # s to wait for the answer
