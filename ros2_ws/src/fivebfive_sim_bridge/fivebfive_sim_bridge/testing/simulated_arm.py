@@ -124,6 +124,7 @@ class _KitClient:
         self.raw_states = []
         self.trajectory_statuses = []  # the bridge's answer to each plan it received
         self.execution_statuses = []  # the bridge's report of each accepted plan
+        self.execution_stamps = []  # and when it was made (ns, the bridge's time base)
         self.node.create_subscription(
             JointState, 'joint_states', self.raw_states.append, STATE_CLIENT_QOS, raw=True
         )
@@ -142,6 +143,7 @@ class _KitClient:
             if task == 'trajectory':
                 self.trajectory_statuses.append(status)
             elif task == 'execution':
+                self.execution_stamps.append(_nanoseconds(msg.header.stamp))
                 self.execution_statuses.append(status)
 
     def close(self):
@@ -327,7 +329,21 @@ class SimulatedArm:
             "the bridge's execution report",
             arrived=lambda: f"{len(client.raw_states)} joint states, no report",
         )
+        # The report is made when the motion ends: wait for the states up to then too.
+        end = client.execution_stamps[reported]
+        self.wait_until(
+            lambda: self._newest_state_stamp() >= end,
+            timeout,
+            f"the joint states up to the end of the motion ({end * 1e-9:.3f} s)",
+            arrived=lambda: f"joint states up to {self._newest_state_stamp() * 1e-9:.3f} s",
+        )
         return Execution.from_status(client.execution_statuses[reported], plan)
+
+    def _newest_state_stamp(self):
+        raw = self._client.raw_states
+        if not raw:
+            return -1
+        return _nanoseconds(deserialize_message(raw[-1], JointState).header.stamp)
 
     def reports(self):
         """Every execution report the bridge published so far, oldest first (list of Execution)."""
@@ -365,6 +381,10 @@ class SimulatedArm:
 
 def _parameters(overrides):
     return [Parameter(name, value=value) for name, value in overrides.items()]
+
+
+def _nanoseconds(stamp):
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def _values(status):
