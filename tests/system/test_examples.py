@@ -1,4 +1,4 @@
-"""The numbered examples run as users run them, each in a process of its own."""
+"""The numbered examples run as users run them, each in a process of its own.
 
 ``01_publish_waypoints.py`` talks to a running planner: tests/planner/test_planner_node.py runs it
 against one.
