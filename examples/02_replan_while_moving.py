@@ -1,9 +1,10 @@
 """Example 2: a new request while the arm moves: the planner takes over from the commanded state.
 
 Runs the planner and the simulated youBot in this process (the test kit's
-:class:`~fivebfive_sim_bridge.testing.simulated_arm.SimulatedArm`, fast mode), starts a 4 s motion,
-and half-way through sends new waypoints whose first time is > 0: the planner starts the new plan
-from the state the bridge commands when it takes over, and the bridge switches without a jump. The
+:class:`~fivebfive_sim_bridge.testing.simulated_arm.SimulatedArm`, in real time), starts a 4 s
+motion, and half-way out sends new waypoints whose first time is > 0: the planner starts the new
+plan from the state the bridge commands when it takes over, and the bridge switches without a jump.
+The
 first motion is reported preempted, the second completed::
 
     python examples/02_replan_while_moving.py
@@ -27,7 +28,9 @@ def main():
     """Move, replan half-way, print both reports; return the exit status."""
     select_dds_profile()
     rclpy.init()
-    arm = SimulatedArm(rclpy.get_default_context())
+    # In real time: the takeover 1 s ahead is then 1 s of wall time for planning and delivery (in
+    # fast mode the motion could end before the new plan arrives).
+    arm = SimulatedArm(rclpy.get_default_context(), bridge={'real_time_factor': 1.0})
     try:
         candle = YOUBOT.candle_positions
         away = candle + np.array([0.8, 0.3, -0.3, 0.2, 0.5])
@@ -36,9 +39,9 @@ def main():
         arm.wait_until(
             lambda: arm.states()[-1].position[0] > candle[0] + 0.4, 30.0, 'the arm half-way out'
         )
-        # The first waypoint 0.5 s from now: the planner prepends the commanded state at takeover.
-        second = arm.execute([0.5, 2.5], np.array([away, candle]))
-        first_report = next(r for r in arm.reports() if r.outcome == 'preempted')
+        # The first waypoint 1 s from now: the planner prepends the commanded state at takeover.
+        second = arm.execute([1.0, 3.0], np.array([away, candle]))
+        first_report = arm.reports()[0]
         print(f"first motion: {first_report.outcome} after {first_report.duration:.3f} s")
         print(
             f"second motion: {second.outcome} in {second.duration:.3f} s, worst RMS tracking "

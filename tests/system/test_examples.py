@@ -33,7 +33,7 @@ def test_replan_while_moving_preempts_the_first_motion_and_completes_the_second(
     )
     assert status == 0, output
     assert re.search(r"first motion: preempted after \d+\.\d+ s", output), output
-    assert re.search(r"second motion: completed in 2\.500 s", output), output
+    assert re.search(r"second motion: completed in 3\.000 s", output), output
     assert 'Traceback' not in output
 
 
