@@ -4,8 +4,7 @@ Runs the planner and the simulated youBot in this process (the test kit's
 :class:`~fivebfive_sim_bridge.testing.simulated_arm.SimulatedArm`, in real time), starts a 4 s
 motion, and half-way out sends new waypoints whose first time is > 0: the planner starts the new
 plan from the state the bridge commands when it takes over, and the bridge switches without a jump.
-The
-first motion is reported preempted, the second completed::
+The first motion is reported preempted, the second completed::
 
     python examples/02_replan_while_moving.py
 """
