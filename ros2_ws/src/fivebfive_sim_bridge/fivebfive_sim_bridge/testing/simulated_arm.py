@@ -79,7 +79,9 @@ class Execution:
     """How the simulated arm executed one plan: the bridge's execution report.
 
     Per-joint arrays are in :attr:`joint_names` order; errors in rad, ``duration`` in simulated
-    seconds; ``plan`` is the plan executed when :meth:`SimulatedArm.execute` made it, else None.
+    seconds; ``end_time`` when the bridge reported (s, simulated time: the motion's end, or its
+    preemption); ``plan`` is the plan executed when :meth:`SimulatedArm.execute` made it, else
+    None.
     """
 
     outcome: str
@@ -88,12 +90,13 @@ class Execution:
     final_error: np.ndarray
     duration: float
     joint_names: tuple
+    end_time: float
     status: DiagnosticStatus
     plan: Optional[Plan] = None
 
     @classmethod
-    def from_status(cls, status, plan=None):
-        """The report a bridge's ``<bridge>: execution`` status carries."""
+    def from_status(cls, status, stamp, plan=None):
+        """The report a bridge's ``<bridge>: execution`` status carries, made at ``stamp`` (ns)."""
         figures = report_from_diagnostics(status)
         prefix = 'rms_error.'
         return cls(
@@ -105,6 +108,7 @@ class Execution:
             joint_names=tuple(
                 p.key[len(prefix) :] for p in status.values if p.key.startswith(prefix)
             ),
+            end_time=stamp * 1e-9,
             status=status,
             plan=plan,
         )
@@ -337,7 +341,12 @@ class SimulatedArm:
             f"the joint states up to the end of the motion ({end * 1e-9:.3f} s)",
             arrived=lambda: f"joint states up to {self._newest_state_stamp() * 1e-9:.3f} s",
         )
-        return Execution.from_status(client.execution_statuses[reported], plan)
+        return Execution.from_status(client.execution_statuses[reported], end, plan)
+
+    def state_time(self):
+        """float: the newest received ``joint_states`` stamp (s, simulated time); -inf before."""
+        stamp = self._newest_state_stamp()
+        return -np.inf if stamp < 0 else stamp * 1e-9
 
     def _newest_state_stamp(self):
         raw = self._client.raw_states
@@ -347,7 +356,12 @@ class SimulatedArm:
 
     def reports(self):
         """Every execution report the bridge published so far, oldest first (list of Execution)."""
-        return [Execution.from_status(status) for status in list(self._client.execution_statuses)]
+        client = self._client
+        count = len(client.execution_stamps)
+        return [
+            Execution.from_status(status, stamp)
+            for status, stamp in zip(client.execution_statuses[:count], client.execution_stamps)
+        ]
 
     def states(self):
         """Every ``joint_states`` message received so far, oldest first (list of JointState)."""
