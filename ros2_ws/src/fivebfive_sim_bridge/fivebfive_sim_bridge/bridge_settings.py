@@ -19,7 +19,7 @@ from fivebfive_planner.ros.parameters import ParameterSpec
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 
-from .sim import DEFAULT_TIME_STEP
+from .plant import DEFAULT_TIME_STEP
 
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
 _STRING = ParameterType.PARAMETER_STRING
@@ -28,7 +28,7 @@ BRIDGE_PARAMETERS = (
     ParameterSpec(
         'urdf_path',
         '',
-        "The arm's URDF; empty for the package's youbot_arm.urdf.",
+        "The arm's URDF; empty for the youBot's (fivebfive_planner's urdf/youbot_arm.urdf).",
         _STRING,
         read_only=True,
     ),

@@ -1,0 +1,362 @@
+"""``docs/benchmarks.md`` from ``results.json``: the one page that holds the benchmark's figures.
+
+:func:`render` turns the results dict that ``run_bench.py`` writes into markdown; the machine and
+the date appear once, at the top. Tables whose results are missing are left out, so a partial
+results dict renders too. Other pages link here instead of copying figures.
+"""
+
+import datetime
+import textwrap
+
+PAGE_INTRO = (
+    "Written by `make bench` (`bench/report.py`) from `bench_output/results.json`; how each "
+    "measures: `bench/*.py`."
+)
+QUICK_WARNING = (
+    "**Quick mode** (`--quick`): one pass on small sizes that proves the benchmark runs; its "
+    "figures mean nothing. `make bench` writes the full run."
+)
+ARRANGEMENT_LABELS = {
+    'single': "one `SingleThreadedExecutor`",
+    'multi-2': "one `MultiThreadedExecutor(num_threads=2)`",
+    'multi-4': "one `MultiThreadedExecutor(num_threads=4)`",
+    'multi-4-switch-0.0005': "one `MultiThreadedExecutor(num_threads=4)`, switch interval 0.5 ms",
+    'separate': "each node in its own executor and thread",
+}
+NODE_PATHS = {
+    'cdr': "`cdr` (default)",
+    'message': "`message` (`to_joint_trajectory_msg`)",
+    'naive': "naive per-point loop",
+}
+
+
+def render(results):
+    """The markdown page for a results dict (as ``run_bench.main`` writes to results.json).
+
+    Parameters
+    ----------
+    results : dict
+        At least ``mode``, ``started`` and ``machine`` (``cpu_model``, ``cpu_count``,
+        ``cpus_usable``, ``python``, ``numpy``, ``scipy``, ``git_commit``, ``git_dirty``); any of
+        ``goals``, ``smoothness``, ``speed``, ``scaling``, ``peers``, ``planner_node``,
+        ``planner_burst``, ``planner_replan``, ``sim_bridge`` add their tables.
+
+    Returns
+    -------
+    str
+        The page, ending with a newline.
+    """
+    sections = [
+        "# Benchmarks",
+        "[Back to the README](../README.md)",
+        PAGE_INTRO,
+        _run_line(results),
+    ]
+    if results['mode'] == 'quick':
+        sections.append(QUICK_WARNING)
+    for key, section in _SECTIONS:
+        if key in results:
+            sections.append(section(results[key]))
+    blocks = '\n\n'.join(sections).split('\n\n')
+    return '\n\n'.join(_wrapped(block) for block in blocks) + '\n'
+
+
+def write_page(results, path):
+    """Write :func:`render` of ``results`` to ``path`` (a pathlib.Path); return the path."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(render(results), encoding='utf-8')
+    return path
+
+
+def _wrapped(block):
+    """A prose paragraph wrapped at 99 columns, like the other pages; headings and tables kept."""
+    if block.startswith(('#', '|')):
+        return block
+    return textwrap.fill(block, width=99, break_long_words=False, break_on_hyphens=False)
+
+
+def _run_line(results):
+    machine = results['machine']
+    started = datetime.datetime.fromisoformat(results['started'])
+    commit = machine['git_commit'][:12] or 'unknown'
+    if machine['git_dirty']:
+        commit += ' with local changes'
+    return (
+        f"**Run:** {results['mode']} mode, {started:%Y-%m-%d %H:%M} UTC, commit {commit}. "
+        f"**Machine:** {machine['cpu_model']}, {machine['cpu_count']} CPUs "
+        f"({machine['cpus_usable']} usable), Python {machine['python']}, "
+        f"numpy {machine['numpy']}, scipy {machine['scipy']}."
+    )
+
+
+def _table(headers, rows):
+    lines = ['| ' + ' | '.join(headers) + ' |', '|' + ' --- |' * len(headers)]
+    lines += ['| ' + ' | '.join(str(cell) for cell in row) + ' |' for row in rows]
+    return '\n'.join(lines)
+
+
+def _ms(seconds):
+    return f"{seconds * 1e3:.3g}"
+
+
+def _us(seconds):
+    return f"{seconds * 1e6:.3g}"
+
+
+def _spread_ms(summary):
+    """``median (min–max)`` of a timing summary in seconds, as ms."""
+    return f"{_ms(summary['median'])} ({_ms(summary['min'])}–{_ms(summary['max'])})"
+
+
+def _goals(goals):
+    rows = [
+        [
+            goal['name'],
+            f"{goal['value'] * 1e3:.3g} ms" if goal['unit'] == 's' else f"{goal['value']:.3f}",
+            goal['status'],
+        ]
+        for goal in goals
+    ]
+    return "## Goals of the core\n\n" + _table(['goal', 'value', 'status'], rows)
+
+
+def _smoothness(smoothness):
+    times = smoothness['planning_time']
+    rows = [
+        [
+            label,
+            f"{entry['ratio']['median']:.3f}",
+            f"{entry['ratio']['worst']:.3f}",
+            _ms(times[label]['median']),
+        ]
+        for label, entry in smoothness['methods'].items()
+    ]
+    low, high = smoothness['waypoints_per_problem']
+    return (
+        "## 1. Smoothness against the min-jerk bound\n\n"
+        f"{smoothness['problems']} random youBot problems (seed {smoothness['seed']}, "
+        f"{low}–{high} waypoints); ∫‖q‴‖² dt over the min-jerk bound's, and the median planning "
+        "time of 10-waypoint problems.\n\n"
+        + _table(['method', 'ratio median', 'ratio worst', 'planning ms'], rows)
+    )
+
+
+def _speed(speed):
+    seconds = speed['seconds']
+    rows = [
+        [f"`{speed['calls'][name]}`"]
+        + [_spread_ms(seconds[phase][name]) for phase in ('fit', 'sample', 'total')]
+        for name in ('5-B-5', 'scipy')
+    ]
+    return (
+        "## 2. Planning speed against scipy\n\n"
+        f"Fit and q, q̇, q̈ at {1 / speed['sample_period_s']:.0f} Hz over "
+        f"{speed['duration_s']:g} s ({speed['samples']} samples), {speed['waypoints']} "
+        f"waypoints × {speed['joints']} joints; ms, median (min–max) of {speed['repeats']} "
+        "interleaved repeats.\n\n"
+        + _table(['call', 'fit', 'sampling', 'fit + sampling'], rows)
+        + f"\n\nRatio 5-B-5 / scipy (fit + sampling, medians): **{speed['ratio']:.3f}**."
+    )
+
+
+def _scaling(scaling):
+    rows = [
+        [row['waypoints'], row['samples']]
+        + [
+            f"{_us(row['per_waypoint'][phase]['5-B-5'])} / "
+            f"{_us(row['per_waypoint'][phase]['scipy'])}"
+            for phase in ('fit', 'sample', 'total')
+        ]
+        for row in scaling['rows']
+    ]
+    return (
+        "## 3. Scaling with the number of waypoints\n\n"
+        f"µs per waypoint, 5-B-5 / scipy, {scaling['samples_per_interval']} samples per "
+        "interval.\n\n"
+        + _table(['waypoints', 'samples', 'fit', 'sampling', 'fit + sampling'], rows)
+    )
+
+
+def _peers(peers):
+    rows = []
+    for label, entry in peers['methods'].items():
+        breaking = entry['problems_breaking']
+        ratio = entry['duration_ratio']
+        ten = entry['seconds_10_waypoints']
+        rows.append(
+            [
+                label,
+                f"{ratio['median']:.3f} / {ratio['worst']:.3f}",
+                f"{breaking['velocity']} {breaking['acceleration']} {breaking['jerk']} / "
+                f"{breaking['range']}",
+                f"{entry['end_state']:.2g}",
+                f"{entry['jerk_cost_median']:.2g}",
+                _ms(entry['seconds_median']) + (f" ({_ms(ten)})" if ten is not None else ''),
+            ]
+        )
+    cost = peers['ranges_cost']
+    goals = '; '.join(
+        f"{goal['name']}: {goal['value']:.3g} {goal['status']}" for goal in peers['goals']
+    )
+    return (
+        "## 4. Time-optimal timing against TOPP-RA and ruckig\n\n"
+        f"{peers['problems']} problems (seed {peers['seed']}), `YOUBOT.limits`, violations "
+        f"counted on {peers['sample_rate_hz']:g} Hz samples. Compute: ms, median of all (of the "
+        "10-waypoint problems).\n\n"
+        + _table(
+            [
+                'method',
+                "T / TOPP-RA's, median / worst",
+                'breaking v a j / ranges',
+                'end \\|v\\|, \\|a\\|',
+                '∫‖j‖²·T⁵ median',
+                'compute ms',
+            ],
+            rows,
+        )
+        + "\n\nKeeping the ranges, time-optimal: duration ×"
+        f"{cost['time_optimal_duration_ratio']['median']:.3f} (worst "
+        f"×{cost['time_optimal_duration_ratio']['worst']:.3f}), ∫‖j‖²·T⁵ "
+        f"×{cost['time_optimal_jerk_cost_ratio']['median']:.3g}; without them "
+        f"{cost['time_optimal_without_ranges_leaving']} of {peers['problems']} plans leave the "
+        f"ranges. Given times: {cost['given_times_leaving']} of {peers['problems']} default plans "
+        f"leave them, kept at ∫‖j‖² ×{cost['given_times_jerk_ratio']['median']:.3g} (worst "
+        f"×{cost['given_times_jerk_ratio']['worst']:.3g}).\n\nGoals: {goals}."
+    )
+
+
+def _planner_node(node):
+    rows = [
+        [
+            NODE_PATHS[path],
+            f"{node[f'callback_{path}_ms']:.3g}",
+            f"{node[f'plan_and_sample_{path}_ms']:.3g}",
+            f"{node[f'shared_callback_{path}_ms']:.3g}",
+            f"{node[f'build_{path}_ms']:.3g}",
+            f"{node[f'publish_{path}_ms']:.3g}",
+        ]
+        for path in NODE_PATHS
+    ]
+    return (
+        "## 5. Planner node: receipt to publish\n\n"
+        f"A plan of {node['points']} points, median of {node['repeats']} requests per path, the "
+        "paths taking turns; ms from receipt to `publish()`, the node alone and on one executor "
+        "with the others; *plan*: plan, sample and acceptance check.\n\n"
+        + _table(
+            ['path', 'alone', 'plan', 'shared', 'build', '`publish()`'],
+            rows,
+        )
+        + f"\n\n`cdr` / naive: **{node['ratio_to_naive']:.3f}** alone, "
+        f"{node['shared_ratio_to_naive']:.3f} on one executor; the acceptance check alone "
+        f"{node['acceptance_check_ms']:.3g} ms."
+    )
+
+
+def _planner_burst(bursts):
+    rows = [
+        [
+            f"{float(period):g} s",
+            burst['sent'],
+            burst['statuses'],
+            burst['planned'],
+            burst['superseded'],
+            burst['rejected'],
+            burst['plans_received'],
+            f"{burst['to_last_status_s']:.3g} s",
+            f"{burst['one_at_a_time_s']:.3g} s",
+        ]
+        for period, burst in bursts.items()
+    ]
+    return (
+        "## 5b. Planner node: bursts of requests\n\n"
+        "Back-to-back 10-waypoint requests to one planner, its client in the same "
+        "`SingleThreadedExecutor`; baseline: the median single request, each awaited, times the "
+        "count.\n\n"
+        + _table(
+            [
+                '`sample_period`',
+                'sent',
+                'statuses',
+                'planned',
+                'superseded',
+                'rejected',
+                'plans',
+                'last status',
+                'one at a time',
+            ],
+            rows,
+        )
+    )
+
+
+def _planner_replan(replan):
+    labels = {'sim': "simulated time (`publish_clock`)", 'clock': "node clock"}
+    rows = [
+        [
+            labels.get(stamps, stamps),
+            f"{entry['accepted']} of {entry['count']}",
+            f"{entry['takeover_delay_s']:.3f} s",
+            f"{entry['velocity_step_at_switch']:.2f} "
+            f"({entry['worst_velocity_step_at_switch']:.2f})",
+            f"{entry['velocity_step_before']:.2f}",
+            f"{entry['position_step_at_switch']:.2f}",
+        ]
+        for stamps, entry in replan.items()
+    ]
+    return (
+        "## 5c. Replanning at full speed\n\n"
+        "Planner, real-time bridge and client in one `SingleThreadedExecutor`; while joint 1 "
+        "moves near its velocity limit a request sends it back. Steps between `joint_states` at "
+        "the switch (before it: *v before*): velocity over `max_acceleration` × 10 ms, position "
+        "over `max_velocity` × 10 ms; medians.\n\n"
+        + _table(
+            ['stamps', 'taken over', 'delay', 'v step (worst)', 'v before', 'q step'],
+            rows,
+        )
+    )
+
+
+def _sim_bridge(bridge):
+    simulator = bridge['simulator_only']['real_time_factor']
+    rows = [
+        [
+            ARRANGEMENT_LABELS.get(key, key),
+            f"{entry['real_time_factor']['median']:.1f} "
+            f"({entry['real_time_factor']['min']:.1f}–{entry['real_time_factor']['max']:.1f})",
+            f"{entry['states_received_min']}/{entry['states_published']}",
+            f"{entry['client_lag_s_max']:.2f} s",
+        ]
+        for key, entry in bridge['arrangements'].items()
+    ]
+    rows.append(
+        [
+            "the simulator alone, no ROS",
+            f"{simulator['median']:.1f} ({simulator['min']:.1f}–{simulator['max']:.1f})",
+            '',
+            '',
+        ]
+    )
+    pace = bridge['real_time']
+    return (
+        "## 6. Simulation bridge in fast mode\n\n"
+        "Simulated seconds per wall second while a motion runs, with the planner and a keep-all "
+        "client in the same process (from the states' DDS source timestamps), median (min–max); "
+        "*states*: the motion's states the client received; *client lag*: how long after the "
+        "motion's end it had the last (worst run).\n\n"
+        + _table(['arrangement', 'sim s / wall s', 'states', 'client lag'], rows)
+        + f"\n\n`real_time_factor` 1.0 over {pace['wall_s']:.1f} s of wall time: achieved "
+        f"{pace['real_time_factor']:.5f}."
+    )
+
+
+_SECTIONS = (
+    ('goals', _goals),
+    ('smoothness', _smoothness),
+    ('speed', _speed),
+    ('scaling', _scaling),
+    ('peers', _peers),
+    ('planner_node', _planner_node),
+    ('planner_burst', _planner_burst),
+    ('planner_replan', _planner_replan),
+    ('sim_bridge', _sim_bridge),
+)
