@@ -103,6 +103,7 @@ class SimBridgeNode(Node):
             super().destroy_node()
             raise
         self._output = output = BridgeOutput(self, self._sim)
+        output.contract(self._sim.rules)
         self._flow_control = StateFlowControl(output.state_publishers, self.get_logger())
         self._stopping = threading.Event()
         self._stopped = False  # the abort was published
@@ -118,6 +119,7 @@ class SimBridgeNode(Node):
 
     def _on_settings_changed(self, previous, settings):
         self._sim.update_rules(**_rules(settings))
+        self._output.contract(self._sim.rules)
         if settings.real_time_factor != previous.real_time_factor:
             self._sim.configure(settings.real_time_factor, settings.steps_per_state)
 
