@@ -10,12 +10,14 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from fivebfive_planner.core import AcceptanceRules, Samples
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.node.conversions import (
+    FollowerTimeBase,
     acceptance_rules_from_status,
     command_timeline_from_msg,
     diagnostic_array,
     follower_contract_status,
     joint_state_from_msg,
     seconds,
+    time_base_from_status,
     to_joint_trajectory_cdr,
     to_joint_trajectory_msg,
     waypoints_from_msg,
@@ -443,3 +445,29 @@ def _set(key, value):
 def test_a_bad_follower_contract_is_refused_naming_key_and_value(edit, match):
     with pytest.raises(ValueError, match=match):
         acceptance_rules_from_status(edited_contract(edit), NAMES)
+
+
+@pytest.mark.parametrize(
+    'time_base', [FollowerTimeBase('simulated', 0.0), FollowerTimeBase('system', 1.0), None]
+)
+def test_the_follower_contract_carries_its_time_base(time_base):
+    status = follower_contract_status('/bridge: follower contract', contract_rules(), time_base)
+    assert time_base_from_status(status) == time_base
+
+
+@pytest.mark.parametrize(
+    'edit, match',
+    [
+        (_set('time_base', 'wall'), r"time_base = 'wall' is not 'simulated' or 'system'"),
+        (_set('real_time_factor', '-2.0'), r"real_time_factor = -2.0 is not >= 0"),
+        (_set('real_time_factor', 'fast'), r"real_time_factor = 'fast' is not a number"),
+    ],
+    ids=['base', 'negative', 'number'],
+)
+def test_a_bad_time_base_is_refused_naming_key_and_value(edit, match):
+    def with_time_base(values):
+        values.update({'time_base': 'simulated', 'real_time_factor': '0.0'})
+        return edit(values)
+
+    with pytest.raises(ValueError, match=match):
+        time_base_from_status(edited_contract(with_time_base))

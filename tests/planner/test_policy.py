@@ -1,5 +1,6 @@
 """The planner node's request policy, called without a node: start, takeover, limits, budgets."""
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -8,13 +9,14 @@ from fivebfive_planner.core import PlanningError, State, plan_5b5
 from fivebfive_planner.core.follower_contract import accepted_command
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node.conversions import CommandTimeline, Waypoints
+from fivebfive_planner.node.conversions import CommandTimeline, FollowerTimeBase, Waypoints
 from fivebfive_planner.node.policy import (
     NANOSECONDS,
     ArmState,
     newest_valid,
     plan_request,
     planned_summary,
+    time_base_conflict,
 )
 from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
 
@@ -290,3 +292,30 @@ def test_the_followers_rules_decide_in_place_of_the_defaults():
     with pytest.raises(ValueError, match=r"\(tolerance 0\.02 rad\)"):
         plan_request(at_zero, settings(), far, NOW, LEAD)
     plan_request(at_zero, settings(), far, NOW, LEAD, loose)
+
+
+@pytest.mark.parametrize(
+    'stamps, factor, uses_sim_time, expected',
+    [
+        ('simulated', 0.0, True, None),
+        ('simulated', 1.0, True, None),
+        ('system', 1.0, False, None),
+        ('simulated', 0.0, False, r"stamps with simulated time .* use_sim_time:=true"),
+        ('system', 1.0, True, r"uses simulated time \(use_sim_time\) and the follower stamps"),
+        ('system', 0.0, False, r"real_time_factor 0 but stamps with its system clock"),
+        ('system', 2.5, False, r"real_time_factor 2.5 but stamps with its system clock"),
+    ],
+)
+def test_a_follower_on_another_time_base_is_named_with_the_fix(
+    stamps, factor, uses_sim_time, expected
+):
+    conflict = time_base_conflict(FollowerTimeBase(stamps, factor), uses_sim_time)
+    if expected is None:
+        assert conflict is None
+    else:
+        assert re.search(expected, conflict), conflict
+
+
+def test_a_follower_that_states_no_time_base_is_taken_at_its_word():
+    assert time_base_conflict(None, uses_sim_time=False) is None
+    assert time_base_conflict(None, uses_sim_time=True) is None

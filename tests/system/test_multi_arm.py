@@ -46,13 +46,21 @@ class TwoArms:
     """Both pairs and a client that sees every arm's topics and /diagnostics."""
 
     def __init__(self, context):
-        self.planners = {arm: PlannerNode(context=context, namespace=f'/{arm}') for arm in ARMS}
+        self.planners = {
+            arm: PlannerNode(
+                context=context,
+                namespace=f'/{arm}',
+                parameter_overrides=[Parameter('use_sim_time', value=True)],
+            )
+            for arm in ARMS
+        }
         self.bridges = {
             arm: SimBridgeNode(
                 context=context,
                 namespace=f'/{arm}',
                 parameter_overrides=[
                     Parameter('real_time_factor', value=0.0),
+                    Parameter('publish_clock', value=True),
                     Parameter('initial_positions', value=HOME[arm].tolist()),
                 ],
             )

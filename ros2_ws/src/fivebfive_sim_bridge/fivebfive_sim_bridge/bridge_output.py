@@ -11,7 +11,11 @@ Stamps are simulated time with ``publish_clock``, else the system clock the work
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.node.conversions import diagnostic_array, follower_contract_status
+from fivebfive_planner.node.conversions import (
+    FollowerTimeBase,
+    diagnostic_array,
+    follower_contract_status,
+)
 
 from .bridge_topics import (
     CLOCK,
@@ -58,9 +62,17 @@ class BridgeOutput:
         self._start_announced = False
 
     def contract(self, rules):
-        """Publish the rules the simulator applies, so that a planner's OK means accepted."""
+        """Publish the rules the simulator applies, so that a planner's OK means accepted.
+
+        With them the time base of the bridge's stamps, so a planner can tell whether it reads
+        them on the same clock.
+        """
+        settings = self._node.settings
+        time_base = FollowerTimeBase(
+            'simulated' if settings.publish_clock else 'system', settings.real_time_factor
+        )
         self._contract_publisher.publish(
-            follower_contract_status(f"{self._status_prefix}: follower contract", rules)
+            follower_contract_status(f"{self._status_prefix}: follower contract", rules, time_base)
         )
 
     @property

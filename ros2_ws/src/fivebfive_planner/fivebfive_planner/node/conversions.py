@@ -540,7 +540,7 @@ def diagnostic_array(stamp, name, level, message, values):
     return array
 
 
-def follower_contract_status(name, rules):
+def follower_contract_status(name, rules, time_base=None):
     """A follower's acceptance rules as a ``diagnostic_msgs/DiagnosticStatus``.
 
     Parameters
@@ -548,6 +548,8 @@ def follower_contract_status(name, rules):
     name : str
         Status name, ``"<follower node>: follower contract"``.
     rules : fivebfive_planner.core.AcceptanceRules
+    time_base : FollowerTimeBase, optional
+        What the follower's stamps count (keys ``time_base``, ``real_time_factor``).
 
     Returns
     -------
@@ -557,6 +559,9 @@ def follower_contract_status(name, rules):
         keys when the rules leave accelerations unchecked.
     """
     values = {name: repr(getattr(rules, name)) for name in _CONTRACT_SCALARS}
+    if time_base is not None:
+        values['time_base'] = time_base.stamps
+        values['real_time_factor'] = repr(time_base.real_time_factor)
     for field in _CONTRACT_PER_JOINT:
         limits = getattr(rules, field)
         if limits is not None:
@@ -569,6 +574,45 @@ def follower_contract_status(name, rules):
         hardware_id='',
         values=[KeyValue(key=key, value=value) for key, value in values.items()],
     )
+
+
+@dataclass(frozen=True)
+class FollowerTimeBase:
+    """What a follower's stamps count, from its contract.
+
+    Attributes
+    ----------
+    stamps : str
+        ``'simulated'`` (simulated time, published on ``/clock``) or ``'system'`` (its node
+        clock).
+    real_time_factor : float
+        Simulated seconds per wall second (0: as fast as it can).
+    """
+
+    stamps: str
+    real_time_factor: float
+
+
+def time_base_from_status(status):
+    """The ``FollowerTimeBase`` a ``follower_contract`` status states, or None if it states none.
+
+    Raises
+    ------
+    ValueError
+        Naming the key and value: an unknown time base, a factor that is not a number >= 0.
+    """
+    values = {pair.key: pair.value for pair in status.values}
+    if 'time_base' not in values:
+        return None
+    stamps = values['time_base']
+    if stamps not in ('simulated', 'system'):
+        raise ValueError(
+            f"follower contract time_base = {stamps!r} is not 'simulated' or 'system'"
+        )
+    factor = _contract_number(values, 'real_time_factor')
+    if not (np.isfinite(factor) and factor >= 0):
+        raise ValueError(f"follower contract real_time_factor = {factor!r} is not >= 0")
+    return FollowerTimeBase(stamps, factor)
 
 
 def acceptance_rules_from_status(status, joint_names):

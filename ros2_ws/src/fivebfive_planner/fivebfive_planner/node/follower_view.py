@@ -16,7 +16,7 @@ import time
 import numpy as np
 
 from fivebfive_planner.node.conversions import joint_state_from_cdr
-from fivebfive_planner.node.policy import NANOSECONDS, ArmState
+from fivebfive_planner.node.policy import NANOSECONDS, ArmState, time_base_conflict
 
 # How long the next plan waits for the follower's commanded_trajectory to show the last plan
 # (planning from an older timeline would start from a state the arm will not be in).
@@ -55,6 +55,7 @@ class FollowerView:
         self.timeline = None  # CommandTimeline, the follower's newest
         self.measured = None  # (serialized JointState, receipt ns) of the newest joint_states
         self._contract = None  # (AcceptanceRules, the status name that carried them)
+        self._time_base = None  # FollowerTimeBase the contract states, if any
         # (publication ns, final positions) of the last plan until the follower's timeline shows it
         self._unconfirmed = None
         self._waiting_start = None  # ns at which the last stamped plan starts at the follower
@@ -68,9 +69,13 @@ class FollowerView:
             self._unconfirmed = None
         self._queue.notify()
 
-    def on_contract(self, rules, source):
-        """Keep the follower's ``AcceptanceRules``; ``source`` names them (the status name)."""
+    def on_contract(self, rules, source, time_base=None):
+        """Keep the follower's ``AcceptanceRules``; ``source`` names them (the status name).
+
+        ``time_base``: the ``FollowerTimeBase`` the contract states, if it states one.
+        """
         self._contract = (rules, source)
+        self._time_base = time_base
 
     def on_joint_state(self, serialized):
         """Keep the newest ``joint_states`` (CDR bytes), read only if a plan needs it."""
@@ -113,6 +118,16 @@ class FollowerView:
         if self._contract is None or not self._contracting():
             return settings.acceptance_rules, DEFAULT_RULES
         return self._contract
+
+    def time_base_conflict(self, uses_sim_time):
+        """Why the follower's stamps cannot be read on the planner's clock (str), or None.
+
+        ``uses_sim_time``: the planner's ``use_sim_time``. Only while a follower publishes its
+        contract (``policy.time_base_conflict``).
+        """
+        if self._contract is None or not self._contracting():
+            return None
+        return time_base_conflict(self._time_base, uses_sim_time)
 
     def expect(self, planned, request_stamp):
         """Before a plan is published: while a follower is there, the next plan waits for it.

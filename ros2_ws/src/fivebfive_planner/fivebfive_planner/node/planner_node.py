@@ -20,6 +20,7 @@ from fivebfive_planner.node.conversions import (
     acceptance_rules_from_status,
     command_timeline_from_msg,
     diagnostic_array,
+    time_base_from_status,
     to_joint_trajectory_cdr,
     to_joint_trajectory_msg,
     waypoints_for_settings,
@@ -141,11 +142,15 @@ class PlannerNode(Node):
     def _on_follower_contract(self, status):
         try:
             rules = acceptance_rules_from_status(status, self.settings.joint_names)
+            time_base = time_base_from_status(status)
         except ValueError as error:
             self.get_logger().warning(f"ignoring follower_contract from {status.name!r}: {error}")
             return
-        self._follower.on_contract(rules, status.name)
+        self._follower.on_contract(rules, status.name, time_base)
         self.get_logger().info(f"acceptance rules from {status.name}")
+        conflict = self._follower.time_base_conflict(self._uses_sim_time())
+        if conflict is not None:
+            self.get_logger().warning(conflict)
         self._publish_readiness()
 
     def _publish_readiness(self):
@@ -157,6 +162,7 @@ class PlannerNode(Node):
             self._follower.arm_state(settings, self._now()).source,
             *self._follower.rules(settings),
             settings.heartbeat_period,
+            self._follower.time_base_conflict(self._uses_sim_time()),
         )
         self._publish_diagnostic(self._readiness_name, *status)
 
@@ -178,6 +184,9 @@ class PlannerNode(Node):
 
     def _planned(self, request, settings):
         """The plan, and the source of the acceptance rules that passed it (for its status)."""
+        conflict = self._follower.time_base_conflict(self._uses_sim_time())
+        if conflict is not None:
+            raise ValueError(conflict)
         rules, source = self._follower.rules(settings)
 
         def plan_at(now, lead):
@@ -236,6 +245,9 @@ class PlannerNode(Node):
 
     def _now(self):
         return self.get_clock().now().nanoseconds
+
+    def _uses_sim_time(self):
+        return bool(self.get_parameter('use_sim_time').value)
 
 
 def main(args=None):

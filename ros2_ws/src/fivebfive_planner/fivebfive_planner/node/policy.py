@@ -361,3 +361,43 @@ def _split(nanoseconds):
 
 def _seconds(nanoseconds):
     return nanoseconds / NANOSECONDS
+
+
+def time_base_conflict(time_base, uses_sim_time):
+    """Why the planner cannot read the follower's stamps on its own clock, or None if it can.
+
+    The planner evaluates the follower's ``commanded_trajectory`` at its own "now": a different
+    time base would put the arm where it is not, and every plan would start with a false jump.
+
+    Parameters
+    ----------
+    time_base : fivebfive_planner.node.conversions.FollowerTimeBase or None
+        The follower's, from its contract (None: it states none, nothing to compare).
+    uses_sim_time : bool
+        The planner's ``use_sim_time``.
+
+    Returns
+    -------
+    str or None
+    """
+    if time_base is None:
+        return None
+    if time_base.stamps == 'simulated' and not uses_sim_time:
+        return (
+            "the follower stamps with simulated time (it publishes /clock) and this planner uses "
+            "its own clock, so it cannot tell where the arm is: start the planner with "
+            "use_sim_time:=true"
+        )
+    if time_base.stamps == 'system' and uses_sim_time:
+        return (
+            "this planner uses simulated time (use_sim_time) and the follower stamps with its "
+            "system clock: start the planner without use_sim_time, or the follower with "
+            "publish_clock:=true"
+        )
+    if time_base.stamps == 'system' and time_base.real_time_factor != 1.0:
+        return (
+            f"the follower simulates at real_time_factor {time_base.real_time_factor:g} but "
+            "stamps with its system clock, which its motion does not follow: start the follower "
+            "with publish_clock:=true and this planner with use_sim_time:=true"
+        )
+    return None

@@ -126,8 +126,13 @@ def planned_status(item, planned, request, settings, timings, rules_source):
     return message, {**request_identity(item), **values}
 
 
-def readiness_status(alive, queue, answers, start_source, rules, rules_source, period):
+def readiness_status(
+    alive, queue, answers, start_source, rules, rules_source, period, time_base_conflict=None
+):
     """The node's heartbeat: OK while the planning thread lives, ERROR once it has stopped.
+
+    WARN, saying why, while the follower's stamps cannot be read on the node's clock (every
+    request is then refused with the same reason).
 
     Its values say which acceptance rules check the plans (``acceptance_rules``: their source;
     the tolerances and budgets by name).
@@ -148,6 +153,8 @@ def readiness_status(alive, queue, answers, start_source, rules, rules_source, p
         Where they come from: a follower contract's status name, or the planner's defaults.
     period : float
         ``heartbeat_period`` (s).
+    time_base_conflict : str, optional
+        Why the follower's time base is not the node's (``FollowerView.time_base_conflict``).
 
     Returns
     -------
@@ -170,5 +177,7 @@ def readiness_status(alive, queue, answers, start_source, rules, rules_source, p
     }
     if not alive:
         return DiagnosticStatus.ERROR, "the planning thread has stopped", values
+    if time_base_conflict is not None:
+        return DiagnosticStatus.WARN, f"not ready: {time_base_conflict}", values
     message = f"ready: {waiting} requests waiting, start state from {start_source}"
     return DiagnosticStatus.OK, message, values

@@ -191,8 +191,13 @@ class Experiment:
         started = time.monotonic()
         planner = node_command('planner_node', 'fivebfive_planner.node.planner_node')
         bridge = node_command('bridge_node', 'fivebfive_sim_bridge.bridge_node')
+        # On the bridge's simulated time, so that both read the follower's stamps alike.
         self._children.start(
-            'planner', planner + ros_arguments(self.namespace, {'sample_period': SAMPLE_PERIOD})
+            'planner',
+            planner
+            + ros_arguments(
+                self.namespace, {'sample_period': SAMPLE_PERIOD, 'use_sim_time': True}
+            ),
         )
         # Stamps in simulated time, the arm resting at the first waypoint; real time while idle
         # (fast mode only for the motions, :meth:`_fast`), so the idle stream stays 100 states/s.
