@@ -128,10 +128,21 @@ def planned_status(item, planned, request, settings, timings, rules_source):
     return message, {**request_identity(item), **values}
 
 
-def readiness_status(alive, queue, answers, start_source, rules, rules_source, period, robot):
+def readiness_status(
+    alive,
+    queue,
+    answers,
+    start_source,
+    rules,
+    rules_source,
+    period,
+    robot,
+    time_base_conflict=None,
+):
     """The node's heartbeat: OK while the planning thread lives and plans for an arm.
 
-    WARN while it has no arm yet (it refuses every request then), ERROR once the planning thread
+    WARN while it has no arm yet, or while the follower's stamps cannot be read on the node's
+    clock (it refuses every request then, with the same reason); ERROR once the planning thread
     has stopped. Its values name the arm (``robot``, ``robot_source``, ``tip_link``, ``joints``;
     ``robot_description_refused``: why the last one received was not taken) and say which
     acceptance rules check the plans (``acceptance_rules``: their source; the tolerances and
@@ -155,6 +166,8 @@ def readiness_status(alive, queue, answers, start_source, rules, rules_source, p
         ``heartbeat_period`` (s).
     robot : RobotState
         The arm, or what the node waits for.
+    time_base_conflict : str, optional
+        Why the follower's time base is not the node's (``FollowerView.time_base_conflict``).
 
     Returns
     -------
@@ -183,6 +196,8 @@ def readiness_status(alive, queue, answers, start_source, rules, rules_source, p
         return DiagnosticStatus.ERROR, "the planning thread has stopped", values
     if robot.arm is None:
         return DiagnosticStatus.WARN, robot.no_arm_reason(), values
+    if time_base_conflict is not None:
+        return DiagnosticStatus.WARN, f"not ready: {time_base_conflict}", values
     message = f"ready: {waiting} requests waiting, start state from {start_source}"
     return DiagnosticStatus.OK, message, values
 
