@@ -1,45 +1,37 @@
-"""Test-wide set-up: DDS never leaves loopback, and every ROS test gets its own context and domain.
+"""Test-wide set-up: the ``fivebfive`` plugin's isolation in force, hypothesis's profile, helpers.
 
-The environment is fixed here, before anything imports rclpy, so the suite is safe however it is
-started (``make test`` also runs it inside a loopback-only network namespace).
+The plugin (``fivebfive_sim_bridge.testing.plugin``, installed with the package) fixed the
+environment before this file was imported: ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, no static
+peers, the project's Fast DDS profile and a private ROS_DOMAIN_ID per session and per pytest-xdist
+worker; its ``ros_context`` fixture gives each test a context on a domain of its own. ``make test``
+also runs the suite inside a loopback-only network namespace (scripts/with-loopback).
 """
 
-import itertools
 import os
 
-from fivebfive_planner.ros.dds_profile import select_dds_profile
+import pytest
+from hypothesis import HealthCheck, settings
 
-os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-os.environ['ROS_STATIC_PEERS'] = ''
-os.environ.setdefault('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp')
-# The Fast DDS profile the nodes' entry points run with (fivebfive_planner.ros.dds_profile).
-select_dds_profile()
-# A private domain for this pytest process (0-101 are valid and free of ephemeral ports).
-_BASE_DOMAIN = 20 + os.getpid() % 60
-os.environ['ROS_DOMAIN_ID'] = str(_BASE_DOMAIN)
+if os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':
+    raise pytest.UsageError(
+        "ROS_AUTOMATIC_DISCOVERY_RANGE is "
+        f"{os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')!r}, not 'LOCALHOST': the fivebfive "
+        "pytest plugin is not active (install ros2_ws/src/fivebfive_sim_bridge: make setup)"
+    )
 
-import pytest  # noqa: E402
-
-_domains = itertools.cycle(range(_BASE_DOMAIN, _BASE_DOMAIN + 20))
-
-
-def next_domain_id():
-    """A domain id for one test, so tests never see each other's leftover participants."""
-    return next(_domains)
+# CI replays the same examples every run (a failure there is reproducible); elsewhere hypothesis
+# explores, and its database under .hypothesis/ replays what failed before. Neither times an
+# example: a loaded machine is slow, not wrong.
+UNTIMED = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow], print_blob=True)
+settings.register_profile('ci', derandomize=True, database=None, **UNTIMED)
+settings.register_profile('explore', **UNTIMED)
+settings.load_profile('ci' if os.environ.get('CI') else 'explore')
 
 
-@pytest.fixture
-def ros_context():
-    """An initialised ``rclpy.Context`` on a private domain, shut down after the test."""
-    import rclpy
-    from rclpy.context import Context
-
-    context = Context()
-    rclpy.init(context=context, domain_id=next_domain_id())
-    try:
-        yield context
-    finally:
-        rclpy.try_shutdown(context=context)
+def pytest_configure(config):
+    """Refuse to run without the plugin: without it nothing keeps DDS in a private domain."""
+    if not config.pluginmanager.has_plugin('fivebfive'):
+        raise pytest.UsageError("the fivebfive pytest plugin is not registered")
 
 
 @pytest.fixture

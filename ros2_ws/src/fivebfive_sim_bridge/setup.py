@@ -27,5 +27,7 @@ setup(
             'bridge_node = fivebfive_sim_bridge.bridge_node:main',
             'fivebfive_demo = fivebfive_sim_bridge.demo.cli:main',
         ],
+        # Loopback DDS and a private domain for every pytest session of this environment.
+        'pytest11': ['fivebfive = fivebfive_sim_bridge.testing.plugin'],
     },
 )
