@@ -1,11 +1,7 @@
 """Faults: a stopped bridge, a dead simulator, slow and stopped readers in another process."""
 
-import os
 import signal
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,40 +20,40 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import seconds
 from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS
-from fivebfive_planner.ros.spinning import SpinThread, spin_for
+from fivebfive_planner.ros.spinning import SpinThread
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
 from motions import rest_to_rest
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
-# --- faults ---
+
+def bridge_arguments(*parameters):
+    """``-p name:=value`` for each of ``parameters``: ROS arguments of the bridge_node script."""
+    return [arg for parameter in parameters for arg in ('-p', parameter)]
 
 
-def bridge_process(domain_id, *parameters):
-    return subprocess.Popen(
-        [str(Path(sys.executable).parent / 'bridge_node'), '--ros-args']
-        + [arg for parameter in parameters for arg in ('-p', parameter)],
-        env={**os.environ, 'ROS_DOMAIN_ID': str(domain_id)},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
+def newest_stamps(node):
+    """The stamps (s) of the joint_states ``node`` takes, newest last (keep last 1: a probe)."""
+    stamps = []
+    node.create_subscription(
+        JointState, 'joint_states', lambda msg: stamps.append(seconds(msg.header.stamp)), 1
     )
+    return stamps
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize('stop', [signal.SIGTERM, signal.SIGINT], ids=['SIGTERM', 'SIGINT'])
 def test_a_stopped_bridge_reports_the_motion_it_aborts_and_a_restarted_one_where_it_starts(
-    ros_context, stop
+    process_probe, stop
 ):
     """The console script stopped mid-motion: an aborted report arrives, then it exits 0."""
     home = '[' + ', '.join(repr(float(v)) for v in HOME) + ']'
-    process = bridge_process(ros_context.get_domain_id(), f'initial_positions:={home}')
-    client = rclpy.create_node('fault_client', context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(client)
+    bridge = process_probe.start('bridge_node', *bridge_arguments(f'initial_positions:={home}'))
+    client = process_probe.node
     diagnostics = []
     client.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, COMMAND_QOS)
+    newest = newest_stamps(client)
     publisher = client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
 
     def statuses(task):
@@ -65,28 +61,24 @@ def test_a_stopped_bridge_reports_the_motion_it_aborts_and_a_restarted_one_where
             s for a in diagnostics for s in a.status if s.name == f'/fivebfive_sim_bridge: {task}'
         ]
 
-    def alive():
-        assert process.poll() is None, f"the bridge exited: {process.communicate()[0]}"
+    def stamp_of(status):
+        return seconds(next(a.header.stamp for a in diagnostics if status in a.status))
 
-    def spin_until_checked(predicate, timeout=30.0):
-        ros_helpers.spin_until(executor, predicate, timeout, check=alive)
-
-    outputs = []
-    try:
-        spin_until_checked(lambda: publisher.get_subscription_count() and statuses('start'))
-        # Real time: 4 s of motion, stopped after about 1 s.
-        publisher.publish(trajectory_msg(*move_then_hold(HOME, ABOVE_PICK, move=4.0, hold=1.0)))
-        spin_until_checked(lambda: statuses('trajectory'))
-        assert statuses('trajectory')[0].level == DiagnosticStatus.OK
-        spin_for(executor, 1.0)
-        process.send_signal(stop)
-        ros_helpers.spin_until(executor, lambda: statuses('execution'), 15.0)
-        outputs.append(process.communicate(timeout=15)[0])
-    finally:
-        if process.poll() is None:
-            process.kill()
-            outputs.append(process.communicate()[0])
-    assert process.returncode == 0, outputs
+    process_probe.spin_until(
+        lambda: publisher.get_subscription_count() and statuses('start'), 30.0, what="the start"
+    )
+    # Real time: 4 s of motion, stopped about 1 s into it by the bridge's own clock.
+    publisher.publish(trajectory_msg(*move_then_hold(HOME, ABOVE_PICK, move=4.0, hold=1.0)))
+    process_probe.spin_until(lambda: statuses('trajectory'), 30.0, what="the trajectory status")
+    assert statuses('trajectory')[0].level == DiagnosticStatus.OK
+    started = stamp_of(statuses('trajectory')[0])
+    process_probe.spin_until(
+        lambda: newest and newest[-1] >= started + 1.0, 30.0, what="a state 1 s into the motion"
+    )
+    bridge.process.send_signal(stop)
+    ros_helpers.spin_until(process_probe.executor, lambda: statuses('execution'), 15.0)
+    outputs = [bridge.finish()]
+    assert bridge.returncode == 0, outputs
     (aborted,) = statuses('execution')
     assert aborted.level == DiagnosticStatus.ERROR
     assert 'aborted after' in aborted.message and 'the bridge is stopping' in aborted.message
@@ -96,14 +88,9 @@ def test_a_stopped_bridge_reports_the_motion_it_aborts_and_a_restarted_one_where
     assert np.all(report['rms_error'] > 0) and np.all(report['rms_error'] < RMS_GOAL)
     assert 'trajectory aborted after' in outputs[0]
     # Restarted: it says where it starts, on the log and on /diagnostics.
-    restarted = bridge_process(ros_context.get_domain_id(), 'initial_positions:=' + home)
-    try:
-        ros_helpers.spin_until(executor, lambda: len(statuses('start')) == 2, 30.0)
-    finally:
-        restarted.send_signal(signal.SIGTERM)
-        output = restarted.communicate(timeout=15)[0]
-        executor.shutdown()
-        client.destroy_node()
+    restarted = process_probe.start('bridge_node', *bridge_arguments('initial_positions:=' + home))
+    process_probe.spin_until(lambda: len(statuses('start')) == 2, 30.0, what="the second start")
+    output = restarted.stop(signal.SIGTERM)
     start = statuses('start')[1]
     assert start.level == DiagnosticStatus.OK and 'started at rest at' in start.message
     positions = {item.key: float(item.value) for item in start.values}
@@ -128,7 +115,7 @@ def test_a_dead_simulator_is_reported_and_every_trajectory_then_rejected(harness
 @pytest.mark.slow
 @pytest.mark.parametrize('per_state', [0.001, 0.005])
 def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_no_state(
-    ros_context, per_state
+    ros_context, process_probe, per_state
 ):
     """Fast mode, a keep-all reader taking 1 or 5 ms per state: the bridge waits, none is lost.
 
@@ -139,40 +126,37 @@ def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_n
     states/s with the executor's own cost) a full reader history takes longer than 0.5 s to
     acknowledge 200 states: the bridge must wait for it, not count it as stuck.
     """
-    process = bridge_process(
-        ros_context.get_domain_id(), 'real_time_factor:=0.0', 'publish_clock:=true'
+    bridge = process_probe.start(
+        'bridge_node', *bridge_arguments('real_time_factor:=0.0', 'publish_clock:=true')
     )
-    reader = rclpy.create_node('slow_reader', context=ros_context)
-    probe = rclpy.create_node('bridge_probe', context=ros_context)
-    read, newest = [], []
+    read = []
 
     def slow(msg):
         read.append(seconds(msg.header.stamp))
-        time.sleep(per_state)
+        time.sleep(per_state)  # the reader's own slowness, the case under test
 
-    reader.create_subscription(JointState, 'joint_states', slow, STATE_CLIENT_QOS)
-    probe.create_subscription(
-        JointState, 'joint_states', lambda msg: newest.append(seconds(msg.header.stamp)), 1
-    )
-    slow_executor, probe_executor = (SingleThreadedExecutor(context=ros_context) for _ in range(2))
-    slow_executor.add_node(reader)
+    # The slow reader is the process probe's node, spun in this thread; the best-effort probe of
+    # how far the bridge is spins in a thread of its own.
+    process_probe.node.create_subscription(JointState, 'joint_states', slow, STATE_CLIENT_QOS)
+    probe = rclpy.create_node('bridge_probe', context=ros_context)
+    newest = newest_stamps(probe)
+    probe_executor = SingleThreadedExecutor(context=ros_context)
     probe_executor.add_node(probe)
     probing = SpinThread(probe_executor)
     leads = []
     try:
+        # 12 s of reading from the first state on (the bridge's start-up is not the test's).
+        process_probe.spin_until(lambda: read, 60.0, what="the first joint state")
         deadline = time.monotonic() + 12.0
         while time.monotonic() < deadline:
-            assert process.poll() is None, f"the bridge exited: {process.communicate()[0]}"
-            slow_executor.spin_once(timeout_sec=0.1)
+            process_probe.check_running()
+            process_probe.executor.spin_once(timeout_sec=0.1)
             if read and newest:
                 leads.append(newest[-1] - read[-1])
     finally:
         probing.stop()
-        slow_executor.shutdown()
-        process.send_signal(signal.SIGTERM)
-        output = process.communicate(timeout=15)[0]
-        reader.destroy_node()
         probe.destroy_node()
+    output = bridge.stop(signal.SIGTERM)
     steps = np.diff(read)
     assert len(read) > 500, output
     # Every state, in order: one state period (10 ms of simulated time) apart.
@@ -190,48 +174,53 @@ from fivebfive_planner.ros.qos import STATE_CLIENT_QOS
 from sensor_msgs.msg import JointState
 rclpy.init()
 node = rclpy.create_node('stuck_reader')
-node.create_subscription(JointState, 'joint_states', lambda msg: None, STATE_CLIENT_QOS)
+received = []
+
+
+def on_state(msg):
+    if not received:
+        print('receiving', flush=True)
+    received.append(None)
+
+
+node.create_subscription(JointState, 'joint_states', on_state, STATE_CLIENT_QOS)
 print('subscribed', flush=True)
 rclpy.spin(node)
 """
 
 
 @pytest.mark.slow
-def test_a_stopped_reader_in_another_process_does_not_stop_the_fast_bridge(ros_context):
+def test_a_stopped_reader_in_another_process_does_not_stop_the_fast_bridge(process_probe):
     """A reader that never acknowledges (SIGSTOP): after a few waits the bridge steps on, warned.
 
     Its joint_states reader stuck, the bridge's tool_position readers (none here) acknowledge at
-    once: the stuck stream alone decides.
+    once: the stuck stream alone decides. The reader is stopped once it has received a state, so
+    the bridge's writer has matched it and waits for it.
     """
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
-    process = bridge_process(
-        ros_context.get_domain_id(), 'real_time_factor:=0.0', 'publish_clock:=true'
+    bridge = process_probe.start(
+        'bridge_node', *bridge_arguments('real_time_factor:=0.0', 'publish_clock:=true')
     )
-    stuck = subprocess.Popen(
-        [sys.executable, '-c', STUCK_READER], env=env, stdout=subprocess.PIPE, text=True
+    stuck = process_probe.start_python('-c', STUCK_READER)
+    newest = newest_stamps(process_probe.node)
+    process_probe.spin_until(
+        lambda: 'receiving\n' in stuck.printed() and len(newest) > 10,
+        30.0,
+        what="the stuck reader's first state",
     )
-    probe = rclpy.create_node('bridge_probe', context=ros_context)
-    newest = []
-    probe.create_subscription(
-        JointState, 'joint_states', lambda msg: newest.append(seconds(msg.header.stamp)), 1
-    )
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(probe)
+    assert 'subscribed\n' in stuck.printed()
+    stuck.process.send_signal(signal.SIGSTOP)
+    stopped_at = newest[-1]
+    # Held for one wait of ACKNOWLEDGEMENT_TIMEOUT (2 s), then at most 50 ms per 200 states (2 s
+    # of simulated time): 60 simulated s in well under 30 wall s, however loaded the machine. A
+    # bridge that waited the full timeout every time would make 1 simulated s per wall s.
     try:
-        assert stuck.stdout.readline() == 'subscribed\n'
-        ros_helpers.spin_until(executor, lambda: len(newest) > 10, 30.0)
-        spin_for(executor, 2.0)  # the reader's DDS has matched and is acknowledging
-        stuck.send_signal(signal.SIGSTOP)
-        stopped_at = newest[-1]
-        spin_for(executor, 8.0)
-        progress = newest[-1] - stopped_at
+        process_probe.spin_until(
+            lambda: newest[-1] - stopped_at > 60.0, 30.0, what="60 simulated s past the stop"
+        )
     finally:
-        executor.shutdown()
-        probe.destroy_node()
-        stuck.kill()
-        stuck.wait(10)
-        process.send_signal(signal.SIGTERM)
-        output = process.communicate(timeout=15)[0]
-    # Held for one wait of ACKNOWLEDGEMENT_TIMEOUT (2 s), then at most 50 ms per 200 states (2 s).
-    assert progress > 60.0, f"{progress:.1f} simulated s in 8 wall s:\n{output}"
+        progress = newest[-1] - stopped_at
+        stuck.process.kill()
+        stuck.finish()
+        output = bridge.stop(signal.SIGTERM)
+    assert progress > 60.0, f"{progress:.1f} simulated s in 30 wall s:\n{output}"
     assert 'reader has not acknowledged the states' in output, output

@@ -11,6 +11,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import rclpy
@@ -22,7 +23,10 @@ END_TIMEOUT = 15.0
 
 
 class ChildProcess:
-    """One process a test started, its standard output and error merged into :attr:`output`.
+    """One process a test started; its standard output and error, merged, read as they come.
+
+    A thread reads the output line by line from the start, so a chatty process never blocks on a
+    full pipe and a test can wait for a line it prints (:meth:`printed`).
 
     Parameters
     ----------
@@ -43,19 +47,30 @@ class ChildProcess:
             stderr=subprocess.STDOUT,
             text=True,
         )
-        self.output = None
+        self._lines = []
+        self._finished = False
+        self._reader = threading.Thread(target=self._read, name=f'{name} output', daemon=True)
+        self._reader.start()
+
+    def _read(self):
+        for line in self.process.stdout:
+            self._lines.append(line)
 
     @property
     def returncode(self):
         """The exit status, ``None`` while running (negative: killed by that signal)."""
         return self.process.poll()
 
+    def printed(self):
+        """str: what the process has printed so far."""
+        return ''.join(self._lines)
+
     def check_running(self):
         """Raise ``AssertionError`` with the process's output if it ended before it was told to.
 
         A process that :meth:`finish` (or :meth:`stop`) has ended is not checked any more.
         """
-        if self.output is None and self.process.poll() is not None:
+        if not self._finished and self.process.poll() is not None:
             raise AssertionError(
                 f"{self.name} exited with status {self.process.returncode}:\n{self.finish()}"
             )
@@ -72,15 +87,17 @@ class ChildProcess:
         Returns
         -------
         str
-            Everything the process printed (read once; later calls return the same text).
+            Everything the process printed (up to ``timeout`` s more for the last of it, which
+            a child process of its own may still hold).
         """
-        if self.output is None:
-            try:
-                self.output = self.process.communicate(timeout=timeout)[0]
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.output = self.process.communicate()[0]
-        return self.output
+        self._finished = True
+        try:
+            self.process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+        self._reader.join(END_TIMEOUT)
+        return self.printed()
 
 
 class ProcessProbe:
