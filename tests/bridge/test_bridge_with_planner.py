@@ -1,10 +1,6 @@
 """The planner, the bridge and a client: in one process, as console scripts, in any executor."""
 
-import os
 import signal
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -26,7 +22,6 @@ from fivebfive_planner.ros.qos import COMMAND_QOS, COMMANDED_TRAJECTORY_QOS, STA
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS, Spinning
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
@@ -72,37 +67,16 @@ def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
 
 
 @pytest.mark.slow
-def test_planner_and_bridge_as_separate_processes(ros_context):
+def test_planner_and_bridge_as_separate_processes(process_probe):
     """Both console scripts as subprocesses on this test's domain; this process is the client."""
-    bin_dir = Path(sys.executable).parent
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
     home = '[' + ', '.join(repr(float(v)) for v in HOME) + ']'
     processes = [
-        subprocess.Popen(
-            [str(bin_dir / 'planner_node')],
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-        ),
-        subprocess.Popen(
-            [
-                str(bin_dir / 'bridge_node'),
-                '--ros-args',
-                '-p',
-                'real_time_factor:=0.0',
-                '-p',
-                f'initial_positions:={home}',
-            ],
-            env=env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
+        process_probe.start('planner_node'),
+        process_probe.start(
+            'bridge_node', '-p', 'real_time_factor:=0.0', '-p', f'initial_positions:={home}'
         ),
     ]
-    client = rclpy.create_node('two_process_client', context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(client)
+    client, executor = process_probe.node, process_probe.executor
     states, diagnostics = [], []
     client.create_subscription(JointState, 'joint_states', states.append, COMMAND_QOS)
     client.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, COMMAND_QOS)
@@ -116,35 +90,22 @@ def test_planner_and_bridge_as_separate_processes(ros_context):
     def reports():
         return statuses('execution')
 
-    try:
-
-        def connected():
-            assert all(p.poll() is None for p in processes), "a node exited"
-            return (
-                waypoints.get_subscription_count()
-                and states
-                and client.count_subscribers('planned_trajectory')
-            )
-
-        spin_until(executor, connected, timeout=30.0)
-        request_until_the_bridge_hears(executor, waypoints, lambda: statuses('trajectory'))
-        spin_until(executor, reports, timeout=60.0)
-        spin_until(
-            executor,
-            lambda: np.allclose(states[-1].position, TAUGHT.positions[-1], atol=FINAL_GOAL),
+    def connected():
+        return (
+            waypoints.get_subscription_count()
+            and states
+            and client.count_subscribers('planned_trajectory')
         )
-    except (AssertionError, ros_helpers.WaitTimeout) as error:
-        outputs = []
-        for process in processes:
-            process.kill()
-            outputs.append(process.communicate()[0])
-        raise AssertionError(f"{error}; the nodes printed:\n" + '\n'.join(outputs)) from None
-    finally:
-        executor.shutdown()
-        client.destroy_node()
-    for process in processes:
-        process.send_signal(signal.SIGINT)
-    outputs = [process.communicate(timeout=15)[0] for process in processes]
+
+    process_probe.spin_until(connected, 30.0, what="the nodes' endpoints")
+    request_until_the_bridge_hears(executor, waypoints, lambda: statuses('trajectory'))
+    process_probe.spin_until(reports, 60.0, what="the execution report")
+    process_probe.spin_until(
+        lambda: np.allclose(states[-1].position, TAUGHT.positions[-1], atol=FINAL_GOAL),
+        DEADLINE,
+        what="the arm at the last waypoint",
+    )
+    outputs = [process.stop(signal.SIGINT) for process in processes]
     assert [p.returncode for p in processes] == [0, 0], outputs
     assert 'ready:' in outputs[1] and 'trajectory completed' in outputs[1]
     report = report_from_diagnostics(reports()[0])

@@ -1,35 +1,28 @@
 """The console scripts with the shipped parameter files: ``--ros-args --params-file FILE``.
 
-Each node runs as its console script (``.venv/bin/planner_node``, ``.venv/bin/bridge_node``) with a
-copy of its package's ``config/<node>.yaml`` (found as a user of the venv finds it,
-``fivebfive_planner.ros.share.share_file``) in which a few lines were edited; a client node in this
-process reads every parameter back through the node's parameter services. A file with a bad value
-must stop the node with a FATAL log naming the parameter and exit status 1.
+Each node runs as its console script (``.venv/bin/planner_node``, ``.venv/bin/bridge_node``,
+started by the ``process_probe`` fixture) with a copy of its package's ``config/<node>.yaml``
+(found as a user of the venv finds it, ``fivebfive_planner.ros.share.share_file``) in which a few
+lines were edited; the probe node reads every parameter back through the node's parameter services.
+A file with a bad value must stop the node with a FATAL log naming the parameter and exit status 1.
 """
 
-import os
 import re
 import signal
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-import rclpy
 import ros_helpers
 from fivebfive_planner.node.settings import PLANNER_PARAMETERS
 from fivebfive_planner.ros.qos import STATE_QOS
 from fivebfive_planner.ros.share import share_file
 from fivebfive_sim_bridge.bridge_settings import BRIDGE_PARAMETERS
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 from sensor_msgs.msg import JointState
 
 pytestmark = pytest.mark.slow
 
-BIN = Path(sys.executable).parent
 TIMEOUT = 30.0  # s for a node to come up, answer or exit
 RETRY_PERIOD = 5.0  # s before a parameter request is sent again
 PLANNER = ('fivebfive_planner', 'planner_node', 'fivebfive_planner', PLANNER_PARAMETERS)
@@ -48,45 +41,22 @@ def edited_config(tmp_path, package, executable, lines):
     return path
 
 
-def start(executable, ros_arguments, context):
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(context.get_domain_id())}
-    return subprocess.Popen(
-        [str(BIN / executable), '--ros-args', *ros_arguments],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-
-
 def as_python(value):
     value = parameter_value_to_python(value)
     return value if isinstance(value, (bool, int, float, str)) else list(value)
 
 
-def read_parameters(executor, client_node, node, names, process):
+def read_parameters(probe, node, names):
     """Every named parameter of ``node`` (its full name), through its parameter services."""
-    client = AsyncParameterClient(client_node, node)
-
-    def alive():
-        assert process.poll() is None, "the node exited"
-
-    ros_helpers.spin_until(
-        executor,
-        client.services_are_ready,
-        TIMEOUT,
-        what=f"{node}'s parameter services",
-        check=alive,
-    )
+    client = AsyncParameterClient(probe.node, node)
+    probe.spin_until(client.services_are_ready, TIMEOUT, what=f"{node}'s parameter services")
     # The services are "ready" once the request topic matches; a response sent before the
     # server's reply writer has matched this client's reader is dropped (rmw_fastrtps warns
     # "failed to send response (timeout)"), so ask again, as a client should, until answered.
     for _ in range(int(TIMEOUT / RETRY_PERIOD)):
         future = client.get_parameters(names)
         try:
-            ros_helpers.spin_until(
-                executor, future.done, RETRY_PERIOD, what="get_parameters", check=alive
-            )
+            probe.spin_until(future.done, RETRY_PERIOD, what="get_parameters")
         except ros_helpers.WaitTimeout:
             continue
         return dict(zip(names, (as_python(value) for value in future.result().values)))
@@ -112,38 +82,23 @@ def read_parameters(executor, client_node, node, names, process):
     ids=['planner_node in /left', 'bridge_node'],
 )
 def test_a_parameter_file_sets_the_nodes_parameters(
-    ros_context, tmp_path, node, namespace, lines, changed
+    process_probe, tmp_path, node, namespace, lines, changed
 ):
     """The edited lines take effect (read-only ones too); every other line is the default."""
     package, executable, node_name, specs = node
     config = edited_config(tmp_path, package, executable, lines)
-    process = start(
-        executable, ['--params-file', str(config), '-r', f'__ns:={namespace}'], ros_context
+    process = process_probe.start(
+        executable, '--params-file', str(config), '-r', f'__ns:={namespace}'
     )
-    client_node = rclpy.create_node('parameter_reader', context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(client_node)
     states = []
-    client_node.create_subscription(
+    process_probe.node.create_subscription(
         JointState, f"{namespace.rstrip('/')}/joint_states", states.append, STATE_QOS
     )
     full_name = f"{namespace.rstrip('/')}/{node_name}"
-    try:
-        values = read_parameters(
-            executor, client_node, full_name, [spec.name for spec in specs], process
-        )
-        if executable == 'bridge_node':
-            ros_helpers.spin_until(executor, lambda: states, TIMEOUT, what="joint_states")
-    except (AssertionError, ros_helpers.WaitTimeout) as error:
-        process.kill()
-        raise AssertionError(
-            f"{error}; {executable} printed:\n{process.communicate()[0]}"
-        ) from None
-    finally:
-        executor.shutdown()
-        client_node.destroy_node()
-    process.send_signal(signal.SIGINT)
-    output, _ = process.communicate(timeout=TIMEOUT)
+    values = read_parameters(process_probe, full_name, [spec.name for spec in specs])
+    if executable == 'bridge_node':
+        process_probe.spin_until(lambda: states, TIMEOUT, what="joint_states")
+    output = process.stop(signal.SIGINT, TIMEOUT)
     assert process.returncode == 0, output
     expected = {spec.name: changed.get(spec.name, spec.default) for spec in specs}
     assert values == expected
@@ -166,14 +121,13 @@ def test_a_parameter_file_sets_the_nodes_parameters(
         (BRIDGE, 'urdf_path', "'/nonexistent/arm.urdf'"),
     ],
 )
-def test_a_bad_value_in_a_parameter_file_stops_the_node(ros_context, tmp_path, node, name, value):
+def test_a_bad_value_in_a_parameter_file_stops_the_node(
+    process_probe, tmp_path, node, name, value
+):
     package, executable, _, _ = node
     config = edited_config(tmp_path, package, executable, {name: value})
-    process = start(executable, ['--params-file', str(config)], ros_context)
-    try:
-        output, _ = process.communicate(timeout=TIMEOUT)
-    finally:
-        process.kill()
+    process = process_probe.start(executable, '--params-file', str(config))
+    output = process.finish(TIMEOUT)
     assert process.returncode == 1, output
     fatal = [line for line in output.splitlines() if '[FATAL]' in line]
     assert len(fatal) == 1, output
