@@ -4,12 +4,8 @@ In-process tests (own Context each, spin_once until a deadline) and one two-proc
 the installed ``planner_node`` console script.
 """
 
-import os
 import re
 import signal
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -606,62 +602,40 @@ def test_message_publish_mode_sends_the_same_trajectory_as_cdr(harness_factory):
 
 
 @pytest.mark.slow
-def test_planner_node_console_script_plans_over_dds(ros_context):
+def test_planner_node_console_script_plans_over_dds(process_probe):
     """Two processes: the installed ``planner_node`` with --ros-args, and this test's probe."""
-    script = Path(sys.executable).with_name('planner_node')
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
-    process = subprocess.Popen(
-        [
-            str(script),
-            '--ros-args',
-            '-p',
-            'method:=353',
-            '-p',
-            'sample_period:=0.05',
-            '-p',
-            'max_acceleration:=[10.0, 10.0, 10.0, 10.0, 10.0]',
-            '-p',
-            'max_jerk:=[1e3, 1e3, 1e3, 1e3, 1e3]',
-            '-r',
-            '__ns:=/cell',
-            '-r',
-            'waypoints:=taught',
-        ],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
+    process = process_probe.start(
+        'planner_node',
+        '-p',
+        'method:=353',
+        '-p',
+        'sample_period:=0.05',
+        '-p',
+        'max_acceleration:=[10.0, 10.0, 10.0, 10.0, 10.0]',
+        '-p',
+        'max_jerk:=[1e3, 1e3, 1e3, 1e3, 1e3]',
+        '-r',
+        '__ns:=/cell',
+        '-r',
+        'waypoints:=taught',
     )
-    probe = rclpy.create_node('probe', context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(probe)
+    probe = process_probe.node
     trajectories, diagnostics = [], []
     probe.create_subscription(
         JointTrajectory, '/cell/planned_trajectory', trajectories.append, COMMAND_QOS
     )
     probe.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, COMMAND_QOS)
     publisher = probe.create_publisher(JointTrajectory, '/cell/taught', COMMAND_QOS)
-    try:
 
-        def connected():
-            assert process.poll() is None, "planner_node exited"
-            return publisher.get_subscription_count() and probe.count_publishers(
-                '/cell/planned_trajectory'
-            )
+    def connected():
+        return publisher.get_subscription_count() and probe.count_publishers(
+            '/cell/planned_trajectory'
+        )
 
-        spin_until(executor, connected, timeout=20.0)
-        publisher.publish(waypoints_msg())
-        spin_until(executor, lambda: trajectories and diagnostics)
-    except (AssertionError, ros_helpers.WaitTimeout) as error:
-        process.kill()
-        raise AssertionError(
-            f"{error}; planner_node printed:\n{process.communicate()[0]}"
-        ) from None
-    finally:
-        executor.shutdown()
-        probe.destroy_node()
-    process.send_signal(signal.SIGINT)
-    output, _ = process.communicate(timeout=15)
+    process_probe.spin_until(connected, 20.0, what="planner_node's endpoints")
+    publisher.publish(waypoints_msg())
+    process_probe.spin_until(lambda: trajectories and diagnostics, DEADLINE, what="the plan")
+    output = process.stop(signal.SIGINT)
     assert process.returncode == 0, output
     assert 'ready: method 353' in output and '/cell/taught -> /cell/planned_trajectory' in output
     (status,) = diagnostics[0].status
@@ -674,21 +648,13 @@ def test_planner_node_console_script_plans_over_dds(ros_context):
 
 
 @pytest.mark.slow
-def test_publish_waypoints_example_gets_a_plan(harness_factory, ros_context):
+def test_publish_waypoints_example_gets_a_plan(harness_factory, process_probe):
     harness = harness_factory()
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
-    process = subprocess.Popen(
-        [sys.executable, '-m', 'fivebfive_planner.client.publish_waypoints_example'],
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
+    example = process_probe.start_python(
+        '-m', 'fivebfive_planner.client.publish_waypoints_example'
     )
-    try:
-        spin_until(harness.executor, lambda: process.poll() is not None, timeout=30.0)
-    finally:
-        process.kill()
-        output, _ = process.communicate()
-    assert process.returncode == 0, output
+    spin_until(harness.executor, lambda: example.returncode is not None, timeout=30.0)
+    output = example.finish()
+    assert example.returncode == 0, output
     assert re.search(r"planned: 5b5: 4 waypoints, 6\.000 s, 601 points", output), output
     assert "received 601 points, the last at 6.000 s" in output

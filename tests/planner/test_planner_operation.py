@@ -5,13 +5,9 @@ SingleThreadedExecutor, a MultiThreadedExecutor, or separate executors in separa
 subprocess test kills a planner with SIGKILL and shows that its client tells within seconds.
 """
 
-import os
 import signal
-import subprocess
-import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -225,32 +221,17 @@ def test_readiness_reports_the_counts_and_the_start_state_source(arrangement):
     assert values['heartbeat_period_s'] == '0.2'
 
 
-def test_a_killed_planner_is_told_from_a_live_one_within_seconds(ros_context):
+def test_a_killed_planner_is_told_from_a_live_one_within_seconds(process_probe):
     """SIGKILL: no goodbye, the DDS reader stays matched; the heartbeat stops at once."""
     period = 0.5
-    script = Path(sys.executable).with_name('planner_node')
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
-    process = subprocess.Popen(
-        [str(script), '--ros-args', '-p', f'heartbeat_period:={period}'],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+    planner = process_probe.start('planner_node', '-p', f'heartbeat_period:={period}')
+    client = PlannerClient(process_probe.node)
+    process_probe.spin_until(client.alive, 30.0, what="the planner's first heartbeat")
+    process_probe.spin_until(client.publisher.get_subscription_count, 10.0, what='the match')
+    planner.stop(signal.SIGKILL)
+    # Told by the missing heartbeats, after LIVENESS_PERIODS of them: not by DDS, whose
+    # participant lease (~20 s) keeps the dead reader matched meanwhile.
+    spin_until(
+        process_probe.executor, lambda: not client.alive(), 5.0, what='the client to notice'
     )
-    node = rclpy.create_node('client', context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(node)
-    client = PlannerClient(node)
-    try:
-        spin_until(executor, client.alive, 30.0, what="the planner's first heartbeat")
-        spin_until(executor, client.publisher.get_subscription_count, 10.0, what='the match')
-        process.send_signal(signal.SIGKILL)
-        process.wait(10.0)
-        # Told by the missing heartbeats, after LIVENESS_PERIODS of them: not by DDS, whose
-        # participant lease (~20 s) keeps the dead reader matched meanwhile.
-        spin_until(executor, lambda: not client.alive(), 5.0, what='the client to notice')
-        assert client.silence() > LIVENESS_PERIODS * period
-    finally:
-        process.kill()
-        process.wait()
-        executor.shutdown()
-        node.destroy_node()
+    assert client.silence() > LIVENESS_PERIODS * period
