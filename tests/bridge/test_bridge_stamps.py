@@ -57,7 +57,11 @@ def test_stale_and_far_stamps_are_rejected_and_the_node_keeps_serving(harness_fa
     assert over.level == DiagnosticStatus.ERROR
     assert "header.stamp = 1.000000000 s plus the trajectory's 1 s is before now (" in over.message
     assert 'the whole trajectory is over' in over.message
-    late = harness.send(stamped(trajectory_msg(*move), now - 0.5))
+    # Half a second late, and 10 s long: still under way however long the message travels
+    # (a 1 s one would be over, not "in the middle", if it took half a second on a loaded machine).
+    now = seconds(harness.states[-1].header.stamp)
+    long_move = rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 10.0)
+    late = harness.send(stamped(trajectory_msg(*long_move), now - 0.5))
     assert late.level == DiagnosticStatus.ERROR
     assert f"header.stamp = {now - 0.5:.9f} s is " in late.message
     assert 'more than one state period (0.01 s): starting in the middle' in late.message
