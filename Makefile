@@ -23,13 +23,20 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xm
 demo: setup
 	$(LOOPBACK) $(PY) -m fivebfive_sim_bridge.demo
 
+# Tests spread over parallel pytest-xdist workers, each in DDS domains of its own (the fivebfive
+# pytest plugin); the tests of a module with a module-scoped fixture stay on one worker
+# (tests/conftest.py), so that its set-up runs once.
+TEST_WORKERS ?= 2
+PARALLEL := -n $(TEST_WORKERS) --dist loadgroup
+
 test: lint
 	scripts/host-tools
-	$(LOOPBACK) $(PY) -m pytest
+	$(LOOPBACK) $(PY) -m pytest $(PARALLEL)
 
 # The in-process tiers only (core, conversions, nodes on executors): the quick loop while working.
+# Hypothesis explores new examples here; with CI set (as in CI) it replays fixed ones.
 test-fast: setup
-	$(LOOPBACK) $(PY) -m pytest -m 'not slow'
+	$(LOOPBACK) $(PY) -m pytest $(PARALLEL) -m 'not slow'
 
 # ament's flake8 settings (99 columns) and pep257 docstrings, by ruff (pinned in requirements.txt).
 lint: setup

@@ -34,6 +34,25 @@ def pytest_configure(config):
         raise pytest.UsageError("the fivebfive pytest plugin is not registered")
 
 
+def pytest_collection_modifyitems(items):
+    """One xdist group per module whose tests share a module-scoped fixture.
+
+    ``make test`` hands tests to its workers one by one (``--dist loadgroup``); a module whose
+    fixture makes something once for all its tests (the demo's run, the quick benchmark) keeps
+    them on one worker, so that it is made once.
+    """
+    for item in items:
+        definitions = getattr(item, '_fixtureinfo', None)
+        if definitions is None:
+            continue
+        if any(
+            definition.scope == 'module'
+            for chain in definitions.name2fixturedefs.values()
+            for definition in chain
+        ):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
 @pytest.fixture
 def closing():
     """``closing(obj)`` returns ``obj`` and closes it at the end of the test (newest first)."""
