@@ -13,7 +13,7 @@ import rclpy
 import ros_helpers
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node.conversions import seconds
+from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.qos import COMMAND_QOS
 from fivebfive_planner.ros.spinning import SpinThread
@@ -23,7 +23,6 @@ from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from test_planner_node import waypoints_msg
 from trajectory_msgs.msg import JointTrajectory
 
 pytestmark = pytest.mark.slow
@@ -167,7 +166,7 @@ def run_threads(arms, context):
 def exchange(arms, executor):
     ros_helpers.spin_until(executor, arms.connected, DEADLINE, what="both arms' endpoints")
     for arm in ARMS:
-        arms.waypoints[arm].publish(waypoints_msg(TARGETS[arm], TIMES))
+        arms.waypoints[arm].publish(to_waypoints_msg(YOUBOT.joint_names, TIMES, TARGETS[arm]))
     ros_helpers.spin_until(executor, arms.done, DEADLINE, what="both arms' execution reports")
     # The arms settle at their targets (their state streams carry on).
     ros_helpers.spin_until(
