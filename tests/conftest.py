@@ -10,6 +10,7 @@ also runs the suite inside a loopback-only network namespace (scripts/with-loopb
 import os
 
 import pytest
+from fivebfive_sim_bridge.testing.plugin import PLUGIN_NAME
 from hypothesis import HealthCheck, settings
 
 if os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') != 'LOCALHOST':
@@ -30,8 +31,8 @@ settings.load_profile('ci' if os.environ.get('CI') else 'explore')
 
 def pytest_configure(config):
     """Refuse to run without the plugin: without it nothing keeps DDS in a private domain."""
-    if not config.pluginmanager.has_plugin('fivebfive'):
-        raise pytest.UsageError("the fivebfive pytest plugin is not registered")
+    if not config.pluginmanager.has_plugin(PLUGIN_NAME):
+        raise pytest.UsageError(f"the {PLUGIN_NAME} pytest plugin is not registered")
 
 
 def pytest_collection_modifyitems(items):

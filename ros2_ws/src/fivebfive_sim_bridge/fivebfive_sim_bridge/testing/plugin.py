@@ -1,4 +1,4 @@
-"""The pytest plugin: every ROS test on loopback, in a DDS domain no other test process uses.
+"""The pytest plugin: every ROS test on loopback, in DDS domains no other worker of the run uses.
 
 Registered as ``fivebfive`` through the package's ``pytest11`` entry point, so installing the
 package is all a test suite needs. Before any conftest or test module can start rclpy, the
@@ -12,7 +12,8 @@ first of a block of domain ids that is this process's alone (one block per pytes
     A probe node on ``ros_context`` and the console scripts it starts (``processes.ProcessProbe``),
     every process ended after the test.
 
-A fixture of another kind goes in a module of its own beside ``processes.py`` and is declared here.
+A fixture of another kind goes in a module of its own beside ``processes.py``, imported here: the
+fixtures in this module's namespace are the plugin's.
 """
 
 import itertools
@@ -22,6 +23,7 @@ import pytest
 
 from fivebfive_sim_bridge.testing.isolation import domain_block, isolate_environment
 
+# The name pytest registers the plugin under (the entry point's, in setup.py).
 PLUGIN_NAME = 'fivebfive'
 
 
