@@ -32,7 +32,9 @@ HOME = TAUGHT.positions[0]
 ABOVE_PICK, PICK = TAUGHT.positions[1], TAUGHT.positions[2]
 LIMITS = YOUBOT.limits
 RMS_GOAL, FINAL_GOAL = 0.005, 0.002
-DEADLINE = 20.0  # s of wall time to wait for any expected message
+# s of wall time to wait for any expected message: a status for a 100 001-point trajectory
+# takes over 20 s on a loaded machine (serialised, sent and converted in Python).
+DEADLINE = 60.0
 
 
 def spin_until(executor, predicate, timeout=DEADLINE):

@@ -25,7 +25,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.node.conversions import command_timeline_from_msg, seconds
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
-from fivebfive_sim_bridge.conversions import report_from_diagnostics
+from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
 from motions import rest_to_rest
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.parameter import Parameter
@@ -300,6 +300,9 @@ def test_commanded_trajectory_is_the_command_in_the_stamp_time_base(harness_fact
     moving = command_timeline_from_msg(timelines[1], NAMES)
     (report,) = harness.wait_for_reports(1)
     spin_until(harness.executor, lambda: len(timelines) >= 3)
+    # Every state of the window has arrived: joint_states keeps its order, but the report and the
+    # timelines, on other topics, may come before the last of them on a loaded machine.
+    harness.wait_for_state_after(time_msg(seconds(timelines[1].header.stamp) + 1.6))
     # Every measured state is where the timeline says the command was, within tracking error.
     during = [
         state
