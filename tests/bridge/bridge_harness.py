@@ -32,8 +32,8 @@ HOME = TAUGHT.positions[0]
 ABOVE_PICK, PICK = TAUGHT.positions[1], TAUGHT.positions[2]
 LIMITS = YOUBOT.limits
 RMS_GOAL, FINAL_GOAL = 0.005, 0.002
-# s of wall time to wait for any expected message: a status for a 100 001-point trajectory
-# takes over 20 s on a loaded machine (serialised, sent and converted in Python).
+# s of wall time to wait for any expected message; generous, as the largest bad message is
+# serialised, sent and converted in Python on what may be a loaded machine.
 DEADLINE = 60.0
 
 

@@ -144,7 +144,8 @@ class ProcessProbe:
         -------
         ChildProcess
         """
-        return self._start([sys.executable, *arguments], f"python {' '.join(arguments)[:60]}")
+        words = ' '.join(arguments).split()  # a source's lines on one line, for messages
+        return self._start([sys.executable, *arguments], f"python {' '.join(words)[:60]}")
 
     def _start(self, command, name):
         child = ChildProcess(command, self.domain_id, name)
