@@ -1,8 +1,10 @@
-"""The ``simulated_arm`` pytest fixture, registered by the package's pytest plugin."""
+"""The ``simulated_arm`` pytest fixture, registered by the package's pytest plugin.
+
+It imports rclpy only when a test asks for it: the plugin loads this module before it isolates
+the process's environment.
+"""
 
 import pytest
-
-from .simulated_arm import SimulatedArm
 
 
 @pytest.fixture
@@ -18,6 +20,8 @@ def simulated_arm(request, ros_context):
 
     Without it: 'single'. Closed after the test: no node, thread or process of it is left.
     """
+    from .simulated_arm import SimulatedArm
+
     options = getattr(request, 'param', 'single')
     if isinstance(options, str):
         options = {'arrangement': options}
