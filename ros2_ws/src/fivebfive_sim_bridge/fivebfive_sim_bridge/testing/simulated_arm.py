@@ -129,8 +129,8 @@ class _KitClient:
         self.trajectory_statuses = []  # the bridge's answer to each plan it received
         self.execution_statuses = []  # the bridge's report of each accepted plan
         self.execution_stamps = []  # and when it was made (ns, the bridge's time base)
-        self.node.create_subscription(
-            JointState, 'joint_states', self.raw_states.append, STATE_CLIENT_QOS, raw=True
+        self._states = self.node.create_subscription(
+            JointState, 'joint_states', self._on_states, STATE_CLIENT_QOS, raw=True
         )
         self.node.create_subscription(
             DiagnosticArray, '/diagnostics', self._on_diagnostics, STATUS_QOS
@@ -138,6 +138,16 @@ class _KitClient:
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(self.node)
         self._spinner = SpinThread(executor, name='fivebfive kit client')
+
+    def _on_states(self, serialized):
+        # An executor takes one message per wait, slower than a fast-mode bridge publishes: its
+        # keep-all history would fill, and a full in-process reader stops for good. Take the
+        # rest of what is there at once (docs/upstream.md).
+        self.raw_states.append(serialized)
+        handle = self._states.handle
+        with handle:
+            while (taken := handle.take_message(JointState, True)) is not None:
+                self.raw_states.append(taken[0])
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
