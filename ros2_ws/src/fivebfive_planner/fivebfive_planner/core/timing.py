@@ -126,47 +126,55 @@ class Bounds:
 class _Terms:
     """The interval's values at the nodes as functions of its duration h, for a batch of items.
 
-    ``q^(k) = h^(1 - k) (P / h + V + A h)`` at every node, for the derivatives k = 1..3 and, with
-    ranges, the position (k = 0); stacked over k (axis 0) and normalised (derivatives divided by
-    their limits, positions centred on the range and divided by its half width), so feasible
-    means ``|value| <= 1`` everywhere: one fused test. Float32: the search needs durations to
-    1e-4, and the planner checks the result exactly in float64.
+    ``q^(k) = h^(-k) (P + V h + A h^2)`` at every node, for the derivatives k = 1..3 and, with
+    ranges, the position (k = 0), normalised (derivatives divided by their limits, positions
+    centred on the range and divided by its half width), so feasible means ``|value| <= 1``
+    everywhere: one fused test. Stored as (orders, nodes, items) with the items flattened, so
+    every operation runs along the long, contiguous item axis; the factor ``h^(-k)`` is applied
+    once the largest ``|P + V h + A h^2|`` over the nodes is known. Float32: the search needs
+    durations to 1e-4, and the planner checks the result exactly in float64.
     """
 
     def __init__(self, q0, v0, a0, q1, v1, a1, bounds):
+        self.shape = q0.shape
         first = 0 if bounds.ranged else 1
-        index = (slice(None),) + (None,) * q0.ndim + (slice(None),)
-        basis = _BASIS[first:, :, None, :]  # (orders, 6, 1, nodes)
+        basis = _BASIS[first:, :, :, None]  # (orders, 6, nodes, 1)
+
+        def flat(x):
+            return (x if x.shape == self.shape else np.broadcast_to(x, self.shape)).reshape(-1)
 
         def stacked(x, b):
-            return x[None, ..., None] * basis[:, b, 0][index]
+            return basis[:, b] * flat(x)
 
         fixed = stacked(q1 - q0, 3)  # H0^(k) = -H3^(k) for k >= 1
-        scale = [np.broadcast_to(b, q0.shape) for b in bounds.derivative]
+        scale = [flat(b) for b in bounds.derivative]
         if bounds.ranged:
+            half = (bounds.upper - bounds.lower) / 2 + _RANGE_SLACK
             middle = (bounds.upper + bounds.lower) / 2
-            half = np.broadcast_to((bounds.upper - bounds.lower) / 2 + _RANGE_SLACK, q0.shape)
-            fixed[0] = q0[..., None] * basis[0, 0, 0] + q1[..., None] * basis[0, 3, 0]
-            fixed[0] -= np.broadcast_to(middle, q0.shape)[..., None]
-            scale = [half] + scale
-        inverse_scale = 1.0 / np.stack(scale)[..., None]
+            fixed[0] = basis[0, 0] * flat(q0) + basis[0, 3] * flat(q1) - flat(middle)
+            scale = [flat(half)] + scale
+        inverse_scale = 1.0 / np.stack(scale)[:, None, :]  # (orders, 1, items)
         self.fixed = (fixed * inverse_scale).astype(np.float32)
         self.velocity = ((stacked(v0, 1) + stacked(v1, 4)) * inverse_scale).astype(np.float32)
         self.acceleration = ((stacked(a0, 2) + stacked(a1, 5)) * inverse_scale).astype(np.float32)
-        self.powers = _POWERS[first:][(slice(None),) + (None,) * (q0.ndim + 1)]
+        self.powers = _POWERS[first:, None]
 
     def feasible(self, h):
         """Whether each item meets its bounds at every node for duration ``h`` (shape (...))."""
-        hh = h.astype(np.float32)[None, ..., None]
-        value = self.fixed / hh
+        if h.shape != self.shape:
+            h = np.broadcast_to(h, self.shape)
+        hh = h.astype(np.float32).reshape(-1)
+        value = self.acceleration * hh
         value += self.velocity
-        value += self.acceleration * hh
-        value *= hh**self.powers
+        value *= hh
+        value += self.fixed
         np.abs(value, out=value)
-        return value.max(axis=(0, -1)) <= 1.0
+        peak = value.max(axis=1)  # (orders, items)
+        peak *= hh**self.powers
+        return peak.max(axis=0).reshape(self.shape) <= 1.0
 
 
-_POWERS = np.float32(1.0) - np.arange(4, dtype=np.float32)  # h^(1 - k) for k = 0..3
+_POWERS = -np.arange(4, dtype=np.float32)  # h^(-k) for k = 0..3
 # rad added to each half range, so a waypoint on a range end counts as inside in float32
 _RANGE_SLACK = 1e-6
 
@@ -189,7 +197,11 @@ def shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
         Seconds, per joint (sampled at the nodes, to the bisection's resolution); inf where no
         duration up to ``1.5^_GROWTH_STEPS`` times the first guess is feasible.
     """
-    terms = _Terms(q0, v0, a0, q1, v1, a1, bounds)
+    return _shortest_durations(_Terms(q0, v0, a0, q1, v1, a1, bounds), q0, q1, bounds, hint)
+
+
+def _shortest_durations(terms, q0, q1, bounds, hint):
+    """:func:`shortest_durations` with the interval's :class:`_Terms` already made."""
     if hint is not None and np.all(np.isfinite(hint)):
         guess, bracket, steps = hint * _HINT_BRACKET, _HINT_BRACKET**2, _HINT_BISECTION_STEPS
     else:
@@ -237,10 +249,9 @@ def common_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
     joint_durations : ndarray, shape (..., dof)
         :func:`shortest_durations`.
     """
-    joint_durations = shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint)
-    durations = _grown_until_feasible(
-        _Terms(q0, v0, a0, q1, v1, a1, bounds), joint_durations.max(axis=-1)
-    )
+    terms = _Terms(q0, v0, a0, q1, v1, a1, bounds)
+    joint_durations = _shortest_durations(terms, q0, q1, bounds, hint)
+    durations = _grown_until_feasible(terms, joint_durations.max(axis=-1))
     return durations, joint_durations
 
 
@@ -249,12 +260,10 @@ def _grown_until_feasible(terms, durations):
 
     inf where none of the steps is.
     """
-    dof = terms.fixed.shape[-2]
 
     def feasible(h):
         finite = np.isfinite(h)
-        safe = np.broadcast_to(np.where(finite, h, 1.0)[..., None], h.shape + (dof,))
-        return finite & terms.feasible(safe).all(axis=-1)
+        return finite & terms.feasible(np.where(finite, h, 1.0)[..., None]).all(axis=-1)
 
     ok = feasible(durations)
     for _ in range(_COMMON_GROWTH_STEPS):
