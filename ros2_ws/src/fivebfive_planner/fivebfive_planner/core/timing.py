@@ -48,6 +48,7 @@ _BRACKET = 8.0  # the bisection starts on [rest-to-rest / _BRACKET, feasible]
 _HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 10
 _SHORTEST = 1e-3  # s: the shortest interval (repeated waypoints keep strictly increasing times)
 _GROWTH_STEPS = 12  # factor-1.5 growths of the rest-to-rest guess before an interval is infeasible
+_MOVE_GROWTH_STEPS = 1  # the same for a candidate move, from 1.5 times its current duration
 _COMMON_GROWTH, _COMMON_GROWTH_STEPS = 1.05, 6
 _SPLINE_ROUNDS = 3
 _SHRINK_STEPS = 4
@@ -200,8 +201,11 @@ def shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
     return _shortest_durations(_Terms(q0, v0, a0, q1, v1, a1, bounds), q0, q1, bounds, hint)
 
 
-def _shortest_durations(terms, q0, q1, bounds, hint):
-    """:func:`shortest_durations` with the interval's :class:`_Terms` already made."""
+def _shortest_durations(terms, q0, q1, bounds, hint, growth_steps=_GROWTH_STEPS):
+    """:func:`shortest_durations` with the interval's :class:`_Terms` already made.
+
+    inf where no duration up to ``1.5^growth_steps`` times the first guess is feasible.
+    """
     if hint is not None and np.all(np.isfinite(hint)):
         guess, bracket, steps = hint * _HINT_BRACKET, _HINT_BRACKET**2, _HINT_BISECTION_STEPS
     else:
@@ -213,7 +217,7 @@ def _shortest_durations(terms, q0, q1, bounds, hint):
         bracket, steps = _BRACKET, _BISECTION_STEPS
     high = guess
     feasible = terms.feasible(high)
-    for _ in range(_GROWTH_STEPS):
+    for _ in range(growth_steps):
         if feasible.all():
             break
         high = np.where(feasible, high, high * 1.5)
@@ -496,15 +500,27 @@ class HermiteTiming:
             return np.broadcast_to(x[index, joints][:, None], velocity.shape)
 
         # Both intervals of every candidate in one batch: (2P, C).
-        both = shortest_durations(
-            np.concatenate([column(q, at - 1), column(q, at)]),
+        # Both intervals of every candidate in one batch: (2P, C). A candidate that needs far
+        # longer than the current duration cannot win; it counts as infeasible.
+        start_q = np.concatenate([column(q, at - 1), column(q, at)])
+        end_q = np.concatenate([column(q, at), column(q, at + 1)])
+        bounds = self.bounds.for_joints(np.concatenate([joints, joints]))
+        terms = _Terms(
+            start_q,
             np.concatenate([column(v, at - 1), velocity]),
             np.concatenate([column(a, at - 1), acceleration]),
-            np.concatenate([column(q, at), column(q, at + 1)]),
+            end_q,
             np.concatenate([velocity, column(v, at + 1)]),
             np.concatenate([acceleration, column(a, at + 1)]),
-            self.bounds.for_joints(np.concatenate([joints, joints])),
-            hint=np.concatenate([column(durations, at - 1), column(durations, at)]),
+            bounds,
+        )
+        both = _shortest_durations(
+            terms,
+            start_q,
+            end_q,
+            bounds,
+            np.concatenate([column(durations, at - 1), column(durations, at)]),
+            growth_steps=_MOVE_GROWTH_STEPS,
         )
         before, after = both[: rows.size], both[rows.size :]
         others_before = _others(durations[k - 1])[rows, joints][:, None]
