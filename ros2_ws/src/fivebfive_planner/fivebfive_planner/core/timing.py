@@ -95,6 +95,22 @@ def _basis_at_nodes():
 _BASIS = _basis_at_nodes()
 
 
+def _term_basis():
+    """``T[t, k, i] @ (q0, v0, a0, q1, v1, a1)``: the term t of the k-th derivative at node i.
+
+    The terms of ``q^(k) = h^(-k) (P + V h + A h^2)`` before normalising: P (t = 0, from the
+    positions), V (t = 1, the velocities), A (t = 2, the accelerations).
+    """
+    table = np.zeros((3, 4, _NODES.size, 6))
+    for term in range(3):
+        for end in (term, term + 3):
+            table[term, :, :, end] = _BASIS[:, end]
+    return table
+
+
+_TERM_BASIS = _term_basis()
+
+
 class Bounds:
     """What an interval must respect, per item: arrays broadcasting with the interval batch.
 
@@ -139,25 +155,18 @@ class _Terms:
     def __init__(self, q0, v0, a0, q1, v1, a1, bounds):
         self.shape = q0.shape
         first = 0 if bounds.ranged else 1
-        basis = _BASIS[first:, :, :, None]  # (orders, 6, nodes, 1)
 
         def flat(x):
             return (x if x.shape == self.shape else np.broadcast_to(x, self.shape)).reshape(-1)
 
-        def stacked(x, b):
-            return basis[:, b] * flat(x)
-
-        fixed = stacked(q1 - q0, 3)  # H0^(k) = -H3^(k) for k >= 1
+        states = np.stack([flat(x) for x in (q0, v0, a0, q1, v1, a1)])  # (6, items)
+        terms = _TERM_BASIS[:, first:] @ states  # (3, orders, nodes, items): P, V, A
         scale = [flat(b) for b in bounds.derivative]
         if bounds.ranged:
-            half = (bounds.upper - bounds.lower) / 2 + _RANGE_SLACK
-            middle = (bounds.upper + bounds.lower) / 2
-            fixed[0] = basis[0, 0] * flat(q0) + basis[0, 3] * flat(q1) - flat(middle)
-            scale = [flat(half)] + scale
-        inverse_scale = 1.0 / np.stack(scale)[:, None, :]  # (orders, 1, items)
-        self.fixed = (fixed * inverse_scale).astype(np.float32)
-        self.velocity = ((stacked(v0, 1) + stacked(v1, 4)) * inverse_scale).astype(np.float32)
-        self.acceleration = ((stacked(a0, 2) + stacked(a1, 5)) * inverse_scale).astype(np.float32)
+            terms[0, 0] -= flat((bounds.upper + bounds.lower) / 2)
+            scale = [flat((bounds.upper - bounds.lower) / 2 + _RANGE_SLACK)] + scale
+        terms *= 1.0 / np.stack(scale)[:, None, :]
+        self.fixed, self.velocity, self.acceleration = terms.astype(np.float32)
         self.powers = _POWERS[first:, None]
 
     def feasible(self, h):
