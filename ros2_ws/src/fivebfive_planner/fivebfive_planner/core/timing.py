@@ -13,10 +13,11 @@ search local:
    waypoints at the current times, intervals re-fitted, repeated while the total shrinks (a state
    that takes a joint outside its range is halved, then set to rest).
 3. **Coordinate search**: each interior state moves in a small pattern (velocity and acceleration
-   up and down and diagonally, step halved where nothing improves), all waypoints of one parity at
-   once (their intervals are disjoint) and each joint on its own, keeping the move that most
-   shortens the two intervals it touches. Only joints that (nearly) set one of those intervals
-   move; a waypoint's moves are then checked for all its joints together.
+   up and down and diagonally, step halved where nothing improves and doubled where a move
+   pays), all waypoints of one parity at once (their intervals are disjoint) and each joint on
+   its own, keeping the move that most shortens the two intervals it touches. Only joints that
+   (nearly) set one of those intervals move; a waypoint's moves are then checked for all its
+   joints together.
 
 Joints on a range end at a waypoint pass it at rest, accelerating inwards;
 :meth:`HermiteTiming.hold` keeps a joint at rest where the planner's exact check found it out of
@@ -43,7 +44,7 @@ from .extremes import peak_abs
 # (about 10 ms per waypoint on the benchmark machine) would hold up a node for seconds.
 TIME_OPTIMAL_MAX_WAYPOINTS = 100
 _NODES = np.linspace(0.0, 1.0, 11)
-_BISECTION_STEPS = 16
+_BISECTION_STEPS = 12
 _BRACKET = 8.0  # the bisection starts on [rest-to-rest / _BRACKET, feasible]
 _HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 10
 _SHORTEST = 1e-3  # s: the shortest interval (repeated waypoints keep strictly increasing times)
@@ -57,6 +58,7 @@ _SWEEP_GAIN = 2e-3  # relative shortening below which the search stops
 _BINDING = 0.98  # a joint this close to its interval's duration takes part in the moves
 _FIRST_STEP = 0.3  # of the state's scale
 _SMALLEST_STEP = 0.2  # scale of a state near zero, of its limit
+_STEP_GROWTH = 2.0  # a state's step after a move that pays (halved after one that does not)
 # Pattern moves of (velocity, acceleration), in steps; the first is "stay".
 _MOVES = np.array(
     [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)], float
@@ -574,7 +576,9 @@ class HermiteTiming:
             durations[index] = np.where(keep[:, None], chosen[part], durations[index])
         shrink = ~(improved & keep[rows])
         for step in steps:
-            step[at, joints] = np.where(shrink, step[at, joints] / 2, step[at, joints])
+            step[at, joints] = np.where(
+                shrink, step[at, joints] / 2, step[at, joints] * _STEP_GROWTH
+            )
         return intervals
 
     def _pinned_pairs(self, velocities, accelerations, waypoints, joints):
