@@ -24,10 +24,11 @@ Joints on a range end at a waypoint pass it at rest, accelerating inwards;
 range, and :meth:`HermiteTiming.refine` searches again from there.
 
 An interval's shortest duration for given end states is found by bisection on a feasibility test
-at ``_NODES`` points of the interval (velocity, acceleration, jerk and the ranges), where each
-derivative is ``P h^-k + V h^(1-k) + A h^(2-k)`` with terms fixed by the states (the Hermite
-basis, precomputed). Sampling may miss a peak between nodes by a little; the planner then makes the
-result exact (:func:`~fivebfive_planner.core.planners.plan_5b5`).
+at ``_NODES`` points of the interval (velocity, acceleration, jerk and the ranges, the ranges also
+half-way between the nodes), where each derivative is ``P h^-k + V h^(1-k) + A h^(2-k)`` with
+terms fixed by the states (the Hermite basis, precomputed). Sampling may miss a peak between
+nodes by a little; the planner then makes the result exact
+(:func:`~fivebfive_planner.core.planners.plan_5b5`).
 
 The other planners' shapes are fixed by their times alone; :func:`resized_times` gives them (and
 5-B-5 of degree 3, or optimised for jerk) the duration-only version: each interval is stretched or
@@ -41,7 +42,7 @@ from scipy.interpolate import make_interp_spline
 from .extremes import peak_abs
 
 # Beyond this many waypoints 5-B-5 gets resized intervals instead of the state search, whose cost
-# (about 10 ms per waypoint on the benchmark machine) would hold up a node for seconds.
+# grows with the waypoints and would hold up a node (the benchmark prints it for 10 and 100).
 TIME_OPTIMAL_MAX_WAYPOINTS = 100
 _NODES = np.linspace(0.0, 1.0, 11)
 _BISECTION_STEPS = 12
@@ -81,9 +82,9 @@ _HERMITE = np.array(
 )
 
 
-def _basis_at_nodes():
-    """``B[k, b, i]``: the k-th s-derivative of basis function b at node i, k = 0..3."""
-    powers = _NODES[:, None] ** np.arange(6)[None, :]  # (nodes, 6)
+def _basis_at(points):
+    """``B[k, b, i]``: the k-th s-derivative of basis function b at ``points[i]``, k = 0..3."""
+    powers = points[:, None] ** np.arange(6)[None, :]  # (points, 6)
     table = []
     coefficients = _HERMITE.copy()
     for _ in range(4):
@@ -94,23 +95,29 @@ def _basis_at_nodes():
     return np.stack(table)
 
 
-_BASIS = _basis_at_nodes()
-
-
 def _term_basis():
-    """``T[t, k, i] @ (q0, v0, a0, q1, v1, a1)``: the term t of the k-th derivative at node i.
+    """``T[t, r, i] @ (q0, v0, a0, q1, v1, a1)``: the term t of the checked row r at node i.
 
     The terms of ``q^(k) = h^(-k) (P + V h + A h^2)`` before normalising: P (t = 0, from the
-    positions), V (t = 1, the velocities), A (t = 2, the accelerations).
+    positions), V (t = 1, the velocities), A (t = 2, the accelerations). The rows: the position
+    at the nodes and, to catch a range left between them, at the midpoints between nodes (the
+    last repeated: the rows share one length); then velocity, acceleration and jerk at the
+    nodes. Their powers of ``h`` are ``_ROW_POWERS``.
     """
-    table = np.zeros((3, 4, _NODES.size, 6))
+    at_nodes = _basis_at(_NODES)
+    between = _basis_at(np.append((_NODES[:-1] + _NODES[1:]) / 2, _NODES[-2:].mean()))
+    rows = np.concatenate([at_nodes[:1], between[:1], at_nodes[1:]])  # (5, 6, nodes)
+    table = np.zeros((3,) + rows.shape[:1] + rows.shape[2:] + (6,))
     for term in range(3):
         for end in (term, term + 3):
-            table[term, :, :, end] = _BASIS[:, end]
+            table[term, :, :, end] = rows[:, end]
     return table
 
 
 _TERM_BASIS = _term_basis()
+_POSITION_ROWS = 2
+# h^(-k) of each row: the two position rows, then k = 1..3
+_ROW_POWERS = np.array([0, 0, -1, -2, -3], dtype=np.float32)
 
 
 class Bounds:
@@ -146,30 +153,31 @@ class _Terms:
     """The interval's values at the nodes as functions of its duration h, for a batch of items.
 
     ``q^(k) = h^(-k) (P + V h + A h^2)`` at every node, for the derivatives k = 1..3 and, with
-    ranges, the position (k = 0), normalised (derivatives divided by their limits, positions
-    centred on the range and divided by its half width), so feasible means ``|value| <= 1``
-    everywhere: one fused test. Stored as (orders, nodes, items) with the items flattened, so
-    every operation runs along the long, contiguous item axis; the factor ``h^(-k)`` is applied
-    once the largest ``|P + V h + A h^2|`` over the nodes is known. Float32: the search needs
-    durations to 1e-4, and the planner checks the result exactly in float64.
+    ranges, the position (k = 0, also between the nodes), normalised (derivatives divided by
+    their limits, positions centred on the range and divided by its half width), so feasible
+    means ``|value| <= 1`` everywhere: one fused test. Stored as (rows, nodes, items), the rows
+    of :func:`_term_basis` and the items flattened, so every operation runs along the long,
+    contiguous item axis; the factor ``h^(-k)`` is applied once the largest
+    ``|P + V h + A h^2|`` over the nodes is known. Float32: the search needs durations to 1e-4,
+    and the planner checks the result exactly in float64.
     """
 
     def __init__(self, q0, v0, a0, q1, v1, a1, bounds):
         self.shape = q0.shape
-        first = 0 if bounds.ranged else 1
+        first = 0 if bounds.ranged else _POSITION_ROWS
 
         def flat(x):
             return (x if x.shape == self.shape else np.broadcast_to(x, self.shape)).reshape(-1)
 
         states = np.stack([flat(x) for x in (q0, v0, a0, q1, v1, a1)])  # (6, items)
-        terms = _TERM_BASIS[:, first:] @ states  # (3, orders, nodes, items): P, V, A
+        terms = _TERM_BASIS[:, first:] @ states  # (3, rows, nodes, items): P, V, A
         scale = [flat(b) for b in bounds.derivative]
         if bounds.ranged:
-            terms[0, 0] -= flat((bounds.upper + bounds.lower) / 2)
-            scale = [flat((bounds.upper - bounds.lower) / 2 + _RANGE_SLACK)] + scale
+            terms[0, :_POSITION_ROWS] -= flat((bounds.upper + bounds.lower) / 2)
+            scale = [flat((bounds.upper - bounds.lower) / 2 + _RANGE_SLACK)] * 2 + scale
         terms *= 1.0 / np.stack(scale)[:, None, :]
         self.fixed, self.velocity, self.acceleration = terms.astype(np.float32)
-        self.powers = _POWERS[first:, None]
+        self.powers = _ROW_POWERS[first:, None]
 
     def feasible(self, h):
         """Whether each item meets its bounds at every node for duration ``h`` (shape (...))."""
@@ -181,12 +189,11 @@ class _Terms:
         value *= hh
         value += self.fixed
         np.abs(value, out=value)
-        peak = value.max(axis=1)  # (orders, items)
+        peak = value.max(axis=1)  # (rows, items)
         peak *= hh**self.powers
         return peak.max(axis=0).reshape(self.shape) <= 1.0
 
 
-_POWERS = -np.arange(4, dtype=np.float32)  # h^(-k) for k = 0..3
 # rad added to each half range, so a waypoint on a range end counts as inside in float32
 _RANGE_SLACK = 1e-6
 
