@@ -1,9 +1,14 @@
-"""The issue-11 peer comparison: time-optimal timing against TOPP-RA and ruckig, and ranges' cost.
+"""Time-optimal timing against TOPP-RA and ruckig, and what keeping the joint ranges costs.
 
-Problems: 30 fixed-seed youBot problems (``numpy.random.default_rng(5055)``; per problem
-``n = rng.integers(5, 16)``, then ``rng.uniform(YOUBOT.position_lower, YOUBOT.position_upper,
-(n, 5))``), the project's default limits (``YOUBOT.limits``: velocity, acceleration, jerk and the
-joint ranges).
+Two problem sets of 30 fixed-seed problems each, ``n = rng.integers(5, 16)`` waypoints drawn
+uniformly in the robot's joint ranges:
+
+* the youBot (``numpy.random.default_rng(5055)``, 5 joints, ``YOUBOT.limits``: velocity,
+  acceleration, jerk and the joint ranges), results key ``peers``;
+* the Panda (``default_rng(5056)``, 7 joints, the limits MoveIt's panda_moveit_config publishes
+  and the ranges of pybullet_data's ``franka_panda/panda.urdf``, read by
+  ``fivebfive_planner.robot`` from the shipped ``config/robots/panda/joint_limits.yaml``),
+  results key ``peers_panda``.
 
 Peers, benchmark-only dependencies (pinned in requirements.txt, not in the packages):
 
@@ -16,10 +21,14 @@ Peers, benchmark-only dependencies (pinned in requirements.txt, not in the packa
 
 Figures per method, over the problems: duration over TOPP-RA's (median, worst), limit violations
 sampled at 10 kHz (v, a, j and the ranges, relative 1e-9), rest at the ends, ∫‖j‖²·T⁵ (a
-dimensionless jerk cost: a uniform time scaling leaves it unchanged) and compute time per call.
+dimensionless jerk cost: a uniform time scaling leaves it unchanged) and compute time per call;
+the problems on which 5-B-5 time-optimal takes longer than ruckig stopping at every waypoint, with
+their margin; and its planning time for 10 and for 100 waypoints, interleaved.
 """
 
 import time
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from core_bench import print_rows, time_interleaved
@@ -29,26 +38,78 @@ from fivebfive_planner.core.limits import RANGE_TOLERANCE
 from fivebfive_planner.core.metrics import jerk_squared_integral
 
 PEER_SEED = 5055
+PANDA_SEED = 5056
 PEER_PROBLEMS = 30
 WAYPOINT_RANGE = (5, 16)  # rng.integers bounds: 5..15 waypoints
 VIOLATION_SAMPLE_RATE = 10_000.0  # Hz
 VIOLATION_TOLERANCE = 1e-9  # relative to the limit (rad for the ranges)
 REST_TOLERANCE = 1e-9  # |v|, |a| at the ends counted as rest
-MEDIAN_GOAL = 1.12
-WORST_GOAL = 1.30
-TIME_GOAL = 0.050  # s per 10-waypoint problem
+MEDIAN_GOAL = 1.03
+WORST_GOAL = 1.15
+# Of every PEER_PROBLEMS problems at least this many no slower than ruckig stopping at each one.
+NOT_SLOWER_THAN_RUCKIG_GOAL = 28
+TIME_GOAL = 0.015  # s per 10-waypoint problem
 TIMING_WAYPOINTS = 10
 TIMING_REPEATS = 5  # interleaved calls per 10-waypoint problem for the compute times
+MANY_WAYPOINTS = 100
+MANY_WAYPOINTS_GOAL = 10.0  # the 100-waypoint time over the 10-waypoint time
+SCALING_PROBLEMS = 3  # problems of each size for that ratio (1 in quick mode)
 
 
-def peer_problems(count=PEER_PROBLEMS, seed=PEER_SEED):
-    """The issue's problem set: list of waypoint arrays, shape (n, 5), n in 5..15."""
+@dataclass(frozen=True)
+class ProblemSet:
+    """A robot's problem set: where its figures go, how its limits are called, its limits, seed."""
+
+    key: str
+    robot: str
+    limits_call: str
+    limits: Limits
+    seed: int
+
+    @property
+    def kinematic(self):
+        """The velocity, acceleration and jerk limits without the ranges."""
+        return Limits(self.limits.max_velocity, self.limits.max_acceleration, self.limits.max_jerk)
+
+    @property
+    def ranges(self):
+        """The joint ranges alone."""
+        return Limits(
+            position_lower=self.limits.position_lower, position_upper=self.limits.position_upper
+        )
+
+
+def panda_limits():
+    """The Panda's limits: MoveIt's published ones over the ranges of pybullet_data's URDF."""
+    import pybullet_data
+    from fivebfive_planner.robot.files import load_robot_model, shipped_joint_limits
+    from fivebfive_planner.robot.joint_limits_yaml import model_limits
+
+    urdf = Path(pybullet_data.getDataPath()) / 'franka_panda' / 'panda.urdf'
+    return model_limits(load_robot_model(urdf, shipped_joint_limits('panda'), 'panda_grasptarget'))
+
+
+YOUBOT_SET = ProblemSet('peers', 'youBot', 'YOUBOT.limits', YOUBOT.limits, PEER_SEED)
+
+
+def problem_sets():
+    """The youBot's set and the Panda's, in the order the tables print."""
+    panda = ProblemSet(
+        'peers_panda', 'Panda', 'model_limits(panda model)', panda_limits(), PANDA_SEED
+    )
+    return [YOUBOT_SET, panda]
+
+
+def peer_problems(count=PEER_PROBLEMS, seed=PEER_SEED, limits=YOUBOT.limits, waypoints=None):
+    """A problem set: list of waypoint arrays, shape (n, dof), n in 5..15 (or ``waypoints``)."""
     rng = np.random.default_rng(seed)
     problems = []
     for _ in range(count):
-        n = rng.integers(*WAYPOINT_RANGE)
+        n = rng.integers(*WAYPOINT_RANGE) if waypoints is None else waypoints
         problems.append(
-            rng.uniform(YOUBOT.position_lower, YOUBOT.position_upper, (n, len(YOUBOT.joint_names)))
+            rng.uniform(
+                limits.position_lower, limits.position_upper, (n, len(limits.max_velocity))
+            )
         )
     return problems
 
@@ -180,40 +241,36 @@ def timed(call):
 
 
 # -- the table -----------------------------------------------------------------------------------
-KINEMATIC = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
-RANGES = Limits(position_lower=YOUBOT.position_lower, position_upper=YOUBOT.position_upper)
-
-
-def uniform_5b5(positions):
-    """Before issue 11: assigned times scaled uniformly onto the limits (ranges not kept)."""
-    assigned = KINEMATIC.assign_times(positions)
-    scale = KINEMATIC.scale_factor(plan_5b5(assigned, positions)) * (1 + 1e-9)
+def uniform_5b5(positions, kinematic):
+    """Assigned times scaled uniformly onto the v, a, j limits (ranges not kept)."""
+    assigned = kinematic.assign_times(positions)
+    scale = kinematic.scale_factor(plan_5b5(assigned, positions)) * (1 + 1e-9)
     return plan_5b5(assigned * scale, positions)
 
 
-def methods():
-    """Row label -> (call as a user writes it, ``positions -> motion``, keeps ranges)."""
-    limits = YOUBOT.limits
+def methods(problem_set=YOUBOT_SET):
+    """Row label -> (call as a user writes it, ``positions -> motion``)."""
+    limits, kinematic = problem_set.limits, problem_set.kinematic
     ours = {
         '5-B-5 time-optimal': (
-            "plan_5b5(None, q, limits=YOUBOT.limits)  (v, a, j and ranges)",
+            f"plan_5b5(None, q, limits={problem_set.limits_call})  (v, a, j and ranges)",
             lambda q: plan_5b5(None, q, limits=limits),
         ),
         '5-B-5 time-optimal, no ranges': (
             "plan_5b5(None, q, limits=v, a, j only)",
-            lambda q: plan_5b5(None, q, limits=KINEMATIC),
+            lambda q: plan_5b5(None, q, limits=kinematic),
         ),
         '5-B-5 uniform scaling': (
-            "plan_5b5(assigned times scaled onto v, a, j)  (before issue 11)",
-            uniform_5b5,
+            "plan_5b5(assigned times scaled onto v, a, j)",
+            lambda q: uniform_5b5(q, kinematic),
         ),
         '5-B-5 d3 resized': (
             "plan_5b5(None, q, degree=3, limits=v, a, j)",
-            lambda q: plan_5b5(None, q, degree=3, limits=KINEMATIC),
+            lambda q: plan_5b5(None, q, degree=3, limits=kinematic),
         ),
         'min-jerk resized': (
             "plan_minjerk(None, q, limits=v, a, j)",
-            lambda q: plan('minjerk', None, q, limits=KINEMATIC),
+            lambda q: plan('minjerk', None, q, limits=kinematic),
         ),
     }
     rows = {
@@ -231,31 +288,35 @@ def methods():
     return rows
 
 
-def peer_table(quick):
-    """Table 4: durations against TOPP-RA, limit violations, rest, jerk cost, compute time.
+def peer_table(quick, problem_set=YOUBOT_SET):
+    """Table 4 for one problem set: durations against TOPP-RA, violations, rest, jerk, time.
 
     Parameters
     ----------
     quick : bool
         3 problems sampled at 1 kHz: proves the table runs (figures mean nothing).
+    problem_set : ProblemSet
 
     Returns
     -------
     dict
     """
-    problems = peer_problems(3 if quick else PEER_PROBLEMS)
+    limits = problem_set.limits
+    problems = peer_problems(3 if quick else PEER_PROBLEMS, problem_set.seed, limits)
     rate = 1_000.0 if quick else VIOLATION_SAMPLE_RATE
-    rows = methods()
+    rows = methods(problem_set)
     figures = {label: [] for label in rows}
     for positions in problems:
         for label, (_, build) in rows.items():
             motion, seconds = timed(lambda build=build, positions=positions: build(positions))
-            figures[label].append({**measured(motion, YOUBOT.limits, rate), 'seconds': seconds})
+            figures[label].append({**measured(motion, limits, rate), 'seconds': seconds})
     baseline = np.array([entry['duration'] for entry in figures['TOPP-RA']])
     ten_waypoints = ten_waypoint_times(rows, problems, 1 if quick else TIMING_REPEATS)
     results = {
+        'robot': problem_set.robot,
         'problems': len(problems),
-        'seed': PEER_SEED,
+        'seed': problem_set.seed,
+        'joints': int(problems[0].shape[1]),
         'waypoint_counts': [int(len(q)) for q in problems],
         'sample_rate_hz': rate,
         'methods': {},
@@ -287,7 +348,9 @@ def peer_table(quick):
             'seconds_10_waypoints': ten_waypoints.get(label),
             'per_problem_ratio': ratio.tolist(),
         }
-    results['ranges_cost'] = ranges_cost(problems, figures)
+    results['slower_than_ruckig'] = slower_than_ruckig(problems, figures)
+    results['waypoint_scaling'] = waypoint_scaling(problem_set, quick)
+    results['ranges_cost'] = ranges_cost(problems, figures, problem_set)
     results['goals'] = peer_goals(results)
     print_peer_table(results)
     return results
@@ -312,7 +375,55 @@ def ten_waypoint_times(rows, problems, repeats):
     return {label: float(np.median(values)) for label, values in per_label.items() if values}
 
 
-def ranges_cost(problems, figures):
+def slower_than_ruckig(problems, figures):
+    """The problems on which 5-B-5 time-optimal lasts longer than ruckig stopping at each waypoint.
+
+    Returns a list of ``{'problem', 'waypoints', 'ratio'}`` (our duration over ruckig's, > 1).
+    """
+    ours, ruckig = figures['5-B-5 time-optimal'], figures['ruckig, stop at waypoints']
+    return [
+        {
+            'problem': index,
+            'waypoints': int(len(positions)),
+            'ratio': a['duration'] / b['duration'],
+        }
+        for index, (positions, a, b) in enumerate(zip(problems, ours, ruckig))
+        if a['duration'] > b['duration']
+    ]
+
+
+def waypoint_scaling(problem_set, quick):
+    """5-B-5 time-optimal's planning time for 10 and for 100 waypoints, and their ratio.
+
+    ``SCALING_PROBLEMS`` problems of each size n drawn like the set's (seed + 1 + n), their calls
+    interleaved (``core_bench.time_interleaved``); each size's figure is the median of its
+    problems' median times.
+    """
+    count = 1 if quick else SCALING_PROBLEMS
+    limits = problem_set.limits
+    sizes = (TIMING_WAYPOINTS, MANY_WAYPOINTS)
+    problems = {
+        n: peer_problems(count, problem_set.seed + 1 + n, limits, waypoints=n) for n in sizes
+    }
+    calls = {
+        (n, index): (lambda positions=positions: plan_5b5(None, positions, limits=limits))
+        for n in sizes
+        for index, positions in enumerate(problems[n])
+    }
+    timings = time_interleaved(calls, 1 if quick else TIMING_REPEATS)
+    seconds = {
+        n: float(np.median([timings[(n, index)]['median'] for index in range(count)]))
+        for n in sizes
+    }
+    return {
+        'problems_per_size': count,
+        'seconds_10_waypoints': seconds[TIMING_WAYPOINTS],
+        'seconds_100_waypoints': seconds[MANY_WAYPOINTS],
+        'ratio_100_to_10': seconds[MANY_WAYPOINTS] / seconds[TIMING_WAYPOINTS],
+    }
+
+
+def ranges_cost(problems, figures, problem_set):
     """What keeping the ranges costs: time-optimal with/without them, and given times."""
     with_ranges, without = figures['5-B-5 time-optimal'], figures['5-B-5 time-optimal, no ranges']
     duration = [a['duration'] / b['duration'] for a, b in zip(with_ranges, without)]
@@ -320,14 +431,14 @@ def ranges_cost(problems, figures):
     left = sum(entry['excess']['range'] > RANGE_TOLERANCE for entry in without)
     # Given times (the smoothness problems' style: 0.5-2 s intervals): the C4 5-B-5 as it is
     # against the one kept inside by prescribed waypoint states.
-    rng = np.random.default_rng(PEER_SEED + 1)
+    rng = np.random.default_rng(problem_set.seed + 1)
     given = []
     for positions in problems:
         times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.5, 2.0, len(positions) - 1))])
         free = plan_5b5(times, positions)
-        if RANGES.range_excess(free) is None:
+        if problem_set.ranges.range_excess(free) is None:
             continue
-        kept = plan_5b5(times, positions, limits=RANGES)
+        kept = plan_5b5(times, positions, limits=problem_set.ranges)
         given.append(jerk_squared_integral(kept) / jerk_squared_integral(free))
     return {
         'time_optimal_duration_ratio': {
@@ -348,9 +459,14 @@ def ranges_cost(problems, figures):
 
 
 def peer_goals(results):
-    """The issue's goal lines for ``plan_5b5(None, q, limits=YOUBOT.limits)``."""
+    """The goal lines for ``plan_5b5(None, q, limits=...)`` (v, a, j and ranges) on one set."""
     entry = results['methods']['5-B-5 time-optimal']
     broken = sum(entry['problems_breaking'].values())
+    # The share of problems allowed slower than ruckig, scaled to the set's size.
+    allowed = results['problems'] - int(
+        np.ceil(NOT_SLOWER_THAN_RUCKIG_GOAL * results['problems'] / PEER_PROBLEMS)
+    )
+    scaling = results['waypoint_scaling']
     lines = [
         (
             'duration_median',
@@ -365,6 +481,13 @@ def peer_goals(results):
             WORST_GOAL,
         ),
         ('violations', "limit or range violations sampled at 10 kHz = 0", broken, 0),
+        (
+            'slower_than_ruckig',
+            f"problems slower than ruckig stopping at every waypoint <= {allowed} "
+            f"(at least {results['problems'] - allowed} of {results['problems']} not slower)",
+            len(results['slower_than_ruckig']),
+            allowed,
+        ),
     ]
     if entry['seconds_10_waypoints'] is not None:
         lines.append(
@@ -375,6 +498,16 @@ def peer_goals(results):
                 TIME_GOAL,
             )
         )
+    lines.append(
+        (
+            'ratio_100_to_10_waypoints',
+            f"100 waypoints <= {MANY_WAYPOINTS_GOAL:g}x the 10-waypoint time "
+            f"({scaling['seconds_100_waypoints'] * 1e3:.1f} ms / "
+            f"{scaling['seconds_10_waypoints'] * 1e3:.1f} ms)",
+            scaling['ratio_100_to_10'],
+            MANY_WAYPOINTS_GOAL,
+        )
+    )
     return [
         {
             'key': key,
@@ -388,11 +521,11 @@ def peer_goals(results):
 
 
 def print_peer_table(results):
-    """Print table 4 and its goal lines."""
+    """Print table 4 for one problem set and its goal lines."""
     print(
-        f"\n4. Time-optimal timing against peers: {results['problems']} problems "
-        f"(rng {results['seed']}, 5-15 waypoints uniform in the youBot's ranges), "
-        f"the youBot limits; sampled at {results['sample_rate_hz']:.0f} Hz."
+        f"\n4. Time-optimal timing against peers, {results['robot']}: {results['problems']} "
+        f"problems (rng {results['seed']}, 5-15 waypoints uniform in the ranges of its "
+        f"{results['joints']} joints), its limits; sampled at {results['sample_rate_hz']:.0f} Hz."
     )
     print(
         "   duration / TOPP-RA's: median / worst. Problems breaking v, a, j / leaving the ranges "
@@ -427,6 +560,21 @@ def print_peer_table(results):
         ],
         rows,
     )
+    slower = results['slower_than_ruckig']
+    listed = ", ".join(
+        f"#{entry['problem']} ({entry['waypoints']} wp) +{(entry['ratio'] - 1) * 100:.1f} %"
+        for entry in slower
+    )
+    print(
+        f"   Slower than ruckig stopping at every waypoint: {len(slower)} of "
+        f"{results['problems']}" + (f": {listed}" if slower else "") + "."
+    )
+    scaling = results['waypoint_scaling']
+    print(
+        f"   5-B-5 time-optimal planning, interleaved ({scaling['problems_per_size']} problems "
+        f"each): 10 waypoints {scaling['seconds_10_waypoints'] * 1e3:.1f} ms, 100 waypoints "
+        f"{scaling['seconds_100_waypoints'] * 1e3:.1f} ms (x{scaling['ratio_100_to_10']:.1f})."
+    )
     cost = results['ranges_cost']
     print(
         "   Keeping the ranges, time-optimal: duration x"
@@ -442,7 +590,7 @@ def print_peer_table(results):
             f"{cost['given_times_jerk_ratio']['median']:.3f} median "
             f"(worst x{cost['given_times_jerk_ratio']['worst']:.3f})."
         )
-    print("   Goals (5-B-5 time-optimal):")
+    print(f"   Goals (5-B-5 time-optimal, {results['robot']}):")
     for line in results['goals']:
         value = (
             f"{line['value'] * 1e3:.1f} ms"

@@ -2,8 +2,9 @@
 
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with
 the number of waypoints (``core_bench``); 4. time-optimal timing against TOPP-RA and ruckig and the
-cost of keeping the joint ranges (``peer_bench``); then 5. the planner node's benchmarks
-(``bench_node.py``: 5 the publish path, 5b bursts of requests, 5c replanning at full speed) and 6.
+cost of keeping the joint ranges, on the youBot's problems and on the Panda's (``peer_bench``);
+then 5. the planner node's benchmarks (``bench_node.py``: 5 the publish path, 5b bursts of
+requests, 5c replanning at full speed) and 6.
 the simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
 simulator's alone beside it) and its achieved factor in real time.
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
@@ -277,7 +278,8 @@ def main(argv=None):
     if args.profile or speed_goal_failed:
         results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
 
-    results['peers'] = peer_bench.peer_table(args.quick)
+    for problem_set in peer_bench.problem_sets():
+        results[problem_set.key] = peer_bench.peer_table(args.quick, problem_set)
     results['planner_node'] = planner_node_benchmark(args.quick)
     results['planner_burst'], results['planner_replan'] = planner_operation_benchmarks(args.quick)
     results['sim_bridge'] = sim_bridge_benchmark(args.quick)

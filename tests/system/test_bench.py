@@ -207,3 +207,27 @@ def test_peer_table_has_every_method_and_ours_keep_every_limit(quick_results):
     ]
     cost = peers['ranges_cost']
     assert 0 <= cost['time_optimal_without_ranges_leaving'] <= peers['problems']
+
+
+def test_the_panda_table_has_seven_joints_and_keeps_every_limit(quick_results):
+    _, results = quick_results
+    panda = results['peers_panda']
+    assert panda['joints'] == 7 and panda['problems'] == results['peers']['problems']
+    entry = panda['methods']['5-B-5 time-optimal']
+    assert sum(entry['problems_breaking'].values()) == 0
+    assert entry['end_state'] < 1e-9
+    for table in (results['peers'], panda):
+        ours = table['methods']['5-B-5 time-optimal']['per_problem_ratio']
+        ruckig = table['methods']['ruckig, stop at waypoints']['per_problem_ratio']
+        # Listed exactly where ours lasts longer, with our duration over ruckig's.
+        assert [entry['problem'] for entry in table['slower_than_ruckig']] == [
+            index for index, (a, b) in enumerate(zip(ours, ruckig)) if a > b
+        ]
+        for entry in table['slower_than_ruckig']:
+            index = entry['problem']
+            assert entry['ratio'] == pytest.approx(ours[index] / ruckig[index], rel=1e-12)
+        scaling = table['waypoint_scaling']
+        assert scaling['ratio_100_to_10'] == pytest.approx(
+            scaling['seconds_100_waypoints'] / scaling['seconds_10_waypoints']
+        )
+        assert [goal['key'] for goal in table['goals']][-1] == 'ratio_100_to_10_waypoints'
