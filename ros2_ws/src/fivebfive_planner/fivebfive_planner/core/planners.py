@@ -14,6 +14,7 @@ from scipy.interpolate import PPoly, make_interp_spline
 
 from .errors import PlanningError
 from .fivebfive import bessel_junction_states, build_5b5, nurbs_weight_count
+from .hermite import make_hermite
 from .limits import check_limits, plan_within_limits
 from .optimize import optimize_jerk
 from .timing import TIME_OPTIMAL_MAX_WAYPOINTS, HermiteTiming, interval_need, resized_times
@@ -552,7 +553,10 @@ def _time_optimal_5b5(positions, limits, start_state):
     :class:`~fivebfive_planner.core.timing.HermiteTiming` searches on sampled peaks; here each
     interval is then corrected by its exact need (and a state that takes it out of a range is set
     to rest) until every interval meets every limit exactly, and :func:`plan_within_limits` makes
-    the whole plan exact (a uniform stretch; by bisection from a moving start).
+    the whole plan exact (a uniform stretch; by bisection from a moving start). With a state
+    prescribed at every waypoint the 5-B-5 plan is the quintic Hermite interpolant of those
+    states, so the corrections and the stretch work on that (:func:`make_hermite`, no NURBS
+    solve) and the 5-B-5 plan is built once, at the final times.
     """
     n = positions.shape[0]
     search = HermiteTiming(positions, limits, start_state)
@@ -591,7 +595,7 @@ def _time_optimal_5b5(positions, limits, start_state):
     range_rounds = 0
     while range_rounds <= velocities.size:
         shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
-        trajectory = guarded(times, shape)
+        trajectory = _hermite_with(times, shape, start_state)
         leaving, joints = limits.range_violations(trajectory)
         if leaving.size:
             # Hold each joint at rest at both ends of the pieces where it leaves (a piece with
@@ -612,13 +616,17 @@ def _time_optimal_5b5(positions, limits, start_state):
         corrections += 1
         times = np.concatenate([[0.0], np.cumsum(intervals)])
     shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
-    trajectory = plan_within_limits(
-        lambda t: guarded(t, shape),
+    stretched = plan_within_limits(
+        lambda t: _hermite_with(t, shape, start_state),
         times,
         positions,
         limits,
         affine=start_state is None,
         tighten=True,
+    )
+    final_times, _ = _waypoint_times(stretched, times)
+    trajectory = guarded(final_times, shape).with_info(
+        time_scale=stretched.info['time_scale'], limit_usage=stretched.info['limit_usage']
     )
     if limits.range_excess(trajectory) is not None:
         _raise_outside_ranges(
@@ -628,6 +636,20 @@ def _time_optimal_5b5(positions, limits, start_state):
         exact_corrections=corrections, range_corrections=range_rounds, duration=trajectory.duration
     )
     return trajectory.with_info(timing=report)
+
+
+def _hermite_with(times, shape, start_state):
+    """The quintic Hermite interpolant of ``shape``'s states at ``times``, every one prescribed.
+
+    The same trajectory as :func:`build_5b5` with those states (from ``start_state``, or rest, at
+    the first waypoint to rest at the last), without the NURBS solve.
+    """
+    scale = (times[-1] - times[0]) / (shape.base_times[-1] - shape.base_times[0])
+    velocities, accelerations = shape.velocities / scale, shape.accelerations / scale**2
+    velocities[[0, -1]] = accelerations[[0, -1]] = 0.0
+    if start_state is not None:
+        velocities[0], accelerations[0] = start_state
+    return make_hermite(times, shape.positions, velocities, accelerations)
 
 
 def _piece_ends(times, when):
