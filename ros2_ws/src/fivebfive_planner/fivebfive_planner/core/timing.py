@@ -49,8 +49,12 @@ _BISECTION_STEPS = 12
 _BRACKET = 8.0  # the bisection starts on [rest-to-rest / _BRACKET, feasible]
 _HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 10
 _SHORTEST = 1e-3  # s: the shortest interval (repeated waypoints keep strictly increasing times)
-_GROWTH_STEPS = 12  # factor-1.5 growths of the rest-to-rest guess before an interval is infeasible
-_MOVE_GROWTH_STEPS = 1  # the same for a candidate move, from 1.5 times its current duration
+# Growths of the first guess, in turn, before an interval counts as infeasible: small steps where
+# the answer usually is, then large ones (a joint carried out of its range is infeasible at every
+# duration, and each step costs a test of the whole batch).
+_GROWTH = (1.5, 1.5, 4.0, 4.0, 4.0, 4.0)
+_MOVE_GROWTH = (1.5,)  # the same for a candidate move, from 1.5 times its current duration
+_LOWERING_STEPS = 12  # moves of the bracket's low end by the bracket's ratio
 _COMMON_GROWTH, _COMMON_GROWTH_STEPS = 1.05, 6
 _SPLINE_ROUNDS = 3
 _SHRINK_STEPS = 4
@@ -214,15 +218,15 @@ def shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
     -------
     ndarray, shape (..., dof)
         Seconds, per joint (sampled at the nodes, to the bisection's resolution); inf where no
-        duration up to ``1.5^_GROWTH_STEPS`` times the first guess is feasible.
+        duration up to ``prod(_GROWTH)`` times the first guess is feasible.
     """
     return _shortest_durations(_Terms(q0, v0, a0, q1, v1, a1, bounds), q0, q1, bounds, hint)
 
 
-def _shortest_durations(terms, q0, q1, bounds, hint, growth_steps=_GROWTH_STEPS):
+def _shortest_durations(terms, q0, q1, bounds, hint, growth=_GROWTH):
     """:func:`shortest_durations` with the interval's :class:`_Terms` already made.
 
-    inf where no duration up to ``1.5^growth_steps`` times the first guess is feasible.
+    inf where no duration up to ``prod(growth)`` times the first guess is feasible.
     """
     if hint is not None and np.all(np.isfinite(hint)):
         guess, bracket, steps = hint * _HINT_BRACKET, _HINT_BRACKET**2, _HINT_BISECTION_STEPS
@@ -235,15 +239,15 @@ def _shortest_durations(terms, q0, q1, bounds, hint, growth_steps=_GROWTH_STEPS)
         bracket, steps = _BRACKET, _BISECTION_STEPS
     high = guess
     feasible = terms.feasible(high)
-    for _ in range(growth_steps):
+    for factor in growth:
         if feasible.all():
             break
-        high = np.where(feasible, high, high * 1.5)
+        high = np.where(feasible, high, high * factor)
         feasible = terms.feasible(high)
     # The bracket moves down where its low end is feasible already (a shorter feasible duration
     # only makes the result better).
     low = np.maximum(guess / bracket, _SHORTEST)
-    for _ in range(_GROWTH_STEPS):
+    for _ in range(_LOWERING_STEPS):
         below = terms.feasible(low) & (low > _SHORTEST)
         if not below.any():
             break
@@ -538,7 +542,7 @@ class HermiteTiming:
             end_q,
             bounds,
             np.concatenate([column(durations, at - 1), column(durations, at)]),
-            growth_steps=_MOVE_GROWTH_STEPS,
+            growth=_MOVE_GROWTH,
         )
         before, after = both[: rows.size], both[rows.size :]
         others_before = _others(durations[k - 1])[rows, joints][:, None]
