@@ -171,7 +171,7 @@ class _Terms:
         first = 0 if bounds.ranged else _POSITION_ROWS
 
         def flat(x):
-            return (x if x.shape == self.shape else np.broadcast_to(x, self.shape)).reshape(-1)
+            return (x if x.shape == self.shape else _filled(x, self.shape)).reshape(-1)
 
         states = np.stack([flat(x) for x in (q0, v0, a0, q1, v1, a1)])  # (6, items)
         terms = _TERM_BASIS[:, first:] @ states  # (3, rows, nodes, items): P, V, A
@@ -185,9 +185,7 @@ class _Terms:
 
     def feasible(self, h):
         """Whether each item meets its bounds at every node for duration ``h`` (shape (...))."""
-        if h.shape != self.shape:
-            h = np.broadcast_to(h, self.shape)
-        hh = h.astype(np.float32).reshape(-1)
+        hh = _filled(h, self.shape, np.float32).reshape(-1)
         value = self.acceleration * hh
         value += self.velocity
         value *= hh
@@ -519,7 +517,7 @@ class HermiteTiming:
         velocity, acceleration = self._pinned_pairs(velocity, acceleration, at, joints)
 
         def column(x, index):
-            return np.broadcast_to(x[index, joints][:, None], velocity.shape)
+            return _filled(x[index, joints][:, None], velocity.shape)
 
         # Both intervals of every candidate in one batch: (2P, C).
         # Both intervals of every candidate in one batch: (2P, C). A candidate that needs far
@@ -601,6 +599,13 @@ class HermiteTiming:
             self.at_upper[waypoints, joints][:, None],
             self.held[waypoints, joints][:, None],
         )
+
+
+def _filled(values, shape, dtype=float):
+    """``values`` broadcast to a new array of ``shape`` (cheaper than ``np.broadcast_to``)."""
+    array = np.empty(shape, dtype)
+    array[...] = values
+    return array
 
 
 def _rest_where(velocities, accelerations, lower, upper, held):
