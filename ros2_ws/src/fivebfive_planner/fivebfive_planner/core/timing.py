@@ -519,7 +519,6 @@ class HermiteTiming:
         def column(x, index):
             return _filled(x[index, joints][:, None], velocity.shape)
 
-        # Both intervals of every candidate in one batch: (2P, C).
         # Both intervals of every candidate in one batch: (2P, C). A candidate that needs far
         # longer than the current duration cannot win; it counts as infeasible.
         start_q = np.concatenate([column(q, at - 1), column(q, at)])
