@@ -221,10 +221,11 @@ def shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
     return _shortest_durations(_Terms(q0, v0, a0, q1, v1, a1, bounds), q0, q1, bounds, hint)
 
 
-def _shortest_durations(terms, q0, q1, bounds, hint, growth=_GROWTH):
+def _shortest_durations(terms, q0, q1, bounds, hint, growth=_GROWTH, lowering=_LOWERING_STEPS):
     """:func:`shortest_durations` with the interval's :class:`_Terms` already made.
 
-    inf where no duration up to ``prod(growth)`` times the first guess is feasible.
+    inf where no duration up to ``prod(growth)`` times the first guess is feasible. Without
+    ``lowering`` steps an item feasible below the bracket gets (about) its low end.
     """
     if hint is not None and np.all(np.isfinite(hint)):
         guess, bracket, steps = hint * _HINT_BRACKET, _HINT_BRACKET**2, _HINT_BISECTION_STEPS
@@ -245,7 +246,7 @@ def _shortest_durations(terms, q0, q1, bounds, hint, growth=_GROWTH):
     # The bracket moves down where its low end is feasible already (a shorter feasible duration
     # only makes the result better).
     low = np.maximum(guess / bracket, _SHORTEST)
-    for _ in range(_LOWERING_STEPS):
+    for _ in range(lowering):
         below = terms.feasible(low) & (low > _SHORTEST)
         if not below.any():
             break
@@ -520,7 +521,8 @@ class HermiteTiming:
             return _filled(x[index, joints][:, None], velocity.shape)
 
         # Both intervals of every candidate in one batch: (2P, C). A candidate that needs far
-        # longer than the current duration cannot win; it counts as infeasible.
+        # longer than the current duration cannot win; it counts as infeasible. One that needs
+        # less than the bracket gets its low end: the next sweep starts from there.
         start_q = np.concatenate([column(q, at - 1), column(q, at)])
         end_q = np.concatenate([column(q, at), column(q, at + 1)])
         bounds = self.bounds.for_joints(np.concatenate([joints, joints]))
@@ -540,6 +542,7 @@ class HermiteTiming:
             bounds,
             np.concatenate([column(durations, at - 1), column(durations, at)]),
             growth=_MOVE_GROWTH,
+            lowering=0,
         )
         before, after = both[: rows.size], both[rows.size :]
         others_before = _others(durations[k - 1])[rows, joints][:, None]
