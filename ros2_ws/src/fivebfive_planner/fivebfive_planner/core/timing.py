@@ -47,7 +47,7 @@ TIME_OPTIMAL_MAX_WAYPOINTS = 100
 _NODES = np.linspace(0.0, 1.0, 11)
 _BISECTION_STEPS = 12
 _BRACKET = 8.0  # the bisection starts on [rest-to-rest / _BRACKET, feasible]
-_HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 10
+_HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 8
 _SHORTEST = 1e-3  # s: the shortest interval (repeated waypoints keep strictly increasing times)
 # Growths of the first guess, in turn, before an interval counts as infeasible: small steps where
 # the answer usually is, then large ones (a joint carried out of its range is infeasible at every
