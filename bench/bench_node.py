@@ -17,7 +17,7 @@ each planner node alone on its own executor and thread, as its console script sp
 (``own executor``: the goals' figures), and all of them with the client on one executor
 (``one executor``: every turn of it also serves the other nodes, and the planning thread waits for
 it). The acceptance check, the conversion and ``publish()`` alone are timed separately. Goals:
-cdr <= 25 ms and >= 4x faster than naive (issue 5), cdr <= 0.07x naive (issue 11).
+cdr <= 25 ms and >= 4x faster than naive, cdr <= 0.07x naive.
 
 :func:`run_burst` — 200 back-to-back 10-waypoint requests (``sample_period`` 0.01 and 0.001):
 requests sent, statuses received (planned, superseded, rejected), plans received, and the time
@@ -499,7 +499,7 @@ class _Cell:
             lambda: (
                 self.client.alive()
                 and self.client.publisher.get_subscription_count()
-                and self.planner._timeline is not None
+                and self.planner._follower.timeline is not None
             )
         )
 
@@ -522,7 +522,7 @@ class _Cell:
 
     def commanded_speed(self):
         """Joint 1's commanded velocity now (the planner's timeline and clock): no state lag."""
-        timeline = self.planner._timeline
+        timeline = self.planner._follower.timeline
         now = self.planner.get_clock().now().seconds_nanoseconds()
         return 0.0 if timeline is None else float(timeline.state_at(now).velocities[0])
 

@@ -1,4 +1,4 @@
-"""Time-optimal timing against TOPP-RA and ruckig, and what keeping the joint ranges costs.
+"""The peer comparison: time-optimal timing against TOPP-RA and ruckig, and ranges' cost.
 
 Two problem sets of 30 fixed-seed problems each, ``n = rng.integers(5, 16)`` waypoints drawn
 uniformly in the robot's joint ranges:
@@ -242,7 +242,7 @@ def timed(call):
 
 # -- the table -----------------------------------------------------------------------------------
 def uniform_5b5(positions, kinematic):
-    """Assigned times scaled uniformly onto the v, a, j limits (ranges not kept)."""
+    """Assigned times scaled uniformly onto the limits: no time search, ranges not kept."""
     assigned = kinematic.assign_times(positions)
     scale = kinematic.scale_factor(plan_5b5(assigned, positions)) * (1 + 1e-9)
     return plan_5b5(assigned * scale, positions)
@@ -261,7 +261,7 @@ def methods(problem_set=YOUBOT_SET):
             lambda q: plan_5b5(None, q, limits=kinematic),
         ),
         '5-B-5 uniform scaling': (
-            "plan_5b5(assigned times scaled onto v, a, j)",
+            "plan_5b5(assigned times scaled onto v, a, j)  (no time search)",
             lambda q: uniform_5b5(q, kinematic),
         ),
         '5-B-5 d3 resized': (

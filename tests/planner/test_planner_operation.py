@@ -5,13 +5,9 @@ SingleThreadedExecutor, a MultiThreadedExecutor, or separate executors in separa
 subprocess test kills a planner with SIGKILL and shows that its client tells within seconds.
 """
 
-import os
 import signal
-import subprocess
-import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,7 +15,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.client.planner_client import LIVENESS_PERIODS, PlannerClient
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node import planner_node
+from fivebfive_planner.node import planner_node, planning_loop
 from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.spinning import SpinThread, spin_for, spin_until
@@ -141,8 +137,8 @@ def test_requests_that_arrive_while_a_plan_is_made_are_superseded_by_the_newest(
     client = setup.client
     client.send(ten_waypoints(1))
     setup.spin_until(entered.is_set, what='the first plan to begin')
-    # Well after the first request: not its burst (planner_node.BURST_GAP), so it is planned.
-    time.sleep(10 * planner_node.BURST_GAP)
+    # Well after the first request: not its burst (planning_loop.BURST_GAP), so it is planned.
+    time.sleep(10 * planning_loop.BURST_GAP)
     for k in (2, 3, 4):
         client.send(ten_waypoints(k))
     client.send(to_waypoints_msg(NAMES[:4], [0.0, 1.0], np.zeros((2, 4))))  # invalid: 4 joints
@@ -176,7 +172,7 @@ def test_a_burst_first_planned_at_once_is_superseded_by_the_burst(
 
     It is then superseded by the newest valid follower, and planned if there is none.
     """
-    monkeypatch.setattr(planner_node, 'BURST_GAP', 2.0)  # the followers surely come within it
+    monkeypatch.setattr(planning_loop, 'BURST_GAP', 2.0)  # the followers surely come within it
     entered, release = _held_first_plan(monkeypatch)
     setup = arrangement('single')
     client = setup.client
@@ -225,32 +221,17 @@ def test_readiness_reports_the_counts_and_the_start_state_source(arrangement):
     assert values['heartbeat_period_s'] == '0.2'
 
 
-def test_a_killed_planner_is_told_from_a_live_one_within_seconds(ros_context):
+def test_a_killed_planner_is_told_from_a_live_one_within_seconds(process_probe):
     """SIGKILL: no goodbye, the DDS reader stays matched; the heartbeat stops at once."""
     period = 0.5
-    script = Path(sys.executable).with_name('planner_node')
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())}
-    process = subprocess.Popen(
-        [str(script), '--ros-args', '-p', f'heartbeat_period:={period}'],
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
+    planner = process_probe.start('planner_node', '-p', f'heartbeat_period:={period}')
+    client = PlannerClient(process_probe.node)
+    process_probe.spin_until(client.alive, 30.0, what="the planner's first heartbeat")
+    process_probe.spin_until(client.publisher.get_subscription_count, 10.0, what='the match')
+    planner.stop(signal.SIGKILL)
+    # Told by the missing heartbeats, after LIVENESS_PERIODS of them: not by DDS, whose
+    # participant lease (~20 s) keeps the dead reader matched meanwhile.
+    spin_until(
+        process_probe.executor, lambda: not client.alive(), 5.0, what='the client to notice'
     )
-    node = rclpy.create_node('client', context=ros_context)
-    executor = SingleThreadedExecutor(context=ros_context)
-    executor.add_node(node)
-    client = PlannerClient(node)
-    try:
-        spin_until(executor, client.alive, 30.0, what="the planner's first heartbeat")
-        spin_until(executor, client.publisher.get_subscription_count, 10.0, what='the match')
-        process.send_signal(signal.SIGKILL)
-        process.wait(10.0)
-        # Told by the missing heartbeats, after LIVENESS_PERIODS of them: not by DDS, whose
-        # participant lease (~20 s) keeps the dead reader matched meanwhile.
-        spin_until(executor, lambda: not client.alive(), 5.0, what='the client to notice')
-        assert client.silence() > LIVENESS_PERIODS * period
-    finally:
-        process.kill()
-        process.wait()
-        executor.shutdown()
-        node.destroy_node()
+    assert client.silence() > LIVENESS_PERIODS * period

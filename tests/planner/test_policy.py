@@ -1,18 +1,22 @@
 """The planner node's request policy, called without a node: start, takeover, limits, budgets."""
 
+import re
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from fivebfive_planner.core import PlanningError, State, plan_5b5
 from fivebfive_planner.core.follower_contract import accepted_command
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node.conversions import CommandTimeline, Waypoints
+from fivebfive_planner.node.conversions import CommandTimeline, FollowerTimeBase, Waypoints
 from fivebfive_planner.node.policy import (
     NANOSECONDS,
     ArmState,
     newest_valid,
     plan_request,
     planned_summary,
+    time_base_conflict,
 )
 from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
 
@@ -272,3 +276,46 @@ def test_all_zero_times_are_timed_by_the_core_and_the_status_says_how():
     plan = plan_request(request(times=None), settings(), NOTHING_KNOWN, NOW, LEAD)
     _, values = planned_summary(plan, request(times=None), settings(), {})
     assert values['timing'].startswith('time-optimal')
+
+
+def test_the_followers_rules_decide_in_place_of_the_defaults():
+    """A first waypoint 0.01 rad off the commanded position: fine by default, not at 0.005."""
+    held = POSITIONS[0] - np.array([0.01, 0, 0, 0, 0])
+    arm = ArmState(timeline=holding_timeline(held))
+    at_zero = request(times=np.concatenate([[0.0], TIMES[1:]]))
+    plan_request(at_zero, settings(), arm, NOW, LEAD)
+    tight = replace(settings().acceptance_rules, start_tolerance=0.005)
+    with pytest.raises(ValueError, match=r"would reject the plan: .*\(tolerance 0\.005 rad\)"):
+        plan_request(at_zero, settings(), arm, NOW, LEAD, tight)
+    loose = replace(settings().acceptance_rules, start_tolerance=0.05)
+    far = ArmState(timeline=holding_timeline(POSITIONS[0] - np.array([0.03, 0, 0, 0, 0])))
+    with pytest.raises(ValueError, match=r"\(tolerance 0\.02 rad\)"):
+        plan_request(at_zero, settings(), far, NOW, LEAD)
+    plan_request(at_zero, settings(), far, NOW, LEAD, loose)
+
+
+@pytest.mark.parametrize(
+    'stamps, factor, uses_sim_time, expected',
+    [
+        ('simulated', 0.0, True, None),
+        ('simulated', 1.0, True, None),
+        ('system', 1.0, False, None),
+        ('simulated', 0.0, False, r"stamps with simulated time .* use_sim_time:=true"),
+        ('system', 1.0, True, r"uses simulated time \(use_sim_time\) and the follower stamps"),
+        ('system', 0.0, False, r"real_time_factor 0 but stamps with its system clock"),
+        ('system', 2.5, False, r"real_time_factor 2.5 but stamps with its system clock"),
+    ],
+)
+def test_a_follower_on_another_time_base_is_named_with_the_fix(
+    stamps, factor, uses_sim_time, expected
+):
+    conflict = time_base_conflict(FollowerTimeBase(stamps, factor), uses_sim_time)
+    if expected is None:
+        assert conflict is None
+    else:
+        assert re.search(expected, conflict), conflict
+
+
+def test_a_follower_that_states_no_time_base_is_taken_at_its_word():
+    assert time_base_conflict(None, uses_sim_time=False) is None
+    assert time_base_conflict(None, uses_sim_time=True) is None

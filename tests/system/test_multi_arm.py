@@ -13,7 +13,7 @@ import rclpy
 import ros_helpers
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node.conversions import seconds
+from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.qos import COMMAND_QOS
 from fivebfive_planner.ros.spinning import SpinThread
@@ -23,7 +23,6 @@ from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from test_planner_node import waypoints_msg
 from trajectory_msgs.msg import JointTrajectory
 
 pytestmark = pytest.mark.slow
@@ -46,13 +45,21 @@ class TwoArms:
     """Both pairs and a client that sees every arm's topics and /diagnostics."""
 
     def __init__(self, context):
-        self.planners = {arm: PlannerNode(context=context, namespace=f'/{arm}') for arm in ARMS}
+        self.planners = {
+            arm: PlannerNode(
+                context=context,
+                namespace=f'/{arm}',
+                parameter_overrides=[Parameter('use_sim_time', value=True)],
+            )
+            for arm in ARMS
+        }
         self.bridges = {
             arm: SimBridgeNode(
                 context=context,
                 namespace=f'/{arm}',
                 parameter_overrides=[
                     Parameter('real_time_factor', value=0.0),
+                    Parameter('publish_clock', value=True),
                     Parameter('initial_positions', value=HOME[arm].tolist()),
                 ],
             )
@@ -139,10 +146,10 @@ def run_multi(arms, context):
     try:
         exchange(arms, executor)
     finally:
-        # rclpy 7.1.6's Executor.shutdown does not wait for callbacks in flight, and Jazzy's
-        # MultiThreadedExecutor does not stop its thread pool (ros2/rclpy#1309 came later): wait
-        # for the pool first (nothing spins now), or a callback still running meets the
-        # executor's guard condition, or its node, destroyed.
+        # The pinned rclpy's Executor.shutdown does not wait for callbacks in flight, and its
+        # MultiThreadedExecutor does not stop its thread pool: wait for the pool first (nothing
+        # spins now), or a callback still running meets the executor's guard condition, or its
+        # node, destroyed. When this can go: docs/upstream.md.
         executor._executor.shutdown(wait=True)
         executor.shutdown()
 
@@ -167,7 +174,7 @@ def run_threads(arms, context):
 def exchange(arms, executor):
     ros_helpers.spin_until(executor, arms.connected, DEADLINE, what="both arms' endpoints")
     for arm in ARMS:
-        arms.waypoints[arm].publish(waypoints_msg(TARGETS[arm], TIMES))
+        arms.waypoints[arm].publish(to_waypoints_msg(YOUBOT.joint_names, TIMES, TARGETS[arm]))
     ros_helpers.spin_until(executor, arms.done, DEADLINE, what="both arms' execution reports")
     # The arms settle at their targets (their state streams carry on).
     ros_helpers.spin_until(

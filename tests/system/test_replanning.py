@@ -37,11 +37,10 @@ STATE_PERIOD = 0.01  # s of simulated time between joint_states (the bridge's de
 FAR = CANDLE + np.array([2.6, 0.3, 0.4, -0.3, 0.5])
 BACK = CANDLE + np.array([0.4, -0.2, 0.2, 0.2, -0.4])
 DEADLINE = 30.0
-# rclpy 7.1.6's MultiThreadedExecutor resubmits a task its pool has not started yet in a loop that
-# holds the GIL (ros2/rclpy#1452, fixed upstream by #1547, not in the Jazzy wheel): with Python's
-# 5 ms switch interval each callback then waits that long to start, the client took 17 of the
-# bridge's 100 states a second and the planner saw the motion seconds late. At 0.5 ms it keeps up
-# (docs/planner.md, "Executors").
+# The pinned rclpy's MultiThreadedExecutor resubmits a task its pool has not started yet in a loop
+# that holds the GIL: with Python's 5 ms switch interval each callback then waits that long to
+# start, the client falls behind the bridge's states and the planner sees the motion late. At
+# 0.5 ms it keeps up. The upstream issue and when this can go: docs/upstream.md.
 MULTI_SWITCH_INTERVAL = 0.0005
 
 
@@ -54,7 +53,7 @@ class Cell:
 
     ``single``: all three in one SingleThreadedExecutor; ``multi``: all three in one
     MultiThreadedExecutor(num_threads=4) spinning in a thread while the test polls, with the
-    switch interval a user of rclpy 7.1.6's MultiThreadedExecutor needs
+    switch interval a user of the pinned rclpy's MultiThreadedExecutor needs
     (``MULTI_SWITCH_INTERVAL``); ``separate``: bridge and planner each in its own executor spinning
     in its own thread, the client in the test's.
     """
@@ -95,7 +94,7 @@ class Cell:
             lambda: (
                 self.client.alive()
                 and self.client.publisher.get_subscription_count()
-                and self.planner._timeline is not None
+                and self.planner._follower.timeline is not None
             ),
             what='planner, bridge and timeline',
         )
@@ -163,7 +162,7 @@ class Cell:
         self.spin_until(
             lambda: (
                 values_of(self.client.readiness)['received'] == '0'
-                and self.planner._timeline is not None
+                and self.planner._follower.timeline is not None
             ),
             what="the new planner's heartbeat and the timeline",
         )
@@ -190,7 +189,7 @@ def commanded_velocity_of_joint_1(cell):
 
     Not the newest joint_states: a client's executor may be seconds behind the stream.
     """
-    timeline = cell.planner._timeline
+    timeline = cell.planner._follower.timeline
     now = cell.planner.get_clock().now().seconds_nanoseconds()
     return float(timeline.state_at(now).velocities[0]) if timeline is not None else 0.0
 

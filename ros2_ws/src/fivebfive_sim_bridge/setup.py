@@ -13,7 +13,8 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', glob('config/*.yaml')),  # make reference
+        # The parameter file (make reference) and the Foxglove layout for the demo's bag.
+        ('share/' + package_name + '/config', glob('config/*.yaml') + glob('config/*.json')),
     ],
     install_requires=['setuptools', 'numpy', 'pybullet', 'rosbags'],
     zip_safe=True,
@@ -26,5 +27,7 @@ setup(
             'bridge_node = fivebfive_sim_bridge.bridge_node:main',
             'fivebfive_demo = fivebfive_sim_bridge.demo.cli:main',
         ],
+        # Loopback DDS and a private domain for every pytest session of this environment.
+        'pytest11': ['fivebfive = fivebfive_sim_bridge.testing.plugin'],
     },
 )

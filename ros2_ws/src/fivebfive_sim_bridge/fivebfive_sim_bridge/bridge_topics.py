@@ -1,11 +1,12 @@
 """The bridge node's topics: the node makes its endpoints from these rows, the docs show them."""
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.ros.qos import (
     CLOCK_QOS,
     COMMAND_QOS,
     COMMANDED_TRAJECTORY_QOS,
     DIAGNOSTICS_QOS,
+    FOLLOWER_CONTRACT_QOS,
     STATE_QOS,
 )
 from fivebfive_planner.ros.topic_specs import PUBLISH, SUBSCRIBE, TopicSpec
@@ -19,26 +20,24 @@ PLANNED_TRAJECTORY = TopicSpec(
     JointTrajectory,
     SUBSCRIBE,
     COMMAND_QOS,
-    "The trajectory to execute: joints by name in any order, velocities and accelerations "
-    "optional, at most max_points points up to max_duration; time_from_start counts from "
-    "header.stamp (zero: on receipt).",
+    "The trajectory to execute, joints by name in any order, velocities and accelerations "
+    "optional; time_from_start counts from header.stamp (zero: on receipt).",
 )
 JOINT_STATES = TopicSpec(
     'joint_states',
     JointState,
     PUBLISH,
     STATE_QOS,
-    "Position (rad), velocity (rad/s) and applied effort (N m) of arm_joint_1..5, state_rate "
-    "times per simulated second, also while idle; best-effort subscribers match too. To miss "
-    "none, subscribe reliable keep-all (qos.STATE_CLIENT_QOS): in fast mode the bridge then "
-    "waits for you.",
+    "Position (rad), velocity (rad/s) and applied effort (N m) of every joint, state_rate times "
+    "per simulated second, also while idle; best-effort readers match too, a reliable keep-all "
+    "one (qos.STATE_CLIENT_QOS) misses none.",
 )
 TOOL_POSITION = TopicSpec(
     'tool_position',
     PointStamped,
     PUBLISH,
     STATE_QOS,
-    "The tool's position (m) in frame_id, with every joint_states; the same QoS advice.",
+    "The tool's position (m) in frame_id, with every joint_states.",
 )
 CLOCK = TopicSpec(
     '/clock',
@@ -52,19 +51,27 @@ COMMANDED_TRAJECTORY = TopicSpec(
     JointTrajectory,
     PUBLISH,
     COMMANDED_TRAJECTORY_QOS,
-    "The command from header.stamp on, whenever it changes (start-up, acceptance, start, end, "
-    "preemption, abort): points whose quintic Hermite interpolant is the command exactly; one "
-    "point: holding still; read it with conversions.command_timeline_from_msg.",
+    "The command from header.stamp on, at every change: points whose quintic Hermite interpolant "
+    "is the command exactly (one point: holding still).",
+)
+FOLLOWER_CONTRACT = TopicSpec(
+    'follower_contract',
+    DiagnosticStatus,
+    PUBLISH,
+    FOLLOWER_CONTRACT_QOS,
+    "The acceptance rules the bridge applies to planned_trajectory, at start-up and after every "
+    "parameter change: per joint position_lower, position_upper, max_velocity, max_acceleration "
+    "('<rule>.<joint>'), and start_tolerance, start_velocity_tolerance, max_points, max_duration "
+    "(key/values); the planner checks its plans with them.",
 )
 DIAGNOSTICS = TopicSpec(
     '/diagnostics',
     DiagnosticArray,
     PUBLISH,
     DIAGNOSTICS_QOS,
-    "'<node's full name>: start' once, where the arm starts; '<node's full name>: trajectory' on "
-    "acceptance (OK) or rejection (ERROR, the reason); '<node's full name>: execution' when a "
-    "trajectory ends (OK), is preempted (WARN) or is aborted because the node stops (ERROR), "
-    "with the execution report.",
+    "'<node>: start' once, where the arm starts; '<node>: trajectory' on acceptance (OK) or "
+    "rejection (ERROR); '<node>: execution' when a trajectory ends (OK), is preempted (WARN) or "
+    "aborted (ERROR); <node> is the full name.",
 )
 
 BRIDGE_TOPICS = (
@@ -73,5 +80,6 @@ BRIDGE_TOPICS = (
     TOOL_POSITION,
     CLOCK,
     COMMANDED_TRAJECTORY,
+    FOLLOWER_CONTRACT,
     DIAGNOSTICS,
 )

@@ -355,8 +355,8 @@ class HermiteTiming:
         """Search again from the states :meth:`hold` changed: ``(times, v, a)`` or None.
 
         Only the intervals next to a changed state are fitted again; then every state moves
-        again, with fresh steps (searching only near the changed states gave 1.5 % longer plans
-        on the benchmark).
+        again, with fresh steps (searching only near the changed states leaves the others where a
+        held state no longer suits them, and the plans come out longer).
         """
         n = self.positions.shape[0]
         changed = np.flatnonzero(self._changed)

@@ -25,8 +25,8 @@ from .methods import METHODS
 from .processes import ChildProcesses, node_command, ros_arguments
 
 STARTUP_TIMEOUT = 60.0  # s of wall time for both child processes to come up on a loaded machine
-# Wall seconds allowed per simulated second of execution, beyond REPLY_TIMEOUT (fast mode runs
-# ~10x).
+# Wall seconds allowed per simulated second of execution, beyond REPLY_TIMEOUT: fast mode runs
+# many times faster than real time, so this leaves room for a loaded machine.
 EXECUTION_SLOWDOWN = 2.0
 # rad: a plan that ends this close to the first waypoint needs no return move
 AT_START_TOLERANCE = 1e-6
@@ -191,8 +191,13 @@ class Experiment:
         started = time.monotonic()
         planner = node_command('planner_node', 'fivebfive_planner.node.planner_node')
         bridge = node_command('bridge_node', 'fivebfive_sim_bridge.bridge_node')
+        # On the bridge's simulated time, so that both read the follower's stamps alike.
         self._children.start(
-            'planner', planner + ros_arguments(self.namespace, {'sample_period': SAMPLE_PERIOD})
+            'planner',
+            planner
+            + ros_arguments(
+                self.namespace, {'sample_period': SAMPLE_PERIOD, 'use_sim_time': True}
+            ),
         )
         # Stamps in simulated time, the arm resting at the first waypoint; real time while idle
         # (fast mode only for the motions, :meth:`_fast`), so the idle stream stays 100 states/s.
