@@ -13,20 +13,22 @@ search local:
    waypoints at the current times, intervals re-fitted, repeated while the total shrinks (a state
    that takes a joint outside its range is halved, then set to rest).
 3. **Coordinate search**: each interior state moves in a small pattern (velocity and acceleration
-   up and down and diagonally, step halved where nothing improves), all waypoints of one parity at
-   once (their intervals are disjoint) and each joint on its own, keeping the move that most
-   shortens the two intervals it touches. Only joints that (nearly) set one of those intervals
-   move; a waypoint's moves are then checked for all its joints together.
+   up and down and diagonally, step halved where nothing improves and doubled where a move
+   pays), all waypoints of one parity at once (their intervals are disjoint) and each joint on
+   its own, keeping the move that most shortens the two intervals it touches. Only joints that
+   (nearly) set one of those intervals move; a waypoint's moves are then checked for all its
+   joints together.
 
 Joints on a range end at a waypoint pass it at rest, accelerating inwards;
 :meth:`HermiteTiming.hold` keeps a joint at rest where the planner's exact check found it out of
 range, and :meth:`HermiteTiming.refine` searches again from there.
 
 An interval's shortest duration for given end states is found by bisection on a feasibility test
-at ``_NODES`` points of the interval (velocity, acceleration, jerk and the ranges), where each
-derivative is ``P h^-k + V h^(1-k) + A h^(2-k)`` with terms fixed by the states (the Hermite
-basis, precomputed). Sampling may miss a peak between nodes by a little; the planner then makes the
-result exact (:func:`~fivebfive_planner.core.planners.plan_5b5`).
+at ``_NODES`` points of the interval (velocity, acceleration, jerk and the ranges, the ranges also
+half-way between the nodes), where each derivative is ``P h^-k + V h^(1-k) + A h^(2-k)`` with
+terms fixed by the states (the Hermite basis, precomputed). Sampling may miss a peak between
+nodes by a little; the planner then makes the result exact
+(:func:`~fivebfive_planner.core.planners.plan_5b5`).
 
 The other planners' shapes are fixed by their times alone; :func:`resized_times` gives them (and
 5-B-5 of degree 3, or optimised for jerk) the duration-only version: each interval is stretched or
@@ -40,14 +42,19 @@ from scipy.interpolate import make_interp_spline
 from .extremes import peak_abs
 
 # Beyond this many waypoints 5-B-5 gets resized intervals instead of the state search, whose cost
-# grows with every waypoint and would hold up a node for seconds.
+# grows with the waypoints and would hold up a node (the benchmark prints it for 10 and 100).
 TIME_OPTIMAL_MAX_WAYPOINTS = 100
 _NODES = np.linspace(0.0, 1.0, 11)
-_BISECTION_STEPS = 16
+_BISECTION_STEPS = 12
 _BRACKET = 8.0  # the bisection starts on [rest-to-rest / _BRACKET, feasible]
-_HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 10
+_HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 8
 _SHORTEST = 1e-3  # s: the shortest interval (repeated waypoints keep strictly increasing times)
-_GROWTH_STEPS = 12  # factor-1.5 growths of the rest-to-rest guess before an interval is infeasible
+# Growths of the first guess, in turn, before an interval counts as infeasible: small steps where
+# the answer usually is, then large ones (a joint carried out of its range is infeasible at every
+# duration, and each step costs a test of the whole batch).
+_GROWTH = (1.5, 1.5, 4.0, 4.0, 4.0, 4.0)
+_MOVE_GROWTH = (1.5,)  # the same for a candidate move, from 1.5 times its current duration
+_LOWERING_STEPS = 12  # moves of the bracket's low end by the bracket's ratio
 _COMMON_GROWTH, _COMMON_GROWTH_STEPS = 1.05, 6
 _SPLINE_ROUNDS = 3
 _SHRINK_STEPS = 4
@@ -56,6 +63,7 @@ _SWEEP_GAIN = 2e-3  # relative shortening below which the search stops
 _BINDING = 0.98  # a joint this close to its interval's duration takes part in the moves
 _FIRST_STEP = 0.3  # of the state's scale
 _SMALLEST_STEP = 0.2  # scale of a state near zero, of its limit
+_STEP_GROWTH = 2.0  # a state's step after a move that pays (halved after one that does not)
 # Pattern moves of (velocity, acceleration), in steps; the first is "stay".
 _MOVES = np.array(
     [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)], float
@@ -78,9 +86,9 @@ _HERMITE = np.array(
 )
 
 
-def _basis_at_nodes():
-    """``B[k, b, i]``: the k-th s-derivative of basis function b at node i, k = 0..3."""
-    powers = _NODES[:, None] ** np.arange(6)[None, :]  # (nodes, 6)
+def _basis_at(points):
+    """``B[k, b, i]``: the k-th s-derivative of basis function b at ``points[i]``, k = 0..3."""
+    powers = points[:, None] ** np.arange(6)[None, :]  # (points, 6)
     table = []
     coefficients = _HERMITE.copy()
     for _ in range(4):
@@ -91,7 +99,29 @@ def _basis_at_nodes():
     return np.stack(table)
 
 
-_BASIS = _basis_at_nodes()
+def _term_basis():
+    """``T[t, r, i] @ (q0, v0, a0, q1, v1, a1)``: the term t of the checked row r at node i.
+
+    The terms of ``q^(k) = h^(-k) (P + V h + A h^2)`` before normalising: P (t = 0, from the
+    positions), V (t = 1, the velocities), A (t = 2, the accelerations). The rows: the position
+    at the nodes and, to catch a range left between them, at the midpoints between nodes (the
+    last repeated: the rows share one length); then velocity, acceleration and jerk at the
+    nodes. Their powers of ``h`` are ``_ROW_POWERS``.
+    """
+    at_nodes = _basis_at(_NODES)
+    between = _basis_at(np.append((_NODES[:-1] + _NODES[1:]) / 2, _NODES[-2:].mean()))
+    rows = np.concatenate([at_nodes[:1], between[:1], at_nodes[1:]])  # (5, 6, nodes)
+    table = np.zeros((3,) + rows.shape[:1] + rows.shape[2:] + (6,))
+    for term in range(3):
+        for end in (term, term + 3):
+            table[term, :, :, end] = rows[:, end]
+    return table
+
+
+_TERM_BASIS = _term_basis()
+_POSITION_ROWS = 2
+# h^(-k) of each row: the two position rows, then k = 1..3
+_ROW_POWERS = np.array([0, 0, -1, -2, -3], dtype=np.float32)
 
 
 class Bounds:
@@ -126,47 +156,46 @@ class Bounds:
 class _Terms:
     """The interval's values at the nodes as functions of its duration h, for a batch of items.
 
-    ``q^(k) = h^(1 - k) (P / h + V + A h)`` at every node, for the derivatives k = 1..3 and, with
-    ranges, the position (k = 0); stacked over k (axis 0) and normalised (derivatives divided by
+    ``q^(k) = h^(-k) (P + V h + A h^2)`` at every node, for the derivatives k = 1..3 and, with
+    ranges, the position (k = 0, also between the nodes), normalised (derivatives divided by
     their limits, positions centred on the range and divided by its half width), so feasible
-    means ``|value| <= 1`` everywhere: one fused test. Float32: the search needs durations to
-    1e-4, and the planner checks the result exactly in float64.
+    means ``|value| <= 1`` everywhere: one fused test. Stored as (rows, nodes, items), the rows
+    of :func:`_term_basis` and the items flattened, so every operation runs along the long,
+    contiguous item axis; the factor ``h^(-k)`` is applied once the largest
+    ``|P + V h + A h^2|`` over the nodes is known. Float32: the search needs durations to 1e-4,
+    and the planner checks the result exactly in float64.
     """
 
     def __init__(self, q0, v0, a0, q1, v1, a1, bounds):
-        first = 0 if bounds.ranged else 1
-        index = (slice(None),) + (None,) * q0.ndim + (slice(None),)
-        basis = _BASIS[first:, :, None, :]  # (orders, 6, 1, nodes)
+        self.shape = q0.shape
+        first = 0 if bounds.ranged else _POSITION_ROWS
 
-        def stacked(x, b):
-            return x[None, ..., None] * basis[:, b, 0][index]
+        def flat(x):
+            return (x if x.shape == self.shape else _filled(x, self.shape)).reshape(-1)
 
-        fixed = stacked(q1 - q0, 3)  # H0^(k) = -H3^(k) for k >= 1
-        scale = [np.broadcast_to(b, q0.shape) for b in bounds.derivative]
+        states = np.stack([flat(x) for x in (q0, v0, a0, q1, v1, a1)])  # (6, items)
+        terms = _TERM_BASIS[:, first:] @ states  # (3, rows, nodes, items): P, V, A
+        scale = [flat(b) for b in bounds.derivative]
         if bounds.ranged:
-            middle = (bounds.upper + bounds.lower) / 2
-            half = np.broadcast_to((bounds.upper - bounds.lower) / 2 + _RANGE_SLACK, q0.shape)
-            fixed[0] = q0[..., None] * basis[0, 0, 0] + q1[..., None] * basis[0, 3, 0]
-            fixed[0] -= np.broadcast_to(middle, q0.shape)[..., None]
-            scale = [half] + scale
-        inverse_scale = 1.0 / np.stack(scale)[..., None]
-        self.fixed = (fixed * inverse_scale).astype(np.float32)
-        self.velocity = ((stacked(v0, 1) + stacked(v1, 4)) * inverse_scale).astype(np.float32)
-        self.acceleration = ((stacked(a0, 2) + stacked(a1, 5)) * inverse_scale).astype(np.float32)
-        self.powers = _POWERS[first:][(slice(None),) + (None,) * (q0.ndim + 1)]
+            terms[0, :_POSITION_ROWS] -= flat((bounds.upper + bounds.lower) / 2)
+            scale = [flat((bounds.upper - bounds.lower) / 2 + _RANGE_SLACK)] * 2 + scale
+        terms *= 1.0 / np.stack(scale)[:, None, :]
+        self.fixed, self.velocity, self.acceleration = terms.astype(np.float32)
+        self.powers = _ROW_POWERS[first:, None]
 
     def feasible(self, h):
         """Whether each item meets its bounds at every node for duration ``h`` (shape (...))."""
-        hh = h.astype(np.float32)[None, ..., None]
-        value = self.fixed / hh
+        hh = _filled(h, self.shape, np.float32).reshape(-1)
+        value = self.acceleration * hh
         value += self.velocity
-        value += self.acceleration * hh
-        value *= hh**self.powers
+        value *= hh
+        value += self.fixed
         np.abs(value, out=value)
-        return value.max(axis=(0, -1)) <= 1.0
+        peak = value.max(axis=1)  # (rows, items)
+        peak *= hh**self.powers
+        return peak.max(axis=0).reshape(self.shape) <= 1.0
 
 
-_POWERS = np.float32(1.0) - np.arange(4, dtype=np.float32)  # h^(1 - k) for k = 0..3
 # rad added to each half range, so a waypoint on a range end counts as inside in float32
 _RANGE_SLACK = 1e-6
 
@@ -187,9 +216,17 @@ def shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
     -------
     ndarray, shape (..., dof)
         Seconds, per joint (sampled at the nodes, to the bisection's resolution); inf where no
-        duration up to ``1.5^_GROWTH_STEPS`` times the first guess is feasible.
+        duration up to ``prod(_GROWTH)`` times the first guess is feasible.
     """
-    terms = _Terms(q0, v0, a0, q1, v1, a1, bounds)
+    return _shortest_durations(_Terms(q0, v0, a0, q1, v1, a1, bounds), q0, q1, bounds, hint)
+
+
+def _shortest_durations(terms, q0, q1, bounds, hint, growth=_GROWTH, lowering=_LOWERING_STEPS):
+    """:func:`shortest_durations` with the interval's :class:`_Terms` already made.
+
+    inf where no duration up to ``prod(growth)`` times the first guess is feasible. Without
+    ``lowering`` steps an item feasible below the bracket gets (about) its low end.
+    """
     if hint is not None and np.all(np.isfinite(hint)):
         guess, bracket, steps = hint * _HINT_BRACKET, _HINT_BRACKET**2, _HINT_BISECTION_STEPS
     else:
@@ -201,15 +238,15 @@ def shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
         bracket, steps = _BRACKET, _BISECTION_STEPS
     high = guess
     feasible = terms.feasible(high)
-    for _ in range(_GROWTH_STEPS):
+    for factor in growth:
         if feasible.all():
             break
-        high = np.where(feasible, high, high * 1.5)
+        high = np.where(feasible, high, high * factor)
         feasible = terms.feasible(high)
     # The bracket moves down where its low end is feasible already (a shorter feasible duration
     # only makes the result better).
     low = np.maximum(guess / bracket, _SHORTEST)
-    for _ in range(_GROWTH_STEPS):
+    for _ in range(lowering):
         below = terms.feasible(low) & (low > _SHORTEST)
         if not below.any():
             break
@@ -237,10 +274,9 @@ def common_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
     joint_durations : ndarray, shape (..., dof)
         :func:`shortest_durations`.
     """
-    joint_durations = shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint)
-    durations = _grown_until_feasible(
-        _Terms(q0, v0, a0, q1, v1, a1, bounds), joint_durations.max(axis=-1)
-    )
+    terms = _Terms(q0, v0, a0, q1, v1, a1, bounds)
+    joint_durations = _shortest_durations(terms, q0, q1, bounds, hint)
+    durations = _grown_until_feasible(terms, joint_durations.max(axis=-1))
     return durations, joint_durations
 
 
@@ -249,12 +285,10 @@ def _grown_until_feasible(terms, durations):
 
     inf where none of the steps is.
     """
-    dof = terms.fixed.shape[-2]
 
     def feasible(h):
         finite = np.isfinite(h)
-        safe = np.broadcast_to(np.where(finite, h, 1.0)[..., None], h.shape + (dof,))
-        return finite & terms.feasible(safe).all(axis=-1)
+        return finite & terms.feasible(np.where(finite, h, 1.0)[..., None]).all(axis=-1)
 
     ok = feasible(durations)
     for _ in range(_COMMON_GROWTH_STEPS):
@@ -484,18 +518,31 @@ class HermiteTiming:
         velocity, acceleration = self._pinned_pairs(velocity, acceleration, at, joints)
 
         def column(x, index):
-            return np.broadcast_to(x[index, joints][:, None], velocity.shape)
+            return _filled(x[index, joints][:, None], velocity.shape)
 
-        # Both intervals of every candidate in one batch: (2P, C).
-        both = shortest_durations(
-            np.concatenate([column(q, at - 1), column(q, at)]),
+        # Both intervals of every candidate in one batch: (2P, C). A candidate that needs far
+        # longer than the current duration cannot win; it counts as infeasible. One that needs
+        # less than the bracket gets its low end: the next sweep starts from there.
+        start_q = np.concatenate([column(q, at - 1), column(q, at)])
+        end_q = np.concatenate([column(q, at), column(q, at + 1)])
+        bounds = self.bounds.for_joints(np.concatenate([joints, joints]))
+        terms = _Terms(
+            start_q,
             np.concatenate([column(v, at - 1), velocity]),
             np.concatenate([column(a, at - 1), acceleration]),
-            np.concatenate([column(q, at), column(q, at + 1)]),
+            end_q,
             np.concatenate([velocity, column(v, at + 1)]),
             np.concatenate([acceleration, column(a, at + 1)]),
-            self.bounds.for_joints(np.concatenate([joints, joints])),
-            hint=np.concatenate([column(durations, at - 1), column(durations, at)]),
+            bounds,
+        )
+        both = _shortest_durations(
+            terms,
+            start_q,
+            end_q,
+            bounds,
+            np.concatenate([column(durations, at - 1), column(durations, at)]),
+            growth=_MOVE_GROWTH,
+            lowering=0,
         )
         before, after = both[: rows.size], both[rows.size :]
         others_before = _others(durations[k - 1])[rows, joints][:, None]
@@ -540,7 +587,9 @@ class HermiteTiming:
             durations[index] = np.where(keep[:, None], chosen[part], durations[index])
         shrink = ~(improved & keep[rows])
         for step in steps:
-            step[at, joints] = np.where(shrink, step[at, joints] / 2, step[at, joints])
+            step[at, joints] = np.where(
+                shrink, step[at, joints] / 2, step[at, joints] * _STEP_GROWTH
+            )
         return intervals
 
     def _pinned_pairs(self, velocities, accelerations, waypoints, joints):
@@ -552,6 +601,13 @@ class HermiteTiming:
             self.at_upper[waypoints, joints][:, None],
             self.held[waypoints, joints][:, None],
         )
+
+
+def _filled(values, shape, dtype=float):
+    """``values`` broadcast to a new array of ``shape`` (cheaper than ``np.broadcast_to``)."""
+    array = np.empty(shape, dtype)
+    array[...] = values
+    return array
 
 
 def _rest_where(velocities, accelerations, lower, upper, held):
