@@ -267,8 +267,10 @@ def test_ranges_are_checked():
         Limits(position_lower=[0.0, 1.0], position_upper=[1.0, 1.0])
     with pytest.raises(ValueError, match=r'must have the same number of joints'):
         Limits(position_lower=[0.0, 0.0], position_upper=[1.0, 1.0, 1.0])
-    with pytest.raises(ValueError, match=r'limits.position_upper must be finite'):
+    with pytest.raises(ValueError, match=r'of joint 0 must both be finite or be -inf and inf'):
         Limits(position_lower=[0.0], position_upper=[np.inf])
+    no_range = Limits(position_lower=[-np.inf, 0.0], position_upper=[np.inf, 1.0])
+    assert no_range.position_upper[0] == np.inf
 
 
 def test_youbot_limits_hold_every_limit_of_the_arm():

@@ -17,7 +17,7 @@ from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core import Samples, plan_5b5
 from fivebfive_planner.core.follower_contract import accepted_command
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node import planner_node
+from fivebfive_planner.node import follower_view
 from fivebfive_planner.node.conversions import (
     command_timeline_from_msg,
     seconds,
@@ -198,7 +198,7 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
 ):
     # The stand-in follower never shows a plan in its timeline: the planner then plans from the
     # timeline it has after waiting CONFIRMATION_TIMEOUT, whose length only costs time here.
-    monkeypatch.setattr(planner_node, 'CONFIRMATION_TIMEOUT', 0.05)
+    monkeypatch.setattr(follower_view, 'CONFIRMATION_TIMEOUT', 0.05)
     planner = PlannerNode(
         context=ros_context, parameter_overrides=[Parameter('max_samples', value=MAX_SAMPLES)]
     )
