@@ -24,7 +24,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from fivebfive_planner.node.conversions import seconds
-from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.ros.qos import COMMAND_QOS, REQUEST_QOS, STATE_CLIENT_QOS
 from fivebfive_planner.ros.spinning import WaitTimeout, spin_until
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.srv import SetParametersAtomically
@@ -99,7 +99,8 @@ class Client:
         # that falls behind holds the bridge back instead of losing states (a keep-last history of
         # 5000 lost 240 joint_states of a run in CI).
         stream_qos = STATE_CLIENT_QOS
-        self.waypoints = self.node.create_publisher(JointTrajectory, 'waypoints', COMMAND_QOS)
+        self.waypoints = self.node.create_publisher(JointTrajectory, 'waypoints', REQUEST_QOS)
+        self._requests_sent = 0  # the writer's publication sequence number of the last request
         self.trajectory = self.node.create_publisher(
             JointTrajectory, 'planned_trajectory', COMMAND_QOS
         )
@@ -206,12 +207,37 @@ class Client:
         )
         return self.statuses.pop(found())
 
-    def now(self):
-        """The client's ROS time (s).
+    def request(self, msg):
+        """Publish one ``waypoints`` request; returns its publication number.
 
-        The planner stamps its statuses on the same (system) clock.
+        The planner's status names the request by that number (``publication_sequence_number``):
+        its stamps are on the planner's clock, simulated time in the demo, which is no order to
+        match them by.
         """
-        return self.node.get_clock().now().nanoseconds * 1e-9
+        self.waypoints.publish(msg)
+        self._requests_sent += 1
+        return self._requests_sent
+
+    def take_answer(self, name, number, timeout=REPLY_TIMEOUT):
+        """Spin until the status named ``name`` that answers request ``number`` arrives.
+
+        Removes and returns it as ``(stamp, status)``; answers to other requests stay.
+        """
+
+        def found():
+            return next(
+                (
+                    i
+                    for i, (_, status) in enumerate(self.statuses)
+                    if status.name == name and _answers(status, number)
+                ),
+                None,
+            )
+
+        self.wait_for(
+            lambda: found() is not None, timeout, f"the {name!r} status of request {number}"
+        )
+        return self.statuses.pop(found())
 
     def wait_past(self, stamp):
         """Spin until joint_states and tool_position stamped after ``stamp`` arrive.
@@ -258,3 +284,10 @@ class Client:
         self._executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self._context)
+
+
+def _answers(status, number):
+    return any(
+        pair.key == 'publication_sequence_number' and pair.value == str(number)
+        for pair in status.values
+    )

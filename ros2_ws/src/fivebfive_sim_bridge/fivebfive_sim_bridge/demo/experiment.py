@@ -251,10 +251,10 @@ class Experiment:
             self.joint_names, [0.0, HANDSHAKE_HOLD], np.stack([self._first, self._first])
         )
         while True:
-            planner_since, bridge_since = client.now(), client.simulated_time
-            client.waypoints.publish(hold)
+            bridge_since = client.simulated_time
+            request = client.request(hold)
             try:
-                client.take_status(self._planner_status, planner_since, HANDSHAKE_RETRY)
+                client.take_answer(self._planner_status, request, HANDSHAKE_RETRY)
                 client.take_status(self._bridge_execution, bridge_since, HANDSHAKE_RETRY)
                 client.wait_for(
                     lambda: client.plans, HANDSHAKE_RETRY, "the hold's planned_trajectory"
@@ -294,9 +294,9 @@ class Experiment:
         outcome = {'bridge_start_velocity_tolerance': tolerance}
         client.plans.clear()
         with self._fast():
-            planner_since, bridge_since = client.now(), client.simulated_time
-            client.waypoints.publish(to_waypoints_msg(self.joint_names, times, positions))
-            _, status = client.take_status(self._planner_status, planner_since)
+            bridge_since = client.simulated_time
+            request = client.request(to_waypoints_msg(self.joint_names, times, positions))
+            _, status = client.take_answer(self._planner_status, request)
             values = {item.key: item.value for item in status.values}
             if status.level != DiagnosticStatus.OK:
                 outcome['rejected'] = {'by': 'planner', 'reason': status.message}
