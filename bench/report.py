@@ -39,7 +39,8 @@ def render(results):
         At least ``mode``, ``started`` and ``machine`` (``cpu_model``, ``cpu_count``,
         ``cpus_usable``, ``python``, ``numpy``, ``scipy``, ``git_commit``, ``git_dirty``); any of
         ``goals``, ``smoothness``, ``speed``, ``scaling``, ``peers``, ``planner_node``,
-        ``planner_burst``, ``planner_replan``, ``sim_bridge`` add their tables.
+        ``planner_burst``, ``planner_replan``, ``planner_listening``, ``sim_bridge`` add their
+        tables.
 
     Returns
     -------
@@ -316,6 +317,26 @@ def _planner_replan(replan):
     )
 
 
+def _planner_listening(listening):
+    rows = [
+        [label, f"{listening[key]['cpu_percent']:.2f} %", f"{listening[key]['achieved_rate']:.0f}"]
+        for key, label in (
+            ('planner_alone', "`planner_node`, no `joint_states`"),
+            ('planner_beside_driver', "`planner_node` beside the driver"),
+            ('baseline_beside_driver', "baseline: an executor takes every message"),
+        )
+    ]
+    goal = listening['goal']
+    return (
+        "## 5d. Listening: an idle planner beside a driver\n\n"
+        f"Process CPU time over {listening['window_s']:g} s, nothing planned, `joint_states` "
+        f"from another process at {listening['rate_hz']:g} Hz; the baseline is a node of the "
+        "same QoS whose executor takes every message.\n\n"
+        + _table(['listener', 'CPU of one core', 'states/s sent'], rows)
+        + f"\n\n{goal['status']}: {goal['name']} ({goal['value']:.2f} %)."
+    )
+
+
 def _sim_bridge(bridge):
     simulator = bridge['simulator_only']['real_time_factor']
     rows = [
@@ -358,5 +379,6 @@ _SECTIONS = (
     ('planner_node', _planner_node),
     ('planner_burst', _planner_burst),
     ('planner_replan', _planner_replan),
+    ('planner_listening', _planner_listening),
     ('sim_bridge', _sim_bridge),
 )

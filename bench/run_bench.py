@@ -4,7 +4,8 @@ Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scip
 the number of waypoints (``core_bench``); 4. time-optimal timing against TOPP-RA and ruckig and the
 cost of keeping the joint ranges, on the youBot's problems and on the Panda's (``peer_bench``);
 then 5. the planner node's benchmarks (``bench_node.py``: 5 the publish path, 5b bursts of
-requests, 5c replanning at full speed) and 6.
+requests, 5c replanning at full speed; ``bench_listening.py``: 5d an idle planner's CPU beside a
+1 kHz ``joint_states``) and 6.
 the simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
 simulator's alone beside it) and its achieved factor in real time.
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
@@ -40,6 +41,7 @@ if str(BENCH_DIR) not in sys.path:
     sys.path.insert(0, str(BENCH_DIR))
 
 import bench_bridge  # noqa: E402
+import bench_listening  # noqa: E402
 import bench_node  # noqa: E402
 import core_bench  # noqa: E402
 import peer_bench  # noqa: E402
@@ -292,6 +294,8 @@ def main(argv=None):
         results[problem_set.key] = peer_bench.peer_table(args.quick, problem_set)
     results['planner_node'] = planner_node_benchmark(args.quick)
     results['planner_burst'], results['planner_replan'] = planner_operation_benchmarks(args.quick)
+    print("\n5d. Planner node: idle beside a 1 kHz joint_states driver in another process")
+    results['planner_listening'] = bench_listening.run(args.quick)
     results['sim_bridge'] = sim_bridge_benchmark(args.quick)
 
     results['finished'] = utc_now()

@@ -28,6 +28,7 @@ class Follower:
 
     def __init__(self):
         self.now, self.commanding, self.contracting, self.warnings = NOW, True, True, []
+        self.wall, self.measured = NOW, None
         self.queue = RequestQueue()
         self.view = FollowerView(
             self.queue,
@@ -35,7 +36,12 @@ class Follower:
             self.warnings.append,
             commanding=lambda: self.commanding,
             contracting=lambda: self.contracting,
+            measured=lambda: self.measured,
+            wall_clock=lambda: self.wall,
         )
+
+    def receive_joint_state(self, msg):
+        self.measured = (serialize_message(msg), self.wall)
 
 
 def holding(positions, stamp_ns):
@@ -62,22 +68,24 @@ def test_the_planners_defaults_apply_until_a_follower_publishes_its_rules():
 
 def test_the_arm_state_is_the_followers_timeline_else_a_recent_joint_state():
     follower = Follower()
-    assert follower.view.arm_state(SETTINGS, NOW).source == 'none'
-    follower.view.on_joint_state(serialize_message(JointState(name=NAMES, position=HERE)))
-    measured = follower.view.arm_state(SETTINGS, NOW + NANOSECONDS // 10).measured
+    assert follower.view.arm_state(SETTINGS).source == 'none'
+    follower.receive_joint_state(JointState(name=NAMES, position=HERE))
+    follower.wall = NOW + NANOSECONDS // 10
+    measured = follower.view.arm_state(SETTINGS).measured
     np.testing.assert_array_equal(measured.positions, HERE)
-    too_late = NOW + round((SETTINGS.joint_state_timeout + 0.1) * NANOSECONDS)
-    assert follower.view.arm_state(SETTINGS, too_late).source == 'none'
+    follower.wall = NOW + round((SETTINGS.joint_state_timeout + 0.1) * NANOSECONDS)
+    assert follower.view.arm_state(SETTINGS).source == 'none'
+    follower.receive_joint_state(JointState(name=NAMES, position=HERE))
     follower.view.on_timeline(holding(HERE, NOW))
-    assert follower.view.arm_state(SETTINGS, NOW).source == 'commanded_trajectory'
+    assert follower.view.arm_state(SETTINGS).source == 'commanded_trajectory'
     follower.commanding = False
-    assert follower.view.arm_state(SETTINGS, NOW).source == 'joint_states'
+    assert follower.view.arm_state(SETTINGS).source == 'joint_states'
 
 
 def test_a_joint_state_without_the_planners_joints_is_warned_about_and_not_used():
     follower = Follower()
-    follower.view.on_joint_state(serialize_message(JointState(name=['wheel'], position=[1.0])))
-    assert follower.view.arm_state(SETTINGS, NOW).measured is None
+    follower.receive_joint_state(JointState(name=['wheel'], position=[1.0]))
+    assert follower.view.arm_state(SETTINGS).measured is None
     assert follower.warnings and 'ignoring joint_states' in follower.warnings[0]
 
 

@@ -20,10 +20,12 @@ from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import seconds
 from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.qos import COMMAND_QOS
+from fivebfive_planner.ros.spinning import wait_until
 from rclpy.duration import Duration as RosDuration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -138,10 +140,19 @@ class Harness:
         assert status.level == DiagnosticStatus.OK, status.message
         return status, trajectory
 
-    def set_joint_state(self, names, positions):
-        received = self.node._follower.measured
-        self.joint_states.publish(JointState(name=list(names), position=list(positions)))
-        spin_until(self.executor, lambda: self.node._follower.measured is not received)
+    def set_joint_state(self, names, positions, velocities=()):
+        """Publish a joint state until the planner would read it (it may not have matched yet)."""
+        msg = JointState(name=list(names), position=list(positions), velocity=list(velocities))
+
+        def publish_and_spin():
+            self.joint_states.publish(msg)
+            self.executor.spin_once(timeout_sec=0.02)
+
+        def taken():
+            newest = self.node._joint_states.take()
+            return newest is not None and deserialize_message(newest[0], JointState) == msg
+
+        wait_until(taken, DEADLINE, publish_and_spin, what='the planner reading the joint state')
 
     def now(self):
         return self.node.get_clock().now()
@@ -535,11 +546,7 @@ def test_a_plan_that_would_jump_from_the_measured_position_is_rejected(harness_f
 def test_a_moving_arm_seen_only_in_joint_states_is_not_taken_over(harness_factory):
     harness = harness_factory()
     velocity = np.array([0.0, 0.3, 0.0, 0.0, 0.0])
-    received = harness.node._follower.measured
-    harness.joint_states.publish(
-        JointState(name=NAMES, position=MIDDLE.tolist(), velocity=velocity.tolist())
-    )
-    spin_until(harness.executor, lambda: harness.node._follower.measured is not received)
+    harness.set_joint_state(NAMES, MIDDLE, velocity)
     # From joint_states a plan starts at rest: a follower moving at 0.3 rad/s refuses that.
     status, trajectory = harness.request(waypoints_msg(times=np.add(TIMES, 1.0)))
     assert status.level == DiagnosticStatus.ERROR and trajectory is None

@@ -151,6 +151,12 @@ def test_node_and_bridge_benchmarks_report_figures(quick_results):
         assert burst['plans_received'] == burst['planned'] >= 1
     replan = results['planner_replan']['sim']
     assert replan['accepted'] == replan['count'] and replan['takeover_delay_s'] > 0
+    listening = results['planner_listening']
+    for case in ('planner_alone', 'planner_beside_driver', 'baseline_beside_driver'):
+        assert listening[case]['cpu_percent'] > 0, case
+    # The driver really published: at least half its rate (the quick window is short).
+    assert listening['planner_beside_driver']['achieved_rate'] > listening['rate_hz'] / 2
+    assert listening['goal']['value'] == listening['planner_beside_driver']['cpu_percent']
     bridge = results['sim_bridge']
     assert bridge['simulator_only']['real_time_factor']['median'] > 0
     assert set(bridge['arrangements']) == {
@@ -243,5 +249,10 @@ def test_a_quick_run_writes_its_page_beside_results_json(quick_results, bench_ou
     page = (bench_out / 'benchmarks.md').read_text(encoding='utf-8')
     assert ' '.join(page.split()).count(f"{results['machine']['cpu_count']} CPUs") == 1
     assert '**Quick mode**' in page
-    for heading in ('## 1. Smoothness', '## 4. Time-optimal', '## 6. Simulation bridge'):
+    for heading in (
+        '## 1. Smoothness',
+        '## 4. Time-optimal',
+        '## 5d. Listening',
+        '## 6. Simulation bridge',
+    ):
         assert heading in page

@@ -44,16 +44,24 @@ class FollowerView:
         ``commanding()``: whether a follower publishes ``commanded_trajectory`` now;
         ``contracting()``: whether one publishes ``follower_contract``. What a follower said
         counts only while it is there.
+    measured : callable
+        ``measured()`` -> the newest ``joint_states`` as ``(CDR bytes, receipt ns)`` or None,
+        taken when a plan needs it (``ros.newest_message.NewestMessage.take``).
+    wall_clock : callable
+        ``wall_clock()`` -> ns on the clock of the receipt times (the system clock).
     """
 
-    def __init__(self, queue, clock, warn, commanding, contracting):
+    def __init__(
+        self, queue, clock, warn, commanding, contracting, measured, wall_clock=time.time_ns
+    ):
         self._queue = queue
         self._clock = clock
         self._warn = warn
         self._commanding = commanding
         self._contracting = contracting
+        self._measured = measured
+        self._wall_clock = wall_clock
         self.timeline = None  # CommandTimeline, the follower's newest
-        self.measured = None  # (serialized JointState, receipt ns) of the newest joint_states
         self._contract = None  # (AcceptanceRules, the status name that carried them)
         self._time_base = None  # FollowerTimeBase the contract states, if any
         # (publication ns, final positions) of the last plan until the follower's timeline shows it
@@ -82,22 +90,21 @@ class FollowerView:
         self.timeline = None
         self._contract = None
 
-    def on_joint_state(self, serialized):
-        """Keep the newest ``joint_states`` (CDR bytes), read only if a plan needs it."""
-        self.measured = (serialized, self._clock())
-
     # -- the planning thread ---------------------------------------------------------------------
-    def arm_state(self, settings, now):
+    def arm_state(self, settings):
         """The follower's command while a follower publishes it, else a recent joint state.
 
-        ``now``: the node's clock (ns); a joint state counts when it is at most
-        ``settings.joint_state_timeout`` old. Returns a ``policy.ArmState``.
+        A joint state counts when it was received at most ``settings.joint_state_timeout``
+        (wall-clock s) ago. Returns a ``policy.ArmState``.
         """
         timeline = self.timeline if self._commanding() else None
+        newest = None
+        if timeline is None and settings.joint_state_timeout > 0:
+            newest = self._measured()
         measured = None
-        if timeline is None and self.measured is not None and settings.joint_state_timeout > 0:
-            serialized, received = self.measured
-            if (now - received) / NANOSECONDS <= settings.joint_state_timeout:
+        if newest is not None:
+            serialized, received = newest
+            if (self._wall_clock() - received) / NANOSECONDS <= settings.joint_state_timeout:
                 try:
                     measured = joint_state_from_cdr(serialized, settings.joint_names)
                 except ValueError as error:

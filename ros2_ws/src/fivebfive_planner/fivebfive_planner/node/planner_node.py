@@ -45,6 +45,7 @@ from fivebfive_planner.node.topics import (
     ROBOT_DESCRIPTION,
     WAYPOINTS,
 )
+from fivebfive_planner.ros.newest_message import NewestMessage
 from fivebfive_planner.ros.node_main import spin_node
 from fivebfive_planner.ros.parameters import NodeParameters
 
@@ -87,12 +88,15 @@ class PlannerNode(Node):
         self._readiness_name = f"{self.get_fully_qualified_name()}: readiness"
         self._reported_ignored = set()
         self._queue = RequestQueue()
+        # Taken when a plan needs it: a 1 kHz driver costs an idle planner nothing.
+        self._joint_states = NewestMessage(self, JOINT_STATES)
         self._follower = FollowerView(
             self._queue,
             self._now,
             self.get_logger().warning,
             commanding=lambda: self._timeline_subscription.get_publisher_count() > 0,
             contracting=lambda: self._contract_subscription.get_publisher_count() > 0,
+            measured=self._joint_states.take,
         )
         self._answers = {'planned': 0, 'superseded': 0, 'rejected': 0}
         self.last_publish_latency = None  # s, from a request's receipt to publish() return
@@ -106,8 +110,6 @@ class PlannerNode(Node):
         if reads_topic(self._declared_parameters.values()):
             robot = ROBOT_DESCRIPTION.create(self, self._on_robot_description)
             self._robot = replace(self._robot, topic=robot.topic_name)
-        # Kept serialized: read only when a plan needs it (the fallback), not 100 times a second.
-        JOINT_STATES.create(self, self._follower.on_joint_state, raw=True)
         self.create_timer(settings.heartbeat_period, self._publish_readiness)
         self._planning = PlanningLoop(
             self._queue,
@@ -139,6 +141,7 @@ class PlannerNode(Node):
         self._queue.close()
         if self._worker is not threading.current_thread():
             self._worker.join(WORKER_JOIN_TIMEOUT)
+        self._joint_states.destroy()
         return super().destroy_node()
 
     # -- executor callbacks: store and return ----------------------------------------------------
@@ -203,7 +206,7 @@ class PlannerNode(Node):
         rules, source, start_source = None, '', 'none'
         if settings.arm is not None:
             rules, source = self._follower.rules(settings)
-            start_source = self._follower.arm_state(settings, self._now()).source
+            start_source = self._follower.arm_state(settings).source
         status = statuses.readiness_status(
             self._worker.is_alive(),
             self._queue,
@@ -243,7 +246,7 @@ class PlannerNode(Node):
         rules, source = self._follower.rules(settings)
 
         def plan_at(now, lead):
-            arm = self._follower.arm_state(settings, now)
+            arm = self._follower.arm_state(settings)
             return plan_request(request, settings, arm, now, lead, rules)
 
         return plan_in_time(plan_at, self._now, settings.takeover_lead), source

@@ -56,7 +56,9 @@ JOINT_STATES = TopicSpec(
     SUBSCRIBE,
     JOINT_STATE_INPUT_QOS,
     "The fallback start state when no follower publishes commanded_trajectory (a hardware "
-    "driver); other joints are ignored; matches reliable publishers too.",
+    "driver); other joints are ignored; matches reliable publishers too. Read by a node of its "
+    "own, <planner>_joint_states_reader, that no executor spins: the newest message is taken "
+    "when a plan needs it.",
 )
 PLANNED_TRAJECTORY = TopicSpec(
     'planned_trajectory',

@@ -58,9 +58,8 @@ STATE_CLIENT_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-# The planner only needs the newest joint state: loss is fine, and a history of one lets states
-# that arrive faster than its executor takes them (a fast-mode bridge) replace one another in DDS
-# instead of each costing an executor callback.
+# The planner only needs the newest joint state, taken when a plan needs it: loss is fine, and a
+# history of one keeps the newest however fast states come.
 JOINT_STATE_INPUT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
