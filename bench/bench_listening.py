@@ -28,6 +28,7 @@ rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # SIGINT ends the lo
 node = rclpy.create_node('bench_joint_state_driver')
 publisher = node.create_publisher(JointState, 'joint_states', 10)
 names = [f'arm_joint_{k}' for k in range(1, 6)]
+print('ready', flush=True)
 start = time.monotonic()
 sent = 0
 try:
@@ -58,7 +59,7 @@ rclpy.spin(node)
 READY_TIMEOUT = 60.0  # s for a listener to start on a loaded machine
 # s after the listener is ready before the window, for the publisher to start and match
 DISCOVERY = {'full': 2.0, 'quick': 0.5}
-WINDOW = {'full': 20.0, 'quick': 0.5}  # s measured
+WINDOW = {'full': 20.0, 'quick': 1.0}  # s measured
 
 
 def process_cpu_seconds(pid):
@@ -90,18 +91,18 @@ def idle_cpu_percent(listener, rate, window, discovery):
         command = [str(Path(sys.executable).with_name('planner_node'))]
     else:
         command = [sys.executable, '-c', BASELINE]
-    log = tempfile.TemporaryFile(mode='w+')
-    listening = subprocess.Popen(command, stdout=log, stderr=subprocess.STDOUT)
+    logs = [tempfile.TemporaryFile(mode='w+') for _ in range(2)]
+    listening = subprocess.Popen(command, stdout=logs[0], stderr=subprocess.STDOUT)
     publishing = None
     try:
-        _await_ready(listening, log)
+        _await_ready(listening, logs[0])
         if rate > 0:
             publishing = subprocess.Popen(
                 [sys.executable, '-c', PUBLISHER, str(rate), str(READY_TIMEOUT + window)],
-                stdout=subprocess.PIPE,
-                stderr=subprocess.DEVNULL,
-                text=True,
+                stdout=logs[1],
+                stderr=subprocess.STDOUT,
             )
+            _await_ready(publishing, logs[1])
         time.sleep(discovery)  # a benchmark's settling time, not a wait for an event
         before, started = process_cpu_seconds(listening.pid), time.monotonic()
         time.sleep(window)
@@ -110,19 +111,21 @@ def idle_cpu_percent(listener, rate, window, discovery):
         achieved = 0.0
         if publishing is not None:
             publishing.send_signal(signal.SIGINT)
-            output, _ = publishing.communicate(timeout=30.0)
-            achieved = float(output.strip().splitlines()[-1])
+            publishing.wait(timeout=30.0)
+            logs[1].seek(0)
+            achieved = float(logs[1].read().split()[-1])
         return {'cpu_percent': 100.0 * used / elapsed, 'achieved_rate': achieved}
     finally:
         for process in (publishing, listening):
             if process is not None and process.poll() is None:
                 process.terminate()
                 process.wait(timeout=10.0)
-        log.close()
+        for log in logs:
+            log.close()
 
 
 def _await_ready(process, log):
-    """Until the listener logs that it is ready (its start-up CPU stays out of the window)."""
+    """Until ``process`` says it is ready: its start-up stays out of the window and its signals."""
     deadline = time.monotonic() + READY_TIMEOUT
     while time.monotonic() < deadline:
         log.seek(0)
