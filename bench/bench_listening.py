@@ -9,35 +9,30 @@ read the state on demand).
 """
 
 import os
-import signal
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-# A joint_states publisher on an absolute schedule until SIGINT; then prints how many it sent per
-# second.
+# A joint_states publisher on an absolute schedule for the given seconds after it says it is ready;
+# then prints how many it sent per second.
 PUBLISHER = """
 import sys, time
 import rclpy
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 rate, seconds = float(sys.argv[1]), float(sys.argv[2])
-rclpy.init(signal_handler_options=SignalHandlerOptions.NO)  # SIGINT ends the loop
+rclpy.init()
 node = rclpy.create_node('bench_joint_state_driver')
 publisher = node.create_publisher(JointState, 'joint_states', 10)
 names = [f'arm_joint_{k}' for k in range(1, 6)]
 print('ready', flush=True)
 start = time.monotonic()
 sent = 0
-try:
-    while time.monotonic() < start + seconds:
-        publisher.publish(JointState(name=names, position=[0.0, 1.5708, 0.0, 1.5708, 0.0]))
-        sent += 1
-        time.sleep(max(0.0, start + sent / rate - time.monotonic()))
-except KeyboardInterrupt:  # the benchmark's window is over
-    pass
+while time.monotonic() < start + seconds:
+    publisher.publish(JointState(name=names, position=[0.0, 1.5708, 0.0, 1.5708, 0.0]))
+    sent += 1
+    time.sleep(max(0.0, start + sent / rate - time.monotonic()))
 print(sent / (time.monotonic() - start), flush=True)
 node.destroy_node()
 rclpy.try_shutdown()
@@ -98,7 +93,7 @@ def idle_cpu_percent(listener, rate, window, discovery):
         _await_ready(listening, logs[0])
         if rate > 0:
             publishing = subprocess.Popen(
-                [sys.executable, '-c', PUBLISHER, str(rate), str(READY_TIMEOUT + window)],
+                [sys.executable, '-c', PUBLISHER, str(rate), str(discovery + window + 0.5)],
                 stdout=logs[1],
                 stderr=subprocess.STDOUT,
             )
@@ -110,8 +105,7 @@ def idle_cpu_percent(listener, rate, window, discovery):
         elapsed = time.monotonic() - started
         achieved = 0.0
         if publishing is not None:
-            publishing.send_signal(signal.SIGINT)
-            publishing.wait(timeout=30.0)
+            publishing.wait(timeout=READY_TIMEOUT)
             logs[1].seek(0)
             achieved = float(logs[1].read().split()[-1])
         return {'cpu_percent': 100.0 * used / elapsed, 'achieved_rate': achieved}
