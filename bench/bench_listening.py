@@ -119,7 +119,7 @@ def idle_cpu_percent(listener, rate, window, discovery):
 
 
 def _await_ready(process, log):
-    """Until ``process`` says it is ready: its start-up stays out of the window and its signals."""
+    """Until ``process`` says it is ready, so that its start-up stays out of the window."""
     deadline = time.monotonic() + READY_TIMEOUT
     while time.monotonic() < deadline:
         log.seek(0)
