@@ -7,6 +7,7 @@ complete, and that the figures that do not depend on timing are right (the bound
 import importlib.util
 import json
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -151,6 +152,13 @@ def test_node_and_bridge_benchmarks_report_figures(quick_results):
         assert burst['plans_received'] == burst['planned'] >= 1
     replan = results['planner_replan']['sim']
     assert replan['accepted'] == replan['count'] and replan['takeover_delay_s'] > 0
+    listening = results['planner_listening']
+    # The quick window is a few clock ticks, perhaps before the driver matched: any may be 0.
+    for case in ('planner_alone', 'planner_beside_driver', 'baseline_beside_driver'):
+        assert 0 <= listening[case]['cpu_percent'] <= 100 * os.cpu_count(), case
+    for case in ('planner_beside_driver', 'baseline_beside_driver'):  # the driver published
+        assert listening[case]['achieved_rate'] > listening['rate_hz'] / 10, case
+    assert listening['goal']['value'] == listening['planner_beside_driver']['cpu_percent']
     bridge = results['sim_bridge']
     assert bridge['simulator_only']['real_time_factor']['median'] > 0
     assert set(bridge['arrangements']) == {
@@ -243,5 +251,10 @@ def test_a_quick_run_writes_its_page_beside_results_json(quick_results, bench_ou
     page = (bench_out / 'benchmarks.md').read_text(encoding='utf-8')
     assert ' '.join(page.split()).count(f"{results['machine']['cpu_count']} CPUs") == 1
     assert '**Quick mode**' in page
-    for heading in ('## 1. Smoothness', '## 4. Time-optimal', '## 6. Simulation bridge'):
+    for heading in (
+        '## 1. Smoothness',
+        '## 4. Time-optimal',
+        '## 5d. Listening',
+        '## 6. Simulation bridge',
+    ):
         assert heading in page
