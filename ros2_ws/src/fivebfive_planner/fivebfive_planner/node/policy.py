@@ -216,6 +216,12 @@ def planned_summary(planned, request, settings, timings):
     -------
     message : str
     values : dict of str to str
+        ``method``, ``waypoints``, ``duration_s``, ``points``, ``start`` (in words), ``stamp``,
+        ``time_scale``, ``timing`` (when the core timed the plan),
+        ``peak_{velocity,acceleration,jerk}_fraction`` and ``..._per_joint``,
+        ``unused_waypoint_fields``, ``nurbs_degree``, ``optimize``, and per entry of ``timings``
+        its ``<name>_ms``; ``statuses.planned_status`` adds ``start_delay_s`` and the request's
+        identity, the node ``acceptance_rules``.
     """
     trajectory = planned.trajectory
     usage = trajectory.info.get('limit_usage') or settings.limits.usage(trajectory)
