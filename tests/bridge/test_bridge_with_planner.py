@@ -1,6 +1,7 @@
 """The planner, the bridge and a client: in one process, as console scripts, in any executor."""
 
 import signal
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from bridge_harness import (
     TAUGHT,
     spin_until,
     status_stamp,
+    trajectory_msg,
     waypoints_msg,
 )
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -64,6 +66,43 @@ def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
     final = harness.wait_for_state_after(status_stamp(harness, status))
     np.testing.assert_allclose(final.position, TAUGHT.positions[-1], atol=FINAL_GOAL)
     assert np.all(np.abs(report['peak_effort'][1:4]) > 0.5)
+
+
+def test_a_planner_on_another_clock_plans_only_while_the_follower_holds_still(
+    ros_context, harness_factory
+):
+    # At twice real time the bridge's motion does not follow the system clock it stamps with.
+    from fivebfive_planner.client.planner_client import PlannerClient
+    from fivebfive_planner.node.planner_node import PlannerNode
+
+    planner = PlannerNode(context=ros_context)
+    harness = harness_factory(
+        overrides={'initial_positions': HOME.tolist(), 'real_time_factor': 2.0},
+        extra_nodes=(planner,),
+    )
+    client = PlannerClient(harness.client, planner.get_fully_qualified_name())
+    spin_until(harness.executor, lambda: client.publisher.get_subscription_count())
+    # Held still at HOME: the plan starts on receipt where the arm is, whatever the clock.
+    request_until_the_bridge_hears(
+        harness.executor,
+        SimpleNamespace(publish=client.send),
+        lambda: harness.statuses('trajectory'),
+    )
+    accepted = harness.statuses('trajectory')
+    assert all(s.level == DiagnosticStatus.OK for s in accepted), accepted
+    # While the 20 s motion runs (10 s of wall time): refused, saying how to fix it.
+    moving = client.send(waypoints_msg())
+    spin_until(harness.executor, lambda: client.answered(moving))
+    refusal = client.status(moving)
+    assert refusal.level == DiagnosticStatus.ERROR
+    assert 'real_time_factor 2 but stamps with its system clock' in refusal.message
+    assert 'publish_clock:=true' in refusal.message and 'use_sim_time:=true' in refusal.message
+    *_, last = harness.wait_for_reports(len(accepted))
+    assert report_from_diagnostics(last)['completed']
+    # Held still again, at the last waypoint: planned.
+    back = client.send(trajectory_msg(TAUGHT.times, TAUGHT.positions[::-1]))
+    spin_until(harness.executor, lambda: client.answered(back))
+    assert client.status(back).level == DiagnosticStatus.OK, client.status(back).message
 
 
 @pytest.mark.slow
@@ -136,7 +175,14 @@ def test_a_full_plan_runs_in_every_executor_arrangement(ros_context, closing, ar
             )
         )
     ).node
-    planner = closing(NodeCloser(PlannerNode(context=ros_context))).node
+    # On the bridge's simulated time, as a planner of a bridge that publishes /clock must be.
+    planner = closing(
+        NodeCloser(
+            PlannerNode(
+                context=ros_context, parameter_overrides=[Parameter('use_sim_time', value=True)]
+            )
+        )
+    ).node
     client = closing(NodeCloser(rclpy.create_node('arrangement_client', context=ros_context))).node
     stamps, diagnostics, timelines = [], [], []
     client.create_subscription(

@@ -644,11 +644,23 @@ def test_planner_node_console_script_plans_over_dds(process_probe):
 
     process_probe.spin_until(connected, 20.0, what="planner_node's endpoints")
     publisher.publish(waypoints_msg())
-    process_probe.spin_until(lambda: trajectories and diagnostics, DEADLINE, what="the plan")
+    process_probe.spin_until(
+        lambda: (
+            trajectories
+            and any(
+                s.name.endswith(': trajectory planning') for a in diagnostics for s in a.status
+            )
+        ),
+        DEADLINE,
+        what="the plan and its status",
+    )
     output = process.stop(signal.SIGINT)
     assert process.returncode == 0, output
     assert 'ready: method 353' in output and '/cell/taught -> /cell/planned_trajectory' in output
-    (status,) = diagnostics[0].status
+    # The readiness heartbeat shares /diagnostics: the plan's answer is the one named for it.
+    (status,) = [
+        s for a in diagnostics for s in a.status if s.name.endswith(': trajectory planning')
+    ]
     assert status.level == DiagnosticStatus.OK, status.message
     assert values_of(status)['method'] == '353'
     assert values_of(status)['time_scale'] == '1'

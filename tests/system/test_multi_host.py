@@ -222,12 +222,27 @@ def test_planner_and_bridge_on_two_hosts(hosts, tmp_path, discovery):
         )
     logs = {name: tmp_path / f'{name}.log' for name in ('planner', 'bridge', 'client', 'graph')}
     a.start(
-        [str(BIN / 'planner_node'), '--ros-args', '-p', f'sample_period:={SAMPLE_PERIOD}'],
+        # The bridge is faster than real time: both nodes on its simulated clock.
+        [
+            str(BIN / 'planner_node'),
+            '--ros-args',
+            '-p',
+            f'sample_period:={SAMPLE_PERIOD}',
+            '-p',
+            'use_sim_time:=true',
+        ],
         env_a,
         logs['planner'],
     )
     b.start(
-        [str(BIN / 'bridge_node'), '--ros-args', '-p', 'real_time_factor:=2.0'],
+        [
+            str(BIN / 'bridge_node'),
+            '--ros-args',
+            '-p',
+            'real_time_factor:=2.0',
+            '-p',
+            'publish_clock:=true',
+        ],
         env_b,
         logs['bridge'],
     )

@@ -290,10 +290,14 @@ class CommandTimeline:
         The command, t in s from ``stamp``: the quintic Hermite interpolant of the message's points
         (the follower's command exactly), holding the last position at rest after them (and the
         first one before them).
+    holds_still : bool
+        Whether the follower holds still at one position from :attr:`stamp` on (one point): then
+        its state is the same whatever clock reads the timeline.
     """
 
     stamp: tuple
     trajectory: Trajectory
+    holds_still: bool = False
 
     def seconds_after_stamp(self, stamp):
         """Seconds from :attr:`stamp` to ``stamp`` (``(sec, nanosec)`` or a Time), exact in ns."""
@@ -364,7 +368,7 @@ def command_timeline_from_msg(msg, joint_names):
         # Held: any span with the same state at rest at both ends is the constant.
         times, q, v, a = (np.concatenate([x, x]) for x in (times, q, v, a))
         times[1] += 1.0
-    return CommandTimeline(stamp, make_hermite(times, q, v, a))
+    return CommandTimeline(stamp, make_hermite(times, q, v, a), holds_still=len(points) == 1)
 
 
 def joint_state_from_msg(msg, joint_names):

@@ -141,6 +141,11 @@ class FollowerView:
             return None
         return time_base_conflict(self._time_base, uses_sim_time)
 
+    def holds_still(self):
+        """Whether a follower publishes its command and holds still (``CommandTimeline``)."""
+        timeline = self.timeline if self._commanding() else None
+        return timeline is not None and timeline.holds_still
+
     def expect(self, planned, request_stamp):
         """Before a plan is published: while a follower is there, the next plan waits for it.
 

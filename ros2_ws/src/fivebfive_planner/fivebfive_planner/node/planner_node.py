@@ -241,15 +241,23 @@ class PlannerNode(Node):
     def _planned(self, request, settings):
         """The plan, and the source of the acceptance rules that passed it (for its status)."""
         conflict = self._follower.time_base_conflict(self._uses_sim_time())
-        if conflict is not None:
-            raise ValueError(conflict)
         rules, source = self._follower.rules(settings)
 
         def plan_at(now, lead):
             arm = self._follower.arm_state(settings)
             return plan_request(request, settings, arm, now, lead, rules)
 
-        return plan_in_time(plan_at, self._now, settings.takeover_lead), source
+        try:
+            planned = plan_in_time(plan_at, self._now, settings.takeover_lead)
+        except ValueError:
+            if conflict is not None:
+                raise ValueError(conflict) from None
+            raise
+        # On another clock than the follower's only a plan that starts on receipt from a follower
+        # holding still is where the planner thinks it is.
+        if conflict is not None and not (self._follower.holds_still() and planned.stamp == (0, 0)):
+            raise ValueError(conflict)
+        return planned, source
 
     def _publish_plan(self, item, request, settings, planned_and_source, planning_seconds):
         planned, rules_source = planned_and_source
