@@ -21,7 +21,7 @@ from fivebfive_planner.ros.spinning import spin_for, spin_until
 from fivebfive_sim_bridge.arrangements import Spinning
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.plant import DEFAULT_TIME_STEP
-from fivebfive_sim_bridge.sim import YoubotSim
+from fivebfive_sim_bridge.sim import ArmSim
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -76,7 +76,7 @@ def benchmark_motion(sim_duration, period=0.01):
 
 
 def simulator_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
-    """Simulated seconds per wall second of :class:`YoubotSim` executing :func:`benchmark_motion`.
+    """Simulated seconds per wall second of :class:`ArmSim` executing :func:`benchmark_motion`.
 
     The simulator alone, stepped flat out; ``node_real_time_factor`` measures the
     node.
@@ -94,7 +94,7 @@ def simulator_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP):
         Real-time factor (> 1: faster than real time).
     """
     motion = benchmark_motion(sim_duration)
-    with YoubotSim(time_step=time_step) as sim:
+    with ArmSim(time_step=time_step) as sim:
         start = time.perf_counter()
         sim.follow(*motion)
         sim.run(sim_duration)

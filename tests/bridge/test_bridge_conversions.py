@@ -20,7 +20,7 @@ from fivebfive_sim_bridge.conversions import (
     trajectory_from_msg,
 )
 from fivebfive_sim_bridge.execution_report import ExecutionReport
-from fivebfive_sim_bridge.sim import YoubotSim
+from fivebfive_sim_bridge.sim import ArmSim
 from motions import rest_to_rest
 from rclpy.serialization import deserialize_message
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -217,7 +217,7 @@ def test_limits_are_inclusive():
 
 def test_the_command_timeline_message_reads_back_as_the_simulators_command():
     """Sim timeline -> CDR -> message -> the planner's reader: the same command, stamp exact."""
-    with YoubotSim() as sim:
+    with ArmSim() as sim:
         times, *states = rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.2, 2.0)
         sim.follow(times, *states)
         sim.run(0.7)

@@ -398,10 +398,14 @@ def test_real_time_mode_keeps_publishing(harness_factory):
         ({'state_rate': 1000.0, 'time_step': 0.01}, 'state_rate'),
         (
             {'initial_positions': [0.0, -1.0, 0.0, 0.0, 0.0]},
-            r'initial_positions\[1\] = -1.0 rad is outside',
+            r'initial_positions\[1\] = -1.0 is outside',
         ),
-        ({'initial_positions': [0.0, 1.0]}, 'needs 5 values, got 2'),
-        ({'urdf_path': '/nonexistent.urdf'}, 'is not a file'),
+        ({'initial_positions': [0.0, 1.0]}, r"needs 5 values, one per joint of \['arm_joint_1'"),
+        ({'urdf_path': '/nonexistent.urdf'}, "urdf_path '/nonexistent.urdf' cannot be read"),
+        ({'urdf_path': '/a.urdf', 'robot_description': '<robot/>'}, 'not both'),
+        ({'robot_description': '<robot'}, 'robot_description: not well-formed XML'),
+        ({'tip_link': 'gripper'}, "tip_link 'gripper' is not a link; candidate tips"),
+        ({'joint_limits_file': '/nonexistent.yaml'}, 'nonexistent.yaml'),
     ],
 )
 def test_invalid_overrides_are_refused(ros_context, overrides, match):

@@ -1,20 +1,30 @@
-"""``fivebfive_sim_bridge.plant``: the arm is the joints and the tool link it is given."""
+"""``fivebfive_sim_bridge.plant``: the arm is the robot model it is given, fingers held still."""
+
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
+import pybullet_data
 import pytest
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_planner.robot.files import youbot_model
+from fivebfive_planner.robot.urdf_model import parse_urdf
+from fivebfive_sim_bridge.bridge_robot import PybulletUrdf, load_robot
 from fivebfive_sim_bridge.plant import ArmPlant, default_urdf_path
+
+PANDA = Path(pybullet_data.getDataPath()) / 'franka_panda' / 'panda.urdf'
 
 
 @pytest.fixture
 def plant():
-    arm = ArmPlant(default_urdf_path(), YOUBOT.joint_names, 'tool')
+    arm = ArmPlant(default_urdf_path(), youbot_model())
     yield arm
     arm.close()
 
 
-def test_joints_and_limits_are_the_urdfs(plant):
+def test_joints_and_limits_are_the_models(plant):
     assert plant.joint_names == tuple(YOUBOT.joint_names)
+    assert plant.published_joint_names == plant.joint_names  # nothing off the chain
     np.testing.assert_allclose(plant.position_upper, YOUBOT.position_upper, atol=1e-9)
     np.testing.assert_allclose(plant.max_effort, YOUBOT.max_effort)
 
@@ -34,21 +44,37 @@ def test_a_pose_of_another_length_is_refused(plant):
         plant.reset(np.zeros(4))
 
 
-@pytest.mark.parametrize(
-    'names', [YOUBOT.joint_names[::-1], YOUBOT.joint_names[:4]], ids=['reversed', 'four']
-)
-def test_joints_other_than_the_urdfs_movable_ones_in_order_are_refused(names):
-    with pytest.raises(
-        ValueError, match=r'must be the movable joints of urdf_path .* in its order'
-    ):
-        ArmPlant(default_urdf_path(), names, 'tool')
+def test_a_model_of_another_urdf_is_refused():
+    other = parse_urdf(PANDA.read_text(), 'panda_hand')
+    with pytest.raises(ValueError, match=r"has movable joints \['arm_joint_1'.*its model has"):
+        ArmPlant(default_urdf_path(), other)
 
 
-def test_a_joint_the_urdf_lacks_is_named():
-    with pytest.raises(ValueError, match=r"lacks joints \['elbow'\]"):
-        ArmPlant(default_urdf_path(), ['arm_joint_1', 'elbow'], 'tool')
-
-
-def test_a_tool_link_the_urdf_lacks_is_named():
+def test_a_tip_link_the_urdf_lacks_is_named():
     with pytest.raises(ValueError, match="has no link named 'gripper'"):
-        ArmPlant(default_urdf_path(), YOUBOT.joint_names, 'gripper')
+        ArmPlant(default_urdf_path(), replace(youbot_model(), tip_link='gripper'))
+
+
+def test_the_pandas_fingers_are_held_still_while_its_arm_moves():
+    robot = load_robot(str(PANDA), tip_link='panda_hand')
+    urdf = PybulletUrdf(robot)
+    arm = ArmPlant(urdf.path, robot.model)
+    try:
+        assert arm.published_joint_names[7:] == ('panda_finger_joint1', 'panda_finger_joint2')
+        start = np.array([0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0])
+        arm.reset(start)
+        steps = 500
+        target = start + np.linspace(0, 0.3, steps)[:, None]
+        rates = np.full((steps, 7), 0.3 / (steps * arm.time_step))
+        measured, _ = arm.track([target.tolist(), rates.tolist(), np.zeros((steps, 7)).tolist()])
+        assert np.asarray(measured).shape == (steps, 7)
+        row = arm.measure()
+        n = len(arm.published_joint_names)
+        assert len(row) == 3 * n + 3
+        np.testing.assert_allclose(row[7:9], [0.0, 0.0], atol=1e-4)  # the fingers, held at 0
+        np.testing.assert_allclose(row[:7], target[-1], atol=1e-3)
+        np.testing.assert_allclose(row[-3:], arm.tool_position())
+    finally:
+        arm.close()
+        urdf.close()
+    assert not urdf.path.exists()  # its package:// meshes needed a file of its own

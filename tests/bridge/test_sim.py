@@ -11,7 +11,7 @@ from fivebfive_planner.core.follower_contract import BLEND_TIME
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_sim_bridge.plant import default_urdf_path
-from fivebfive_sim_bridge.sim import YoubotSim
+from fivebfive_sim_bridge.sim import ArmSim
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from motions import rest_to_rest
@@ -36,7 +36,7 @@ FINAL_GOAL = 0.002
 
 @pytest.fixture
 def sim():
-    with YoubotSim() as simulation:
+    with ArmSim() as simulation:
         yield simulation
 
 
@@ -77,7 +77,7 @@ def test_starts_at_rest_in_the_candle_pose(sim):
     ],
 )
 def test_idle_arm_holds_against_gravity(pose):
-    with YoubotSim(initial_positions=pose) as sim:
+    with ArmSim(initial_positions=pose) as sim:
         sim.run(10.0)
         drift = np.abs(sim.joint_states().positions - pose)
         efforts = sim.joint_states().efforts
@@ -89,7 +89,7 @@ def test_idle_arm_holds_against_gravity(pose):
 
 def test_tracks_the_5b5_plan_of_the_default_waypoints():
     samples, waypoints = default_plan_samples()
-    with YoubotSim(initial_positions=waypoints[0]) as sim:
+    with ArmSim(initial_positions=waypoints[0]) as sim:
         sim.follow(*samples)
         sim.run(samples.times[-1] + 0.1)
         (report,) = sim.take_reports()
@@ -441,7 +441,7 @@ def test_rejects_misshaped_velocities(sim):
     [
         (
             {'initial_positions': [0.0, -0.5, 0.0, 0.0, 0.0]},
-            r'initial_positions\[1\] = -0.5 rad is outside',
+            r'initial_positions\[1\] = -0.5 is outside',
         ),
         (
             {'initial_positions': [0.0, 1.0]},
@@ -449,16 +449,16 @@ def test_rejects_misshaped_velocities(sim):
         ),
         ({'time_step': 0.0}, r'time_step must be in \(0, 0.01\] s, got 0.0'),
         ({'natural_frequency': -1.0}, r'natural_frequency must be > 0, got -1.0'),
-        ({'urdf_path': '/nonexistent.urdf'}, r"urdf_path '/nonexistent.urdf' is not a file"),
+        ({'robot': '/nonexistent.urdf'}, r"urdf_path '/nonexistent.urdf' cannot be read"),
     ],
 )
 def test_rejects_bad_construction(kwargs, match):
     with pytest.raises(ValueError, match=match):
-        YoubotSim(**kwargs)
+        ArmSim(**kwargs)
 
 
 def test_simulations_in_one_process_are_independent():
-    with YoubotSim() as moving, YoubotSim(initial_positions=WAYPOINTS[1]) as still:
+    with ArmSim() as moving, ArmSim(initial_positions=WAYPOINTS[1]) as still:
         moving.follow(*rest_to_rest(YOUBOT.candle_positions, WAYPOINTS[2], 3.0))
         moving.run(3.5)
         assert still.time == 0.0
@@ -527,7 +527,7 @@ actions = st.lists(
 @given(script=actions)
 def test_the_command_timeline_is_the_command_after_any_changes(script):
     """Whatever was accepted, running or waiting, the timeline's interpolant is the command."""
-    with YoubotSim() as sim:
+    with ArmSim() as sim:
         assert len(sim.command_timeline().times) == 1
         for kind, before, ahead, goal_index, duration in script:
             sim.run(before)

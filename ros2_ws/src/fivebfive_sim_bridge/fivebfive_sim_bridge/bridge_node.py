@@ -1,6 +1,6 @@
-"""The simulation bridge node: ``planned_trajectory`` in, the simulated youBot's state out.
+"""The simulation bridge node: ``planned_trajectory`` in, the simulated arm's state out.
 
-A thin adapter around :class:`fivebfive_sim_bridge.sim.YoubotSim`: message -> numpy
+A thin adapter around :class:`fivebfive_sim_bridge.sim.ArmSim`: message -> numpy
 (:mod:`fivebfive_sim_bridge.conversions`) -> simulator -> messages
 (:class:`~fivebfive_sim_bridge.bridge_output.BridgeOutput`, with fast mode's flow control from
 :mod:`fivebfive_sim_bridge.flow_control`). The simulator runs in a worker process
@@ -17,6 +17,7 @@ docs/upstream.md).
 
 import threading
 import traceback
+from functools import partial
 
 from fivebfive_planner.ros.node_main import spin_node
 from fivebfive_planner.ros.parameters import NodeParameters
@@ -34,28 +35,26 @@ from .sim_worker import SetupError, SimulatorError, SimWorker
 def _make_sim(settings, on_states, on_failure):
     """The simulator for ``settings``, in its worker process.
 
-    A bad URDF or start pose raises InvalidParameterValueException.
+    A URDF PyBullet cannot load or a start pose outside the ranges raises
+    InvalidParameterValueException.
     """
     try:
         return SimWorker(
             on_states,
-            settings.urdf_path,
+            settings.robot_parameters,
             settings.time_step,
             settings.initial_positions,
             _rules(settings),
             on_failure,
         )
     except SetupError as error:
-        value = (
-            settings.urdf_path or ''
-            if error.argument == 'urdf_path'
-            else list(settings.initial_positions)
-        )
+        value = getattr(settings, error.argument)
+        value = list(value) if isinstance(value, tuple) else value
         raise InvalidParameterValueException(error.argument, value, str(error)) from error
 
 
 def _rules(settings):
-    """The acceptance rules the parameters set (the ranges and velocities are the URDF's)."""
+    """The acceptance rules the parameters set (the ranges and limits are the arm's)."""
     return {
         'start_tolerance': settings.start_tolerance,
         'start_velocity_tolerance': settings.start_velocity_tolerance,
@@ -65,7 +64,7 @@ def _rules(settings):
 
 
 class SimBridgeNode(Node):
-    """Executes ``planned_trajectory`` on the simulated youBot arm and publishes its state.
+    """Executes ``planned_trajectory`` on a simulated arm and publishes its state.
 
     Topics: :data:`fivebfive_sim_bridge.bridge_topics.BRIDGE_TOPICS` (relative names, so
     namespaces and remapping apply, except the global ones). Parameters:
@@ -98,6 +97,10 @@ class SimBridgeNode(Node):
                 self, BRIDGE_PARAMETERS, settings_from_parameters, self._on_settings_changed
             )
             settings = self.settings
+            # The robot parameters are read-only: later changes reuse the arm read once.
+            self._declared_parameters.reload(
+                partial(settings_from_parameters, robot=settings.robot)
+            )
             self._sim = _make_sim(settings, self._on_states, self._on_simulator_failure)
         except ParameterException:
             super().destroy_node()
@@ -112,7 +115,9 @@ class SimBridgeNode(Node):
         self._sim.call('states')
         self._sim.configure(settings.real_time_factor, settings.steps_per_state)
         self.get_logger().info(
-            f"ready: {self._sim.urdf_path}, step {settings.time_step} s, real-time factor "
+            f"ready: {settings.robot.model.name} from {settings.robot.source}, tip "
+            f"{settings.robot.model.tip_link}, joints {list(self._sim.published_joint_names)}, "
+            f"step {settings.time_step} s, real-time factor "
             f"{settings.real_time_factor}, {self.resolve_topic_name('planned_trajectory')} -> "
             f"{self.resolve_topic_name('joint_states')}"
         )

@@ -2,8 +2,8 @@
 
 :class:`BridgeOutput` owns the bridge's publishers and turns what the simulator worker reports
 into messages: the state batches (``joint_states``, ``tool_position``, ``/clock``), the execution
-reports and statuses on ``/diagnostics``, the command timeline on ``commanded_trajectory``, and
-the rules it applies on ``follower_contract``.
+reports and statuses on ``/diagnostics``, the command timeline on ``commanded_trajectory``, the
+rules it applies on ``follower_contract`` and the URDF it simulates on ``robot_description``.
 Stamps are simulated time with ``publish_clock``, else the system clock the worker read. The node
 (:mod:`fivebfive_sim_bridge.bridge_node`) decides when; the messages themselves come from
 :mod:`fivebfive_sim_bridge.conversions`.
@@ -16,6 +16,7 @@ from fivebfive_planner.node.conversions import (
     diagnostic_array,
     follower_contract_status,
 )
+from std_msgs.msg import String
 
 from .bridge_topics import (
     CLOCK,
@@ -23,6 +24,7 @@ from .bridge_topics import (
     DIAGNOSTICS,
     FOLLOWER_CONTRACT,
     JOINT_STATES,
+    ROBOT_DESCRIPTION,
     TOOL_POSITION,
 )
 from .conversions import (
@@ -41,9 +43,12 @@ class BridgeOutput:
     Parameters
     ----------
     node : SimBridgeNode
-        Its ``settings`` (``publish_clock``, ``frame_id``), logger and clock are used.
+        Its ``settings`` (``publish_clock``, ``frame_id``, ``robot``), logger and clock are used.
     sim : SimWorker
         The simulator's proxy: joint names, time, reports and the command timeline.
+
+    The URDF is published on ``robot_description`` once, here (transient local: late joiners get
+    it).
     """
 
     def __init__(self, node, sim):
@@ -51,13 +56,15 @@ class BridgeOutput:
         settings = node.settings
         # The full name: several bridges (one per arm, in namespaces) share /diagnostics.
         self._status_prefix = node.get_fully_qualified_name()
-        self._encoder = StateEncoder(sim.joint_names, settings.frame_id)
+        self._encoder = StateEncoder(sim.published_joint_names, settings.frame_id)
         self._joint_state_publisher = JOINT_STATES.create(node)
         self._tool_publisher = TOOL_POSITION.create(node)
         self._diagnostics_publisher = DIAGNOSTICS.create(node)
         self._clock_publisher = CLOCK.create(node) if settings.publish_clock else None
         self._timeline_publisher = COMMANDED_TRAJECTORY.create(node)
         self._contract_publisher = FOLLOWER_CONTRACT.create(node)
+        self._description_publisher = ROBOT_DESCRIPTION.create(node)
+        self._description_publisher.publish(String(data=settings.robot.urdf))
         self._published_timeline = None
         self._start_announced = False
 

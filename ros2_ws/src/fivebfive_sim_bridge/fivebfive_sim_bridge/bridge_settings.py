@@ -2,7 +2,9 @@
 
 Pure (no node): :data:`BRIDGE_PARAMETERS` lists every parameter with its default and descriptor,
 and :func:`settings_from_parameters` turns their values into one immutable :class:`BridgeSettings`,
-or refuses them naming the parameter, the value and the rule.
+or refuses them naming the parameter, the value and the rule. The arm is read here, once
+(:func:`~fivebfive_sim_bridge.bridge_robot.load_robot`): its joints decide what
+``initial_positions`` must hold.
 """
 
 from dataclasses import dataclass
@@ -19,6 +21,7 @@ from fivebfive_planner.ros.parameters import ParameterSpec
 from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 
+from .bridge_robot import RobotSetupError, SimulatedRobot, load_robot, rest_positions
 from .plant import DEFAULT_TIME_STEP
 
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
@@ -28,7 +31,31 @@ BRIDGE_PARAMETERS = (
     ParameterSpec(
         'urdf_path',
         '',
-        "The arm's URDF; empty for the youBot's (fivebfive_planner's urdf/youbot_arm.urdf).",
+        "The arm's URDF file; empty for robot_description, or with both empty the youBot's "
+        "(fivebfive_planner's urdf/youbot_arm.urdf).",
+        _STRING,
+        read_only=True,
+    ),
+    ParameterSpec(
+        'robot_description',
+        '',
+        "The arm's URDF (XML) instead of urdf_path (not both); published on robot_description.",
+        _STRING,
+        read_only=True,
+    ),
+    ParameterSpec(
+        'tip_link',
+        '',
+        "The chain's last link (tool_position is its origin). Empty: the chain's end, where the "
+        "movable joints form one path; otherwise required.",
+        _STRING,
+        read_only=True,
+    ),
+    ParameterSpec(
+        'joint_limits_file',
+        '',
+        "Path of a MoveIt joint_limits.yaml laid over the URDF's limits (acceleration limits "
+        "are checked only with it). Empty: the URDF's limits (the youBot: its shipped file).",
         _STRING,
         read_only=True,
     ),
@@ -59,7 +86,8 @@ BRIDGE_PARAMETERS = (
     ParameterSpec(
         'initial_positions',
         YOUBOT.candle_positions.tolist(),
-        "Start pose: DH joint angles (rad), in arm_joint_1..5 order (default: the candle pose).",
+        "Start pose of the chain joints (rad or m), in chain order. At this default (the youBot's "
+        "candle pose): the youBot's candle pose, any other arm 0 clipped into each range.",
         ParameterType.PARAMETER_DOUBLE_ARRAY,
         read_only=True,
     ),
@@ -109,12 +137,19 @@ BRIDGE_PARAMETERS = (
     ),
 )
 
+ROBOT_PARAMETERS = ('urdf_path', 'robot_description', 'tip_link', 'joint_limits_file')
+_DEFAULT_POSITIONS = YOUBOT.candle_positions.tolist()
+
 
 @dataclass(frozen=True)
 class BridgeSettings:
     """The node's validated parameters."""
 
-    urdf_path: object  # str, or None for the package's URDF
+    robot: SimulatedRobot
+    urdf_path: str
+    robot_description: str
+    tip_link: str
+    joint_limits_file: str
     time_step: float
     real_time_factor: float
     state_rate: float
@@ -127,16 +162,31 @@ class BridgeSettings:
     max_duration: float
 
     @property
+    def robot_parameters(self):
+        """dict: the arguments of :func:`~.bridge_robot.load_robot` (the worker reads the arm)."""
+        return {name: getattr(self, name) for name in ROBOT_PARAMETERS}
+
+    @property
     def steps_per_state(self):
         """int: physics steps per published state."""
         return max(1, int(round(1.0 / (self.state_rate * self.time_step))))
 
 
-def settings_from_parameters(values):
-    """Validate parameter values; raise InvalidParameterValueException naming the first bad one."""
+def settings_from_parameters(values, robot=None):
+    """Validate parameter values; raise InvalidParameterValueException naming the first bad one.
+
+    ``robot`` (a SimulatedRobot) is the arm already read from the same robot parameters (they are
+    read-only); None reads it.
+    """
 
     def invalid(name, reason):
         return InvalidParameterValueException(name, values[name], reason)
+
+    if robot is None:
+        try:
+            robot = load_robot(**{name: str(values[name]) for name in ROBOT_PARAMETERS})
+        except RobotSetupError as error:
+            raise invalid(error.parameter, str(error)) from error
 
     rate, step = float(values['state_rate']), float(values['time_step'])
     if rate * step > 1.0 + 1e-9:
@@ -147,9 +197,13 @@ def settings_from_parameters(values):
     if not (np.isfinite(factor) and factor >= 0):
         raise invalid('real_time_factor', "must be finite and >= 0")
     positions = tuple(float(v) for v in values['initial_positions'])
-    if len(positions) != len(YOUBOT.joint_names):
+    if list(positions) == _DEFAULT_POSITIONS:
+        positions = tuple(rest_positions(robot).tolist())
+    names = list(robot.model.joint_names)
+    if len(positions) != len(names):
         raise invalid(
-            'initial_positions', f"needs {len(YOUBOT.joint_names)} values, got {len(positions)}"
+            'initial_positions',
+            f"needs {len(names)} values, one per joint of {names}, got {len(positions)}",
         )
     for name in ('start_tolerance', 'start_velocity_tolerance', 'max_duration'):
         if not (np.isfinite(float(values[name])) and float(values[name]) > 0):
@@ -157,7 +211,8 @@ def settings_from_parameters(values):
     if int(values['max_points']) < 1:
         raise invalid('max_points', "must be >= 1")
     return BridgeSettings(
-        str(values['urdf_path']) or None,
+        robot,
+        *(str(values[name]) for name in ROBOT_PARAMETERS),
         step,
         factor,
         rate,

@@ -7,12 +7,14 @@ from fivebfive_planner.ros.qos import (
     COMMANDED_TRAJECTORY_QOS,
     DIAGNOSTICS_QOS,
     FOLLOWER_CONTRACT_QOS,
+    ROBOT_DESCRIPTION_QOS,
     STATE_QOS,
 )
 from fivebfive_planner.ros.topic_specs import PUBLISH, SUBSCRIBE, TopicSpec
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 from trajectory_msgs.msg import JointTrajectory
 
 PLANNED_TRAJECTORY = TopicSpec(
@@ -28,16 +30,17 @@ JOINT_STATES = TopicSpec(
     JointState,
     PUBLISH,
     STATE_QOS,
-    "Position (rad), velocity (rad/s) and applied effort (N m) of every joint, state_rate times "
-    "per simulated second, also while idle; best-effort readers match too, a reliable keep-all "
-    "one (qos.STATE_CLIENT_QOS) misses none.",
+    "Position (rad), velocity (rad/s) and applied effort (N m) of every movable joint (the "
+    "chain's in chain order, then those held still, such as a gripper's fingers), state_rate "
+    "times per simulated second, also while idle; best-effort readers match too, a reliable "
+    "keep-all one (qos.STATE_CLIENT_QOS) misses none.",
 )
 TOOL_POSITION = TopicSpec(
     'tool_position',
     PointStamped,
     PUBLISH,
     STATE_QOS,
-    "The tool's position (m) in frame_id, with every joint_states.",
+    "The origin of tip_link (m) in frame_id, with every joint_states.",
 )
 CLOCK = TopicSpec(
     '/clock',
@@ -64,6 +67,14 @@ FOLLOWER_CONTRACT = TopicSpec(
     "('<rule>.<joint>'), and start_tolerance, start_velocity_tolerance, max_points, max_duration "
     "(key/values); the planner checks its plans with them.",
 )
+ROBOT_DESCRIPTION = TopicSpec(
+    'robot_description',
+    String,
+    PUBLISH,
+    ROBOT_DESCRIPTION_QOS,
+    "The URDF the bridge simulates, once at start-up and kept for late joiners: a planner "
+    "started without a robot_description plans for the same arm.",
+)
 DIAGNOSTICS = TopicSpec(
     '/diagnostics',
     DiagnosticArray,
@@ -81,5 +92,6 @@ BRIDGE_TOPICS = (
     CLOCK,
     COMMANDED_TRAJECTORY,
     FOLLOWER_CONTRACT,
+    ROBOT_DESCRIPTION,
     DIAGNOSTICS,
 )

@@ -122,7 +122,7 @@ def command_timeline_cdr(stamp, joint_names, samples):
     joint_names : sequence of str, length dof
         The simulator's joints, in its order.
     samples : fivebfive_planner.core.Samples
-        From :meth:`~fivebfive_sim_bridge.sim.YoubotSim.command_timeline`: ``times`` (m,) from 0
+        From :meth:`~fivebfive_sim_bridge.sim.ArmSim.command_timeline`: ``times`` (m,) from 0
         (s), the states (m, dof); their quintic Hermite interpolant is the command.
 
     Returns

@@ -223,7 +223,7 @@ class Schedule:
     def follow(self, times, positions, velocities=None, accelerations=None, start_time=None):
         """Accept a sampled trajectory from now or from ``start_time``.
 
-        Parameters as :meth:`fivebfive_sim_bridge.sim.YoubotSim.follow`.
+        Parameters as :meth:`fivebfive_sim_bridge.sim.ArmSim.follow`.
 
         Returns
         -------
@@ -234,7 +234,7 @@ class Schedule:
         Raises
         ------
         ValueError
-            As :meth:`fivebfive_sim_bridge.sim.YoubotSim.follow`; nothing changes then.
+            As :meth:`fivebfive_sim_bridge.sim.ArmSim.follow`; nothing changes then.
         """
         samples = Samples(
             finite_array('times', times, ndim=1), positions, velocities, accelerations

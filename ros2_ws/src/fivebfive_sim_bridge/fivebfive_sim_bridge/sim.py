@@ -1,49 +1,47 @@
-"""The youBot arm in headless PyBullet, following sampled joint trajectories (no ROS here).
+"""A fixed-base arm in headless PyBullet, following sampled joint trajectories (no ROS here).
 
-:class:`YoubotSim` puts three parts together and is what the worker process and the benchmarks
+:class:`ArmSim` puts three parts together and is what the worker process and the benchmarks
 drive: the plant and its computed-torque controller (:mod:`fivebfive_sim_bridge.plant`), the
 trajectory schedule -- follow, abort, preempt, the command timeline --
 (:mod:`fivebfive_sim_bridge.scheduling`), and the execution accounting
-(:mod:`fivebfive_sim_bridge.execution_report`). The youBot is what it gives the plant: the joint
-names, the tool link, the candle pose and the acceleration limits of
-:data:`fivebfive_planner.core.YOUBOT`; the position, velocity and effort limits are the URDF's.
+(:mod:`fivebfive_sim_bridge.execution_report`). The arm is a
+:class:`~fivebfive_sim_bridge.bridge_robot.SimulatedRobot` (the youBot by default): its model
+gives the plant its joints, tip link and efforts, and the acceptance rules their ranges, velocity
+and acceleration limits (:func:`~fivebfive_sim_bridge.bridge_robot.acceptance_limits`).
 """
-
-from pathlib import Path
 
 import numpy as np
 from fivebfive_planner.core import (
     DEFAULT_START_TOLERANCE,
     DEFAULT_START_VELOCITY_TOLERANCE,
-    YOUBOT,
     AcceptanceRules,
 )
 
-from .execution_report import ExecutionTotals
-from .plant import (
-    DEFAULT_DAMPING_RATIO,
-    DEFAULT_NATURAL_FREQUENCY,
-    DEFAULT_TIME_STEP,
-    ArmPlant,
-    default_urdf_path,
+from .bridge_robot import (
+    PybulletUrdf,
+    SimulatedRobot,
+    acceptance_limits,
+    load_robot,
+    rest_positions,
 )
+from .execution_report import ExecutionTotals
+from .plant import DEFAULT_DAMPING_RATIO, DEFAULT_NATURAL_FREQUENCY, DEFAULT_TIME_STEP, ArmPlant
 from .scheduling import STEP_BLOCK, Schedule
 
-TOOL_LINK = 'tool'
 
-
-class YoubotSim:
-    """One simulated youBot arm: PyBullet DIRECT, gravity, fixed step, computed-torque control.
+class ArmSim:
+    """One simulated arm: PyBullet DIRECT, gravity, fixed step, computed-torque control.
 
     Parameters
     ----------
-    urdf_path : str or Path, optional
-        Default: :func:`~fivebfive_sim_bridge.plant.default_urdf_path`. Joints are found by name
-        (``YOUBOT.joint_names``); the position, effort and velocity limits are read from the file.
+    robot : SimulatedRobot, str or Path, optional
+        The arm, or its URDF file (its own limits); default: the youBot
+        (:func:`~fivebfive_sim_bridge.bridge_robot.load_robot`).
     time_step : float
         Physics and control step (s), in (0, 0.01].
-    initial_positions : array_like, shape (5,), optional
-        DH joint angles (rad) to start at, at rest. Default: the candle pose.
+    initial_positions : array_like, shape (dof,), optional
+        Chain joint positions (rad or m) to start at, at rest. Default:
+        :func:`~fivebfive_sim_bridge.bridge_robot.rest_positions` (the youBot's candle pose).
     natural_frequency : float
         Closed-loop ``wn`` (rad/s) of the computed-torque controller.
     damping_ratio : float
@@ -62,7 +60,7 @@ class YoubotSim:
 
     def __init__(
         self,
-        urdf_path=None,
+        robot=None,
         time_step=DEFAULT_TIME_STEP,
         initial_positions=None,
         natural_frequency=DEFAULT_NATURAL_FREQUENCY,
@@ -70,45 +68,42 @@ class YoubotSim:
         start_tolerance=DEFAULT_START_TOLERANCE,
         start_velocity_tolerance=DEFAULT_START_VELOCITY_TOLERANCE,
     ):
-        self._plant = ArmPlant(
-            Path(urdf_path) if urdf_path is not None else default_urdf_path(),
-            YOUBOT.joint_names,
-            TOOL_LINK,
-            time_step,
-            natural_frequency,
-            damping_ratio,
-        )
-        plant = self._plant
+        if not isinstance(robot, SimulatedRobot):
+            robot = load_robot(urdf_path=str(robot or ''))
+        self.robot = robot
+        self._file = PybulletUrdf(robot)
+        try:
+            self._plant = plant = ArmPlant(
+                self._file.path, robot.model, time_step, natural_frequency, damping_ratio
+            )
+        except Exception:
+            self._file.close()
+            raise
         try:
             rules = AcceptanceRules(
-                plant.position_lower,
-                plant.position_upper,
-                plant.max_velocity,
-                start_tolerance,
-                start_velocity_tolerance,
+                **acceptance_limits(robot.model),
+                start_tolerance=start_tolerance,
+                start_velocity_tolerance=start_velocity_tolerance,
                 joint_names=plant.joint_names,
-                # The URDF has no acceleration limits: the model's, chosen to fit the efforts.
-                max_acceleration=YOUBOT.max_acceleration,
             )
             positions = plant.reset(self._initial(initial_positions))
         except Exception:
-            plant.close()
+            self.close()
             raise
         self._schedule = Schedule(plant.time_step, rules, positions)
         self._totals = {}  # Execution -> ExecutionTotals, from acceptance to its end
         self._reports = []
 
-    @staticmethod
-    def _initial(positions):
-        return YOUBOT.candle_positions if positions is None else positions
+    def _initial(self, positions):
+        return rest_positions(self.robot) if positions is None else positions
 
     def reset(self, initial_positions=None):
         """Put the arm at rest at ``initial_positions`` and hold it there, dropping any trajectory.
 
         Parameters
         ----------
-        initial_positions : array_like, shape (5,), optional
-            DH joint angles (rad) within the URDF's ranges. Default: the candle pose.
+        initial_positions : array_like, shape (dof,), optional
+            Chain joint positions (rad or m) within the ranges. Default: as at construction.
 
         Raises
         ------
@@ -121,8 +116,9 @@ class YoubotSim:
         self._reports = []
 
     def close(self):
-        """Disconnect the physics client (idempotent)."""
+        """Disconnect the physics client, remove a temporary URDF (idempotent)."""
         self._plant.close()
+        self._file.close()
 
     def __enter__(self):
         return self
@@ -143,27 +139,32 @@ class YoubotSim:
 
     @property
     def urdf_path(self):
-        """pathlib.Path: the URDF loaded."""
-        return self._plant.urdf_path
+        """str: where the URDF came from (its file, or ``robot_description``)."""
+        return self.robot.source
+
+    @property
+    def published_joint_names(self):
+        """Tuple of str: every movable joint, chain first (:meth:`measure`'s order)."""
+        return self._plant.published_joint_names
 
     @property
     def position_lower(self):
-        """ndarray, shape (5,): the URDF's lower joint limits (rad)."""
+        """ndarray, shape (dof,): the model's lower joint limits (rad or m; -inf: none)."""
         return self._plant.position_lower
 
     @property
     def position_upper(self):
-        """ndarray, shape (5,): the URDF's upper joint limits (rad)."""
+        """ndarray, shape (dof,): the model's upper joint limits (rad or m; inf: none)."""
         return self._plant.position_upper
 
     @property
     def max_velocity(self):
-        """ndarray, shape (5,): the URDF's velocity limits (rad/s)."""
+        """ndarray, shape (dof,): the model's velocity limits (rad/s or m/s; inf: none)."""
         return self._plant.max_velocity
 
     @property
     def max_effort(self):
-        """ndarray, shape (5,): the URDF's effort limits (N m)."""
+        """ndarray, shape (dof,): the URDF's effort limits (N m or N; inf: none)."""
         return self._plant.max_effort
 
     def joint_states(self):
@@ -174,13 +175,17 @@ class YoubotSim:
         return self._plant.joint_states()
 
     def tool_position(self):
-        """ndarray, shape (3,): the tool frame's origin in the base frame (m)."""
+        """ndarray, shape (3,): the tip link's origin in the base frame (m)."""
         return self._plant.tool_position()
+
+    def measure(self):
+        """One published state as a list of floats (:meth:`.plant.ArmPlant.measure`)."""
+        return self._plant.measure()
 
     # -- rules -----------------------------------------------------------------------------------
     @property
     def rules(self):
-        """AcceptanceRules: what a trajectory must satisfy (the URDF's ranges and velocities)."""
+        """AcceptanceRules: what a trajectory must satisfy (the model's ranges and limits)."""
         return self._schedule.rules
 
     def update_rules(self, **changes):
@@ -222,7 +227,7 @@ class YoubotSim:
         return self._schedule.pending_start_time
 
     def commanded_state(self, at=None):
-        """State, fields shape (5,): what the controller tracks at simulated time ``at``.
+        """State, fields shape (dof,): what the controller tracks at simulated time ``at``.
 
         ``at`` (s) not before now; default now. What runs now carries on until then.
         """
@@ -247,9 +252,9 @@ class YoubotSim:
         ----------
         times : array_like, shape (m,)
             Sample times relative to the start (s), >= 0, strictly increasing.
-        positions : array_like, shape (m, 5)
-            DH joint angles (rad), joints in ``joint_names`` order.
-        velocities, accelerations : array_like, shape (m, 5), optional
+        positions : array_like, shape (m, dof)
+            Joint positions (rad or m), joints in ``joint_names`` order.
+        velocities, accelerations : array_like, shape (m, dof), optional
             rad/s and rad/s^2. Omitted: zero (the arm comes to rest at every sample).
         start_time : float, optional
             Simulated time (s) of the trajectory's t = 0, rounded to the nearest control step, not

@@ -5,7 +5,7 @@ would compete for the GIL with every executor thread there, and rclpy's executor
 each message: with a joint_states subscriber in the same ``MultiThreadedExecutor``, the pool
 threads wait a switch interval per message while the executor re-queues the waiting task
 (docs/upstream.md), and both the simulation and the subscriber collapse. :class:`SimWorker` runs
-:class:`~fivebfive_sim_bridge.sim.YoubotSim` in a child process which steps on its own, keeps the
+:class:`~fivebfive_sim_bridge.sim.ArmSim` in a child process which steps on its own, keeps the
 real-time pace (:class:`~fivebfive_sim_bridge.pacing.Pacer`) and streams the states; a reader
 thread in the node's process hands each batch to a callback (which publishes it) and takes the
 GIL about once per batch, however many states it holds.
@@ -42,8 +42,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .bridge_robot import RobotSetupError, load_robot
 from .pacing import Pacer, start_time_of_stamp
-from .sim import YoubotSim
+from .sim import ArmSim
 
 # States the worker may compute beyond those the node has taken: bounds how far the simulation
 # runs ahead of what was published (in fast mode; real time is paced anyway).
@@ -61,7 +62,7 @@ class SimulatorError(RuntimeError):
 
 
 class SetupError(ValueError):
-    """The simulator could not be made: ``argument`` (``'urdf_path'``, ``'initial_positions'``)."""
+    """The simulator could not be made: ``argument`` names the parameter (``'urdf_path'``, ...)."""
 
     def __init__(self, argument, message):
         super().__init__(message)
@@ -77,10 +78,11 @@ class StateBatch(NamedTuple):
         Simulated time of each state (s).
     clock_ns : ndarray of int64, shape (k,)
         The system clock (the node's clock, ns) when each was due.
-    positions, velocities, efforts : ndarray, shape (k, dof)
-        rad, rad/s, applied N m.
+    positions, velocities, efforts : ndarray, shape (k, n)
+        rad, rad/s, applied N m, of every movable joint (``published_joint_names``: the chain's
+        first, then those held still).
     tool_positions : ndarray, shape (k, 3)
-        m, in the base frame.
+        The tip link's origin, m, in the base frame.
     """
 
     times: np.ndarray
@@ -116,7 +118,7 @@ class _Call:
 
 
 class SimWorker:
-    """A :class:`~fivebfive_sim_bridge.sim.YoubotSim` stepping in a worker process.
+    """A :class:`~fivebfive_sim_bridge.sim.ArmSim` stepping in a worker process.
 
     Parameters
     ----------
@@ -126,16 +128,18 @@ class SimWorker:
     on_failure : callable, optional
         ``on_failure(error)``, called in the reader thread if the worker dies (not on
         :meth:`close`); every request then raises :class:`SimulatorError`.
-    urdf_path : str or Path, optional
+    robot : mapping, optional
+        :func:`~fivebfive_sim_bridge.bridge_robot.load_robot`'s arguments (``urdf_path``,
+        ``robot_description``, ``tip_link``, ``joint_limits_file``); default: the youBot.
     time_step : float, optional
-    initial_positions : array_like, shape (5,), optional
+    initial_positions : array_like, shape (dof,), optional
     rules : mapping, optional
-        :meth:`~fivebfive_sim_bridge.sim.YoubotSim.update_rules` changes applied before the reset.
+        :meth:`~fivebfive_sim_bridge.sim.ArmSim.update_rules` changes applied before the reset.
 
     Raises
     ------
     SetupError
-        What ``YoubotSim`` raises for these arguments, naming the argument.
+        What ``load_robot`` or ``ArmSim`` raises for these arguments, naming the parameter.
 
     Notes
     -----
@@ -147,7 +151,7 @@ class SimWorker:
     def __init__(
         self,
         on_states,
-        urdf_path=None,
+        robot=None,
         time_step=None,
         initial_positions=None,
         rules=None,
@@ -169,7 +173,9 @@ class SimWorker:
         self._reports, self._timeline, self._closed = [], None, False
         self.achieved_factor = float('nan')
         try:
-            self._connection.send((urdf_path, time_step, initial_positions, dict(rules or {})))
+            self._connection.send(
+                (dict(robot or {}), time_step, initial_positions, dict(rules or {}))
+            )
             message = self._receive()
             if message[0] == 'setup-error':
                 raise SetupError(*message[1])
@@ -224,7 +230,7 @@ class SimWorker:
         return self.rules.start_velocity_tolerance
 
     def commanded_state(self):
-        """State, fields shape (5,): what the controller tracks now."""
+        """State, fields shape (dof,): what the controller tracks now."""
         return self.call('commanded_state')
 
     def take_reports(self):
@@ -384,12 +390,7 @@ class _Worker:
     def _advance(self):
         sim = self.sim
         sim.step(self.steps_per_state)
-        positions, velocities, efforts = sim.joint_states()
-        self.rows.append(
-            np.concatenate(
-                [[sim.time, time.time_ns()], positions, velocities, efforts, sim.tool_position()]
-            )
-        )
+        self.rows.append([sim.time, time.time_ns(), *sim.measure()])
         if len(self.rows) == 1:
             self.batch_started = time.monotonic()
         if (
@@ -402,12 +403,12 @@ class _Worker:
 
     def _flush(self):
         table = np.array(self.rows)
-        dof = len(self.sim.joint_names)
+        n = len(self.sim.published_joint_names)
         batch = StateBatch(
             table[:, 0],
             table[:, 1].astype(np.int64),
-            *(table[:, 2 + k * dof : 2 + (k + 1) * dof] for k in range(3)),
-            table[:, 2 + 3 * dof :],
+            *(table[:, 2 + k * n : 2 + (k + 1) * n] for k in range(3)),
+            table[:, 2 + 3 * n :],
         )
         self.ahead += len(self.rows)
         self.rows = []
@@ -477,21 +478,14 @@ class _Worker:
         return self.sim.commanded_state()
 
     def _call_states(self):
-        self.rows.append(
-            np.concatenate(
-                [
-                    [self.sim.time, time.time_ns()],
-                    *self.sim.joint_states(),
-                    self.sim.tool_position(),
-                ]
-            )
-        )
+        self.rows.append([self.sim.time, time.time_ns(), *self.sim.measure()])
         self._flush()
 
 
 def _describe(sim):
     return {
         'joint_names': sim.joint_names,
+        'published_joint_names': sim.published_joint_names,
         'time_step': sim.time_step,
         'urdf_path': sim.urdf_path,
         'position_lower': sim.position_lower,
@@ -505,13 +499,19 @@ def _describe(sim):
 def serve(connection):
     """The worker process: build the simulator, then run :class:`_Worker` until close or EOF."""
     try:
-        urdf_path, time_step, initial_positions, rules = connection.recv()
+        robot, time_step, initial_positions, rules = connection.recv()
     except (EOFError, OSError):
         return
     try:
-        sim = YoubotSim(urdf_path, *(() if time_step is None else (time_step,)))
-    except (ValueError, OSError) as error:
-        connection.send(('setup-error', ('urdf_path', str(error))))
+        robot = load_robot(**robot)
+    except RobotSetupError as error:
+        connection.send(('setup-error', (error.parameter, str(error))))
+        return
+    try:
+        sim = ArmSim(robot, *(() if time_step is None else (time_step,)))
+    except (ValueError, OSError) as error:  # PyBullet cannot load it
+        parameter = 'robot_description' if robot.urdf_path is None else 'urdf_path'
+        connection.send(('setup-error', (parameter, str(error))))
         return
     with sim:
         try:

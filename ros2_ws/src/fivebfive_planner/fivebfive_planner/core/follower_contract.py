@@ -58,7 +58,7 @@ import numpy as np
 from .extremes import extreme_times
 from .hermite import hermite_within, make_hermite
 from .trajectory import State
-from .validation import finite_array
+from .validation import finite_array, number_array
 
 DEFAULT_START_TOLERANCE = 0.02
 DEFAULT_START_VELOCITY_TOLERANCE = 0.05
@@ -89,9 +89,9 @@ class AcceptanceRules:
     Parameters
     ----------
     position_lower, position_upper : array_like, shape (dof,)
-        Joint ranges (rad).
+        Joint ranges (rad); -inf and inf for a joint without a range (a continuous joint).
     max_velocity : array_like, shape (dof,)
-        rad/s, > 0.
+        rad/s, > 0; inf for a joint without a velocity limit.
     start_tolerance : float
         Largest position offset (rad) of the first sample from the commanded state.
     start_velocity_tolerance : float
@@ -121,7 +121,7 @@ class AcceptanceRules:
 
     def __post_init__(self):
         arrays = [
-            finite_array(name, getattr(self, name), ndim=1)
+            _limit_array(name, getattr(self, name))
             for name in ('position_lower', 'position_upper', 'max_velocity')
         ]
         if not arrays[0].shape == arrays[1].shape == arrays[2].shape:
@@ -165,6 +165,14 @@ class AcceptanceRules:
     def dof(self):
         """int: number of joints."""
         return self.position_lower.shape[0]
+
+
+def _limit_array(name, value):
+    """A per-joint bound as a 1-D float array: NaN refused, infinity meaning no bound."""
+    array = number_array(name, value)
+    if array.ndim != 1:
+        raise ValueError(f"{name} must have 1 dimension(s), got shape {array.shape}")
+    return array
 
 
 def check_sample_count(count, max_points, name='times'):
