@@ -22,7 +22,7 @@ from rcl_interfaces.msg import ParameterType
 from rclpy.exceptions import InvalidParameterValueException
 
 from .bridge_robot import RobotSetupError, SimulatedRobot, load_robot, rest_positions
-from .plant import DEFAULT_TIME_STEP
+from .scheduling import DEFAULT_TIME_STEP
 
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
 _STRING = ParameterType.PARAMETER_STRING

@@ -44,9 +44,9 @@ from fivebfive_planner.robot.files import youbot_urdf_path
 from pybullet_utils.bullet_client import BulletClient
 
 from .bridge_robot import zero_clipped
+from .scheduling import DEFAULT_TIME_STEP
 
 GRAVITY = 9.81
-DEFAULT_TIME_STEP = 1e-3
 DEFAULT_NATURAL_FREQUENCY = 50.0
 DEFAULT_DAMPING_RATIO = 1.0
 

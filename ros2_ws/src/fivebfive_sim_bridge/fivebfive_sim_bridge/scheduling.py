@@ -51,6 +51,8 @@ from fivebfive_planner.core import (
 
 # Control steps whose command is interpolated at once.
 STEP_BLOCK = 200
+# The physics and control step (s) the bridge runs at unless told otherwise.
+DEFAULT_TIME_STEP = 1e-3
 
 
 class Execution:

@@ -44,7 +44,6 @@ import numpy as np
 
 from .bridge_robot import RobotSetupError, load_robot
 from .pacing import Pacer, start_time_of_stamp
-from .sim import ArmSim
 
 # States the worker may compute beyond those the node has taken: bounds how far the simulation
 # runs ahead of what was published (in fast mode; real time is paced anyway).
@@ -507,6 +506,9 @@ def serve(connection):
     except RobotSetupError as error:
         connection.send(('setup-error', (error.parameter, str(error))))
         return
+    # PyBullet is imported here only: the node's process loads none of it (nor prints its banner).
+    from .sim import ArmSim
+
     try:
         sim = ArmSim(robot, *(() if time_step is None else (time_step,)))
     except (ValueError, OSError) as error:  # PyBullet cannot load it

@@ -210,7 +210,6 @@ class SimulatedArm:
             parameter_overrides=_parameters(planner_overrides),
         )
         self.node = rclpy.create_node('fivebfive_kit_user', context=context, namespace=namespace)
-        self.joint_names = tuple(self.planner.settings.joint_names)
         self._client = _KitClient(
             context,
             namespace,
@@ -222,21 +221,24 @@ class SimulatedArm:
             context, ARRANGEMENTS[arrangement], [self.planner, self.bridge, self.node]
         )
         planner_client = self._client.planner
+        # A planner without robot parameters takes the arm from the bridge's robot_description.
         self.wait_until(
             lambda: (
                 planner_client.alive()
                 and planner_client.publisher.get_subscription_count() > 0
+                and tuple(self.planner.settings.joint_names) == self.bridge.sim.joint_names
                 and _values(planner_client.readiness).get('start_state_source')
                 == 'commanded_trajectory'
             ),
             READY_TIMEOUT,
-            "the planner's readiness with the bridge's commanded_trajectory",
+            "the planner's readiness for the bridge's arm, with its commanded_trajectory",
             arrived=lambda: (
                 f"readiness {planner_client.readiness.message!r}"
                 if planner_client.readiness is not None
                 else 'no readiness status'
             ),
         )
+        self.joint_names = tuple(self.planner.settings.joint_names)
 
     def wait_until(self, predicate, timeout, what, arrived=None):
         """Spin as the arrangement needs until ``predicate()`` holds.
