@@ -21,7 +21,7 @@ import yaml
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.robot.files import shipped_joint_limits
 from fivebfive_sim_bridge.testing.simulated_arm import SimulatedArm
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from robot.random_urdf import ArmJoint, arm_urdf, random_arms
 
 DATA = Path(pybullet_data.getDataPath())
@@ -57,7 +57,9 @@ MOVABLE = {
     + ['panda_finger_joint1', 'panda_finger_joint2'],
     'iiwa': [f'lbr_iiwa_joint_{k}' for k in range(1, 8)],
 }
-# Random arms get efforts that hold any pose: the test is of the chain, not of weak motors.
+# Random arms get efforts that hold any pose (the test is of the chain, not of weak motors) and
+# principal moments a body can have: the strategy draws them apart, and a link whose largest moment
+# reaches the sum of the other two does not turn in PyBullet at all.
 STRONG = 5000.0
 
 
@@ -94,8 +96,12 @@ def test_the_planner_plans_for_the_bridges_arm_and_the_bridge_executes_it(ros_co
     bridge, planner, poses = ARMS[robot]
     arm = SimulatedArm(ros_context, bridge=bridge, planner=planner)
     try:
-        readiness = {item.key: item.value for item in arm._client.planner.readiness.values}
-        assert readiness['robot_source'].endswith('robot_description')
+        # The youBot's planner plans for its default youBot until the bridge's URDF replaces it.
+        arm.wait_until(
+            lambda: arm.planner.settings.arm.source.endswith('/robot_description'),
+            30.0,
+            "the planner's arm from the bridge's robot_description",
+        )
         assert (
             arm.joint_names == arm.bridge.sim.joint_names == tuple(MOVABLE[robot][: len(poses[0])])
         )
@@ -105,8 +111,19 @@ def test_the_planner_plans_for_the_bridges_arm_and_the_bridge_executes_it(ros_co
         arm.close()
 
 
+def _physical(inertia):
+    """Principal moments (kg m^2); the largest made the middle one if it reaches the others' sum."""
+    smallest, middle, largest = sorted(inertia)
+    if largest < smallest + middle:
+        return tuple(inertia)
+    return tuple(middle if moment == largest else moment for moment in inertia)
+
+
 def _strong(random_arm):
-    joints = [joint._replace(effort=STRONG) for joint in random_arm.joints]
+    joints = [
+        joint._replace(effort=STRONG, inertia=_physical(joint.inertia))
+        for joint in random_arm.joints
+    ]
     return random_arm._replace(urdf=arm_urdf(random_arm.name, joints, random_arm.has_tool))
 
 
@@ -117,9 +134,11 @@ def _pose(joint, share):
     return share * min(0.6, (joint.upper if share > 0 else -joint.lower))
 
 
+# Each example starts a planner, a bridge and its worker process (seconds): a few, not shrunk.
 @settings(
-    max_examples=5,
+    max_examples=6,
     deadline=None,
+    phases=[Phase.explicit, Phase.reuse, Phase.generate],
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(random_arm=random_arms(max_joints=6).map(_strong))
