@@ -112,7 +112,7 @@ def test_the_planner_plans_for_the_bridges_arm_and_the_bridge_executes_it(ros_co
 
 
 def _physical(inertia):
-    """Principal moments (kg m^2); the largest made the middle one if it reaches the others' sum."""
+    """Principal moments (kg m^2); the largest made the middle one if it reaches their sum."""
     smallest, middle, largest = sorted(inertia)
     if largest < smallest + middle:
         return tuple(inertia)
