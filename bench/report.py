@@ -178,7 +178,7 @@ def _scaling(scaling):
     )
 
 
-def _peers(peers):
+def _peers(peers, heading="4. Time-optimal timing against TOPP-RA and ruckig: the youBot"):
     rows = []
     for label, entry in peers['methods'].items():
         breaking = entry['problems_breaking']
@@ -199,9 +199,15 @@ def _peers(peers):
     goals = '; '.join(
         f"{goal['name']}: {goal['value']:.3g} {goal['status']}" for goal in peers['goals']
     )
+    slower = ', '.join(
+        f"{entry['problem']} (×{entry['ratio']:.3f})"
+        for entry in peers.get('slower_than_ruckig', [])
+    )
+    scaling = peers.get('waypoint_scaling')
     return (
-        "## 4. Time-optimal timing against TOPP-RA and ruckig\n\n"
-        f"{peers['problems']} problems (seed {peers['seed']}), `YOUBOT.limits`, violations "
+        f"## {heading}\n\n"
+        f"{peers['problems']} problems (seed {peers['seed']}), {peers.get('joints', 5)} joints, "
+        f"{peers.get('robot', 'youBot')} limits and ranges, violations "
         f"counted on {peers['sample_rate_hz']:g} Hz samples. Compute: ms, median of all (of the "
         "10-waypoint problems).\n\n"
         + _table(
@@ -222,8 +228,19 @@ def _peers(peers):
         f"{cost['time_optimal_without_ranges_leaving']} of {peers['problems']} plans leave the "
         f"ranges. Given times: {cost['given_times_leaving']} of {peers['problems']} default plans "
         f"leave them, kept at ∫‖j‖² ×{cost['given_times_jerk_ratio']['median']:.3g} (worst "
-        f"×{cost['given_times_jerk_ratio']['worst']:.3g}).\n\nGoals: {goals}."
+        f"×{cost['given_times_jerk_ratio']['worst']:.3g}).\n\n"
+        f"Slower than ruckig stopping at every waypoint: {slower or 'none'}."
+        + (
+            f" 100 waypoints take {scaling['ratio_100_to_10']:.2f}× the time of 10."
+            if scaling
+            else ''
+        )
+        + f"\n\nGoals: {goals}."
     )
+
+
+def _peers_panda(peers):
+    return _peers(peers, "4b. The same on the Panda")
 
 
 def _planner_node(node):
@@ -376,6 +393,7 @@ _SECTIONS = (
     ('speed', _speed),
     ('scaling', _scaling),
     ('peers', _peers),
+    ('peers_panda', _peers_panda),
     ('planner_node', _planner_node),
     ('planner_burst', _planner_burst),
     ('planner_replan', _planner_replan),
