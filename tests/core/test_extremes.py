@@ -185,13 +185,20 @@ def test_per_piece_peaks_are_each_pieces_own(rng):
     log_weights=[0.0, 0.0, 0.0, 1.0] + [0.0] * 8,
     nu=1,
 )
+@example(  # found exploring: that joint's jerk, rounding noise of ~1e-11
+    waypoints=(np.arange(4.0), np.full((4, 1), -2.94960644)),
+    degree=3,
+    log_weights=[0.0, 0.0, 0.0, 1.0] + [0.0] * 8,
+    nu=3,
+)
 def test_peak_abs_never_misses_a_peak(waypoints, degree, log_weights, nu):
     times, positions = waypoints
     weights = np.exp(log_weights[: positions.shape[0] - 3 + degree])
     trajectory = plan_5b5(times, positions, degree=degree, weights=weights)
     # Two ways of evaluating round differently: a peak may exceed the other by their rounding,
-    # about eps * |q| / T^nu (which only shows where the peak itself is noise).
-    rounding = 1e-12 * (1 + np.abs(positions).max()) / np.diff(times).min() ** nu
+    # about eps * |q| / T^nu, growing with the order (which only shows where the peak itself is
+    # noise).
+    rounding = 1e-12 * 10.0**nu * (1 + np.abs(positions).max()) / np.diff(times).min() ** nu
     assert np.all(
         true_peaks(trajectory, nu, samples=4001)
         <= peak_abs(trajectory, nu) * (1 + EXACT) + rounding

@@ -5,7 +5,8 @@ import pickle
 import numpy as np
 import pytest
 from fivebfive_planner.core.errors import PlanningError
-from fivebfive_planner.core.nurbs import NurbsCurve, make_interp_nurbs
+from fivebfive_planner.core.nurbs import NurbsCurve
+from fivebfive_planner.core.nurbs_interpolation import make_interp_nurbs
 from scipy.interpolate import BSpline, make_interp_spline
 
 
@@ -485,7 +486,7 @@ def test_interpolation_overflow_is_a_planning_error():
 
 def test_singular_collocation_system_is_a_planning_error():
     # Two equal rows: what a violated Schoenberg-Whitney condition would produce.
-    from fivebfive_planner.core.nurbs import _solve_banded_rows
+    from fivebfive_planner.core.nurbs_interpolation import _solve_banded_rows
 
     coefficients = np.array([[1.0, 0.0], [0.5, 0.5], [0.5, 0.5]])
     with pytest.raises(PlanningError, match='singular matrix'):

@@ -6,12 +6,18 @@ scipy's bounded scalar maximisation (``true_peaks`` of test_extremes).
 
 import numpy as np
 import pytest
-from fivebfive_planner.core import Limits, PlanningError, plan, plan_5b5, plan_353
+from fivebfive_planner.core import (
+    Limits,
+    PlanningError,
+    make_interp_nurbs,
+    plan,
+    plan_5b5,
+    plan_353,
+)
 from fivebfive_planner.core.fivebfive import build_5b5
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.limits import RANGE_TOLERANCE
-from fivebfive_planner.core.nurbs import make_interp_nurbs
 from fivebfive_planner.core.timing import TIME_OPTIMAL_MAX_WAYPOINTS, Bounds, shortest_durations
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st

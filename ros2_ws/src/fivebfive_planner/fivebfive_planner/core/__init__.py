@@ -24,7 +24,8 @@ from .hermite import MIN_KNOT_GAP, knot_samples, make_hermite
 from .kinematics import DOF, YOUBOT, youbot_forward_kinematics
 from .limits import Limits, LimitUsage
 from .metrics import Metrics, metrics
-from .nurbs import NurbsCurve, make_interp_nurbs
+from .nurbs import NurbsCurve
+from .nurbs_interpolation import make_interp_nurbs
 from .planners import METHODS, plan, plan_5b5, plan_353, plan_bspline, plan_minjerk
 from .quintic import quintic_segment
 from .trajectory import Samples, State, Trajectory

@@ -8,7 +8,7 @@ states; :func:`~fivebfive_planner.core.planners.plan_5b5` validates the input an
 import numpy as np
 from scipy.interpolate import PPoly
 
-from .nurbs import make_interp_nurbs
+from .nurbs_interpolation import make_interp_nurbs
 from .quintic import quintic_coefficients, quintic_segment
 from .trajectory import Trajectory
 

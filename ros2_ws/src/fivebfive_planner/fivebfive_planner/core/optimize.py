@@ -40,7 +40,7 @@ from scipy.optimize import minimize
 
 from .errors import PlanningError
 from .fivebfive import build_5b5
-from .nurbs import make_interp_nurbs
+from .nurbs_interpolation import make_interp_nurbs
 from .quintic import quintic_coefficients
 
 WEIGHT_BOUNDS = (0.2, 5.0)

@@ -2,7 +2,7 @@
 
 For 5-B-5 (degree 5) the search runs over the waypoint times and the states (velocity and
 acceleration of every joint) at the interior waypoints. With a state prescribed at every interior
-waypoint the quintic NURBS through them (:func:`~fivebfive_planner.core.nurbs.make_interp_nurbs`
+waypoint the quintic NURBS through them (:func:`~fivebfive_planner.core.make_interp_nurbs`
 with ``point_derivatives``, knots of multiplicity 3) is, piece by piece, the quintic with those end
 states, so each interval depends only on its own duration and its two end states. That makes the
 search local:
