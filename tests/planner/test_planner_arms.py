@@ -198,7 +198,7 @@ def test_a_follower_contract_heard_before_the_arm_applies_once_the_arm_is_known(
     name = '/follower: follower contract'
     contract.publish(follower_contract_status(name, rules))
     # Received (the node keeps the follower's messages as they come) before the arm is known.
-    arm.spin_until(lambda: 'contract' in arm.planner._follower_messages, what="the contract")
+    arm.spin_until(lambda: arm.planner._follower_inputs.contract is not None, what="the contract")
     assert arm.readiness().get('acceptance_rules') != name
     # Without an arm its joints mean nothing yet; the node keeps it and reads it for the Panda.
     arm.describe(URDF['panda'].read_text(), until=lambda values: values.get('robot') == 'panda')

@@ -453,6 +453,18 @@ def to_joint_trajectory_cdr(stamp, frame_id, joint_names, samples):
     )
 
 
+def trajectory_payload(planned, frame_id, settings):
+    """The planned trajectory as ``publish()`` takes it, by ``settings.publish_mode``.
+
+    CDR bytes (:func:`to_joint_trajectory_cdr`) or a message (:func:`to_joint_trajectory_msg`)
+    of ``planned`` (a ``policy.Plan``) in ``settings.joint_names`` order.
+    """
+    convert = (
+        to_joint_trajectory_cdr if settings.publish_mode == 'cdr' else to_joint_trajectory_msg
+    )
+    return convert(planned.stamp, frame_id, settings.joint_names, planned.samples)
+
+
 def to_joint_trajectory_msg(stamp, frame_id, joint_names, samples):
     """The planned trajectory as a ``trajectory_msgs/JointTrajectory`` message object.
 

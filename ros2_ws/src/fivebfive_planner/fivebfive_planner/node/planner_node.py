@@ -16,20 +16,13 @@ import traceback
 from dataclasses import replace
 from functools import partial
 
-from diagnostic_msgs.msg import DiagnosticStatus
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 
 from fivebfive_planner.node import statuses
-from fivebfive_planner.node.conversions import (
-    acceptance_rules_from_status,
-    command_timeline_from_msg,
-    diagnostic_array,
-    time_base_from_status,
-    to_joint_trajectory_cdr,
-    to_joint_trajectory_msg,
-    waypoints_for_settings,
-)
+from fivebfive_planner.node.answers import Answers
+from fivebfive_planner.node.conversions import trajectory_payload, waypoints_for_settings
+from fivebfive_planner.node.follower_inputs import FollowerInputs
 from fivebfive_planner.node.follower_view import FollowerView
 from fivebfive_planner.node.planning_loop import PlanningLoop, plan_in_time
 from fivebfive_planner.node.policy import plan_request
@@ -82,10 +75,6 @@ class PlannerNode(Node):
         # Later parameter changes are checked for the arm in force, without reading a URDF again.
         self._declared_parameters.reload(partial(settings_from_parameters, arm=settings.arm))
         self._robot = statuses.RobotState(settings.arm)
-        # The follower's newest messages as received: read again for a new arm's joints.
-        self._follower_messages = {}
-        self._status_name = f"{self.get_fully_qualified_name()}: trajectory planning"
-        self._readiness_name = f"{self.get_fully_qualified_name()}: readiness"
         self._reported_ignored = set()
         self._queue = RequestQueue()
         # Taken when a plan needs it: a 1 kHz driver costs an idle planner nothing.
@@ -98,15 +87,28 @@ class PlannerNode(Node):
             contracting=lambda: self._contract_subscription.get_publisher_count() > 0,
             measured=self._joint_states.take,
         )
-        self._answers = {'planned': 0, 'superseded': 0, 'rejected': 0}
+        self._follower_inputs = FollowerInputs(
+            self._follower,
+            lambda: None if self.settings.arm is None else self.settings.joint_names,
+            self.get_logger(),
+            self._uses_sim_time,
+            on_rules=self._publish_readiness,
+        )
         self.last_publish_latency = None  # s, from a request's receipt to publish() return
         self._trajectory_publisher = PLANNED_TRAJECTORY.create(self)
-        self._diagnostics_publisher = DIAGNOSTICS.create(self)
+        self._answers = Answers(
+            self.get_fully_qualified_name(),
+            DIAGNOSTICS.create(self),
+            self.get_clock(),
+            self.get_logger(),
+        )
         waypoints = WAYPOINTS.create(self, self._on_waypoints)
         self._timeline_subscription = COMMANDED_TRAJECTORY.create(
-            self, self._on_commanded_trajectory
+            self, self._follower_inputs.on_timeline
         )
-        self._contract_subscription = FOLLOWER_CONTRACT.create(self, self._on_follower_contract)
+        self._contract_subscription = FOLLOWER_CONTRACT.create(
+            self, self._follower_inputs.on_contract
+        )
         if reads_topic(self._declared_parameters.values()):
             robot = ROBOT_DESCRIPTION.create(self, self._on_robot_description)
             self._robot = replace(self._robot, topic=robot.topic_name)
@@ -117,8 +119,8 @@ class PlannerNode(Node):
             validate=self._validated,
             plan=self._planned,
             publish=self._publish_plan,
-            reject=self._reject,
-            supersede=self._supersede,
+            reject=self._answers.rejected,
+            supersede=self._answers.superseded,
             before_planning=self._follower.await_last_plan,
         )
         self._worker = threading.Thread(
@@ -150,34 +152,6 @@ class PlannerNode(Node):
             msg, self._now(), time.perf_counter(), info.get('publication_sequence_number')
         )
 
-    def _on_commanded_trajectory(self, msg):
-        self._follower_messages['timeline'] = msg
-        if self.settings.arm is None:
-            return
-        try:
-            self._follower.on_timeline(command_timeline_from_msg(msg, self.settings.joint_names))
-        except ValueError as error:
-            self.get_logger().warning(
-                f"ignoring commanded_trajectory: {error}", throttle_duration_sec=5.0
-            )
-
-    def _on_follower_contract(self, status):
-        self._follower_messages['contract'] = status
-        if self.settings.arm is None:
-            return
-        try:
-            rules = acceptance_rules_from_status(status, self.settings.joint_names)
-            time_base = time_base_from_status(status)
-        except ValueError as error:
-            self.get_logger().warning(f"ignoring follower_contract from {status.name!r}: {error}")
-            return
-        self._follower.on_contract(rules, status.name, time_base)
-        self.get_logger().info(f"acceptance rules from {status.name}")
-        conflict = self._follower.time_base_conflict(self._uses_sim_time())
-        if conflict is not None:
-            self.get_logger().warning(conflict)
-        self._publish_readiness()
-
     def _on_robot_description(self, msg):
         source = self._robot.topic
         try:
@@ -191,14 +165,7 @@ class PlannerNode(Node):
         else:
             self._robot = statuses.RobotState(arm, source)
             self.get_logger().info(f"planning for {arm.describe()}")
-            # The follower's timeline and rules name the joints: read them again for this arm.
-            self._follower.forget()
-            for key, handler in (
-                ('timeline', self._on_commanded_trajectory),
-                ('contract', self._on_follower_contract),
-            ):
-                if key in self._follower_messages:
-                    handler(self._follower_messages[key])
+            self._follower_inputs.reread()
         self._publish_readiness()
 
     def _publish_readiness(self):
@@ -210,7 +177,7 @@ class PlannerNode(Node):
         status = statuses.readiness_status(
             self._worker.is_alive(),
             self._queue,
-            self._answers,
+            self._answers.counts,
             start_source,
             rules,
             source,
@@ -218,7 +185,7 @@ class PlannerNode(Node):
             self._robot,
             self._follower.time_base_conflict(self._uses_sim_time()),
         )
-        self._publish_diagnostic(self._readiness_name, *status)
+        self._answers.readiness(*status)
 
     # -- the planning thread ---------------------------------------------------------------------
     def _run_planning(self):
@@ -270,42 +237,14 @@ class PlannerNode(Node):
             'planning_time': planning_seconds,
             'receipt_to_publish': self.last_publish_latency,
         }
-        message, values = statuses.planned_status(
-            item, planned, request, settings, timings, rules_source
+        self._answers.planned(
+            item, *statuses.planned_status(item, planned, request, settings, timings, rules_source)
         )
-        self.get_logger().info(f"planned request {item.sequence}: {message}")
-        self._publish_status('planned', DiagnosticStatus.OK, message, values)
 
     @staticmethod
     def _trajectory_payload(planned, request, settings):
-        """The planned trajectory as ``publish()`` takes it: CDR bytes or a message object."""
-        convert = (
-            to_joint_trajectory_cdr if settings.publish_mode == 'cdr' else to_joint_trajectory_msg
-        )
-        return convert(planned.stamp, request.frame_id, settings.joint_names, planned.samples)
-
-    # -- reporting -------------------------------------------------------------------------------
-    def _reject(self, item, error):
-        if statuses.is_internal(error):
-            self.get_logger().error(
-                f"internal error while planning:\n{statuses.traceback_of(error)}"
-            )
-        message, values = statuses.rejected_status(item, error)
-        self.get_logger().error(f"rejected request {item.sequence}: {message}")
-        self._publish_status('rejected', DiagnosticStatus.ERROR, message, values)
-
-    def _supersede(self, item, newer):
-        message, values = statuses.superseded_status(item, newer)
-        self._publish_status('superseded', DiagnosticStatus.WARN, message, values)
-
-    def _publish_status(self, answer, level, message, values):
-        """One request's answer (``answer``: its kind, counted for the readiness status)."""
-        self._answers[answer] += 1
-        self._publish_diagnostic(self._status_name, level, message, values)
-
-    def _publish_diagnostic(self, name, level, message, values):
-        stamp = self.get_clock().now().to_msg()
-        self._diagnostics_publisher.publish(diagnostic_array(stamp, name, level, message, values))
+        # The benchmark's naive baseline overrides this step.
+        return trajectory_payload(planned, request.frame_id, settings)
 
     def _now(self):
         return self.get_clock().now().nanoseconds
