@@ -21,6 +21,7 @@ from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, main, parse_arguments
 from fivebfive_sim_bridge.demo.experiment import Experiment
 from fivebfive_sim_bridge.demo.methods import METHODS, QUICK_METHODS, common_times
 from fivebfive_sim_bridge.demo.report import TABLE_COLUMNS
+from fivebfive_sim_bridge.demo.robots import demo_robot
 from PIL import Image
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
@@ -340,11 +341,12 @@ def test_a_method_that_cannot_plan_the_waypoints_is_named(tmp_path, capsys):
 def test_children_get_localhost_discovery_when_it_is_missing(monkeypatch, tmp_path):
     monkeypatch.delenv('ROS_AUTOMATIC_DISCOVERY_RANGE', raising=False)
     before = dict(os.environ)
-    Experiment(tmp_path, YOUBOT.candle_positions)  # nothing started until entered
+    # Nothing is started until entered.
+    Experiment(tmp_path, demo_robot('youbot'), YOUBOT.candle_positions)
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     assert {
         key: value for key, value in os.environ.items() if key != 'ROS_AUTOMATIC_DISCOVERY_RANGE'
     } == before
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'OFF')  # a stricter choice is kept
-    Experiment(tmp_path, YOUBOT.candle_positions)
+    Experiment(tmp_path, demo_robot('youbot'), YOUBOT.candle_positions)
     assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'OFF'

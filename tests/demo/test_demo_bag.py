@@ -291,7 +291,7 @@ def test_a_bag_the_child_cannot_write_is_an_error_and_leaves_no_request(tmp_path
     recorder = bag.BagRecorder()
     recorder.messages['/not_a_topic_of_the_bag'] = [(0, b'')]  # no connection: the child fails
     taught = load_waypoints(default_waypoints_path())
-    writing = BagWriting(tmp_path / 'bag', recorder, '<robot/>', taught, [])
+    writing = BagWriting(tmp_path / 'bag', recorder, 'youbot', taught, [])
     with pytest.raises(DemoError, match='writing the bag failed'):
         writing.result()
     assert 'KeyError' in capfd.readouterr().err
@@ -302,7 +302,7 @@ def test_no_bag_leaves_none_and_removes_an_earlier_one(tmp_path):
     earlier = tmp_path / 'bag'
     earlier.mkdir()
     (earlier / 'metadata.yaml').write_text('from an earlier run')
-    assert _write_bag(earlier, None, None, [], {}) is None
+    assert _write_bag(earlier, None, None, None, [], {}) is None
     assert not earlier.exists()
 
 

@@ -444,8 +444,8 @@ def encode_tf_messages(frames, stamps, translations, rotations):
         ``(header.frame_id, child_frame_id)`` of each transform.
     stamps : ndarray of int, shape (m,)
         Nanoseconds, >= 0, within ``int32`` seconds.
-    translations : ndarray, shape (len(frames), 3)
-        m, the same in every message.
+    translations : ndarray, shape (len(frames), 3) or (m, len(frames), 3)
+        m: the same in every message, or one row per message (a prismatic joint's).
     rotations : ndarray, shape (m, len(frames), 4)
         Quaternions x, y, z, w.
 
@@ -466,10 +466,11 @@ def encode_tf_messages(frames, stamps, translations, rotations):
     raw = np.tile(template, (len(stamps), 1))
     records = raw.view(layout.dtype(base=len(ENCAPSULATION_CDR_LE)))[:, 0]
     sec, nanosec = np.divmod(np.asarray(stamps, dtype=np.int64), _NANOSECONDS)
+    translations = np.broadcast_to(translations, (len(stamps), len(frames), 3))
     for j in range(len(frames)):
         records[f'sec{j}'] = sec
         records[f'nanosec{j}'] = nanosec
         transform = records[f'transform{j}']  # a view, shape (m, 7)
-        transform[:, :3] = translations[j]
+        transform[:, :3] = translations[:, j]
         transform[:, 3:] = rotations[:, j]
     return [row.tobytes() for row in raw]

@@ -9,10 +9,11 @@ statuses, so log times never decrease. :func:`write_bag` then writes them with `
 needs:
 
 * ``/robot_description`` (std_msgs/String): the URDF the bridge loaded, once at the start;
-* ``/tf_static`` (the fixed ``tool_joint``, once) and ``/tf`` (tf2_msgs/TFMessage): every
-  revolute joint's transform at each ``joint_states`` stamp, from the positions the bridge
-  reported (:func:`fivebfive_planner.robot.youbot_urdf.joint_transforms`: the frames are the URDF's
-  links, so the URDF's shapes move with them);
+* ``/tf_static`` (fixed joints, once) and ``/tf`` (tf2_msgs/TFMessage): every movable joint's
+  transform at each ``joint_states`` stamp, from the positions the bridge reported (the frames
+  are the URDF's links, so the URDF's shapes move with them). The youBot's come from its DH model
+  (:func:`fivebfive_planner.robot.youbot_urdf.joint_transforms`), any other arm's from PyBullet
+  (:mod:`.link_poses`);
 * ``/planned_tool_paths`` (visualization_msgs/MarkerArray, once): the taught waypoints as tool
   points (with their labels) and each method's planned tool path, the forward kinematics of the
   plan the planner sent.
@@ -25,9 +26,8 @@ import shutil
 from dataclasses import dataclass
 
 import numpy as np
-from fivebfive_planner.core import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.node.topics import PLANNED_TRAJECTORY, WAYPOINTS
-from fivebfive_planner.robot.youbot_urdf import BASE_LINK, arm_joints, joint_transforms
+from fivebfive_planner.robot.youbot_urdf import arm_joints, joint_transforms
 from fivebfive_planner.ros.cdr import encode_tf_messages
 from geometry_msgs.msg import Point
 from matplotlib.colors import to_rgba
@@ -48,6 +48,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from ..bridge_topics import CLOCK, DIAGNOSTICS, JOINT_STATES, TOOL_POSITION
 from . import plots
+from .robots import demo_robot
 
 # The topics recorded from the run, each with its publisher's declaration (type, offered QoS).
 RECORDED_TOPICS = (WAYPOINTS, PLANNED_TRAJECTORY, JOINT_STATES, TOOL_POSITION, DIAGNOSTICS, CLOCK)
@@ -121,25 +122,30 @@ class PlannedPath:
 
     key: str
     label: str
-    positions: np.ndarray  # shape (m, 5), rad
+    positions: np.ndarray  # shape (m, dof), rad
 
 
-def _tf_messages(joint_states):
+def _tf_messages(robot, joint_states):
     """``/tf`` of every joint state: ``[(stamp ns, TFMessage bytes)]`` (all joints present)."""
     if not joint_states:
         return []
-    names = YOUBOT.joint_names
+    names = robot.joint_names
     order = {}
     positions = np.empty((len(joint_states), len(names)))
     for k, (_, state_names, values) in enumerate(joint_states):
         if state_names not in order:
             order[state_names] = [state_names.index(name) for name in names]
         positions[k] = values[order[state_names]]
-    translations, quaternions = joint_transforms(positions)
     stamps = np.array([stamp for stamp, _, _ in joint_states], dtype=np.int64)
-    encoded = encode_tf_messages(
-        _frames(arm_joints()[: len(names)]), stamps, translations, quaternions
-    )
+    if robot.is_youbot:
+        translations, quaternions = joint_transforms(positions)
+        frames = _frames(arm_joints()[: len(names)])
+    else:
+        moving = ~robot.fixed_joints()
+        translations, quaternions = robot.joint_transforms(positions)
+        translations, quaternions = translations[:, moving], quaternions[:, moving]
+        frames = [frame for frame, moves in zip(robot.tf_frames(), moving) if moves]
+    encoded = encode_tf_messages(frames, stamps, translations, quaternions)
     return list(zip(stamps.tolist(), encoded))
 
 
@@ -148,8 +154,15 @@ def _frames(joints):
     return [(joint.parent, joint.child) for joint in joints]
 
 
-def _tf_static(stamp):
-    """``/tf_static``: the fixed ``tool_joint`` (rotation about x by its origin's angle)."""
+def _tf_static(robot, stamp):
+    """``/tf_static``: the fixed joints (the youBot's ``tool_joint``: a rotation about x)."""
+    if not robot.is_youbot:
+        fixed = robot.fixed_joints()
+        translations, quaternions = robot.joint_transforms(np.zeros((1, len(robot.joint_names))))
+        frames = [frame for frame, still in zip(robot.tf_frames(), fixed) if still]
+        return encode_tf_messages(
+            frames, np.array([stamp]), translations[:, fixed], quaternions[:, fixed]
+        )[0]
     tool = arm_joints()[-1]
     half = tool.rotation_x / 2
     quaternion = np.array([[[np.sin(half), 0.0, 0.0, np.cos(half)]]])
@@ -167,19 +180,19 @@ def _color(name, alpha=1.0):
     return ColorRGBA(r=red, g=green, b=blue, a=alpha)
 
 
-def _markers(stamp, taught, paths):
+def _markers(robot, stamp, taught, paths):
     """The taught waypoints (spheres and labels) and each method's planned tool path."""
     markers = []
 
     def marker(namespace, identifier, kind, **fields):
         msg = Marker(ns=namespace, id=identifier, type=kind, action=Marker.ADD, **fields)
-        msg.header.frame_id = BASE_LINK
+        msg.header.frame_id = robot.base_link
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         msg.pose.orientation.w = 1.0
         markers.append(msg)
         return msg
 
-    tool_points = youbot_forward_kinematics(taught.positions).positions
+    tool_points = robot.tool_paths(taught.positions)
     spheres = marker('waypoints', 0, Marker.SPHERE_LIST, points=_points(tool_points))
     spheres.scale.x = spheres.scale.y = spheres.scale.z = WAYPOINT_DIAMETER
     spheres.color = _color('black')
@@ -196,14 +209,14 @@ def _markers(stamp, taught, paths):
             path.key,
             k,
             Marker.LINE_STRIP,
-            points=_points(youbot_forward_kinematics(samples).positions),
+            points=_points(robot.tool_paths(samples)),
         )
         line.scale.x = PATH_WIDTH
         line.color = _color(plots.style(path.key)['color'])
     return serialize_message(MarkerArray(markers=markers))
 
 
-def write_bag(path, recorder, urdf, taught, paths):
+def write_bag(path, recorder, robot_key, taught, paths):
     """Write the recorded run, with the URDF, the arm's transforms and the markers, as a bag.
 
     Parameters
@@ -211,8 +224,8 @@ def write_bag(path, recorder, urdf, taught, paths):
     path : pathlib.Path
         The bag's directory (replaced if it exists): ``metadata.yaml`` and ``bag_0.mcap``.
     recorder : BagRecorder
-    urdf : str
-        The URDF the bridge loaded.
+    robot_key : str
+        The arm (:func:`.robots.demo_robot`): the URDF the bridge loaded, its frames.
     taught : fivebfive_planner.client.waypoints_yaml.TaughtWaypoints
     paths : sequence of PlannedPath
 
@@ -221,14 +234,15 @@ def write_bag(path, recorder, urdf, taught, paths):
     dict
         ``path``, ``bytes`` (the bag's size on disk), ``messages`` per topic, ``duration_s``.
     """
+    robot = demo_robot(robot_key)
     typestore = get_typestore(Stores.ROS2_JAZZY)
     recorded = [item for messages in recorder.messages.values() for item in messages]
     start = min((stamp for stamp, _ in recorded), default=0)
     extra = {
-        ROBOT_DESCRIPTION: [(start, serialize_message(String(data=urdf)))],
-        TF_STATIC: [(start, _tf_static(start))],
-        MARKERS: [(start, _markers(start, taught, paths))],
-        TF: _tf_messages(recorder.joint_states),
+        ROBOT_DESCRIPTION: [(start, serialize_message(String(data=robot.urdf)))],
+        TF_STATIC: [(start, _tf_static(robot, start))],
+        MARKERS: [(start, _markers(robot, start, taught, paths))],
+        TF: _tf_messages(robot, recorder.joint_states),
     }
     topics = [(bag_topic(spec.name), spec.type_name, spec.qos) for spec in RECORDED_TOPICS] + [
         (ROBOT_DESCRIPTION, 'std_msgs/msg/String', LATCHED_QOS),

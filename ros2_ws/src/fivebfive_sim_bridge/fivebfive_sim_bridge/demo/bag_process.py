@@ -3,7 +3,7 @@
 :class:`BagWriting` pickles what :func:`.bag.write_bag` needs to a file next to the bag and starts
 a child with the parent's interpreter and import path that runs :func:`main` on it (``python -c``:
 ``-m`` would warn, the demo package imports this module); the child writes the bag and prints its
-summary (JSON, with ``write_s``, the seconds it took).
+summary as its last line (JSON, with ``write_s``, the seconds it took).
 Not ``multiprocessing``: its spawn method re-runs the user's main script in the child and leaves a
 resource-tracker process behind in the parent's, and fork copies a process full of DDS threads
 (``fivebfive_sim_bridge.sim_worker`` starts its child the same way, for the same reasons).
@@ -30,15 +30,15 @@ class BagWriting:
     ----------
     path : pathlib.Path
         The bag's directory (replaced).
-    recorder, urdf, taught, paths
+    recorder, robot_key, taught, paths
         As :func:`.bag.write_bag` takes them.
     """
 
-    def __init__(self, path, recorder, urdf, taught, paths):
+    def __init__(self, path, recorder, robot_key, taught, paths):
         self._request = path.parent / f'.{path.name}-request.pickle'
         self._request.parent.mkdir(parents=True, exist_ok=True)
         with self._request.open('wb') as file:
-            pickle.dump((path, recorder, urdf, taught, paths), file, pickle.HIGHEST_PROTOCOL)
+            pickle.dump((path, recorder, robot_key, taught, paths), file, pickle.HIGHEST_PROTOCOL)
         self._child = subprocess.Popen(
             [sys.executable, '-c', _CHILD, str(self._request)],
             stdin=subprocess.DEVNULL,
@@ -61,7 +61,8 @@ class BagWriting:
             self._request.unlink(missing_ok=True)
         if self._child.returncode != 0:
             raise DemoError(f"writing the bag failed (exit status {self._child.returncode})")
-        return json.loads(output)
+        # The summary is the last line: PyBullet prints to stdout on connecting (.link_poses).
+        return json.loads(output.splitlines()[-1])
 
 
 def main(argv=None):

@@ -21,7 +21,6 @@ from fivebfive_planner.client.waypoints_yaml import (
     load_waypoints,
 )
 from fivebfive_planner.core import metrics
-from fivebfive_planner.robot.files import youbot_urdf_path
 
 # The package's docstring says what the demo is: its first paragraph describes it in --help.
 from . import __doc__ as DEMO_DOCUMENTATION
@@ -39,6 +38,7 @@ from .report import (
     write_metrics,
     write_report,
 )
+from .robots import ROBOTS, demo_robot
 
 QUICK_WAYPOINTS = 4
 
@@ -62,11 +62,18 @@ def parse_arguments(argv):
         epilog="Waypoint file format: fivebfive_planner/client/waypoints_yaml.py or docs/demo.md.",
     )
     parser.add_argument(
+        '--robot',
+        choices=ROBOTS,
+        default='youbot',
+        help="the arm: the paper's youBot (default), or the Panda or the iiwa of pybullet_data "
+        "with their shipped joint_limits.yaml",
+    )
+    parser.add_argument(
         '--waypoints',
         type=Path,
         default=None,
-        help="YAML waypoint file (default: the packaged youBot pick-and-place, "
-        f"{default_waypoints_path().name})",
+        help="YAML waypoint file (default: the robot's packaged pick-and-place, "
+        f"{default_waypoints_path().name} for the youBot, ROBOT_waypoints.yaml beside it)",
     )
     parser.add_argument(
         '--methods',
@@ -116,7 +123,7 @@ def _quick_waypoints(taught):
     )
 
 
-def execute(experiment, methods, trajectories, records, times, positions):
+def execute(experiment, methods, trajectories, records, times, positions, robot):
     """Run every method on the simulated arm.
 
     Fills each record's ``execution`` (and more) in place.
@@ -144,7 +151,7 @@ def execute(experiment, methods, trajectories, records, times, positions):
             continue
         trajectory = trajectories[method.key]
         record['bridge_report'] = outcome['bridge']
-        record['execution'] = figures = measured_execution(recording, trajectory)
+        record['execution'] = figures = measured_execution(recording, trajectory, robot.max_effort)
         record['plan_match_rad'] = float(
             np.max(np.abs(recording.plan_positions - trajectory(recording.plan_times)))
         )
@@ -165,13 +172,14 @@ def execute(experiment, methods, trajectories, records, times, positions):
 def run(args):
     """The demo; returns the metrics document (also written to ``args.out``)."""
     started = time.monotonic()
-    taught = load_waypoints(args.waypoints or default_waypoints_path())
+    robot = demo_robot(args.robot)
+    taught = load_waypoints(args.waypoints or robot.waypoints_path, **robot.waypoint_rules())
     methods = [METHODS[key] for key in args.methods]
     if args.quick:
         taught = _quick_waypoints(taught)
         methods = [METHODS[key] for key in QUICK_METHODS]
     _progress(f"waypoints: {taught.name} ({taught.positions.shape[0]} waypoints, {taught.source})")
-    times, needed = common_times(taught, [*methods, BOUND])
+    times, needed = common_times(taught, [*methods, BOUND], robot.limits)
     for key, scale in needed.items():
         if scale > 1.0:
             _progress(
@@ -182,14 +190,16 @@ def run(args):
         _progress(f"every method uses the same times: {np.array2string(times, precision=3)} s")
     positions = taught.positions
 
-    bound_trajectory = BOUND.plan(times, positions)
+    bound_trajectory = BOUND.plan(times, positions, robot.limits)
     bound_jerk = metrics(bound_trajectory).jerk_squared_integral
     trajectories, records = {}, []
     for method in methods:
-        trajectory, planning_seconds = timed_plan(method, times, positions)
+        trajectory, planning_seconds = timed_plan(method, times, positions, robot.limits)
         trajectories[method.key] = trajectory
         records.append(
-            method_record(method, trajectory, planning_seconds, times, positions, bound_jerk)
+            method_record(
+                method, trajectory, planning_seconds, times, positions, bound_jerk, robot.limits
+            )
         )
         _progress(
             f"planned {method.label}: {trajectory.duration:.3g} s, ∫jerk² "
@@ -200,28 +210,32 @@ def run(args):
     args.out.mkdir(parents=True, exist_ok=True)
     recorder = None if args.plan_only or args.no_bag else BagRecorder()
     if not args.plan_only:
-        with Experiment(args.out, positions[0], recorder) as experiment:
+        with Experiment(args.out, robot, positions[0], recorder) as experiment:
             _progress(
                 f"planner and bridge processes up in {experiment.startup_seconds:.1f} s "
                 f"(namespace {experiment.namespace}, logs in {experiment.log_dir})"
             )
-            recordings = execute(experiment, methods, trajectories, records, times, positions)
+            recordings = execute(
+                experiment, methods, trajectories, records, times, positions, robot
+            )
             if recorder is not None:
                 experiment.end_recording()
     # The bag is written in a process of its own while the figures are drawn: the planner and
     # bridge have stopped, so a CPU is free, and the figures take longer than the bag.
-    bag = _write_bag(args.out / 'bag', recorder, taught, methods, recordings)
+    bag = _write_bag(args.out / 'bag', recorder, robot, taught, methods, recordings)
     if BOUND.key not in trajectories:
         records.append(
-            method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk)
+            method_record(BOUND, bound_trajectory, 0.0, times, positions, bound_jerk, robot.limits)
             | {'planning_time_ms': None, 'role': 'bound only (not executed)'}
         )
-    document = metrics_document(taught, times, needed, records, simulated=not args.plan_only)
+    document = metrics_document(
+        robot, taught, times, needed, records, simulated=not args.plan_only
+    )
     _progress("drawing the figures ...")
     labels = {method.key: method.label for method in METHODS.values()}
     try:
         files = write_figures(
-            args.out, taught, times, trajectories, bound_trajectory, recordings, labels
+            args.out, robot, taught, times, trajectories, bound_trajectory, recordings, labels
         )
     finally:
         summary = None if bag is None else bag.result()
@@ -230,8 +244,8 @@ def run(args):
     document['figures'] = {name: Path(path).name for name, path in files.items()}
     document['wall_time_s'] = time.monotonic() - started
     write_metrics(args.out, document)
-    write_report(args.out, document, files, metrics_table(records))
-    print(f"\n{metrics_table(records, markdown=False)}\n\n{reading(records)}\n", flush=True)
+    write_report(args.out, robot, document, files, metrics_table(records))
+    print(f"\n{metrics_table(records, markdown=False)}\n\n{reading(records, robot)}\n", flush=True)
     _progress(
         f"wrote {args.out / 'report.md'}, metrics.json and {len(files)} figures in "
         f"{document['wall_time_s']:.1f} s"
@@ -239,7 +253,7 @@ def run(args):
     return document
 
 
-def _write_bag(path, recorder, taught, methods, recordings):
+def _write_bag(path, recorder, robot, taught, methods, recordings):
     """Start writing the recorded run to ``path`` (:class:`.bag_process.BagWriting`).
 
     None without a recorder; a bag of an earlier run in ``path`` is then removed.
@@ -254,9 +268,7 @@ def _write_bag(path, recorder, taught, methods, recordings):
         for method in methods
         if method.key in recordings
     ]
-    # The URDF the bridge loads (its urdf_path is left at '', the youBot's): the bag's description.
-    urdf = youbot_urdf_path().read_text(encoding='utf-8')
-    return BagWriting(path, recorder, urdf, taught, paths)
+    return BagWriting(path, recorder, robot.key, taught, paths)
 
 
 def _written(summary):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from fivebfive_planner.core import YOUBOT, plan_5b5
+from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.node.conversions import seconds, to_joint_trajectory_msg, to_waypoints_msg
 from fivebfive_planner.ros.dds_profile import select_dds_profile
 
@@ -68,7 +68,7 @@ def _report_figures(status):
     }
 
 
-def measured_execution(recording, trajectory):
+def measured_execution(recording, trajectory, max_effort):
     """Tracking and torque figures of one execution from recorded joint_states, against the plan.
 
     Parameters
@@ -78,6 +78,8 @@ def measured_execution(recording, trajectory):
         then).
     trajectory : Trajectory
         The plan, time from the start of the motion.
+    max_effort : ndarray, shape (dof,)
+        The joints' effort limits (N m).
 
     Returns
     -------
@@ -110,7 +112,7 @@ def measured_execution(recording, trajectory):
         'effort_squared_integral_total': float(effort_integral.sum()),
         'peak_effort_rate_max': float(peak_rate.max()),
         'peak_effort_rate_joint': int(np.argmax(peak_rate)),
-        'peak_effort_fraction': float(np.max(peak_effort / YOUBOT.max_effort)),
+        'peak_effort_fraction': float(np.max(peak_effort / max_effort)),
         'samples': int(times.size),
         'window_s': float(times[-1]),
     }
@@ -120,7 +122,9 @@ class Experiment:
     """Planner and bridge processes plus the client: executes plans and records what happens.
 
     Use as a context manager: leaving it stops the processes, whatever happened. A ``recorder``
-    (:class:`~.bag.BagRecorder`), when given, gets every message the client receives.
+    (:class:`~.bag.BagRecorder`), when given, gets every message the client receives. ``robot``
+    (:class:`~.robots.DemoRobot`) gives both nodes its parameters; the arm starts at
+    ``first_positions`` (shape (dof,)).
 
     Attributes
     ----------
@@ -132,7 +136,7 @@ class Experiment:
         Wall time from starting the processes until a plan reached the bridge (once entered).
     """
 
-    def __init__(self, out_dir, first_positions, recorder=None):
+    def __init__(self, out_dir, robot, first_positions, recorder=None):
         # DDS stays on this machine for the client and every child (scripts/with-loopback sets it
         # too).
         os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -145,7 +149,8 @@ class Experiment:
         self._first = np.asarray(first_positions, dtype=float)
         self._client = None
         self._recorder = recorder
-        self.joint_names = YOUBOT.joint_names
+        self._robot = robot
+        self.joint_names = robot.joint_names
         self._planner_status = f"{self.namespace}/{PLANNER_NODE}: trajectory planning"
         # Both nodes name their statuses by their full names: this run's namespace keeps another
         # demo's nodes on the same domain from answering for them.
@@ -196,7 +201,12 @@ class Experiment:
             'planner',
             planner
             + ros_arguments(
-                self.namespace, {'sample_period': SAMPLE_PERIOD, 'use_sim_time': True}
+                self.namespace,
+                {
+                    'sample_period': SAMPLE_PERIOD,
+                    'use_sim_time': True,
+                    **self._robot.planner_parameters(),
+                },
             ),
         )
         # Stamps in simulated time, the arm resting at the first waypoint; real time while idle
@@ -211,6 +221,7 @@ class Experiment:
                     'publish_clock': True,
                     'initial_positions': self._first,
                     'start_velocity_tolerance': BRIDGE_VELOCITY_TOLERANCE,
+                    **self._robot.bridge_parameters(),
                 },
                 node_name=self._bridge_node,
             ),
@@ -390,7 +401,7 @@ class Experiment:
         if np.max(np.abs(end_positions - self._first)) <= AT_START_TOLERANCE:
             return 0.0
         self._set_velocity_tolerance(BRIDGE_VELOCITY_TOLERANCE)
-        move = plan_5b5(None, np.stack([end_positions, self._first]), limits=YOUBOT.limits)
+        move = plan_5b5(None, np.stack([end_positions, self._first]), limits=self._robot.limits)
         samples = move.sample(RETURN_SAMPLE_PERIOD)
         outcome = {}
         with self._fast():

@@ -133,7 +133,7 @@ def common_times(taught, methods, limits=LIMITS):
     return times * stretch, needed
 
 
-def smoothness(trajectory, times, positions, bound_jerk):
+def smoothness(trajectory, times, positions, bound_jerk, limits=LIMITS):
     """The core's figures of one planned trajectory, JSON-ready.
 
     Parameters
@@ -143,6 +143,8 @@ def smoothness(trajectory, times, positions, bound_jerk):
     positions : ndarray, shape (n, dof)
     bound_jerk : float
         ``∫||q'''||^2 dt`` of the min-jerk plan through the same waypoints (rad^2/s^5).
+    limits : Limits
+        The arm's, for the peak fraction of each.
 
     Returns
     -------
@@ -153,7 +155,7 @@ def smoothness(trajectory, times, positions, bound_jerk):
         fraction of each limit.
     """
     figures = metrics(trajectory, (times, positions)).as_dict()
-    usage = LIMITS.usage(trajectory)
+    usage = limits.usage(trajectory)
     figures.update(
         boundary_velocity_max=np.max(figures['boundary_velocity'], axis=1).tolist(),
         boundary_acceleration_max=np.max(figures['boundary_acceleration'], axis=1).tolist(),
@@ -168,11 +170,11 @@ def smoothness(trajectory, times, positions, bound_jerk):
     return figures
 
 
-def timed_plan(method, times, positions):
+def timed_plan(method, times, positions, limits=LIMITS):
     """The method's core plan at the common times, and the planning time (s, best of 3 runs)."""
     best, trajectory = np.inf, None
     for _ in range(3):
         started = time.perf_counter()
-        trajectory = method.plan(times, positions)
+        trajectory = method.plan(times, positions, limits)
         best = min(best, time.perf_counter() - started)
     return trajectory, best

@@ -10,7 +10,6 @@ import json
 from pathlib import Path
 
 import numpy as np
-from fivebfive_planner.core import YOUBOT, youbot_forward_kinematics
 
 from . import plots
 from .experiment import BRIDGE_VELOCITY_TOLERANCE, SETTLE_TIME
@@ -111,24 +110,28 @@ def metrics_table(records, markdown=True):
     )
 
 
-def method_record(method, trajectory, planning_seconds, times, positions, bound_jerk):
-    """A method's entry of metrics.json before execution: settings, core figures, planning time."""
+def method_record(method, trajectory, planning_seconds, times, positions, bound_jerk, limits):
+    """A method's entry of metrics.json before execution: settings, core figures, planning time.
+
+    ``limits`` (core Limits) are the arm's, for the peak fraction of each.
+    """
     return {
         'key': method.key,
         'label': method.label,
         'planner_parameters': method.parameters(),
-        'plan': smoothness(trajectory, times, positions, bound_jerk),
+        'plan': smoothness(trajectory, times, positions, bound_jerk, limits),
         'planning_time_ms': 1e3 * planning_seconds,
         'planning_time_source': 'core, in the demo process (best of 3)',
         'execution': None,
     }
 
 
-def metrics_document(taught, times, needed, records, simulated):
-    """metrics.json's content before the figures: waypoints, limits, mode and the method records.
+def metrics_document(robot, taught, times, needed, records, simulated):
+    """metrics.json's content before the figures: robot, waypoints, limits, mode and the records.
 
     Parameters
     ----------
+    robot : DemoRobot
     taught : TaughtWaypoints
     times : ndarray, shape (n,)
         The common waypoint times every method used.
@@ -143,7 +146,9 @@ def metrics_document(taught, times, needed, records, simulated):
     -------
     dict
     """
+    limits = robot.limits
     return {
+        'robot': robot.key,
         'waypoints': {
             'name': taught.name,
             'source': taught.source,
@@ -155,14 +160,18 @@ def metrics_document(taught, times, needed, records, simulated):
             'time_stretch_needed': needed,
         },
         'limits': {
-            'max_velocity': YOUBOT.max_velocity.tolist(),
-            'max_acceleration': YOUBOT.max_acceleration.tolist(),
-            'max_jerk': YOUBOT.max_jerk.tolist(),
-            'max_effort': YOUBOT.max_effort.tolist(),
+            'max_velocity': _listed(limits.max_velocity),
+            'max_acceleration': _listed(limits.max_acceleration),
+            'max_jerk': _listed(limits.max_jerk),
+            'max_effort': robot.max_effort.tolist(),
         },
         'simulated': simulated,
         'methods': records,
     }
+
+
+def _listed(values):
+    return None if values is None else np.asarray(values, dtype=float).tolist()
 
 
 def write_metrics(out, document):
@@ -171,7 +180,7 @@ def write_metrics(out, document):
         json.dump(document, stream, indent=1, allow_nan=False)
 
 
-def write_figures(out, taught, times, trajectories, bound, recordings, labels):
+def write_figures(out, robot, taught, times, trajectories, bound, recordings, labels):
     """The PNG figures of the paper's Fig. 5-10 (and the tracking error).
 
     Returns ``{name: path}``.
@@ -191,15 +200,12 @@ def write_figures(out, taught, times, trajectories, bound, recordings, labels):
             times,
             waypoint_positions=taught.positions if nu == 0 else None,
         )
-    planned_paths = {
-        key: youbot_forward_kinematics(trajectory(grid)).positions
-        for key, trajectory in shown.items()
-    }
+    planned_paths = {key: robot.tool_paths(trajectory(grid)) for key, trajectory in shown.items()}
     files['tool_path'] = plots.plot_tool_paths(
         out / 'tool_path.png',
         planned_paths,
         labels,
-        youbot_forward_kinematics(taught.positions).positions,
+        robot.tool_paths(taught.positions),
         taught.labels,
         executed={key: r.tool_positions for key, r in recordings.items()},
     )
@@ -230,7 +236,7 @@ def write_figures(out, taught, times, trajectories, bound, recordings, labels):
     return files
 
 
-def reading(records):
+def reading(records, robot):
     """A few sentences that read the table in plain words (only what the numbers say)."""
     compared = [r for r in records if r['key'] != BOUND.key]
     moving = [r for r in compared if max(r['plan']['boundary_velocity_max']) > _ZERO]
@@ -276,7 +282,7 @@ def reading(records):
         sentences.append(
             f"The fastest torque change, a shock, is {shock['label']}'s: "
             f"{shock['execution']['peak_effort_rate_max']:.3g} N·m/s on "
-            f"{YOUBOT.joint_names[joint]}, where "
+            f"{robot.joint_names[joint]}, where "
             f"{calm['label']} needs {calm['execution']['peak_effort_rate'][joint]:.3g} N·m/s."
         )
     return ' '.join(sentences)
@@ -297,14 +303,14 @@ MEASUREMENT_NOTES = (
 )
 
 
-def write_report(out, document, files, table):
+def write_report(out, robot, document, files, table):
     """report.md: the set-up, the table, its reading, notes and the figures."""
     waypoints = document['waypoints']
     records = document['methods']
-    tool = youbot_forward_kinematics(np.array(waypoints['positions'])).positions
+    tool = robot.tool_paths(np.array(waypoints['positions']))
     how = (
-        "Executed on the simulated youBot: planner node and PyBullet bridge as separate ROS "
-        "processes."
+        f"Executed on the simulated {robot.title}: planner node and PyBullet bridge as separate "
+        "ROS processes."
         if document['simulated']
         else "Planned with the core only (`--plan-only`): no execution figures."
     )
@@ -342,7 +348,7 @@ def write_report(out, document, files, table):
         '',
         table,
         '',
-        reading(records),
+        reading(records, robot),
         '',
         MEASUREMENT_NOTES.format(settle=SETTLE_TIME),
         '',
