@@ -20,8 +20,10 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xm
 	$(PY) -m pip install --quiet --no-deps $(foreach p,$(PACKAGES),-e $(p))
 	touch $@
 
+# Arguments of the demo, e.g. DEMO_ARGS='--robot panda' (python -m fivebfive_sim_bridge.demo -h).
+DEMO_ARGS ?=
 demo: setup
-	$(LOOPBACK) $(PY) -m fivebfive_sim_bridge.demo
+	$(LOOPBACK) $(PY) -m fivebfive_sim_bridge.demo $(DEMO_ARGS)
 
 # Tests spread over parallel pytest-xdist workers, each in DDS domains of its own (the fivebfive
 # pytest plugin); the tests of a module with a module-scoped fixture stay on one worker
