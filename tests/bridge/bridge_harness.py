@@ -89,10 +89,14 @@ def default_plan_msg(names=NAMES):
 
 
 class Harness:
-    """A bridge node and a client node on one executor, the client subscribed to everything."""
+    """A bridge node and a client node on one executor, the client subscribed to everything.
+
+    Fast mode on the node clock unless ``overrides`` say otherwise: the stamp rules of both time
+    bases are tested here, the default ``publish_clock`` by its own test.
+    """
 
     def __init__(self, context, overrides=None, extra_nodes=()):
-        overrides = {'real_time_factor': 0.0, **(overrides or {})}
+        overrides = {'real_time_factor': 0.0, 'publish_clock': False, **(overrides or {})}
         self.node = SimBridgeNode(
             context=context,
             parameter_overrides=[

@@ -23,8 +23,8 @@
     state_rate: 100.0
     # Start pose of the chain joints (rad or m), in chain order. At this default (the youBot's candle pose): the youBot's candle pose, any other arm 0 clipped into each range. [double[]; read-only]
     initial_positions: [0.0, 1.5707963267948966, 0.0, 1.5707963267948966, 0.0]
-    # Publish the simulated time on /clock and stamp every message with it. [bool; read-only]
-    publish_clock: false
+    # Publish the simulated time on /clock and stamp every message with it: true, false, or 'auto', on exactly when real_time_factor at start-up is not 1 (a bridge not in real time then never stamps with a clock its motion does not follow). [string; read-only]
+    publish_clock: 'auto'
     # Frame of tool_position; empty: the URDF's root link (the youBot's arm_base). [string; read-only]
     frame_id: ''
     # A trajectory's first point (at any time_from_start) must be this close (rad) to the commanded position. [double; 1e-06 … 1]

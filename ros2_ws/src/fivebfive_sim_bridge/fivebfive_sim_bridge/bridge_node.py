@@ -97,9 +97,14 @@ class SimBridgeNode(Node):
                 self, BRIDGE_PARAMETERS, settings_from_parameters, self._on_settings_changed
             )
             settings = self.settings
-            # The robot parameters are read-only: later changes reuse the arm read once.
+            # The robot parameters are read-only: later changes reuse the arm read once, and the
+            # time base chosen at start-up.
             self._declared_parameters.reload(
-                partial(settings_from_parameters, robot=settings.robot)
+                partial(
+                    settings_from_parameters,
+                    robot=settings.robot,
+                    publish_clock=settings.publish_clock,
+                )
             )
             self._sim = _make_sim(settings, self._on_states, self._on_simulator_failure)
         except ParameterException:

@@ -27,6 +27,8 @@ from .scheduling import DEFAULT_TIME_STEP
 _DOUBLE = ParameterType.PARAMETER_DOUBLE
 _STRING = ParameterType.PARAMETER_STRING
 
+# publish_clock's default: /clock exactly when the bridge does not run in real time.
+CLOCK_AUTO = 'auto'
 BRIDGE_PARAMETERS = (
     ParameterSpec(
         'urdf_path',
@@ -93,9 +95,12 @@ BRIDGE_PARAMETERS = (
     ),
     ParameterSpec(
         'publish_clock',
-        False,
-        "Publish the simulated time on /clock and stamp every message with it.",
-        ParameterType.PARAMETER_BOOL,
+        CLOCK_AUTO,
+        "Publish the simulated time on /clock and stamp every message with it: true, false, or "
+        "'auto', on exactly when real_time_factor at start-up is not 1 (a bridge not in real time "
+        "then never stamps with a clock its motion does not follow).",
+        ParameterType.PARAMETER_STRING,
+        dynamic_typing=True,
         read_only=True,
     ),
     ParameterSpec(
@@ -172,11 +177,13 @@ class BridgeSettings:
         return max(1, int(round(1.0 / (self.state_rate * self.time_step))))
 
 
-def settings_from_parameters(values, robot=None):
+def settings_from_parameters(values, robot=None, publish_clock=None):
     """Validate parameter values; raise InvalidParameterValueException naming the first bad one.
 
     ``robot`` (a SimulatedRobot) is the arm already read from the same robot parameters (they are
-    read-only); None reads it.
+    read-only); None reads it. ``publish_clock`` (bool) is the choice an ``'auto'``
+    ``publish_clock`` made at start-up, kept when ``real_time_factor`` changes later; None chooses
+    by ``real_time_factor``.
     """
 
     def invalid(name, reason):
@@ -210,6 +217,11 @@ def settings_from_parameters(values, robot=None):
             raise invalid(name, "must be finite and > 0")
     if int(values['max_points']) < 1:
         raise invalid('max_points', "must be >= 1")
+    clock = values['publish_clock']
+    if not (isinstance(clock, bool) or clock == CLOCK_AUTO):
+        raise invalid('publish_clock', f"must be true, false or {CLOCK_AUTO!r}")
+    if clock == CLOCK_AUTO:
+        clock = factor != 1.0 if publish_clock is None else publish_clock
     return BridgeSettings(
         robot,
         *(str(values[name]) for name in ROBOT_PARAMETERS),
@@ -217,7 +229,7 @@ def settings_from_parameters(values, robot=None):
         factor,
         rate,
         positions,
-        bool(values['publish_clock']),
+        clock,
         str(values['frame_id']) or robot.model.root_link,
         float(values['start_tolerance']),
         float(values['start_velocity_tolerance']),
