@@ -12,7 +12,13 @@ from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.limits import RANGE_TOLERANCE
 from fivebfive_planner.core.nurbs import make_interp_nurbs
-from fivebfive_planner.core.timing import TIME_OPTIMAL_MAX_WAYPOINTS, Bounds, shortest_durations
+from fivebfive_planner.core.timing import (
+    TIME_OPTIMAL_MAX_WAYPOINTS,
+    Bounds,
+    HermiteTiming,
+    rest_to_rest_durations,
+    shortest_durations,
+)
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_extremes import EXACT, issue_problem, true_peaks
@@ -258,6 +264,57 @@ def test_shortest_durations_are_the_rest_to_rest_quintic_times():
     found = shortest_durations(zero, zero, zero, distance, zero, zero, Bounds(limits, 1))
     expected = max(15 / 8 * 2.0, np.sqrt(10 / np.sqrt(3) * 2.0 / 2.0), np.cbrt(60 * 2.0 / 3.0))
     assert expected <= found[0, 0] <= expected * 1.01
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.floats(0.01, 5.0),
+    st.floats(0.1, 3.0),
+    st.floats(0.1, 5.0),
+    st.floats(1.0, 50.0),
+)
+def test_rest_to_rest_durations_are_exact(distance, velocity, acceleration, jerk):
+    # At that duration the rest-to-rest quintic meets every limit and touches the tightest.
+    limits = Limits(max_velocity=velocity, max_acceleration=acceleration, max_jerk=jerk)
+    q0, q1 = np.zeros((1, 1)), np.full((1, 1), distance)
+    duration = rest_to_rest_durations(q0, q1, Bounds(limits, 1))[0, 0]
+    zero = np.zeros((2, 1))
+    quintic = make_hermite([0.0, duration], [[0.0], [distance]], zero, zero)
+    usage = [
+        true_peaks(quintic, order, samples=4001)[0] / limit for order, limit in limits.for_dof(1)
+    ]
+    assert max(usage) == pytest.approx(1.0, rel=1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.floats(-0.95, 0.95), min_size=3, max_size=3),
+    st.floats(-3.0, 3.0),
+    st.floats(-6.0, 6.0),
+)
+def test_spline_states_are_clipped_and_turn_at_a_waypoint_near_a_range_end(
+    fractions, velocity, acceleration
+):
+    limits = Limits(
+        max_velocity=1.0,
+        max_acceleration=2.0,
+        max_jerk=10.0,
+        position_lower=-1.0,
+        position_upper=1.0,
+    )
+    positions = np.array(fractions)[:, None]
+    search = HermiteTiming(positions, limits)
+    v, a = search._within_reach(np.array([[velocity]]), np.array([[acceleration]]))
+    assert abs(v[0, 0]) <= 1.0 and abs(a[0, 0]) <= 2.0
+    before, after = np.diff(positions[:, 0])
+    clipped_v, clipped_a = np.clip(velocity, -1.0, 1.0), np.clip(acceleration, -2.0, 2.0)
+    room = 1.0 - positions[1, 0] if before > 0 else positions[1, 0] + 1.0
+    reach = clipped_v**2 / (2 * max(abs(clipped_a), 2e-3))
+    if before * after < 0 and reach >= room:
+        # Turning back at the waypoint itself: at rest, accelerating back.
+        assert v[0, 0] == 0.0 and a[0, 0] * before <= 0.0
+    else:
+        assert (v[0, 0], a[0, 0]) == (clipped_v, clipped_a)
 
 
 def test_ranges_are_checked():

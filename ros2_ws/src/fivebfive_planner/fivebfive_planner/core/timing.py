@@ -63,6 +63,7 @@ _SWEEP_GAIN = 2e-3  # relative shortening below which the search stops
 _BINDING = 0.98  # a joint this close to its interval's duration takes part in the moves
 _FIRST_STEP = 0.3  # of the state's scale
 _SMALLEST_STEP = 0.2  # scale of a state near zero, of its limit
+_SMALLEST_TURN = 1e-3  # of the acceleration limit: the least deceleration an overshoot assumes
 _STEP_GROWTH = 2.0  # a state's step after a move that pays (halved after one that does not)
 # Pattern moves of (velocity, acceleration), in steps; the first is "stay".
 _MOVES = np.array(
@@ -230,12 +231,7 @@ def _shortest_durations(terms, q0, q1, bounds, hint, growth=_GROWTH, lowering=_L
     if hint is not None and np.all(np.isfinite(hint)):
         guess, bracket, steps = hint * _HINT_BRACKET, _HINT_BRACKET**2, _HINT_BISECTION_STEPS
     else:
-        distance = np.abs(q1 - q0)
-        guess = np.full(q0.shape, _SHORTEST)
-        for order, peak in enumerate(_REST_TO_REST_PEAKS):
-            limit = np.broadcast_to(bounds.derivative[order], q0.shape)
-            guess = np.maximum(guess, (peak * distance / limit) ** (1.0 / (order + 1)))
-        bracket, steps = _BRACKET, _BISECTION_STEPS
+        guess, bracket, steps = rest_to_rest_durations(q0, q1, bounds), _BRACKET, _BISECTION_STEPS
     high = guess
     feasible = terms.feasible(high)
     for factor in growth:
@@ -257,6 +253,22 @@ def _shortest_durations(terms, q0, q1, bounds, hint, growth=_GROWTH, lowering=_L
         ok = terms.feasible(middle)
         high, low = np.where(ok, middle, high), np.where(ok, low, middle)
     return np.where(feasible, high, np.inf)
+
+
+def rest_to_rest_durations(q0, q1, bounds):
+    """Exact shortest duration of each rest-to-rest quintic, ``q0`` to ``q1`` (shape (..., dof)).
+
+    The largest of ``(peak D / limit)^(1/k)`` over the orders k (``_REST_TO_REST_PEAKS``), at
+    least ``_SHORTEST``. The quintic is monotone, so it stays between its ends, and every longer
+    duration meets the limits too.
+    """
+    distance = np.abs(q1 - q0)
+    durations = np.full(distance.shape, _SHORTEST)
+    for order, peak in enumerate(_REST_TO_REST_PEAKS):
+        durations = np.maximum(
+            durations, (peak * distance / bounds.derivative[order]) ** (1.0 / (order + 1))
+        )
+    return durations
 
 
 def common_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
@@ -398,7 +410,7 @@ class HermiteTiming:
         ``times`` start at 0 (s); velocities and accelerations shape (n, dof). None when no
         duration of some interval meets the limits (only a moving start state can do that).
         """
-        intervals, durations = self.interval_durations()
+        intervals, durations = self._resting_durations()
         if not np.all(np.isfinite(intervals)):
             return None
         initial = float(intervals.sum())
@@ -413,6 +425,19 @@ class HermiteTiming:
         }
         return times, self.velocities.copy(), self.accelerations.copy(), report
 
+    def _resting_durations(self):
+        """Step 1: :meth:`interval_durations` with every state zero (exact from rest).
+
+        ``(intervals, joint_durations)``; searched only from a moving start or a waypoint
+        outside the ranges.
+        """
+        q, bounds = self.positions, self.bounds
+        inside = np.all((q >= bounds.lower) & (q <= bounds.upper))
+        if not inside or np.any(self.velocities[0]) or np.any(self.accelerations[0]):
+            return self.interval_durations()
+        durations = rest_to_rest_durations(q[:-1], q[1:], bounds)
+        return durations.max(axis=1), durations
+
     def _spline_states(self, intervals, durations):
         """Step 2: states of the clamped cubic spline at the current times, while they pay."""
         q = self.positions
@@ -425,7 +450,7 @@ class HermiteTiming:
                 times, q, k=3, bc_type=(start, [(1, np.zeros(q.shape[1]))])
             )
             v, a = self.velocities.copy(), self.accelerations.copy()
-            v[1:-1], a[1:-1] = spline(times[1:-1], 1), spline(times[1:-1], 2)
+            v[1:-1], a[1:-1] = self._within_reach(spline(times[1:-1], 1), spline(times[1:-1], 2))
             v, a = self.pinned(v, a)
             candidate, joint_durations = self._fitted(
                 v, a, *self.interval_durations(v, a, hint=durations)
@@ -435,6 +460,28 @@ class HermiteTiming:
             intervals, durations = candidate, joint_durations
             self.velocities, self.accelerations = v, a
         return intervals, durations
+
+    def _within_reach(self, velocities, accelerations):
+        """Interior spline states, shape (n - 2, dof), limited so the intervals can fit.
+
+        Each state is clipped to the velocity and acceleration limits (a state beyond them fits
+        no duration). Where a joint turns back at a waypoint and the spline's velocity there
+        would carry it past the waypoint further than the room to its range end
+        (``v^2 / (2 |a|)`` at the spline's own acceleration), it turns at the waypoint instead:
+        at rest, accelerating back. Then :meth:`_fitted` seldom has anything to shrink.
+        """
+        q, bounds = self.positions, self.bounds
+        v = np.clip(velocities, -bounds.derivative[0], bounds.derivative[0])
+        a = np.clip(accelerations, -bounds.derivative[1], bounds.derivative[1])
+        before, after = q[1:-1] - q[:-2], q[2:] - q[1:-1]
+        peak = before > 0  # a joint turning back at its peak (else at its trough)
+        room = np.where(peak, bounds.upper - q[1:-1], q[1:-1] - bounds.lower)
+        overshoot = v**2 / (2 * np.maximum(np.abs(a), _SMALLEST_TURN * bounds.derivative[1]))
+        turn = (before * after < 0) & (overshoot >= room)
+        v = np.where(turn, 0.0, v)
+        a = np.where(turn & peak, np.minimum(a, 0.0), a)
+        a = np.where(turn & ~peak, np.maximum(a, 0.0), a)
+        return v, a
 
     def _fitted(self, v, a, candidate, joint_durations):
         """Durations once no joint leaves a range: ``(intervals, joint_durations)``.
