@@ -6,7 +6,7 @@ scipy's bounded scalar maximisation (``true_peaks`` of test_extremes).
 
 import numpy as np
 import pytest
-from fivebfive_planner.core import Limits, PlanningError, plan, plan_5b5, plan_353
+from fivebfive_planner.core import Limits, PlanningError, plan, plan_5b5, plan_353, timing
 from fivebfive_planner.core.fivebfive import build_5b5
 from fivebfive_planner.core.hermite import make_hermite
 from fivebfive_planner.core.kinematics import YOUBOT
@@ -315,6 +315,23 @@ def test_spline_states_are_clipped_and_turn_at_a_waypoint_near_a_range_end(
         assert v[0, 0] == 0.0 and a[0, 0] * before <= 0.0
     else:
         assert (v[0, 0], a[0, 0]) == (clipped_v, clipped_a)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(0.1, 2.0), min_size=3, max_size=6))
+def test_the_spline_pass_is_no_longer_than_turning_at_every_waypoint(steps):
+    # A zigzag: the joint turns back at every interior waypoint.
+    positions = np.cumsum([0.0] + [step * (-1) ** i for i, step in enumerate(steps)])[:, None]
+    limits = Limits(max_velocity=1.0, max_acceleration=2.0, max_jerk=10.0)
+    search = HermiteTiming(positions, limits)
+    intervals, durations = search._resting_durations()
+    searched, _ = search._spline_states(intervals, durations)
+    v, a = np.zeros_like(positions), np.zeros_like(positions)
+    a[1:-1, 0] = [(-1) ** (i + 1) * 2.0 * timing._TURN for i in range(len(steps) - 1)]
+    turning, _ = HermiteTiming(positions, limits).interval_durations(v, a)
+    # To the hinted bisection's resolution (0.3 %).
+    assert searched.sum() <= turning.sum() * (1 + 5e-3)
+    assert searched.sum() <= intervals.sum()
 
 
 def test_ranges_are_checked():

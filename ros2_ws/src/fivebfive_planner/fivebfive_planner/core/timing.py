@@ -65,6 +65,7 @@ _FIRST_STEP = 0.3  # of the state's scale
 _SMALLEST_STEP = 0.2  # scale of a state near zero, of its limit
 _SMALLEST_TURN = 1e-3  # of the acceleration limit: the least deceleration an overshoot assumes
 _STEP_GROWTH = 2.0  # a state's step after a move that pays (halved after one that does not)
+_TURN = 0.6  # of the acceleration limit: how hard a joint turning back at a waypoint turns
 # Pattern moves of (velocity, acceleration), in steps; the first is "stay".
 _MOVES = np.array(
     [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)], float
@@ -439,7 +440,11 @@ class HermiteTiming:
         return durations.max(axis=1), durations
 
     def _spline_states(self, intervals, durations):
-        """Step 2: states of the clamped cubic spline at the current times, while they pay."""
+        """Step 2: states of the clamped cubic spline at the current times, while they pay.
+
+        Then the same states with every joint that turns back at a waypoint turning there
+        (at rest, accelerating back at ``_TURN`` of its limit), if that pays.
+        """
         q = self.positions
         if q.shape[0] < 3:
             return intervals, durations
@@ -451,15 +456,31 @@ class HermiteTiming:
             )
             v, a = self.velocities.copy(), self.accelerations.copy()
             v[1:-1], a[1:-1] = self._within_reach(spline(times[1:-1], 1), spline(times[1:-1], 2))
-            v, a = self.pinned(v, a)
-            candidate, joint_durations = self._fitted(
-                v, a, *self.interval_durations(v, a, hint=durations)
-            )
-            if not np.all(np.isfinite(candidate)) or candidate.sum() >= intervals.sum():
+            paid, intervals, durations = self._if_shorter(v, a, intervals, durations)
+            if not paid:
                 break
-            intervals, durations = candidate, joint_durations
-            self.velocities, self.accelerations = v, a
-        return intervals, durations
+        before, after = q[1:-1] - q[:-2], q[2:] - q[1:-1]
+        turning = before * after < 0
+        v, a = self.velocities.copy(), self.accelerations.copy()
+        v[1:-1][turning] = 0.0
+        a[1:-1] = np.where(
+            turning, -np.sign(before) * _TURN * _finite_or(self.bounds.derivative[1], 0.0), a[1:-1]
+        )
+        return self._if_shorter(v, a, intervals, durations)[1:]
+
+    def _if_shorter(self, v, a, intervals, durations):
+        """Take the states ``v``, ``a`` (pinned, then fitted) if their intervals are shorter.
+
+        Returns ``(taken, intervals, joint_durations)``.
+        """
+        v, a = self.pinned(v, a)
+        candidate, joint_durations = self._fitted(
+            v, a, *self.interval_durations(v, a, hint=durations)
+        )
+        if not np.all(np.isfinite(candidate)) or candidate.sum() >= intervals.sum():
+            return False, intervals, durations
+        self.velocities, self.accelerations = v, a
+        return True, candidate, joint_durations
 
     def _within_reach(self, velocities, accelerations):
         """Interior spline states, shape (n - 2, dof), limited so the intervals can fit.
