@@ -120,8 +120,9 @@ def _term_basis():
     return table
 
 
-_TERM_BASIS = _term_basis()
 _POSITION_ROWS = 2
+# The term basis with the position rows (ranges) and without, contiguous.
+_TERM_BASES = {True: _term_basis(), False: np.ascontiguousarray(_term_basis()[:, _POSITION_ROWS:])}
 # h^(-k) of each row: the two position rows, then k = 1..3
 _ROW_POWERS = np.array([0, 0, -1, -2, -3], dtype=np.float32)
 
@@ -135,6 +136,11 @@ class Bounds:
         Position range (rad); -inf / inf without ranges.
     derivative : list of ndarray
         Velocity, acceleration and jerk limits (inf where unlimited).
+    centre : ndarray
+        The ranges' middles (0 without ranges).
+    inverse_scale : ndarray, shape (5, ...)
+        What :class:`_Terms` multiplies its rows by: ``1 / (half range + _RANGE_SLACK)`` for the
+        two position rows (0 without ranges), then one over each derivative limit.
     """
 
     def __init__(self, limits, dof):
@@ -145,6 +151,9 @@ class Bounds:
         self.lower, self.upper = (
             (np.full(dof, -np.inf), np.full(dof, np.inf)) if ranges is None else ranges
         )
+        half = np.full(dof, np.inf) if ranges is None else (self.upper - self.lower) / 2
+        self.centre = np.zeros(dof) if ranges is None else (self.upper + self.lower) / 2
+        self.inverse_scale = 1.0 / np.stack([half + _RANGE_SLACK] * 2 + self.derivative)
 
     def for_joints(self, joints):
         """The bounds of the listed joints, shape (P, 1): for items of (joint, candidate) pairs."""
@@ -152,6 +161,8 @@ class Bounds:
         view.ranged = self.ranged
         view.lower, view.upper = self.lower[joints, None], self.upper[joints, None]
         view.derivative = [b[joints, None] for b in self.derivative]
+        view.centre = self.centre[joints, None]
+        view.inverse_scale = self.inverse_scale[:, joints, None]
         return view
 
 
@@ -169,20 +180,24 @@ class _Terms:
     """
 
     def __init__(self, q0, v0, a0, q1, v1, a1, bounds):
-        self.shape = q0.shape
+        self.shape = shape = q0.shape
         first = 0 if bounds.ranged else _POSITION_ROWS
-
-        def flat(x):
-            return (x if x.shape == self.shape else _filled(x, self.shape)).reshape(-1)
-
-        states = np.stack([flat(x) for x in (q0, v0, a0, q1, v1, a1)])  # (6, items)
-        terms = _TERM_BASIS[:, first:] @ states  # (3, rows, nodes, items): P, V, A
-        scale = [flat(b) for b in bounds.derivative]
-        if bounds.ranged:
-            terms[0, :_POSITION_ROWS] -= flat((bounds.upper + bounds.lower) / 2)
-            scale = [flat((bounds.upper - bounds.lower) / 2 + _RANGE_SLACK)] * 2 + scale
-        terms *= 1.0 / np.stack(scale)[:, None, :]
-        self.fixed, self.velocity, self.acceleration = terms.astype(np.float32)
+        states = np.empty((6,) + shape)
+        # Centred positions: the position rows' basis sums to one over q0 and q1, the
+        # derivatives' to zero, so this centres the positions alone.
+        for index, state in enumerate((q0 - bounds.centre, v0, a0, q1 - bounds.centre, v1, a1)):
+            states[index] = state
+        basis = _TERM_BASES[bounds.ranged]
+        # A stack of small products: one large one would start BLAS threads.
+        terms = basis @ states.reshape(6, -1)  # (3, rows, nodes, items): P, V, A
+        # Each row's scale per item, flat like the items (rows, 1, items).
+        scale = bounds.inverse_scale[first:]
+        aligned = scale.reshape(
+            scale.shape[:1] + (1,) * (len(shape) + 1 - scale.ndim) + scale.shape[1:]
+        )
+        terms *= _filled(aligned, scale.shape[:1] + shape).reshape(scale.shape[0], 1, -1)
+        terms = terms.astype(np.float32)
+        self.fixed, self.velocity, self.acceleration = terms
         self.powers = _ROW_POWERS[first:, None]
 
     def feasible(self, h):
