@@ -121,6 +121,27 @@ def test_too_fast_times_are_slowed_uniformly_to_the_tightest_limit(rng, planner_
 
 
 @pytest.mark.parametrize('planner_name', list(PLANNERS))
+def test_the_reported_usage_after_a_stretch_is_the_measured_one(rng, planner_name):
+    # The usage of a stretched plan follows from the unstretched one (v / s, a / s^2, j / s^3);
+    # what the plan reports must be what its peaks say.
+    times, positions = fast_waypoints(rng, 6)
+    # Only 5-B-5 of degree 5 keeps the ranges.
+    limits = YOUBOT.limits
+    if planner_name != '5b5 degree 5':
+        limits = Limits(YOUBOT.max_velocity, YOUBOT.max_acceleration, YOUBOT.max_jerk)
+    for trajectory in (
+        PLANNERS[planner_name](times, positions, limits=limits),
+        PLANNERS[planner_name](None, positions, limits=limits),
+    ):
+        reported, measured = trajectory.info['limit_usage'], limits.usage(trajectory)
+        for field in LimitUsage._fields:
+            np.testing.assert_allclose(
+                getattr(reported, field), getattr(measured, field), rtol=1e-9
+            )
+        assert reported.scale_factor() <= 1.0
+
+
+@pytest.mark.parametrize('planner_name', list(PLANNERS))
 def test_slow_enough_times_are_left_alone(rng, planner_name):
     planner = PLANNERS[planner_name]
     _, positions = random_waypoints(rng, 6)

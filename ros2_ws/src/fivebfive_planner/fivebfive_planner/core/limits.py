@@ -24,7 +24,6 @@ RANGE_TOLERANCE = 1e-8
 UNREACHABLE_POSITION = 1e300
 _FIELDS = tuple(name for name, _ in _ORDERS) + _RANGE_FIELDS
 _MIN_INTERVAL = 1e-3
-_SCALING_ATTEMPTS = 4
 # Bisection of a non-uniform stretch: doublings to bracket it, and the relative width to stop at.
 _BRACKET_STEPS = 60
 _STRETCH_RTOL = 1e-6
@@ -45,6 +44,12 @@ class LimitUsage(NamedTuple):
                 np.sqrt(np.max(self.acceleration)),
                 np.cbrt(np.max(self.jerk)),
             )
+        )
+
+    def stretched(self, scale):
+        """The usage once time is stretched uniformly by ``scale``: v / s, a / s^2, j / s^3."""
+        return LimitUsage(
+            self.velocity / scale, self.acceleration / scale**2, self.jerk / scale**3
         )
 
 
@@ -331,20 +336,27 @@ def plan_within_limits(build, times, positions, limits, affine=True, tighten=Fal
     if not affine:
         return _smallest_feasible_stretch(build, times, limits, assigned)
     trajectory = build(times)
-    total_scale = 1.0
-    for _ in range(_SCALING_ATTEMPTS):
-        usage = limits.usage(trajectory)
-        scale = usage.scale_factor()
-        if scale == 0.0 or (scale <= 1.0 and not (assigned and total_scale == 1.0)):
-            return trajectory.with_info(time_scale=total_scale, limit_usage=usage)
-        # A hair more than exact, so rounding never leaves a peak a few ulps over its limit.
-        scale *= 1.0 + 1e-9
-        total_scale *= scale
-        trajectory = build(times[0] + (times - times[0]) * total_scale)
-    raise PlanningError(
-        f"time scaling did not converge: after {_SCALING_ATTEMPTS} attempts the peaks are still "
-        f"{limits.scale_factor(trajectory):.6g} times the limits"
-    )
+    usage = limits.usage(trajectory)
+    scale = uniform_stretch(usage, speed_up=assigned)
+    if scale == 1.0:
+        return trajectory.with_info(time_scale=1.0, limit_usage=usage)
+    stretched = build(times[0] + (times - times[0]) * scale)
+    return stretched.with_info(time_scale=scale, limit_usage=usage.stretched(scale))
+
+
+def uniform_stretch(usage, speed_up):
+    """The factor that stretches a plan of this :class:`LimitUsage` exactly onto its limits.
+
+    A plan stretched uniformly in time by s has its velocity divided by s, acceleration by s^2
+    and jerk by s^3 (:meth:`LimitUsage.stretched`), exactly: no second measurement is needed.
+    A hair more than exact, so rounding never leaves a peak a few ulps over its limit. 1 when
+    the plan does not move, or is within its limits and may not be sped up (``speed_up``
+    False).
+    """
+    scale = usage.scale_factor()
+    if scale == 0.0 or (scale <= 1.0 and not speed_up):
+        return 1.0
+    return scale * (1.0 + 1e-9)
 
 
 def _smallest_feasible_stretch(build, times, limits, assigned):

@@ -15,9 +15,9 @@ from scipy.interpolate import PPoly, make_interp_spline
 from .errors import PlanningError
 from .fivebfive import bessel_junction_states, build_5b5, nurbs_weight_count
 from .hermite import make_hermite
-from .limits import check_limits, plan_within_limits
+from .limits import check_limits, plan_within_limits, uniform_stretch
 from .optimize import optimize_jerk
-from .timing import TIME_OPTIMAL_MAX_WAYPOINTS, HermiteTiming, interval_need, resized_times
+from .timing import TIME_OPTIMAL_MAX_WAYPOINTS, HermiteTiming, need_and_usage, resized_times
 from .trajectory import Trajectory, spline_to_ppoly
 from .validation import finite_array
 from .validation import start_state as check_start_state
@@ -552,8 +552,9 @@ def _time_optimal_5b5(positions, limits, start_state):
 
     :class:`~fivebfive_planner.core.timing.HermiteTiming` searches on sampled peaks; here each
     interval is then corrected by its exact need (and a state that takes it out of a range is set
-    to rest) until every interval meets every limit exactly, and :func:`plan_within_limits` makes
-    the whole plan exact (a uniform stretch; by bisection from a moving start). With a state
+    to rest) until every interval meets every limit exactly, and a uniform stretch makes the whole
+    plan exact (:func:`uniform_stretch` from the last exact peaks; from a moving start
+    :func:`plan_within_limits`' bisection). With a state
     prescribed at every waypoint the 5-B-5 plan is the quintic Hermite interpolant of those
     states, so the corrections and the stretch work on that (:func:`make_hermite`, no NURBS
     solve) and the 5-B-5 plan is built once, at the final times.
@@ -593,6 +594,7 @@ def _time_optimal_5b5(positions, limits, start_state):
     intervals = np.diff(times)
     corrections = 0
     range_rounds = 0
+    usage = None  # of the plan at ``times``, once measured
     while range_rounds <= velocities.size:
         shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
         trajectory = _hermite_with(times, shape, start_state)
@@ -609,25 +611,31 @@ def _time_optimal_5b5(positions, limits, start_state):
             times, velocities, accelerations = refined
             intervals = np.diff(times)
             continue
-        need = interval_need(trajectory, limits)
+        need, usage = need_and_usage(trajectory, limits)
         if need.max() <= _EXACT_ENOUGH or corrections == _EXACT_ROUNDS:
             break  # the uniform stretch below takes the rest
+        usage = None
         intervals = intervals * np.maximum(need, 1.0)
         corrections += 1
         times = np.concatenate([[0.0], np.cumsum(intervals)])
     shape = _PrescribedStates(positions, times, prescribed, velocities, accelerations)
-    stretched = plan_within_limits(
-        lambda t: _hermite_with(t, shape, start_state),
-        times,
-        positions,
-        limits,
-        affine=start_state is None,
-        tighten=True,
-    )
-    final_times, _ = _waypoint_times(stretched, times)
-    trajectory = guarded(final_times, shape).with_info(
-        time_scale=stretched.info['time_scale'], limit_usage=stretched.info['limit_usage']
-    )
+    if start_state is None and usage is not None:
+        # From rest the plan stretches uniformly with its times: the peaks just measured give
+        # the exact factor (the Hermite interpolant is not built again).
+        scale = uniform_stretch(usage, speed_up=True)
+        final_times, usage = times * scale, usage.stretched(scale)
+    else:
+        stretched = plan_within_limits(
+            lambda t: _hermite_with(t, shape, start_state),
+            times,
+            positions,
+            limits,
+            affine=start_state is None,
+            tighten=True,
+        )
+        final_times, scale = _waypoint_times(stretched, times)
+        usage = stretched.info['limit_usage']
+    trajectory = guarded(final_times, shape).with_info(time_scale=scale, limit_usage=usage)
     if limits.range_excess(trajectory) is not None:
         _raise_outside_ranges(
             trajectory, limits, '5b5', "the time-optimal states could not be brought inside"

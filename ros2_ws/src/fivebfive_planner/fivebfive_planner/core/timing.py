@@ -40,6 +40,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from .extremes import peak_abs
+from .limits import LimitUsage
 
 # Beyond this many waypoints 5-B-5 gets resized intervals instead of the state search, whose cost
 # grows with the waypoints and would hold up a node (the benchmark prints it for 10 and 100).
@@ -719,13 +720,21 @@ def interval_need(trajectory, limits):
 
     ``max(v / v_max, sqrt(a / a_max), cbrt(j / j_max))`` over joints, shape (m,).
     """
+    return need_and_usage(trajectory, limits)[0]
+
+
+def need_and_usage(trajectory, limits):
+    """:func:`interval_need` and the whole plan's :meth:`Limits.usage`, from one peak search."""
     limited = limits.for_dof(trajectory.dof)
+    usage = np.zeros((3, trajectory.dof))
     if not limited:
-        return np.zeros(len(trajectory.breakpoints) - 1)
+        return np.zeros(len(trajectory.breakpoints) - 1), LimitUsage(*usage)
     orders = np.array([order for order, _ in limited])
     peaks = peak_abs(trajectory, orders, per_piece=True)  # (orders, m, dof)
-    usage = (peaks / np.array([limit for _, limit in limited])[:, None, :]).max(axis=2)
-    return (usage ** (1.0 / orders[:, None])).max(axis=0)
+    pieces = peaks / np.array([limit for _, limit in limited])[:, None, :]
+    usage[orders - 1] = pieces.max(axis=1)
+    need = (pieces.max(axis=2) ** (1.0 / orders[:, None])).max(axis=0)
+    return need, LimitUsage(*usage)
 
 
 def resized_times(build, times, limits, rounds=_RESIZE_ROUNDS):
