@@ -9,16 +9,11 @@ import pytest
 from fivebfive_planner.core import Limits, PlanningError, plan, plan_5b5, plan_353, timing
 from fivebfive_planner.core.fivebfive import build_5b5
 from fivebfive_planner.core.hermite import make_hermite
+from fivebfive_planner.core.intervals import Bounds, rest_to_rest_durations, shortest_durations
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.limits import RANGE_TOLERANCE
 from fivebfive_planner.core.nurbs import make_interp_nurbs
-from fivebfive_planner.core.timing import (
-    TIME_OPTIMAL_MAX_WAYPOINTS,
-    Bounds,
-    HermiteTiming,
-    rest_to_rest_durations,
-    shortest_durations,
-)
+from fivebfive_planner.core.timing import TIME_OPTIMAL_MAX_WAYPOINTS, HermiteTiming
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_extremes import EXACT, issue_problem, true_peaks

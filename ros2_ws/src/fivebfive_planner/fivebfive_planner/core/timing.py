@@ -10,8 +10,11 @@ search local:
 1. **Start**: every state zero (a rest-to-rest quintic per interval: monotone, so inside the ranges
    whenever the waypoints are) and each interval as short as its limits allow.
 2. **Spline states**: the velocities and accelerations of the clamped cubic spline through the
-   waypoints at the current times, intervals re-fitted, repeated while the total shrinks (a state
-   that takes a joint outside its range is halved, then set to rest).
+   waypoints at the current times, intervals re-fitted, repeated while the total shrinks; then
+   the same with every joint that turns back at a waypoint turning there, if that is shorter.
+   The states are clipped to the limits, and a joint whose spline velocity would overshoot a
+   range end past a turning waypoint turns there (a state that still fits no duration is
+   halved, then set to rest).
 3. **Coordinate search**: each interior state moves in a small pattern (velocity and acceleration
    up and down and diagonally, step halved where nothing improves and doubled where a move
    pays), all waypoints of one parity at once (their intervals are disjoint) and each joint on
@@ -23,12 +26,9 @@ Joints on a range end at a waypoint pass it at rest, accelerating inwards;
 :meth:`HermiteTiming.hold` keeps a joint at rest where the planner's exact check found it out of
 range, and :meth:`HermiteTiming.refine` searches again from there.
 
-An interval's shortest duration for given end states is found by bisection on a feasibility test
-at ``_NODES`` points of the interval (velocity, acceleration, jerk and the ranges, the ranges also
-half-way between the nodes), where each derivative is ``P h^-k + V h^(1-k) + A h^(2-k)`` with
-terms fixed by the states (the Hermite basis, precomputed). Sampling may miss a peak between
-nodes by a little; the planner then makes the result exact
-(:func:`~fivebfive_planner.core.planners.plan_5b5`).
+An interval's shortest duration for given end states comes from
+:mod:`~fivebfive_planner.core.intervals` (sampled; the planner then makes the result exact,
+:func:`~fivebfive_planner.core.planners.plan_5b5`).
 
 The other planners' shapes are fixed by their times alone; :func:`resized_times` gives them (and
 5-B-5 of degree 3, or optimised for jerk) the duration-only version: each interval is stretched or
@@ -40,23 +40,21 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from .extremes import peak_abs
+from .intervals import (
+    Bounds,
+    IntervalTerms,
+    common_durations,
+    filled,
+    grown_until_feasible,
+    rest_to_rest_durations,
+    search_durations,
+)
 from .limits import LimitUsage
 
 # Beyond this many waypoints 5-B-5 gets resized intervals instead of the state search, whose cost
 # grows with the waypoints and would hold up a node (the benchmark prints it for 10 and 100).
 TIME_OPTIMAL_MAX_WAYPOINTS = 100
-_NODES = np.linspace(0.0, 1.0, 11)
-_BISECTION_STEPS = 12
-_BRACKET = 8.0  # the bisection starts on [rest-to-rest / _BRACKET, feasible]
-_HINT_BRACKET, _HINT_BISECTION_STEPS = 1.5, 8
-_SHORTEST = 1e-3  # s: the shortest interval (repeated waypoints keep strictly increasing times)
-# Growths of the first guess, in turn, before an interval counts as infeasible: small steps where
-# the answer usually is, then large ones (a joint carried out of its range is infeasible at every
-# duration, and each step costs a test of the whole batch).
-_GROWTH = (1.5, 1.5, 4.0, 4.0, 4.0, 4.0)
-_MOVE_GROWTH = (1.5,)  # the same for a candidate move, from 1.5 times its current duration
-_LOWERING_STEPS = 12  # moves of the bracket's low end by the bracket's ratio
-_COMMON_GROWTH, _COMMON_GROWTH_STEPS = 1.05, 6
+_MOVE_GROWTH = (1.5,)  # growths of a candidate move's bracket (from 1.5 times its duration)
 _SPLINE_ROUNDS = 3
 _SHRINK_STEPS = 4
 _SEARCH_SWEEPS = 6
@@ -72,260 +70,6 @@ _MOVES = np.array(
     [(0, 0), (1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (-1, -1), (1, -1), (-1, 1)], float
 )
 _RESIZE_ROUNDS = 12
-# Peak |v|, |a|, |j| of the rest-to-rest quintic over distance D in time T:
-# 15/8 D/T, 10/sqrt(3) D/T^2, 60 D/T^3.
-_REST_TO_REST_PEAKS = (15 / 8, 10 / np.sqrt(3), 60.0)
-# The quintic Hermite basis on s in [0, 1], lowest power first: q(s) = q0 H0 + h v0 H1 +
-# h^2 a0 H2 + q1 H3 + h v1 H4 + h^2 a1 H5.
-_HERMITE = np.array(
-    [
-        [1, 0, 0, -10, 15, -6],
-        [0, 1, 0, -6, 8, -3],
-        [0, 0, 0.5, -1.5, 1.5, -0.5],
-        [0, 0, 0, 10, -15, 6],
-        [0, 0, 0, -4, 7, -3],
-        [0, 0, 0, 0.5, -1, 0.5],
-    ]
-)
-
-
-def _basis_at(points):
-    """``B[k, b, i]``: the k-th s-derivative of basis function b at ``points[i]``, k = 0..3."""
-    powers = points[:, None] ** np.arange(6)[None, :]  # (points, 6)
-    table = []
-    coefficients = _HERMITE.copy()
-    for _ in range(4):
-        table.append(coefficients @ powers.T)
-        coefficients = np.concatenate(
-            [coefficients[:, 1:] * np.arange(1, 6)[None, :], np.zeros((6, 1))], axis=1
-        )
-    return np.stack(table)
-
-
-def _term_basis():
-    """``T[t, r, i] @ (q0, v0, a0, q1, v1, a1)``: the term t of the checked row r at node i.
-
-    The terms of ``q^(k) = h^(-k) (P + V h + A h^2)`` before normalising: P (t = 0, from the
-    positions), V (t = 1, the velocities), A (t = 2, the accelerations). The rows: the position
-    at the nodes and, to catch a range left between them, at the midpoints between nodes (the
-    last repeated: the rows share one length); then velocity, acceleration and jerk at the
-    nodes. Their powers of ``h`` are ``_ROW_POWERS``.
-    """
-    at_nodes = _basis_at(_NODES)
-    between = _basis_at(np.append((_NODES[:-1] + _NODES[1:]) / 2, _NODES[-2:].mean()))
-    rows = np.concatenate([at_nodes[:1], between[:1], at_nodes[1:]])  # (5, 6, nodes)
-    table = np.zeros((3,) + rows.shape[:1] + rows.shape[2:] + (6,))
-    for term in range(3):
-        for end in (term, term + 3):
-            table[term, :, :, end] = rows[:, end]
-    return table
-
-
-_POSITION_ROWS = 2
-# The term basis with the position rows (ranges) and without, contiguous.
-_TERM_BASES = {True: _term_basis(), False: np.ascontiguousarray(_term_basis()[:, _POSITION_ROWS:])}
-# h^(-k) of each row: the two position rows, then k = 1..3
-_ROW_POWERS = np.array([0, 0, -1, -2, -3], dtype=np.float32)
-
-
-class Bounds:
-    """What an interval must respect, per item: arrays broadcasting with the interval batch.
-
-    Attributes
-    ----------
-    lower, upper : ndarray
-        Position range (rad); -inf / inf without ranges.
-    derivative : list of ndarray
-        Velocity, acceleration and jerk limits (inf where unlimited).
-    centre : ndarray
-        The ranges' middles (0 without ranges).
-    inverse_scale : ndarray, shape (5, ...)
-        What :class:`_Terms` multiplies its rows by: ``1 / (half range + _RANGE_SLACK)`` for the
-        two position rows (0 without ranges), then one over each derivative limit.
-    """
-
-    def __init__(self, limits, dof):
-        orders = dict(limits.for_dof(dof))
-        self.derivative = [orders.get(order, np.full(dof, np.inf)) for order in (1, 2, 3)]
-        ranges = limits.ranges_for_dof(dof)
-        self.ranged = ranges is not None
-        self.lower, self.upper = (
-            (np.full(dof, -np.inf), np.full(dof, np.inf)) if ranges is None else ranges
-        )
-        half = np.full(dof, np.inf) if ranges is None else (self.upper - self.lower) / 2
-        self.centre = np.zeros(dof) if ranges is None else (self.upper + self.lower) / 2
-        self.inverse_scale = 1.0 / np.stack([half + _RANGE_SLACK] * 2 + self.derivative)
-
-    def for_joints(self, joints):
-        """The bounds of the listed joints, shape (P, 1): for items of (joint, candidate) pairs."""
-        view = Bounds.__new__(Bounds)
-        view.ranged = self.ranged
-        view.lower, view.upper = self.lower[joints, None], self.upper[joints, None]
-        view.derivative = [b[joints, None] for b in self.derivative]
-        view.centre = self.centre[joints, None]
-        view.inverse_scale = self.inverse_scale[:, joints, None]
-        return view
-
-
-class _Terms:
-    """The interval's values at the nodes as functions of its duration h, for a batch of items.
-
-    ``q^(k) = h^(-k) (P + V h + A h^2)`` at every node, for the derivatives k = 1..3 and, with
-    ranges, the position (k = 0, also between the nodes), normalised (derivatives divided by
-    their limits, positions centred on the range and divided by its half width), so feasible
-    means ``|value| <= 1`` everywhere: one fused test. Stored as (rows, nodes, items), the rows
-    of :func:`_term_basis` and the items flattened, so every operation runs along the long,
-    contiguous item axis; the factor ``h^(-k)`` is applied once the largest
-    ``|P + V h + A h^2|`` over the nodes is known. Float32: the search needs durations to 1e-4,
-    and the planner checks the result exactly in float64.
-    """
-
-    def __init__(self, q0, v0, a0, q1, v1, a1, bounds):
-        self.shape = shape = q0.shape
-        first = 0 if bounds.ranged else _POSITION_ROWS
-        states = np.empty((6,) + shape)
-        # Centred positions: the position rows' basis sums to one over q0 and q1, the
-        # derivatives' to zero, so this centres the positions alone.
-        for index, state in enumerate((q0 - bounds.centre, v0, a0, q1 - bounds.centre, v1, a1)):
-            states[index] = state
-        basis = _TERM_BASES[bounds.ranged]
-        # A stack of small products: one large one would start BLAS threads.
-        terms = basis @ states.reshape(6, -1)  # (3, rows, nodes, items): P, V, A
-        # Each row's scale per item, flat like the items (rows, 1, items).
-        scale = bounds.inverse_scale[first:]
-        aligned = scale.reshape(
-            scale.shape[:1] + (1,) * (len(shape) + 1 - scale.ndim) + scale.shape[1:]
-        )
-        terms *= _filled(aligned, scale.shape[:1] + shape).reshape(scale.shape[0], 1, -1)
-        terms = terms.astype(np.float32)
-        self.fixed, self.velocity, self.acceleration = terms
-        self.powers = _ROW_POWERS[first:, None]
-
-    def feasible(self, h):
-        """Whether each item meets its bounds at every node for duration ``h`` (shape (...))."""
-        hh = _filled(h, self.shape, np.float32).reshape(-1)
-        value = self.acceleration * hh
-        value += self.velocity
-        value *= hh
-        value += self.fixed
-        np.abs(value, out=value)
-        peak = value.max(axis=1)  # (rows, items)
-        peak *= hh**self.powers
-        return peak.max(axis=0).reshape(self.shape) <= 1.0
-
-
-# rad added to each half range, so a waypoint on a range end counts as inside in float32
-_RANGE_SLACK = 1e-6
-
-
-def shortest_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
-    """Shortest duration of each quintic with the given end states that meets ``bounds``.
-
-    Parameters
-    ----------
-    q0, v0, a0, q1, v1, a1 : ndarray, shape (..., dof)
-        End states (rad, rad/s, rad/s^2).
-    bounds : Bounds
-    hint : ndarray, shape (..., dof), optional
-        A duration near the answer (the search's current one): the bisection then starts on
-        ``[hint / _HINT_BRACKET, hint * _HINT_BRACKET]`` instead of around the rest-to-rest one.
-
-    Returns
-    -------
-    ndarray, shape (..., dof)
-        Seconds, per joint (sampled at the nodes, to the bisection's resolution); inf where no
-        duration up to ``prod(_GROWTH)`` times the first guess is feasible.
-    """
-    return _shortest_durations(_Terms(q0, v0, a0, q1, v1, a1, bounds), q0, q1, bounds, hint)
-
-
-def _shortest_durations(terms, q0, q1, bounds, hint, growth=_GROWTH, lowering=_LOWERING_STEPS):
-    """:func:`shortest_durations` with the interval's :class:`_Terms` already made.
-
-    inf where no duration up to ``prod(growth)`` times the first guess is feasible. Without
-    ``lowering`` steps an item feasible below the bracket gets (about) its low end.
-    """
-    if hint is not None and np.all(np.isfinite(hint)):
-        guess, bracket, steps = hint * _HINT_BRACKET, _HINT_BRACKET**2, _HINT_BISECTION_STEPS
-    else:
-        guess, bracket, steps = rest_to_rest_durations(q0, q1, bounds), _BRACKET, _BISECTION_STEPS
-    high = guess
-    feasible = terms.feasible(high)
-    for factor in growth:
-        if feasible.all():
-            break
-        high = np.where(feasible, high, high * factor)
-        feasible = terms.feasible(high)
-    # The bracket moves down where its low end is feasible already (a shorter feasible duration
-    # only makes the result better).
-    low = np.maximum(guess / bracket, _SHORTEST)
-    for _ in range(lowering):
-        below = terms.feasible(low) & (low > _SHORTEST)
-        if not below.any():
-            break
-        high = np.where(below, low, high)
-        low = np.where(below, np.maximum(low / bracket, _SHORTEST), low)
-    for _ in range(steps):
-        middle = np.sqrt(low * high)
-        ok = terms.feasible(middle)
-        high, low = np.where(ok, middle, high), np.where(ok, low, middle)
-    return np.where(feasible, high, np.inf)
-
-
-def rest_to_rest_durations(q0, q1, bounds):
-    """Exact shortest duration of each rest-to-rest quintic, ``q0`` to ``q1`` (shape (..., dof)).
-
-    The largest of ``(peak D / limit)^(1/k)`` over the orders k (``_REST_TO_REST_PEAKS``), at
-    least ``_SHORTEST``. The quintic is monotone, so it stays between its ends, and every longer
-    duration meets the limits too.
-    """
-    distance = np.abs(q1 - q0)
-    durations = np.full(distance.shape, _SHORTEST)
-    for order, peak in enumerate(_REST_TO_REST_PEAKS):
-        durations = np.maximum(
-            durations, (peak * distance / bounds.derivative[order]) ** (1.0 / (order + 1))
-        )
-    return durations
-
-
-def common_durations(q0, v0, a0, q1, v1, a1, bounds, hint=None):
-    """Shortest duration at which every joint of each interval meets ``bounds`` at once.
-
-    Parameters as :func:`shortest_durations` (``hint`` per joint). A joint with nonzero end
-    states need not stay feasible when its interval lasts longer than its own shortest duration
-    (it overshoots further), so the largest of the joints' shortest durations is checked for all
-    of them and grown in small steps where one fails.
-
-    Returns
-    -------
-    durations : ndarray, shape (...)
-        Seconds; inf where no duration was found.
-    joint_durations : ndarray, shape (..., dof)
-        :func:`shortest_durations`.
-    """
-    terms = _Terms(q0, v0, a0, q1, v1, a1, bounds)
-    joint_durations = _shortest_durations(terms, q0, q1, bounds, hint)
-    durations = _grown_until_feasible(terms, joint_durations.max(axis=-1))
-    return durations, joint_durations
-
-
-def _grown_until_feasible(terms, durations):
-    """``durations`` (shape (...)), each grown in small steps until all its joints are feasible.
-
-    inf where none of the steps is.
-    """
-
-    def feasible(h):
-        finite = np.isfinite(h)
-        return finite & terms.feasible(np.where(finite, h, 1.0)[..., None]).all(axis=-1)
-
-    ok = feasible(durations)
-    for _ in range(_COMMON_GROWTH_STEPS):
-        if ok.all():
-            break
-        durations = np.where(ok, durations, durations * _COMMON_GROWTH)
-        ok = feasible(durations)
-    return np.where(ok, durations, np.inf)
 
 
 class HermiteTiming:
@@ -602,7 +346,7 @@ class HermiteTiming:
         velocity, acceleration = self._pinned_pairs(velocity, acceleration, at, joints)
 
         def column(x, index):
-            return _filled(x[index, joints][:, None], velocity.shape)
+            return filled(x[index, joints][:, None], velocity.shape)
 
         # Both intervals of every candidate in one batch: (2P, C). A candidate that needs far
         # longer than the current duration cannot win; it counts as infeasible. One that needs
@@ -610,7 +354,7 @@ class HermiteTiming:
         start_q = np.concatenate([column(q, at - 1), column(q, at)])
         end_q = np.concatenate([column(q, at), column(q, at + 1)])
         bounds = self.bounds.for_joints(np.concatenate([joints, joints]))
-        terms = _Terms(
+        terms = IntervalTerms(
             start_q,
             np.concatenate([column(v, at - 1), velocity]),
             np.concatenate([column(a, at - 1), acceleration]),
@@ -619,7 +363,7 @@ class HermiteTiming:
             np.concatenate([acceleration, column(a, at + 1)]),
             bounds,
         )
-        both = _shortest_durations(
+        both = search_durations(
             terms,
             start_q,
             end_q,
@@ -647,8 +391,8 @@ class HermiteTiming:
             improved, after[pairs, best], chosen[k.size + rows, joints]
         )
         touched = np.concatenate([k - 1, k])
-        new_intervals = _grown_until_feasible(
-            _Terms(
+        new_intervals = grown_until_feasible(
+            IntervalTerms(
                 q[touched],
                 v[touched],
                 a[touched],
@@ -685,13 +429,6 @@ class HermiteTiming:
             self.at_upper[waypoints, joints][:, None],
             self.held[waypoints, joints][:, None],
         )
-
-
-def _filled(values, shape, dtype=float):
-    """``values`` broadcast to a new array of ``shape`` (cheaper than ``np.broadcast_to``)."""
-    array = np.empty(shape, dtype)
-    array[...] = values
-    return array
 
 
 def _rest_where(velocities, accelerations, lower, upper, held):
