@@ -329,6 +329,31 @@ def test_the_spline_pass_is_no_longer_than_turning_at_every_waypoint(steps):
     assert searched.sum() <= intervals.sum()
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_states_that_fit_no_duration_are_shrunk_only_where_they_fail(seed):
+    rng = np.random.default_rng(seed)
+    positions = rng.uniform(LIMITS.position_lower, LIMITS.position_upper, (6, 5))
+    search = HermiteTiming(positions, LIMITS)
+    v = rng.uniform(-1, 1, positions.shape) * YOUBOT.max_velocity
+    a = rng.uniform(-1, 1, positions.shape) * YOUBOT.max_acceleration
+    v[[0, -1]] = a[[0, -1]] = 0.0
+    intervals, durations = search.interval_durations(v, a)
+    fits = np.isfinite(durations) & np.isfinite(intervals)[:, None]
+    original = v.copy(), a.copy()
+    intervals, durations = search._fitted(v, a, intervals, durations)
+    assert np.all(np.isfinite(intervals))
+    # A state changes only at a waypoint with an interval that did not fit, by halving or to rest.
+    untouched = np.ones(positions.shape, dtype=bool)
+    untouched[:-1] &= fits
+    untouched[1:] &= fits
+    for found, before in zip((v, a), original):
+        assert np.array_equal(found[untouched], before[untouched])
+        ratio = np.divide(found, before, out=np.ones_like(found), where=before != 0)
+        halvings = np.log2(np.where(ratio > 0, ratio, 1.0))
+        assert np.all((ratio == 0) | (np.abs(halvings - np.round(halvings)) < 1e-12))
+
+
 def test_ranges_are_checked():
     with pytest.raises(ValueError, match=r'limits.position_lower needs limits.position_upper'):
         Limits(position_lower=[0.0, 0.0])

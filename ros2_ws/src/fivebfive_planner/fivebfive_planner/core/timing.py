@@ -269,15 +269,30 @@ class HermiteTiming:
 
         A joint no duration fits (it leaves a range) has its states (``v``, ``a``, changed in
         place) at that interval's ends halved, and after ``_SHRINK_STEPS`` halvings set to rest;
-        then all of an interval's joints, if they still fail together. Only the intervals next
-        to a changed state are fitted again. From rest every interval fits.
+        where every joint fits alone but not all at once, the joints that fail at the longest
+        of their durations (they overshoot further when the interval lasts longer). Only the
+        intervals next to a changed state are fitted again. From rest every interval fits.
         """
-        for attempt in range(_SHRINK_STEPS + self.positions.shape[0]):
+        q = self.positions
+        for attempt in range(_SHRINK_STEPS + q.shape[0]):
             bad = ~np.isfinite(joint_durations)
             if not bad.any():
-                bad = np.broadcast_to(~np.isfinite(candidate)[:, None], bad.shape)
-            if not bad.any():
-                break
+                failed = np.flatnonzero(~np.isfinite(candidate))
+                if failed.size == 0:
+                    break
+                terms = IntervalTerms(
+                    q[failed],
+                    v[failed],
+                    a[failed],
+                    q[failed + 1],
+                    v[failed + 1],
+                    a[failed + 1],
+                    self.bounds,
+                )
+                longest = joint_durations[failed].max(axis=1, keepdims=True)
+                failing = ~terms.feasible(filled(longest, terms.shape))
+                failing[~failing.any(axis=1)] = True  # none alone: all of them
+                bad[failed] = failing
             changed = np.zeros(v.shape, dtype=bool)
             changed[:-1] |= bad
             changed[1:] |= bad
