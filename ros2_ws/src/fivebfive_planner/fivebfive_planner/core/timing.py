@@ -54,7 +54,6 @@ from .limits import LimitUsage
 # Beyond this many waypoints 5-B-5 gets resized intervals instead of the state search, whose cost
 # grows with the waypoints and would hold up a node (the benchmark prints it for 10 and 100).
 TIME_OPTIMAL_MAX_WAYPOINTS = 100
-_MOVE_GROWTH = (1.5,)  # growths of a candidate move's bracket (from 1.5 times its duration)
 _SPLINE_ROUNDS = 3
 _SHRINK_STEPS = 4
 _SEARCH_SWEEPS = 6
@@ -363,9 +362,10 @@ class HermiteTiming:
         def column(x, index):
             return filled(x[index, joints][:, None], velocity.shape)
 
-        # Both intervals of every candidate in one batch: (2P, C). A candidate that needs far
-        # longer than the current duration cannot win; it counts as infeasible. One that needs
-        # less than the bracket gets its low end: the next sweep starts from there.
+        # Both intervals of every candidate in one batch: (2P, C). A candidate that needs longer
+        # than the hint bracket's top (1.5 times the current duration) cannot win; it counts as
+        # infeasible, without growing the bracket. One that needs less than the bracket gets its
+        # low end: the next sweep starts from there.
         start_q = np.concatenate([column(q, at - 1), column(q, at)])
         end_q = np.concatenate([column(q, at), column(q, at + 1)])
         bounds = self.bounds.for_joints(np.concatenate([joints, joints]))
@@ -384,7 +384,7 @@ class HermiteTiming:
             end_q,
             bounds,
             np.concatenate([column(durations, at - 1), column(durations, at)]),
-            growth=_MOVE_GROWTH,
+            growth=(),
             lowering=0,
         )
         before, after = both[: rows.size], both[rows.size :]
