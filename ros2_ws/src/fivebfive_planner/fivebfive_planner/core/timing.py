@@ -301,8 +301,9 @@ class HermiteTiming:
             a[changed] *= factor
             waypoints = changed.any(axis=1)
             refit = np.flatnonzero(waypoints[:-1] | waypoints[1:])
+            # The durations before the shrink are the hint (unless some joint had none).
             candidate[refit], joint_durations[refit] = self.interval_durations(
-                v, a, intervals=refit
+                v, a, intervals=refit, hint=joint_durations[refit]
             )
         return candidate, joint_durations
 
