@@ -112,7 +112,7 @@ def idle_cpu_percent(listener, rate, window, discovery):
     finally:
         for process in (publishing, listening):
             if process is not None and process.poll() is None:
-                process.terminate()
+                process.kill()  # measured already: nothing of its shutdown matters
                 process.wait(timeout=10.0)
         for log in logs:
             log.close()

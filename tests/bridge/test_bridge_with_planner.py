@@ -99,6 +99,8 @@ def test_a_planner_on_another_clock_plans_only_while_the_follower_holds_still(
     assert 'publish_clock:=true' in refusal.message and 'use_sim_time:=true' in refusal.message
     *_, last = harness.wait_for_reports(len(accepted))
     assert report_from_diagnostics(last)['completed']
+    # The follower's hold reaches the planner on its own topic, after the report perhaps.
+    spin_until(harness.executor, planner._follower.holds_still)
     # Held still again, at the last waypoint: planned.
     back = client.send(trajectory_msg(TAUGHT.times, TAUGHT.positions[::-1]))
     spin_until(harness.executor, lambda: client.answered(back))

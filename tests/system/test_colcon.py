@@ -170,7 +170,7 @@ def test_installed_bridge_node_loads_the_installed_urdf(workspace):
     installed_urdf = (
         workspace / 'install' / 'fivebfive_planner' / 'share' / 'fivebfive_planner' / 'urdf'
     )
-    assert f"ready: {installed_urdf / 'youbot_arm.urdf'}" in output, output
+    assert f"ready: youbot_arm from {installed_urdf / 'youbot_arm.urdf'}" in output, output
 
 
 def test_installed_demo_plans_from_the_install(workspace):
