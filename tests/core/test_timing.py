@@ -13,12 +13,14 @@ from fivebfive_planner.core import (
     plan,
     plan_5b5,
     plan_353,
+    timing,
 )
 from fivebfive_planner.core.fivebfive import build_5b5
 from fivebfive_planner.core.hermite import make_hermite
+from fivebfive_planner.core.intervals import Bounds, rest_to_rest_durations, shortest_durations
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.limits import RANGE_TOLERANCE
-from fivebfive_planner.core.timing import TIME_OPTIMAL_MAX_WAYPOINTS, Bounds, shortest_durations
+from fivebfive_planner.core.timing import TIME_OPTIMAL_MAX_WAYPOINTS, HermiteTiming
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from test_extremes import EXACT, issue_problem, true_peaks
@@ -264,6 +266,99 @@ def test_shortest_durations_are_the_rest_to_rest_quintic_times():
     found = shortest_durations(zero, zero, zero, distance, zero, zero, Bounds(limits, 1))
     expected = max(15 / 8 * 2.0, np.sqrt(10 / np.sqrt(3) * 2.0 / 2.0), np.cbrt(60 * 2.0 / 3.0))
     assert expected <= found[0, 0] <= expected * 1.01
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.floats(0.01, 5.0),
+    st.floats(0.1, 3.0),
+    st.floats(0.1, 5.0),
+    st.floats(1.0, 50.0),
+)
+def test_rest_to_rest_durations_are_exact(distance, velocity, acceleration, jerk):
+    # At that duration the rest-to-rest quintic meets every limit and touches the tightest.
+    limits = Limits(max_velocity=velocity, max_acceleration=acceleration, max_jerk=jerk)
+    q0, q1 = np.zeros((1, 1)), np.full((1, 1), distance)
+    duration = rest_to_rest_durations(q0, q1, Bounds(limits, 1))[0, 0]
+    zero = np.zeros((2, 1))
+    quintic = make_hermite([0.0, duration], [[0.0], [distance]], zero, zero)
+    usage = [
+        true_peaks(quintic, order, samples=4001)[0] / limit for order, limit in limits.for_dof(1)
+    ]
+    assert max(usage) == pytest.approx(1.0, rel=1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(st.floats(-0.95, 0.95), min_size=3, max_size=3),
+    st.floats(-3.0, 3.0),
+    st.floats(-6.0, 6.0),
+)
+def test_spline_states_are_clipped_and_turn_at_a_waypoint_near_a_range_end(
+    fractions, velocity, acceleration
+):
+    limits = Limits(
+        max_velocity=1.0,
+        max_acceleration=2.0,
+        max_jerk=10.0,
+        position_lower=-1.0,
+        position_upper=1.0,
+    )
+    positions = np.array(fractions)[:, None]
+    search = HermiteTiming(positions, limits)
+    v, a = search._within_reach(np.array([[velocity]]), np.array([[acceleration]]))
+    assert abs(v[0, 0]) <= 1.0 and abs(a[0, 0]) <= 2.0
+    before, after = np.diff(positions[:, 0])
+    clipped_v, clipped_a = np.clip(velocity, -1.0, 1.0), np.clip(acceleration, -2.0, 2.0)
+    room = 1.0 - positions[1, 0] if before > 0 else positions[1, 0] + 1.0
+    reach = clipped_v**2 / (2 * max(abs(clipped_a), 2e-3))
+    if before * after < 0 and reach >= room:
+        # Turning back at the waypoint itself: at rest, accelerating back.
+        assert v[0, 0] == 0.0 and a[0, 0] * before <= 0.0
+    else:
+        assert (v[0, 0], a[0, 0]) == (clipped_v, clipped_a)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.floats(0.1, 2.0), min_size=3, max_size=6))
+def test_the_spline_pass_is_no_longer_than_turning_at_every_waypoint(steps):
+    # A zigzag: the joint turns back at every interior waypoint.
+    positions = np.cumsum([0.0] + [step * (-1) ** i for i, step in enumerate(steps)])[:, None]
+    limits = Limits(max_velocity=1.0, max_acceleration=2.0, max_jerk=10.0)
+    search = HermiteTiming(positions, limits)
+    intervals, durations = search._resting_durations()
+    searched, _ = search._spline_states(intervals, durations)
+    v, a = np.zeros_like(positions), np.zeros_like(positions)
+    a[1:-1, 0] = [(-1) ** (i + 1) * 2.0 * timing._TURN for i in range(len(steps) - 1)]
+    turning, _ = HermiteTiming(positions, limits).interval_durations(v, a)
+    # To the hinted bisection's resolution (0.3 %).
+    assert searched.sum() <= turning.sum() * (1 + 5e-3)
+    assert searched.sum() <= intervals.sum()
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**32 - 1))
+def test_states_that_fit_no_duration_are_shrunk_only_where_they_fail(seed):
+    rng = np.random.default_rng(seed)
+    positions = rng.uniform(LIMITS.position_lower, LIMITS.position_upper, (6, 5))
+    search = HermiteTiming(positions, LIMITS)
+    v = rng.uniform(-1, 1, positions.shape) * YOUBOT.max_velocity
+    a = rng.uniform(-1, 1, positions.shape) * YOUBOT.max_acceleration
+    v[[0, -1]] = a[[0, -1]] = 0.0
+    intervals, durations = search.interval_durations(v, a)
+    fits = np.isfinite(durations) & np.isfinite(intervals)[:, None]
+    original = v.copy(), a.copy()
+    intervals, durations = search._fitted(v, a, intervals, durations)
+    assert np.all(np.isfinite(intervals))
+    # A state changes only at a waypoint with an interval that did not fit, by halving or to rest.
+    untouched = np.ones(positions.shape, dtype=bool)
+    untouched[:-1] &= fits
+    untouched[1:] &= fits
+    for found, before in zip((v, a), original):
+        assert np.array_equal(found[untouched], before[untouched])
+        ratio = np.divide(found, before, out=np.ones_like(found), where=before != 0)
+        halvings = np.log2(np.where(ratio > 0, ratio, 1.0))
+        assert np.all((ratio == 0) | (np.abs(halvings - np.round(halvings)) < 1e-12))
 
 
 def test_ranges_are_checked():
