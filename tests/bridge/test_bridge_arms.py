@@ -8,16 +8,12 @@ every chain joint. joint_states carries every movable joint (the Panda's fingers
 start-up a bad URDF ends the console script with exit code 1 and one line naming the problem.
 """
 
-import os
-import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pybullet_data
 import pytest
-import yaml
+import ros_helpers
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.robot.files import shipped_joint_limits
 from fivebfive_sim_bridge.testing.simulated_arm import SimulatedArm
@@ -180,19 +176,9 @@ def test_a_bad_urdf_at_start_up_exits_1_with_one_line(ros_context, tmp_path, par
     no_inertial.write_text(_without_inertial())
     files = {'BROKEN': str(broken), 'NO_INERTIAL': str(no_inertial)}
     parameters = {name: files.get(value, value) for name, value in parameters.items()}
-    config = tmp_path / 'bridge.yaml'
-    config.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
-    process = subprocess.run(
-        [str(Path(sys.executable).parent / 'bridge_node'), '--ros-args', '--params-file', config],
-        env={**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())},
-        capture_output=True,
-        text=True,
-        timeout=60,
+    ros_helpers.assert_start_up_refused(
+        'bridge_node', parameters, tmp_path, ros_context.get_domain_id(), problem
     )
-    output = [line for line in (process.stdout + process.stderr).splitlines() if line.strip()]
-    assert process.returncode == 1, output
-    assert len(output) == 1, output
-    assert '[FATAL]' in output[0] and re.search(problem, output[0]), output[0]
 
 
 def _without_inertial():

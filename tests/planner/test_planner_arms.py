@@ -6,17 +6,14 @@ before the arm is known, run-time descriptions the node refuses; and the console
 start-up errors (exit status 1, one line).
 """
 
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pybullet_data
 import pytest
 import rclpy
-import yaml
+import ros_helpers
 from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core.kinematics import YOUBOT
@@ -282,16 +279,6 @@ def test_start_up_errors_exit_1_with_one_line(ros_context, tmp_path, parameters,
     parameters = {
         name: str(limits) if value == 'BROKEN' else value for name, value in parameters.items()
     }
-    config = tmp_path / 'planner.yaml'
-    config.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
-    process = subprocess.run(
-        [str(Path(sys.executable).parent / 'planner_node'), '--ros-args', '--params-file', config],
-        env={**os.environ, 'ROS_DOMAIN_ID': str(ros_context.get_domain_id())},
-        capture_output=True,
-        text=True,
-        timeout=DEADLINE,
+    ros_helpers.assert_start_up_refused(
+        'planner_node', parameters, tmp_path, ros_context.get_domain_id(), problem, DEADLINE
     )
-    output = (process.stdout + process.stderr).strip().splitlines()
-    assert process.returncode == 1, output
-    assert len(output) == 1, output
-    assert '[FATAL]' in output[0] and re.search(problem, output[0]), output[0]
