@@ -361,6 +361,7 @@ def _sim_bridge(bridge):
             ARRANGEMENT_LABELS.get(key, key),
             f"{entry['real_time_factor']['median']:.1f} "
             f"({entry['real_time_factor']['min']:.1f}–{entry['real_time_factor']['max']:.1f})",
+            f"{entry['real_time_factor']['median'] / simulator['median']:.2f}",
             f"{entry['states_received_min']}/{entry['states_published']}",
             f"{entry['client_lag_s_max']:.2f} s",
         ]
@@ -370,20 +371,30 @@ def _sim_bridge(bridge):
         [
             "the simulator alone, no ROS",
             f"{simulator['median']:.1f} ({simulator['min']:.1f}–{simulator['max']:.1f})",
+            '1',
             '',
             '',
         ]
     )
     pace = bridge['real_time']
+    kit = bridge.get('kit')
+    kit_line = ''
+    if kit is not None:
+        lags = ', '.join(f"{name} {entry['lag_s']:.2f} s" for name, entry in kit['lags'].items())
+        kit_line = (
+            f"\n\nThe test kit's client (its own executor and thread, draining its subscription), "
+            f"lag behind the same motion: {lags}; {kit['goal']['status']} "
+            f"({kit['goal']['name']})."
+        )
     return (
         "## 6. Simulation bridge in fast mode\n\n"
         "Simulated seconds per wall second while a motion runs, with the planner and a keep-all "
         "client in the same process (from the states' DDS source timestamps), median (min–max); "
         "*states*: the motion's states the client received; *client lag*: how long after the "
         "motion's end it had the last (worst run).\n\n"
-        + _table(['arrangement', 'sim s / wall s', 'states', 'client lag'], rows)
+        + _table(['arrangement', 'sim s / wall s', '÷ simulator', 'states', 'client lag'], rows)
         + f"\n\n`real_time_factor` 1.0 over {pace['wall_s']:.1f} s of wall time: achieved "
-        f"{pace['real_time_factor']:.5f}."
+        f"{pace['real_time_factor']:.5f}." + kit_line
     )
 
 

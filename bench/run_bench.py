@@ -32,6 +32,7 @@ import numpy as np
 import scipy
 from fivebfive_planner.ros.node_main import prepare_process
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS
+from fivebfive_sim_bridge.testing import ARRANGEMENTS as KIT_ARRANGEMENTS
 
 BENCH_DIR = Path(__file__).resolve().parent
 REPOSITORY = BENCH_DIR.parent
@@ -41,6 +42,7 @@ if str(BENCH_DIR) not in sys.path:
     sys.path.insert(0, str(BENCH_DIR))
 
 import bench_bridge  # noqa: E402
+import bench_kit  # noqa: E402
 import bench_listening  # noqa: E402
 import bench_node  # noqa: E402
 import core_bench  # noqa: E402
@@ -229,8 +231,25 @@ def sim_bridge_benchmark(quick):
         states = f"{figures['states_received_min']}/{figures['states_published']}"
         print(
             f"   {label:<60} {factor['median']:>7.1f} ({factor['min']:.1f}-{factor['max']:.1f})"
+            f" x{factor['median'] / simulator['median']:.2f}"
             f" {states:>11} {figures['client_lag_s_max']:>9.2f} s"
         )
+    lags = {
+        name: bench_kit.kit_client_lag(name, sim_duration=duration) for name in KIT_ARRANGEMENTS
+    }
+    worst = max(entry['lag_s'] for entry in lags.values())
+    result['kit'] = {
+        'lags': lags,
+        'goal': {
+            'name': f"the kit's client within {bench_kit.LAG_GOAL:g} s in every arrangement",
+            'value': worst,
+            'threshold': bench_kit.LAG_GOAL,
+            'status': 'PASS' if worst <= bench_kit.LAG_GOAL else 'FAIL',
+        },
+    }
+    for name, entry in lags.items():
+        print(f"   {'test kit client, ' + name:<60} {'':>16} {'':>11} {entry['lag_s']:>9.2f} s")
+    print(f"   {result['kit']['goal']['status']}  {result['kit']['goal']['name']}: {worst:.2f} s")
     pace = bench_bridge.real_time_accuracy(wall_duration=size['pace_duration_s'])
     result['real_time'] = pace
     print(

@@ -173,6 +173,9 @@ def test_node_and_bridge_benchmarks_report_figures(quick_results):
         # A keep-all client gets every state of the motion, whatever the executors.
         assert figures['states_received_min'] == figures['states_published'] > 0
     assert bridge['real_time']['real_time_factor'] > 0 and bridge['real_time']['wall_s'] > 0
+    kit = bridge['kit']
+    assert set(kit['lags']) == {'single', 'multi', 'separate'}
+    assert kit['goal']['value'] == max(entry['lag_s'] for entry in kit['lags'].values())
 
 
 @pytest.mark.parametrize('seconds', [0.2, 5.0, 30.0])

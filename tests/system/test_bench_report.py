@@ -139,8 +139,14 @@ def test_each_table_holds_its_figures():
     assert speed[1][-1] == '0.96 (0.864–1.15)'
     assert 'Ratio 5-B-5 / scipy (fit + sampling, medians): **0.365**.' in prose(page)
     bridge = table_rows(page, '## 6. Simulation bridge in fast mode')
-    assert bridge[1] == ['one `SingleThreadedExecutor`', '39.0 (35.1–46.8)', '1001/1001', '0.27 s']
-    assert bridge[2][:2] == ['the simulator alone, no ROS', '66.7 (60.0–80.0)']
+    assert bridge[1] == [
+        'one `SingleThreadedExecutor`',
+        '39.0 (35.1–46.8)',
+        f"{39.0 / 66.7:.2f}",  # the ratio to the simulator alone of the same run
+        '1001/1001',
+        '0.27 s',
+    ]
+    assert bridge[2][:3] == ['the simulator alone, no ROS', '66.7 (60.0–80.0)', '1']
     assert '`real_time_factor` 1.0 over 60.0 s of wall time: achieved 1.00000.' in prose(page)
 
 
