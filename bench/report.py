@@ -178,7 +178,9 @@ def _scaling(scaling):
     )
 
 
-def _peers(peers, heading="4. Time-optimal timing against TOPP-RA and ruckig: the youBot"):
+def _peers(
+    peers, heading="4. Time-optimal timing against TOPP-RA and ruckig: the youBot", details=True
+):
     rows = []
     for label, entry in peers['methods'].items():
         breaking = entry['problems_breaking']
@@ -197,50 +199,63 @@ def _peers(peers, heading="4. Time-optimal timing against TOPP-RA and ruckig: th
         )
     cost = peers['ranges_cost']
     goals = '; '.join(
-        f"{goal['name']}: {goal['value']:.3g} {goal['status']}" for goal in peers['goals']
+        f"{goal['name']}: {_goal_value(goal)} {goal['status']}" for goal in peers['goals']
     )
     slower = ', '.join(
         f"{entry['problem']} (×{entry['ratio']:.3f})"
         for entry in peers.get('slower_than_ruckig', [])
     )
     scaling = peers.get('waypoint_scaling')
-    return (
-        f"## {heading}\n\n"
+    intro = (
         f"{peers['problems']} problems (seed {peers['seed']}), {peers.get('joints', 5)} joints, "
-        f"{peers.get('robot', 'youBot')} limits and ranges, violations "
-        f"counted on {peers['sample_rate_hz']:g} Hz samples. Compute: ms, median of all (of the "
-        "10-waypoint problems).\n\n"
-        + _table(
-            [
-                'method',
-                "T / TOPP-RA's, median / worst",
-                'breaking v a j / ranges',
-                'end \\|v\\|, \\|a\\|',
-                '∫‖j‖²·T⁵ median',
-                'compute ms',
-            ],
-            rows,
+        f"{peers.get('robot', 'youBot')} limits and ranges"
+    )
+    if details:
+        intro += (
+            f", violations counted on {peers['sample_rate_hz']:g} Hz samples. Compute: ms, median "
+            "of all (of the 10-waypoint problems)"
         )
-        + "\n\nKeeping the ranges, time-optimal: duration ×"
+    table = _table(
+        [
+            'method',
+            "T / TOPP-RA's, median / worst",
+            'breaking v a j / ranges',
+            'end \\|v\\|, \\|a\\|',
+            '∫‖j‖²·T⁵ median',
+            'compute ms',
+        ],
+        rows,
+    )
+    ranges = (
+        "\n\nKeeping the ranges, time-optimal: duration ×"
         f"{cost['time_optimal_duration_ratio']['median']:.3f} (worst "
         f"×{cost['time_optimal_duration_ratio']['worst']:.3f}), ∫‖j‖²·T⁵ "
         f"×{cost['time_optimal_jerk_cost_ratio']['median']:.3g}; without them "
         f"{cost['time_optimal_without_ranges_leaving']} of {peers['problems']} plans leave the "
         f"ranges. Given times: {cost['given_times_leaving']} of {peers['problems']} default plans "
         f"leave them, kept at ∫‖j‖² ×{cost['given_times_jerk_ratio']['median']:.3g} (worst "
-        f"×{cost['given_times_jerk_ratio']['worst']:.3g}).\n\n"
-        f"Slower than ruckig stopping at every waypoint: {slower or 'none'}."
-        + (
-            f" 100 waypoints take {scaling['ratio_100_to_10']:.2f}× the time of 10."
-            if scaling
-            else ''
-        )
-        + f"\n\nGoals: {goals}."
+        f"×{cost['given_times_jerk_ratio']['worst']:.3g})."
+        if details
+        else ''
+    )
+    scaled = (
+        f" 100 waypoints take {scaling['ratio_100_to_10']:.2f}× the time of 10." if scaling else ''
+    )
+    return (
+        f"## {heading}\n\n{intro}.\n\n{table}{ranges}\n\n"
+        f"Slower than ruckig stopping at every waypoint: {slower or 'none'}.{scaled}"
+        f"\n\nGoals: {goals}."
     )
 
 
+def _goal_value(goal):
+    if goal['key'] == 'time_10_waypoints':  # seconds
+        return f"{goal['value'] * 1e3:.3g} ms"
+    return f"{goal['value']:.3g}"
+
+
 def _peers_panda(peers):
-    return _peers(peers, "4b. The same on the Panda")
+    return _peers(peers, "4b. The same on the Panda", details=False)
 
 
 def _planner_node(node):
