@@ -57,13 +57,12 @@ def pytest_collection_modifyitems(items):
 @pytest.fixture
 def closing():
     """``closing(obj)`` returns ``obj`` and closes it at the end of the test (newest first)."""
-    from ros_helpers import Closing
-
-    objects = Closing()
+    objects = []
     try:
-        yield objects
+        yield lambda obj: objects.append(obj) or obj
     finally:
-        objects.close_all()
+        while objects:
+            objects.pop().close()
 
 
 @pytest.fixture

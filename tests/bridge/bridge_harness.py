@@ -7,7 +7,6 @@ conftest.py).
 
 import numpy as np
 import rclpy
-import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray
 from fivebfive_planner.client.waypoints_yaml import default_waypoints_path, load_waypoints
@@ -15,6 +14,7 @@ from fivebfive_planner.core import plan_5b5
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import seconds
 from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.ros.spinning import spin_until as package_spin_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import time_msg
 from geometry_msgs.msg import PointStamped
@@ -38,7 +38,7 @@ DEADLINE = 60.0
 
 
 def spin_until(executor, predicate, timeout=DEADLINE):
-    ros_helpers.spin_until(executor, predicate, timeout, step=0.01)
+    package_spin_until(executor, predicate, timeout, step=0.01)
 
 
 def duration(t):

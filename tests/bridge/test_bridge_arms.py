@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pybullet_data
 import pytest
-import ros_helpers
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.robot.files import shipped_joint_limits
+from fivebfive_sim_bridge.testing.processes import assert_start_up_refused
 from fivebfive_sim_bridge.testing.simulated_arm import SimulatedArm
 from hypothesis import HealthCheck, Phase, given, settings
 from robot.random_urdf import ArmJoint, arm_urdf, random_arms
@@ -176,7 +176,7 @@ def test_a_bad_urdf_at_start_up_exits_1_with_one_line(ros_context, tmp_path, par
     no_inertial.write_text(_without_inertial())
     files = {'BROKEN': str(broken), 'NO_INERTIAL': str(no_inertial)}
     parameters = {name: files.get(value, value) for name, value in parameters.items()}
-    ros_helpers.assert_start_up_refused(
+    assert_start_up_refused(
         'bridge_node', parameters, tmp_path, ros_context.get_domain_id(), problem
     )
 

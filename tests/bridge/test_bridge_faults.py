@@ -6,7 +6,6 @@ import time
 import numpy as np
 import pytest
 import rclpy
-import ros_helpers
 from bridge_harness import (
     ABOVE_PICK,
     HOME,
@@ -76,7 +75,7 @@ def test_a_stopped_bridge_reports_the_motion_it_aborts_and_a_restarted_one_where
         lambda: newest and newest[-1] >= started + 1.0, 30.0, what="a state 1 s into the motion"
     )
     bridge.process.send_signal(stop)
-    ros_helpers.spin_until(process_probe.executor, lambda: statuses('execution'), 15.0)
+    spin_until(process_probe.executor, lambda: statuses('execution'), 15.0)
     outputs = [bridge.finish()]
     assert bridge.returncode == 0, outputs
     (aborted,) = statuses('execution')

@@ -6,7 +6,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import rclpy
-import ros_helpers
 from bridge_harness import (
     DEADLINE,
     FINAL_GOAL,
@@ -21,6 +20,7 @@ from bridge_harness import (
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.node.conversions import seconds
 from fivebfive_planner.ros.qos import COMMAND_QOS, COMMANDED_TRAJECTORY_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.ros.spinning import WaitTimeout
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS, Spinning
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
@@ -41,7 +41,7 @@ def request_until_the_bridge_hears(executor, waypoints, bridge_statuses, attempt
         try:
             spin_until(executor, bridge_statuses, timeout=5.0)
             return
-        except ros_helpers.WaitTimeout:
+        except WaitTimeout:
             continue
     raise AssertionError(f"the bridge heard no planned trajectory after {attempts} requests")
 
@@ -215,7 +215,7 @@ def test_a_full_plan_runs_in_every_executor_arrangement(ros_context, closing, ar
         try:
             spinning.wait_until(lambda: statuses('trajectory'), 5.0)
             break
-        except ros_helpers.WaitTimeout:
+        except WaitTimeout:
             continue
     (accepted,) = statuses('trajectory')
     assert accepted.level == DiagnosticStatus.OK, accepted.message

@@ -13,7 +13,6 @@ import numpy as np
 import pybullet_data
 import pytest
 import rclpy
-import ros_helpers
 from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core.kinematics import YOUBOT
@@ -27,6 +26,7 @@ from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_pa
 from fivebfive_planner.node.topics import FOLLOWER_CONTRACT, ROBOT_DESCRIPTION
 from fivebfive_planner.robot.files import shipped_joint_limits
 from fivebfive_planner.ros.spinning import spin_until
+from fivebfive_sim_bridge.testing.processes import assert_start_up_refused
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
@@ -279,6 +279,6 @@ def test_start_up_errors_exit_1_with_one_line(ros_context, tmp_path, parameters,
     parameters = {
         name: str(limits) if value == 'BROKEN' else value for name, value in parameters.items()
     }
-    ros_helpers.assert_start_up_refused(
+    assert_start_up_refused(
         'planner_node', parameters, tmp_path, ros_context.get_domain_id(), problem, DEADLINE
     )

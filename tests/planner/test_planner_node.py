@@ -11,7 +11,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
-import ros_helpers
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.client.planner_client import PlannerClient
@@ -20,6 +19,7 @@ from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import seconds
 from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.qos import COMMAND_QOS
+from fivebfive_planner.ros.spinning import spin_until as package_spin_until
 from fivebfive_planner.ros.spinning import wait_until
 from rclpy.duration import Duration as RosDuration
 from rclpy.exceptions import ParameterException
@@ -75,7 +75,7 @@ def trajectory_arrays(msg):
 
 
 def spin_until(executor, predicate, timeout=DEADLINE):
-    ros_helpers.spin_until(executor, predicate, timeout, step=0.02)
+    package_spin_until(executor, predicate, timeout, step=0.02)
 
 
 class Harness:

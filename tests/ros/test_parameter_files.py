@@ -12,10 +12,10 @@ import signal
 
 import numpy as np
 import pytest
-import ros_helpers
 from fivebfive_planner.node.settings import PLANNER_PARAMETERS
 from fivebfive_planner.ros.qos import STATE_QOS
 from fivebfive_planner.ros.share import share_file
+from fivebfive_planner.ros.spinning import WaitTimeout
 from fivebfive_sim_bridge.bridge_settings import BRIDGE_PARAMETERS
 from rclpy.parameter import parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
@@ -58,10 +58,10 @@ def read_parameters(probe, node, names):
         future = client.get_parameters(names)
         try:
             probe.spin_until(future.done, RETRY_PERIOD, what="get_parameters")
-        except ros_helpers.WaitTimeout:
+        except WaitTimeout:
             continue
         return dict(zip(names, (as_python(value) for value in future.result().values)))
-    raise ros_helpers.WaitTimeout(f"no answer to get_parameters in {TIMEOUT:g} s")
+    raise WaitTimeout(f"no answer to get_parameters in {TIMEOUT:g} s")
 
 
 @pytest.mark.parametrize(

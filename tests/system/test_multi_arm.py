@@ -10,13 +10,12 @@ MultiThreadedExecutor, and each arm on its own executor in its own thread.
 import numpy as np
 import pytest
 import rclpy
-import ros_helpers
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.qos import COMMAND_QOS
-from fivebfive_planner.ros.spinning import SpinThread
+from fivebfive_planner.ros.spinning import SpinThread, spin_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
@@ -172,12 +171,12 @@ def run_threads(arms, context):
 
 
 def exchange(arms, executor):
-    ros_helpers.spin_until(executor, arms.connected, DEADLINE, what="both arms' endpoints")
+    spin_until(executor, arms.connected, DEADLINE, what="both arms' endpoints")
     for arm in ARMS:
         arms.waypoints[arm].publish(to_waypoints_msg(YOUBOT.joint_names, TIMES, TARGETS[arm]))
-    ros_helpers.spin_until(executor, arms.done, DEADLINE, what="both arms' execution reports")
+    spin_until(executor, arms.done, DEADLINE, what="both arms' execution reports")
     # The arms settle at their targets (their state streams carry on).
-    ros_helpers.spin_until(
+    spin_until(
         executor,
         lambda: all(
             np.allclose(arms.states[arm][-1].position, TARGETS[arm][-1], atol=2e-3) for arm in ARMS

@@ -8,6 +8,7 @@ test fails.
 """
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -15,6 +16,7 @@ import threading
 from pathlib import Path
 
 import rclpy
+import yaml
 from fivebfive_planner.ros.spinning import spin_for, spin_until
 from rclpy.executors import SingleThreadedExecutor
 
@@ -184,3 +186,24 @@ class ProcessProbe:
         for child in self.processes:
             output = child.stop(signal.SIGTERM)
             print(f"--- {child.name} (exit status {child.returncode}) printed:\n{output}")
+
+
+def assert_start_up_refused(executable, parameters, directory, domain_id, problem, timeout=60.0):
+    """Start console script ``executable`` with ``parameters`` from a file in ``directory``.
+
+    It must exit with status 1 and print exactly one line, a FATAL one matching ``problem``
+    (a regular expression): how a node refuses a bad configuration.
+    """
+    config = Path(directory) / f'{executable}.yaml'
+    config.write_text(yaml.safe_dump({'/**': {'ros__parameters': parameters}}))
+    process = subprocess.run(
+        [str(Path(sys.executable).parent / executable), '--ros-args', '--params-file', config],
+        env={**os.environ, 'ROS_DOMAIN_ID': str(domain_id)},
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    output = [line for line in (process.stdout + process.stderr).splitlines() if line.strip()]
+    assert process.returncode == 1, output
+    assert len(output) == 1, output
+    assert '[FATAL]' in output[0] and re.search(problem, output[0]), output[0]
