@@ -18,7 +18,7 @@ from bridge_harness import (
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node.conversions import seconds
-from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS
+from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS, STATE_QOS
 from fivebfive_planner.ros.spinning import SpinThread
 from fivebfive_sim_bridge.conversions import report_from_diagnostics
 from motions import rest_to_rest
@@ -161,10 +161,13 @@ def test_a_slow_reader_in_another_process_holds_the_fast_bridge_back_and_loses_n
     # Every state, in order: one state period (10 ms of simulated time) apart.
     np.testing.assert_allclose(steps, 0.01, atol=1e-6, err_msg=f"states lost: {output}")
     # The reader fell behind (the case under test), and was held back for: the bridge never ran
-    # further ahead than the reader's history (5000 states, 50 s) and the states awaiting
-    # acknowledgement, while unheld it would be minutes ahead.
+    # further ahead than its writer keeps (STATE_QOS's depth, 100 s at 100 Hz), while unheld it
+    # would be minutes ahead. On a quiet machine it stays within the reader's history (5000
+    # states) and what awaits acknowledgement; under load an acknowledgement wait can time out
+    # and the bridge then waits shorter (flow_control.STUCK_READER_TIMEOUT), closer to the bound.
     assert max(leads) > 10.0, f"the reader kept up: at most {max(leads):.1f} s behind"
-    assert max(leads) < 70.0, f"the bridge ran {max(leads):.0f} s of simulated time ahead"
+    writer_keeps = STATE_QOS.depth * 0.01
+    assert max(leads) < writer_keeps, f"the bridge ran {max(leads):.0f} s of simulated time ahead"
 
 
 STUCK_READER = """
