@@ -134,3 +134,17 @@ def test_a_bad_value_in_a_parameter_file_stops_the_node(
     assert len(fatal) == 1, output
     assert 'invalid parameters' in fatal[0] and re.search(rf"\b{name}\b", fatal[0]), fatal[0]
     assert 'ready:' not in output
+
+
+def test_a_pip_installed_package_finds_its_share_files_under_the_prefix(tmp_path, monkeypatch):
+    # pip install (not editable) puts data_files in <prefix>/share/<package>, with no ament index.
+    from fivebfive_planner.ros import share
+
+    installed = tmp_path / 'share' / 'fivebfive_planner' / 'config' / 'only_installed.yaml'
+    installed.parent.mkdir(parents=True)
+    installed.write_text('{}\n')
+    monkeypatch.setattr(share.sys, 'prefix', str(tmp_path))
+    monkeypatch.delenv('AMENT_PREFIX_PATH', raising=False)
+    assert share.share_file('fivebfive_planner', 'config/only_installed.yaml') == installed
+    with pytest.raises(FileNotFoundError, match='neither at .* nor at .*only_missing.yaml'):
+        share.share_file('fivebfive_planner', 'config/only_missing.yaml')

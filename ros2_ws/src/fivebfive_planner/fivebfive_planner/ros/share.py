@@ -1,9 +1,9 @@
 """Files a package installs to ``share/<package>/`` (URDF, parameter files), found from anywhere.
 
-In the venv the packages are editable installs: setuptools' editable mode installs no
-``data_files`` and the venv sets no ``AMENT_PREFIX_PATH``, so the files are read where setup.py
-takes them from, next to the package's sources. In a colcon install (or any sourced ROS
-workspace) the ament index says where ``share/<package>`` is.
+Looked for, in turn: next to the package's sources (the project's venv holds editable installs,
+which install no ``data_files``); in ``<sys.prefix>/share/<package>`` (where ``pip install`` of the
+package puts its ``data_files``); where the ament index says (a colcon install, or any sourced
+ROS workspace).
 
 Run ``python -m fivebfive_planner.ros.share PACKAGE RELATIVE_PATH`` to print a file's path,
 e.g. for ``--params-file``.
@@ -40,6 +40,9 @@ def share_file(package, relative_path):
     source = Path(spec.origin).resolve().parent.parent / relative_path
     if source.is_file():
         return source
+    pip_installed = Path(sys.prefix) / 'share' / package / relative_path
+    if pip_installed.is_file():
+        return pip_installed
     try:
         from ament_index_python.packages import get_package_share_directory
 
@@ -47,8 +50,8 @@ def share_file(package, relative_path):
     except (ImportError, LookupError, OSError) as error:
         # OSError: no AMENT_PREFIX_PATH; LookupError: the package is not in the index.
         raise FileNotFoundError(
-            f"{relative_path} is not at {source} and the ament index cannot say where "
-            f"{package} is installed ({error})"
+            f"{relative_path} is neither at {source} nor at {pip_installed}, and the ament index "
+            f"cannot say where {package} is installed ({error})"
         ) from error
     if not installed.is_file():
         raise FileNotFoundError(f"{relative_path} is neither at {source} nor at {installed}")
