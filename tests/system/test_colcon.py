@@ -78,9 +78,10 @@ def workspace(tmp_path_factory):
     return root
 
 
-def start_installed(workspace, package, executable, *ros_arguments):
+def run_installed(workspace, script, package, *arguments):
+    """Run a bash ``script`` in the sourced install; it reports the package's prefix and module."""
     run = subprocess.run(
-        ['bash', '-c', START_INSTALLED_NODE, package, executable, *ros_arguments],
+        ['bash', '-c', script, package, *arguments],
         cwd=workspace,
         env=ENV,
         capture_output=True,
@@ -91,6 +92,10 @@ def start_installed(workspace, package, executable, *ros_arguments):
     assert f"prefix {workspace / 'install' / package}" in run.stdout, run.stdout
     assert f"module {workspace / 'install'}" in run.stdout, run.stdout
     return run.stdout
+
+
+def start_installed(workspace, package, executable, *ros_arguments):
+    return run_installed(workspace, START_INSTALLED_NODE, package, executable, *ros_arguments)
 
 
 def test_installed_planner_node_starts(workspace):
@@ -174,16 +179,6 @@ def test_installed_bridge_node_loads_the_installed_urdf(workspace):
 
 
 def test_installed_demo_plans_from_the_install(workspace):
-    run = subprocess.run(
-        ['bash', '-c', RUN_INSTALLED_DEMO, 'fivebfive_sim_bridge'],
-        cwd=workspace,
-        env=ENV,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert run.returncode == 0, run.stdout + run.stderr
-    assert f"prefix {workspace / 'install' / 'fivebfive_sim_bridge'}" in run.stdout, run.stdout
-    assert f"module {workspace / 'install'}" in run.stdout, run.stdout
+    output = run_installed(workspace, RUN_INSTALLED_DEMO, 'fivebfive_sim_bridge')
     for name in ('report.md', 'metrics.json', 'tool_path.png'):
-        assert (workspace / 'demo_output' / name).is_file(), run.stdout
+        assert (workspace / 'demo_output' / name).is_file(), output
