@@ -191,6 +191,15 @@ def test_per_piece_peaks_are_each_pieces_own(rng):
     log_weights=[0.0, 0.0, 0.0, 1.0] + [0.0] * 8,
     nu=3,
 )
+@example(  # found exploring: a jerk at a piece's end, 2e-9 low from the numerator chain
+    waypoints=(
+        np.array([0.0, 0.5, 1.5, 2.25]),
+        np.deg2rad([[-169.0], [-169.0], [169.0], [-169.0]]),
+    ),
+    degree=5,
+    log_weights=[0.0, 0.25, 0.0, 0.75, 0.0, -1.0] + [0.0] * 6,
+    nu=3,
+)
 def test_peak_abs_never_misses_a_peak(waypoints, degree, log_weights, nu):
     times, positions = waypoints
     weights = np.exp(log_weights[: positions.shape[0] - 3 + degree])

@@ -275,6 +275,14 @@ def test_one_sided_limits_at_a_jump():
     assert right == pytest.approx([5.0, 2.0, -2.0, 0.0], abs=1e-14)
 
 
+def test_on_pieces_gives_each_pieces_own_end_at_a_jump():
+    c = np.array([[1.0, 0.0], [0.0, -1.0], [1.0, 2.0], [0.0, 5.0]])[:, :, None]
+    trajectory = Trajectory.from_ppoly(PPoly(c, [0.0, 1.0, 2.0]))
+    # The end of piece 0 and the start of piece 1 are both at t = 1: q jumps from 2 to 5.
+    values = trajectory.on_pieces(np.array([0, 1, 1]), np.array([1.0, 0.0, 0.5]), 0)[:, 0]
+    assert values == pytest.approx([2.0, 5.0, 5.75], abs=1e-14)
+
+
 @pytest.mark.parametrize('kind', ['polynomial', 'rational'])
 @pytest.mark.parametrize('nu', [0, 1, 2, 3])
 def test_one_sided_limits_agree_with_call_between_breakpoints(request, kind, nu):

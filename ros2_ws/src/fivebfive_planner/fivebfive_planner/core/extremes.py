@@ -96,25 +96,6 @@ class _ScaledPieces:
             return scale
         return scale * weight_values ** (self.orders[:, None] + 1)
 
-    def values(self, s, orders, pieces, joints):
-        """The derivative at ``s`` (in [0, 1]) of order index ``orders[i]``, piece, joint."""
-        value = _horner(self.numerator[:, orders, pieces, joints], s)
-        nu = self.orders[orders]
-        scale = self.lengths[pieces] ** nu
-        if self.weight is not None:
-            scale = scale * _horner(self.weight[:, pieces], s) ** (nu + 1)
-        return value / scale
-
-    def end_values(self):
-        """Values at both ends of every piece: shape (2, o, m, dof), exactly what the ends give."""
-        at_start = self.numerator[0]
-        at_end = self.numerator.sum(axis=0)
-        if self.weight is None:
-            start_scale = end_scale = self._scales()
-        else:
-            start_scale, end_scale = self._scales(self.weight[0]), self._scales(self.weight.sum(0))
-        return np.stack([at_start / start_scale[..., None], at_end / end_scale[..., None]])
-
     def bounds(self):
         """Lower and upper bounds of each derivative on every piece, each shape (o, m, dof).
 
@@ -169,8 +150,9 @@ def peak_abs(trajectory, nu, per_piece=False):
     searched for the roots of the next derivative (module notes). The result is the largest value
     at a candidate, so it never exceeds the truth; a missed root would be the only way below it.
     """
-    pieces = _ScaledPieces(trajectory, np.atleast_1d(nu))
-    ends = np.abs(pieces.end_values()).max(axis=0)  # (o, m, dof)
+    orders = np.atleast_1d(nu)
+    pieces = _ScaledPieces(trajectory, orders)
+    ends = _larger_end(trajectory, orders)
     lower, upper = pieces.bounds()
     reach = np.maximum(-lower, upper)
     peaks = ends if per_piece else ends.max(axis=1)
@@ -178,7 +160,8 @@ def peak_abs(trajectory, nu, per_piece=False):
     if order.size:
         s, owner = pieces.stationary_points(order, piece, joint)
         order, piece, joint = order[owner], piece[owner], joint[owner]
-        values = np.abs(pieces.values(s, order, piece, joint))
+        local = s * pieces.lengths[piece]
+        values = np.abs(_values(trajectory, orders, order, piece, joint, local))
         np.maximum.at(peaks, (order, piece, joint) if per_piece else (order, joint), values)
     return peaks if np.ndim(nu) else peaks[0]
 
@@ -225,6 +208,34 @@ def extreme_times(trajectory, nu, lower=None, upper=None):
     return times if np.ndim(nu) else times[0]
 
 
+# Values by the trajectory's own evaluation: the numerator chain cancels (a rational piece's jerk
+# came out 2e-9 low in relative terms), so it only bounds and locates, never gives a value.
+def _larger_end(trajectory, orders):
+    """The larger ``|q^(nu)|`` of each piece's two ends: shape (o, m, dof)."""
+    lengths = np.diff(trajectory.breakpoints)
+    index = np.arange(lengths.size)
+    return np.stack(
+        [
+            np.maximum(
+                np.abs(trajectory.on_pieces(index, np.zeros_like(lengths), nu)),
+                np.abs(trajectory.on_pieces(index, lengths, nu)),
+            )
+            for nu in orders
+        ]
+    )
+
+
+def _values(trajectory, orders, order, piece, joint, local):
+    """``q^(orders[order[i]])`` of joint ``joint[i]`` on piece ``piece[i]`` at ``local[i]`` (s)."""
+    values = np.empty(piece.shape)
+    for k, nu in enumerate(orders):
+        mine = np.flatnonzero(order == k)
+        if mine.size:
+            on_piece = trajectory.on_pieces(piece[mine], local[mine], nu)
+            values[mine] = on_piece[np.arange(mine.size), joint[mine]]
+    return values
+
+
 # -- polynomials in the power basis, lowest power first, along axis 0 ---------------------------
 def _derivative(c):
     if c.shape[0] == 1:
@@ -268,14 +279,6 @@ def _trimmed(c):
     """Drop leading (highest-power) rows that are exactly zero everywhere, keeping one row."""
     nonzero = np.flatnonzero(np.any(c != 0, axis=tuple(range(1, c.ndim))))
     return c[: (nonzero[-1] + 1 if nonzero.size else 1)]
-
-
-def _horner(c, s):
-    """``c`` (k + 1, K) at ``s`` (K,): one polynomial per column."""
-    value = c[-1].copy()
-    for row in c[-2::-1]:
-        value = value * s + row
-    return value
 
 
 def _unit_roots(c):

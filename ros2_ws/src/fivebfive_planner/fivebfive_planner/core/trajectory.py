@@ -368,13 +368,30 @@ class Trajectory:
             raise ValueError(f"side must be 'left' or 'right', got {side!r}")
         t = np.atleast_1d(np.asarray(t, dtype=float))
         x = self._ppoly.x
-        last = len(x) - 2
-        if side == 'right':
-            interval = np.clip(np.searchsorted(x, t, side='right') - 1, 0, last)
-        else:
-            interval = np.clip(np.searchsorted(x, t, side='left') - 1, 0, last)
-        local = (t - x[interval])[:, None]
-        coefficients = self._ppoly.c[:, interval, :]  # (k, m, cols)
+        interval = np.clip(np.searchsorted(x, t, side=side) - 1, 0, len(x) - 2)
+        return self.on_pieces(interval, t - x[interval], nu)
+
+    def on_pieces(self, pieces, local, nu):
+        """The ``nu``-th derivative of given pieces at times measured from each piece's start.
+
+        Unlike ``__call__`` this says which piece a time belongs to: at a breakpoint, the end of
+        one piece and the start of the next are two values where a derivative jumps.
+
+        Parameters
+        ----------
+        pieces : ndarray of int, shape (m,)
+            Piece indices, 0 .. len(breakpoints) - 2.
+        local : ndarray, shape (m,)
+            Times since each piece's first breakpoint (s), within the piece.
+        nu : int, 0..3
+
+        Returns
+        -------
+        ndarray, shape (m, dof)
+        """
+        nu = _checked_order(nu)
+        local = np.asarray(local, dtype=float)[:, None]
+        coefficients = self._ppoly.c[:, pieces, :]  # (k, m, cols)
         orders = range(nu + 1) if self._rational else (nu,)
         values = {}
         for k in orders:
