@@ -3,6 +3,8 @@ PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# The installer: downloads in parallel and compiles no bytecode up front (a third of pip's time).
+UV := uv==0.13.15
 PACKAGES := ros2_ws/src/fivebfive_planner ros2_ws/src/fivebfive_sim_bridge
 # Every process that may start an rclpy context stays on loopback in a private domain.
 LOOPBACK := scripts/with-loopback
@@ -15,9 +17,9 @@ $(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xm
 	$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || \
 		{ echo "need Python 3.11 (set PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip==26.3
-	$(PY) -m pip install --quiet -r requirements.txt
-	$(PY) -m pip install --quiet --no-deps $(foreach p,$(PACKAGES),-e $(p))
+	$(PY) -m pip install --quiet $(UV)
+	$(VENV)/bin/uv pip install --quiet --python $(PY) -r requirements.txt
+	$(VENV)/bin/uv pip install --quiet --python $(PY) --no-deps $(foreach p,$(PACKAGES),-e $(p))
 	touch $@
 
 # Arguments of the demo, e.g. DEMO_ARGS='--robot panda' (python -m fivebfive_sim_bridge.demo -h).
