@@ -15,7 +15,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.client.planner_client import LIVENESS_PERIODS, PlannerClient
 from fivebfive_planner.core.kinematics import YOUBOT
-from fivebfive_planner.node import planner_node, planning_loop
+from fivebfive_planner.node import planning_loop
 from fivebfive_planner.node.conversions import seconds, to_waypoints_msg
 from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.spinning import SpinThread, spin_for, spin_until
@@ -117,7 +117,7 @@ def test_every_request_of_a_burst_gets_exactly_one_status(arrangement, kind, sam
 def _held_first_plan(monkeypatch):
     """Make the first plan wait until the returned event is set (the other entered)."""
     entered, release = threading.Event(), threading.Event()
-    real = planner_node.plan_request
+    real = planning_loop.plan_request
 
     def held_first_time(*args):
         if not entered.is_set():
@@ -125,7 +125,7 @@ def _held_first_plan(monkeypatch):
             release.wait(30.0)
         return real(*args)
 
-    monkeypatch.setattr(planner_node, 'plan_request', held_first_time)
+    monkeypatch.setattr(planning_loop, 'plan_request', held_first_time)
     return entered, release
 
 

@@ -151,3 +151,51 @@ def test_a_plan_that_starts_on_receipt_is_never_made_again():
 
     assert plan_in_time(plan_at, clock, 0.4).start_time is None
     assert planning_loop.PLANNING_ATTEMPTS > 1
+
+
+class FakeFollower:
+    """A follower view on another clock (or not), holding still (or not)."""
+
+    def __init__(self, conflict, still):
+        self.conflict, self.still = conflict, still
+
+    def time_base_conflict(self, uses_sim_time):
+        return self.conflict
+
+    def rules(self, settings):
+        return 'rules', 'the follower'
+
+    def arm_state(self, settings):
+        return 'arm'
+
+    def holds_still(self):
+        return self.still
+
+
+@pytest.mark.parametrize(
+    'conflict, still, stamp, planned',
+    [
+        (None, False, (5, 0), True),
+        ('use_sim_time differs: set it', True, (0, 0), True),
+        ('use_sim_time differs: set it', False, (0, 0), False),
+        ('use_sim_time differs: set it', True, (5, 0), False),
+    ],
+)
+def test_on_another_clock_only_a_plan_on_receipt_from_a_still_follower_is_made(
+    monkeypatch, conflict, still, stamp, planned
+):
+    def plan_request(request, settings, arm, now, lead, rules):
+        assert (arm, rules) == ('arm', 'rules')
+        return SimpleNamespace(start_time=None, stamp=stamp)
+
+    monkeypatch.setattr(planning_loop, 'plan_request', plan_request)
+    settings = SimpleNamespace(takeover_lead=0.4)
+    follower = FakeFollower(conflict, still)
+    if planned:
+        plan, source = planning_loop.plan_for_follower(
+            'request', settings, follower, FakeClock(), True
+        )
+        assert (plan.stamp, source) == (stamp, 'the follower')
+    else:
+        with pytest.raises(ValueError, match='use_sim_time differs: set it'):
+            planning_loop.plan_for_follower('request', settings, follower, FakeClock(), True)

@@ -131,6 +131,16 @@ class FollowerView:
             return settings.acceptance_rules, DEFAULT_RULES
         return self._contract
 
+    def readiness_inputs(self, settings):
+        """``(start state's source, rules, their source)``, as the readiness status takes them.
+
+        Without an arm: start ``'none'``, no rules, no source.
+        """
+        if settings.arm is None:
+            return 'none', None, ''
+        rules, source = self.rules(settings)
+        return self.arm_state(settings).source, rules, source
+
     def time_base_conflict(self, uses_sim_time):
         """Why the follower's stamps cannot be read on the planner's clock (str), or None.
 

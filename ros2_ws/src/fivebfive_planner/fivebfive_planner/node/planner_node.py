@@ -24,8 +24,7 @@ from fivebfive_planner.node.answers import Answers
 from fivebfive_planner.node.conversions import trajectory_payload, waypoints_for_settings
 from fivebfive_planner.node.follower_inputs import FollowerInputs
 from fivebfive_planner.node.follower_view import FollowerView
-from fivebfive_planner.node.planning_loop import PlanningLoop, plan_in_time
-from fivebfive_planner.node.policy import plan_request
+from fivebfive_planner.node.planning_loop import PlanningLoop, plan_for_follower
 from fivebfive_planner.node.request_queue import RequestQueue
 from fivebfive_planner.node.robot_arm import arm_from_description, reads_topic
 from fivebfive_planner.node.settings import PLANNER_PARAMETERS, settings_from_parameters
@@ -170,17 +169,11 @@ class PlannerNode(Node):
 
     def _publish_readiness(self):
         settings = self.settings
-        rules, source, start_source = None, '', 'none'
-        if settings.arm is not None:
-            rules, source = self._follower.rules(settings)
-            start_source = self._follower.arm_state(settings).source
         status = statuses.readiness_status(
             self._worker.is_alive(),
             self._queue,
             self._answers.counts,
-            start_source,
-            rules,
-            source,
+            *self._follower.readiness_inputs(settings),
             settings.heartbeat_period,
             self._robot,
             self._follower.time_base_conflict(self._uses_sim_time()),
@@ -207,24 +200,9 @@ class PlannerNode(Node):
 
     def _planned(self, request, settings):
         """The plan, and the source of the acceptance rules that passed it (for its status)."""
-        conflict = self._follower.time_base_conflict(self._uses_sim_time())
-        rules, source = self._follower.rules(settings)
-
-        def plan_at(now, lead):
-            arm = self._follower.arm_state(settings)
-            return plan_request(request, settings, arm, now, lead, rules)
-
-        try:
-            planned = plan_in_time(plan_at, self._now, settings.takeover_lead)
-        except ValueError:
-            if conflict is not None:
-                raise ValueError(conflict) from None
-            raise
-        # On another clock than the follower's only a plan that starts on receipt from a follower
-        # holding still is where the planner thinks it is.
-        if conflict is not None and not (self._follower.holds_still() and planned.stamp == (0, 0)):
-            raise ValueError(conflict)
-        return planned, source
+        return plan_for_follower(
+            request, settings, self._follower, self._now, self._uses_sim_time()
+        )
 
     def _publish_plan(self, item, request, settings, planned_and_source, planning_seconds):
         planned, rules_source = planned_and_source

@@ -10,13 +10,14 @@ burst's first: it is superseded and the burst is taken whole as above.
 
 What an answer does (publish a plan, a status) is the node's: the loop calls the functions it is
 given, so tests drive it without ROS. :func:`plan_in_time` makes a plan again with a longer lead
-while it would reach the follower too late.
+while it would reach the follower too late; :func:`plan_for_follower` plans from the follower's
+state with its rules.
 """
 
 import time
 
 from fivebfive_planner.core import PlanningError
-from fivebfive_planner.node.policy import NANOSECONDS, newest_valid
+from fivebfive_planner.node.policy import NANOSECONDS, newest_valid, plan_request
 
 BURST_GAP = 0.002  # s
 BURST_WAIT = 0.05  # s
@@ -157,3 +158,45 @@ def plan_in_time(plan_at, clock, takeover_lead):
         f"planning took {(ready - now) / NANOSECONDS:.3f} s, too long to publish the plan "
         f"{DELIVERY_MARGIN} s before its start even with a lead of {lead:.3f} s"
     )
+
+
+def plan_for_follower(request, settings, follower, clock, uses_sim_time):
+    """A request's plan from the follower's state, checked with its rules, in time.
+
+    Parameters
+    ----------
+    request : fivebfive_planner.node.conversions.WaypointRequest
+    settings : PlannerSettings
+    follower : fivebfive_planner.node.follower_view.FollowerView
+    clock : callable
+        ``clock()`` -> the node's clock (int ns).
+    uses_sim_time : bool
+        The planner's ``use_sim_time``.
+
+    Returns
+    -------
+    (Plan, str)
+        The plan and where the rules that passed it come from (for its status).
+
+    Raises
+    ------
+    ValueError
+        The request cannot be planned; on another clock than the follower's, why not (with the
+        fix), unless the plan starts on receipt from a follower holding still: only then is the
+        arm where the planner thinks it is.
+    """
+    conflict = follower.time_base_conflict(uses_sim_time)
+    rules, source = follower.rules(settings)
+
+    def plan_at(now, lead):
+        return plan_request(request, settings, follower.arm_state(settings), now, lead, rules)
+
+    try:
+        planned = plan_in_time(plan_at, clock, settings.takeover_lead)
+    except ValueError:
+        if conflict is not None:
+            raise ValueError(conflict) from None
+        raise
+    if conflict is not None and not (follower.holds_still() and planned.stamp == (0, 0)):
+        raise ValueError(conflict)
+    return planned, source
