@@ -4,6 +4,9 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PACKAGES := ros2_ws/src/fivebfive_planner ros2_ws/src/fivebfive_sim_bridge
+# Interface packages that PyPI has no wheel of (tf2_msgs): scripts/build-interfaces builds them.
+INTERFACES := $(wildcard interfaces/*/package.xml interfaces/*/CMakeLists.txt \
+	interfaces/*/msg/*.msg)
 # Every process that may start an rclpy context stays on loopback in a private domain.
 LOOPBACK := scripts/with-loopback
 
@@ -11,12 +14,14 @@ LOOPBACK := scripts/with-loopback
 
 setup: $(STAMP)
 
-$(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+$(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml) $(INTERFACES) \
+		scripts/build-interfaces
 	$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || \
 		{ echo "need Python 3.11 (set PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip==26.3
 	$(PY) -m pip install --quiet -r requirements.txt
+	scripts/build-interfaces $(VENV)
 	$(PY) -m pip install --quiet --no-deps $(foreach p,$(PACKAGES),-e $(p))
 	touch $@
 
