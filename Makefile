@@ -1,4 +1,5 @@
-# Every target sets itself up: a fresh clone needs only Python 3.11, make and this file.
+# Every target sets itself up: a fresh clone needs only Python 3.11 (with its headers), make, cmake,
+# a C/C++ compiler and this file.
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
