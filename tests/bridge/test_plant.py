@@ -69,11 +69,15 @@ def test_the_pandas_fingers_are_held_still_while_its_arm_moves():
         measured, _ = arm.track([target.tolist(), rates.tolist(), np.zeros((steps, 7)).tolist()])
         assert np.asarray(measured).shape == (steps, 7)
         row = arm.measure()
-        n = len(arm.published_joint_names)
-        assert len(row) == 3 * n + 3
+        n, links = len(arm.published_joint_names), len(arm.link_tree.frames)
+        assert len(row) == 3 * n + 3 + 7 * links
         np.testing.assert_allclose(row[7:9], [0.0, 0.0], atol=1e-4)  # the fingers, held at 0
         np.testing.assert_allclose(row[:7], target[-1], atol=1e-3)
-        np.testing.assert_allclose(row[-3:], arm.tool_position())
+        np.testing.assert_allclose(row[3 * n : 3 * n + 3], arm.tool_position())
+        # Every link's frame follows, the tip's among them.
+        frames = np.reshape(row[3 * n + 3 :], (links, 7))
+        tip = [child for _, child in arm.link_tree.frames].index('panda_hand')
+        np.testing.assert_array_equal(frames[tip, :3], arm.tool_position())
     finally:
         arm.close()
         urdf.close()

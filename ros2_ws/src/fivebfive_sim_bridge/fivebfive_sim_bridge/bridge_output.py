@@ -1,12 +1,14 @@
 """What the bridge node publishes, in the order of events and in the bridge's stamp base.
 
 :class:`BridgeOutput` owns the bridge's publishers and turns what the simulator worker reports
-into messages: the state batches (``joint_states``, ``tool_position``, ``/clock``), the execution
-reports and statuses on ``/diagnostics``, the command timeline on ``commanded_trajectory``, the
-rules it applies on ``follower_contract`` and the URDF it simulates on ``robot_description``.
+into messages: the state batches (``joint_states``, ``tool_position``, ``tf``, ``/clock``), the
+execution reports and statuses on ``/diagnostics``, the command timeline on
+``commanded_trajectory``, the rules it applies on ``follower_contract``, the URDF it simulates on
+``robot_description`` and its fixed joints on ``tf_static``.
 Stamps are simulated time with ``publish_clock``, else the system clock the worker read. The node
 (:mod:`fivebfive_sim_bridge.bridge_node`) decides when; the messages themselves come from
-:mod:`fivebfive_sim_bridge.conversions`.
+:mod:`fivebfive_sim_bridge.conversions`, the transforms from
+:mod:`fivebfive_sim_bridge.link_transforms`.
 """
 
 import numpy as np
@@ -25,6 +27,8 @@ from .bridge_topics import (
     FOLLOWER_CONTRACT,
     JOINT_STATES,
     ROBOT_DESCRIPTION,
+    TF,
+    TF_STATIC,
     TOOL_POSITION,
 )
 from .conversions import (
@@ -35,6 +39,7 @@ from .conversions import (
     report_diagnostics,
     stamp_msg,
 )
+from .link_transforms import LinkTransforms
 
 
 class BridgeOutput:
@@ -47,8 +52,8 @@ class BridgeOutput:
     sim : SimWorker
         The simulator's proxy: joint names, time, reports and the command timeline.
 
-    The URDF is published on ``robot_description`` once, here (transient local: late joiners get
-    it).
+    The URDF is published on ``robot_description`` once, here, and its fixed joints on
+    ``tf_static`` with the first state (both transient local: late joiners get them).
     """
 
     def __init__(self, node, sim):
@@ -65,6 +70,10 @@ class BridgeOutput:
         self._contract_publisher = FOLLOWER_CONTRACT.create(node)
         self._description_publisher = ROBOT_DESCRIPTION.create(node)
         self._description_publisher.publish(String(data=settings.robot.urdf))
+        self._transforms = LinkTransforms(sim.link_tree)
+        self._tf_publisher = TF.create(node)
+        self._static_tf_publisher = TF_STATIC.create(node)
+        self._static_tf_published = False
         self._published_timeline = None
         self._start_announced = False
 
@@ -114,16 +123,33 @@ class BridgeOutput:
         """Publish a batch of states, each with its ``/clock`` first when the bridge has one."""
         publish_clock = self._node.settings.publish_clock
         encoder = self._encoder
-        for time, clock_ns, positions, velocities, efforts, tool in zip(
-            *(values.tolist() for values in batch)
-        ):
-            stamp = _stamp_of(time) if publish_clock else divmod(clock_ns, 10**9)
+        stamps_ns = (
+            np.round(batch.times * 1e9).astype(np.int64) if publish_clock else batch.clock_ns
+        )
+        origins, orientations = batch.link_origins, batch.link_orientations
+        if not self._static_tf_published:
+            self._static_tf_publisher.publish(
+                self._transforms.static_message(int(stamps_ns[0]), origins[0], orientations[0])
+            )
+            self._static_tf_published = True
+        transforms = self._transforms.messages(stamps_ns, origins, orientations)
+        rows = zip(
+            stamps_ns.tolist(),
+            batch.positions.tolist(),
+            batch.velocities.tolist(),
+            batch.efforts.tolist(),
+            batch.tool_positions.tolist(),
+            transforms,
+        )
+        for stamp_ns, positions, velocities, efforts, tool, tf in rows:
+            stamp = divmod(stamp_ns, 10**9)
             if self._clock_publisher is not None:
                 self._clock_publisher.publish(encoder.clock(stamp))
             self._joint_state_publisher.publish(
                 encoder.joint_state(stamp, positions, velocities, efforts)
             )
             self._tool_publisher.publish(encoder.tool_position(stamp, tool))
+            self._tf_publisher.publish(tf)
 
     # -- what happened ---------------------------------------------------------------------------
     def publish_events(self, snapshot, reason=''):

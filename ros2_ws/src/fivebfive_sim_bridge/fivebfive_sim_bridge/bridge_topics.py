@@ -9,12 +9,15 @@ from fivebfive_planner.ros.qos import (
     FOLLOWER_CONTRACT_QOS,
     ROBOT_DESCRIPTION_QOS,
     STATE_QOS,
+    TF_QOS,
+    TF_STATIC_QOS,
 )
 from fivebfive_planner.ros.topic_specs import PUBLISH, SUBSCRIBE, TopicSpec
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 from trajectory_msgs.msg import JointTrajectory
 
 PLANNED_TRAJECTORY = TopicSpec(
@@ -31,9 +34,8 @@ JOINT_STATES = TopicSpec(
     PUBLISH,
     STATE_QOS,
     "Position (rad), velocity (rad/s) and applied effort (N m) of every movable joint (the "
-    "chain's in chain order, then those held still, such as a gripper's fingers), state_rate "
-    "times per simulated second, also while idle; best-effort readers match too, a reliable "
-    "keep-all one (qos.STATE_CLIENT_QOS) misses none.",
+    "chain's in chain order, then those held still: a gripper's fingers), state_rate "
+    "times per simulated second, also while idle; best-effort readers match too.",
 )
 TOOL_POSITION = TopicSpec(
     'tool_position',
@@ -41,6 +43,20 @@ TOOL_POSITION = TopicSpec(
     PUBLISH,
     STATE_QOS,
     "The origin of tip_link (m) in frame_id, with every joint_states.",
+)
+TF = TopicSpec(
+    'tf',
+    TFMessage,
+    PUBLISH,
+    TF_QOS,
+    "Each movable URDF joint's transform at every joint_states stamp.",
+)
+TF_STATIC = TopicSpec(
+    'tf_static',
+    TFMessage,
+    PUBLISH,
+    TF_STATIC_QOS,
+    "Each fixed URDF joint's transform, latched.",
 )
 CLOCK = TopicSpec(
     '/clock',
@@ -62,18 +78,18 @@ FOLLOWER_CONTRACT = TopicSpec(
     DiagnosticStatus,
     PUBLISH,
     FOLLOWER_CONTRACT_QOS,
-    "The acceptance rules the bridge applies to planned_trajectory, at start-up and after every "
+    "The acceptance rules the bridge applies to planned_trajectory, at start-up and on every "
     "parameter change: per joint position_lower, position_upper, max_velocity, max_acceleration "
-    "('<rule>.<joint>'), and start_tolerance, start_velocity_tolerance, max_points, max_duration "
-    "(key/values); the planner checks its plans with them.",
+    "('<rule>.<joint>'), and start_tolerance, start_velocity_tolerance, max_points, "
+    "max_duration; the planner checks its plans with them.",
 )
 ROBOT_DESCRIPTION = TopicSpec(
     'robot_description',
     String,
     PUBLISH,
     ROBOT_DESCRIPTION_QOS,
-    "The URDF the bridge simulates, once at start-up and kept for late joiners: a planner "
-    "started without a robot_description plans for the same arm.",
+    "The URDF the bridge simulates, once, kept for late joiners: a planner without a "
+    "robot_description plans for the same arm.",
 )
 DIAGNOSTICS = TopicSpec(
     '/diagnostics',
@@ -89,6 +105,8 @@ BRIDGE_TOPICS = (
     PLANNED_TRAJECTORY,
     JOINT_STATES,
     TOOL_POSITION,
+    TF,
+    TF_STATIC,
     CLOCK,
     COMMANDED_TRAJECTORY,
     FOLLOWER_CONTRACT,

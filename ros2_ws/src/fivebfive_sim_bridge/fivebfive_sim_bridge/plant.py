@@ -44,6 +44,7 @@ from fivebfive_planner.robot.files import youbot_urdf_path
 from pybullet_utils.bullet_client import BulletClient
 
 from .bridge_robot import zero_clipped
+from .link_poses import link_tree
 from .scheduling import DEFAULT_TIME_STEP
 
 GRAVITY = 9.81
@@ -106,6 +107,11 @@ class ArmPlant:
         Closed-loop ``wn`` (rad/s) of the computed-torque controller.
     damping_ratio : float
         Closed-loop ``zeta``.
+
+    Attributes
+    ----------
+    link_tree : fivebfive_sim_bridge.link_transforms.LinkTree
+        Every URDF joint, for the links' frames of :meth:`measure` (``tf``).
 
     Raises
     ------
@@ -191,6 +197,8 @@ class ArmPlant:
         if self.model.tip_link not in links:
             raise ValueError(f"urdf_path {str(path)!r} has no link named {self.model.tip_link!r}")
         self._tool = links.index(self.model.tip_link)
+        self.link_tree = link_tree(client, self._body)
+        self._links = list(range(len(infos)))
         self._id = client._client
         self._joints = [info[0] for info in movable]
         # Columns (among the movable joints in PyBullet's order) of the chain joints and of every
@@ -295,7 +303,9 @@ class ArmPlant:
         -------
         list of float
             Positions, velocities and applied efforts of :attr:`published_joint_names` (n each),
-            then the tip link's origin in the base frame (3, m).
+            the tip link's origin in the base frame (3, m), then every link's frame there, in
+            :attr:`link_tree`'s order: its origin (m) and orientation (quaternion x, y, z, w), 7
+            each.
         """
         body, client = self._body, self._id
         states = pybullet.getJointStates(body, self._joints, physicsClientId=client)
@@ -303,9 +313,13 @@ class ArmPlant:
         row = [states[c][0] for c in columns]
         row += [states[c][1] for c in columns]
         row += [efforts[c] for c in columns]
-        row += pybullet.getLinkState(
-            body, self._tool, computeForwardKinematics=True, physicsClientId=client
-        )[4]
+        links = pybullet.getLinkStates(
+            body, self._links, computeForwardKinematics=True, physicsClientId=client
+        )
+        row += links[self._tool][4]
+        for link in links:
+            row += link[4]
+            row += link[5]
         return row
 
     def track(self, desired):

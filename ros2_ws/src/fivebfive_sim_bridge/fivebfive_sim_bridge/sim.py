@@ -182,6 +182,11 @@ class ArmSim:
         """One published state as a list of floats (:meth:`.plant.ArmPlant.measure`)."""
         return self._plant.measure()
 
+    @property
+    def link_tree(self):
+        """LinkTree: every URDF joint, for the links' frames of :meth:`measure`."""
+        return self._plant.link_tree
+
     # -- rules -----------------------------------------------------------------------------------
     @property
     def rules(self):

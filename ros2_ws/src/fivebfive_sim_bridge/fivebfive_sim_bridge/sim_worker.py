@@ -82,6 +82,8 @@ class StateBatch(NamedTuple):
         first, then those held still).
     tool_positions : ndarray, shape (k, 3)
         The tip link's origin, m, in the base frame.
+    link_origins, link_orientations : ndarray, shapes (k, l, 3) and (k, l, 4)
+        Every link's frame in the base frame (m; quaternion x, y, z, w), in ``link_tree``'s order.
     """
 
     times: np.ndarray
@@ -90,6 +92,8 @@ class StateBatch(NamedTuple):
     velocities: np.ndarray
     efforts: np.ndarray
     tool_positions: np.ndarray
+    link_origins: np.ndarray
+    link_orientations: np.ndarray
 
 
 class Snapshot(NamedTuple):
@@ -403,11 +407,14 @@ class _Worker:
     def _flush(self):
         table = np.array(self.rows)
         n = len(self.sim.published_joint_names)
+        links = table[:, 5 + 3 * n :].reshape(len(table), -1, 7)
         batch = StateBatch(
             table[:, 0],
             table[:, 1].astype(np.int64),
             *(table[:, 2 + k * n : 2 + (k + 1) * n] for k in range(3)),
-            table[:, 2 + 3 * n :],
+            table[:, 2 + 3 * n : 5 + 3 * n],
+            links[:, :, :3],
+            links[:, :, 3:],
         )
         self.ahead += len(self.rows)
         self.rows = []
@@ -485,6 +492,7 @@ def _describe(sim):
     return {
         'joint_names': sim.joint_names,
         'published_joint_names': sim.published_joint_names,
+        'link_tree': sim.link_tree,
         'time_step': sim.time_step,
         'urdf_path': sim.urdf_path,
         'position_lower': sim.position_lower,

@@ -87,6 +87,21 @@ COMMANDED_TRAJECTORY_QOS = QoSProfile(
 # follower_contract (the rules a follower accepts plans by): only the newest matters, and a planner
 # that starts later than the follower must still get it: the publisher keeps it for late joiners.
 FOLLOWER_CONTRACT_QOS = COMMANDED_TRAJECTORY_QOS
+# tf and tf_static (tf2_msgs/TFMessage): what tf2's broadcasters offer, so every tf listener
+# matches. tf: reliable, the newest 100 kept, volatile; tf_static: each publisher's one message,
+# kept for late joiners (a listener started later still gets the fixed joints).
+TF_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+TF_STATIC_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
 # robot_description (the URDF, std_msgs/String): what robot_state_publisher offers and Jazzy's
 # controller_manager takes, so that a node started later still gets the one description:
 # reliable, the newest kept for late joiners.

@@ -13,7 +13,7 @@ needs:
   transform at each ``joint_states`` stamp, from the positions the bridge reported (the frames
   are the URDF's links, so the URDF's shapes move with them). The youBot's come from its DH model
   (:func:`fivebfive_planner.robot.youbot_urdf.joint_transforms`), any other arm's from PyBullet
-  (:mod:`.link_poses`);
+  (:mod:`..link_poses`);
 * ``/planned_tool_paths`` (visualization_msgs/MarkerArray, once): the taught waypoints as tool
   points (with their labels) and each method's planned tool path, the forward kinematics of the
   plan the planner sent.
@@ -29,6 +29,7 @@ import numpy as np
 from fivebfive_planner.node.topics import PLANNED_TRAJECTORY, WAYPOINTS
 from fivebfive_planner.robot.youbot_urdf import arm_joints, joint_transforms
 from fivebfive_planner.ros.cdr import encode_tf_messages
+from fivebfive_planner.ros.qos import TF_QOS
 from geometry_msgs.msg import Point
 from matplotlib.colors import to_rgba
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -60,7 +61,6 @@ MARKERS = '/planned_tool_paths'
 LATCHED_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
-TF_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # tf2's /tf publishers
 TF_TYPE = 'tf2_msgs/msg/TFMessage'
 # Points of one planned tool path (the plan has one per 10 ms; a path needs far fewer).
 PATH_POINTS = 400
@@ -140,12 +140,9 @@ def _tf_messages(robot, joint_states):
     if robot.is_youbot:
         translations, quaternions = joint_transforms(positions)
         frames = _frames(arm_joints()[: len(names)])
+        encoded = encode_tf_messages(frames, stamps, translations, quaternions)
     else:
-        moving = ~robot.fixed_joints()
-        translations, quaternions = robot.joint_transforms(positions)
-        translations, quaternions = translations[:, moving], quaternions[:, moving]
-        frames = [frame for frame, moves in zip(robot.tf_frames(), moving) if moves]
-    encoded = encode_tf_messages(frames, stamps, translations, quaternions)
+        encoded = robot.tf_messages(stamps, positions)
     return list(zip(stamps.tolist(), encoded))
 
 
@@ -157,12 +154,7 @@ def _frames(joints):
 def _tf_static(robot, stamp):
     """``/tf_static``: the fixed joints (the youBot's ``tool_joint``: a rotation about x)."""
     if not robot.is_youbot:
-        fixed = robot.fixed_joints()
-        translations, quaternions = robot.joint_transforms(np.zeros((1, len(robot.joint_names))))
-        frames = [frame for frame, still in zip(robot.tf_frames(), fixed) if still]
-        return encode_tf_messages(
-            frames, np.array([stamp]), translations[:, fixed], quaternions[:, fixed]
-        )[0]
+        return robot.tf_static_message(stamp)
     tool = arm_joints()[-1]
     half = tool.rotation_x / 2
     quaternion = np.array([[[np.sin(half), 0.0, 0.0, np.cos(half)]]])

@@ -61,7 +61,7 @@ class BagWriting:
             self._request.unlink(missing_ok=True)
         if self._child.returncode != 0:
             raise DemoError(f"writing the bag failed (exit status {self._child.returncode})")
-        # The summary is the last line: PyBullet prints to stdout on connecting (.link_poses).
+        # The summary is the last line: PyBullet prints to stdout on connecting (..link_poses).
         return json.loads(output.splitlines()[-1])
 
 

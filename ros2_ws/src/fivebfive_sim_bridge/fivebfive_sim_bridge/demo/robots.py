@@ -4,7 +4,8 @@ A :class:`DemoRobot` holds an arm's joint names, core limits, effort limits, URD
 waypoints and the parameters both nodes are started with, and gives tool paths and ``/tf``.
 :func:`demo_robot` makes one: the youBot (the paper's experiment: its DH forward kinematics, the
 planner's and bridge's defaults), or the Panda or the iiwa of ``pybullet_data`` with their shipped
-joint_limits.yaml, whose tool paths and link transforms come from :mod:`.link_poses`.
+joint_limits.yaml, whose tool paths and link transforms come from :mod:`..link_poses` and
+:mod:`..link_transforms`.
 """
 
 from dataclasses import dataclass
@@ -24,7 +25,8 @@ from fivebfive_planner.robot.files import (
 from fivebfive_planner.robot.joint_limits_yaml import model_limits
 from fivebfive_planner.robot.youbot_urdf import BASE_LINK
 
-from .link_poses import LinkPoses
+from ..link_poses import LinkPoses
+from ..link_transforms import LinkTransforms
 
 ROBOTS = ('youbot', 'panda', 'iiwa')
 # The title, pybullet_data's URDF and the tip link of each arm other than the youBot.
@@ -118,20 +120,21 @@ class DemoRobot:
             return youbot_forward_kinematics(positions).positions
         return self._poses.tool_positions(positions)
 
-    def tf_frames(self):
-        """``(parent, child)`` of every URDF joint of a non-youBot arm, for ``/tf``."""
-        return self._poses.frames
+    @cached_property
+    def _transforms(self):
+        return LinkTransforms(self._poses.tree)
 
-    def fixed_joints(self):
-        """Which URDF joints of :meth:`tf_frames` are fixed: bool ndarray, shape (k,)."""
-        return self._poses.fixed
+    def tf_messages(self, stamps, positions):
+        """``/tf`` of a non-youBot arm at ``stamps`` (ns, shape (m,)): CDR bytes, one per state.
 
-    def joint_transforms(self, positions):
-        """Each URDF joint's transform at ``positions`` (shape (m, dof)).
-
-        Returns translations (m, k, 3) and quaternions (m, k, 4) of :meth:`tf_frames`' order.
+        ``positions``: shape (m, dof), in :attr:`joint_names` order.
         """
-        return self._poses.joint_transforms(positions)
+        return self._transforms.messages(stamps, *self._poses.link_frames(positions))
+
+    def tf_static_message(self, stamp):
+        """``/tf_static`` of a non-youBot arm (its fixed joints) at ``stamp`` (ns): CDR bytes."""
+        origins, orientations = self._poses.link_frames(np.zeros((1, len(self.joint_names))))
+        return self._transforms.static_message(stamp, origins[0], orientations[0])
 
 
 def demo_robot(key):
