@@ -16,8 +16,8 @@ ENV PIP_NO_CACHE_DIR=1 \
 COPY docker/pip-install.sh /usr/local/bin/pip-install
 RUN python -m venv /opt/venv
 COPY requirements.txt docker/runtime-packages.txt /src/
-# Every version comes from the lock file. No stage has a compiler: a dependency that needs one fails
-# the build instead of growing the image (the few sdists pulled in are pure Python).
+# Every version comes from the lock file. This stage has no compiler: a dependency that needs one
+# fails the build instead of growing the image (the few sdists pulled in are pure Python).
 RUN --mount=type=secret,id=extra_ca \
     pip-install pip==26.3 \
     && pip-install -c /src/requirements.txt -r /src/runtime-packages.txt
@@ -26,6 +26,20 @@ COPY ros2_ws/src/fivebfive_sim_bridge /src/fivebfive_sim_bridge
 RUN --mount=type=secret,id=extra_ca \
     pip-install --no-deps /src/fivebfive_planner /src/fivebfive_sim_bridge \
     && /opt/venv/bin/pip check
+
+# tf2_msgs (PyPI has no wheel of it) is built in a stage of its own, the only one with a compiler,
+# cmake, Python's headers (Debian's, for a base without them: the stand-in) and the rosidl
+# toolchain; its installed files alone, staged under /stage, reach the image.
+FROM build AS interfaces
+# hadolint ignore=DL3008
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends cmake g++ make libpython3-dev \
+    && rm -rf /var/lib/apt/lists/*
+COPY interfaces /src/interfaces
+RUN --mount=type=secret,id=extra_ca \
+    pip-install -c /src/requirements.txt -r /src/interfaces/build-requirements.txt
+COPY scripts/build-interfaces /src/scripts/build-interfaces
+RUN DESTDIR=/stage /src/scripts/build-interfaces /opt/venv
 
 FROM ${PYTHON_IMAGE}
 LABEL org.opencontainers.image.title="fivebfive" \
@@ -36,6 +50,7 @@ LABEL org.opencontainers.image.title="fivebfive" \
 RUN groupadd --gid 10001 ros \
     && useradd --uid 10001 --gid ros --create-home --home-dir /home/ros --shell /usr/sbin/nologin ros
 COPY --from=build /opt/venv /opt/venv
+COPY --from=interfaces /stage/opt/venv /opt/venv
 COPY docker/entrypoint.sh /usr/local/bin/fivebfive-entrypoint
 # DDS discovery stays on this host by default; see README "Container" for a multi-host setup.
 ENV PATH=/opt/venv/bin:$PATH \
