@@ -1,4 +1,5 @@
-# Every target sets itself up: a fresh clone needs only Python 3.11, make and this file.
+# Every target sets itself up: a fresh clone needs only Python 3.11 (with its headers), make, cmake,
+# a C/C++ compiler and this file.
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -6,6 +7,9 @@ STAMP := $(VENV)/.installed
 # The installer: downloads in parallel and compiles no bytecode up front (a third of pip's time).
 UV := uv==0.13.15
 PACKAGES := ros2_ws/src/fivebfive_planner ros2_ws/src/fivebfive_sim_bridge
+# Interface packages that PyPI has no wheel of (tf2_msgs): scripts/build-interfaces builds them.
+INTERFACES := $(wildcard interfaces/*/package.xml interfaces/*/CMakeLists.txt \
+	interfaces/*/msg/*.msg)
 # Every process that may start an rclpy context stays on loopback in a private domain.
 LOOPBACK := scripts/with-loopback
 
@@ -13,12 +17,14 @@ LOOPBACK := scripts/with-loopback
 
 setup: $(STAMP)
 
-$(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+$(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml) $(INTERFACES) \
+		scripts/build-interfaces
 	$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || \
 		{ echo "need Python 3.11 (set PYTHON=...)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet $(UV)
 	$(VENV)/bin/uv pip install --quiet --python $(PY) -r requirements.txt
+	scripts/build-interfaces $(VENV)
 	$(VENV)/bin/uv pip install --quiet --python $(PY) --no-deps $(foreach p,$(PACKAGES),-e $(p))
 	touch $@
 
