@@ -44,23 +44,13 @@ def _make_sim(settings, on_states, on_failure):
             settings.robot_parameters,
             settings.time_step,
             settings.initial_positions,
-            _rules(settings),
+            settings.rule_parameters,
             on_failure,
         )
     except SetupError as error:
         value = getattr(settings, error.argument)
         value = list(value) if isinstance(value, tuple) else value
         raise InvalidParameterValueException(error.argument, value, str(error)) from error
-
-
-def _rules(settings):
-    """The acceptance rules the parameters set (the ranges and limits are the arm's)."""
-    return {
-        'start_tolerance': settings.start_tolerance,
-        'start_velocity_tolerance': settings.start_velocity_tolerance,
-        'max_points': settings.max_points,
-        'max_duration': settings.max_duration,
-    }
 
 
 class SimBridgeNode(Node):
@@ -119,16 +109,10 @@ class SimBridgeNode(Node):
         self.get_logger().info(output.start_message()[1])
         self._sim.call('states')
         self._sim.configure(settings.real_time_factor, settings.steps_per_state)
-        self.get_logger().info(
-            f"ready: {settings.robot.model.name} from {settings.robot.source}, tip "
-            f"{settings.robot.model.tip_link}, joints {list(self._sim.published_joint_names)}, "
-            f"step {settings.time_step} s, real-time factor "
-            f"{settings.real_time_factor}, {self.resolve_topic_name('planned_trajectory')} -> "
-            f"{self.resolve_topic_name('joint_states')}"
-        )
+        self.get_logger().info(output.ready_message())
 
     def _on_settings_changed(self, previous, settings):
-        self._sim.update_rules(**_rules(settings))
+        self._sim.update_rules(**settings.rule_parameters)
         self._output.contract(self._sim.rules)
         if settings.real_time_factor != previous.real_time_factor:
             self._sim.configure(settings.real_time_factor, settings.steps_per_state)

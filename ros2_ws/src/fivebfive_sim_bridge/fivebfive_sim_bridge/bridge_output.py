@@ -205,6 +205,17 @@ class BridgeOutput:
         where = np.array2string(positions, precision=4, separator=', ')
         return positions, f"started at rest at {where} rad (initial_positions), simulated time 0"
 
+    def ready_message(self):
+        """The start-up log line: the arm, its joints, the step, the pace and the topics."""
+        settings, node = self._node.settings, self._node
+        model = settings.robot.model
+        return (
+            f"ready: {model.name} from {settings.robot.source}, tip {model.tip_link}, joints "
+            f"{list(self._sim.published_joint_names)}, step {settings.time_step} s, real-time "
+            f"factor {settings.real_time_factor}, {node.resolve_topic_name('planned_trajectory')}"
+            f" -> {node.resolve_topic_name('joint_states')}"
+        )
+
     def announce_start(self):
         """Say where the arm started on ``/diagnostics``, once a reader is there to hear it.
 

@@ -143,6 +143,7 @@ BRIDGE_PARAMETERS = (
 )
 
 ROBOT_PARAMETERS = ('urdf_path', 'robot_description', 'tip_link', 'joint_limits_file')
+RULE_PARAMETERS = ('start_tolerance', 'start_velocity_tolerance', 'max_points', 'max_duration')
 _DEFAULT_POSITIONS = YOUBOT.candle_positions.tolist()
 
 
@@ -170,6 +171,11 @@ class BridgeSettings:
     def robot_parameters(self):
         """dict: the arguments of :func:`~.bridge_robot.load_robot` (the worker reads the arm)."""
         return {name: getattr(self, name) for name in ROBOT_PARAMETERS}
+
+    @property
+    def rule_parameters(self):
+        """dict: the acceptance rules the parameters set (the ranges and limits are the arm's)."""
+        return {name: getattr(self, name) for name in RULE_PARAMETERS}
 
     @property
     def steps_per_state(self):
