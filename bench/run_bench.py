@@ -9,7 +9,8 @@ requests, 5c replanning at full speed; ``bench_listening.py``: 5d an idle planne
 the simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
 simulator's alone beside it) and its achieved factor in real time.
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
-it), its figures mean nothing. The figures are rendered to markdown by ``report.py``: a full run
+it), its figures mean nothing. Each section's wall time is printed at the end and kept in
+``section_seconds``. The figures are rendered to markdown by ``report.py``: a full run
 writes docs/benchmarks.md, a quick run benchmarks.md beside results.json (``--page`` overrides
 both).
 
@@ -20,12 +21,14 @@ Usage::
 """
 
 import argparse
+import contextlib
 import datetime
 import json
 import os
 import platform
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -165,17 +168,6 @@ def planner_node_benchmark(quick):
     return bench_node.run(quick=quick)
 
 
-def planner_operation_benchmarks(quick):
-    """The planner under bursts of requests, and replanning while the arm moves at full speed.
-
-    Runs ``bench_node.run_burst`` and ``bench_node.run_replan``, which print their own tables.
-    """
-    print("\n5b. Planner node: bursts of requests")
-    burst = bench_node.run_burst(quick=quick)
-    print("\n5c. Planner node and bridge: replanning at full speed")
-    return burst, bench_node.run_replan(quick=quick)
-
-
 def sim_bridge_benchmark(quick):
     """The bridge node's real-time factor in fast mode per executor arrangement, and more.
 
@@ -259,6 +251,16 @@ def sim_bridge_benchmark(quick):
     return result
 
 
+@contextlib.contextmanager
+def timed_section(seconds, name):
+    """Record the wall time (s) of the ``with`` body as ``seconds[name]``."""
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        seconds[name] = time.perf_counter() - start
+
+
 def json_ready(value):
     """Numpy scalars and arrays as plain Python numbers and lists.
 
@@ -295,27 +297,41 @@ def main(argv=None):
             "the figures mean nothing."
         )
 
-    results['smoothness'] = core_bench.smoothness_table(
-        size['problems'], size['timing_problems'], size['timing_repeats']
-    )
-    results['speed'] = core_bench.speed_table(size['speed_repeats'])
-    results['scaling'] = core_bench.scaling_table(
-        size['scaling_waypoints'], size['scaling_budget_s']
-    )
-    results['goals'] = core_bench.goals(results['smoothness'], results['speed'])
-    speed_goal_failed = any(
-        goal['key'] == 'speed_ratio' and goal['status'] == 'FAIL' for goal in results['goals']
-    )
-    if args.profile or speed_goal_failed:
-        results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
-
+    seconds = results['section_seconds'] = {}
+    with timed_section(seconds, 'core'):
+        results['smoothness'] = core_bench.smoothness_table(
+            size['problems'], size['timing_problems'], size['timing_repeats']
+        )
+        results['speed'] = core_bench.speed_table(size['speed_repeats'])
+        results['scaling'] = core_bench.scaling_table(
+            size['scaling_waypoints'], size['scaling_budget_s']
+        )
+        results['goals'] = core_bench.goals(results['smoothness'], results['speed'])
+        speed_goal_failed = any(
+            goal['key'] == 'speed_ratio' and goal['status'] == 'FAIL' for goal in results['goals']
+        )
+        if args.profile or speed_goal_failed:
+            results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
     for problem_set in peer_bench.problem_sets():
-        results[problem_set.key] = peer_bench.peer_table(args.quick, problem_set)
-    results['planner_node'] = planner_node_benchmark(args.quick)
-    results['planner_burst'], results['planner_replan'] = planner_operation_benchmarks(args.quick)
-    print("\n5d. Planner node: idle beside a 1 kHz joint_states driver in another process")
-    results['planner_listening'] = bench_listening.run(args.quick)
-    results['sim_bridge'] = sim_bridge_benchmark(args.quick)
+        with timed_section(seconds, problem_set.key):
+            results[problem_set.key] = peer_bench.peer_table(args.quick, problem_set)
+    with timed_section(seconds, 'planner_node'):
+        results['planner_node'] = planner_node_benchmark(args.quick)
+    with timed_section(seconds, 'planner_burst'):
+        print("\n5b. Planner node: bursts of requests")
+        results['planner_burst'] = bench_node.run_burst(quick=args.quick)
+    with timed_section(seconds, 'planner_replan'):
+        print("\n5c. Planner node and bridge: replanning at full speed")
+        results['planner_replan'] = bench_node.run_replan(quick=args.quick)
+    with timed_section(seconds, 'planner_listening'):
+        print("\n5d. Planner node: idle beside a 1 kHz joint_states driver in another process")
+        results['planner_listening'] = bench_listening.run(args.quick)
+    with timed_section(seconds, 'sim_bridge'):
+        results['sim_bridge'] = sim_bridge_benchmark(args.quick)
+    print(
+        "\nWall time per section: "
+        + ', '.join(f"{name} {value:.1f} s" for name, value in seconds.items())
+    )
 
     results['finished'] = utc_now()
     args.out.mkdir(parents=True, exist_ok=True)
