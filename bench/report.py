@@ -370,27 +370,31 @@ def _planner_listening(listening):
 
 
 def _sim_bridge(bridge):
-    simulator = bridge['simulator_only']['real_time_factor']
-    rows = [
-        [
-            ARRANGEMENT_LABELS.get(key, key),
-            f"{entry['real_time_factor']['median']:.1f} "
-            f"({entry['real_time_factor']['min']:.1f}–{entry['real_time_factor']['max']:.1f})",
-            f"{entry['real_time_factor']['median'] / simulator['median']:.2f}",
-            f"{entry['states_received_min']}/{entry['states_published']}",
-            f"{entry['client_lag_s_max']:.2f} s",
-        ]
-        for key, entry in bridge['arrangements'].items()
-    ]
-    rows.append(
-        [
-            "the simulator alone, no ROS",
-            f"{simulator['median']:.1f} ({simulator['min']:.1f}–{simulator['max']:.1f})",
-            '1',
-            '',
-            '',
-        ]
-    )
+    rows = []
+    for figures in bridge['robots'].values():
+        simulator = figures['simulator_only']['real_time_factor']
+        for key, entry in figures['arrangements'].items():
+            factor = entry['real_time_factor']
+            rows.append(
+                [
+                    figures['title'],
+                    ARRANGEMENT_LABELS.get(key, key),
+                    f"{factor['median']:.1f} ({factor['min']:.1f}–{factor['max']:.1f})",
+                    f"{factor['median'] / simulator['median']:.2f}",
+                    f"{entry['states_received_min']}/{entry['states_published']}",
+                    f"{entry['client_lag_s_max']:.2f} s",
+                ]
+            )
+        rows.append(
+            [
+                figures['title'],
+                "the simulator alone, no ROS",
+                f"{simulator['median']:.1f} ({simulator['min']:.1f}–{simulator['max']:.1f})",
+                '1',
+                '',
+                '',
+            ]
+        )
     pace = bridge['real_time']
     kit = bridge.get('kit')
     kit_line = ''
@@ -398,7 +402,7 @@ def _sim_bridge(bridge):
         lags = ', '.join(f"{name} {entry['lag_s']:.2f} s" for name, entry in kit['lags'].items())
         kit_line = (
             f"\n\nThe test kit's client (its own executor and thread, draining its subscription), "
-            f"lag behind the same motion: {lags}; {kit['goal']['status']} "
+            f"lag behind the same youBot motion: {lags}; {kit['goal']['status']} "
             f"({kit['goal']['name']})."
         )
     return (
@@ -407,9 +411,11 @@ def _sim_bridge(bridge):
         "client in the same process (from the states' DDS source timestamps), median (min–max); "
         "*states*: the motion's states the client received; *client lag*: how long after the "
         "motion's end it had the last (worst run).\n\n"
-        + _table(['arrangement', 'sim s / wall s', '÷ simulator', 'states', 'client lag'], rows)
-        + f"\n\n`real_time_factor` 1.0 over {pace['wall_s']:.1f} s of wall time: achieved "
-        f"{pace['real_time_factor']:.5f}." + kit_line
+        + _table(
+            ['arm', 'arrangement', 'sim s / wall s', '÷ simulator', 'states', 'client lag'], rows
+        )
+        + f"\n\nThe youBot's `real_time_factor` 1.0 over {pace['wall_s']:.1f} s of wall time: "
+        f"achieved {pace['real_time_factor']:.5f}." + kit_line
     )
 
 

@@ -35,6 +35,7 @@ import numpy as np
 import scipy
 from fivebfive_planner.ros.node_main import prepare_process
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS
+from fivebfive_sim_bridge.demo.robots import demo_robot
 from fivebfive_sim_bridge.testing import ARRANGEMENTS as KIT_ARRANGEMENTS
 
 BENCH_DIR = Path(__file__).resolve().parent
@@ -169,63 +170,67 @@ def planner_node_benchmark(quick):
 
 
 def sim_bridge_benchmark(quick):
-    """The bridge node's real-time factor in fast mode per executor arrangement, and more.
+    """The bridge node's real-time factor in fast mode per arm and executor arrangement, and more.
 
-    Each figure is the median of repeats: the simulator alone (no ROS); the node in fast mode
-    (``real_time_factor`` 0, a 10 s motion sent over DDS, ``joint_states`` at 100 Hz of simulated
-    time to the planner and to a keep-all client) in each arrangement of
-    ``fivebfive_sim_bridge.arrangements.ARRANGEMENTS``, with the states the client received and
-    how long after the motion's end it had them; and the factor achieved at ``real_time_factor``
-    1.0.
+    Each figure is the median of repeats: per arm of ``bench_bridge.ROBOTS``, the simulator alone
+    (no ROS) and the node in fast mode (``real_time_factor`` 0, a motion sent over DDS,
+    ``joint_states`` at 100 Hz of simulated time to the planner and to a keep-all client) in each
+    arrangement of ``fivebfive_sim_bridge.arrangements.ARRANGEMENTS``, with the states the client
+    received and how long after the motion's end it had them; for the youBot also the factor
+    achieved at ``real_time_factor`` 1.0 and the test kit's client lag.
     """
     size = SIZES['quick' if quick else 'full']
     duration, repeats = size['sim_duration_s'], size['sim_repeats']
-    simulator = core_bench.summarise(
-        [bench_bridge.simulator_real_time_factor(sim_duration=duration) for _ in range(repeats)]
-    )
-    result = {
-        'simulator_only': {
-            'call': f"bench_bridge.simulator_real_time_factor(sim_duration={duration})",
-            'real_time_factor': simulator,
-        },
-        'arrangements': {},
-    }
     print(
         f"\n6. Simulation bridge node in fast mode (a {duration:g} s motion in, joint_states out "
         f"over DDS to the planner and a keep-all client), {repeats} runs each"
     )
-    print(f"   {'arrangement':<60} {'sim s / wall s':>16} {'states':>11} {'client lag':>11}")
-    print(
-        f"   {'simulator alone, no ROS':<60} {simulator['median']:>7.1f} "
-        f"({simulator['min']:.1f}-{simulator['max']:.1f})"
-    )
+    print(f"   {'arm, arrangement':<72} {'sim s / wall s':>16} {'states':>11} {'client lag':>11}")
     variants = [(arrangement, label, None) for arrangement, label in ARRANGEMENTS.items()]
     variants.append(('multi-4', f"{ARRANGEMENTS['multi-4']}, switch interval 0.5 ms", 0.0005))
-    for arrangement, label, switch_interval in variants:
-        runs = [
-            bench_bridge.node_real_time_factor(
-                sim_duration=duration, arrangement=arrangement, switch_interval=switch_interval
-            )
-            for _ in range(repeats)
-        ]
-        factor = core_bench.summarise([run['real_time_factor'] for run in runs])
-        figures = {
-            'real_time_factor': factor,
-            'observed_real_time_factor': core_bench.summarise(
-                [run['observed_real_time_factor'] for run in runs]
-            ),
-            'states_published': min(run['states_published'] for run in runs),
-            'states_received_min': min(run['states_received'] for run in runs),
-            'client_lag_s_max': max(run['client_lag_s'] for run in runs),
-        }
-        key = arrangement if switch_interval is None else f"{arrangement}-switch-{switch_interval}"
-        result['arrangements'][key] = figures
-        states = f"{figures['states_received_min']}/{figures['states_published']}"
-        print(
-            f"   {label:<60} {factor['median']:>7.1f} ({factor['min']:.1f}-{factor['max']:.1f})"
-            f" x{factor['median'] / simulator['median']:.2f}"
-            f" {states:>11} {figures['client_lag_s_max']:>9.2f} s"
+    result = {'robots': {}}
+    for robot in bench_bridge.ROBOTS:
+        title = demo_robot(robot).title
+        arm = bench_bridge.bridge_robot(robot)
+        simulator = core_bench.summarise(
+            [
+                bench_bridge.simulator_real_time_factor(sim_duration=duration, arm=arm)
+                for _ in range(repeats)
+            ]
         )
+        figures = result['robots'][robot] = {
+            'title': title,
+            'simulator_only': {
+                'call': f"bench_bridge.simulator_real_time_factor(sim_duration={duration}, "
+                f"arm=bench_bridge.bridge_robot({robot!r}))",
+                'real_time_factor': simulator,
+            },
+            'arrangements': {},
+        }
+        print(
+            f"   {title + ', simulator alone, no ROS':<72} {simulator['median']:>7.1f} "
+            f"({simulator['min']:.1f}-{simulator['max']:.1f})"
+        )
+        with bench_bridge.FastModeRig(robot) as rig:
+            for arrangement, label, switch_interval in variants:
+                runs = [
+                    rig.fast_mode_run(duration, arrangement, switch_interval)
+                    for _ in range(repeats)
+                ]
+                key = arrangement
+                if switch_interval is not None:
+                    key = f"{arrangement}-switch-{switch_interval}"
+                figures['arrangements'][key] = entry = _fast_mode_figures(runs)
+                factor = entry['real_time_factor']
+                states = f"{entry['states_received_min']}/{entry['states_published']}"
+                print(
+                    f"   {title + ', ' + label:<72} {factor['median']:>7.1f} "
+                    f"({factor['min']:.1f}-{factor['max']:.1f})"
+                    f" x{factor['median'] / simulator['median']:.2f}"
+                    f" {states:>11} {entry['client_lag_s_max']:>9.2f} s"
+                )
+            if robot == 'youbot':
+                result['real_time'] = pace = rig.real_time_accuracy(size['pace_duration_s'])
     lags = {
         name: bench_kit.kit_client_lag(name, sim_duration=duration) for name in KIT_ARRANGEMENTS
     }
@@ -240,15 +245,26 @@ def sim_bridge_benchmark(quick):
         },
     }
     for name, entry in lags.items():
-        print(f"   {'test kit client, ' + name:<60} {'':>16} {'':>11} {entry['lag_s']:>9.2f} s")
+        print(f"   {'test kit client, ' + name:<72} {'':>16} {'':>11} {entry['lag_s']:>9.2f} s")
     print(f"   {result['kit']['goal']['status']}  {result['kit']['goal']['name']}: {worst:.2f} s")
-    pace = bench_bridge.real_time_accuracy(wall_duration=size['pace_duration_s'])
-    result['real_time'] = pace
     print(
-        f"   real_time_factor 1.0 over {pace['wall_s']:.1f} s of wall time: achieved "
+        f"   youBot, real_time_factor 1.0 over {pace['wall_s']:.1f} s of wall time: achieved "
         f"{pace['real_time_factor']:.5f} ({(pace['real_time_factor'] - 1) * 100:+.3f} %)"
     )
     return result
+
+
+def _fast_mode_figures(runs):
+    """Medians and extremes of ``FastModeRig.fast_mode_run`` results."""
+    return {
+        'real_time_factor': core_bench.summarise([run['real_time_factor'] for run in runs]),
+        'observed_real_time_factor': core_bench.summarise(
+            [run['observed_real_time_factor'] for run in runs]
+        ),
+        'states_published': min(run['states_published'] for run in runs),
+        'states_received_min': min(run['states_received'] for run in runs),
+        'client_lag_s_max': max(run['client_lag_s'] for run in runs),
+    }
 
 
 @contextlib.contextmanager

@@ -160,18 +160,20 @@ def test_node_and_bridge_benchmarks_report_figures(quick_results):
         assert listening[case]['achieved_rate'] > listening['rate_hz'] / 10, case
     assert listening['goal']['value'] == listening['planner_beside_driver']['cpu_percent']
     bridge = results['sim_bridge']
-    assert bridge['simulator_only']['real_time_factor']['median'] > 0
-    assert set(bridge['arrangements']) == {
-        'single',
-        'multi-2',
-        'multi-4',
-        'separate',
-        'multi-4-switch-0.0005',
-    }
-    for figures in bridge['arrangements'].values():
-        assert figures['real_time_factor']['median'] > 0
-        # A keep-all client gets every state of the motion, whatever the executors.
-        assert figures['states_received_min'] == figures['states_published'] > 0
+    assert set(bridge['robots']) == {'youbot', 'panda'}  # the Panda beside the youBot
+    for robot, arm in bridge['robots'].items():
+        assert arm['simulator_only']['real_time_factor']['median'] > 0, robot
+        assert set(arm['arrangements']) == {
+            'single',
+            'multi-2',
+            'multi-4',
+            'separate',
+            'multi-4-switch-0.0005',
+        }, robot
+        for figures in arm['arrangements'].values():
+            assert figures['real_time_factor']['median'] > 0, robot
+            # A keep-all client gets every state of the motion, whatever the executors.
+            assert figures['states_received_min'] == figures['states_published'] > 0, robot
     assert bridge['real_time']['real_time_factor'] > 0 and bridge['real_time']['wall_s'] > 0
     kit = bridge['kit']
     assert set(kit['lags']) == {'single', 'multi', 'separate'}
