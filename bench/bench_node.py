@@ -1,7 +1,9 @@
 """The planner node's benchmarks: the publish path, bursts of requests, replanning at full speed.
 
-The publish path, :func:`run` — receipt of a request to ``publish()`` return, for a 10 s youBot
-plan sampled at 1 kHz (10 001 points), three ways in the same run:
+The publish path, :func:`run` — receipt of a request to ``publish()`` return, for a 10 s plan
+sampled at 1 kHz (10 001 points; 100 Hz in quick mode) for each arm given (the youBot, the 7-joint
+Panda with its shipped joint_limits.yaml, as ``fivebfive_sim_bridge.demo.robots`` gives the nodes
+an arm), three ways in the same run:
 
 * ``cdr`` — the node's default: samples encoded to CDR bytes with numpy
   (``fivebfive_planner.ros.cdr``);
@@ -12,12 +14,13 @@ plan sampled at 1 kHz (10 001 points), three ways in the same run:
 
 Each figure is the node's own measurement (``PlannerNode.last_publish_latency``) of a real request
 (validation, planning, sampling, the follower's acceptance check, conversion, ``publish()``) with
-a raw subscriber in the same process, the three paths' requests interleaved; in two arrangements:
+a raw subscriber in the same process, every arm's and path's requests interleaved; in two
+arrangements:
 each planner node alone on its own executor and thread, as its console script spins it
 (``own executor``: the goals' figures), and all of them with the client on one executor
 (``one executor``: every turn of it also serves the other nodes, and the planning thread waits for
-it). The acceptance check, the conversion and ``publish()`` alone are timed separately. Goals:
-cdr <= 25 ms and >= 4x faster than naive, cdr <= 0.07x naive.
+it). The acceptance check, the conversion and ``publish()`` alone are timed separately. Goals, on
+the youBot's plan: cdr <= 25 ms and >= 4x faster than naive, cdr <= 0.07x naive.
 
 :func:`run_burst` — 200 back-to-back 10-waypoint requests (``sample_period`` 0.01 and 0.001):
 requests sent, statuses received (planned, superseded, rejected), plans received, and the time
@@ -53,6 +56,7 @@ from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS, STATUS_QOS
 from fivebfive_planner.ros.spinning import SpinThread, spin_until
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
+from fivebfive_sim_bridge.demo.robots import demo_robot
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -66,21 +70,23 @@ REPEATS = {'full': 30, 'quick': 2}
 BURSTS = {'full': 200, 'quick': 20}
 SINGLE_REQUESTS = {'full': 20, 'quick': 2}
 REPLANS = {'full': 5, 'quick': 1}
-SAMPLE_PERIOD = 0.001
+SAMPLE_PERIODS = {'full': 0.001, 'quick': 0.01}  # s between the samples of the published plans
+PATHS = ('cdr', 'message', 'naive')
 BURST_SAMPLE_PERIODS = (0.01, 0.001)
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
 NAMES = list(YOUBOT.joint_names)
-# Six waypoints over 10 s, gentle enough for the youBot's limits that the plan keeps its times.
+# Six waypoints over 10 s about the middle of the ranges, gentle enough for the youBot's and the
+# Panda's limits that the plan keeps its times: an arm of n joints takes the first n columns.
 WAYPOINT_TIMES = (0.0, 2.0, 4.0, 6.0, 8.0, 10.0)
 WAYPOINT_OFFSETS = (
     np.array(
         [
-            [0, 0, 0, 0, 0],
-            [1, -1, 1, 0.5, -1],
-            [0.5, 1, -1, 1, 0],
-            [-1, 0.5, 0.5, -1, 1],
-            [0.5, -0.5, 1, 0, 0.5],
-            [0, 0, 0, 0, 0],
+            [0, 0, 0, 0, 0, 0, 0],
+            [1, -1, 1, 0.5, -1, 0.5, -0.5],
+            [0.5, 1, -1, 1, 0, -1, 1],
+            [-1, 0.5, 0.5, -1, 1, 0.5, 0],
+            [0.5, -0.5, 1, 0, 0.5, 0, -1],
+            [0, 0, 0, 0, 0, 0, 0],
         ]
     )
     * 0.2
@@ -120,15 +126,25 @@ class NaivePlannerNode(PlannerNode):
         return naive_msg(planned.stamp, request.frame_id, settings.joint_names, planned.samples)
 
 
-def waypoints():
-    msg = JointTrajectory(joint_names=NAMES)
-    for t, offset in zip(WAYPOINT_TIMES, WAYPOINT_OFFSETS):
+def waypoints(arm):
+    """The publish path's request for ``arm`` (a ``DemoRobot``): 10 s, six waypoints."""
+    middle = (arm.limits.position_lower + arm.limits.position_upper) / 2
+    msg = JointTrajectory(joint_names=list(arm.joint_names))
+    for t, offset in zip(WAYPOINT_TIMES, WAYPOINT_OFFSETS[:, : len(arm.joint_names)]):
         msg.points.append(
             JointTrajectoryPoint(
-                positions=(MIDDLE + offset).tolist(), time_from_start=Duration(sec=int(t))
+                positions=(middle + offset).tolist(), time_from_start=Duration(sec=int(t))
             )
         )
     return msg
+
+
+def planner_parameters(arm, **values):
+    """A planner node's overrides for ``arm`` alone (no bridge: the URDF as robot_description)."""
+    values.update(arm.planner_parameters())
+    if not arm.is_youbot:
+        values['robot_description'] = arm.urdf
+    return [Parameter(name, value=value) for name, value in values.items()]
 
 
 def ten_waypoints(k):
@@ -154,35 +170,37 @@ def _quiet(*nodes):
 
 
 class _Bench:
-    """Three planner nodes and a probe, on one executor until :meth:`spin_apart`.
+    """Three planner nodes per arm and a probe, on one executor until :meth:`spin_apart`.
 
-    One node per path, each in its own namespace, each with its client (plans kept raw).
+    One node per arm and path, each in its own namespace (``/<arm>/<path>``), each with its
+    client (plans kept raw).
     """
 
-    def __init__(self, context):
-        overrides = [Parameter('sample_period', value=SAMPLE_PERIOD)]
-        self.nodes = {
-            'cdr': PlannerNode(context=context, namespace='cdr', parameter_overrides=overrides),
-            'message': PlannerNode(
-                context=context,
-                namespace='message',
-                parameter_overrides=overrides + [Parameter('publish_mode', value='message')],
-            ),
-            'naive': NaivePlannerNode(
-                context=context, namespace='naive', parameter_overrides=overrides
-            ),
-        }
+    def __init__(self, context, arms, sample_period):
+        self.arms = arms
+        self.nodes = {}
+        for key, arm in arms.items():
+            for path in PATHS:
+                node_type = NaivePlannerNode if path == 'naive' else PlannerNode
+                mode = {'publish_mode': 'message'} if path == 'message' else {}
+                self.nodes[key, path] = node_type(
+                    context=context,
+                    namespace=f'/{key}/{path}',
+                    parameter_overrides=planner_parameters(
+                        arm, sample_period=sample_period, **mode
+                    ),
+                )
         _quiet(*self.nodes.values())
         self.probe = rclpy.create_node('bench_probe', context=context)
         self.clients = {
-            mode: PlannerClient(
+            name: PlannerClient(
                 self.probe,
                 node.get_fully_qualified_name(),
-                f'/{mode}/waypoints',
-                f'/{mode}/planned_trajectory',
+                f'{node.get_namespace()}/waypoints',
+                f'{node.get_namespace()}/planned_trajectory',
                 raw_plans=True,
             )
-            for mode, node in self.nodes.items()
+            for name, node in self.nodes.items()
         }
         self.direct_received = []
         self.probe.create_subscription(
@@ -212,24 +230,27 @@ class _Bench:
     def _spin_until(self, predicate, timeout=30.0):
         spin_until(self.executor, predicate, timeout, what="the benchmark's reply")
 
-    def request(self, mode, msg):
-        """One request through DDS: (receipt-to-publish s, planning ms from the status, points)."""
-        client = self.clients[mode]
+    def request(self, name, msg):
+        """One request through DDS: (receipt-to-publish s, planning ms from the status, points).
+
+        ``name``: the node's ``(arm, path)``.
+        """
+        client = self.clients[name]
         seen = len(client.plans)
         number = client.send(msg)
         self._spin_until(lambda: client.answered(number) and len(client.plans) > seen)
         values = _values(client.status(number))
         return (
-            self.nodes[mode].last_publish_latency,
+            self.nodes[name].last_publish_latency,
             float(values['planning_time_ms']),
             int(values['points']),
         )
 
-    def build_and_publish(self, convert, samples):
+    def build_and_publish(self, convert, joint_names, samples):
         """Seconds to build the payload, and to publish it on a probe publisher."""
         seen = len(self.direct_received)
         start = time.perf_counter()
-        payload = convert((0, 0), '', YOUBOT.joint_names, samples)
+        payload = convert((0, 0), '', joint_names, samples)
         built = time.perf_counter()
         self.direct.publish(payload)
         published = time.perf_counter()
@@ -262,113 +283,135 @@ def _in_context(measure):
         rclpy.try_shutdown(context=context)
 
 
-def run(quick):
+def run(quick, robots=('youbot',)):
     """Measure and print the publish-path table; return the figures (ms) for ``results.json``.
 
     Parameters
     ----------
     quick : bool
-        Two repeats only: proves the benchmark runs, the figures mean little.
+        Two repeats of 1001-point plans: proves the benchmark runs, the figures mean little.
+    robots : sequence of str
+        The arms (``fivebfive_sim_bridge.demo.robots`` keys), each with its three paths.
 
     Returns
     -------
     dict
+        ``repeats``, ``sample_period_s``, ``robots`` (each arm's figures), and the goals'
+        verdicts on the youBot's (``goal_met``, ``ratio_goal_met``) when it is among them.
     """
-    repeats = REPEATS['quick' if quick else 'full']
-    results = {'repeats': repeats}
+    mode = 'quick' if quick else 'full'
+    repeats, sample_period = REPEATS[mode], SAMPLE_PERIODS[mode]
+    arms = {key: demo_robot(key) for key in robots}
+    figures = {key: {'title': arm.title} for key, arm in arms.items()}
 
     def measure(context):
-        bench = _Bench(context)
-        msg = waypoints()
+        bench = _Bench(context, arms, sample_period)
+        requests = {key: waypoints(arm) for key, arm in arms.items()}
         try:
             for arrangement in ('shared', 'own'):
                 if arrangement == 'own':
                     bench.spin_apart()
-                for mode in bench.nodes:  # warm-up
-                    bench.request(mode, msg)
-                # The paths take turns, so the machine's drift hits them alike.
+                for name in bench.nodes:  # warm-up
+                    bench.request(name, requests[name[0]])
+                # The arms and paths take turns, so the machine's drift hits them alike.
                 rounds = [
-                    [bench.request(mode, msg) for mode in bench.nodes] for _ in range(repeats)
+                    [bench.request(name, requests[name[0]]) for name in bench.nodes]
+                    for _ in range(repeats)
                 ]
                 prefix = '' if arrangement == 'own' else 'shared_'
-                for k, mode in enumerate(bench.nodes):
+                for k, (key, path) in enumerate(bench.nodes):
                     runs = [row[k] for row in rounds]
-                    results[f'{prefix}callback_{mode}_ms'] = _median_ms(
+                    figures[key][f'{prefix}callback_{path}_ms'] = _median_ms(
                         [latency for latency, _, _ in runs]
                     )
-                    results[f'{prefix}plan_and_sample_{mode}_ms'] = float(
+                    figures[key][f'{prefix}plan_and_sample_{path}_ms'] = float(
                         np.median([planning for _, planning, _ in runs])
                     )
-                results['points'] = rounds[-1][0][2]
-            settings = bench.nodes['cdr'].settings
-            request = waypoints_for_settings(msg, settings)
-            samples = plan_5b5(request.times, request.positions, limits=settings.limits).sample(
-                SAMPLE_PERIOD
-            )
-            zeros = np.zeros_like(samples.positions[0])
-            start_state = State(samples.positions[0], zeros, zeros)
-            checks = []
-            for _ in range(repeats):
-                begin = time.perf_counter()
-                accepted_command(samples, start_state, settings.acceptance_rules)
-                checks.append(time.perf_counter() - begin)
-            results['acceptance_check_ms'] = _median_ms(checks)
-            for mode, convert in (
-                ('cdr', to_joint_trajectory_cdr),
-                ('message', to_joint_trajectory_msg),
-                ('naive', naive_msg),
-            ):
-                runs = [bench.build_and_publish(convert, samples) for _ in range(repeats)]
-                results[f'build_{mode}_ms'] = _median_ms([build for build, _ in runs])
-                results[f'publish_{mode}_ms'] = _median_ms([publish for _, publish in runs])
+                    figures[key]['points'] = runs[-1][2]
+            for key in arms:
+                figures[key].update(_offline_steps(bench, key, requests[key], repeats))
         finally:
             bench.close()
 
     _in_context(measure)
-    results['speedup_vs_naive'] = results['callback_naive_ms'] / results['callback_cdr_ms']
-    results['goal_met'] = bool(
-        results['callback_cdr_ms'] <= GOAL_MS and results['speedup_vs_naive'] >= GOAL_SPEEDUP
-    )
-    for prefix in ('', 'shared_'):
-        results[f'{prefix}ratio_to_naive'] = (
-            results[f'{prefix}callback_cdr_ms'] / results[f'{prefix}callback_naive_ms']
+    for arm in figures.values():
+        arm['speedup_vs_naive'] = arm['callback_naive_ms'] / arm['callback_cdr_ms']
+        for prefix in ('', 'shared_'):
+            arm[f'{prefix}ratio_to_naive'] = (
+                arm[f'{prefix}callback_cdr_ms'] / arm[f'{prefix}callback_naive_ms']
+            )
+    results = {'repeats': repeats, 'sample_period_s': sample_period, 'robots': figures}
+    youbot = figures.get('youbot')
+    if youbot is not None:
+        results['goal_met'] = bool(
+            youbot['callback_cdr_ms'] <= GOAL_MS and youbot['speedup_vs_naive'] >= GOAL_SPEEDUP
         )
-    results['ratio_goal_met'] = bool(results['ratio_to_naive'] <= GOAL_RATIO)
+        results['ratio_goal_met'] = bool(youbot['ratio_to_naive'] <= GOAL_RATIO)
     _print_table(results)
     return results
 
 
+def _offline_steps(bench, key, request, repeats):
+    """The acceptance check, each path's conversion and ``publish()`` alone, for arm ``key``."""
+    settings = bench.nodes[key, 'cdr'].settings
+    request = waypoints_for_settings(request, settings)
+    samples = plan_5b5(request.times, request.positions, limits=settings.limits).sample(
+        settings.sample_period
+    )
+    zeros = np.zeros_like(samples.positions[0])
+    start_state = State(samples.positions[0], zeros, zeros)
+    checks = []
+    for _ in range(repeats):
+        begin = time.perf_counter()
+        accepted_command(samples, start_state, settings.acceptance_rules)
+        checks.append(time.perf_counter() - begin)
+    figures = {'acceptance_check_ms': _median_ms(checks)}
+    for path, convert in (
+        ('cdr', to_joint_trajectory_cdr),
+        ('message', to_joint_trajectory_msg),
+        ('naive', naive_msg),
+    ):
+        runs = [
+            bench.build_and_publish(convert, settings.joint_names, samples) for _ in range(repeats)
+        ]
+        figures[f'build_{path}_ms'] = _median_ms([build for build, _ in runs])
+        figures[f'publish_{path}_ms'] = _median_ms([publish for _, publish in runs])
+    return figures
+
+
 def _print_table(results):
     print(
-        f"   10 s youBot plan at {1 / SAMPLE_PERIOD:.0f} Hz: {results['points']} points; "
-        f"median of {results['repeats']} requests per path, the paths taking turns (ms)"
+        f"   10 s plans at {1 / results['sample_period_s']:.0f} Hz; median of "
+        f"{results['repeats']} requests per arm and path, all taking turns (ms)"
     )
     print(
-        f"   {'path':<10}{'own executor':>14}{'of it: plan+sample':>20}{'one executor':>14}"
+        f"   {'arm, path':<22}{'own executor':>14}{'of it: plan+sample':>20}{'one executor':>14}"
         f"{'build':>9}{'publish()':>11}"
     )
-    for mode in ('cdr', 'message', 'naive'):
+    for arm in results['robots'].values():
+        for path in PATHS:
+            print(
+                f"   {arm['title'] + ', ' + path:<22}{arm[f'callback_{path}_ms']:>14.2f}"
+                f"{arm[f'plan_and_sample_{path}_ms']:>20.2f}"
+                f"{arm[f'shared_callback_{path}_ms']:>14.2f}{arm[f'build_{path}_ms']:>9.2f}"
+                f"{arm[f'publish_{path}_ms']:>11.2f}"
+            )
+    for arm in results['robots'].values():
         print(
-            f"   {mode:<10}{results[f'callback_{mode}_ms']:>14.2f}"
-            f"{results[f'plan_and_sample_{mode}_ms']:>20.2f}"
-            f"{results[f'shared_callback_{mode}_ms']:>14.2f}{results[f'build_{mode}_ms']:>9.2f}"
-            f"{results[f'publish_{mode}_ms']:>11.2f}"
+            f"   {arm['title']}: {arm['points']} points; of plan+sample, the follower's "
+            "acceptance check (core.follower_contract.accepted_command): "
+            f"{arm['acceptance_check_ms']:.2f} ms; cdr {arm['speedup_vs_naive']:.1f}x faster "
+            "than naive; cdr / naive "
+            f"{arm['ratio_to_naive']:.3f} on its own executor, {arm['shared_ratio_to_naive']:.3f}"
+            " on one executor with the others"
         )
-    print(
-        "   of plan+sample, the follower's acceptance check (core.follower_contract."
-        f"accepted_command on the samples): {results['acceptance_check_ms']:.2f} ms"
-    )
-    verdict = 'met' if results['goal_met'] else 'NOT met'
-    print(
-        f"   cdr is {results['speedup_vs_naive']:.1f}x faster than naive; "
-        f"goal <= {GOAL_MS:.0f} ms and >= {GOAL_SPEEDUP:.0f}x: {verdict}"
-    )
-    verdict = 'met' if results['ratio_goal_met'] else 'NOT met'
-    print(
-        f"   cdr / naive: {results['ratio_to_naive']:.3f} on its own executor "
-        f"(goal <= {GOAL_RATIO}: {verdict}), {results['shared_ratio_to_naive']:.3f} on one "
-        "executor with the others"
-    )
+    if 'goal_met' in results:
+        verdict = 'met' if results['goal_met'] else 'NOT met'
+        print(
+            f"   youBot goal cdr <= {GOAL_MS:.0f} ms and >= {GOAL_SPEEDUP:.0f}x naive: {verdict}"
+        )
+        verdict = 'met' if results['ratio_goal_met'] else 'NOT met'
+        print(f"   youBot goal cdr / naive <= {GOAL_RATIO} on its own executor: {verdict}")
 
 
 def _burst(context, sample_period, count, singles):

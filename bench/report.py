@@ -261,27 +261,30 @@ def _peers_panda(peers):
 def _planner_node(node):
     rows = [
         [
+            arm['title'],
             NODE_PATHS[path],
-            f"{node[f'callback_{path}_ms']:.3g}",
-            f"{node[f'plan_and_sample_{path}_ms']:.3g}",
-            f"{node[f'shared_callback_{path}_ms']:.3g}",
-            f"{node[f'build_{path}_ms']:.3g}",
-            f"{node[f'publish_{path}_ms']:.3g}",
+            f"{arm[f'callback_{path}_ms']:.3g}",
+            f"{arm[f'plan_and_sample_{path}_ms']:.3g}",
+            f"{arm[f'shared_callback_{path}_ms']:.3g}",
+            f"{arm[f'build_{path}_ms']:.3g}",
+            f"{arm[f'publish_{path}_ms']:.3g}",
         ]
+        for arm in node['robots'].values()
         for path in NODE_PATHS
     ]
+    points = ', '.join(f"{arm['title']} {arm['points']}" for arm in node['robots'].values())
+    ratios = '; '.join(
+        f"{arm['title']} **{arm['ratio_to_naive']:.3f}** ({arm['shared_ratio_to_naive']:.3f}), "
+        f"check {arm['acceptance_check_ms']:.3g} ms"
+        for arm in node['robots'].values()
+    )
     return (
         "## 5. Planner node: receipt to publish\n\n"
-        f"A plan of {node['points']} points, median of {node['repeats']} requests per path, the "
-        "paths taking turns; ms from receipt to `publish()`, the node alone and on one executor "
+        f"10 s plans (points: {points}), median of {node['repeats']} requests per arm and path, "
+        "all taking turns; ms from receipt to `publish()`, the node alone and on one executor "
         "with the others; *plan*: plan, sample and acceptance check.\n\n"
-        + _table(
-            ['path', 'alone', 'plan', 'shared', 'build', '`publish()`'],
-            rows,
-        )
-        + f"\n\n`cdr` / naive: **{node['ratio_to_naive']:.3f}** alone, "
-        f"{node['shared_ratio_to_naive']:.3f} on one executor; the acceptance check alone "
-        f"{node['acceptance_check_ms']:.3g} ms."
+        + _table(['arm', 'path', 'alone', 'plan', 'shared', 'build', '`publish()`'], rows)
+        + f"\n\n`cdr` / naive alone (on one executor), the acceptance check alone: {ratios}."
     )
 
 

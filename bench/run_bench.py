@@ -161,12 +161,12 @@ def _git(*args):
 
 
 def planner_node_benchmark(quick):
-    """The planner node's receipt-to-publish benchmark.
+    """The planner node's receipt-to-publish benchmark, for the arms of table 6.
 
     Runs ``bench_node.run``, which prints its own table.
     """
     print("\n5. Planner node")
-    return bench_node.run(quick=quick)
+    return bench_node.run(quick=quick, robots=bench_bridge.ROBOTS)
 
 
 def sim_bridge_benchmark(quick):

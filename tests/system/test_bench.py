@@ -138,13 +138,15 @@ def test_goals_and_profile_are_reported(quick_results):
 
 def test_node_and_bridge_benchmarks_report_figures(quick_results):
     _, results = quick_results
-    node = results['planner_node']
-    for prefix in ('', 'shared_'):  # each node on its own executor, and all on one
-        for mode in ('cdr', 'message', 'naive'):
-            assert node[f'{prefix}callback_{mode}_ms'] > 0, (prefix, mode)
-        assert node[f'{prefix}ratio_to_naive'] == pytest.approx(
-            node[f'{prefix}callback_cdr_ms'] / node[f'{prefix}callback_naive_ms']
-        )
+    nodes = results['planner_node']['robots']
+    assert set(nodes) == {'youbot', 'panda'}  # the Panda beside the youBot
+    for robot, node in nodes.items():
+        for prefix in ('', 'shared_'):  # each node on its own executor, and all on one
+            for mode in ('cdr', 'message', 'naive'):
+                assert node[f'{prefix}callback_{mode}_ms'] > 0, (robot, prefix, mode)
+            assert node[f'{prefix}ratio_to_naive'] == pytest.approx(
+                node[f'{prefix}callback_cdr_ms'] / node[f'{prefix}callback_naive_ms']
+            )
     for period, burst in results['planner_burst'].items():
         # Exactly one status per request, one plan per OK.
         assert burst['statuses'] == burst['sent'] and burst['extra_statuses'] == 0, period
