@@ -1,11 +1,11 @@
 """What an idle planner costs beside a fast ``joint_states`` publisher in another process.
 
-``make bench`` (``run_bench.py``, table 5d) starts the ``planner_node`` console script, lets a
-second process publish ``joint_states`` at a driver's rate (1 kHz: a Franka; 500 Hz: a UR), and
-reads the planner's process CPU time (``/proc/<pid>/stat``) over a window in which nothing is
-planned. Beside it, in the same run: the planner with no publisher, and a baseline node that
-takes every message with an executor (a keep-last-1 subscription, as the planner did before it
-read the state on demand).
+``make bench`` (``run_bench.py``, table 5d) starts the ``planner_node`` console script and a
+baseline node that takes every message with an executor (a keep-last-1 subscription, as the
+planner did before it read the state on demand), and reads each process's CPU time
+(``/proc/<pid>/stat``) over two windows in which nothing is planned: one with no ``joint_states``,
+then one while a third process publishes them at a driver's rate (1 kHz: a Franka; 500 Hz: a UR).
+The three processes start together; the driver waits for its go.
 """
 
 import os
@@ -15,8 +15,8 @@ import tempfile
 import time
 from pathlib import Path
 
-# A joint_states publisher on an absolute schedule for the given seconds after it says it is ready;
-# then prints how many it sent per second.
+# A joint_states publisher: says it is ready, waits for a line on stdin, then publishes on an
+# absolute schedule for the given seconds and prints how many it sent per second.
 PUBLISHER = """
 import sys, time
 import rclpy
@@ -27,6 +27,7 @@ node = rclpy.create_node('bench_joint_state_driver')
 publisher = node.create_publisher(JointState, 'joint_states', 10)
 names = [f'arm_joint_{k}' for k in range(1, 6)]
 print('ready', flush=True)
+sys.stdin.readline()
 start = time.monotonic()
 sent = 0
 while time.monotonic() < start + seconds:
@@ -63,59 +64,81 @@ def process_cpu_seconds(pid):
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def idle_cpu_percent(listener, rate, window, discovery):
-    """CPU (% of one core) of ``listener`` over ``window`` s, ``joint_states`` coming at ``rate``.
+def idle_cpu_percents(rate, window, discovery):
+    """CPU (% of one core) of the idle planner and the baseline, without and with a driver.
 
     Parameters
     ----------
-    listener : {'planner', 'baseline'}
-        The ``planner_node`` console script, or :data:`BASELINE`.
     rate : float
-        Messages per second from the publisher process; 0: no publisher.
+        Messages per second from the publisher process in the second window, > 0.
     window : float
-        Seconds measured.
+        Seconds measured, each window.
     discovery : float
-        Seconds between the listener's readiness and the window.
+        Seconds before each window: for the processes to match.
 
     Returns
     -------
     dict
-        ``cpu_percent`` and ``achieved_rate`` (messages per second the publisher sent).
+        ``planner_alone`` (the first window), ``planner_beside_driver`` and
+        ``baseline_beside_driver`` (the second): each ``cpu_percent`` and ``achieved_rate``
+        (messages per second the publisher sent; 0 in the first window).
     """
-    if listener == 'planner':
-        command = [str(Path(sys.executable).with_name('planner_node'))]
-    else:
-        command = [sys.executable, '-c', BASELINE]
-    logs = [tempfile.TemporaryFile(mode='w+') for _ in range(2)]
-    listening = subprocess.Popen(command, stdout=logs[0], stderr=subprocess.STDOUT)
-    publishing = None
+    commands = {
+        'planner': [str(Path(sys.executable).with_name('planner_node'))],
+        'baseline': [sys.executable, '-c', BASELINE],
+        'driver': [sys.executable, '-c', PUBLISHER, str(rate), str(discovery + window + 0.5)],
+    }
+    logs = {name: tempfile.TemporaryFile(mode='w+') for name in commands}
+    processes = {}
     try:
-        _await_ready(listening, logs[0])
-        if rate > 0:
-            publishing = subprocess.Popen(
-                [sys.executable, '-c', PUBLISHER, str(rate), str(discovery + window + 0.5)],
-                stdout=logs[1],
+        for name, command in commands.items():
+            processes[name] = subprocess.Popen(
+                command,
+                stdin=subprocess.PIPE if name == 'driver' else subprocess.DEVNULL,
+                stdout=logs[name],
                 stderr=subprocess.STDOUT,
+                text=True,
             )
-            _await_ready(publishing, logs[1])
+        for name, process in processes.items():
+            _await_ready(process, logs[name])
+        listeners = {name: processes[name].pid for name in ('planner', 'baseline')}
         time.sleep(discovery)  # a benchmark's settling time, not a wait for an event
-        before, started = process_cpu_seconds(listening.pid), time.monotonic()
-        time.sleep(window)
-        used = process_cpu_seconds(listening.pid) - before
-        elapsed = time.monotonic() - started
-        achieved = 0.0
-        if publishing is not None:
-            publishing.wait(timeout=READY_TIMEOUT)
-            logs[1].seek(0)
-            achieved = float(logs[1].read().split()[-1])
-        return {'cpu_percent': 100.0 * used / elapsed, 'achieved_rate': achieved}
+        alone = _cpu_percents(listeners, window)
+        driver = processes['driver']
+        driver.stdin.write('go\n')
+        driver.stdin.close()
+        time.sleep(discovery)
+        beside = _cpu_percents(listeners, window)
+        driver.wait(timeout=READY_TIMEOUT)
+        logs['driver'].seek(0)
+        achieved = float(logs['driver'].read().split()[-1])
+        return {
+            'planner_alone': {'cpu_percent': alone['planner'], 'achieved_rate': 0.0},
+            'planner_beside_driver': {'cpu_percent': beside['planner'], 'achieved_rate': achieved},
+            'baseline_beside_driver': {
+                'cpu_percent': beside['baseline'],
+                'achieved_rate': achieved,
+            },
+        }
     finally:
-        for process in (publishing, listening):
-            if process is not None and process.poll() is None:
+        for process in processes.values():
+            if process.poll() is None:
                 process.kill()  # measured already: nothing of its shutdown matters
                 process.wait(timeout=10.0)
-        for log in logs:
+        for log in logs.values():
             log.close()
+
+
+def _cpu_percents(pids, window):
+    """CPU (% of one core) of each process of ``pids`` (name -> pid) over ``window`` s."""
+    before, started = (
+        {name: process_cpu_seconds(pid) for name, pid in pids.items()},
+        time.monotonic(),
+    )
+    time.sleep(window)
+    used = {name: process_cpu_seconds(pid) - before[name] for name, pid in pids.items()}
+    elapsed = time.monotonic() - started
+    return {name: 100.0 * seconds / elapsed for name, seconds in used.items()}
 
 
 def _await_ready(process, log):
@@ -135,25 +158,17 @@ def run(quick, rate=1000.0):
     """Table 5d: the idle planner beside ``rate`` Hz, alone, and the baseline beside it."""
     mode = 'quick' if quick else 'full'
     window = WINDOW[mode]
-    cases = {
-        'planner_alone': ('planner', 0.0),
-        'planner_beside_driver': ('planner', rate),
-        'baseline_beside_driver': ('baseline', rate),
-    }
     result = {'rate_hz': rate, 'window_s': window}
-    print(f"   {'listener':<58} {'CPU of one core':>16} {'states/s':>9}")
+    result.update(idle_cpu_percents(rate, window, DISCOVERY[mode]))
     labels = {
         'planner_alone': "planner_node, no joint_states",
         'planner_beside_driver': f"planner_node beside joint_states at {rate:g} Hz",
         'baseline_beside_driver': "a node whose executor takes every message (baseline)",
     }
-    for key, (listener, hz) in cases.items():
-        result[key] = idle_cpu_percent(listener, hz, window, DISCOVERY[mode])
+    print(f"   {'listener':<58} {'CPU of one core':>16} {'states/s':>9}")
+    for key, label in labels.items():
         figures = result[key]
-        print(
-            f"   {labels[key]:<58} {figures['cpu_percent']:>14.2f} % "
-            f"{figures['achieved_rate']:>9.0f}"
-        )
+        print(f"   {label:<58} {figures['cpu_percent']:>14.2f} % {figures['achieved_rate']:>9.0f}")
     planner = result['planner_beside_driver']['cpu_percent']
     result['goal'] = {
         'name': f"idle planner beside {rate:g} Hz joint_states <= 3 % of a CPU",
