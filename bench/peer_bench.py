@@ -42,6 +42,7 @@ PANDA_SEED = 5056
 PEER_PROBLEMS = 30
 WAYPOINT_RANGE = (5, 16)  # rng.integers bounds: 5..15 waypoints
 VIOLATION_SAMPLE_RATE = 10_000.0  # Hz
+QUICK_PROBLEMS, QUICK_SAMPLE_RATE = 2, 100.0  # quick mode's: it proves the table runs
 VIOLATION_TOLERANCE = 1e-9  # relative to the limit (rad for the ranges)
 REST_TOLERANCE = 1e-9  # |v|, |a| at the ends counted as rest
 MEDIAN_GOAL = 1.03
@@ -294,7 +295,8 @@ def peer_table(quick, problem_set=YOUBOT_SET):
     Parameters
     ----------
     quick : bool
-        3 problems sampled at 1 kHz: proves the table runs (figures mean nothing).
+        ``QUICK_PROBLEMS`` problems sampled at ``QUICK_SAMPLE_RATE``: proves the table runs
+        (figures mean nothing).
     problem_set : ProblemSet
 
     Returns
@@ -302,8 +304,8 @@ def peer_table(quick, problem_set=YOUBOT_SET):
     dict
     """
     limits = problem_set.limits
-    problems = peer_problems(3 if quick else PEER_PROBLEMS, problem_set.seed, limits)
-    rate = 1_000.0 if quick else VIOLATION_SAMPLE_RATE
+    problems = peer_problems(QUICK_PROBLEMS if quick else PEER_PROBLEMS, problem_set.seed, limits)
+    rate = QUICK_SAMPLE_RATE if quick else VIOLATION_SAMPLE_RATE
     rows = methods(problem_set)
     figures = {label: [] for label in rows}
     for positions in problems:

@@ -67,8 +67,8 @@ SIZES = {
         'pace_duration_s': 60.0,
     },
     'quick': {
-        'problems': 3,
-        'timing_problems': 2,
+        'problems': 2,
+        'timing_problems': 1,
         'timing_repeats': 2,
         'speed_repeats': 3,
         'scaling_waypoints': (10, 100, 1_000),
