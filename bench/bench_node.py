@@ -1,4 +1,4 @@
-"""The planner node's benchmarks: the publish path, bursts of requests, replanning at full speed.
+"""The planner node's benchmarks: the publish path and bursts of requests.
 
 The publish path, :func:`run` — receipt of a request to ``publish()`` return, for a 10 s plan
 sampled at 1 kHz (10 001 points; 100 Hz in quick mode) for each arm given (the youBot, the 7-joint
@@ -27,13 +27,7 @@ requests sent, statuses received (planned, superseded, rejected), plans received
 from the first publish to the last status and the last plan; against the same requests answered
 one at a time (each awaited before the next: the median single request, times 200).
 
-:func:`run_replan` — a real-time bridge, the planner and a client in one process: a request sent
-while joint 1 moves at >= 1.45 rad/s (limit 1.57) takes the arm over. Figures: how many takeovers
-the bridge accepted, the takeover delay (request sent -> the plan's stamp), the largest velocity
-change between two joint_states around the switch as a fraction of what ``max_acceleration`` allows
-in a state period, and the same figure during the first motion away from the switch (the
-baseline); with simulated-time stamps (``publish_clock``, ``use_sim_time``) and with node-clock
-stamps.
+Replanning at full speed is ``bench_replan.py``'s.
 """
 
 import time
@@ -41,7 +35,7 @@ import time
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core import State, plan_5b5
 from fivebfive_planner.core.follower_contract import accepted_command
@@ -53,14 +47,12 @@ from fivebfive_planner.node.conversions import (
     waypoints_for_settings,
 )
 from fivebfive_planner.node.planner_node import PlannerNode
-from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS, STATUS_QOS
+from fivebfive_planner.ros.qos import COMMAND_QOS
 from fivebfive_planner.ros.spinning import SpinThread, spin_until
-from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.demo.robots import demo_robot
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 GOAL_MS = 25.0
@@ -69,7 +61,6 @@ GOAL_RATIO = 0.07  # cdr / naive, own executor
 REPEATS = {'full': 30, 'quick': 2}
 BURSTS = {'full': 200, 'quick': 10}
 SINGLE_REQUESTS = {'full': 20, 'quick': 1}
-REPLANS = {'full': 5, 'quick': 1}
 SAMPLE_PERIODS = {'full': 0.001, 'quick': 0.01}  # s between the samples of the published plans
 PATHS = ('cdr', 'message', 'naive')
 BURST_SAMPLE_PERIODS = (0.01, 0.001)
@@ -91,13 +82,6 @@ WAYPOINT_OFFSETS = (
     )
     * 0.2
 )
-# The replanning motion: joint 1 sweeps 2.6 rad from the candle pose (velocity-limited in the
-# middle), then is sent back while at full speed.
-CANDLE = YOUBOT.candle_positions
-FAR = CANDLE + np.array([2.6, 0.3, 0.4, -0.3, 0.5])
-BACK = CANDLE + np.array([0.4, -0.2, 0.2, 0.2, -0.4])
-FULL_SPEED = 1.45  # rad/s of joint 1 at which the new request is sent
-STATE_PERIOD = 0.01  # s of simulated time between the bridge's joint_states
 DEADLINE = 60.0
 
 
@@ -159,11 +143,12 @@ def _median_ms(values):
     return float(np.median(values) * 1e3)
 
 
-def _values(status):
+def status_values(status):
+    """A DiagnosticStatus's key/values as a dict."""
     return {pair.key: pair.value for pair in status.values}
 
 
-def _quiet(*nodes):
+def quiet(*nodes):
     """Warnings only from ``nodes`` (logger levels are per name and process: use namespaces)."""
     for node in nodes:
         node.get_logger().set_level(rclpy.logging.LoggingSeverity.WARN)
@@ -190,7 +175,7 @@ class _Bench:
                         arm, sample_period=sample_period, **mode
                     ),
                 )
-        _quiet(*self.nodes.values())
+        quiet(*self.nodes.values())
         self.probe = rclpy.create_node('bench_probe', context=context)
         self.clients = {
             name: PlannerClient(
@@ -239,7 +224,7 @@ class _Bench:
         seen = len(client.plans)
         number = client.send(msg)
         self._spin_until(lambda: client.answered(number) and len(client.plans) > seen)
-        values = _values(client.status(number))
+        values = status_values(client.status(number))
         return (
             self.nodes[name].last_publish_latency,
             float(values['planning_time_ms']),
@@ -273,7 +258,7 @@ class _Bench:
             node.destroy_node()
 
 
-def _in_context(measure):
+def in_context(measure):
     """``measure(context)`` with an initialised context of its own, shut down afterwards."""
     context = Context()
     rclpy.init(context=context)
@@ -333,7 +318,7 @@ def run(quick, robots=('youbot',)):
         finally:
             bench.close()
 
-    _in_context(measure)
+    in_context(measure)
     for arm in figures.values():
         arm['speedup_vs_naive'] = arm['callback_naive_ms'] / arm['callback_cdr_ms']
         for prefix in ('', 'shared_'):
@@ -421,7 +406,7 @@ def _burst(context, sample_period, count, singles):
         namespace='burst',
         parameter_overrides=[Parameter('sample_period', value=sample_period)],
     )
-    _quiet(planner)
+    quiet(planner)
     node = rclpy.create_node('burst_client', context=context, namespace='burst')
     client = PlannerClient(node, planner.get_fully_qualified_name(), raw_plans=True)
     executor = SingleThreadedExecutor(context=context)
@@ -485,7 +470,7 @@ def run_burst(quick):
     count = BURSTS['quick' if quick else 'full']
     singles = SINGLE_REQUESTS['quick' if quick else 'full']
     results = {
-        f'{period:g}': _in_context(lambda context, p=period: _burst(context, p, count, singles))
+        f'{period:g}': in_context(lambda context, p=period: _burst(context, p, count, singles))
         for period in BURST_SAMPLE_PERIODS
     }
     print(
@@ -506,176 +491,6 @@ def run_burst(quick):
     return results
 
 
-class _Cell:
-    """A real-time bridge, a planner and a client, on one executor (how tests run them).
-
-    ``time_base`` 'sim': the bridge publishes /clock, the planner uses it (stamps are simulated
-    time); 'clock': both stamp with the node clock.
-    """
-
-    def __init__(self, context, time_base):
-        sim_time = time_base == 'sim'
-        self.bridge = SimBridgeNode(
-            context=context,
-            namespace='replan',
-            parameter_overrides=[Parameter('publish_clock', value=sim_time)],
-        )
-        self.planner = PlannerNode(
-            context=context,
-            namespace='replan',
-            parameter_overrides=[Parameter('use_sim_time', value=sim_time)],
-        )
-        _quiet(self.bridge, self.planner)
-        self.node = rclpy.create_node('replan_client', context=context, namespace='replan')
-        self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
-        self.states, self.reports, self.refusals = [], [], []
-        self.node.create_subscription(
-            JointState, 'joint_states', self.states.append, STATE_CLIENT_QOS
-        )
-        self.node.create_subscription(
-            DiagnosticArray, '/diagnostics', self._on_diagnostics, STATUS_QOS
-        )
-        self.executor = SingleThreadedExecutor(context=context)
-        for node in (self.bridge, self.planner, self.node):
-            self.executor.add_node(node)
-        self.spin_until(
-            lambda: (
-                self.client.alive()
-                and self.client.publisher.get_subscription_count()
-                and self.planner._follower.timeline is not None
-            )
-        )
-
-    def _on_diagnostics(self, msg):
-        self.reports.extend(s for s in msg.status if s.name.endswith(': execution'))
-        self.refusals.extend(
-            s.message
-            for s in msg.status
-            if s.name.endswith(': trajectory') and s.level != DiagnosticStatus.OK
-        )
-
-    def spin_until(self, predicate):
-        spin_until(self.executor, predicate, DEADLINE, what='the replanning run', step=0.005)
-
-    def request(self, msg):
-        number = self.client.send(msg)
-        sent = self.planner.get_clock().now().nanoseconds
-        self.spin_until(lambda: self.client.answered(number))
-        return self.client.status(number), sent
-
-    def commanded_speed(self):
-        """Joint 1's commanded velocity now (the planner's timeline and clock): no state lag."""
-        timeline = self.planner._follower.timeline
-        now = self.planner.get_clock().now().seconds_nanoseconds()
-        return 0.0 if timeline is None else float(timeline.state_at(now).velocities[0])
-
-    def close(self):
-        self.executor.shutdown()
-        for node in (self.node, self.planner, self.bridge):
-            node.destroy_node()
-
-
-def _stamp_ns(msg):
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-
-def _largest_steps(states, window):
-    """Largest velocity and position change between states in ``window``, as limit fractions."""
-    positions = np.array([s.position for s in states])[window]
-    velocities = np.array([s.velocity for s in states])[window]
-    velocity = np.abs(np.diff(velocities, axis=0)) / (YOUBOT.max_acceleration * STATE_PERIOD)
-    position = np.abs(np.diff(positions, axis=0)) / (YOUBOT.max_velocity * STATE_PERIOD)
-    return float(velocity.max()), float(position.max())
-
-
-def _replan_once(context, time_base):
-    """One takeover at full speed: its figures, or ``accepted`` False and the bridge's reason."""
-    cell = _Cell(context, time_base)
-    try:
-        first, _ = cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
-        if first.level != DiagnosticStatus.OK:
-            raise RuntimeError(f"benchmark: the first motion was refused: {first.message}")
-        cell.spin_until(lambda: cell.commanded_speed() >= FULL_SPEED)
-        speed = cell.commanded_speed()
-        second, sent = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
-        if second.level != DiagnosticStatus.OK:
-            raise RuntimeError(f"benchmark: the planner refused the takeover: {second.message}")
-        cell.spin_until(lambda: len(cell.reports) >= 2 or cell.refusals)
-        if cell.refusals:
-            return {'accepted': False, 'reason': cell.refusals[0]}
-        sec, _, nanosec = _values(second)['stamp'].partition('.')
-        takeover = int(sec) * 1_000_000_000 + int(nanosec)
-        cell.spin_until(lambda: _stamp_ns(cell.states[-1]) > takeover + 1_000_000_000)
-        stamps = np.array([_stamp_ns(state) for state in cell.states])
-        switch = int(np.argmax(stamps >= takeover))  # the bridge's stamp base, as the plan's
-        at_switch = _largest_steps(cell.states, slice(max(switch - 50, 1), switch + 50))
-        before = _largest_steps(cell.states, slice(1, max(switch - 60, 2)))
-        return {
-            'accepted': [s.level for s in cell.reports[:2]]
-            == [DiagnosticStatus.WARN, DiagnosticStatus.OK],
-            'speed_at_request': speed,
-            'takeover_delay_s': (takeover - sent) / 1e9,
-            'velocity_step_at_switch': at_switch[0],
-            'position_step_at_switch': at_switch[1],
-            'velocity_step_before': before[0],
-        }
-    finally:
-        cell.close()
-
-
-def _replan_summary(runs):
-    accepted = [run for run in runs if run['accepted']]
-    summary = {'runs': runs, 'accepted': len(accepted), 'count': len(runs)}
-    if accepted:
-        for key in (
-            'speed_at_request',
-            'takeover_delay_s',
-            'velocity_step_at_switch',
-            'position_step_at_switch',
-            'velocity_step_before',
-        ):
-            summary[key] = float(np.median([run[key] for run in accepted]))
-        summary['worst_velocity_step_at_switch'] = max(
-            run['velocity_step_at_switch'] for run in accepted
-        )
-    return summary
-
-
-def run_replan(quick):
-    """Replanning at full speed, a few runs per time base: print the table, return the figures."""
-    count = REPLANS['quick' if quick else 'full']
-    results = {
-        base: _replan_summary(
-            [_in_context(lambda context, b=base: _replan_once(context, b)) for _ in range(count)]
-        )
-        for base in ('sim', 'clock')
-    }
-    print(
-        f"   a request while joint 1 moves at >= {FULL_SPEED} rad/s (limit 1.571), real-time "
-        f"bridge in process, {count} runs per time base; velocity change per state as a fraction "
-        f"of max_acceleration x {STATE_PERIOD} s, position step of max_velocity x {STATE_PERIOD} s"
-    )
-    print(
-        f"   {'stamps':<24}{'taken over':>11}{'delay':>8}{'dv at switch':>14}{'worst':>7}"
-        f"{'dv before':>11}{'dq at switch':>14}"
-    )
-    labels = {'sim': 'simulated (/clock)', 'clock': 'node clock'}
-    for base, row in results.items():
-        line = f"   {labels[base]:<24}{row['accepted']:>6} of {row['count']:<2}"
-        if row['accepted']:
-            line += (
-                f"{row['takeover_delay_s']:>7.3f}s{row['velocity_step_at_switch']:>14.2f}"
-                f"{row['worst_velocity_step_at_switch']:>7.2f}{row['velocity_step_before']:>11.2f}"
-                f"{row['position_step_at_switch']:>14.2f}"
-            )
-        print(line)
-        for run in row['runs']:
-            if not run['accepted']:
-                print(f"      refused by the bridge: {run.get('reason', 'no execution report')}")
-    return results
-
-
 if __name__ == '__main__':
     run(quick=False)
     run_burst(quick=False)
-    run_replan(quick=False)

@@ -3,11 +3,11 @@
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with
 the number of waypoints (``core_bench``); 4. time-optimal timing against TOPP-RA and ruckig and the
 cost of keeping the joint ranges, on the youBot's problems and on the Panda's (``peer_bench``);
-then 5. the planner node's benchmarks (``bench_node.py``: 5 the publish path, 5b bursts of
-requests, 5c replanning at full speed; ``bench_listening.py``: 5d an idle planner's CPU beside a
-1 kHz ``joint_states``) and 6.
-the simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
-simulator's alone beside it) and its achieved factor in real time.
+then 5. the planner node's benchmarks (``bench_node.py``: 5 the publish path, for the youBot and
+the Panda, 5b bursts of requests; ``bench_replan.py``: 5c replanning at full speed;
+``bench_listening.py``: 5d an idle planner's CPU beside a 1 kHz ``joint_states``) and 6. the
+simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
+simulator's alone beside it), for the youBot and the Panda, and its achieved factor in real time.
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
 it), its figures mean nothing. Each section's wall time is printed at the end and kept in
 ``section_seconds``. The figures are rendered to markdown by ``report.py``: a full run
@@ -49,6 +49,7 @@ import bench_bridge  # noqa: E402
 import bench_kit  # noqa: E402
 import bench_listening  # noqa: E402
 import bench_node  # noqa: E402
+import bench_replan  # noqa: E402
 import core_bench  # noqa: E402
 import peer_bench  # noqa: E402
 import report  # noqa: E402
@@ -338,7 +339,7 @@ def main(argv=None):
         results['planner_burst'] = bench_node.run_burst(quick=args.quick)
     with timed_section(seconds, 'planner_replan'):
         print("\n5c. Planner node and bridge: replanning at full speed")
-        results['planner_replan'] = bench_node.run_replan(quick=args.quick)
+        results['planner_replan'] = bench_replan.run_replan(quick=args.quick)
     with timed_section(seconds, 'planner_listening'):
         print("\n5d. Planner node: idle beside a 1 kHz joint_states driver in another process")
         results['planner_listening'] = bench_listening.run(args.quick)
