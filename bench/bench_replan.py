@@ -6,8 +6,14 @@ the bridge accepted, the takeover delay (request sent -> the plan's stamp), the 
 change between two joint_states around the switch as a fraction of what ``max_acceleration`` allows
 in a state period, and the same figure during the first motion away from the switch (the
 baseline); with simulated-time stamps (``publish_clock``, ``use_sim_time``) and with node-clock
-stamps.
+stamps, the two taking turns. Each run has a cell (context, nodes, thread) of its own; once its
+takeover is over (the first motion preempted, or the second refused) it only waits for the second
+motion's end, and the next run starts beside it: the two share no topic (namespaces
+``/replan/sim`` and ``/replan/clock``; only the simulated-time bridge publishes ``/clock``).
 """
+
+import threading
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import rclpy
@@ -38,23 +44,25 @@ class _Cell:
     """A real-time bridge, a planner and a client, on one executor (how tests run them).
 
     ``time_base`` 'sim': the bridge publishes /clock, the planner uses it (stamps are simulated
-    time); 'clock': both stamp with the node clock.
+    time); 'clock': both stamp with the node clock. The nodes are in the namespace
+    ``/replan/<time_base>``.
     """
 
     def __init__(self, context, time_base):
         sim_time = time_base == 'sim'
+        namespace = f'/replan/{time_base}'
         self.bridge = SimBridgeNode(
             context=context,
-            namespace='replan',
+            namespace=namespace,
             parameter_overrides=[Parameter('publish_clock', value=sim_time)],
         )
         self.planner = PlannerNode(
             context=context,
-            namespace='replan',
+            namespace=namespace,
             parameter_overrides=[Parameter('use_sim_time', value=sim_time)],
         )
         quiet(self.bridge, self.planner)
-        self.node = rclpy.create_node('replan_client', context=context, namespace='replan')
+        self.node = rclpy.create_node('replan_client', context=context, namespace=namespace)
         self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
         self.states, self.reports, self.refusals = [], [], []
         self.node.create_subscription(
@@ -75,11 +83,12 @@ class _Cell:
         )
 
     def _on_diagnostics(self, msg):
-        self.reports.extend(s for s in msg.status if s.name.endswith(': execution'))
+        bridge = self.bridge.get_fully_qualified_name()
+        self.reports.extend(s for s in msg.status if s.name == f'{bridge}: execution')
         self.refusals.extend(
             s.message
             for s in msg.status
-            if s.name.endswith(': trajectory') and s.level != DiagnosticStatus.OK
+            if s.name == f'{bridge}: trajectory' and s.level != DiagnosticStatus.OK
         )
 
     def spin_until(self, predicate):
@@ -116,8 +125,18 @@ def _largest_steps(states, window):
     return float(velocity.max()), float(position.max())
 
 
-def _replan_once(context, time_base):
-    """One takeover at full speed: its figures, or ``accepted`` False and the bridge's reason."""
+def _replan_once(context, time_base, handed_over):
+    """One takeover at full speed: its figures, or ``accepted`` False and the bridge's reason.
+
+    Sets ``handed_over`` (a threading.Event) once the takeover is over, and when it fails.
+    """
+    try:
+        return _takeover(context, time_base, handed_over)
+    finally:
+        handed_over.set()
+
+
+def _takeover(context, time_base, handed_over):
     cell = _Cell(context, time_base)
     try:
         first, _ = cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
@@ -128,6 +147,8 @@ def _replan_once(context, time_base):
         second, sent = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
         if second.level != DiagnosticStatus.OK:
             raise RuntimeError(f"benchmark: the planner refused the takeover: {second.message}")
+        cell.spin_until(lambda: cell.reports or cell.refusals)
+        handed_over.set()  # from here on the run only waits for the second motion's end
         cell.spin_until(lambda: len(cell.reports) >= 2 or cell.refusals)
         if cell.refusals:
             return {'accepted': False, 'reason': cell.refusals[0]}
@@ -169,15 +190,33 @@ def _replan_summary(runs):
     return summary
 
 
+def _runs_in_turn(bases):
+    """:func:`_replan_once` for each of ``bases`` in order, each run beside the one before's end.
+
+    A run starts once the one before has handed over and the one before that has ended: at most
+    two at a time, of different time bases when the bases alternate. Returns the runs' figures.
+    """
+    futures = []
+    with ThreadPoolExecutor(2) as pool:
+        for base in bases:
+            if len(futures) >= 2:
+                futures[-2].result()
+            handed_over = threading.Event()
+            futures.append(
+                pool.submit(
+                    in_context, lambda context, b=base, e=handed_over: _replan_once(context, b, e)
+                )
+            )
+            handed_over.wait()
+        return [future.result() for future in futures]
+
+
 def run_replan(quick):
     """Replanning at full speed, a few runs per time base: print the table, return the figures."""
     count = REPLANS['quick' if quick else 'full']
-    results = {
-        base: _replan_summary(
-            [in_context(lambda context, b=base: _replan_once(context, b)) for _ in range(count)]
-        )
-        for base in ('sim', 'clock')
-    }
+    bases = ('sim', 'clock')
+    runs = _runs_in_turn(bases * count)
+    results = {base: _replan_summary(runs[k :: len(bases)]) for k, base in enumerate(bases)}
     print(
         f"   a request while joint 1 moves at >= {FULL_SPEED} rad/s (limit 1.571), real-time "
         f"bridge in process, {count} runs per time base; velocity change per state as a fraction "
