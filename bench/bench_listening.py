@@ -154,21 +154,11 @@ def _await_ready(process, log):
     raise TimeoutError(f"{process.args[0]} not ready within {READY_TIMEOUT:g} s")
 
 
-def run(quick, rate=1000.0):
-    """Table 5d: the idle planner beside ``rate`` Hz, alone, and the baseline beside it."""
+def measure_listening(quick, rate=1000.0):
+    """Table 5d's figures: the idle planner alone and beside ``rate`` Hz, the baseline beside."""
     mode = 'quick' if quick else 'full'
-    window = WINDOW[mode]
-    result = {'rate_hz': rate, 'window_s': window}
-    result.update(idle_cpu_percents(rate, window, DISCOVERY[mode]))
-    labels = {
-        'planner_alone': "planner_node, no joint_states",
-        'planner_beside_driver': f"planner_node beside joint_states at {rate:g} Hz",
-        'baseline_beside_driver': "a node whose executor takes every message (baseline)",
-    }
-    print(f"   {'listener':<58} {'CPU of one core':>16} {'states/s':>9}")
-    for key, label in labels.items():
-        figures = result[key]
-        print(f"   {label:<58} {figures['cpu_percent']:>14.2f} % {figures['achieved_rate']:>9.0f}")
+    result = {'rate_hz': rate, 'window_s': WINDOW[mode]}
+    result.update(idle_cpu_percents(rate, WINDOW[mode], DISCOVERY[mode]))
     planner = result['planner_beside_driver']['cpu_percent']
     result['goal'] = {
         'name': f"idle planner beside {rate:g} Hz joint_states <= 3 % of a CPU",
@@ -176,5 +166,26 @@ def run(quick, rate=1000.0):
         'threshold': 3.0,
         'status': 'PASS' if planner <= 3.0 else 'FAIL',
     }
-    print(f"   {result['goal']['status']}  {result['goal']['name']}: {planner:.2f} %")
+    return result
+
+
+def print_listening(result):
+    """Print the table of :func:`measure_listening`'s figures."""
+    labels = {
+        'planner_alone': "planner_node, no joint_states",
+        'planner_beside_driver': f"planner_node beside joint_states at {result['rate_hz']:g} Hz",
+        'baseline_beside_driver': "a node whose executor takes every message (baseline)",
+    }
+    print(f"   {'listener':<58} {'CPU of one core':>16} {'states/s':>9}")
+    for key, label in labels.items():
+        figures = result[key]
+        print(f"   {label:<58} {figures['cpu_percent']:>14.2f} % {figures['achieved_rate']:>9.0f}")
+    goal = result['goal']
+    print(f"   {goal['status']}  {goal['name']}: {goal['value']:.2f} %")
+
+
+def run(quick, rate=1000.0):
+    """Table 5d: measure and print; return the figures."""
+    result = measure_listening(quick, rate)
+    print_listening(result)
     return result
