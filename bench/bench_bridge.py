@@ -125,12 +125,13 @@ def simulator_real_time_factor(sim_duration=5.0, time_step=DEFAULT_TIME_STEP, ar
 class _Client:
     """A client node: publishes to ``planned_trajectory``, keeps every state and bridge status.
 
-    Subscribes to ``joint_states`` with ``STATE_CLIENT_QOS`` (keep all) and to ``/diagnostics``;
-    callbacks only store.
+    Subscribes to ``joint_states`` with ``STATE_CLIENT_QOS`` (keep all) and to ``/diagnostics``
+    (the statuses of the bridge named ``bridge``); callbacks only store.
     """
 
-    def __init__(self, context):
+    def __init__(self, context, bridge):
         self.node = rclpy.create_node('bridge_benchmark_client', context=context)
+        self._bridge = bridge  # the full name of the bridge whose statuses count
         self.reports, self.rejections, self.acceptances = [], [], []
         # Each state's stamp (s), its DDS source timestamp (wall clock ns, taken by the writer at
         # publish(): the bridge's own pace, whatever the GIL makes the readers wait) and when the
@@ -146,9 +147,9 @@ class _Client:
 
     def _on_diagnostics(self, msg):
         for status in msg.status:
-            if status.name.endswith(': execution'):
+            if status.name == f'{self._bridge}: execution':
                 self.reports.append((status, msg.header.stamp))
-            elif status.name.endswith(': trajectory'):
+            elif status.name == f'{self._bridge}: trajectory':
                 target = (
                     self.rejections if status.level == DiagnosticStatus.ERROR else self.acceptances
                 )
@@ -199,7 +200,7 @@ class FastModeRig:
 
     def _spun(self, arrangement, measure, planner=True):
         """``measure(spinning, client)`` with a fresh client (and planner) spun with the bridge."""
-        client = _Client(self.context)
+        client = _Client(self.context, self.bridge.get_fully_qualified_name())
         nodes = [self.bridge, client.node]
         if planner:
             parameters = self._robot.planner_parameters()

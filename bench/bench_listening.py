@@ -5,7 +5,8 @@ baseline node that takes every message with an executor (a keep-last-1 subscript
 planner did before it read the state on demand), and reads each process's CPU time
 (``/proc/<pid>/stat``) over two windows in which nothing is planned: one with no ``joint_states``,
 then one while a third process publishes them at a driver's rate (1 kHz: a Franka; 500 Hz: a UR).
-The three processes start together; the driver waits for its go.
+The three processes start together, in the namespace ``/listening`` (so that they hear no other
+benchmark's ``joint_states``); the driver waits for its go.
 """
 
 import os
@@ -52,6 +53,8 @@ print('ready', flush=True)
 rclpy.spin(node)
 """
 
+# Every process's nodes and relative topics in this namespace.
+ROS_ARGUMENTS = ['--ros-args', '-r', '__ns:=/listening']
 READY_TIMEOUT = 60.0  # s for a listener to start on a loaded machine
 # s after the listener is ready before the window, for the publisher to start and match
 DISCOVERY = {'full': 2.0, 'quick': 0.5}
@@ -84,9 +87,16 @@ def idle_cpu_percents(rate, window, discovery):
         (messages per second the publisher sent; 0 in the first window).
     """
     commands = {
-        'planner': [str(Path(sys.executable).with_name('planner_node'))],
-        'baseline': [sys.executable, '-c', BASELINE],
-        'driver': [sys.executable, '-c', PUBLISHER, str(rate), str(discovery + window + 0.5)],
+        'planner': [str(Path(sys.executable).with_name('planner_node')), *ROS_ARGUMENTS],
+        'baseline': [sys.executable, '-c', BASELINE, *ROS_ARGUMENTS],
+        'driver': [
+            sys.executable,
+            '-c',
+            PUBLISHER,
+            str(rate),
+            str(discovery + window + 0.5),
+            *ROS_ARGUMENTS,
+        ],
     }
     logs = {name: tempfile.TemporaryFile(mode='w+') for name in commands}
     processes = {}
