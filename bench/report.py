@@ -327,18 +327,20 @@ def _planner_burst(bursts):
 
 def _planner_replan(replan):
     labels = {'sim': "simulated time (`publish_clock`)", 'clock': "node clock"}
-    rows = [
-        [
-            labels.get(stamps, stamps),
-            f"{entry['accepted']} of {entry['count']}",
-            f"{entry['takeover_delay_s']:.3f} s",
-            f"{entry['velocity_step_at_switch']:.2f} "
-            f"({entry['worst_velocity_step_at_switch']:.2f})",
-            f"{entry['velocity_step_before']:.2f}",
-            f"{entry['position_step_at_switch']:.2f}",
-        ]
-        for stamps, entry in replan.items()
-    ]
+    rows = []
+    for stamps, entry in replan.items():
+        row = [labels.get(stamps, stamps), f"{entry['accepted']} of {entry['count']}"]
+        if entry['accepted']:  # the figures are the accepted takeovers'
+            row += [
+                f"{entry['takeover_delay_s']:.3f} s",
+                f"{entry['velocity_step_at_switch']:.2f} "
+                f"({entry['worst_velocity_step_at_switch']:.2f})",
+                f"{entry['velocity_step_before']:.2f}",
+                f"{entry['position_step_at_switch']:.2f}",
+            ]
+        else:
+            row += [''] * 4
+        rows.append(row)
     return (
         "## 5c. Replanning at full speed\n\n"
         "Planner, real-time bridge and client in one `SingleThreadedExecutor`; while joint 1 "
