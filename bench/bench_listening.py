@@ -57,8 +57,8 @@ rclpy.spin(node)
 ROS_ARGUMENTS = ['--ros-args', '-r', '__ns:=/listening']
 READY_TIMEOUT = 60.0  # s for a listener to start on a loaded machine
 # s after the listener is ready before the window, for the publisher to start and match
-DISCOVERY = {'full': 2.0, 'quick': 0.5}
-WINDOW = {'full': 20.0, 'quick': 1.0}  # s measured
+DISCOVERY = {'full': 2.0, 'quick': 0.25}
+WINDOW = {'full': 20.0, 'quick': 0.5}  # s measured
 
 
 def process_cpu_seconds(pid):

@@ -58,7 +58,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 GOAL_MS = 25.0
 GOAL_SPEEDUP = 4.0
 GOAL_RATIO = 0.07  # cdr / naive, own executor
-REPEATS = {'full': 30, 'quick': 2}
+REPEATS = {'full': 30, 'quick': 1}
 BURSTS = {'full': 200, 'quick': 10}
 SINGLE_REQUESTS = {'full': 20, 'quick': 1}
 SAMPLE_PERIODS = {'full': 0.001, 'quick': 0.01}  # s between the samples of the published plans
@@ -274,7 +274,8 @@ def run(quick, robots=('youbot',)):
     Parameters
     ----------
     quick : bool
-        Two repeats of 1001-point plans: proves the benchmark runs, the figures mean little.
+        One request per arm and path of 1001-point plans (after the warm-up): proves the
+        benchmark runs, the figures mean little.
     robots : sequence of str
         The arms (``fivebfive_sim_bridge.demo.robots`` keys), each with its three paths.
 

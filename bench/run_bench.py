@@ -77,7 +77,7 @@ SIZES = {
         'profile_repeats': 2,
         'sim_duration_s': 0.2,
         'sim_repeats': 1,
-        'pace_duration_s': 1.0,
+        'pace_duration_s': 0.5,
     },
 }
 
