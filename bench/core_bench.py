@@ -570,7 +570,7 @@ def goals(smoothness, speed):
     lines = []
     for degree in OPTIMISED_DEGREES:
         label = optimised_label(degree)
-        default = ', the default degree' if degree == default_degree() else ''
+        default = ', the default' if degree == default_degree() else ''
         lines += [
             _goal(
                 f'smoothness_ratio_d{degree}',

@@ -482,11 +482,15 @@ def peer_goals(results):
             entry['duration_ratio']['worst'],
             WORST_GOAL,
         ),
-        ('violations', "limit or range violations sampled at 10 kHz = 0", broken, 0),
+        (
+            'violations',
+            f"limit or range violations at {results['sample_rate_hz'] / 1e3:g} kHz = 0",
+            broken,
+            0,
+        ),
         (
             'slower_than_ruckig',
-            f"problems slower than ruckig stopping at every waypoint <= {allowed} "
-            f"(at least {results['problems'] - allowed} of {results['problems']} not slower)",
+            f"slower than ruckig stopping at every waypoint <= {allowed} of {results['problems']}",
             len(results['slower_than_ruckig']),
             allowed,
         ),

@@ -9,7 +9,7 @@ import datetime
 import textwrap
 
 PAGE_INTRO = (
-    "Written by `make bench` (`bench/report.py`) from `bench_output/results.json`; how each "
+    "Written by `make bench` from `bench_output/results.json` (`bench/report.py`); how each "
     "measures: `bench/*.py`."
 )
 QUICK_WARNING = (
@@ -17,17 +17,22 @@ QUICK_WARNING = (
     "figures mean nothing. `make bench` writes the full run."
 )
 ARRANGEMENT_LABELS = {
-    'single': "one `SingleThreadedExecutor`",
-    'multi-2': "one `MultiThreadedExecutor(num_threads=2)`",
-    'multi-4': "one `MultiThreadedExecutor(num_threads=4)`",
-    'multi-4-switch-0.0005': "one `MultiThreadedExecutor(num_threads=4)`, switch interval 0.5 ms",
-    'separate': "each node in its own executor and thread",
+    'single': "`SingleThreadedExecutor`",
+    'multi-2': "`MultiThreadedExecutor`, 2 threads",
+    'multi-4': "`MultiThreadedExecutor`, 4 threads",
+    'multi-4-switch-0.0005': "4 threads, switch interval 0.5 ms",
+    'separate': "an executor and thread per node",
 }
-NODE_PATHS = {
-    'cdr': "`cdr` (default)",
-    'message': "`message` (`to_joint_trajectory_msg`)",
-    'naive': "naive per-point loop",
+# Short names of table 4's goals, for table 4b.
+PEER_GOALS = {
+    'duration_median': 'median',
+    'duration_worst': 'worst',
+    'violations': 'violations',
+    'slower_than_ruckig': 'slower than ruckig',
+    'time_10_waypoints': '10 waypoints',
+    'ratio_100_to_10_waypoints': '100 / 10 waypoints',
 }
+NODE_PATHS = {'cdr': "`cdr`", 'message': "`message`", 'naive': "naive loop"}
 
 
 def render(results):
@@ -156,7 +161,7 @@ def _speed(speed):
         f"waypoints × {speed['joints']} joints; ms, median (min–max) of {speed['repeats']} "
         "interleaved repeats.\n\n"
         + _table(['call', 'fit', 'sampling', 'fit + sampling'], rows)
-        + f"\n\nRatio 5-B-5 / scipy (fit + sampling, medians): **{speed['ratio']:.3f}**."
+        + f"\n\n5-B-5 / scipy (fit + sampling, medians): **{speed['ratio']:.3f}**."
     )
 
 
@@ -198,14 +203,26 @@ def _peers(
             ]
         )
     cost = peers['ranges_cost']
-    goals = '; '.join(
-        f"{goal['name']}: {_goal_value(goal)} {goal['status']}" for goal in peers['goals']
-    )
+    if details:
+        goals = '; '.join(
+            f"{goal['name']}: {_goal_value(goal)} {goal['status']}" for goal in peers['goals']
+        )
+    else:  # the goals of table 4, by short name; table 4's names carry the scaling's times
+        goals = '; '.join(
+            f"{PEER_GOALS.get(goal['key'], goal['name'])} {_goal_value(goal)}"
+            + (
+                f" ({_ms(peers['waypoint_scaling']['seconds_100_waypoints'])} ms / "
+                f"{_ms(peers['waypoint_scaling']['seconds_10_waypoints'])} ms)"
+                if goal['key'] == 'ratio_100_to_10_waypoints'
+                else ''
+            )
+            + f" {goal['status']}"
+            for goal in peers['goals']
+        )
     slower = ', '.join(
-        f"{entry['problem']} (×{entry['ratio']:.3f})"
+        f"{entry['problem']} ×{entry['ratio']:.3f}"
         for entry in peers.get('slower_than_ruckig', [])
     )
-    scaling = peers.get('waypoint_scaling')
     intro = (
         f"{peers['problems']} problems (seed {peers['seed']}), {peers.get('joints', 5)} joints, "
         f"{peers.get('robot', 'youBot')} limits and ranges"
@@ -238,13 +255,10 @@ def _peers(
         if details
         else ''
     )
-    scaled = (
-        f" 100 waypoints take {scaling['ratio_100_to_10']:.2f}× the time of 10." if scaling else ''
-    )
     return (
         f"## {heading}\n\n{intro}.\n\n{table}{ranges}\n\n"
-        f"Slower than ruckig stopping at every waypoint: {slower or 'none'}.{scaled}"
-        f"\n\nGoals: {goals}."
+        f"Slower than ruckig stopping at every waypoint: {slower or 'none'}."
+        f"\n\nGoals{'' if details else ' (as in 4)'}: {goals}."
     )
 
 
@@ -261,7 +275,7 @@ def _peers_panda(peers):
 def _planner_node(node):
     rows = [
         [
-            arm['title'],
+            arm['title'] if path == 'cdr' else '',
             NODE_PATHS[path],
             f"{arm[f'callback_{path}_ms']:.3g}",
             f"{arm[f'plan_and_sample_{path}_ms']:.3g}",
@@ -275,16 +289,16 @@ def _planner_node(node):
     points = ', '.join(f"{arm['title']} {arm['points']}" for arm in node['robots'].values())
     ratios = '; '.join(
         f"{arm['title']} **{arm['ratio_to_naive']:.3f}** ({arm['shared_ratio_to_naive']:.3f}), "
-        f"check {arm['acceptance_check_ms']:.3g} ms"
+        f"{arm['acceptance_check_ms']:.3g} ms"
         for arm in node['robots'].values()
     )
     return (
         "## 5. Planner node: receipt to publish\n\n"
-        f"10 s plans (points: {points}), median of {node['repeats']} requests per arm and path, "
-        "all taking turns; ms from receipt to `publish()`, the node alone and on one executor "
-        "with the others; *plan*: plan, sample and acceptance check.\n\n"
+        f"10 s plans ({points} points), median of {node['repeats']} requests per arm and path, "
+        "all taking turns; ms from receipt to `publish()`, alone and on one executor with the "
+        "others; *plan*: plan, sample, acceptance check.\n\n"
         + _table(['arm', 'path', 'alone', 'plan', 'shared', 'build', '`publish()`'], rows)
-        + f"\n\n`cdr` / naive alone (on one executor), the acceptance check alone: {ratios}."
+        + f"\n\n`cdr` / naive alone (one executor), the acceptance check: {ratios}."
     )
 
 
@@ -343,10 +357,10 @@ def _planner_replan(replan):
         rows.append(row)
     return (
         "## 5c. Replanning at full speed\n\n"
-        "Planner, real-time bridge and client in one `SingleThreadedExecutor`; while joint 1 "
-        "moves near its velocity limit a request sends it back. Steps between `joint_states` at "
-        "the switch (before it: *v before*): velocity over `max_acceleration` × 10 ms, position "
-        "over `max_velocity` × 10 ms; medians.\n\n"
+        "Planner, real-time bridge and client on one `SingleThreadedExecutor`; a request sends "
+        "joint 1 back near its velocity limit. Steps between `joint_states` at the switch (*v "
+        "before*: before it): velocity over `max_acceleration` × 10 ms, position over "
+        "`max_velocity` × 10 ms; medians.\n\n"
         + _table(
             ['stamps', 'taken over', 'delay', 'v step (worst)', 'v before', 'q step'],
             rows,
@@ -366,61 +380,57 @@ def _planner_listening(listening):
     goal = listening['goal']
     return (
         "## 5d. Listening: an idle planner beside a driver\n\n"
-        f"Process CPU time over {listening['window_s']:g} s, nothing planned, `joint_states` "
-        f"from another process at {listening['rate_hz']:g} Hz; the baseline is a node of the "
-        "same QoS whose executor takes every message.\n\n"
+        f"Process CPU time over {listening['window_s']:g} s, nothing planned, without and then "
+        f"with `joint_states` from another process at {listening['rate_hz']:g} Hz; the baseline: "
+        "a node of the same QoS whose executor takes every message.\n\n"
         + _table(['listener', 'CPU of one core', 'states/s sent'], rows)
         + f"\n\n{goal['status']}: {goal['name']} ({goal['value']:.2f} %)."
     )
 
 
 def _sim_bridge(bridge):
+    arms = list(bridge['robots'].values())
+    headers = ['arrangement']
+    for arm in arms:
+        headers += [f"{arm['title']}: sim s / wall s", '÷ sim', 'states', 'lag']
     rows = []
-    for figures in bridge['robots'].values():
-        simulator = figures['simulator_only']['real_time_factor']
-        for key, entry in figures['arrangements'].items():
+    for key in arms[0]['arrangements']:
+        row = [ARRANGEMENT_LABELS.get(key, key)]
+        for arm in arms:
+            entry = arm['arrangements'][key]
             factor = entry['real_time_factor']
-            rows.append(
-                [
-                    figures['title'],
-                    ARRANGEMENT_LABELS.get(key, key),
-                    f"{factor['median']:.1f} ({factor['min']:.1f}–{factor['max']:.1f})",
-                    f"{factor['median'] / simulator['median']:.2f}",
-                    f"{entry['states_received_min']}/{entry['states_published']}",
-                    f"{entry['client_lag_s_max']:.2f} s",
-                ]
-            )
-        rows.append(
-            [
-                figures['title'],
-                "the simulator alone, no ROS",
-                f"{simulator['median']:.1f} ({simulator['min']:.1f}–{simulator['max']:.1f})",
-                '1',
-                '',
-                '',
+            row += [
+                f"{factor['median']:.1f} ({factor['min']:.1f}–{factor['max']:.1f})",
+                f"{factor['median'] / arm['simulator_only']['real_time_factor']['median']:.2f}",
+                f"{entry['states_received_min']}/{entry['states_published']}",
+                f"{entry['client_lag_s_max']:.2f} s",
             ]
-        )
+        rows.append(row)
+    row = ["simulator alone"]
+    for arm in arms:
+        simulator = arm['simulator_only']['real_time_factor']
+        row += [f"{simulator['median']:.1f} ({simulator['min']:.1f}–{simulator['max']:.1f})", '1']
+        row += ['', '']
+    rows.append(row)
     pace = bridge['real_time']
     kit = bridge.get('kit')
     kit_line = ''
     if kit is not None:
         lags = ', '.join(f"{name} {entry['lag_s']:.2f} s" for name, entry in kit['lags'].items())
         kit_line = (
-            f"\n\nThe test kit's client (its own executor and thread, draining its subscription), "
-            f"lag behind the same youBot motion: {lags}; {kit['goal']['status']} "
-            f"({kit['goal']['name']})."
+            f"\n\nThe test kit's client (its own executor and thread, draining its subscription) "
+            f"behind the youBot's motion: {lags}; {kit['goal']['status']} (goal: "
+            f"{kit['goal']['threshold']:g} s in each)."
         )
     return (
         "## 6. Simulation bridge in fast mode\n\n"
-        "Simulated seconds per wall second while a motion runs, with the planner and a keep-all "
-        "client in the same process (from the states' DDS source timestamps), median (min–max); "
-        "*states*: the motion's states the client received; *client lag*: how long after the "
-        "motion's end it had the last (worst run).\n\n"
-        + _table(
-            ['arm', 'arrangement', 'sim s / wall s', '÷ simulator', 'states', 'client lag'], rows
-        )
-        + f"\n\nThe youBot's `real_time_factor` 1.0 over {pace['wall_s']:.1f} s of wall time: "
-        f"achieved {pace['real_time_factor']:.5f}." + kit_line
+        "Simulated s per wall s of a motion, the planner and a keep-all client in the process "
+        "(from DDS source timestamps), median (min–max); *÷ sim*: over the simulator alone; "
+        "*states*: the motion's states the client got; *lag*: from the motion's end to its last "
+        "(worst run).\n\n"
+        + _table(headers, rows)
+        + f"\n\nThe youBot's `real_time_factor` 1.0 over {pace['wall_s']:.1f} s: achieved "
+        f"{pace['real_time_factor']:.5f}." + kit_line
     )
 
 
