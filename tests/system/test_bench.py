@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from fivebfive_planner.core.kinematics import YOUBOT
+from fivebfive_sim_bridge.demo.robots import demo_robot
 
 # The quick benchmark pass takes seconds: part of make test, left out by make test-fast.
 pytestmark = pytest.mark.slow
@@ -182,26 +183,48 @@ def test_node_and_bridge_benchmarks_report_figures(quick_results):
     assert kit['goal']['value'] == max(entry['lag_s'] for entry in kit['lags'].values())
 
 
+def test_the_pandas_rows_of_tables_5_and_6_are_there_and_finite(quick_results):
+    _, results = quick_results
+    for table in (results['planner_node'], results['sim_bridge']):
+        panda = table['robots']['panda']
+        assert panda['title'] == 'Panda'
+        found = list(numbers(panda))
+        assert len(found) > 10
+        assert [path for path, value in found if not math.isfinite(value)] == []
+    nodes = results['planner_node']['robots']
+    # The same 10 s at the same sample period: the Panda's plan kept its waypoint times.
+    assert nodes['panda']['points'] == nodes['youbot']['points'] > 1
+    assert set(results['sim_bridge']['robots']['panda']['arrangements']) == set(
+        results['sim_bridge']['robots']['youbot']['arrangements']
+    )
+
+
+@pytest.mark.parametrize('robot', ['youbot', 'panda'])
 @pytest.mark.parametrize('seconds', [0.2, 5.0, 30.0])
-def test_benchmark_motion_is_smooth_at_rest_and_within_limits(seconds):
-    benchmark_motion = load_run_bench().bench_bridge.benchmark_motion
-    times, positions, velocities, accelerations = benchmark_motion(seconds)
+def test_benchmark_motion_is_smooth_at_rest_and_within_limits(robot, seconds):
+    bench_bridge = load_run_bench().bench_bridge
+    arm = bench_bridge.bridge_robot(robot)
+    limits = demo_robot(robot).limits
+    lower, upper = limits.position_lower, limits.position_upper
+    # Where the bridge starts the arm by default: the candle pose, or every joint at 0.
+    rest = YOUBOT.candle_positions if robot == 'youbot' else np.clip(0.0, lower, upper)
+    times, positions, velocities, accelerations = bench_bridge.benchmark_motion(seconds, arm=arm)
     assert times[0] == 0.0 and times[-1] == seconds
     for values in (velocities, accelerations):
         np.testing.assert_allclose(values[[0, -1]], 0.0, atol=1e-12)
-    np.testing.assert_allclose(
-        positions[[0, -1]], np.tile(YOUBOT.candle_positions, (2, 1)), atol=1e-12
-    )
+    np.testing.assert_allclose(positions[[0, -1]], np.tile(rest, (2, 1)), atol=1e-12)
+    assert np.abs(positions - rest).max() > 1e-4  # it moves (little in 0.2 s)
     # Central differences on a fine grid: a wrong derivative would be off by its own size.
-    fine_times, *fine = benchmark_motion(seconds, period=seconds / 2000)
+    fine_times, *fine = bench_bridge.benchmark_motion(seconds, period=seconds / 2000, arm=arm)
     for values, derivative in zip(fine[:2], fine[1:]):
         np.testing.assert_allclose(
             np.gradient(values, fine_times, axis=0)[1:-1],
             derivative[1:-1],
             atol=1e-3 * np.abs(derivative).max(),
         )
-    assert np.all(np.abs(velocities) <= YOUBOT.max_velocity)
-    assert np.all((positions >= YOUBOT.position_lower) & (positions <= YOUBOT.position_upper))
+    assert np.all(np.abs(velocities) <= limits.max_velocity)
+    assert np.all(np.abs(accelerations) <= limits.max_acceleration)
+    assert np.all((positions >= lower) & (positions <= upper))
 
 
 def test_peer_table_has_every_method_and_ours_keep_every_limit(quick_results):
@@ -261,7 +284,9 @@ def test_a_quick_run_writes_its_page_beside_results_json(quick_results, bench_ou
     for heading in (
         '## 1. Smoothness',
         '## 4. Time-optimal',
+        '## 5. Planner node',
         '## 5d. Listening',
         '## 6. Simulation bridge',
     ):
         assert heading in page
+    assert '| Panda | `cdr` |' in page and '| Panda: sim s / wall s |' in page
