@@ -62,6 +62,10 @@ REPEATS = {'full': 30, 'quick': 1}
 BURSTS = {'full': 200, 'quick': 10}
 SINGLE_REQUESTS = {'full': 20, 'quick': 1}
 SAMPLE_PERIODS = {'full': 0.001, 'quick': 0.01}  # s between the samples of the published plans
+# The planners' parameters besides: quick mode's heartbeat is 10 Hz, so that a client hears the
+# planner alive within 0.1 s of matching rather than 1 s (a planner without a follower says it is
+# ready only at its heartbeat).
+PLANNER_PARAMETERS = {'full': {}, 'quick': {'heartbeat_period': 0.1}}
 PATHS = ('cdr', 'message', 'naive')
 BURST_SAMPLE_PERIODS = (0.01, 0.001)
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
@@ -161,7 +165,7 @@ class _Bench:
     client (plans kept raw).
     """
 
-    def __init__(self, context, arms, sample_period):
+    def __init__(self, context, arms, sample_period, parameters):
         self.arms = arms
         self.nodes = {}
         for key, arm in arms.items():
@@ -172,7 +176,7 @@ class _Bench:
                     context=context,
                     namespace=f'/{key}/{path}',
                     parameter_overrides=planner_parameters(
-                        arm, sample_period=sample_period, **mode
+                        arm, sample_period=sample_period, **parameters, **mode
                     ),
                 )
         quiet(*self.nodes.values())
@@ -291,7 +295,7 @@ def run(quick, robots=('youbot',)):
     figures = {key: {'title': arm.title} for key, arm in arms.items()}
 
     def measure(context):
-        bench = _Bench(context, arms, sample_period)
+        bench = _Bench(context, arms, sample_period, PLANNER_PARAMETERS[mode])
         requests = {key: waypoints(arm) for key, arm in arms.items()}
         try:
             for arrangement in ('shared', 'own'):
@@ -400,12 +404,15 @@ def _print_table(results):
         print(f"   youBot goal cdr / naive <= {GOAL_RATIO} on its own executor: {verdict}")
 
 
-def _burst(context, sample_period, count, singles):
+def _burst(context, sample_period, count, singles, parameters):
     """One burst and the one-at-a-time baseline against a fresh planner."""
     planner = PlannerNode(
         context=context,
         namespace='burst',
-        parameter_overrides=[Parameter('sample_period', value=sample_period)],
+        parameter_overrides=[
+            Parameter(name, value=value)
+            for name, value in {'sample_period': sample_period, **parameters}.items()
+        ],
     )
     quiet(planner)
     node = rclpy.create_node('burst_client', context=context, namespace='burst')
@@ -468,10 +475,12 @@ def _burst(context, sample_period, count, singles):
 
 def run_burst(quick):
     """Bursts of requests at both sample periods: print the table, return the figures."""
-    count = BURSTS['quick' if quick else 'full']
-    singles = SINGLE_REQUESTS['quick' if quick else 'full']
+    mode = 'quick' if quick else 'full'
+    count, singles, parameters = BURSTS[mode], SINGLE_REQUESTS[mode], PLANNER_PARAMETERS[mode]
     results = {
-        f'{period:g}': in_context(lambda context, p=period: _burst(context, p, count, singles))
+        f'{period:g}': in_context(
+            lambda context, p=period: _burst(context, p, count, singles, parameters)
+        )
         for period in BURST_SAMPLE_PERIODS
     }
     print(
