@@ -272,7 +272,7 @@ def in_context(measure):
         rclpy.try_shutdown(context=context)
 
 
-def run(quick, robots=('youbot',)):
+def run(quick, robots=('youbot', 'panda')):
     """Measure and print the publish-path table; return the figures (ms) for ``results.json``.
 
     Parameters
