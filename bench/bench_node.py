@@ -1,7 +1,9 @@
-"""The planner node's benchmarks: the publish path, bursts of requests, replanning at full speed.
+"""The planner node's benchmarks: the publish path and bursts of requests.
 
-The publish path, :func:`run` — receipt of a request to ``publish()`` return, for a 10 s youBot
-plan sampled at 1 kHz (10 001 points), three ways in the same run:
+The publish path, :func:`run` — receipt of a request to ``publish()`` return, for a 10 s plan
+sampled at 1 kHz (10 001 points; 100 Hz in quick mode) for each arm given (the youBot, the 7-joint
+Panda with its shipped joint_limits.yaml, as ``fivebfive_sim_bridge.demo.robots`` gives the nodes
+an arm), three ways in the same run:
 
 * ``cdr`` — the node's default: samples encoded to CDR bytes with numpy
   (``fivebfive_planner.ros.cdr``);
@@ -12,25 +14,20 @@ plan sampled at 1 kHz (10 001 points), three ways in the same run:
 
 Each figure is the node's own measurement (``PlannerNode.last_publish_latency``) of a real request
 (validation, planning, sampling, the follower's acceptance check, conversion, ``publish()``) with
-a raw subscriber in the same process, the three paths' requests interleaved; in two arrangements:
+a raw subscriber in the same process, every arm's and path's requests interleaved; in two
+arrangements:
 each planner node alone on its own executor and thread, as its console script spins it
 (``own executor``: the goals' figures), and all of them with the client on one executor
 (``one executor``: every turn of it also serves the other nodes, and the planning thread waits for
-it). The acceptance check, the conversion and ``publish()`` alone are timed separately. Goals:
-cdr <= 25 ms and >= 4x faster than naive, cdr <= 0.07x naive.
+it). The acceptance check, the conversion and ``publish()`` alone are timed separately. Goals, on
+the youBot's plan: cdr <= 25 ms and >= 4x faster than naive, cdr <= 0.07x naive.
 
 :func:`run_burst` — 200 back-to-back 10-waypoint requests (``sample_period`` 0.01 and 0.001):
 requests sent, statuses received (planned, superseded, rejected), plans received, and the time
 from the first publish to the last status and the last plan; against the same requests answered
 one at a time (each awaited before the next: the median single request, times 200).
 
-:func:`run_replan` — a real-time bridge, the planner and a client in one process: a request sent
-while joint 1 moves at >= 1.45 rad/s (limit 1.57) takes the arm over. Figures: how many takeovers
-the bridge accepted, the takeover delay (request sent -> the plan's stamp), the largest velocity
-change between two joint_states around the switch as a fraction of what ``max_acceleration`` allows
-in a state period, and the same figure during the first motion away from the switch (the
-baseline); with simulated-time stamps (``publish_clock``, ``use_sim_time``) and with node-clock
-stamps.
+Replanning at full speed is ``bench_replan.py``'s.
 """
 
 import time
@@ -38,7 +35,7 @@ import time
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from fivebfive_planner.client.planner_client import PlannerClient
 from fivebfive_planner.core import State, plan_5b5
 from fivebfive_planner.core.follower_contract import accepted_command
@@ -50,48 +47,45 @@ from fivebfive_planner.node.conversions import (
     waypoints_for_settings,
 )
 from fivebfive_planner.node.planner_node import PlannerNode
-from fivebfive_planner.ros.qos import COMMAND_QOS, STATE_CLIENT_QOS, STATUS_QOS
+from fivebfive_planner.ros.qos import COMMAND_QOS
 from fivebfive_planner.ros.spinning import SpinThread, spin_until
-from fivebfive_sim_bridge.bridge_node import SimBridgeNode
+from fivebfive_sim_bridge.demo.robots import demo_robot
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 GOAL_MS = 25.0
 GOAL_SPEEDUP = 4.0
 GOAL_RATIO = 0.07  # cdr / naive, own executor
-REPEATS = {'full': 30, 'quick': 2}
-BURSTS = {'full': 200, 'quick': 20}
-SINGLE_REQUESTS = {'full': 20, 'quick': 2}
-REPLANS = {'full': 5, 'quick': 1}
-SAMPLE_PERIOD = 0.001
+REPEATS = {'full': 30, 'quick': 1}
+BURSTS = {'full': 200, 'quick': 10}
+SINGLE_REQUESTS = {'full': 20, 'quick': 1}
+SAMPLE_PERIODS = {'full': 0.001, 'quick': 0.01}  # s between the samples of the published plans
+# The planners' parameters besides: quick mode's heartbeat is 10 Hz, so that a client hears the
+# planner alive within 0.1 s of matching rather than 1 s (a planner without a follower says it is
+# ready only at its heartbeat).
+PLANNER_PARAMETERS = {'full': {}, 'quick': {'heartbeat_period': 0.1}}
+PATHS = ('cdr', 'message', 'naive')
 BURST_SAMPLE_PERIODS = (0.01, 0.001)
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
 NAMES = list(YOUBOT.joint_names)
-# Six waypoints over 10 s, gentle enough for the youBot's limits that the plan keeps its times.
+# Six waypoints over 10 s about the middle of the ranges, gentle enough for the youBot's and the
+# Panda's limits that the plan keeps its times: an arm of n joints takes the first n columns.
 WAYPOINT_TIMES = (0.0, 2.0, 4.0, 6.0, 8.0, 10.0)
 WAYPOINT_OFFSETS = (
     np.array(
         [
-            [0, 0, 0, 0, 0],
-            [1, -1, 1, 0.5, -1],
-            [0.5, 1, -1, 1, 0],
-            [-1, 0.5, 0.5, -1, 1],
-            [0.5, -0.5, 1, 0, 0.5],
-            [0, 0, 0, 0, 0],
+            [0, 0, 0, 0, 0, 0, 0],
+            [1, -1, 1, 0.5, -1, 0.5, -0.5],
+            [0.5, 1, -1, 1, 0, -1, 1],
+            [-1, 0.5, 0.5, -1, 1, 0.5, 0],
+            [0.5, -0.5, 1, 0, 0.5, 0, -1],
+            [0, 0, 0, 0, 0, 0, 0],
         ]
     )
     * 0.2
 )
-# The replanning motion: joint 1 sweeps 2.6 rad from the candle pose (velocity-limited in the
-# middle), then is sent back while at full speed.
-CANDLE = YOUBOT.candle_positions
-FAR = CANDLE + np.array([2.6, 0.3, 0.4, -0.3, 0.5])
-BACK = CANDLE + np.array([0.4, -0.2, 0.2, 0.2, -0.4])
-FULL_SPEED = 1.45  # rad/s of joint 1 at which the new request is sent
-STATE_PERIOD = 0.01  # s of simulated time between the bridge's joint_states
 DEADLINE = 60.0
 
 
@@ -120,15 +114,25 @@ class NaivePlannerNode(PlannerNode):
         return naive_msg(planned.stamp, request.frame_id, settings.joint_names, planned.samples)
 
 
-def waypoints():
-    msg = JointTrajectory(joint_names=NAMES)
-    for t, offset in zip(WAYPOINT_TIMES, WAYPOINT_OFFSETS):
+def waypoints(arm):
+    """The publish path's request for ``arm`` (a ``DemoRobot``): 10 s, six waypoints."""
+    middle = (arm.limits.position_lower + arm.limits.position_upper) / 2
+    msg = JointTrajectory(joint_names=list(arm.joint_names))
+    for t, offset in zip(WAYPOINT_TIMES, WAYPOINT_OFFSETS[:, : len(arm.joint_names)]):
         msg.points.append(
             JointTrajectoryPoint(
-                positions=(MIDDLE + offset).tolist(), time_from_start=Duration(sec=int(t))
+                positions=(middle + offset).tolist(), time_from_start=Duration(sec=int(t))
             )
         )
     return msg
+
+
+def planner_parameters(arm, **values):
+    """A planner node's overrides for ``arm`` alone (no bridge: the URDF as robot_description)."""
+    values.update(arm.planner_parameters())
+    if not arm.is_youbot:
+        values['robot_description'] = arm.urdf
+    return [Parameter(name, value=value) for name, value in values.items()]
 
 
 def ten_waypoints(k):
@@ -143,46 +147,49 @@ def _median_ms(values):
     return float(np.median(values) * 1e3)
 
 
-def _values(status):
+def status_values(status):
+    """A DiagnosticStatus's key/values as a dict."""
     return {pair.key: pair.value for pair in status.values}
 
 
-def _quiet(*nodes):
+def quiet(*nodes):
     """Warnings only from ``nodes`` (logger levels are per name and process: use namespaces)."""
     for node in nodes:
         node.get_logger().set_level(rclpy.logging.LoggingSeverity.WARN)
 
 
 class _Bench:
-    """Three planner nodes and a probe, on one executor until :meth:`spin_apart`.
+    """Three planner nodes per arm and a probe, on one executor until :meth:`spin_apart`.
 
-    One node per path, each in its own namespace, each with its client (plans kept raw).
+    One node per arm and path, each in its own namespace (``/<arm>/<path>``), each with its
+    client (plans kept raw).
     """
 
-    def __init__(self, context):
-        overrides = [Parameter('sample_period', value=SAMPLE_PERIOD)]
-        self.nodes = {
-            'cdr': PlannerNode(context=context, namespace='cdr', parameter_overrides=overrides),
-            'message': PlannerNode(
-                context=context,
-                namespace='message',
-                parameter_overrides=overrides + [Parameter('publish_mode', value='message')],
-            ),
-            'naive': NaivePlannerNode(
-                context=context, namespace='naive', parameter_overrides=overrides
-            ),
-        }
-        _quiet(*self.nodes.values())
+    def __init__(self, context, arms, sample_period, parameters):
+        self.arms = arms
+        self.nodes = {}
+        for key, arm in arms.items():
+            for path in PATHS:
+                node_type = NaivePlannerNode if path == 'naive' else PlannerNode
+                mode = {'publish_mode': 'message'} if path == 'message' else {}
+                self.nodes[key, path] = node_type(
+                    context=context,
+                    namespace=f'/{key}/{path}',
+                    parameter_overrides=planner_parameters(
+                        arm, sample_period=sample_period, **parameters, **mode
+                    ),
+                )
+        quiet(*self.nodes.values())
         self.probe = rclpy.create_node('bench_probe', context=context)
         self.clients = {
-            mode: PlannerClient(
+            name: PlannerClient(
                 self.probe,
                 node.get_fully_qualified_name(),
-                f'/{mode}/waypoints',
-                f'/{mode}/planned_trajectory',
+                f'{node.get_namespace()}/waypoints',
+                f'{node.get_namespace()}/planned_trajectory',
                 raw_plans=True,
             )
-            for mode, node in self.nodes.items()
+            for name, node in self.nodes.items()
         }
         self.direct_received = []
         self.probe.create_subscription(
@@ -212,24 +219,27 @@ class _Bench:
     def _spin_until(self, predicate, timeout=30.0):
         spin_until(self.executor, predicate, timeout, what="the benchmark's reply")
 
-    def request(self, mode, msg):
-        """One request through DDS: (receipt-to-publish s, planning ms from the status, points)."""
-        client = self.clients[mode]
+    def request(self, name, msg):
+        """One request through DDS: (receipt-to-publish s, planning ms from the status, points).
+
+        ``name``: the node's ``(arm, path)``.
+        """
+        client = self.clients[name]
         seen = len(client.plans)
         number = client.send(msg)
         self._spin_until(lambda: client.answered(number) and len(client.plans) > seen)
-        values = _values(client.status(number))
+        values = status_values(client.status(number))
         return (
-            self.nodes[mode].last_publish_latency,
+            self.nodes[name].last_publish_latency,
             float(values['planning_time_ms']),
             int(values['points']),
         )
 
-    def build_and_publish(self, convert, samples):
+    def build_and_publish(self, convert, joint_names, samples):
         """Seconds to build the payload, and to publish it on a probe publisher."""
         seen = len(self.direct_received)
         start = time.perf_counter()
-        payload = convert((0, 0), '', YOUBOT.joint_names, samples)
+        payload = convert((0, 0), '', joint_names, samples)
         built = time.perf_counter()
         self.direct.publish(payload)
         published = time.perf_counter()
@@ -252,7 +262,7 @@ class _Bench:
             node.destroy_node()
 
 
-def _in_context(measure):
+def in_context(measure):
     """``measure(context)`` with an initialised context of its own, shut down afterwards."""
     context = Context()
     rclpy.init(context=context)
@@ -262,123 +272,149 @@ def _in_context(measure):
         rclpy.try_shutdown(context=context)
 
 
-def run(quick):
+def run(quick, robots=('youbot', 'panda')):
     """Measure and print the publish-path table; return the figures (ms) for ``results.json``.
 
     Parameters
     ----------
     quick : bool
-        Two repeats only: proves the benchmark runs, the figures mean little.
+        One request per arm and path of 1001-point plans (after the warm-up): proves the
+        benchmark runs, the figures mean little.
+    robots : sequence of str
+        The arms (``fivebfive_sim_bridge.demo.robots`` keys), each with its three paths.
 
     Returns
     -------
     dict
+        ``repeats``, ``sample_period_s``, ``robots`` (each arm's figures), and the goals'
+        verdicts on the youBot's (``goal_met``, ``ratio_goal_met``) when it is among them.
     """
-    repeats = REPEATS['quick' if quick else 'full']
-    results = {'repeats': repeats}
+    mode = 'quick' if quick else 'full'
+    repeats, sample_period = REPEATS[mode], SAMPLE_PERIODS[mode]
+    arms = {key: demo_robot(key) for key in robots}
+    figures = {key: {'title': arm.title} for key, arm in arms.items()}
 
     def measure(context):
-        bench = _Bench(context)
-        msg = waypoints()
+        bench = _Bench(context, arms, sample_period, PLANNER_PARAMETERS[mode])
+        requests = {key: waypoints(arm) for key, arm in arms.items()}
         try:
             for arrangement in ('shared', 'own'):
                 if arrangement == 'own':
                     bench.spin_apart()
-                for mode in bench.nodes:  # warm-up
-                    bench.request(mode, msg)
-                # The paths take turns, so the machine's drift hits them alike.
+                for name in bench.nodes:  # warm-up
+                    bench.request(name, requests[name[0]])
+                # The arms and paths take turns, so the machine's drift hits them alike.
                 rounds = [
-                    [bench.request(mode, msg) for mode in bench.nodes] for _ in range(repeats)
+                    [bench.request(name, requests[name[0]]) for name in bench.nodes]
+                    for _ in range(repeats)
                 ]
                 prefix = '' if arrangement == 'own' else 'shared_'
-                for k, mode in enumerate(bench.nodes):
+                for k, (key, path) in enumerate(bench.nodes):
                     runs = [row[k] for row in rounds]
-                    results[f'{prefix}callback_{mode}_ms'] = _median_ms(
+                    figures[key][f'{prefix}callback_{path}_ms'] = _median_ms(
                         [latency for latency, _, _ in runs]
                     )
-                    results[f'{prefix}plan_and_sample_{mode}_ms'] = float(
+                    figures[key][f'{prefix}plan_and_sample_{path}_ms'] = float(
                         np.median([planning for _, planning, _ in runs])
                     )
-                results['points'] = rounds[-1][0][2]
-            settings = bench.nodes['cdr'].settings
-            request = waypoints_for_settings(msg, settings)
-            samples = plan_5b5(request.times, request.positions, limits=settings.limits).sample(
-                SAMPLE_PERIOD
-            )
-            zeros = np.zeros_like(samples.positions[0])
-            start_state = State(samples.positions[0], zeros, zeros)
-            checks = []
-            for _ in range(repeats):
-                begin = time.perf_counter()
-                accepted_command(samples, start_state, settings.acceptance_rules)
-                checks.append(time.perf_counter() - begin)
-            results['acceptance_check_ms'] = _median_ms(checks)
-            for mode, convert in (
-                ('cdr', to_joint_trajectory_cdr),
-                ('message', to_joint_trajectory_msg),
-                ('naive', naive_msg),
-            ):
-                runs = [bench.build_and_publish(convert, samples) for _ in range(repeats)]
-                results[f'build_{mode}_ms'] = _median_ms([build for build, _ in runs])
-                results[f'publish_{mode}_ms'] = _median_ms([publish for _, publish in runs])
+                    figures[key]['points'] = runs[-1][2]
+            for key in arms:
+                figures[key].update(_offline_steps(bench, key, requests[key], repeats))
         finally:
             bench.close()
 
-    _in_context(measure)
-    results['speedup_vs_naive'] = results['callback_naive_ms'] / results['callback_cdr_ms']
-    results['goal_met'] = bool(
-        results['callback_cdr_ms'] <= GOAL_MS and results['speedup_vs_naive'] >= GOAL_SPEEDUP
-    )
-    for prefix in ('', 'shared_'):
-        results[f'{prefix}ratio_to_naive'] = (
-            results[f'{prefix}callback_cdr_ms'] / results[f'{prefix}callback_naive_ms']
+    in_context(measure)
+    for arm in figures.values():
+        arm['speedup_vs_naive'] = arm['callback_naive_ms'] / arm['callback_cdr_ms']
+        for prefix in ('', 'shared_'):
+            arm[f'{prefix}ratio_to_naive'] = (
+                arm[f'{prefix}callback_cdr_ms'] / arm[f'{prefix}callback_naive_ms']
+            )
+    results = {'repeats': repeats, 'sample_period_s': sample_period, 'robots': figures}
+    youbot = figures.get('youbot')
+    if youbot is not None:
+        results['goal_met'] = bool(
+            youbot['callback_cdr_ms'] <= GOAL_MS and youbot['speedup_vs_naive'] >= GOAL_SPEEDUP
         )
-    results['ratio_goal_met'] = bool(results['ratio_to_naive'] <= GOAL_RATIO)
+        results['ratio_goal_met'] = bool(youbot['ratio_to_naive'] <= GOAL_RATIO)
     _print_table(results)
     return results
 
 
+def _offline_steps(bench, key, request, repeats):
+    """The acceptance check, each path's conversion and ``publish()`` alone, for arm ``key``."""
+    settings = bench.nodes[key, 'cdr'].settings
+    request = waypoints_for_settings(request, settings)
+    samples = plan_5b5(request.times, request.positions, limits=settings.limits).sample(
+        settings.sample_period
+    )
+    zeros = np.zeros_like(samples.positions[0])
+    start_state = State(samples.positions[0], zeros, zeros)
+    checks = []
+    for _ in range(repeats):
+        begin = time.perf_counter()
+        accepted_command(samples, start_state, settings.acceptance_rules)
+        checks.append(time.perf_counter() - begin)
+    figures = {'acceptance_check_ms': _median_ms(checks)}
+    for path, convert in (
+        ('cdr', to_joint_trajectory_cdr),
+        ('message', to_joint_trajectory_msg),
+        ('naive', naive_msg),
+    ):
+        runs = [
+            bench.build_and_publish(convert, settings.joint_names, samples) for _ in range(repeats)
+        ]
+        figures[f'build_{path}_ms'] = _median_ms([build for build, _ in runs])
+        figures[f'publish_{path}_ms'] = _median_ms([publish for _, publish in runs])
+    return figures
+
+
 def _print_table(results):
     print(
-        f"   10 s youBot plan at {1 / SAMPLE_PERIOD:.0f} Hz: {results['points']} points; "
-        f"median of {results['repeats']} requests per path, the paths taking turns (ms)"
+        f"   10 s plans at {1 / results['sample_period_s']:.0f} Hz; median of "
+        f"{results['repeats']} requests per arm and path, all taking turns (ms)"
     )
     print(
-        f"   {'path':<10}{'own executor':>14}{'of it: plan+sample':>20}{'one executor':>14}"
+        f"   {'arm, path':<22}{'own executor':>14}{'of it: plan+sample':>20}{'one executor':>14}"
         f"{'build':>9}{'publish()':>11}"
     )
-    for mode in ('cdr', 'message', 'naive'):
+    for arm in results['robots'].values():
+        for path in PATHS:
+            print(
+                f"   {arm['title'] + ', ' + path:<22}{arm[f'callback_{path}_ms']:>14.2f}"
+                f"{arm[f'plan_and_sample_{path}_ms']:>20.2f}"
+                f"{arm[f'shared_callback_{path}_ms']:>14.2f}{arm[f'build_{path}_ms']:>9.2f}"
+                f"{arm[f'publish_{path}_ms']:>11.2f}"
+            )
+    for arm in results['robots'].values():
         print(
-            f"   {mode:<10}{results[f'callback_{mode}_ms']:>14.2f}"
-            f"{results[f'plan_and_sample_{mode}_ms']:>20.2f}"
-            f"{results[f'shared_callback_{mode}_ms']:>14.2f}{results[f'build_{mode}_ms']:>9.2f}"
-            f"{results[f'publish_{mode}_ms']:>11.2f}"
+            f"   {arm['title']}: {arm['points']} points; of plan+sample, the follower's "
+            "acceptance check (core.follower_contract.accepted_command): "
+            f"{arm['acceptance_check_ms']:.2f} ms; cdr {arm['speedup_vs_naive']:.1f}x faster "
+            "than naive; cdr / naive "
+            f"{arm['ratio_to_naive']:.3f} on its own executor, {arm['shared_ratio_to_naive']:.3f}"
+            " on one executor with the others"
         )
-    print(
-        "   of plan+sample, the follower's acceptance check (core.follower_contract."
-        f"accepted_command on the samples): {results['acceptance_check_ms']:.2f} ms"
-    )
-    verdict = 'met' if results['goal_met'] else 'NOT met'
-    print(
-        f"   cdr is {results['speedup_vs_naive']:.1f}x faster than naive; "
-        f"goal <= {GOAL_MS:.0f} ms and >= {GOAL_SPEEDUP:.0f}x: {verdict}"
-    )
-    verdict = 'met' if results['ratio_goal_met'] else 'NOT met'
-    print(
-        f"   cdr / naive: {results['ratio_to_naive']:.3f} on its own executor "
-        f"(goal <= {GOAL_RATIO}: {verdict}), {results['shared_ratio_to_naive']:.3f} on one "
-        "executor with the others"
-    )
+    if 'goal_met' in results:
+        verdict = 'met' if results['goal_met'] else 'NOT met'
+        print(
+            f"   youBot goal cdr <= {GOAL_MS:.0f} ms and >= {GOAL_SPEEDUP:.0f}x naive: {verdict}"
+        )
+        verdict = 'met' if results['ratio_goal_met'] else 'NOT met'
+        print(f"   youBot goal cdr / naive <= {GOAL_RATIO} on its own executor: {verdict}")
 
 
-def _burst(context, sample_period, count, singles):
+def _burst(context, sample_period, count, singles, parameters):
     """One burst and the one-at-a-time baseline against a fresh planner."""
     planner = PlannerNode(
         context=context,
         namespace='burst',
-        parameter_overrides=[Parameter('sample_period', value=sample_period)],
+        parameter_overrides=[
+            Parameter(name, value=value)
+            for name, value in {'sample_period': sample_period, **parameters}.items()
+        ],
     )
-    _quiet(planner)
+    quiet(planner)
     node = rclpy.create_node('burst_client', context=context, namespace='burst')
     client = PlannerClient(node, planner.get_fully_qualified_name(), raw_plans=True)
     executor = SingleThreadedExecutor(context=context)
@@ -439,10 +475,12 @@ def _burst(context, sample_period, count, singles):
 
 def run_burst(quick):
     """Bursts of requests at both sample periods: print the table, return the figures."""
-    count = BURSTS['quick' if quick else 'full']
-    singles = SINGLE_REQUESTS['quick' if quick else 'full']
+    mode = 'quick' if quick else 'full'
+    count, singles, parameters = BURSTS[mode], SINGLE_REQUESTS[mode], PLANNER_PARAMETERS[mode]
     results = {
-        f'{period:g}': _in_context(lambda context, p=period: _burst(context, p, count, singles))
+        f'{period:g}': in_context(
+            lambda context, p=period: _burst(context, p, count, singles, parameters)
+        )
         for period in BURST_SAMPLE_PERIODS
     }
     print(
@@ -463,176 +501,6 @@ def run_burst(quick):
     return results
 
 
-class _Cell:
-    """A real-time bridge, a planner and a client, on one executor (how tests run them).
-
-    ``time_base`` 'sim': the bridge publishes /clock, the planner uses it (stamps are simulated
-    time); 'clock': both stamp with the node clock.
-    """
-
-    def __init__(self, context, time_base):
-        sim_time = time_base == 'sim'
-        self.bridge = SimBridgeNode(
-            context=context,
-            namespace='replan',
-            parameter_overrides=[Parameter('publish_clock', value=sim_time)],
-        )
-        self.planner = PlannerNode(
-            context=context,
-            namespace='replan',
-            parameter_overrides=[Parameter('use_sim_time', value=sim_time)],
-        )
-        _quiet(self.bridge, self.planner)
-        self.node = rclpy.create_node('replan_client', context=context, namespace='replan')
-        self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
-        self.states, self.reports, self.refusals = [], [], []
-        self.node.create_subscription(
-            JointState, 'joint_states', self.states.append, STATE_CLIENT_QOS
-        )
-        self.node.create_subscription(
-            DiagnosticArray, '/diagnostics', self._on_diagnostics, STATUS_QOS
-        )
-        self.executor = SingleThreadedExecutor(context=context)
-        for node in (self.bridge, self.planner, self.node):
-            self.executor.add_node(node)
-        self.spin_until(
-            lambda: (
-                self.client.alive()
-                and self.client.publisher.get_subscription_count()
-                and self.planner._follower.timeline is not None
-            )
-        )
-
-    def _on_diagnostics(self, msg):
-        self.reports.extend(s for s in msg.status if s.name.endswith(': execution'))
-        self.refusals.extend(
-            s.message
-            for s in msg.status
-            if s.name.endswith(': trajectory') and s.level != DiagnosticStatus.OK
-        )
-
-    def spin_until(self, predicate):
-        spin_until(self.executor, predicate, DEADLINE, what='the replanning run', step=0.005)
-
-    def request(self, msg):
-        number = self.client.send(msg)
-        sent = self.planner.get_clock().now().nanoseconds
-        self.spin_until(lambda: self.client.answered(number))
-        return self.client.status(number), sent
-
-    def commanded_speed(self):
-        """Joint 1's commanded velocity now (the planner's timeline and clock): no state lag."""
-        timeline = self.planner._follower.timeline
-        now = self.planner.get_clock().now().seconds_nanoseconds()
-        return 0.0 if timeline is None else float(timeline.state_at(now).velocities[0])
-
-    def close(self):
-        self.executor.shutdown()
-        for node in (self.node, self.planner, self.bridge):
-            node.destroy_node()
-
-
-def _stamp_ns(msg):
-    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-
-
-def _largest_steps(states, window):
-    """Largest velocity and position change between states in ``window``, as limit fractions."""
-    positions = np.array([s.position for s in states])[window]
-    velocities = np.array([s.velocity for s in states])[window]
-    velocity = np.abs(np.diff(velocities, axis=0)) / (YOUBOT.max_acceleration * STATE_PERIOD)
-    position = np.abs(np.diff(positions, axis=0)) / (YOUBOT.max_velocity * STATE_PERIOD)
-    return float(velocity.max()), float(position.max())
-
-
-def _replan_once(context, time_base):
-    """One takeover at full speed: its figures, or ``accepted`` False and the bridge's reason."""
-    cell = _Cell(context, time_base)
-    try:
-        first, _ = cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
-        if first.level != DiagnosticStatus.OK:
-            raise RuntimeError(f"benchmark: the first motion was refused: {first.message}")
-        cell.spin_until(lambda: cell.commanded_speed() >= FULL_SPEED)
-        speed = cell.commanded_speed()
-        second, sent = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
-        if second.level != DiagnosticStatus.OK:
-            raise RuntimeError(f"benchmark: the planner refused the takeover: {second.message}")
-        cell.spin_until(lambda: len(cell.reports) >= 2 or cell.refusals)
-        if cell.refusals:
-            return {'accepted': False, 'reason': cell.refusals[0]}
-        sec, _, nanosec = _values(second)['stamp'].partition('.')
-        takeover = int(sec) * 1_000_000_000 + int(nanosec)
-        cell.spin_until(lambda: _stamp_ns(cell.states[-1]) > takeover + 1_000_000_000)
-        stamps = np.array([_stamp_ns(state) for state in cell.states])
-        switch = int(np.argmax(stamps >= takeover))  # the bridge's stamp base, as the plan's
-        at_switch = _largest_steps(cell.states, slice(max(switch - 50, 1), switch + 50))
-        before = _largest_steps(cell.states, slice(1, max(switch - 60, 2)))
-        return {
-            'accepted': [s.level for s in cell.reports[:2]]
-            == [DiagnosticStatus.WARN, DiagnosticStatus.OK],
-            'speed_at_request': speed,
-            'takeover_delay_s': (takeover - sent) / 1e9,
-            'velocity_step_at_switch': at_switch[0],
-            'position_step_at_switch': at_switch[1],
-            'velocity_step_before': before[0],
-        }
-    finally:
-        cell.close()
-
-
-def _replan_summary(runs):
-    accepted = [run for run in runs if run['accepted']]
-    summary = {'runs': runs, 'accepted': len(accepted), 'count': len(runs)}
-    if accepted:
-        for key in (
-            'speed_at_request',
-            'takeover_delay_s',
-            'velocity_step_at_switch',
-            'position_step_at_switch',
-            'velocity_step_before',
-        ):
-            summary[key] = float(np.median([run[key] for run in accepted]))
-        summary['worst_velocity_step_at_switch'] = max(
-            run['velocity_step_at_switch'] for run in accepted
-        )
-    return summary
-
-
-def run_replan(quick):
-    """Replanning at full speed, a few runs per time base: print the table, return the figures."""
-    count = REPLANS['quick' if quick else 'full']
-    results = {
-        base: _replan_summary(
-            [_in_context(lambda context, b=base: _replan_once(context, b)) for _ in range(count)]
-        )
-        for base in ('sim', 'clock')
-    }
-    print(
-        f"   a request while joint 1 moves at >= {FULL_SPEED} rad/s (limit 1.571), real-time "
-        f"bridge in process, {count} runs per time base; velocity change per state as a fraction "
-        f"of max_acceleration x {STATE_PERIOD} s, position step of max_velocity x {STATE_PERIOD} s"
-    )
-    print(
-        f"   {'stamps':<24}{'taken over':>11}{'delay':>8}{'dv at switch':>14}{'worst':>7}"
-        f"{'dv before':>11}{'dq at switch':>14}"
-    )
-    labels = {'sim': 'simulated (/clock)', 'clock': 'node clock'}
-    for base, row in results.items():
-        line = f"   {labels[base]:<24}{row['accepted']:>6} of {row['count']:<2}"
-        if row['accepted']:
-            line += (
-                f"{row['takeover_delay_s']:>7.3f}s{row['velocity_step_at_switch']:>14.2f}"
-                f"{row['worst_velocity_step_at_switch']:>7.2f}{row['velocity_step_before']:>11.2f}"
-                f"{row['position_step_at_switch']:>14.2f}"
-            )
-        print(line)
-        for run in row['runs']:
-            if not run['accepted']:
-                print(f"      refused by the bridge: {run.get('reason', 'no execution report')}")
-    return results
-
-
 if __name__ == '__main__':
     run(quick=False)
     run_burst(quick=False)
-    run_replan(quick=False)

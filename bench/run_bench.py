@@ -3,13 +3,14 @@
 Tables: 1. smoothness against the min-jerk bound, 2. planning speed against scipy, 3. scaling with
 the number of waypoints (``core_bench``); 4. time-optimal timing against TOPP-RA and ruckig and the
 cost of keeping the joint ranges, on the youBot's problems and on the Panda's (``peer_bench``);
-then 5. the planner node's benchmarks (``bench_node.py``: 5 the publish path, 5b bursts of
-requests, 5c replanning at full speed; ``bench_listening.py``: 5d an idle planner's CPU beside a
-1 kHz ``joint_states``) and 6.
-the simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
-simulator's alone beside it) and its achieved factor in real time.
+then 5. the planner node's benchmarks (``bench_node.py``: 5 the publish path, for the youBot and
+the Panda, 5b bursts of requests; ``bench_replan.py``: 5c replanning at full speed;
+``bench_listening.py``: 5d an idle planner's CPU beside a 1 kHz ``joint_states``) and 6. the
+simulation bridge node's real-time factor in fast mode in each executor arrangement (with the
+simulator's alone beside it), for the youBot and the Panda, and its achieved factor in real time.
 ``--quick`` runs everything once on small sizes: it proves the benchmark works (the test suite uses
-it), its figures mean nothing. The figures are rendered to markdown by ``report.py``: a full run
+it), its figures mean nothing. Each section's wall time is printed at the end and kept in
+``section_seconds``. The figures are rendered to markdown by ``report.py``: a full run
 writes docs/benchmarks.md, a quick run benchmarks.md beside results.json (``--page`` overrides
 both).
 
@@ -20,18 +21,21 @@ Usage::
 """
 
 import argparse
+import contextlib
 import datetime
 import json
 import os
 import platform
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import scipy
 from fivebfive_planner.ros.node_main import prepare_process
 from fivebfive_sim_bridge.arrangements import ARRANGEMENTS
+from fivebfive_sim_bridge.demo.robots import demo_robot
 from fivebfive_sim_bridge.testing import ARRANGEMENTS as KIT_ARRANGEMENTS
 
 BENCH_DIR = Path(__file__).resolve().parent
@@ -45,6 +49,7 @@ import bench_bridge  # noqa: E402
 import bench_kit  # noqa: E402
 import bench_listening  # noqa: E402
 import bench_node  # noqa: E402
+import bench_replan  # noqa: E402
 import core_bench  # noqa: E402
 import peer_bench  # noqa: E402
 import report  # noqa: E402
@@ -63,8 +68,8 @@ SIZES = {
         'pace_duration_s': 60.0,
     },
     'quick': {
-        'problems': 3,
-        'timing_problems': 2,
+        'problems': 2,
+        'timing_problems': 1,
         'timing_repeats': 2,
         'speed_repeats': 3,
         'scaling_waypoints': (10, 100, 1_000),
@@ -72,7 +77,7 @@ SIZES = {
         'profile_repeats': 2,
         'sim_duration_s': 0.2,
         'sim_repeats': 1,
-        'pace_duration_s': 1.0,
+        'pace_duration_s': 0.5,
     },
 }
 
@@ -157,83 +162,76 @@ def _git(*args):
 
 
 def planner_node_benchmark(quick):
-    """The planner node's receipt-to-publish benchmark.
+    """The planner node's receipt-to-publish benchmark, for the arms of table 6.
 
     Runs ``bench_node.run``, which prints its own table.
     """
     print("\n5. Planner node")
-    return bench_node.run(quick=quick)
-
-
-def planner_operation_benchmarks(quick):
-    """The planner under bursts of requests, and replanning while the arm moves at full speed.
-
-    Runs ``bench_node.run_burst`` and ``bench_node.run_replan``, which print their own tables.
-    """
-    print("\n5b. Planner node: bursts of requests")
-    burst = bench_node.run_burst(quick=quick)
-    print("\n5c. Planner node and bridge: replanning at full speed")
-    return burst, bench_node.run_replan(quick=quick)
+    return bench_node.run(quick=quick, robots=bench_bridge.ROBOTS)
 
 
 def sim_bridge_benchmark(quick):
-    """The bridge node's real-time factor in fast mode per executor arrangement, and more.
+    """The bridge node's real-time factor in fast mode per arm and executor arrangement, and more.
 
-    Each figure is the median of repeats: the simulator alone (no ROS); the node in fast mode
-    (``real_time_factor`` 0, a 10 s motion sent over DDS, ``joint_states`` at 100 Hz of simulated
-    time to the planner and to a keep-all client) in each arrangement of
-    ``fivebfive_sim_bridge.arrangements.ARRANGEMENTS``, with the states the client received and
-    how long after the motion's end it had them; and the factor achieved at ``real_time_factor``
-    1.0.
+    Each figure is the median of repeats: per arm of ``bench_bridge.ROBOTS``, the simulator alone
+    (no ROS) and the node in fast mode (``real_time_factor`` 0, a motion sent over DDS,
+    ``joint_states`` at 100 Hz of simulated time to the planner and to a keep-all client) in each
+    arrangement of ``fivebfive_sim_bridge.arrangements.ARRANGEMENTS``, with the states the client
+    received and how long after the motion's end it had them; for the youBot also the factor
+    achieved at ``real_time_factor`` 1.0 and the test kit's client lag.
     """
     size = SIZES['quick' if quick else 'full']
     duration, repeats = size['sim_duration_s'], size['sim_repeats']
-    simulator = core_bench.summarise(
-        [bench_bridge.simulator_real_time_factor(sim_duration=duration) for _ in range(repeats)]
-    )
-    result = {
-        'simulator_only': {
-            'call': f"bench_bridge.simulator_real_time_factor(sim_duration={duration})",
-            'real_time_factor': simulator,
-        },
-        'arrangements': {},
-    }
     print(
         f"\n6. Simulation bridge node in fast mode (a {duration:g} s motion in, joint_states out "
         f"over DDS to the planner and a keep-all client), {repeats} runs each"
     )
-    print(f"   {'arrangement':<60} {'sim s / wall s':>16} {'states':>11} {'client lag':>11}")
-    print(
-        f"   {'simulator alone, no ROS':<60} {simulator['median']:>7.1f} "
-        f"({simulator['min']:.1f}-{simulator['max']:.1f})"
-    )
+    print(f"   {'arm, arrangement':<72} {'sim s / wall s':>16} {'states':>11} {'client lag':>11}")
     variants = [(arrangement, label, None) for arrangement, label in ARRANGEMENTS.items()]
     variants.append(('multi-4', f"{ARRANGEMENTS['multi-4']}, switch interval 0.5 ms", 0.0005))
-    for arrangement, label, switch_interval in variants:
-        runs = [
-            bench_bridge.node_real_time_factor(
-                sim_duration=duration, arrangement=arrangement, switch_interval=switch_interval
-            )
-            for _ in range(repeats)
-        ]
-        factor = core_bench.summarise([run['real_time_factor'] for run in runs])
-        figures = {
-            'real_time_factor': factor,
-            'observed_real_time_factor': core_bench.summarise(
-                [run['observed_real_time_factor'] for run in runs]
-            ),
-            'states_published': min(run['states_published'] for run in runs),
-            'states_received_min': min(run['states_received'] for run in runs),
-            'client_lag_s_max': max(run['client_lag_s'] for run in runs),
-        }
-        key = arrangement if switch_interval is None else f"{arrangement}-switch-{switch_interval}"
-        result['arrangements'][key] = figures
-        states = f"{figures['states_received_min']}/{figures['states_published']}"
-        print(
-            f"   {label:<60} {factor['median']:>7.1f} ({factor['min']:.1f}-{factor['max']:.1f})"
-            f" x{factor['median'] / simulator['median']:.2f}"
-            f" {states:>11} {figures['client_lag_s_max']:>9.2f} s"
+    result = {'robots': {}}
+    for robot in bench_bridge.ROBOTS:
+        title = demo_robot(robot).title
+        arm = bench_bridge.bridge_robot(robot)
+        simulator = core_bench.summarise(
+            [
+                bench_bridge.simulator_real_time_factor(sim_duration=duration, arm=arm)
+                for _ in range(repeats)
+            ]
         )
+        figures = result['robots'][robot] = {
+            'title': title,
+            'simulator_only': {
+                'call': f"bench_bridge.simulator_real_time_factor(sim_duration={duration}, "
+                f"arm=bench_bridge.bridge_robot({robot!r}))",
+                'real_time_factor': simulator,
+            },
+            'arrangements': {},
+        }
+        print(
+            f"   {title + ', simulator alone, no ROS':<72} {simulator['median']:>7.1f} "
+            f"({simulator['min']:.1f}-{simulator['max']:.1f})"
+        )
+        with bench_bridge.FastModeRig(robot) as rig:
+            for arrangement, label, switch_interval in variants:
+                runs = [
+                    rig.fast_mode_run(duration, arrangement, switch_interval)
+                    for _ in range(repeats)
+                ]
+                key = arrangement
+                if switch_interval is not None:
+                    key = f"{arrangement}-switch-{switch_interval}"
+                figures['arrangements'][key] = entry = _fast_mode_figures(runs)
+                factor = entry['real_time_factor']
+                states = f"{entry['states_received_min']}/{entry['states_published']}"
+                print(
+                    f"   {title + ', ' + label:<72} {factor['median']:>7.1f} "
+                    f"({factor['min']:.1f}-{factor['max']:.1f})"
+                    f" x{factor['median'] / simulator['median']:.2f}"
+                    f" {states:>11} {entry['client_lag_s_max']:>9.2f} s"
+                )
+            if robot == 'youbot':
+                result['real_time'] = pace = rig.real_time_accuracy(size['pace_duration_s'])
     lags = {
         name: bench_kit.kit_client_lag(name, sim_duration=duration) for name in KIT_ARRANGEMENTS
     }
@@ -248,15 +246,36 @@ def sim_bridge_benchmark(quick):
         },
     }
     for name, entry in lags.items():
-        print(f"   {'test kit client, ' + name:<60} {'':>16} {'':>11} {entry['lag_s']:>9.2f} s")
+        print(f"   {'test kit client, ' + name:<72} {'':>16} {'':>11} {entry['lag_s']:>9.2f} s")
     print(f"   {result['kit']['goal']['status']}  {result['kit']['goal']['name']}: {worst:.2f} s")
-    pace = bench_bridge.real_time_accuracy(wall_duration=size['pace_duration_s'])
-    result['real_time'] = pace
     print(
-        f"   real_time_factor 1.0 over {pace['wall_s']:.1f} s of wall time: achieved "
+        f"   youBot, real_time_factor 1.0 over {pace['wall_s']:.1f} s of wall time: achieved "
         f"{pace['real_time_factor']:.5f} ({(pace['real_time_factor'] - 1) * 100:+.3f} %)"
     )
     return result
+
+
+def _fast_mode_figures(runs):
+    """Medians and extremes of ``FastModeRig.fast_mode_run`` results."""
+    return {
+        'real_time_factor': core_bench.summarise([run['real_time_factor'] for run in runs]),
+        'observed_real_time_factor': core_bench.summarise(
+            [run['observed_real_time_factor'] for run in runs]
+        ),
+        'states_published': min(run['states_published'] for run in runs),
+        'states_received_min': min(run['states_received'] for run in runs),
+        'client_lag_s_max': max(run['client_lag_s'] for run in runs),
+    }
+
+
+@contextlib.contextmanager
+def timed_section(seconds, name):
+    """Record the wall time (s) of the ``with`` body as ``seconds[name]``."""
+    start = time.perf_counter()
+    try:
+        yield
+    finally:
+        seconds[name] = time.perf_counter() - start
 
 
 def json_ready(value):
@@ -295,27 +314,41 @@ def main(argv=None):
             "the figures mean nothing."
         )
 
-    results['smoothness'] = core_bench.smoothness_table(
-        size['problems'], size['timing_problems'], size['timing_repeats']
-    )
-    results['speed'] = core_bench.speed_table(size['speed_repeats'])
-    results['scaling'] = core_bench.scaling_table(
-        size['scaling_waypoints'], size['scaling_budget_s']
-    )
-    results['goals'] = core_bench.goals(results['smoothness'], results['speed'])
-    speed_goal_failed = any(
-        goal['key'] == 'speed_ratio' and goal['status'] == 'FAIL' for goal in results['goals']
-    )
-    if args.profile or speed_goal_failed:
-        results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
-
+    seconds = results['section_seconds'] = {}
+    with timed_section(seconds, 'core'):
+        results['smoothness'] = core_bench.smoothness_table(
+            size['problems'], size['timing_problems'], size['timing_repeats']
+        )
+        results['speed'] = core_bench.speed_table(size['speed_repeats'])
+        results['scaling'] = core_bench.scaling_table(
+            size['scaling_waypoints'], size['scaling_budget_s']
+        )
+        results['goals'] = core_bench.goals(results['smoothness'], results['speed'])
+        speed_goal_failed = any(
+            goal['key'] == 'speed_ratio' and goal['status'] == 'FAIL' for goal in results['goals']
+        )
+        if args.profile or speed_goal_failed:
+            results['speed_profile'] = core_bench.profile_speed(size['profile_repeats'])
     for problem_set in peer_bench.problem_sets():
-        results[problem_set.key] = peer_bench.peer_table(args.quick, problem_set)
-    results['planner_node'] = planner_node_benchmark(args.quick)
-    results['planner_burst'], results['planner_replan'] = planner_operation_benchmarks(args.quick)
-    print("\n5d. Planner node: idle beside a 1 kHz joint_states driver in another process")
-    results['planner_listening'] = bench_listening.run(args.quick)
-    results['sim_bridge'] = sim_bridge_benchmark(args.quick)
+        with timed_section(seconds, problem_set.key):
+            results[problem_set.key] = peer_bench.peer_table(args.quick, problem_set)
+    with timed_section(seconds, 'planner_node'):
+        results['planner_node'] = planner_node_benchmark(args.quick)
+    with timed_section(seconds, 'planner_burst'):
+        print("\n5b. Planner node: bursts of requests")
+        results['planner_burst'] = bench_node.run_burst(quick=args.quick)
+    with timed_section(seconds, 'planner_replan'):
+        print("\n5c. Planner node and bridge: replanning at full speed")
+        results['planner_replan'] = bench_replan.run_replan(quick=args.quick)
+    with timed_section(seconds, 'planner_listening'):
+        print("\n5d. Planner node: idle beside a 1 kHz joint_states driver in another process")
+        results['planner_listening'] = bench_listening.run(args.quick)
+    with timed_section(seconds, 'sim_bridge'):
+        results['sim_bridge'] = sim_bridge_benchmark(args.quick)
+    print(
+        "\nWall time per section: "
+        + ', '.join(f"{name} {value:.1f} s" for name, value in seconds.items())
+    )
 
     results['finished'] = utc_now()
     args.out.mkdir(parents=True, exist_ok=True)
