@@ -21,6 +21,8 @@ from fivebfive_planner.node.planner_node import PlannerNode
 from fivebfive_planner.ros.spinning import SpinThread, spin_for, spin_until
 from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.parameter import Parameter
+from rclpy.serialization import deserialize_message
+from trajectory_msgs.msg import JointTrajectory
 
 NAMES = list(YOUBOT.joint_names)
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
@@ -40,14 +42,19 @@ class Arrangement:
 
     ``single``: both in one SingleThreadedExecutor; ``multi``: both in one
     MultiThreadedExecutor(num_threads=4); ``separate``: the planner in its own executor spinning
-    in a thread, the client in another. :meth:`spin_until` drives the client's executor.
+    in a thread, the client in another. :meth:`spin_until` drives the client's executor. The
+    client keeps the plans as bytes (:meth:`plan` reads one): deserializing every plan of a burst
+    (13 501 points each at 1 ms, seconds apiece in rclpy) would starve the executor that also
+    hands the planner its requests.
     """
 
     def __init__(self, context, kind, overrides=None):
         overrides = [Parameter(name, value=value) for name, value in (overrides or {}).items()]
         self.planner = PlannerNode(context=context, parameter_overrides=overrides)
         self.node = rclpy.create_node('client', context=context)
-        self.client = PlannerClient(self.node, self.planner.get_fully_qualified_name())
+        self.client = PlannerClient(
+            self.node, self.planner.get_fully_qualified_name(), raw_plans=True
+        )
         self._thread = None
         if kind == 'single':
             self.executor = SingleThreadedExecutor(context=context)
@@ -68,6 +75,10 @@ class Arrangement:
 
     def spin_until(self, predicate, timeout=DEADLINE, what='the condition'):
         spin_until(self.executor, predicate, timeout, what=what, step=0.02)
+
+    def plan(self, index):
+        """The plan received ``index``-th (negative from the newest), as a message."""
+        return deserialize_message(self.client.plans[index], JointTrajectory)
 
     def close(self):
         self.executor.shutdown()
@@ -107,7 +118,7 @@ def test_every_request_of_a_burst_gets_exactly_one_status(arrangement, kind, sam
     setup.spin_until(lambda: len(client.plans) >= len(planned), what='the plans')
     spin_for(setup.executor, 0.3)
     assert len(client.plans) == len(planned)
-    last = client.plans[-1]
+    last = setup.plan(-1)
     np.testing.assert_allclose(
         last.points[-1].positions, ten_waypoints(BURST - 1).points[-1].positions, atol=1e-9
     )
@@ -200,7 +211,7 @@ def test_a_burst_first_planned_at_once_is_superseded_by_the_burst(
     spin_for(setup.executor, 0.3)
     assert len(client.plans) == 1
     np.testing.assert_allclose(
-        client.plans[0].points[-1].positions,
+        setup.plan(0).points[-1].positions,
         ten_waypoints(planned).points[-1].positions,
         atol=1e-9,
     )

@@ -63,7 +63,7 @@ class PlannerClient:
         self.publisher = node.create_publisher(JointTrajectory, waypoints, REQUEST_QOS)
         node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, STATUS_QOS)
         node.create_subscription(
-            JointTrajectory, planned_trajectory, self.plans.append, LOSSLESS_QOS
+            JointTrajectory, planned_trajectory, self.plans.append, LOSSLESS_QOS, raw=raw_plans
         )
 
     def send(self, msg):
