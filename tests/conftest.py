@@ -39,17 +39,26 @@ def pytest_collection_modifyitems(items):
     """One xdist group per module whose tests share a module-scoped fixture.
 
     ``make test`` hands tests to its workers one by one (``--dist loadgroup``); a module whose
-    fixture makes something once for all its tests (the demo's run, the quick benchmark) keeps
-    them on one worker, so that it is made once.
+    fixture makes something once for all its tests (the quick benchmark) keeps them on one
+    worker, so that it is made once. A session-scoped fixture of the suite's own conftest files
+    (the demo's quick run, read by two modules) groups every test that uses it, whatever its
+    module.
     """
     for item in items:
         definitions = getattr(item, '_fixtureinfo', None)
         if definitions is None:
             continue
-        if any(
-            definition.scope == 'module'
-            for chain in definitions.name2fixturedefs.values()
+        chains = definitions.name2fixturedefs
+        shared = sorted(
+            f"{definition.baseid}::{name}"
+            for name, chain in chains.items()
             for definition in chain
+            if definition.scope == 'session' and definition.baseid
+        )
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(shared[0]))
+        elif any(
+            definition.scope == 'module' for chain in chains.values() for definition in chain
         ):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from demo_runs import alive, child_pids
 from fivebfive_planner.client.waypoints_yaml import default_waypoints_path, load_waypoints
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, main, parse_arguments
@@ -62,22 +63,6 @@ EXECUTION_KEYS = {
 }
 
 
-def child_pids(pid):
-    """Live child processes of ``pid`` (from /proc; zombies count as gone)."""
-    children = set()
-    for task in Path(f'/proc/{pid}/task').iterdir():
-        children.update(int(c) for c in (task / 'children').read_text().split())
-    return {c for c in children if _alive(c)}
-
-
-def _alive(pid):
-    try:
-        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
-    except FileNotFoundError:
-        return False
-    return state != 'Z'
-
-
 def table_rows(text):
     """Header and rows of the metrics table in ``text``, as cells.
 
@@ -99,31 +84,11 @@ def check_png(path):
     assert np.mean(pixels < 200) > 0.01, path
 
 
-@pytest.fixture(scope='module')
-def quick_run(tmp_path_factory):
-    """One quick demo run for the module's tests: the document, the output directory and stdout."""
-    out = tmp_path_factory.mktemp('demo')
-    before = child_pids(os.getpid())
-    from contextlib import redirect_stderr, redirect_stdout
-    from io import StringIO
-
-    printed = StringIO()
-    with redirect_stdout(printed), redirect_stderr(printed):
-        status = main(['--quick', '--out', str(out)])
-    return {
-        'status': status,
-        'out': out,
-        'stdout': printed.getvalue(),
-        'children_before': before,
-        'children_after': child_pids(os.getpid()),
-    }
-
-
 @pytest.mark.slow
 @pytest.mark.timeout(240)
-def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_run):
-    assert quick_run['status'] == 0, quick_run['stdout']
-    document = json.loads((quick_run['out'] / 'metrics.json').read_text())
+def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_demo):
+    assert quick_demo['status'] == 0, quick_demo['stdout']
+    document = json.loads((quick_demo['out'] / 'metrics.json').read_text())
     assert document['simulated'] is True
     records = {record['key']: record for record in document['methods']}
     assert set(records) == {*QUICK_METHODS, 'minjerk'}
@@ -152,8 +117,8 @@ def test_quick_demo_runs_the_processes_and_writes_the_metrics(quick_run):
 
 
 @pytest.mark.slow
-def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
-    out = quick_run['out']
+def test_quick_demo_writes_readable_figures_and_the_report(quick_demo):
+    out = quick_demo['out']
     document = json.loads((out / 'metrics.json').read_text())
     expected = {
         'angle',
@@ -179,14 +144,14 @@ def test_quick_demo_writes_readable_figures_and_the_report(quick_run):
     )
     assert [row[0] for row in report_rows[1:]] == labels
     # The same table reaches the terminal.
-    assert [row[0] for row in table_rows(quick_run['stdout'])[1:]] == labels
-    assert '[demo] executing 5-B-5' in quick_run['stdout']
+    assert [row[0] for row in table_rows(quick_demo['stdout'])[1:]] == labels
+    assert '[demo] executing 5-B-5' in quick_demo['stdout']
 
 
 @pytest.mark.slow
-def test_quick_demo_leaves_no_child_process(quick_run):
-    assert quick_run['children_after'] <= quick_run['children_before']
-    logs = quick_run['out'] / 'logs'
+def test_quick_demo_leaves_no_child_process(quick_demo):
+    assert quick_demo['children_after'] <= quick_demo['children_before']
+    logs = quick_demo['out'] / 'logs'
     assert 'ready' in (logs / 'planner.log').read_text()
     assert 'ready' in (logs / 'bridge.log').read_text()
 
@@ -216,9 +181,9 @@ def test_sigterm_stops_the_children(tmp_path):
             process.kill()
             process.wait()
     deadline = time.monotonic() + 5
-    while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
+    while any(alive(pid) for pid in children) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not any(_alive(pid) for pid in children)
+    assert not any(alive(pid) for pid in children)
 
 
 @pytest.mark.slow

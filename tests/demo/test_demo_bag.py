@@ -8,8 +8,6 @@ import json
 import re
 import tempfile
 import xml.etree.ElementTree as ET
-from contextlib import redirect_stderr, redirect_stdout
-from io import StringIO
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +21,7 @@ from fivebfive_planner.robot.youbot_urdf import BASE_LINK, LINK_NAMES, TOOL_LINK
 from fivebfive_planner.ros.share import share_file
 from fivebfive_sim_bridge.demo import bag
 from fivebfive_sim_bridge.demo.bag_process import BagWriting
-from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, _write_bag, main
+from fivebfive_sim_bridge.demo.cli import QUICK_WAYPOINTS, _write_bag
 from fivebfive_sim_bridge.demo.errors import DemoError
 from fivebfive_sim_bridge.demo.experiment import SAMPLE_PERIOD
 from fivebfive_sim_bridge.demo.methods import METHODS, QUICK_METHODS
@@ -48,13 +46,10 @@ FK_TOLERANCE = 1e-6  # m
 
 
 @pytest.fixture(scope='module')
-def run(tmp_path_factory):
-    """One quick demo run; its bag decoded by mcap, every message in file order."""
-    out = tmp_path_factory.mktemp('demo')
-    printed = StringIO()
-    with redirect_stdout(printed), redirect_stderr(printed):
-        status = main(['--quick', '--out', str(out)])
-    assert status == 0, printed.getvalue()
+def run(quick_demo):
+    """The quick demo run (tests/demo/conftest.py); its bag decoded by mcap, in file order."""
+    out = quick_demo['out']
+    assert quick_demo['status'] == 0, quick_demo['stdout']
     (mcap_file,) = (out / 'bag').glob('*.mcap')
     with open(mcap_file, 'rb') as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
@@ -67,7 +62,7 @@ def run(tmp_path_factory):
         ]
     return {
         'out': out,
-        'stdout': printed.getvalue(),
+        'stdout': quick_demo['stdout'],
         'summary': summary,
         'messages': messages,
         'metadata': yaml.safe_load((out / 'bag' / 'metadata.yaml').read_text()),
