@@ -1,4 +1,9 @@
-"""The planner, the bridge and a client: in one process, as console scripts, in any executor."""
+"""The planner, the bridge and a client: in one process, as console scripts, in any executor.
+
+The taught motion's first four waypoints (7.5 s: home, above the pick, the pick, the lift) are the
+request: long enough to move every joint and to be refused while it runs, four times cheaper to
+execute, stream and read than all nine (20 s).
+"""
 
 import signal
 from types import SimpleNamespace
@@ -15,7 +20,6 @@ from bridge_harness import (
     spin_until,
     status_stamp,
     trajectory_msg,
-    waypoints_msg,
 )
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fivebfive_planner.node.conversions import seconds
@@ -27,6 +31,12 @@ from fivebfive_sim_bridge.conversions import report_from_diagnostics
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
+
+TIMES, POSITIONS = TAUGHT.times[:4], TAUGHT.positions[:4]
+
+
+def waypoints_msg():
+    return trajectory_msg(TIMES, POSITIONS)
 
 
 def request_until_the_bridge_hears(executor, waypoints, bridge_statuses, attempts=5):
@@ -62,9 +72,9 @@ def test_planner_bridge_and_client_in_one_process(ros_context, harness_factory):
     report = report_from_diagnostics(status)
     assert report['completed'] and np.all(report['rms_error'] <= RMS_GOAL)
     assert np.all(report['final_error'] <= FINAL_GOAL)
-    assert report['duration'] == pytest.approx(TAUGHT.times[-1], abs=0.02)
+    assert report['duration'] == pytest.approx(TIMES[-1], abs=0.02)
     final = harness.wait_for_state_after(status_stamp(harness, status))
-    np.testing.assert_allclose(final.position, TAUGHT.positions[-1], atol=FINAL_GOAL)
+    np.testing.assert_allclose(final.position, POSITIONS[-1], atol=FINAL_GOAL)
     assert np.all(np.abs(report['peak_effort'][1:4]) > 0.5)
 
 
@@ -90,7 +100,7 @@ def test_a_planner_on_another_clock_plans_only_while_the_follower_holds_still(
     )
     accepted = harness.statuses('trajectory')
     assert all(s.level == DiagnosticStatus.OK for s in accepted), accepted
-    # While the 20 s motion runs (10 s of wall time): refused, saying how to fix it.
+    # While the 7.5 s motion runs (3.75 s of wall time): refused, saying how to fix it.
     moving = client.send(waypoints_msg())
     spin_until(harness.executor, lambda: client.answered(moving))
     refusal = client.status(moving)
@@ -102,7 +112,7 @@ def test_a_planner_on_another_clock_plans_only_while_the_follower_holds_still(
     # The follower's hold reaches the planner on its own topic, after the report perhaps.
     spin_until(harness.executor, planner._follower.holds_still)
     # Held still again, at the last waypoint: planned.
-    back = client.send(trajectory_msg(TAUGHT.times, TAUGHT.positions[::-1]))
+    back = client.send(trajectory_msg(TIMES, POSITIONS[::-1]))
     spin_until(harness.executor, lambda: client.answered(back))
     assert client.status(back).level == DiagnosticStatus.OK, client.status(back).message
 
@@ -142,7 +152,7 @@ def test_planner_and_bridge_as_separate_processes(process_probe):
     request_until_the_bridge_hears(executor, waypoints, lambda: statuses('trajectory'))
     process_probe.spin_until(reports, 60.0, what="the execution report")
     process_probe.spin_until(
-        lambda: np.allclose(states[-1].position, TAUGHT.positions[-1], atol=FINAL_GOAL),
+        lambda: np.allclose(states[-1].position, POSITIONS[-1], atol=FINAL_GOAL),
         DEADLINE,
         what="the arm at the last waypoint",
     )
@@ -225,17 +235,17 @@ def test_a_full_plan_runs_in_every_executor_arrangement(ros_context, closing, ar
     report = report_from_diagnostics(status)
     assert report['completed'] and np.all(report['rms_error'] <= RMS_GOAL)
     assert np.all(report['final_error'] <= FINAL_GOAL)
-    assert report['duration'] == pytest.approx(TAUGHT.times[-1], abs=0.02)
+    assert report['duration'] == pytest.approx(TIMES[-1], abs=0.02)
     # Holding at the last waypoint afterwards, says the command timeline.
     spinning.wait_until(
         lambda: timelines and len(timelines[-1].points) == 1, DEADLINE, what="the final hold"
     )
-    np.testing.assert_allclose(timelines[-1].points[0].positions, TAUGHT.positions[-1], atol=1e-9)
+    np.testing.assert_allclose(timelines[-1].points[0].positions, POSITIONS[-1], atol=1e-9)
     # Every state of the motion reaches the keep-all client, whatever the executors.
     start = seconds(next(a.header.stamp for a in diagnostics if accepted in a.status))
     end = seconds(next(a.header.stamp for a in diagnostics if status in a.status))
     # No speed asserted: rclpy's MultiThreadedExecutor takes a backlog of states slowly (72 s
-    # for these 2 000 on a quiet 2-CPU machine with 2 threads, over 120 s under load; 1.5 s in a
+    # for 2 000 on a quiet 2-CPU machine with 2 threads, over 120 s under load; 1.5 s in a
     # SingleThreadedExecutor, docs/bridge.md), so the wait is long.
     spinning.wait_until(lambda: stamps[-1] >= end, 600.0, what="the motion's last state")
     received = np.array(stamps[:])
