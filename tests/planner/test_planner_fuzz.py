@@ -20,7 +20,8 @@ from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node import follower_view
 from fivebfive_planner.node.conversions import (
     command_timeline_from_msg,
-    seconds,
+    point_times,
+    stacked_point_field,
     to_joint_trajectory_msg,
     to_waypoints_msg,
 )
@@ -41,8 +42,10 @@ MIDDLE = (LOWER + UPPER) / 2
 MESSAGES = 2000
 INT32 = (-(2**31), 2**31 - 1)
 UINT32_MAX = 2**32 - 1
-# Plans stay short, so the fuzzing spends its time on messages, not on sampling long plans.
-MAX_SAMPLES = 3000
+# Plans stay short, so the fuzzing spends its time on messages, not on sampling, sending and
+# reading long plans: a sample every 50 ms, and plans over 30 s refused (at most 600 samples).
+SAMPLE_PERIOD = 0.05  # s
+MAX_SAMPLES = 600
 
 names = st.one_of(
     st.permutations(NAMES),
@@ -165,10 +168,10 @@ def messages(draw):
 
 def check_plan(msg):
     """A published plan is valid: times from 0 increasing, finite, in range, at rest at the end."""
-    times = np.array([seconds(p.time_from_start) for p in msg.points])
+    times = point_times(msg.points)
     arrays = [
-        np.array([getattr(p, f) for p in msg.points])
-        for f in ('positions', 'velocities', 'accelerations')
+        stacked_point_field(msg.points, field, len(NAMES), allow_empty=False)
+        for field in ('positions', 'velocities', 'accelerations')
     ]
     assert msg.joint_names == NAMES
     assert len(times) >= 2 and times[0] == 0.0 and np.all(np.diff(times) > 0)
@@ -200,7 +203,11 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
     # timeline it has after waiting CONFIRMATION_TIMEOUT, whose length only costs time here.
     monkeypatch.setattr(follower_view, 'CONFIRMATION_TIMEOUT', 0.05)
     planner = PlannerNode(
-        context=ros_context, parameter_overrides=[Parameter('max_samples', value=MAX_SAMPLES)]
+        context=ros_context,
+        parameter_overrides=[
+            Parameter('sample_period', value=SAMPLE_PERIOD),
+            Parameter('max_samples', value=MAX_SAMPLES),
+        ],
     )
     node = rclpy.create_node('fuzzer', context=ros_context)
     client = PlannerClient(node)
