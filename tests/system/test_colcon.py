@@ -98,13 +98,6 @@ def start_installed(workspace, package, executable, *ros_arguments):
     return run_installed(workspace, START_INSTALLED_NODE, package, executable, *ros_arguments)
 
 
-def test_installed_planner_node_starts(workspace):
-    output = start_installed(
-        workspace, 'fivebfive_planner', 'planner_node', '-p', 'sample_period:=0.02'
-    )
-    assert 'ready: method 5b5' in output, output
-
-
 FIND_INSTALLED_CONFIG = r'''
 source install/setup.bash
 python -c "
@@ -117,11 +110,27 @@ print('share_file', share_file('$0', 'config/$1.yaml'))
 
 
 @pytest.mark.parametrize(
-    'package, executable',
-    [('fivebfive_planner', 'planner_node'), ('fivebfive_sim_bridge', 'bridge_node')],
+    'package, executable, argument, ready',
+    [
+        ('fivebfive_planner', 'planner_node', 'sample_period:=0.02', 'ready: method 5b5'),
+        (
+            'fivebfive_sim_bridge',
+            'bridge_node',
+            'real_time_factor:=0.0',
+            'ready: youbot_arm from {install}/fivebfive_planner/share/fivebfive_planner/urdf/'
+            'youbot_arm.urdf',
+        ),
+    ],
+    ids=['planner_node', 'bridge_node'],
 )
-def test_the_parameter_file_is_installed_and_the_node_reads_it(workspace, package, executable):
-    """share/<package>/config/<node>.yaml: in the ament index, found by share_file, readable."""
+def test_the_installed_node_starts_reading_its_installed_parameter_file(
+    workspace, package, executable, argument, ready
+):
+    """share/<package>/config/<node>.yaml: in the ament index, found by share_file, readable.
+
+    One start of the installed node with that file, a remapped namespace and a ``-p`` after them:
+    the planner is ready with its method, the bridge with the installed URDF.
+    """
     run = subprocess.run(
         ['bash', '-c', FIND_INSTALLED_CONFIG, package, executable],
         cwd=workspace,
@@ -139,9 +148,18 @@ def test_the_parameter_file_is_installed_and_the_node_reads_it(workspace, packag
     source = REPOSITORY / 'ros2_ws' / 'src' / package / 'config' / f'{executable}.yaml'
     assert installed.read_text() == source.read_text()
     output = start_installed(
-        workspace, package, executable, '--params-file', str(installed), '-r', '__ns:=/left'
+        workspace,
+        package,
+        executable,
+        '--params-file',
+        str(installed),
+        '-r',
+        '__ns:=/left',
+        '-p',
+        argument,
     )
     assert 'ready:' in output and '/left/' in output, output
+    assert ready.format(install=workspace / 'install') in output, output
 
 
 def test_the_fast_dds_profile_is_installed_and_found(workspace):
@@ -166,16 +184,6 @@ def test_the_foxglove_layout_is_installed_beside_the_bridges_parameter_file(work
     installed = workspace / 'install' / 'fivebfive_sim_bridge' / 'share' / 'fivebfive_sim_bridge'
     source = REPOSITORY / 'ros2_ws' / 'src' / 'fivebfive_sim_bridge' / 'config' / name
     assert (installed / 'config' / name).read_text() == source.read_text()
-
-
-def test_installed_bridge_node_loads_the_installed_urdf(workspace):
-    output = start_installed(
-        workspace, 'fivebfive_sim_bridge', 'bridge_node', '-p', 'real_time_factor:=0.0'
-    )
-    installed_urdf = (
-        workspace / 'install' / 'fivebfive_planner' / 'share' / 'fivebfive_planner' / 'urdf'
-    )
-    assert f"ready: youbot_arm from {installed_urdf / 'youbot_arm.urdf'}" in output, output
 
 
 def test_installed_demo_plans_from_the_install(workspace):
