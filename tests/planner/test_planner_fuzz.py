@@ -46,6 +46,8 @@ UINT32_MAX = 2**32 - 1
 # reading long plans: a sample every 50 ms, and plans over 30 s refused (at most 600 samples).
 SAMPLE_PERIOD = 0.05  # s
 MAX_SAMPLES = 600
+# The planner's first readiness, which the test waits for, comes one heartbeat after its start.
+HEARTBEAT_PERIOD = 0.2  # s
 
 names = st.one_of(
     st.permutations(NAMES),
@@ -207,6 +209,7 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
         parameter_overrides=[
             Parameter('sample_period', value=SAMPLE_PERIOD),
             Parameter('max_samples', value=MAX_SAMPLES),
+            Parameter('heartbeat_period', value=HEARTBEAT_PERIOD),
         ],
     )
     node = rclpy.create_node('fuzzer', context=ros_context)

@@ -28,6 +28,8 @@ NAMES = list(YOUBOT.joint_names)
 MIDDLE = (YOUBOT.position_lower + YOUBOT.position_upper) / 2
 BURST = 200
 DEADLINE = 120.0  # s for a whole burst to be answered on a loaded machine
+# The planner's first readiness comes one heartbeat after its start, and every test waits for it.
+HEARTBEAT_PERIOD = 0.2  # s
 
 
 def ten_waypoints(k):
@@ -49,7 +51,8 @@ class Arrangement:
     """
 
     def __init__(self, context, kind, overrides=None):
-        overrides = [Parameter(name, value=value) for name, value in (overrides or {}).items()]
+        overrides = {'heartbeat_period': HEARTBEAT_PERIOD, **(overrides or {})}
+        overrides = [Parameter(name, value=value) for name, value in overrides.items()]
         self.planner = PlannerNode(context=context, parameter_overrides=overrides)
         self.node = rclpy.create_node('client', context=context)
         self.client = PlannerClient(
@@ -218,7 +221,7 @@ def test_a_burst_first_planned_at_once_is_superseded_by_the_burst(
 
 
 def test_readiness_reports_the_counts_and_the_start_state_source(arrangement):
-    setup = arrangement('single', heartbeat_period=0.2)
+    setup = arrangement('single', heartbeat_period=0.3)
     client = setup.client
     client.send(ten_waypoints(0))
     client.send(to_waypoints_msg(NAMES, [0.0], [[np.nan] * 5]))
@@ -229,12 +232,12 @@ def test_readiness_reports_the_counts_and_the_start_state_source(arrangement):
     assert client.readiness.level == DiagnosticStatus.OK
     assert client.readiness.message == 'ready: 0 requests waiting, start state from none'
     assert values['received'] == '2' and values['planned'] == '1' and values['rejected'] == '1'
-    assert values['heartbeat_period_s'] == '0.2'
+    assert values['heartbeat_period_s'] == '0.3'
 
 
 def test_a_killed_planner_is_told_from_a_live_one_within_seconds(process_probe):
     """SIGKILL: no goodbye, the DDS reader stays matched; the heartbeat stops at once."""
-    period = 0.5
+    period = HEARTBEAT_PERIOD
     planner = process_probe.start('planner_node', '-p', f'heartbeat_period:={period}')
     client = PlannerClient(process_probe.node)
     process_probe.spin_until(client.alive, 30.0, what="the planner's first heartbeat")
