@@ -48,6 +48,10 @@ SAMPLE_PERIOD = 0.05  # s
 MAX_SAMPLES = 600
 # The planner's first readiness, which the test waits for, comes one heartbeat after its start.
 HEARTBEAT_PERIOD = 0.2  # s
+# A plan that takes the moving arm over starts this long after its request, and the next plan
+# waits until it has begun: half the default 0.4 s (a plan made too slowly for it is made again
+# with a longer lead).
+TAKEOVER_LEAD = 0.2  # s
 
 names = st.one_of(
     st.permutations(NAMES),
@@ -210,6 +214,7 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
             Parameter('sample_period', value=SAMPLE_PERIOD),
             Parameter('max_samples', value=MAX_SAMPLES),
             Parameter('heartbeat_period', value=HEARTBEAT_PERIOD),
+            Parameter('takeover_lead', value=TAKEOVER_LEAD),
         ],
     )
     node = rclpy.create_node('fuzzer', context=ros_context)
