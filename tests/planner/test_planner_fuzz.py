@@ -58,6 +58,15 @@ names = st.one_of(
     st.lists(st.sampled_from(NAMES + ['gripper', '', 'arm_joint_6']), max_size=7),
 )
 special = st.sampled_from([np.nan, np.inf, -np.inf, 1e308, -1e308, 5e-324, -7.0, 9.0])
+# Made once, not per value drawn (a strategy of strategies costs more to build than to draw).
+field_values = st.one_of(st.floats(-2, 2), special)
+stamp_values = st.one_of(
+    st.just((0, 0)),
+    st.just((0, 0)),
+    st.tuples(st.integers(*INT32), st.integers(0, UINT32_MAX)),
+    st.tuples(st.integers(0, 10), st.integers(0, 999_999_999)),
+    st.tuples(st.integers(0, 10), st.integers(1_000_000_000, UINT32_MAX)),
+)
 
 
 @st.composite
@@ -90,15 +99,7 @@ def durations(draw, count):
 
 @st.composite
 def stamps(draw):
-    return draw(
-        st.one_of(
-            st.just((0, 0)),
-            st.just((0, 0)),
-            st.tuples(st.integers(*INT32), st.integers(0, UINT32_MAX)),
-            st.tuples(st.integers(0, 10), st.integers(0, 999_999_999)),
-            st.tuples(st.integers(0, 10), st.integers(1_000_000_000, UINT32_MAX)),
-        )
-    )
+    return draw(stamp_values)
 
 
 @st.composite
@@ -166,7 +167,7 @@ def messages(draw):
                 setattr(
                     point,
                     field,
-                    [float(draw(st.one_of(st.floats(-2, 2), special))) for _ in range(point_size)],
+                    [float(draw(field_values)) for _ in range(point_size)],
                 )
         msg.points.append(point)
     return msg
