@@ -36,6 +36,11 @@ STATE_PERIOD = 0.01  # s of simulated time between joint_states (the bridge's de
 # Joint 1 sweeps 2.6 rad: a velocity-limited motion, at the 1.57 rad/s limit in its middle.
 FAR = CANDLE + np.array([2.6, 0.3, 0.4, -0.3, 0.5])
 BACK = CANDLE + np.array([0.4, -0.2, 0.2, 0.2, -0.4])
+# Joint 1 runs above 1.4 rad/s from 1.2 s to 1.9 s into that motion; the next request goes out when
+# its command passes this speed (1.0 s in), so that its plan, which takes over takeover_lead
+# (0.4 s) after it arrives, takes over at full speed with half a second to spare for a loaded
+# machine (sent at 1.45 rad/s, it had a quarter).
+SPEEDING_UP = 1.2  # rad/s
 DEADLINE = 30.0
 # The pinned rclpy's MultiThreadedExecutor resubmits a task its pool has not started yet in a loop
 # that holds the GIL: with Python's 5 ms switch interval each callback then waits that long to
@@ -225,7 +230,7 @@ def test_a_request_while_the_arm_moves_at_full_speed_takes_over_with_no_jump(cel
     cell = cell(kind)
     first = cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
     assert values_of(first)['start'] == 'first waypoint'
-    cell.spin_until(lambda: commanded_velocity_of_joint_1(cell) > 1.45, what='full speed')
+    cell.spin_until(lambda: commanded_velocity_of_joint_1(cell) > SPEEDING_UP, what='speed')
     second = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
     values = values_of(second)
     assert values['start'] == 'commanded_trajectory (moving)', values
@@ -248,7 +253,7 @@ def test_a_request_while_the_arm_moves_at_full_speed_takes_over_with_no_jump(cel
 def test_a_restarted_planner_plans_from_the_bridge_s_current_state(cell):
     cell = cell('separate')
     cell.request(to_waypoints_msg(NAMES, [0.0, 0.0], [CANDLE, FAR]))
-    cell.spin_until(lambda: commanded_velocity_of_joint_1(cell) > 1.45, what='full speed')
+    cell.spin_until(lambda: commanded_velocity_of_joint_1(cell) > SPEEDING_UP, what='speed')
     cell.replace_planner()
     assert commanded_velocity_of_joint_1(cell) > 1.0  # still moving: the new planner takes over
     status = cell.request(to_waypoints_msg(NAMES, [1.5, 3.0], [BACK + 0.3, BACK]))
