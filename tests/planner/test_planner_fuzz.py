@@ -208,7 +208,7 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
 ):
     # The stand-in follower never shows a plan in its timeline: the planner then plans from the
     # timeline it has after waiting CONFIRMATION_TIMEOUT, whose length only costs time here.
-    monkeypatch.setattr(follower_view, 'CONFIRMATION_TIMEOUT', 0.05)
+    monkeypatch.setattr(follower_view, 'CONFIRMATION_TIMEOUT', 0.01)
     planner = PlannerNode(
         context=ros_context,
         parameter_overrides=[
