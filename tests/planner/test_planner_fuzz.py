@@ -20,7 +20,8 @@ from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.node import follower_view
 from fivebfive_planner.node.conversions import (
     command_timeline_from_msg,
-    seconds,
+    point_times,
+    stacked_point_field,
     to_joint_trajectory_msg,
     to_waypoints_msg,
 )
@@ -41,14 +42,31 @@ MIDDLE = (LOWER + UPPER) / 2
 MESSAGES = 2000
 INT32 = (-(2**31), 2**31 - 1)
 UINT32_MAX = 2**32 - 1
-# Plans stay short, so the fuzzing spends its time on messages, not on sampling long plans.
-MAX_SAMPLES = 3000
+# Plans stay short, so the fuzzing spends its time on messages, not on sampling, sending and
+# reading long plans: a sample every 50 ms, and plans over 30 s refused (at most 600 samples).
+SAMPLE_PERIOD = 0.05  # s
+MAX_SAMPLES = 600
+# The planner's first readiness, which the test waits for, comes one heartbeat after its start.
+HEARTBEAT_PERIOD = 0.2  # s
+# A plan that takes the moving arm over starts this long after its request, and the next plan
+# waits until it has begun: half the default 0.4 s (a plan made too slowly for it is made again
+# with a longer lead).
+TAKEOVER_LEAD = 0.2  # s
 
 names = st.one_of(
     st.permutations(NAMES),
     st.lists(st.sampled_from(NAMES + ['gripper', '', 'arm_joint_6']), max_size=7),
 )
 special = st.sampled_from([np.nan, np.inf, -np.inf, 1e308, -1e308, 5e-324, -7.0, 9.0])
+# Made once, not per value drawn (a strategy of strategies costs more to build than to draw).
+field_values = st.one_of(st.floats(-2, 2), special)
+stamp_values = st.one_of(
+    st.just((0, 0)),
+    st.just((0, 0)),
+    st.tuples(st.integers(*INT32), st.integers(0, UINT32_MAX)),
+    st.tuples(st.integers(0, 10), st.integers(0, 999_999_999)),
+    st.tuples(st.integers(0, 10), st.integers(1_000_000_000, UINT32_MAX)),
+)
 
 
 @st.composite
@@ -81,15 +99,7 @@ def durations(draw, count):
 
 @st.composite
 def stamps(draw):
-    return draw(
-        st.one_of(
-            st.just((0, 0)),
-            st.just((0, 0)),
-            st.tuples(st.integers(*INT32), st.integers(0, UINT32_MAX)),
-            st.tuples(st.integers(0, 10), st.integers(0, 999_999_999)),
-            st.tuples(st.integers(0, 10), st.integers(1_000_000_000, UINT32_MAX)),
-        )
-    )
+    return draw(stamp_values)
 
 
 @st.composite
@@ -157,7 +167,7 @@ def messages(draw):
                 setattr(
                     point,
                     field,
-                    [float(draw(st.one_of(st.floats(-2, 2), special))) for _ in range(point_size)],
+                    [float(draw(field_values)) for _ in range(point_size)],
                 )
         msg.points.append(point)
     return msg
@@ -165,10 +175,10 @@ def messages(draw):
 
 def check_plan(msg):
     """A published plan is valid: times from 0 increasing, finite, in range, at rest at the end."""
-    times = np.array([seconds(p.time_from_start) for p in msg.points])
+    times = point_times(msg.points)
     arrays = [
-        np.array([getattr(p, f) for p in msg.points])
-        for f in ('positions', 'velocities', 'accelerations')
+        stacked_point_field(msg.points, field, len(NAMES), allow_empty=False)
+        for field in ('positions', 'velocities', 'accelerations')
     ]
     assert msg.joint_names == NAMES
     assert len(times) >= 2 and times[0] == 0.0 and np.all(np.diff(times) > 0)
@@ -198,9 +208,15 @@ def test_random_waypoint_messages_each_get_one_status_and_only_valid_plans(
 ):
     # The stand-in follower never shows a plan in its timeline: the planner then plans from the
     # timeline it has after waiting CONFIRMATION_TIMEOUT, whose length only costs time here.
-    monkeypatch.setattr(follower_view, 'CONFIRMATION_TIMEOUT', 0.05)
+    monkeypatch.setattr(follower_view, 'CONFIRMATION_TIMEOUT', 0.01)
     planner = PlannerNode(
-        context=ros_context, parameter_overrides=[Parameter('max_samples', value=MAX_SAMPLES)]
+        context=ros_context,
+        parameter_overrides=[
+            Parameter('sample_period', value=SAMPLE_PERIOD),
+            Parameter('max_samples', value=MAX_SAMPLES),
+            Parameter('heartbeat_period', value=HEARTBEAT_PERIOD),
+            Parameter('takeover_lead', value=TAKEOVER_LEAD),
+        ],
     )
     node = rclpy.create_node('fuzzer', context=ros_context)
     client = PlannerClient(node)
