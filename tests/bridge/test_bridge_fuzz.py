@@ -27,6 +27,7 @@ from motions import rest_to_rest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -60,11 +61,24 @@ stamps = st.one_of(
 )
 
 
+def bulk_durations(rng, count):
+    """``count`` Durations from the ranges of ``durations``, half from each: the bulk of times."""
+    small = rng.random(count) < 0.5
+    sec = np.where(small, rng.integers(0, 31, count), rng.integers(*INT32, count, endpoint=True))
+    nanosec = np.where(
+        small,
+        rng.integers(0, 1_000_000_000, count),
+        rng.integers(*UINT32, count, endpoint=True),
+    )
+    return [Duration(sec=s, nanosec=n) for s, n in zip(sec.tolist(), nanosec.tolist())]
+
+
 @st.composite
 def random_messages(draw):
     """Structure drawn by hypothesis; bulk values from a drawn seed, with drawn wild ones in.
 
-    Per-element draws would make each 40-point message cost a second of generation.
+    Per-element draws would make each 40-point message cost a second of generation; drawn
+    per point, the times alone were most of the draws (and of the test's time).
     """
     joint_names = draw(names)
     dof = max(len(joint_names), 1)
@@ -76,11 +90,13 @@ def random_messages(draw):
     }
     scale = draw(st.sampled_from([0.01, 1.0, 10.0, 1e6]))
     msg = JointTrajectory(joint_names=joint_names)
-    for _ in range(count):
-        point = JointTrajectoryPoint(time_from_start=draw(durations))
+    for time_from_start in bulk_durations(rng, count):
+        point = JointTrajectoryPoint(time_from_start=time_from_start)
         for field, length in lengths.items():
             setattr(point, field, (scale * rng.normal(size=length)).tolist())
         msg.points.append(point)
+    for _ in range(draw(st.integers(0, 2)) if count else 0):  # hypothesis's edge cases
+        msg.points[draw(st.integers(0, count - 1))].time_from_start = draw(durations)
     for _ in range(draw(st.integers(0, 3)) if count else 0):
         point = msg.points[draw(st.integers(0, count - 1))]
         field = draw(st.sampled_from(list(lengths)))
@@ -130,9 +146,40 @@ def near_valid_messages(draw, hold):
     return msg
 
 
+class EveryState:
+    """Every ``joint_states`` message, taken in bulk by :meth:`take`: no executor spins it.
+
+    An executor would wake and call back once per state (hundreds per second), costing more than
+    the rest of the client; the keep-all history holds what comes between two takes.
+    """
+
+    def __init__(self, context):
+        self.node = rclpy.create_node(
+            'fuzz_state_reader',
+            context=context,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
+        self._subscription = self.node.create_subscription(
+            JointState, 'joint_states', lambda _: None, STATE_CLIENT_QOS, raw=True
+        )
+        self._serialized = []
+
+    def take(self):
+        """Take what arrived since the last call; return how many states arrived in all."""
+        handle = self._subscription.handle
+        with handle:
+            while (taken := handle.take_message(JointState, True)) is not None:
+                self._serialized.append(taken[0])
+        return len(self._serialized)
+
+    def messages(self):
+        """Every state taken so far, oldest first (list of JointState)."""
+        return [deserialize_message(raw, JointState) for raw in self._serialized]
+
+
 def test_random_trajectories_get_one_status_each_and_the_arm_stays_safe(ros_context, closing):
-    # Paced (4 simulated s per s): the client reads every state between the statuses, and the
-    # accepted motions finish while the messages keep coming.
+    # Paced (4 simulated s per s): the accepted motions finish while the messages keep coming.
     bridge = SimBridgeNode(
         context=ros_context,
         parameter_overrides=[
@@ -143,6 +190,7 @@ def test_random_trajectories_get_one_status_each_and_the_arm_stays_safe(ros_cont
         ],
     )
     client = rclpy.create_node('fuzz_client', context=ros_context)
+    reader = EveryState(ros_context)
     executor = SingleThreadedExecutor(context=ros_context)
     for node in (bridge, client):
         executor.add_node(node)
@@ -152,24 +200,30 @@ def test_random_trajectories_get_one_status_each_and_the_arm_stays_safe(ros_cont
             executor.shutdown()
             bridge.destroy_node()
             client.destroy_node()
+            reader.node.destroy_node()
 
     closing(Nodes())
-    states, statuses, timelines = [], [], []
+    statuses, timelines = [], []
+    by_task = {'trajectory': [], 'execution': []}  # sorted as they come, for the waits
     prefix = bridge.get_fully_qualified_name()
 
     def on_diagnostics(msg):
-        statuses.extend(s for s in msg.status if s.name.startswith(f'{prefix}: '))
+        for status in msg.status:
+            node, _, task = status.name.rpartition(': ')
+            if node == prefix:
+                statuses.append(status)
+                by_task.get(task, []).append(status)
 
-    client.create_subscription(JointState, 'joint_states', states.append, STATE_CLIENT_QOS)
     client.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, EVERY_STATUS)
     client.create_subscription(
         JointTrajectory, 'commanded_trajectory', timelines.append, COMMANDED_TRAJECTORY_QOS
     )
     publisher = client.create_publisher(JointTrajectory, 'planned_trajectory', COMMAND_QOS)
-    spin_until(executor, lambda: publisher.get_subscription_count() and states and timelines, 20)
+    spin_until(
+        executor, lambda: publisher.get_subscription_count() and reader.take() and timelines, 20
+    )
 
-    def trajectory_statuses():
-        return [s for s in statuses if s.name == f'{prefix}: trajectory']
+    replies, reports = by_task['trajectory'], by_task['execution']
 
     def hold_position():
         """Where the newest command timeline ends: the arm holds there after it."""
@@ -192,26 +246,26 @@ def test_random_trajectories_get_one_status_each_and_the_arm_stays_safe(ros_cont
         msg = data.draw(
             random_messages() if kind == 'random' else near_valid_messages(hold_position())
         )
-        seen = len(trajectory_statuses())
+        seen = len(replies)
         publisher.publish(msg)
         sent.append(msg)
-        spin_until(executor, lambda: len(trajectory_statuses()) > seen, 20)
+        spin_until(executor, lambda: len(replies) > seen, 20)
+        reader.take()
 
     one_message()
     assert len(sent) == MESSAGES
     # Late duplicates would show up now.
     spin_until(executor, lambda: True, 1)
-    replies = trajectory_statuses()
     assert len(replies) == len(sent)
     internal = [s.message for s in statuses if 'internal error' in s.message]
     assert not internal, internal[:3]
     accepted = sum(s.level == DiagnosticStatus.OK for s in replies)
     assert 20 < accepted < len(sent) - 100, accepted  # the fuzz reached both sides
     # A good trajectory still runs, from wherever the arm holds now.
-    spin_until(executor, lambda: len(timelines[-1].points) == 1, 60)
+    spin_until(executor, lambda: reader.take() and len(timelines[-1].points) == 1, 60)
     hold = hold_position()
     goal = np.clip(hold + 0.1, YOUBOT.position_lower, YOUBOT.position_upper)
-    reports = len([s for s in statuses if s.name == f'{prefix}: execution'])
+    reported = len(reports)
     msg = JointTrajectory(joint_names=NAMES)
     for t, q, v, a in zip(*rest_to_rest(hold, goal, 1.0, 0.05)):
         nanoseconds = int(round(t * 1e9))
@@ -226,25 +280,23 @@ def test_random_trajectories_get_one_status_each_and_the_arm_stays_safe(ros_cont
             )
         )
     publisher.publish(msg)
-    spin_until(executor, lambda: len(trajectory_statuses()) > len(sent), 20)
-    assert trajectory_statuses()[-1].level == DiagnosticStatus.OK, trajectory_statuses()[-1]
-    spin_until(
-        executor,
-        lambda: len([s for s in statuses if s.name == f'{prefix}: execution']) > reports,
-        60,
-    )
-    final = [s for s in statuses if s.name == f'{prefix}: execution'][-1]
+    spin_until(executor, lambda: len(replies) > len(sent), 20)
+    assert replies[-1].level == DiagnosticStatus.OK, replies[-1]
+    spin_until(executor, lambda: reader.take() and len(reports) > reported, 60)
+    final = reports[-1]
     assert report_from_diagnostics(final)['completed']
     # Then holding at its goal, says the command timeline published after the report.
     spin_until(
         executor,
         lambda: (
-            len(timelines[-1].points) == 1
+            reader.take()
+            and len(timelines[-1].points) == 1
             and np.allclose(command_timeline_from_msg(timelines[-1], NAMES).trajectory(0.0), goal)
         ),
         20,
     )
     # The arm: inside its ranges, never faster than its velocity limit between two states.
+    states = reader.messages()
     positions = np.array([state.position for state in states])
     stamps_s = np.array([s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 for s in states])
     assert len(states) > 1000 and np.all(np.diff(stamps_s) > 0)
