@@ -52,12 +52,14 @@ class TwoArms:
             )
             for arm in ARMS
         }
+        # Paced at 4 simulated s per s: in fast mode both simulations ran flat out from their
+        # start to the test's end, most of its CPU, while it waited for the nodes and the plans.
         self.bridges = {
             arm: SimBridgeNode(
                 context=context,
                 namespace=f'/{arm}',
                 parameter_overrides=[
-                    Parameter('real_time_factor', value=0.0),
+                    Parameter('real_time_factor', value=4.0),
                     Parameter('publish_clock', value=True),
                     Parameter('initial_positions', value=HOME[arm].tolist()),
                 ],
