@@ -1,11 +1,12 @@
 """The simulation bridge node in one process: trajectories, bad messages, topics and parameters.
 
 Each test has its own Context: the bridge and a client on one executor (``harness_factory``),
-spun until what the test waits for arrives.
+spun until what the test waits for arrives; the bad messages meet one bridge in turn.
 """
 
 import numpy as np
 import pytest
+import rclpy
 from bridge_harness import (
     ABOVE_PICK,
     FINAL_GOAL,
@@ -14,6 +15,7 @@ from bridge_harness import (
     PICK,
     RMS_GOAL,
     TAUGHT,
+    Harness,
     default_plan_msg,
     move_then_hold,
     spin_until,
@@ -26,7 +28,9 @@ from fivebfive_planner.core.kinematics import YOUBOT, youbot_forward_kinematics
 from fivebfive_planner.node.conversions import command_timeline_from_msg, seconds
 from fivebfive_sim_bridge.bridge_node import SimBridgeNode
 from fivebfive_sim_bridge.conversions import report_from_diagnostics, time_msg
+from fivebfive_sim_bridge.testing.plugin import DOMAIN_IDS_KEY
 from motions import rest_to_rest
+from rclpy.context import Context
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -194,16 +198,55 @@ def bad_messages():
     return cases
 
 
-@pytest.mark.parametrize('msg, reason', bad_messages())
-def test_bad_messages_never_stop_the_node(harness_factory, msg, reason):
-    harness = harness_factory()
-    status = harness.send(msg)
-    assert status.level == DiagnosticStatus.ERROR and reason in status.message, status.message
-    ok = harness.send(
-        trajectory_msg(*rest_to_rest(YOUBOT.candle_positions, YOUBOT.candle_positions + 0.1, 1.0))
-    )
-    assert ok.level == DiagnosticStatus.OK, ok.message
-    harness.wait_for_reports(1)
+class ServingBridge:
+    """One bridge for every bad message, and where its arm holds now (rad)."""
+
+    def __init__(self, harness):
+        self.harness = harness
+        self.holds = YOUBOT.candle_positions
+
+    def other_pose(self):
+        """The pose a good trajectory goes to from :attr:`holds`: there and back again."""
+        candle = YOUBOT.candle_positions
+        return candle + 0.1 if np.allclose(self.holds, candle) else candle
+
+
+@pytest.fixture(scope='class')
+def serving_bridge(request):
+    """A bridge (paced at 4x) that every bad message of the class meets in turn.
+
+    Its own context, on the next of the test domains; it ends with the class, before any other
+    test takes a domain.
+    """
+    context = Context()
+    rclpy.init(context=context, domain_id=request.config.stash[DOMAIN_IDS_KEY].next())
+    try:
+        harness = Harness(context, {'real_time_factor': 4.0})
+        try:
+            yield ServingBridge(harness)
+        finally:
+            harness.close()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+# One bridge meets all of them (a start-up per message was most of their time): each must leave
+# it serving the next.
+@pytest.mark.xdist_group('bad_messages')
+class TestBadMessages:
+    @pytest.mark.parametrize('msg, reason', bad_messages())
+    def test_bad_messages_never_stop_the_node(self, serving_bridge, msg, reason):
+        harness = serving_bridge.harness
+        status = harness.send(msg)
+        assert status.level == DiagnosticStatus.ERROR and reason in status.message, status.message
+        # A good trajectory runs, from where the arm holds to the other pose.
+        goal = serving_bridge.other_pose()
+        reports = len(harness.statuses('execution'))
+        ok = harness.send(trajectory_msg(*rest_to_rest(serving_bridge.holds, goal, 1.0)))
+        assert ok.level == DiagnosticStatus.OK, ok.message
+        (report,) = harness.wait_for_reports(reports + 1)[reports:]
+        assert report_from_diagnostics(report)['completed'], report.message
+        serving_bridge.holds = goal
 
 
 def test_the_reviewers_crash_message_leaves_the_node_serving(harness_factory):
