@@ -190,7 +190,7 @@ GRAPH_PROBE = r'''
 import sys, time, rclpy
 rclpy.init()
 node = rclpy.create_node('graph_probe')
-deadline = time.monotonic() + 30
+deadline = time.monotonic() + 60
 while time.monotonic() < deadline:
     rclpy.spin_once(node, timeout_sec=0.1)
     names = node.get_node_names_and_namespaces()
@@ -222,7 +222,8 @@ def test_planner_and_bridge_on_two_hosts(hosts, tmp_path, discovery):
         )
     logs = {name: tmp_path / f'{name}.log' for name in ('planner', 'bridge', 'client', 'graph')}
     a.start(
-        # The bridge is faster than real time: both nodes on its simulated clock.
+        # The bridge is faster than real time (6 simulated s per s: the 6 s plan takes 1 s):
+        # both nodes on its simulated clock.
         [
             str(BIN / 'planner_node'),
             '--ros-args',
@@ -239,7 +240,7 @@ def test_planner_and_bridge_on_two_hosts(hosts, tmp_path, discovery):
             str(BIN / 'bridge_node'),
             '--ros-args',
             '-p',
-            'real_time_factor:=2.0',
+            'real_time_factor:=6.0',
             '-p',
             'publish_clock:=true',
         ],
@@ -256,10 +257,10 @@ def test_planner_and_bridge_on_two_hosts(hosts, tmp_path, discovery):
         env_a,
         logs['client'],
     )
-    graph = None
+    # The graph probe looks for the bridge meanwhile (it waits for it to appear).
+    graph = a.start([sys.executable, '-c', GRAPH_PROBE], env_a, logs['graph'])
     try:
         client.wait(timeout=TIMEOUT)
-        graph = a.start([sys.executable, '-c', GRAPH_PROBE], env_a, logs['graph'])
         graph.wait(timeout=60)
     except subprocess.TimeoutExpired:
         pass  # reported below, with every log
@@ -272,7 +273,7 @@ def test_planner_and_bridge_on_two_hosts(hosts, tmp_path, discovery):
     report = '\n'.join(f"--- {name}:\n{text}" for name, text in printed.items())
     assert client.returncode == 0, report
     assert 'ok  joint_states reached the last waypoint' in printed['client'], report
-    assert graph is not None and graph.returncode == 0, report
+    assert graph.returncode == 0, report
     # The plan crossed the veth as UDP (each host has its own /dev/shm): at least its positions,
     # velocities and accelerations, 5 joints x 8 bytes each per point, reached host B.
     points = int(printed['client'].split('planned_trajectory: ')[1].split(' points')[0])
