@@ -20,9 +20,13 @@ STEP = np.array([0.05, -0.04, 0.03, -0.02, 0.04])  # rad: a short hop, well with
 
 
 def hop(forward):
-    """A 0.5 s rest-to-rest hop away from the candle pose (forward) or back to it."""
+    """A rest-to-rest hop away from the candle pose (forward) or back to it.
+
+    Asked in 0.5 s, planned in 0.78 s (the jerk limits); a via point half-way made it 1.05 s of
+    simulation per execution for nothing the kit's tests look at.
+    """
     start, end = (CANDLE, CANDLE + STEP) if forward else (CANDLE + STEP, CANDLE)
-    return [0.0, 0.25, 0.5], np.array([start, (start + end) / 2, end])
+    return [0.0, 0.5], np.array([start, end])
 
 
 @pytest.mark.parametrize('simulated_arm', list(ARRANGEMENTS), indirect=True)
