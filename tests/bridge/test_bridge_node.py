@@ -383,7 +383,8 @@ def test_tool_position_is_the_kinematics_of_the_joint_states(harness_factory):
     harness = harness_factory(
         overrides={'initial_positions': HOME.tolist(), 'publish_clock': True}
     )
-    harness.send(default_plan_msg())
+    # 2.5 s of motion (250 states to pair), not the 20 s taught plan.
+    harness.send(trajectory_msg(*rest_to_rest(HOME, ABOVE_PICK, 2.5)))
     (report,) = harness.wait_for_reports(1)
     ended = seconds(status_stamp(harness, report))
     spin_until(harness.executor, lambda: seconds(harness.tools[-1].header.stamp) >= ended)
