@@ -77,14 +77,23 @@ def small_results(mode='full'):
             'ratio': 0.365,
         },
         'sim_bridge': {
-            'simulator_only': {'real_time_factor': timing(66.7)},
-            'arrangements': {
-                'single': {
-                    'real_time_factor': timing(39.0),
-                    'states_published': 1001,
-                    'states_received_min': 1001,
-                    'client_lag_s_max': 0.27,
-                },
+            'robots': {
+                key: {
+                    'title': title,
+                    'simulator_only': {'real_time_factor': timing(simulator)},
+                    'arrangements': {
+                        'single': {
+                            'real_time_factor': timing(bridge),
+                            'states_published': 1001,
+                            'states_received_min': 1001,
+                            'client_lag_s_max': 0.27,
+                        },
+                    },
+                }
+                for key, title, simulator, bridge in (
+                    ('youbot', 'youBot', 66.7, 39.0),
+                    ('panda', 'Panda', 50.0, 30.0),
+                )
             },
             'real_time': {'real_time_factor': 1.00000, 'wall_s': 60.0},
         },
@@ -137,17 +146,24 @@ def test_each_table_holds_its_figures():
     calls = [row[0] for row in speed[1:]]
     assert calls == ['`plan_5b5(t, q).sample(0.001)`', '`make_interp_spline`']
     assert speed[1][-1] == '0.96 (0.864–1.15)'
-    assert 'Ratio 5-B-5 / scipy (fit + sampling, medians): **0.365**.' in prose(page)
+    assert '5-B-5 / scipy (fit + sampling, medians): **0.365**.' in prose(page)
     bridge = table_rows(page, '## 6. Simulation bridge in fast mode')
+    # Each arm's columns side by side; the ratio is to that arm's simulator alone of the same run.
+    assert bridge[0][1] == 'youBot: sim s / wall s' and bridge[0][5] == 'Panda: sim s / wall s'
     assert bridge[1] == [
-        'one `SingleThreadedExecutor`',
+        '`SingleThreadedExecutor`',
         '39.0 (35.1–46.8)',
-        f"{39.0 / 66.7:.2f}",  # the ratio to the simulator alone of the same run
+        f"{39.0 / 66.7:.2f}",
+        '1001/1001',
+        '0.27 s',
+        '30.0 (27.0–36.0)',
+        f"{30.0 / 50.0:.2f}",
         '1001/1001',
         '0.27 s',
     ]
-    assert bridge[2][:3] == ['the simulator alone, no ROS', '66.7 (60.0–80.0)', '1']
-    assert '`real_time_factor` 1.0 over 60.0 s of wall time: achieved 1.00000.' in prose(page)
+    assert bridge[2][:3] == ['simulator alone', '66.7 (60.0–80.0)', '1']
+    assert bridge[2][5:7] == ['50.0 (45.0–60.0)', '1']
+    assert "The youBot's `real_time_factor` 1.0 over 60.0 s: achieved 1.00000." in prose(page)
 
 
 def test_missing_results_leave_their_tables_out():
