@@ -254,9 +254,7 @@ def test_random_trajectories_get_one_status_each_and_the_arm_stays_safe(ros_cont
 
     one_message()
     assert len(sent) == MESSAGES
-    # Late duplicates would show up now.
-    spin_until(executor, lambda: True, 1)
-    assert len(replies) == len(sent)
+    assert len(replies) == len(sent)  # and no late duplicates: checked again at the end
     internal = [s.message for s in statuses if 'internal error' in s.message]
     assert not internal, internal[:3]
     accepted = sum(s.level == DiagnosticStatus.OK for s in replies)
@@ -295,6 +293,9 @@ def test_random_trajectories_get_one_status_each_and_the_arm_stays_safe(ros_cont
         ),
         20,
     )
+    # No late duplicates of the fuzz's replies: in all the time the good trajectory took, its
+    # reply was the only one that came.
+    assert len(replies) == len(sent) + 1
     # The arm: inside its ranges, never faster than its velocity limit between two states.
     states = reader.messages()
     positions = np.array([state.position for state in states])
