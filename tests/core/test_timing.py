@@ -21,7 +21,7 @@ from fivebfive_planner.core.intervals import Bounds, rest_to_rest_durations, sho
 from fivebfive_planner.core.kinematics import YOUBOT
 from fivebfive_planner.core.limits import RANGE_TOLERANCE
 from fivebfive_planner.core.timing import TIME_OPTIMAL_MAX_WAYPOINTS, HermiteTiming
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from test_extremes import EXACT, issue_problem, true_peaks
 from waypoint_sets import random_waypoints, relative_jumps
@@ -338,6 +338,7 @@ def test_the_spline_pass_is_no_longer_than_turning_at_every_waypoint(steps):
 
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 2**32 - 1))
+@example(134059)  # a shrunk state made the next interval fail
 def test_states_that_fit_no_duration_are_shrunk_only_where_they_fail(seed):
     rng = np.random.default_rng(seed)
     positions = rng.uniform(LIMITS.position_lower, LIMITS.position_upper, (6, 5))
@@ -345,12 +346,23 @@ def test_states_that_fit_no_duration_are_shrunk_only_where_they_fail(seed):
     v = rng.uniform(-1, 1, positions.shape) * YOUBOT.max_velocity
     a = rng.uniform(-1, 1, positions.shape) * YOUBOT.max_acceleration
     v[[0, -1]] = a[[0, -1]] = 0.0
+    # Every (interval, joint) that did not fit at some point of the search: shrinking one state
+    # can make the next interval's joints fail together where they fitted before (seed 134059).
+    fits = np.ones((positions.shape[0] - 1, positions.shape[1]), dtype=bool)
+    fitting = search.interval_durations
+
+    def recorded(v, a, intervals=slice(None), hint=None):
+        found = fitting(v, a, intervals=intervals, hint=hint)
+        fits[intervals] &= np.isfinite(found[1]) & np.isfinite(found[0])[:, None]
+        return found
+
+    search.interval_durations = recorded
     intervals, durations = search.interval_durations(v, a)
-    fits = np.isfinite(durations) & np.isfinite(intervals)[:, None]
     original = v.copy(), a.copy()
     intervals, durations = search._fitted(v, a, intervals, durations)
     assert np.all(np.isfinite(intervals))
-    # A state changes only at a waypoint with an interval that did not fit, by halving or to rest.
+    # A state changes only at a waypoint next to an interval that did not fit, by halving or to
+    # rest.
     untouched = np.ones(positions.shape, dtype=bool)
     untouched[:-1] &= fits
     untouched[1:] &= fits
