@@ -96,12 +96,6 @@ TF_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE,
 )
-TF_STATIC_QOS = QoSProfile(
-    history=HistoryPolicy.KEEP_LAST,
-    depth=1,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
 # robot_description (the URDF, std_msgs/String): what robot_state_publisher offers and Jazzy's
 # controller_manager takes, so that a node started later still gets the one description:
 # reliable, the newest kept for late joiners.
@@ -111,3 +105,5 @@ ROBOT_DESCRIPTION_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+# robot_state_publisher latches tf_static as it latches robot_description.
+TF_STATIC_QOS = ROBOT_DESCRIPTION_QOS

@@ -29,10 +29,9 @@ import numpy as np
 from fivebfive_planner.node.topics import PLANNED_TRAJECTORY, WAYPOINTS
 from fivebfive_planner.robot.youbot_urdf import arm_joints, joint_transforms
 from fivebfive_planner.ros.cdr import encode_tf_messages
-from fivebfive_planner.ros.qos import TF_QOS
+from fivebfive_planner.ros.qos import TF_QOS, TF_STATIC_QOS
 from geometry_msgs.msg import Point
 from matplotlib.colors import to_rgba
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosbags.interfaces import (
     Qos,
@@ -58,9 +57,7 @@ TF, TF_STATIC = '/tf', '/tf_static'
 MARKERS = '/planned_tool_paths'
 # Latched, as robot_state_publisher offers /robot_description and /tf_static: a late subscriber of
 # `ros2 bag play` still gets them.
-LATCHED_QOS = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-)
+LATCHED_QOS = TF_STATIC_QOS
 TF_TYPE = 'tf2_msgs/msg/TFMessage'
 # Points of one planned tool path (the plan has one per 10 ms; a path needs far fewer).
 PATH_POINTS = 400
